@@ -1,0 +1,79 @@
+"""One exception hierarchy for every error uamqp raises on purpose.
+
+Every class carries the offending values as attributes so that callers can react
+programmatically, and its message names the field, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class UamqpError(Exception):
+    """Base class of all uamqp errors."""
+
+
+class ParameterError(UamqpError, ValueError):
+    """A physical or numerical parameter is out of its allowed range.
+
+    Attributes:
+        field: dotted path of the offending field, e.g. ``"links[1].mass_kg"``.
+        value: the value that was given.
+        allowed: human-readable description of what is allowed.
+    """
+
+    def __init__(self, field: str, value: Any, allowed: str) -> None:
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"{field} = {value!r} is invalid: expected {allowed}")
+
+
+class ScenarioError(UamqpError, ValueError):
+    """A scenario file is malformed: unknown key, wrong type, wrong shape, bad range.
+
+    Attributes:
+        path: the file (or ``"<string>"``) that was being read.
+        problems: list of ``(key_path, message)`` pairs.
+    """
+
+    def __init__(self, path: str, problems: list[tuple[str, str]]) -> None:
+        self.path = path
+        self.problems = problems
+        lines = "\n".join(f"  - {key}: {msg}" for key, msg in problems)
+        super().__init__(f"invalid scenario {path}:\n{lines}")
+
+
+class ConfigurationError(UamqpError):
+    """A configuration has no solution (e.g. no balancing angle exists)."""
+
+
+class SingularConfigurationError(UamqpError):
+    """A Jacobian or a momentum matrix is (numerically) singular."""
+
+    def __init__(self, what: str, condition_number: float, t: float | None = None) -> None:
+        self.what = what
+        self.condition_number = condition_number
+        self.t = t
+        at = "" if t is None else f" at t = {t:.4f} s"
+        super().__init__(f"{what} is singular{at} (condition number {condition_number:.3e})")
+
+
+class SolverNotFoundError(UamqpError, KeyError):
+    """A method or QP backend name is unknown or its package is not installed."""
+
+    def __init__(self, name: str, available: list[str], hint: str = "") -> None:
+        self.name = name
+        self.available = available
+        self.hint = hint
+        msg = f"unknown or unavailable method {name!r}; available: {', '.join(available)}"
+        if hint:
+            msg += f". {hint}"
+        super().__init__(msg)
+
+    def __str__(self) -> str:  # KeyError would quote the message otherwise
+        return self.args[0]
+
+
+class SimulationError(UamqpError):
+    """The validation simulator was given an inconsistent joint trajectory or diverged."""

@@ -1,0 +1,132 @@
+"""Per-state kinematics and momentum of a planar UAM, computed once per state from Pinocchio.
+
+All planar quantities are world-frame (x, z) vectors and phi-sense scalars. Pinocchio works
+in 3-D; the plane is x-z, so a planar angular quantity is minus the 3-D y component (the phi
+axis is (0, -1, 0)). The planar cross product is ``cross2(a, b) = a_x b_z - a_z b_x``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from uamqp.model.builder import UamModel
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def cross2(a: np.ndarray, b: np.ndarray) -> float:
+    """Planar cross product a x b = a_x b_z - a_z b_x (positive in the phi sense)."""
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
+class UamConfiguration:
+    """Kinematics and momentum of one state (q, v) of a UAM.
+
+    Call :meth:`update` once per state; every attribute below is then valid until the next
+    call. Arrays are owned by this object and overwritten in place by the next update.
+
+    Attributes (after ``update``; nv = 3 + n, columns ordered (x, z, phi, q_1..q_n)):
+        q, v: configuration (m, rad) and velocity (m/s, rad/s).
+        r_uav: (2,) UAV CoG position, m.
+        ee: (2,) end-effector position, m.
+        J_ee: (2, nv) EE Jacobian, ee' = J_ee v (Eq. 9 with J_b = J_ee[:, :3], J_m = J_ee[:, 3:]).
+        com: (2,) system CoG (UAV + arm [+ payload if in the model]), m.
+        H: (3, nv) system momentum matrix, rows (L_x, L_z, K) with the angular momentum K
+            taken about the UAV CoG (Eq. 23, pole as in Eq. 28): [L; K] = H v.
+        H_arm: (3, nv) the arm's momentum matrix: rows (L_x, L_z) of the arm and its angular
+            momentum about the UAV CoG (H_man of Eq. 32).
+        arm_com: (2,) CoG of the arm (and payload if in the model), m.
+        arm_mass_kg: its mass, kg.
+        arm_gravity_moment: moment about the UAV CoG of the arm's weight, N m, phi sense.
+    """
+
+    def __init__(self, uam: UamModel) -> None:
+        self.uam = uam
+        self.model = uam.model
+        self.data = uam.model.createData()
+        nv = uam.model.nv
+        self.nv = nv
+        self.q = np.zeros(nv)
+        self.v = np.zeros(nv)
+        self.r_uav = np.zeros(2)
+        self.ee = np.zeros(2)
+        self.J_ee = np.zeros((2, nv))
+        self.com = np.zeros(2)
+        self.H = np.zeros((3, nv))
+        self.H_arm = np.zeros((3, nv))
+        self.arm_com = np.zeros(2)
+        self.total_mass_kg = float(pin.computeTotalMass(uam.model))
+        p = uam.params
+        self.uav_mass_kg = p.uav_mass_kg
+        self.uav_inertia_kgm2 = p.uav_inertia_kgm2
+        self.arm_mass_kg = self.total_mass_kg - p.uav_mass_kg
+        self.gravity_mps2 = p.gravity_mps2
+        self.arm_gravity_moment = 0.0
+        # UAV's own momentum matrix: its linear momentum passes through its CoG.
+        self._H_uav = np.zeros((3, nv))
+        self._H_uav[0, 0] = self._H_uav[1, 1] = p.uav_mass_kg
+        self._H_uav[2, 2] = p.uav_inertia_kgm2
+
+    def update(self, q: np.ndarray, v: np.ndarray | None = None) -> UamConfiguration:
+        """Recompute every quantity at configuration ``q`` (and store ``v`` if given)."""
+        model, data = self.model, self.data
+        self.q[:] = q
+        if v is not None:
+            self.v[:] = v
+        Ag = pin.computeCentroidalMap(model, data, self.q)  # also runs forward kinematics
+        pin.computeJointJacobians(model, data, self.q)
+        pin.updateFramePlacement(model, data, self.uam.ee_frame)
+        J6 = pin.getFrameJacobian(model, data, self.uam.ee_frame, _LWA)
+        self.J_ee[0] = J6[0]
+        self.J_ee[1] = J6[2]
+        t = data.oMf[self.uam.ee_frame].translation
+        self.ee[0] = t[0]
+        self.ee[1] = t[2]
+        c = data.com[0]
+        self.com[0] = c[0]
+        self.com[1] = c[2]
+        self.r_uav[0] = self.q[0]
+        self.r_uav[1] = self.q[1]
+        # Momentum about the UAV CoG: K_B = K_G + (c - r_B) x L.
+        dx = self.com[0] - self.r_uav[0]
+        dz = self.com[1] - self.r_uav[1]
+        H = self.H
+        H[0] = Ag[0]
+        H[1] = Ag[2]
+        H[2] = -Ag[4] + dx * Ag[2] - dz * Ag[0]
+        np.subtract(H, self._H_uav, out=self.H_arm)
+        m, ma = self.total_mass_kg, self.arm_mass_kg
+        self.arm_com[0] = (m * self.com[0] - self.uav_mass_kg * self.r_uav[0]) / ma
+        self.arm_com[1] = (m * self.com[1] - self.uav_mass_kg * self.r_uav[1]) / ma
+        # (c_arm - r_B) x (0, -m_arm g)
+        self.arm_gravity_moment = -(self.arm_com[0] - self.r_uav[0]) * ma * self.gravity_mps2
+        return self
+
+    def joint_positions(self) -> np.ndarray:
+        """(n + 1, 2) world positions of joints 1..n and of the EE at the last update, m."""
+        out = np.empty((self.uam.n_joints + 1, 2))
+        for r, j in enumerate(self.uam.arm_joints):
+            t = self.data.oMi[j].translation
+            out[r] = t[0], t[2]
+        out[-1] = self.ee
+        return out
+
+    # Partitions used by the generalized Jacobian (Eq. 24).
+    @property
+    def H_b(self) -> np.ndarray:
+        """(3, 3) base block of H (Eq. 24)."""
+        return self.H[:, :3]
+
+    @property
+    def H_m(self) -> np.ndarray:
+        """(3, n) manipulator block of H (Eq. 24)."""
+        return self.H[:, 3:]
+
+    def momentum(self) -> np.ndarray:
+        """[L_x, L_z, K_B] = H v of the stored velocity (kg m/s, kg m^2/s)."""
+        return self.H @ self.v
+
+    def arm_momentum(self) -> np.ndarray:
+        """The arm's [L_x, L_z, K about the UAV CoG] of the stored velocity."""
+        return self.H_arm @ self.v

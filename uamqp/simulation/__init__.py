@@ -1,0 +1,6 @@
+"""Independent dynamic validation of joint trajectories (the role ADAMS plays in the paper)."""
+
+from uamqp.simulation.result import SimulationResult
+from uamqp.simulation.validation import SimulationSettings, ValidationSimulator
+
+__all__ = ["SimulationResult", "SimulationSettings", "ValidationSimulator"]

@@ -1,0 +1,97 @@
+"""Circle task of the paper (Sec. 3, task 2): one turn from the top point, Eq. 13 in arc length."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from uamqp.trajectories.base import State6, Trajectory, _positive, _vec2
+from uamqp.trajectories.profiles import check_trapezoid, trapezoid, trapezoid_many
+
+
+@dataclass(frozen=True, eq=False)
+class CircleTrajectory(Trajectory):
+    """One full turn of a circle whose TOP point is ``start``, clockwise in the x-z view.
+
+    The centre is c = start - (0, R), R = diameter / 2, and
+
+        p = c + R (sin psi, cos psi),  psi = s / R,
+
+    with the arc length s(t) following Eq. 13 (ds = pi diameter over T), so the EE first moves
+    toward +x. Chain rule: v = s' (cos psi, -sin psi), a = s'' (cos psi, -sin psi)
+    - (s'^2 / R) (sin psi, cos psi) (tangential plus centripetal).
+
+    Attributes:
+        start: (2,) initial EE position (top of the circle), m.
+        diameter: circle diameter, m (> 0; paper: 0.10).
+        T: duration, s (>= 2 t_a; paper: 5).
+        t_a: acceleration interval of Eq. 13, s (> 0).
+    """
+
+    start: Any
+    diameter: float = 0.10
+    T: float = 5.0
+    t_a: float = 0.4
+    _c: tuple[float, float, float, float] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", _vec2("circle.start", self.start))
+        diameter = _positive("circle.diameter", self.diameter)
+        T, t_a = check_trapezoid(self.T, self.t_a, "circle.T", "circle.t_a")
+        object.__setattr__(self, "diameter", diameter)
+        object.__setattr__(self, "T", T)
+        object.__setattr__(self, "t_a", t_a)
+        R = 0.5 * diameter
+        # (cx, cz, R, total arc length)
+        object.__setattr__(
+            self, "_c", (float(self.start[0]), float(self.start[1]) - R, R, math.pi * diameter)
+        )
+
+    @property
+    def radius(self) -> float:
+        """R = diameter / 2, m."""
+        return 0.5 * self.diameter
+
+    @property
+    def centre(self) -> np.ndarray:
+        """(2,) circle centre, start - (0, R), m."""
+        return np.array((self._c[0], self._c[1]))
+
+    @property
+    def duration_s(self) -> float:
+        """T, s."""
+        return self.T
+
+    @property
+    def end_point(self) -> np.ndarray:
+        """The start: one full turn."""
+        return self.start
+
+    def _eval(self, t: float) -> State6:
+        cx, cz, R, length = self._c
+        s, v, a = trapezoid(t, self.T, length, self.t_a)  # Eq. 13 on the arc length
+        psi = s / R
+        sp, cp = math.sin(psi), math.cos(psi)
+        an = v * v / R  # centripetal
+        return (
+            cx + R * sp,
+            cz + R * cp,
+            v * cp,
+            -v * sp,
+            a * cp - an * sp,
+            -a * sp - an * cp,
+        )
+
+    def _eval_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        cx, cz, R, length = self._c
+        s, v, a = trapezoid_many(t, self.T, length, self.t_a)
+        psi = s / R
+        sp, cp = np.sin(psi), np.cos(psi)
+        an = v * v / R
+        P = np.column_stack((cx + R * sp, cz + R * cp))
+        V = np.column_stack((v * cp, -v * sp))
+        A = np.column_stack((a * cp - an * sp, -a * sp - an * cp))
+        return P, V, A
