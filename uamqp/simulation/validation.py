@@ -146,6 +146,51 @@ def _solve3_upper(M: np.ndarray, r0: float, r1: float, r2: float) -> tuple[float
             (C * r0 + E * r1 + F * r2) / det)
 
 
+class _Recorder:
+    """Preallocated time series, filled at the recording instants."""
+
+    def __init__(self, n_rec: int, n: int) -> None:
+        self.r = 0
+        self.t = np.empty(n_rec)
+        self.base = np.empty((n_rec, 3))
+        self.rate = np.empty((n_rec, 3))
+        self.ee = np.empty((n_rec, 2))
+        self.u = np.empty((n_rec, 2))
+        self.tau = np.empty(n_rec)
+        self.R = np.empty((n_rec, 2))
+        self.fc = np.empty(n_rec)
+        self.q = np.empty((n_rec, n))
+        self.dq = np.empty((n_rec, n))
+
+    def record(self, dyn: _Dynamics, t: float, y: np.ndarray, qm: np.ndarray, dqm: np.ndarray,
+               acc: tuple[float, float, float, float, float, float]) -> None:
+        ax, az, ap, U1, U2, fz = acc
+        tau, Rx, Rz = dyn.reaction((ax, az, ap), fz)
+        r = self.r
+        self.t[r] = t
+        self.base[r] = y[:3]
+        self.rate[r] = y[3:6]
+        self.ee[r] = dyn.ee_position()
+        self.u[r] = U1, U2
+        self.tau[r] = tau
+        self.R[r] = Rx, Rz
+        self.fc[r] = fz
+        self.q[r] = qm
+        self.dq[r] = dqm
+        self.r = r + 1
+
+    def result(self, desired: Callable[[np.ndarray], np.ndarray] | None, mode: str, dt: float
+               ) -> SimulationResult:
+        sl = slice(0, self.r)
+        ee_des = (np.asarray(desired(self.t[sl]), dtype=float) if desired is not None
+                  else np.full((self.r, 2), np.nan))
+        return SimulationResult(
+            t=self.t[sl], q=self.q[sl], dq=self.dq[sl], base=self.base[sl],
+            base_rate=self.rate[sl], ee=self.ee[sl], ee_des=ee_des, U1=self.u[sl, 0],
+            U2=self.u[sl, 1], tau_reaction=self.tau[sl], reaction_force=self.R[sl],
+            contact_force=self.fc[sl], mode=mode, dt_s=dt)
+
+
 class ValidationSimulator:
     """Replays a joint trajectory on the full rigid-body model of a UAM.
 
@@ -166,7 +211,66 @@ class ValidationSimulator:
         self._free = _Dynamics(build_uam_model(params))
         self._loaded = (_Dynamics(build_uam_model(params, payload_kg=payload.mass_kg))
                         if payload is not None else None)
+        self._payload: Payload | None = None
+        self._pid: HoverPid | None = None
 
+    # -- shared machinery -------------------------------------------------------------------
+    def _prepare(self, payload_z_grasp_m: float | None, z_ref: float) -> float:
+        """Set up PID and payload for a run; returns the grasp time (inf if no payload)."""
+        self._payload = None
+        t_grasp = math.inf
+        if self.payload_params is not None:
+            if payload_z_grasp_m is None:
+                raise ParameterError("payload_z_grasp_m", None,
+                                     "the EE height at the grasp when a payload is set")
+            self._payload = Payload(self.payload_params, self.params.gravity_mps2,
+                                    payload_z_grasp_m)
+            t_grasp = self.payload_params.grasp_time_s
+        self._pid = HoverPid(self.hover_params, self.params.total_mass_kg,
+                             self.params.gravity_mps2, z_ref_m=z_ref)
+        return t_grasp
+
+    def _dynamics_at(self, t: float, t_grasp: float) -> _Dynamics:
+        if self._loaded is not None and t >= t_grasp - 1e-12:
+            return self._loaded
+        return self._free
+
+    def _deriv(self, dyn: _Dynamics, y: np.ndarray, qm: np.ndarray, dqm: np.ndarray,
+               ddqm: np.ndarray, out: np.ndarray
+               ) -> tuple[float, float, float, float, float, float]:
+        """State rate into ``out``; returns (a_x, a_z, a_phi, U1, U2, contact force)."""
+        mode = self.settings.mode
+        pid = self._pid
+        b = dyn.bias(y, qm, dqm, ddqm)
+        fz = 0.0
+        qb0 = qb1 = qb2 = 0.0
+        if dyn is not self._free and self._payload is not None:
+            dyn.forward_kinematics()
+            ex, ez = dyn.ee_position()
+            fz = self._payload.contact_force_z(ez)  # Eq. 36 at the actual EE height
+            qb1 = fz
+            qb2 = (ex - y[0]) * fz  # cross2(ee - r_B, (0, fz))
+        U1 = U2 = 0.0
+        if mode == "pid":
+            U1 = pid.thrust(y[1], y[4], y[6])
+            U2 = pid.torque(y[2], y[5], y[7])
+            qb0 -= U1 * math.sin(y[2])  # Eq. 1
+            qb1 += U1 * math.cos(y[2])
+            qb2 += U2
+        M = dyn.mass_base()
+        if mode == "ideal":
+            ax, az, ap = (qb0 - b[0]) / M[0, 0], 0.0, 0.0
+        else:
+            ax, az, ap = _solve3_upper(M, qb0 - b[0], qb1 - b[1], qb2 - b[2])
+        out[0], out[1], out[2] = y[3], y[4], y[5]
+        out[3], out[4], out[5] = ax, az, ap
+        if mode == "pid":
+            out[6], out[7] = y[1] - pid.z_ref_m, y[2]
+        else:
+            out[6] = out[7] = 0.0
+        return ax, az, ap, U1, U2, fz
+
+    # -- open loop: replay samples ----------------------------------------------------------
     def run(self, t: np.ndarray, q: np.ndarray, *,
             desired: Callable[[np.ndarray], np.ndarray] | None = None,
             payload_z_grasp_m: float | None = None, base0: tuple[float, float, float] = (
@@ -203,120 +307,132 @@ class ValidationSimulator:
         spline = CubicSpline(t, q, axis=0, bc_type="not-a-knot")
         th = t0 + 0.5 * dt * np.arange(2 * n_steps + 1)
         Q, DQ, DDQ = spline(th), spline(th, 1), spline(th, 2)
+        t_grasp = self._prepare(payload_z_grasp_m, base0[1])
 
-        payload = None
-        t_grasp = math.inf
-        if self.payload_params is not None:
-            if payload_z_grasp_m is None:
-                raise ParameterError("payload_z_grasp_m", None,
-                                     "the EE height at the grasp when a payload is set")
-            payload = Payload(self.payload_params, self.params.gravity_mps2, payload_z_grasp_m)
-            t_grasp = self.payload_params.grasp_time_s
-
-        mode = self.settings.mode
-        m_T = self.params.total_mass_kg
-        pid = HoverPid(self.hover_params, m_T, self.params.gravity_mps2, z_ref_m=base0[1])
-        use_pid = mode == "pid"
-
-        def deriv(dyn: _Dynamics, y: np.ndarray, h: int, out: np.ndarray
-                  ) -> tuple[float, float, float, float, float, float]:
-            b = dyn.bias(y, Q[h], DQ[h], DDQ[h])
-            fz = 0.0
-            qb0 = qb1 = qb2 = 0.0
-            if dyn is not self._free and payload is not None:
-                dyn.forward_kinematics()
-                ex, ez = dyn.ee_position()
-                fz = payload.contact_force_z(ez)
-                qb1 = fz
-                qb2 = (ex - y[0]) * fz  # cross2(ee - r_B, (0, fz))
-            U1 = U2 = 0.0
-            if use_pid:
-                U1 = pid.thrust(y[1], y[4], y[6])
-                U2 = pid.torque(y[2], y[5], y[7])
-                s, c = math.sin(y[2]), math.cos(y[2])
-                qb0 -= U1 * s
-                qb1 += U1 * c
-                qb2 += U2
-            if mode == "ideal":
-                M = dyn.mass_base()
-                ax, az, ap = (qb0 - b[0]) / M[0, 0], 0.0, 0.0
-            else:
-                M = dyn.mass_base()
-                ax, az, ap = _solve3_upper(M, qb0 - b[0], qb1 - b[1], qb2 - b[2])
-            out[0], out[1], out[2] = y[3], y[4], y[5]
-            out[3], out[4], out[5] = ax, az, ap
-            if use_pid:
-                out[6], out[7] = y[1] - pid.z_ref_m, y[2]
-            else:
-                out[6] = out[7] = 0.0
-            return ax, az, ap, U1, U2, fz
-
-        n_rec = n_steps // record_every + 1
-        rec_t = np.empty(n_rec)
-        rec_base = np.empty((n_rec, 3))
-        rec_rate = np.empty((n_rec, 3))
-        rec_ee = np.empty((n_rec, 2))
-        rec_u = np.empty((n_rec, 2))
-        rec_tau = np.empty(n_rec)
-        rec_R = np.empty((n_rec, 2))
-        rec_fc = np.empty(n_rec)
-        rec_q = np.empty((n_rec, n))
-        rec_dq = np.empty((n_rec, n))
-
+        rec = _Recorder(n_steps // record_every + 1, n)
         y = np.zeros(8)
         y[0], y[1], y[2] = base0
         k1, k2, k3, k4 = (np.zeros(8) for _ in range(4))
         yt = np.zeros(8)
-        r = 0
         report = max(1, n_steps // 50)
+        deriv = self._deriv
         for i in range(n_steps + 1):
             ti = t0 + i * dt
-            dyn = self._loaded if (self._loaded is not None and ti >= t_grasp - 1e-12) \
-                else self._free
+            dyn = self._dynamics_at(ti, t_grasp)
             h = 2 * i
-            ax, az, ap, U1, U2, fz = deriv(dyn, y, h, k1)
+            acc = deriv(dyn, y, Q[h], DQ[h], DDQ[h], k1)
             if i % record_every == 0:
-                tau, Rx, Rz = dyn.reaction((ax, az, ap), fz)
-                ex, ez = dyn.ee_position()
-                rec_t[r] = ti
-                rec_base[r] = y[:3]
-                rec_rate[r] = y[3:6]
-                rec_ee[r] = ex, ez
-                rec_u[r] = U1, U2
-                rec_tau[r] = tau
-                rec_R[r] = Rx, Rz
-                rec_fc[r] = fz
-                rec_q[r] = Q[h]
-                rec_dq[r] = DQ[h]
-                r += 1
+                rec.record(dyn, ti, y, Q[h], DQ[h], acc)
             if i == n_steps:
                 break
-            np.multiply(k1, 0.5 * dt, out=yt)
-            yt += y
-            deriv(dyn, yt, h + 1, k2)
-            np.multiply(k2, 0.5 * dt, out=yt)
-            yt += y
-            deriv(dyn, yt, h + 1, k3)
-            np.multiply(k3, dt, out=yt)
-            yt += y
-            deriv(dyn, yt, h + 2, k4)
-            k2 += k3
-            k2 *= 2.0
-            k1 += k2
-            k1 += k4
-            k1 *= dt / 6.0
-            y += k1
+            _rk4_rest(deriv, dyn, y, yt, k1, k2, k3, k4, dt,
+                      (Q[h + 1], DQ[h + 1], DDQ[h + 1]), (Q[h + 2], DQ[h + 2], DDQ[h + 2]))
             if not np.isfinite(y).all():
                 raise SimulationError(f"the base state diverged at t = {ti:.4f} s")
             if progress is not None and i % report == 0:
                 progress(i / n_steps)
         if progress is not None:
             progress(1.0)
-        sl = slice(0, r)
-        ee_des = (np.asarray(desired(rec_t[sl]), dtype=float) if desired is not None
-                  else np.full((r, 2), np.nan))
-        return SimulationResult(
-            t=rec_t[sl], q=rec_q[sl], dq=rec_dq[sl], base=rec_base[sl], base_rate=rec_rate[sl],
-            ee=rec_ee[sl], ee_des=ee_des, U1=rec_u[sl, 0], U2=rec_u[sl, 1],
-            tau_reaction=rec_tau[sl], reaction_force=rec_R[sl], contact_force=rec_fc[sl],
-            mode=mode, dt_s=dt)
+        return rec.result(desired, self.settings.mode, dt)
+
+    # -- closed loop: a controller reads the simulated state every control step --------------
+    def run_closed_loop(self, controller: Callable[[int, float, np.ndarray, np.ndarray,
+                                                    np.ndarray], np.ndarray | None],
+                        q0: np.ndarray, *, duration_s: float, control_dt_s: float,
+                        desired: Callable[[np.ndarray], np.ndarray] | None = None,
+                        payload_z_grasp_m: float | None = None,
+                        base0: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                        progress: Callable[[float], None] | None = None
+                        ) -> tuple[SimulationResult, int]:
+        """Run a velocity-commanding controller against the simulated UAM.
+
+        Every ``control_dt_s`` the controller gets ``(k, t, y, q_m, dq_m_prev)`` with the
+        measured base state y = (x, z, phi, x', z', phi', int_z, int_phi) and returns the joint
+        rates to hold over the next interval (or None to stop). An ideal velocity servo makes
+        the rate change instantaneous: the base velocity jumps so that the base rows of the
+        generalised momentum are conserved, M_bb dv_b = -M_bm d(q_m') (an internal impulse).
+
+        Returns the record and the number of control steps completed.
+        """
+        dt = self.settings.dt_s
+        sub = int(round(control_dt_s / dt))
+        if sub < 1 or abs(sub * dt - control_dt_s) > 1e-9 * control_dt_s:
+            raise ParameterError("ik.dt_s", control_dt_s,
+                                 f"a whole multiple of the simulator step {dt:g} s")
+        n_ctrl = int(round(duration_s / control_dt_s))
+        n = self.params.n_joints
+        t_grasp = self._prepare(payload_z_grasp_m, base0[1])
+        rec = _Recorder(n_ctrl + 1, n)
+        y = np.zeros(8)
+        y[0], y[1], y[2] = base0
+        qm = np.array(q0, dtype=float)
+        dqm = np.zeros(n)
+        zeros = np.zeros(n)
+        k1, k2, k3, k4 = (np.zeros(8) for _ in range(4))
+        yt = np.zeros(8)
+        deriv = self._deriv
+        done = 0
+        report = max(1, n_ctrl // 50)
+        for k in range(n_ctrl + 1):
+            tk = k * control_dt_s
+            dyn = self._dynamics_at(tk, t_grasp)
+            cmd = controller(k, tk, y.copy(), qm.copy(), dqm.copy()) if k < n_ctrl else dqm
+            if cmd is None:
+                break
+            cmd = np.asarray(cmd, dtype=float)
+            # Impulsive rate change of an ideal velocity servo: conserve base momentum rows.
+            dyn.bias(y, qm, dqm, zeros)
+            M = dyn.mass_base()
+            d = cmd - dqm
+            Mbm = np.triu(M)[:3, 3:]
+            r0, r1, r2 = -(Mbm @ d)
+            if self.settings.mode == "ideal":
+                y[3] += r0 / M[0, 0]
+            else:
+                dv = _solve3_upper(M, r0, r1, r2)
+                y[3] += dv[0]
+                y[4] += dv[1]
+                y[5] += dv[2]
+            dqm = cmd
+            for s in range(sub):
+                ts = tk + s * dt
+                dyn = self._dynamics_at(ts, t_grasp)
+                acc = deriv(dyn, y, qm + dqm * (s * dt), dqm, zeros, k1)
+                if s == 0:
+                    rec.record(dyn, tk, y, qm, dqm, acc)
+                if k == n_ctrl:
+                    break
+                _rk4_rest(deriv, dyn, y, yt, k1, k2, k3, k4, dt,
+                          (qm + dqm * ((s + 0.5) * dt), dqm, zeros),
+                          (qm + dqm * ((s + 1) * dt), dqm, zeros))
+            if k == n_ctrl:
+                done = n_ctrl
+                break
+            qm = qm + dqm * control_dt_s
+            if not np.isfinite(y).all():
+                raise SimulationError(f"the base state diverged at t = {tk:.4f} s")
+            done = k + 1
+            if progress is not None and k % report == 0:
+                progress(k / n_ctrl)
+        if progress is not None:
+            progress(1.0)
+        return rec.result(desired, self.settings.mode, dt), done
+
+
+def _rk4_rest(deriv, dyn, y, yt, k1, k2, k3, k4, dt, mid, end) -> None:
+    """Finish one RK4 step from k1 = f(y) already evaluated; updates y in place."""
+    np.multiply(k1, 0.5 * dt, out=yt)
+    yt += y
+    deriv(dyn, yt, *mid, k2)
+    np.multiply(k2, 0.5 * dt, out=yt)
+    yt += y
+    deriv(dyn, yt, *mid, k3)
+    np.multiply(k3, dt, out=yt)
+    yt += y
+    deriv(dyn, yt, *end, k4)
+    k2 += k3
+    k2 *= 2.0
+    k1 += k2
+    k1 += k4
+    k1 *= dt / 6.0
+    y += k1

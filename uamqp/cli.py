@@ -1,0 +1,142 @@
+"""Command line: ``uamqp run | reproduce | compare | bench | methods``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from uamqp.errors import UamqpError
+
+PAPER_DIR = Path(__file__).resolve().parent.parent / "scenarios" / "paper"
+
+
+class _Progress:
+    """One-line progress on stderr for long runs (quiet when stderr is not a terminal,
+    except for a line per phase)."""
+
+    def __init__(self, label: str, enabled: bool = True) -> None:
+        self.label = label
+        self.enabled = enabled
+        self.tty = sys.stderr.isatty()
+        self.phase = ""
+        self.t0 = time.perf_counter()
+
+    def __call__(self, phase: str, fraction: float) -> None:
+        if not self.enabled:
+            return
+        if phase != self.phase:
+            if self.phase and self.tty:
+                sys.stderr.write("\n")
+            self.phase = phase
+            self.t0 = time.perf_counter()
+            if not self.tty:
+                sys.stderr.write(f"{self.label}: {phase} ...\n")
+        if self.tty:
+            bar = "#" * int(30 * fraction)
+            el = time.perf_counter() - self.t0
+            sys.stderr.write(f"\r{self.label}: {phase:<11} [{bar:<30}] {100 * fraction:5.1f}% "
+                             f"{el:6.1f}s")
+            if fraction >= 1.0:
+                sys.stderr.write("\n")
+                self.phase = ""
+        sys.stderr.flush()
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def print_summary(metrics: dict, file=sys.stdout) -> None:
+    keys = ["status", "method", "max_ee_error_m", "max_base_dx_m", "max_base_dz_m",
+            "max_base_phi_rad", "max_reaction_torque_Nm", "max_position_limit_violation_rad",
+            "max_velocity_limit_violation_rad_s", "ik_time_s", "median_step_us", "p99_step_us",
+            "validation_time_s"]
+    width = max(len(k) for k in keys)
+    for k in keys:
+        if k in metrics:
+            print(f"  {k:<{width}}  {_fmt(metrics[k])}", file=file)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from uamqp.ik.registry import known_method_names
+    from uamqp.reports.results import summary, write_results
+    from uamqp.runner import run_scenario
+    from uamqp.scenarios import load_scenario
+
+    sc = load_scenario(Path(args.scenario), methods=known_method_names())
+    run = run_scenario(sc, method=args.method, progress=_Progress(sc.name, not args.quiet))
+    out = Path(args.out) if args.out else Path("results") / sc.name
+    write_results(run, out, plots=False if args.no_plots else None)
+    print(f"{sc.name} ({run.method}) -> {out}")
+    print_summary(summary(run))
+    return 0 if run.status == "completed" else 3
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from uamqp.reports.reproduction import reproduce
+
+    reproduce(PAPER_DIR, out_dir=Path(args.out), doc_path=Path(args.doc),
+              plots=not args.no_plots, beyond=not args.paper_only,
+              progress_enabled=not args.quiet)
+    print(f"wrote {args.doc} and {args.out}/")
+    return 0
+
+
+def cmd_methods(args: argparse.Namespace) -> int:
+    from uamqp.ik.registry import available_methods, known_method_names
+
+    avail = set(available_methods())
+    for name in known_method_names():
+        print(f"  {name:<16} {'available' if name in avail else 'not installed'}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="uamqp", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("run", help="run one scenario file and write its results folder")
+    r.add_argument("scenario", help="scenario YAML file")
+    r.add_argument("--out", help="results folder (default results/<scenario name>)")
+    r.add_argument("--method", help="override the scenario's method (same names as files)")
+    r.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    r.add_argument("--quiet", action="store_true", help="no progress output")
+    r.set_defaults(func=cmd_run)
+
+    rp = sub.add_parser("reproduce", help="run every paper scenario, regenerate "
+                        "docs/reproduction.md")
+    rp.add_argument("--out", default="results/reproduction", help="results root folder")
+    rp.add_argument("--doc", default="docs/reproduction.md", help="Markdown report to write")
+    rp.add_argument("--no-plots", action="store_true")
+    rp.add_argument("--paper-only", action="store_true",
+                    help="skip the drift-free (beyond the paper) reruns")
+    rp.add_argument("--quiet", action="store_true")
+    rp.set_defaults(func=cmd_reproduce)
+
+    m = sub.add_parser("methods", help="list method names and whether they are installed")
+    m.set_defaults(func=cmd_methods)
+
+    for extra in ("compare", "bench"):
+        try:
+            mod = __import__(f"uamqp.{extra}_cli", fromlist=["register"])
+        except ImportError:
+            continue
+        mod.register(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except UamqpError as e:
+        print(f"uamqp: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

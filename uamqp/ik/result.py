@@ -1,0 +1,57 @@
+"""The one result type every way of solving a step returns (exact inverses and QPs alike)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+
+class StepStatus(str, Enum):
+    """Outcome of one control step.
+
+    SOLVED: an exact inverse solved its equations; OPTIMAL: the QP solved with every
+    constraint as posed; TORQUE_RELAXED / TRACKING_RELAXED: the QP fallback relaxed the
+    zero-torque row, then the tracking rows (docs/qp.md); SINGULAR: the matrix to invert is
+    numerically singular (dq is not usable); FAILED: no solver produced a step.
+    """
+
+    SOLVED = "solved"
+    OPTIMAL = "optimal"
+    TORQUE_RELAXED = "torque_relaxed"
+    TRACKING_RELAXED = "tracking_relaxed"
+    SINGULAR = "singular"
+    FAILED = "failed"
+
+    @property
+    def usable(self) -> bool:
+        return self not in (StepStatus.SINGULAR, StepStatus.FAILED)
+
+
+@dataclass
+class StepResult:
+    """Joint velocities of one step plus how they were obtained.
+
+    Attributes:
+        dq: (n,) joint velocities, rad/s.
+        base_rate: (3,) base velocity (x', z', phi') implied by the momentum model, m/s, rad/s.
+        status: see :class:`StepStatus`.
+        tracking_residual: |J_G dq - (v_e - p)|, m/s (Eq. 26).
+        torque_residual: |f dq - b| of the zero-torque row (Eq. 34), kg m^2/s; NaN if the
+            method has no torque row.
+        limit_violation: largest joint-limit violation after the step (rad or rad/s), 0 if none.
+        build_time_s, solve_time_s: time to assemble the problem and to solve it, s.
+        condition: condition estimate of the matrix inverted (exact methods), or NaN.
+    """
+
+    dq: np.ndarray
+    base_rate: np.ndarray
+    status: StepStatus
+    tracking_residual: float = 0.0
+    torque_residual: float = float("nan")
+    limit_violation: float = 0.0
+    build_time_s: float = 0.0
+    solve_time_s: float = 0.0
+    condition: float = float("nan")
+    info: dict[str, float] = field(default_factory=dict)

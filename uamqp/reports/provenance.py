@@ -1,0 +1,40 @@
+"""Provenance recorded next to every generated number: versions, machine, settings."""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+from importlib import metadata
+
+PACKAGES = ("uamqp", "numpy", "scipy", "pin", "qpsolvers", "osqp", "proxsuite", "daqp",
+            "quadprog", "pydantic", "matplotlib")
+
+
+def package_versions() -> dict[str, str]:
+    """Installed versions of uamqp's dependencies ("not installed" where absent)."""
+    out = {"python": sys.version.split()[0]}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def machine() -> dict[str, str | int]:
+    """CPU, core count, OS and Python build of this machine."""
+    return {"cpu": cpu_model(), "cores": os.cpu_count() or 0,
+            "platform": platform.platform(), "python": sys.version.split()[0],
+            "machine": platform.machine()}

@@ -1,0 +1,122 @@
+"""The results folder of one run: trajectory.csv, summary.json, scenario.yaml, plots."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from uamqp.reports.provenance import machine, package_versions
+from uamqp.runner import RunResult
+
+
+def _clean(obj: Any) -> Any:
+    """JSON-safe copy: NaN/inf become None, numpy scalars become Python numbers."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def trajectory_columns(run: RunResult) -> tuple[list[str], np.ndarray]:
+    """Column names and (N, C) data of trajectory.csv (SI units, rad)."""
+    s = run.sim
+    n = s.q.shape[1]
+    names = (["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"dq{i}" for i in range(1, n + 1)]
+             + ["x", "z", "phi", "ee_x", "ee_z", "ee_des_x", "ee_des_z", "ee_error",
+                "tau_reaction", "U1", "U2", "R_x", "R_z", "contact_force"])
+    cols = [s.t[:, None], s.q, s.dq, s.base, s.ee, s.ee_des, s.ee_error[:, None],
+            s.tau_reaction[:, None], s.U1[:, None], s.U2[:, None], s.reaction_force,
+            s.contact_force[:, None]]
+    data = np.hstack(cols)
+    if run.plan is not None and run.plan.t.size >= s.t.size:
+        N = s.t.size
+        names += ["ik_torque_row_residual", "ik_tracking_row_residual", "ik_step_us"]
+        extra = np.column_stack([run.plan.torque_residual[:N], run.plan.tracking_residual[:N],
+                                 (run.plan.build_time_s[:N] + run.plan.solve_time_s[:N]) * 1e6])
+        data = np.hstack([data, extra])
+    return names, data
+
+
+def write_trajectory_csv(path: Path, run: RunResult) -> None:
+    names, data = trajectory_columns(run)
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(names)
+        for row in data:
+            w.writerow([f"{v:.10g}" for v in row])
+    if run.plan is not None:  # per-step statuses as text, beside the numbers
+        with open(path.with_name("steps.csv"), "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(["t", "status", "condition"])
+            K = run.plan.steps_completed
+            for k in range(K):
+                w.writerow([f"{run.plan.t[k]:.6f}", run.plan.status[k],
+                            f"{run.plan.condition[k]:.4g}"])
+
+
+def summary(run: RunResult) -> dict[str, Any]:
+    """summary.json content: the metrics plus provenance."""
+    sc = run.scenario
+    return _clean({
+        "scenario": sc.name,
+        "scenario_digest": sc.digest(),
+        **run.metrics(),
+        "ik": {"dt_s": sc.ik.dt_s, "integrator": sc.ik.integrator, "loop": sc.ik.loop,
+               "ee_feedback_gain_per_s": sc.ik.ee_feedback_gain_per_s},
+        "validation": {"mode": sc.validation.mode, "dt_s": sc.validation.dt_s},
+        "versions": package_versions(),
+        "machine": machine(),
+    })
+
+
+def write_results(run: RunResult, out_dir: Path | str, *, plots: bool | None = None
+                  ) -> dict[str, Path]:
+    """Write the results folder; returns the written paths by role."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths: dict[str, Path] = {}
+    paths["trajectory"] = out / "trajectory.csv"
+    write_trajectory_csv(paths["trajectory"], run)
+    paths["summary"] = out / "summary.json"
+    paths["summary"].write_text(json.dumps(summary(run), indent=2) + "\n", encoding="utf-8")
+    paths["scenario"] = out / "scenario.yaml"
+    resolved = dict(run.scenario.resolved())
+    resolved.setdefault("method", {})
+    if run.method != run.scenario.method.name:
+        resolved["method"] = {**resolved["method"], "name": run.method}
+    paths["scenario"].write_text(yaml.safe_dump(resolved, sort_keys=False), encoding="utf-8")
+    do_plots = run.scenario.output.plots if plots is None else plots
+    if do_plots:
+        paths.update(write_plots(run, out))
+    return paths
+
+
+def write_plots(run: RunResult, out: Path) -> dict[str, Path]:
+    from uamqp.reports.plots import plot_strobe, plot_time_series
+
+    sc = run.scenario
+    title = f"{sc.name} - {run.method}"
+    spring = None if run.payload is None else run.payload.z_spring_m
+    marks = None if run.payload is None else [run.payload.params.grasp_time_s]
+    splits = None
+    if run.payload is not None and sc.trajectory.type == "load_picking":
+        splits = [0.0, run.payload.params.grasp_time_s, sc.trajectory.contact_free_s,
+                  run.sim.t[-1]]
+    return {
+        "strobe": plot_strobe(out / "strobe.png", run.uam.params, run.sim, title=title,
+                              frames=sc.output.strobe_frames, spring_z_m=spring, splits=splits),
+        "time_series": plot_time_series(out / "time_series.png", run.sim, title=title,
+                                        marks=marks),
+    }

@@ -1,0 +1,346 @@
+"""Read a scenario (YAML file or text) into a validated :class:`~uamqp.scenarios.schema.Scenario`.
+
+Every problem found (YAML syntax, duplicate or unknown keys, wrong types, ranges,
+cross-field consistency, parameters the library rejects) is reported in one
+:class:`~uamqp.errors.ScenarioError` whose ``problems`` are ``(key_path, message)`` pairs with
+dotted key paths such as ``trajectory.displacement_m`` or ``model.links.1.mass_kg``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+import typing
+from collections.abc import Collection
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from uamqp.errors import ConfigurationError, ParameterError, ScenarioError
+from uamqp.scenarios.schema import TRAJECTORY_TYPES, Scenario
+
+ROOT_KEY = "<root>"
+YAML_KEY = "<yaml>"
+FILE_KEY = "<file>"
+
+
+# ---------------------------------------------------------------------------------------------
+# YAML
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that rejects duplicate mapping keys (a silent override is always a typo)."""
+
+
+def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False
+                       ) -> dict[Any, Any]:
+    loader.flatten_mapping(node)
+    seen: dict[Any, yaml.Mark] = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        try:
+            duplicate = key in seen
+        except TypeError:  # unhashable key: let the base constructor report it
+            break
+        if duplicate:
+            first = seen[key]
+            raise yaml.constructor.ConstructorError(
+                "while constructing a mapping", node.start_mark,
+                f"found duplicate key {key!r} (first defined at line {first.line + 1})",
+                key_node.start_mark)
+        seen[key] = key_node.start_mark
+    return loader.construct_mapping(node, deep=deep)
+
+
+_StrictLoader.add_constructor(
+    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def _yaml_problem(err: yaml.YAMLError) -> tuple[str, str]:
+    mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
+    where = "" if mark is None else f" at line {mark.line + 1}, column {mark.column + 1}"
+    problem = getattr(err, "problem", None) or str(err)
+    context = getattr(err, "context", None)
+    detail = f"{context}: {problem}" if context else problem
+    return YAML_KEY, f"invalid YAML{where}: {detail}"
+
+
+# ---------------------------------------------------------------------------------------------
+# pydantic errors -> (key path, message)
+
+
+def _unwrap(tp: Any) -> Any:
+    """Strip Annotated and Optional from a type annotation."""
+    while True:
+        origin = typing.get_origin(tp)
+        if origin is typing.Annotated:
+            tp = typing.get_args(tp)[0]
+            continue
+        args = typing.get_args(tp)
+        if args and type(None) in args and len(args) == 2:
+            tp = next(a for a in args if a is not type(None))
+            continue
+        return tp
+
+
+def _walk(loc: tuple[Any, ...]) -> tuple[list[str], Any]:
+    """Dotted key path of a pydantic location and the schema type found there.
+
+    The tag segment pydantic inserts for the ``trajectory`` discriminated union is dropped.
+    """
+    tp: Any = Scenario
+    out: list[str] = []
+    for part in loc:
+        tp = _unwrap(tp)
+        if isinstance(part, int):
+            out.append(str(part))
+            args = typing.get_args(tp)
+            tp = args[0] if args else None
+            continue
+        members = typing.get_args(tp) if typing.get_origin(tp) is typing.Union else ()
+        if members and part in TRAJECTORY_TYPES and TRAJECTORY_TYPES[part] in members:
+            tp = TRAJECTORY_TYPES[part]
+            continue
+        out.append(str(part))
+        if isinstance(tp, type) and issubclass(tp, BaseModel) and part in tp.model_fields:
+            tp = tp.model_fields[part].annotation
+        else:
+            tp = None
+    return out, tp
+
+
+def _fields_of(tp: Any) -> list[str]:
+    tp = _unwrap(tp)
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        return list(tp.model_fields)
+    return []
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _join(parts: list[str]) -> str:
+    return ".".join(p for p in parts if p != "") or ROOT_KEY
+
+
+def _convert(err: ValidationError) -> list[tuple[str, str]]:
+    problems: list[tuple[str, str]] = []
+    for e in err.errors(include_url=False):
+        loc = tuple(e["loc"])
+        kind = e["type"]
+        ctx = e.get("ctx") or {}
+        value = e.get("input")
+        if kind == "scenario_problems":
+            parts, _ = _walk(loc)
+            for rel, msg in ctx["problems"]:
+                problems.append((_join(parts + (rel.split(".") if rel else [])), msg))
+            continue
+        if kind == "extra_forbidden":
+            parts, parent = _walk(loc[:-1])
+            key = str(loc[-1])
+            allowed = _fields_of(parent)
+            hint = difflib.get_close_matches(key, allowed, n=1)
+            msg = f"unknown key {key!r} (value {_short(value)})"
+            if hint:
+                msg += f"; did you mean {hint[0]!r}?"
+            if allowed:
+                msg += f"; allowed keys: {', '.join(allowed)}"
+            problems.append((_join(parts + [key]), msg))
+            continue
+        parts, here = _walk(loc)
+        if kind == "missing":
+            problems.append((_join(parts), "required key is missing"))
+        elif kind in ("union_tag_invalid", "union_tag_not_found"):
+            tags = ", ".join(repr(t) for t in TRAJECTORY_TYPES)
+            got = "missing" if kind == "union_tag_not_found" else _short(ctx.get("tag"))
+            problems.append((_join(parts + ["type"]),
+                             f"trajectory type is {got}; allowed types: {tags}"))
+        elif kind in ("model_type", "model_attributes_type", "dict_type"):
+            keys = _fields_of(here)
+            what = f" with keys {', '.join(keys)}" if keys else ""
+            problems.append((_join(parts), f"expected a mapping{what}, got {_short(value)}"))
+        else:
+            problems.append((_join(parts), f"{e['msg']}; got {_short(value)}"))
+    return problems
+
+
+# ---------------------------------------------------------------------------------------------
+# library parameter errors -> key paths
+
+_TRAJ_FIELDS = {
+    "displacement": "trajectory.displacement_m",
+    "T_half": "trajectory.half_duration_s",
+    "diameter": "trajectory.diameter_m",
+    "T": "trajectory.duration_s",
+    "t_a": "trajectory.accel_time_s",
+    "T_forward": "trajectory.forward_duration_s",
+    "t_rest_end": "trajectory.rest_until_s",
+    "t_grasp": "payload.grasp_time_s",
+    "t_contact_free": "trajectory.contact_free_s",
+    "t_fast_end": "trajectory.end_s",
+    "lift_m": "payload",
+}
+_MODEL_FIELDS = ("uav_mass_kg", "uav_inertia_kgm2", "mount_x_m", "mount_z_m", "gravity_mps2",
+                 "links")
+
+
+def _parameter_key(field: str) -> str:
+    """Scenario key path of a :class:`ParameterError` field of the library."""
+    m = re.fullmatch(r"links\[(\d+)\](?:\.(\w+))?", field)
+    if m:
+        return "model.links." + m.group(1) + (f".{m.group(2)}" if m.group(2) else "")
+    if field in _MODEL_FIELDS:
+        return f"model.{field}"
+    head, _, tail = field.partition(".")
+    if head in ("line", "circle", "load_picking") and tail in _TRAJ_FIELDS:
+        return _TRAJ_FIELDS[tail]
+    if head == "simulation":
+        return f"validation.{tail}"
+    if field == "initial_q":
+        return "initial.q_rad"
+    return field
+
+
+def _parameter_problem(err: ParameterError) -> tuple[str, str]:
+    key = _parameter_key(err.field)
+    msg = f"{_short(err.value)} is invalid: expected {err.allowed}"
+    if key == "payload" and err.field.endswith("lift_m"):
+        msg = (f"the support deflection m_c g / k_S = {_short(err.value)} m is too large for "
+               f"the return leg: expected {err.allowed}; lower payload.mass_kg or raise "
+               f"payload.spring_stiffness_N_per_m")
+    elif key != err.field:
+        msg += f" (library field {err.field})"
+    return key, msg
+
+
+def _library_problems(s: Scenario) -> list[tuple[str, str]]:
+    """Build every library object once, so that what the library rejects is reported now."""
+    problems: list[tuple[str, str]] = []
+    uam_params = None
+    builders = [
+        ("uam", s.uam_params), ("hover", s.hover_params), ("payload", s.payload_params),
+        ("plan", s.plan_options), ("sim", s.simulation_settings), ("exact", s.exact_options),
+        ("trajectory", lambda: s.make_trajectory(np.zeros(2))),
+    ]
+    for what, build in builders:
+        try:
+            obj = build()
+        except ParameterError as e:
+            problems.append(_parameter_problem(e))
+            continue
+        if what == "uam":
+            uam_params = obj
+    if uam_params is None:
+        return problems
+    from uamqp.model.builder import build_uam_model
+
+    try:
+        uam = build_uam_model(uam_params)
+        q = s.initial_arm_q(uam)
+    except ParameterError as e:
+        problems.append(_parameter_problem(e))
+        return problems
+    except ConfigurationError as e:
+        detail = re.search(r"\(needs [^)]*\)", str(e))
+        problems.append((
+            "initial.q_rad",
+            f"no last joint angle balances the arm for the first angles "
+            f"{list(s.initial.q_rad)} (the arm CoG cannot be put below the UAV CoG"
+            f"{'; ' + detail.group(0)[1:-1] if detail else ''}); choose other angles or set "
+            f"solve_last_for_balance: false",
+        ))
+        return problems
+    if s.initial.solve_last_for_balance:
+        link = uam_params.links[-1]
+        qn = float(q[-1])
+        if not link.q_min_rad <= qn <= link.q_max_rad:
+            problems.append((
+                "initial.q_rad",
+                f"the balancing last joint angle {qn:.6g} rad for {list(s.initial.q_rad)} is "
+                f"outside its limits [{link.q_min_rad!r}, {link.q_max_rad!r}]",
+            ))
+    return problems
+
+
+# ---------------------------------------------------------------------------------------------
+# entry point
+
+
+def _read(path_or_text: str | Path, source: str | None) -> tuple[str, str]:
+    if isinstance(path_or_text, Path):
+        name = source or str(path_or_text)
+        try:
+            return path_or_text.read_text(encoding="utf-8"), name
+        except (OSError, UnicodeDecodeError) as e:
+            raise ScenarioError(name, [(FILE_KEY, f"cannot read {str(path_or_text)!r}: {e}")]
+                                ) from e
+    if isinstance(path_or_text, str):
+        return path_or_text, source or "<string>"
+    raise TypeError(f"load_scenario expects a pathlib.Path or YAML text, got "
+                    f"{type(path_or_text).__name__}")
+
+
+def _method_problem(data: dict[Any, Any], methods: Collection[str]) -> tuple[str, str] | None:
+    method = data.get("method")
+    if not isinstance(method, dict):
+        return None
+    name = method.get("name")
+    if not isinstance(name, str) or not name or name in methods:
+        return None
+    allowed = sorted(methods)
+    hint = difflib.get_close_matches(name, allowed, n=1)
+    msg = f"unknown method {name!r}; allowed: {', '.join(allowed) or '(none registered)'}"
+    if hint:
+        msg += f" (did you mean {hint[0]!r}?)"
+    return "method.name", msg
+
+
+def load_scenario(path_or_text: str | Path, *, methods: Collection[str] | None = None,
+                  source: str | None = None) -> Scenario:
+    """Read and validate one scenario.
+
+    Args:
+        path_or_text: a :class:`pathlib.Path` to a YAML file, or the YAML text itself (a plain
+            ``str`` is always treated as text).
+        methods: the registered IK method names; if given, ``method.name`` must be one of them.
+        source: name used in error messages (default: the path, or ``"<string>"``).
+
+    Raises:
+        ScenarioError: listing every problem found, each with its dotted key path.
+    """
+    text, name = _read(path_or_text, source)
+    try:
+        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (SafeLoader subclass)
+    except yaml.YAMLError as e:
+        raise ScenarioError(name, [_yaml_problem(e)]) from e
+    if not isinstance(data, dict):
+        got = "an empty document" if data is None else f"a {type(data).__name__} {_short(data)}"
+        hint = "" if not isinstance(data, str) else " (to load a file, pass a pathlib.Path)"
+        raise ScenarioError(name, [(ROOT_KEY, f"the top level must be a mapping of sections "
+                                    f"(name, initial, trajectory, method, ...), got {got}{hint}")])
+    bad_keys = [k for k in data if not isinstance(k, str)]
+    if bad_keys:
+        raise ScenarioError(name, [(ROOT_KEY, f"section names must be strings, got {bad_keys!r}")])
+
+    problems: list[tuple[str, str]] = []
+    if methods is not None:
+        p = _method_problem(data, methods)
+        if p is not None:
+            problems.append(p)
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as e:
+        problems.extend(_convert(e))
+        raise ScenarioError(name, problems) from None
+    problems.extend(_library_problems(scenario))
+    if problems:
+        raise ScenarioError(name, problems)
+    return scenario
+
+
+__all__ = ["Scenario", "load_scenario"]

@@ -1,0 +1,512 @@
+"""Strict pydantic schema of a scenario file (one paper experiment or a variant of it).
+
+Every section except ``name``, ``initial``, ``trajectory`` and ``method`` is optional; the
+defaults are the paper's Table 1 (UAM) and Table 2 (hover PID) values, the Sec. 3 line and
+circle tasks and the Sec. 7.2 load-picking task. Unknown keys are rejected at every level.
+
+The schema only describes and range-checks the file; the ``Scenario`` methods build the
+library objects (:class:`~uamqp.model.params.UamParams`, trajectories, options) from it.
+Use :func:`uamqp.scenarios.load_scenario` to read a file: it turns every validation problem
+into one :class:`~uamqp.errors.ScenarioError` with dotted key paths.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from typing import Annotated, Any, Literal, Union
+
+import numpy as np
+from pydantic import (
+    AllowInfNan,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    JsonValue,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+from uamqp.errors import ParameterError
+from uamqp.hover_pid import HoverPidParams, PidGains
+from uamqp.ik.methods import ExactOptions
+from uamqp.ik.planner import PlanOptions
+from uamqp.model.builder import UamModel
+from uamqp.model.initial import balanced_last_joint
+from uamqp.model.params import GRAVITY_MPS2, LinkParams, UamParams
+from uamqp.payload import PayloadParams
+from uamqp.simulation.validation import SimulationSettings
+from uamqp.trajectories import (
+    CircleTrajectory,
+    LineTrajectory,
+    LoadPickingTrajectory,
+    Trajectory,
+)
+
+# ---------------------------------------------------------------------------------------------
+# value types
+
+
+def _not_bool(value: Any) -> Any:
+    """YAML ``true`` must not silently become 1.0 or 1."""
+    if isinstance(value, bool):
+        raise PydanticCustomError("bool_not_number", "Input should be a number, not a boolean")
+    return value
+
+
+Finite = Annotated[float, BeforeValidator(_not_bool), AllowInfNan(False)]
+Positive = Annotated[Finite, Field(gt=0.0)]
+NonNegative = Annotated[Finite, Field(ge=0.0)]
+Int = Annotated[int, BeforeValidator(_not_bool)]
+Vec2 = tuple[Finite, Finite]
+
+
+def problems_error(problems: list[tuple[str, str]]) -> PydanticCustomError:
+    """A validation error carrying ``(relative key path, message)`` pairs.
+
+    Raised from validators; the loader prefixes each key path with the validator's location.
+    An empty relative key path means the location itself.
+    """
+    summary = "; ".join(f"{k}: {m}" if k else m for k, m in problems)
+    return PydanticCustomError(
+        "scenario_problems", "{summary}", {"summary": summary, "problems": problems}
+    )
+
+
+class _Spec(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+
+
+# ---------------------------------------------------------------------------------------------
+# model
+
+
+class LinkSpec(_Spec):
+    """One arm link (Table 1 defaults), see :class:`~uamqp.model.params.LinkParams`."""
+
+    mass_kg: Positive = 1.0
+    inertia_kgm2: Positive = 6e-4
+    length_m: Positive = 0.13
+    com_m: Finite = 0.065
+    q_min_rad: Finite = -2.9
+    q_max_rad: Finite = 2.9
+    dq_max_rad_s: Positive = 4.0
+
+    @model_validator(mode="after")
+    def _limits(self) -> LinkSpec:
+        if self.q_min_rad >= self.q_max_rad:
+            raise problems_error([(
+                "q_min_rad",
+                f"q_min_rad = {self.q_min_rad!r} must be < q_max_rad = {self.q_max_rad!r}",
+            )])
+        return self
+
+    def params(self) -> LinkParams:
+        return LinkParams(**self.model_dump())
+
+
+class ModelSpec(_Spec):
+    """UAV and arm (Table 1). ``links`` defaults to ``n_joints`` Table 1 links."""
+
+    n_joints: Annotated[Int, Field(ge=1)] = 3
+    links: Annotated[tuple[LinkSpec, ...] | None, Field(validate_default=True)] = None
+    uav_mass_kg: Positive = 4.2
+    uav_inertia_kgm2: Positive = 0.4097
+    mount_x_m: Finite = 0.0
+    mount_z_m: Finite = -0.06
+    gravity_mps2: NonNegative = GRAVITY_MPS2
+
+    @field_validator("links", mode="after")
+    @classmethod
+    def _fill_links(cls, links: tuple[LinkSpec, ...] | None, info: ValidationInfo
+                    ) -> tuple[LinkSpec, ...] | None:
+        n = info.data.get("n_joints")
+        if n is None:  # n_joints itself is invalid and reported
+            return links
+        if links is None:
+            return (LinkSpec(),) * n
+        if len(links) != n:
+            raise problems_error([(
+                "",
+                f"{len(links)} links given but n_joints = {n}: give exactly n_joints links "
+                f"or omit 'links' for {n} Table 1 links",
+            )])
+        return links
+
+
+# ---------------------------------------------------------------------------------------------
+# initial configuration
+
+
+class InitialSpec(_Spec):
+    """Initial arm angles (rad). With ``solve_last_for_balance`` the last angle is solved so the
+    arm CoG hangs below the UAV CoG (Sec. 3) and ``q_rad`` holds the first n - 1 angles."""
+
+    q_rad: tuple[Finite, ...]
+    solve_last_for_balance: bool = True
+
+
+# ---------------------------------------------------------------------------------------------
+# trajectories
+
+
+def _eq13_timing(duration_key: str, duration: float, t_a: float) -> list[tuple[str, str]]:
+    if 2.0 * t_a > duration:
+        return [("accel_time_s",
+                 f"accel_time_s = {t_a!r} s is too long for {duration_key} = {duration!r} s: "
+                 f"Eq. 13 needs 2 accel_time_s <= {duration_key}")]
+    return []
+
+
+class LineSpec(_Spec):
+    """Sec. 3 task 1: out by ``displacement_m`` in ``half_duration_s``, then back."""
+
+    type: Literal["line"]
+    displacement_m: Vec2 = (0.10, 0.06)
+    half_duration_s: Positive = 2.5
+    accel_time_s: Positive = 0.4
+
+    @model_validator(mode="after")
+    def _timing(self) -> LineSpec:
+        p = _eq13_timing("half_duration_s", self.half_duration_s, self.accel_time_s)
+        if p:
+            raise problems_error(p)
+        return self
+
+    @property
+    def duration_s(self) -> float:
+        return 2.0 * self.half_duration_s
+
+
+class CircleSpec(_Spec):
+    """Sec. 3 task 2: one turn of a circle whose top point is the initial EE position."""
+
+    type: Literal["circle"]
+    diameter_m: Positive = 0.10
+    duration_s: Positive = 5.0
+    accel_time_s: Positive = 0.4
+
+    @model_validator(mode="after")
+    def _timing(self) -> CircleSpec:
+        p = _eq13_timing("duration_s", self.duration_s, self.accel_time_s)
+        if p:
+            raise problems_error(p)
+        return self
+
+
+class LoadPickingSpec(_Spec):
+    """Sec. 7.2 load picking: reach, rest and grasp, lift slowly, return fast."""
+
+    type: Literal["load_picking"]
+    displacement_m: Vec2 = (0.08, -0.12)
+    forward_duration_s: Positive = 1.5
+    rest_until_s: Positive = 2.0
+    contact_free_s: Positive = 7.0
+    end_s: Positive = 12.0
+    accel_time_s: Positive = 0.4
+
+    @model_validator(mode="after")
+    def _timing(self) -> LoadPickingSpec:
+        t_a = self.accel_time_s
+        p = _eq13_timing("forward_duration_s", self.forward_duration_s, t_a)
+        if not self.displacement_m[1] < 0.0:
+            p.append(("displacement_m",
+                      f"{list(self.displacement_m)} has dz >= 0: the grasp point must be below "
+                      f"the start (dz < 0) so that the return leg lifts the load"))
+        if self.rest_until_s < self.forward_duration_s:
+            p.append(("rest_until_s", f"{self.rest_until_s!r} s must be >= forward_duration_s "
+                      f"= {self.forward_duration_s!r} s"))
+        if self.contact_free_s < self.rest_until_s + t_a:
+            p.append(("contact_free_s", f"{self.contact_free_s!r} s must be >= rest_until_s + "
+                      f"accel_time_s = {self.rest_until_s + t_a!r} s"))
+        if self.end_s < self.contact_free_s + 2.0 * t_a:
+            p.append(("end_s", f"{self.end_s!r} s must be >= contact_free_s + 2 accel_time_s "
+                      f"= {self.contact_free_s + 2.0 * t_a!r} s"))
+        if p:
+            raise problems_error(p)
+        return self
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s
+
+
+TrajectorySpec = Annotated[
+    Union[LineSpec, CircleSpec, LoadPickingSpec],  # noqa: UP007 (discriminated union)
+    Field(discriminator="type"),
+]
+TRAJECTORY_TYPES: dict[str, type[_Spec]] = {
+    "line": LineSpec, "circle": CircleSpec, "load_picking": LoadPickingSpec,
+}
+
+
+# ---------------------------------------------------------------------------------------------
+# method, IK, payload, controller, validation, paper, output
+
+
+class MethodSpec(_Spec):
+    """IK method; ``name`` is checked against the method registry by the loader."""
+
+    name: Annotated[str, Field(min_length=1)]
+    singular_condition: Annotated[Finite, Field(gt=1.0)] = 1e8
+    options: dict[str, JsonValue] = Field(default_factory=dict)
+
+    @field_validator("options", mode="after")
+    @classmethod
+    def _finite_options(cls, options: dict[str, Any]) -> dict[str, Any]:
+        bad: list[tuple[str, str]] = []
+
+        def walk(value: Any, key: str) -> None:
+            if isinstance(value, float) and not math.isfinite(value):
+                bad.append((key, f"{value!r} is not allowed: numbers must be finite"))
+            elif isinstance(value, dict):
+                for k, v in value.items():
+                    walk(v, f"{key}.{k}")
+            elif isinstance(value, list):
+                for i, v in enumerate(value):
+                    walk(v, f"{key}.{i}")
+
+        for k, v in options.items():
+            walk(v, str(k))
+        if bad:
+            raise problems_error(bad)
+        return options
+
+
+class IkSpec(_Spec):
+    """Open-loop IK integration (Sec. 5.1): dt = 1 ms explicit Euler reproduces the paper."""
+
+    dt_s: Annotated[Finite, Field(gt=0.0, le=0.1)] = 1e-3
+    integrator: Literal["euler", "heun"] = "euler"
+    ee_feedback_gain_per_s: NonNegative = 0.0
+    loop: Literal["open", "closed"] = "open"
+
+    @model_validator(mode="after")
+    def _gain(self) -> IkSpec:
+        g_max = 0.5 / self.dt_s
+        if self.ee_feedback_gain_per_s > g_max:
+            raise problems_error([(
+                "ee_feedback_gain_per_s",
+                f"{self.ee_feedback_gain_per_s!r} 1/s is too large for dt_s = {self.dt_s!r}: "
+                f"allowed [0, 0.5/dt_s] = [0, {g_max:g}] 1/s",
+            )])
+        return self
+
+
+class PayloadSpec(_Spec):
+    """Sec. 7.2 load: 0.2 kg on a 200 N/m support, grasped at 1.6 s."""
+
+    mass_kg: Positive = 0.2
+    spring_stiffness_N_per_m: Positive = 200.0
+    grasp_time_s: Positive = 1.6
+
+
+class _Gains(_Spec):
+    kp: NonNegative
+    kd: NonNegative
+    ki: NonNegative
+
+    def gains(self) -> PidGains:
+        return PidGains(kp=self.kp, kd=self.kd, ki=self.ki)
+
+
+class ZGains(_Gains):
+    """Altitude gains (Table 2): N/m, N s/m, N/(m s)."""
+
+    kp: NonNegative = 37.0
+    kd: NonNegative = 18.0
+    ki: NonNegative = 8.0
+
+
+class PhiGains(_Gains):
+    """Attitude gains (Table 2): N m/rad, N m s/rad, N m/(rad s)."""
+
+    kp: NonNegative = 40.0
+    kd: NonNegative = 3.0
+    ki: NonNegative = 35.0
+
+
+class HoverPidSpec(_Spec):
+    """Eq. 2 hover controller with Table 2 gains."""
+
+    z: ZGains = Field(default_factory=ZGains)
+    phi: PhiGains = Field(default_factory=PhiGains)
+    gravity_feedforward: bool = True
+
+
+class ValidationSpec(_Spec):
+    """Dynamic validation simulator (the paper's ADAMS run)."""
+
+    mode: Literal["pid", "ideal", "free"] = "pid"
+    dt_s: Annotated[Finite, Field(gt=0.0, le=0.01)] = 1e-4
+
+
+class PaperSpec(_Spec):
+    """What the paper reports for this experiment (bounds are "smaller than" values)."""
+
+    section: str | None = None
+    figures: str | None = None
+    max_ee_error_m: NonNegative | None = None
+    max_base_dx_m: NonNegative | None = None
+    max_base_dz_m: NonNegative | None = None
+    max_base_phi_rad: NonNegative | None = None
+    max_reaction_torque_Nm: NonNegative | None = None
+    computation_time_s: NonNegative | None = None
+    notes: str = ""
+
+
+class OutputSpec(_Spec):
+    plots: bool = True
+    strobe_frames: Annotated[Int, Field(ge=2)] = 10
+
+
+# ---------------------------------------------------------------------------------------------
+# root
+
+
+class Scenario(_Spec):
+    """One scenario file, validated. Build the library objects with the methods below."""
+
+    name: Annotated[str, Field(pattern=r"^[a-z0-9_-]+$")]
+    description: str = ""
+    model: ModelSpec = Field(default_factory=ModelSpec)
+    initial: InitialSpec
+    trajectory: TrajectorySpec
+    method: MethodSpec
+    ik: IkSpec = Field(default_factory=IkSpec)
+    payload: PayloadSpec | None = None
+    hover_pid: HoverPidSpec = Field(default_factory=HoverPidSpec)
+    validation: ValidationSpec = Field(default_factory=ValidationSpec)
+    paper: PaperSpec | None = None
+    output: OutputSpec = Field(default_factory=OutputSpec)
+
+    @model_validator(mode="after")
+    def _cross_checks(self) -> Scenario:
+        p: list[tuple[str, str]] = []
+        n = self.model.n_joints
+        q = self.initial.q_rad
+        need = n - 1 if self.initial.solve_last_for_balance else n
+        if len(q) != need:
+            how = ("the first n_joints - 1 angles (the last one is solved for balance)"
+                   if self.initial.solve_last_for_balance
+                   else "all n_joints angles (solve_last_for_balance is false)")
+            p.append(("initial.q_rad",
+                      f"{len(q)} angles given {list(q)} but the {n}-joint arm needs {need}: "
+                      f"{how}"))
+        else:
+            for i, (qi, link) in enumerate(zip(q, self.model.links or (), strict=False)):
+                if not link.q_min_rad <= qi <= link.q_max_rad:
+                    p.append((f"initial.q_rad.{i}",
+                              f"{qi!r} rad is outside the joint limits "
+                              f"[{link.q_min_rad!r}, {link.q_max_rad!r}] of link {i}"))
+        picking = isinstance(self.trajectory, LoadPickingSpec)
+        if self.payload is not None and not picking:
+            p.append(("payload", f"a payload is only allowed with trajectory type "
+                      f"'load_picking', not {self.trajectory.type!r}; remove 'payload'"))
+        if picking and self.payload is None:
+            p.append(("payload", "trajectory type 'load_picking' needs a payload section "
+                      "(use 'payload: {}' for the paper's 0.2 kg / 200 N/m / 1.6 s)"))
+        if picking and self.payload is not None:
+            tr, t_g = self.trajectory, self.payload.grasp_time_s
+            if not tr.forward_duration_s <= t_g <= tr.rest_until_s:
+                p.append(("payload.grasp_time_s",
+                          f"{t_g!r} s must lie in [trajectory.forward_duration_s, "
+                          f"trajectory.rest_until_s] = [{tr.forward_duration_s!r}, "
+                          f"{tr.rest_until_s!r}] s, while the EE rests at the grasp point"))
+        if p:
+            raise problems_error(p)
+        return self
+
+    # ------------------------------------------------------------------ library objects
+
+    @property
+    def n_joints(self) -> int:
+        return self.model.n_joints
+
+    @property
+    def duration_s(self) -> float:
+        """Duration of the EE task, s."""
+        return float(self.trajectory.duration_s)
+
+    def uam_params(self) -> UamParams:
+        m = self.model
+        links = m.links or (LinkSpec(),) * m.n_joints
+        return UamParams(
+            uav_mass_kg=m.uav_mass_kg,
+            uav_inertia_kgm2=m.uav_inertia_kgm2,
+            mount_x_m=m.mount_x_m,
+            mount_z_m=m.mount_z_m,
+            links=tuple(link.params() for link in links),
+            gravity_mps2=m.gravity_mps2,
+        )
+
+    def hover_params(self) -> HoverPidParams:
+        h = self.hover_pid
+        return HoverPidParams(z=h.z.gains(), phi=h.phi.gains(),
+                              gravity_feedforward=h.gravity_feedforward)
+
+    def payload_params(self) -> PayloadParams | None:
+        if self.payload is None:
+            return None
+        return PayloadParams(**self.payload.model_dump())
+
+    def plan_options(self) -> PlanOptions:
+        return PlanOptions(dt_s=self.ik.dt_s, integrator=self.ik.integrator,
+                           ee_feedback_gain_per_s=self.ik.ee_feedback_gain_per_s)
+
+    def simulation_settings(self) -> SimulationSettings:
+        return SimulationSettings(mode=self.validation.mode, dt_s=self.validation.dt_s)
+
+    def exact_options(self) -> ExactOptions:
+        return ExactOptions(singular_condition=self.method.singular_condition)
+
+    def make_trajectory(self, start: np.ndarray) -> Trajectory:
+        """The EE reference starting at ``start`` ((2,) initial EE position, m)."""
+        tr = self.trajectory
+        if isinstance(tr, LineSpec):
+            return LineTrajectory(start=start, displacement=tr.displacement_m,
+                                  T_half=tr.half_duration_s, t_a=tr.accel_time_s)
+        if isinstance(tr, CircleSpec):
+            return CircleTrajectory(start=start, diameter=tr.diameter_m, T=tr.duration_s,
+                                    t_a=tr.accel_time_s)
+        payload = self.payload_params()
+        if payload is None:  # excluded by validation
+            raise ParameterError("payload", None, "a payload for trajectory 'load_picking'")
+        return LoadPickingTrajectory(
+            start=start,
+            displacement=tr.displacement_m,
+            T_forward=tr.forward_duration_s,
+            t_rest_end=tr.rest_until_s,
+            t_grasp=payload.grasp_time_s,
+            t_contact_free=tr.contact_free_s,
+            t_fast_end=tr.end_s,
+            t_a=tr.accel_time_s,
+            lift_m=payload.spring_deflection_m(self.model.gravity_mps2),
+        )
+
+    def initial_arm_q(self, uam: UamModel) -> np.ndarray:
+        """(n,) initial arm angles, rad, with the last one solved for balance if requested."""
+        if uam.n_joints != self.model.n_joints:
+            raise ParameterError("uam.n_joints", uam.n_joints,
+                                 f"the scenario's n_joints = {self.model.n_joints}")
+        q = np.asarray(self.initial.q_rad, dtype=float)
+        if self.initial.solve_last_for_balance:
+            return balanced_last_joint(uam, q)
+        return q.copy()
+
+    # ------------------------------------------------------------------ identity
+
+    def resolved(self) -> dict[str, Any]:
+        """Every field with its default filled in, as plain JSON/YAML types."""
+        return self.model_dump(mode="json")
+
+    def digest(self) -> str:
+        """First 12 hex digits of the sha256 of the canonical JSON of :meth:`resolved`."""
+        text = json.dumps(self.resolved(), sort_keys=True, separators=(",", ":"),
+                          ensure_ascii=True, allow_nan=False)
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()[:12]
+
