@@ -128,7 +128,7 @@ def run_scenario(scenario: Scenario, *, method: str | None = None,
     singular or failed step: the run stops and ``status`` names why."""
     uam, q0, trajectory, payload = prepare(scenario)
     name = method or scenario.method.name
-    ik_method = make_method(name, uam.n_joints, scenario.exact_options(),
+    ik_method = make_method(name, uam, scenario.ik.dt_s, scenario.exact_options(),
                             scenario.method.options)
     if scenario.ik.loop == "closed":
         return _run_closed(scenario, name, ik_method, uam, q0, trajectory, payload, progress)
@@ -190,10 +190,12 @@ def _run_closed(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamMode
         if not res.status.usable:
             final["status"] = res.status.value
             return None
+        ik_method.commit(res.dq)
         return res.dq
 
     sim = ValidationSimulator(uam.params, scenario.simulation_settings(),
                               hover=scenario.hover_params(), payload=scenario.payload_params())
+    ik_method.reset()
     t0 = time.perf_counter()
     res, done = sim.run_closed_loop(
         controller, q0, duration_s=trajectory.duration_s, control_dt_s=dt,

@@ -60,6 +60,13 @@ class IkMethod(ABC):
     def __init__(self, n_joints: int) -> None:
         self.n = n_joints
 
+    def reset(self) -> None:
+        """Forget any state kept between steps (called before a run); stateless by default."""
+
+    def commit(self, dq: np.ndarray) -> None:
+        """Told the joint rates actually applied over the step just taken (``solve`` may be
+        called more than once per step, e.g. by the Heun integrator). No-op by default."""
+
     @abstractmethod
     def solve(self, cfg: UamConfiguration, momentum: np.ndarray, v_des: np.ndarray,
               arm_momentum_target: float) -> StepResult:

@@ -200,6 +200,7 @@ def plan_open_loop(method: IkMethod, uam: UamModel, trajectory: Trajectory, q0_a
         v = s.v + gain * (s.p - cfg.ee) if gain else s.v
         return s.p, v, s.a
 
+    method.reset()
     t_start = time.perf_counter()
     for k in range(K):
         tk = k * dt
@@ -250,6 +251,7 @@ def plan_open_loop(method: IkMethod, uam: UamModel, trajectory: Trajectory, q0_a
             h = h + 0.5 * (dh + dh1) * dt
             integ = integ + 0.5 * (di + di1) * dt
             k_arm = k_arm_now + 0.5 * (k_rate + k_rate1) * dt
+        method.commit(rec_dq[k])
         if not (np.isfinite(q).all() and np.isfinite(h).all()):
             final = StepStatus.FAILED.value
             rec_status[k] = final

@@ -13,13 +13,15 @@ from uamqp.ik.methods import (
     IkMethod,
     TrolleyMethod,
 )
+from uamqp.model.builder import UamModel
 
-MethodFactory = Callable[[int, ExactOptions, Mapping[str, Any]], IkMethod]
+# factory(uam, dt_s, exact_options, method_options) -> IkMethod
+MethodFactory = Callable[[UamModel, float, ExactOptions, Mapping[str, Any]], IkMethod]
 
 EXACT_METHODS: dict[str, MethodFactory] = {
-    "trolley": lambda n, opts, _: TrolleyMethod(n, opts),
-    "gj": lambda n, opts, _: GeneralizedJacobianMethod(n, opts),
-    "egj": lambda n, opts, _: ExtendedGeneralizedJacobianMethod(n, opts),
+    "trolley": lambda uam, dt, opts, _: TrolleyMethod(uam.n_joints, opts),
+    "gj": lambda uam, dt, opts, _: GeneralizedJacobianMethod(uam.n_joints, opts),
+    "egj": lambda uam, dt, opts, _: ExtendedGeneralizedJacobianMethod(uam.n_joints, opts),
 }
 
 
@@ -45,9 +47,12 @@ def known_method_names() -> list[str]:
     return list(EXACT_METHODS) + sorted(all_qp_method_names())
 
 
-def make_method(name: str, n_joints: int, options: ExactOptions | None = None,
+def make_method(name: str, uam: UamModel, dt_s: float, options: ExactOptions | None = None,
                 extra: Mapping[str, Any] | None = None) -> IkMethod:
-    """Instantiate a method by name; unknown or uninstalled names list what is available."""
+    """Instantiate a method by name for ``uam`` at control step ``dt_s`` (s).
+
+    ``extra`` is the scenario's ``method.options`` (QP settings); unknown or uninstalled
+    names raise :class:`SolverNotFoundError` listing what is available."""
     factories = {**EXACT_METHODS, **_qp_methods()}
     if name not in factories:
         hint = ""
@@ -58,4 +63,4 @@ def make_method(name: str, n_joints: int, options: ExactOptions | None = None,
         except ImportError:
             pass
         raise SolverNotFoundError(name, available_methods(), hint)
-    return factories[name](n_joints, options or ExactOptions(), extra or {})
+    return factories[name](uam, dt_s, options or ExactOptions(), extra or {})
