@@ -181,8 +181,16 @@ def _run_closed(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamMode
         t0 = time.perf_counter()
         cfg.update(qf, vf)
         h = cfg.momentum()  # measured momentum, continuous through the rate change
-        k_arm = float(cfg.H_arm[2] @ vf)  # no impulsive reaction at the switch
         s = trajectory.sample(t)
+        # Eq. 33 on the measured state: the arm's momentum must grow by its gravity and load
+        # moments over the step. (Holding it constant instead would make the UAV carry the
+        # arm's gravity moment during every hold interval.)
+        l_arm = cfg.H_arm[:2] @ vf
+        tau_B = cfg.arm_gravity_moment
+        if payload is not None and payload.attached(t):
+            fx, fz = payload.ee_force(t, s.a, cfg.ee[1])
+            tau_B += (cfg.ee[0] - qf[0]) * fz - (cfg.ee[1] - qf[1]) * fx
+        k_arm = float(cfg.H_arm[2] @ vf) + (tau_B - (vf[0] * l_arm[1] - vf[1] * l_arm[0])) * dt
         v_cmd = s.v + gain * (s.p - cfg.ee) if gain else s.v
         res = ik_method.solve(cfg, h, v_cmd, k_arm)
         step_us[k] = (time.perf_counter() - t0) * 1e6
