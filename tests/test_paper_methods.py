@@ -159,3 +159,16 @@ def test_bad_paper_scenario_edits_name_the_field(edit, key):
     with pytest.raises(ScenarioError) as err:
         load_scenario(text.replace(edit[0], edit[1]), methods=known_method_names())
     assert any(k == key for k, _ in err.value.problems), err.value.problems
+
+
+def test_closed_loop_egj_load_keeps_torque_small():
+    """Regression: resetting the zero-torque target to the measured arm momentum let the
+    hold intervals' drift through as a net torque that grew to ~27 N m by 11.8 s."""
+    sc = load_scenario(PAPER / "s7_egj_load.yaml")
+    closed = sc.model_copy(update={"ik": sc.ik.model_copy(
+        update={"loop": "closed", "ee_feedback_gain_per_s": 50.0})})
+    run = run_scenario(closed)
+    m = run.metrics()
+    assert run.status == "completed"
+    assert m["max_ee_error_m"] <= 1e-5
+    assert m["max_reaction_torque_Nm"] < 0.1  # open loop: 5e-4 N m; ZOH pulses add ~0.03

@@ -165,11 +165,16 @@ def _run_closed(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamMode
     opts = scenario.plan_options()
     dt = opts.dt_s
     gain = opts.ee_feedback_gain_per_s
-    cfg = UamConfiguration(uam)
+    cfg_free = UamConfiguration(uam)
+    # After the grasp the controller knows it holds the load: a point mass at the EE (as in
+    # the simulator), so the measured momentum includes it and only the spring is external.
+    cfg_loaded = (UamConfiguration(build_uam_model(uam.params, payload_kg=payload.params.mass_kg))
+                  if payload is not None else None)
     n_steps = int(round(trajectory.duration_s / dt))
     step_us = np.full(n_steps + 1, np.nan)
     statuses: dict[str, int] = {}
     final = {"status": "completed"}
+    target = {"k": 0.0}
     qf = np.zeros(uam.nv)
     vf = np.zeros(uam.nv)
 
@@ -179,6 +184,8 @@ def _run_closed(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamMode
         vf[:3] = y[3:6]
         vf[3:] = dqm_prev
         t0 = time.perf_counter()
+        held = cfg_loaded is not None and payload.attached(t)
+        cfg = cfg_loaded if held else cfg_free
         cfg.update(qf, vf)
         h = cfg.momentum()  # measured momentum, continuous through the rate change
         s = trajectory.sample(t)
@@ -186,11 +193,15 @@ def _run_closed(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamMode
         # moments over the step. (Holding it constant instead would make the UAV carry the
         # arm's gravity moment during every hold interval.)
         l_arm = cfg.H_arm[:2] @ vf
-        tau_B = cfg.arm_gravity_moment
-        if payload is not None and payload.attached(t):
-            fx, fz = payload.ee_force(t, s.a, cfg.ee[1])
-            tau_B += (cfg.ee[0] - qf[0]) * fz - (cfg.ee[1] - qf[1]) * fx
-        k_arm = float(cfg.H_arm[2] @ vf) + (tau_B - (vf[0] * l_arm[1] - vf[1] * l_arm[0])) * dt
+        tau_B = cfg.arm_gravity_moment  # includes the held load's weight
+        if held:
+            tau_B += (cfg.ee[0] - qf[0]) * payload.contact_force_z(cfg.ee[1])
+        rate = tau_B - (vf[0] * l_arm[1] - vf[1] * l_arm[0])
+        # The target is integrated (K*_k = K*_k-1 + rate dt), not reset to the measurement:
+        # the measured K_man(t_k^-) pairs the new configuration with the old held rate, and
+        # resetting to it lets the hold intervals' momentum drift through as a net torque.
+        k_arm = (float(cfg.H_arm[2] @ vf) if k == 0 else target["k"]) + rate * dt
+        target["k"] = k_arm
         v_cmd = s.v + gain * (s.p - cfg.ee) if gain else s.v
         res = ik_method.solve(cfg, h, v_cmd, k_arm)
         step_us[k] = (time.perf_counter() - t0) * 1e6

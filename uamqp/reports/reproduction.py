@@ -24,6 +24,11 @@ from uamqp.reports.results import summary, write_results
 from uamqp.runner import RunResult, run_scenario
 from uamqp.scenarios import Scenario, load_scenario
 
+# Paper order of the cases (Secs. 4.2, 4.3, 5.2, 6.2, 7.3).
+ORDER = ["s4_trolley_ideal", "s4_trolley_pid", "s5_gj2_line", "s5_gj3_line", "s5_gj3_circle",
+         "s6_egj_line", "s6_egj_circle", "s7_gj_load", "s7_egj_load"]
+CLOSED_GAIN = 50.0  # 1/s, EE feedback of the closed-loop reruns
+
 METRICS = [
     ("max_ee_error_m", "max EE error [m]"),
     ("max_base_dx_m", "max base |dx| [m]"),
@@ -129,6 +134,8 @@ def _case_table(case: CaseResult) -> list[str]:
         reason = ""
         if v not in ("meets bound", "matches"):
             reason = REASONS.get((sc.name, key), "no reason written yet: investigate")
+            if reason is EULER and case.heun is not None:
+                reason += f" With Heun: {_fmt(case.heun.get(key))}."
         lines.append(f"| {label} | {sym[kind]}{_fmt(pv)} | {_fmt(ours)} | {v} | {reason} |")
     pt = paper.get("computation_time_s")
     ik = m.get("ik_time_s")
@@ -218,8 +225,9 @@ def render(cases: list[CaseResult], command: str, figures_rel: str | None,
             "Same cases, same validation simulator. *Heun*: the internal momentum model is "
             "integrated with Heun's second-order method (`ik.integrator: heun`). *Closed "
             "loop*: the controller reads the simulated state every 1 ms step (momentum from "
-            "the measured velocities) with EE feedback 20 1/s (`ik.loop: closed`, "
-            "`ik.ee_feedback_gain_per_s: 20`). In closed loop the joint rates are held over "
+            "the measured velocities) with EE feedback "
+            f"{CLOSED_GAIN:g} 1/s (`ik.loop: closed`, `ik.ee_feedback_gain_per_s: "
+            f"{CLOSED_GAIN:g}`). In closed loop the joint rates are held over "
             "each 1 ms step (an ideal velocity servo), which adds torque pulses of zero mean; "
             "that is why its torque is larger than open loop's. The trolley under PID is left "
             "out of the target: its model ignores the base rotation that the PID allows.", ""]
@@ -237,7 +245,8 @@ def reproduce(paper_dir: Path, *, out_dir: Path, doc_path: Path, plots: bool = T
     t0 = time.perf_counter()
     cases: list[CaseResult] = []
     fig_dir = doc_path.parent / "figures"
-    files = sorted(Path(paper_dir).glob("*.yaml"))
+    files = sorted(Path(paper_dir).glob("*.yaml"),
+                   key=lambda p: (ORDER.index(p.stem) if p.stem in ORDER else len(ORDER), p.stem))
     for i, path in enumerate(files, 1):
         sc = load_scenario(path, methods=known_method_names())
         label = f"[{i}/{len(files)}] {sc.name}"
@@ -252,7 +261,7 @@ def reproduce(paper_dir: Path, *, out_dir: Path, doc_path: Path, plots: bool = T
             heun = _summ(run_scenario(_variant(sc, integrator="heun"),
                                       progress=_Progress(label + " heun", progress_enabled)))
             closed = _summ(run_scenario(
-                _variant(sc, loop="closed", ee_feedback_gain_per_s=20.0),
+                _variant(sc, loop="closed", ee_feedback_gain_per_s=CLOSED_GAIN),
                 progress=_Progress(label + " closed", progress_enabled)))
         cases.append(CaseResult(sc, _summ(run), heun, closed))
     elapsed = time.perf_counter() - t0
