@@ -12,6 +12,7 @@ momentum about the UAV CoG that zero reaction torque requires (Eq. 33; used by `
 
 from __future__ import annotations
 
+import math
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
@@ -19,7 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from uamqp.errors import ParameterError
-from uamqp.ik.generalized_jacobian import GeneralizedJacobian, trolley_jacobian, zero_torque_row
+from uamqp.ik.generalized_jacobian import (
+    GeneralizedJacobian,
+    trolley_jacobian,
+    zero_torque_row,  # noqa: F401  (re-exported)
+    zero_torque_row_list,
+)
 from uamqp.ik.result import StepResult, StepStatus
 from uamqp.model.configuration import UamConfiguration
 
@@ -51,6 +57,134 @@ def _min_norm_solve(A: np.ndarray, b: np.ndarray, max_cond: float
     return Vt.T @ ((U.T @ b) / s), cond
 
 
+# Below this fraction of the singular threshold the closed forms are trusted; above it (and
+# for any degenerate case) the SVD decides, so singular steps are classified exactly as before.
+_FAST_COND_MARGIN = 1e-3
+
+
+def _cubic_root(c2: float, c1: float, c0: float, x: float) -> float:
+    """Newton on x^3 - c2 x^2 + c1 x - c0 from ``x`` (monotone: from 0 to the smallest root,
+    from c2 to the largest, the roots being the squared singular values)."""
+    for _ in range(60):
+        p = ((x - c2) * x + c1) * x - c0
+        dp = (3.0 * x - 2.0 * c2) * x + c1
+        if dp == 0.0:
+            break
+        step = p / dp
+        x -= step
+        if abs(step) <= 1e-10 * abs(x):  # quadratic: the next step is below rounding
+            break
+    return x
+
+
+def _min_norm_solve_rows(A: list[list[float]], b: list[float], max_cond: float
+                         ) -> tuple[list[float], float] | None:
+    """:func:`_min_norm_solve` in plain floats for the shapes of the exact methods.
+
+    Handles 2 x n (n >= 2; square by cofactors, wide by A = L Q from Gram-Schmidt on the two
+    rows, x = Q^T L^-1 b, the singular values being those of the 2x2 L) and 3 x 3
+    (cofactors; the condition number from the roots of the characteristic polynomial of
+    A^T A, whose coefficients ||A||_F^2, ||adj A||_F^2 and det(A)^2 are formed from A
+    directly). Returns None when the shape is
+    not handled or the matrix is anywhere near singular: the caller then uses the SVD.
+    """
+    m = len(A)
+    n = len(A[0])
+    limit = max_cond * _FAST_COND_MARGIN
+    if m == 2:
+        r0, r1 = A
+        b0, b1 = b
+        if n == 2:
+            a, c = r0
+            d, e = r1
+            det = a * e - c * d
+            tr = a * a + c * c + d * d + e * e
+            dg = a * a + c * c - d * d - e * e
+            g01 = a * d + c * e
+            D = det * det
+        elif n > 2:
+            # A = L Q (Gram-Schmidt on the two rows), L = [[l00, 0], [l10, l11]].
+            g00 = g01 = 0.0
+            for x, y in zip(r0, r1):
+                g00 += x * x
+                g01 += x * y
+            if not (g00 > 0.0 and math.isfinite(g00)):
+                return None
+            t = g01 / g00
+            w = [y - t * x for x, y in zip(r0, r1)]
+            s11 = 0.0
+            for y in w:
+                s11 += y * y
+            l00 = math.sqrt(g00)
+            l10 = g01 / l00
+            l11 = math.sqrt(s11)
+            if not (l11 > 0.0 and math.isfinite(l11)):
+                return None
+            tr = g00 + l10 * l10 + s11  # singular values of L (as of A)
+            dg = g00 - l10 * l10 - s11
+            g01 = l00 * l10
+            D = (l00 * l11) ** 2
+        else:
+            return None
+        lmax = 0.5 * (tr + math.sqrt(dg * dg + 4.0 * g01 * g01))
+        if not (D > 0.0 and lmax > 0.0 and math.isfinite(D) and math.isfinite(lmax)):
+            return None
+        cond = math.sqrt(lmax * lmax / D)
+        if not cond <= limit:
+            return None
+        if n == 2:
+            return [(e * b0 - c * b1) / det, (a * b1 - d * b0) / det], cond
+        z0 = b0 / l00
+        z1 = (b1 - l10 * z0) / l11
+        c0, c1 = z0 / l00, z1 / l11  # x = z0 q0 + z1 q1, q0 = r0 / l00, q1 = w / l11
+        return [c0 * x + c1 * y for x, y in zip(r0, w)], cond
+    if m == 3 and n == 3:
+        (a, bb, c), (d, e, f), (g, h, i) = A
+        C00, C01, C02 = e * i - f * h, f * g - d * i, d * h - e * g
+        C10, C11, C12 = c * h - bb * i, a * i - c * g, bb * g - a * h
+        C20, C21, C22 = bb * f - c * e, c * d - a * f, a * e - bb * d
+        det = a * C00 + bb * C01 + c * C02
+        c2 = a * a + bb * bb + c * c + d * d + e * e + f * f + g * g + h * h + i * i
+        c1 = (C00 * C00 + C01 * C01 + C02 * C02 + C10 * C10 + C11 * C11 + C12 * C12
+              + C20 * C20 + C21 * C21 + C22 * C22)
+        c0 = det * det
+        if not (c0 > 0.0 and math.isfinite(c0) and math.isfinite(c1) and math.isfinite(c2)):
+            return None
+        # Frobenius bound first: cond_2 <= ||A||_F ||A^-1||_F = sqrt(c2 c1) / |det|.
+        if not math.sqrt(c2 * c1) / abs(det) <= limit:
+            return None
+        lmax = _cubic_root(c2, c1, c0, c2)
+        # The other two roots solve x^2 - (c2 - lmax) x + c0 / lmax = 0; one Newton step on
+        # the cubic polishes the small one.
+        sm = c2 - lmax
+        pr = c0 / lmax
+        lmid = 0.5 * (sm + math.sqrt(max(sm * sm - 4.0 * pr, 0.0)))
+        lmin = pr / lmid if lmid > 0.0 else 0.0
+        if lmin > 0.0:
+            dp = (3.0 * lmin - 2.0 * c2) * lmin + c1
+            if dp != 0.0:
+                lmin -= (((lmin - c2) * lmin + c1) * lmin - c0) / dp
+        if not (lmin > 0.0 and lmax >= lmin):
+            return None
+        cond = math.sqrt(lmax / lmin)
+        b0, b1, b2 = b
+        r = 1.0 / det
+        return [(C00 * b0 + C10 * b1 + C20 * b2) * r,
+                (C01 * b0 + C11 * b1 + C21 * b2) * r,
+                (C02 * b0 + C12 * b1 + C22 * b2) * r], cond
+    return None
+
+
+def _solve_rows(A: list[list[float]], b: list[float], max_cond: float
+                ) -> tuple[np.ndarray, list[float] | None, float]:
+    """Fast path, else SVD: (dq array, dq floats or None if singular, condition)."""
+    fast = _min_norm_solve_rows(A, b, max_cond)
+    if fast is not None:
+        return np.array(fast[0]), fast[0], fast[1]
+    dq, cond = _min_norm_solve(np.array(A), np.array(b), max_cond)
+    return dq, (dq.tolist() if cond <= max_cond else None), cond
+
+
 class IkMethod(ABC):
     """One way of computing the joint velocities of a control step."""
 
@@ -60,10 +194,10 @@ class IkMethod(ABC):
     def __init__(self, n_joints: int) -> None:
         self.n = n_joints
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 - optional hook, stateless by default
         """Forget any state kept between steps (called before a run); stateless by default."""
 
-    def commit(self, dq: np.ndarray) -> None:
+    def commit(self, dq: np.ndarray) -> None:  # noqa: B027 - optional hook
         """Told the joint rates actually applied over the step just taken (``solve`` may be
         called more than once per step, e.g. by the Heun integrator). No-op by default."""
 
@@ -86,8 +220,10 @@ class TrolleyMethod(IkMethod):
     def solve(self, cfg, momentum, v_des, arm_momentum_target):
         t0 = time.perf_counter()
         J_G, a = trolley_jacobian(cfg)
+        rows = J_G.tolist()
         t1 = time.perf_counter()
-        dq, cond = _min_norm_solve(J_G, v_des, self.options.singular_condition)  # Eq. 18
+        dq, dql, cond = _solve_rows(rows, v_des.tolist(),
+                                    self.options.singular_condition)  # Eq. 18
         t2 = time.perf_counter()
         status = StepStatus.SOLVED if cond <= self.options.singular_condition \
             else StepStatus.SINGULAR
@@ -97,9 +233,20 @@ class TrolleyMethod(IkMethod):
                           build_time_s=t1 - t0, solve_time_s=t2 - t1, condition=cond)
 
 
+def _dot(row: list[float], x: list[float]) -> float:
+    s = 0.0
+    for a, b in zip(row, x):
+        s += a * b
+    return s
+
+
 class GeneralizedJacobianMethod(IkMethod):
     """Generalized Jacobian with external forces (Sec. 5): dq = J_G^-1 (v_e - J_b H_b^-1 h)
-    (Eq. 26), exact inverse for n = 2, Moore-Penrose pseudo-inverse for n > 2 (Eq. 8)."""
+    (Eq. 26), exact inverse for n = 2, Moore-Penrose pseudo-inverse for n > 2 (Eq. 8).
+
+    The small solves run on plain floats (:func:`_min_norm_solve_rows`), the SVD being the
+    fallback near a singularity; ``tests/test_fast_step.py`` checks it against the textbook
+    ``np.linalg`` version."""
 
     name = "gj"
 
@@ -111,23 +258,30 @@ class GeneralizedJacobianMethod(IkMethod):
     def solve(self, cfg, momentum, v_des, arm_momentum_target):
         t0 = time.perf_counter()
         gj = self.gj.update(cfg, momentum)
-        rhs = v_des - gj.drift
+        v0, v1 = v_des.tolist()
+        d0, d1 = gj.drift_list
+        rhs = [v0 - d0, v1 - d1]
         t1 = time.perf_counter()
-        dq, cond = _min_norm_solve(gj.J_G, rhs, self.options.singular_condition)  # Eq. 26
+        dq, dql, cond = _solve_rows(gj.J_G_rows, rhs,
+                                    self.options.singular_condition)  # Eq. 26
         t2 = time.perf_counter()
-        if cond > self.options.singular_condition:
+        if dql is None:
             return StepResult(dq=dq, base_rate=np.full(3, np.nan), status=StepStatus.SINGULAR,
                               build_time_s=t1 - t0, solve_time_s=t2 - t1, condition=cond)
-        f, b = zero_torque_row(cfg, gj, arm_momentum_target)
-        return StepResult(dq=dq, base_rate=gj.base_rate(dq), status=StepStatus.SOLVED,
-                          tracking_residual=float(np.linalg.norm(gj.J_G @ dq - rhs)),
-                          torque_residual=abs(float(f @ dq) - b),
+        f, b = zero_torque_row_list(cfg, gj, arm_momentum_target)
+        G0, G1 = gj.J_G_rows
+        return StepResult(dq=dq, base_rate=gj.base_rate_list(dql), status=StepStatus.SOLVED,
+                          tracking_residual=math.hypot(_dot(G0, dql) - rhs[0],
+                                                       _dot(G1, dql) - rhs[1]),
+                          torque_residual=abs(_dot(f, dql) - b),
                           build_time_s=t1 - t0, solve_time_s=t2 - t1, condition=cond)
 
 
 class ExtendedGeneralizedJacobianMethod(IkMethod):
     """Extended generalized Jacobian (Sec. 6): the zero-reaction-torque row (Eq. 34) stacked
-    under J_G (Eq. 29) and inverted; square for n = 3, min-norm for n > 3."""
+    under J_G (Eq. 29) and inverted; square for n = 3, min-norm for n > 3.
+
+    As :class:`GeneralizedJacobianMethod`, on plain floats with the SVD as the fallback."""
 
     name = "egj"
     uses_torque_row = True
@@ -145,20 +299,22 @@ class ExtendedGeneralizedJacobianMethod(IkMethod):
     def solve(self, cfg, momentum, v_des, arm_momentum_target):
         t0 = time.perf_counter()
         gj = self.gj.update(cfg, momentum)
-        f, b = zero_torque_row(cfg, gj, arm_momentum_target)
-        A, rhs = self.A, self.rhs
-        A[:2] = gj.J_G  # Eq. 29
-        A[2] = f
-        rhs[:2] = v_des - gj.drift
-        rhs[2] = b
+        f, b = zero_torque_row_list(cfg, gj, arm_momentum_target)
+        G0, G1 = gj.J_G_rows
+        A = [G0, G1, f]  # Eq. 29
+        v0, v1 = v_des.tolist()
+        d0, d1 = gj.drift_list
+        rhs = [v0 - d0, v1 - d1, b]
         t1 = time.perf_counter()
-        dq, cond = _min_norm_solve(A, rhs, self.options.singular_condition)
+        dq, dql, cond = _solve_rows(A, rhs, self.options.singular_condition)
         t2 = time.perf_counter()
-        if cond > self.options.singular_condition:
+        self.A[0], self.A[1], self.A[2] = A
+        self.rhs[:] = rhs
+        if dql is None:
             return StepResult(dq=dq, base_rate=np.full(3, np.nan), status=StepStatus.SINGULAR,
                               build_time_s=t1 - t0, solve_time_s=t2 - t1, condition=cond)
-        r = A @ dq - rhs
-        return StepResult(dq=dq, base_rate=gj.base_rate(dq), status=StepStatus.SOLVED,
-                          tracking_residual=float(np.hypot(r[0], r[1])),
-                          torque_residual=abs(float(r[2])),
+        return StepResult(dq=dq, base_rate=gj.base_rate_list(dql), status=StepStatus.SOLVED,
+                          tracking_residual=math.hypot(_dot(G0, dql) - rhs[0],
+                                                       _dot(G1, dql) - rhs[1]),
+                          torque_residual=abs(_dot(f, dql) - b),
                           build_time_s=t1 - t0, solve_time_s=t2 - t1, condition=cond)

@@ -89,11 +89,11 @@ class _Dynamics:
              ) -> np.ndarray:
         """RNEA with a_b = 0: returns M_bm q'' + n_b (and runs forward kinematics)."""
         q, v, a = self.q, self.v, self.a
-        q[0], q[1], q[2] = y[0], y[1], y[2]
+        q[:3] = y[:3]
         q[3:] = qm
-        v[0], v[1], v[2] = y[3], y[4], y[5]
+        v[:3] = y[3:6]
         v[3:] = dqm
-        a[0] = a[1] = a[2] = 0.0
+        a[:3] = 0.0
         a[3:] = ddqm
         return pin.rnea(self.model, self.data, q, v, a)
 
@@ -131,9 +131,7 @@ class _Dynamics:
 
 def _solve3_upper(M: np.ndarray, r0: float, r1: float, r2: float) -> tuple[float, float, float]:
     """Solve the symmetric 3x3 system whose upper triangle is M[:3, :3] (Cramer, plain floats)."""
-    a, b, c = M[0, 0], M[0, 1], M[0, 2]
-    d, e = M[1, 1], M[1, 2]
-    f = M[2, 2]
+    (a, b, c), (_, d, e), (_, _, f) = M[:3, :3].tolist()
     A = d * f - e * e
     B = c * e - b * f
     C = b * e - c * d
@@ -241,7 +239,8 @@ class ValidationSimulator:
         """State rate into ``out``; returns (a_x, a_z, a_phi, U1, U2, contact force)."""
         mode = self.settings.mode
         pid = self._pid
-        b = dyn.bias(y, qm, dqm, ddqm)
+        b0, b1, b2 = dyn.bias(y, qm, dqm, ddqm)[:3].tolist()
+        y0, y1, y2, y3, y4, y5, y6, y7 = y.tolist()  # plain floats: same arithmetic, faster
         fz = 0.0
         qb0 = qb1 = qb2 = 0.0
         if dyn is not self._free and self._payload is not None:
@@ -249,25 +248,23 @@ class ValidationSimulator:
             ex, ez = dyn.ee_position()
             fz = self._payload.contact_force_z(ez)  # Eq. 36 at the actual EE height
             qb1 = fz
-            qb2 = (ex - y[0]) * fz  # cross2(ee - r_B, (0, fz))
+            qb2 = (ex - y0) * fz  # cross2(ee - r_B, (0, fz))
         U1 = U2 = 0.0
         if mode == "pid":
-            U1 = pid.thrust(y[1], y[4], y[6])
-            U2 = pid.torque(y[2], y[5], y[7])
-            qb0 -= U1 * math.sin(y[2])  # Eq. 1
-            qb1 += U1 * math.cos(y[2])
+            U1 = pid.thrust(y1, y4, y6)
+            U2 = pid.torque(y2, y5, y7)
+            qb0 -= U1 * math.sin(y2)  # Eq. 1
+            qb1 += U1 * math.cos(y2)
             qb2 += U2
         M = dyn.mass_base()
         if mode == "ideal":
-            ax, az, ap = (qb0 - b[0]) / M[0, 0], 0.0, 0.0
+            ax, az, ap = (qb0 - b0) / M[0, 0], 0.0, 0.0
         else:
-            ax, az, ap = _solve3_upper(M, qb0 - b[0], qb1 - b[1], qb2 - b[2])
-        out[0], out[1], out[2] = y[3], y[4], y[5]
-        out[3], out[4], out[5] = ax, az, ap
+            ax, az, ap = _solve3_upper(M, qb0 - b0, qb1 - b1, qb2 - b2)
         if mode == "pid":
-            out[6], out[7] = y[1] - pid.z_ref_m, y[2]
+            out[:] = (y3, y4, y5, ax, az, ap, y1 - pid.z_ref_m, y2)
         else:
-            out[6] = out[7] = 0.0
+            out[:] = (y3, y4, y5, ax, az, ap, 0.0, 0.0)
         return ax, az, ap, U1, U2, fz
 
     # -- open loop: replay samples ----------------------------------------------------------

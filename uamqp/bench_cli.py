@@ -1,0 +1,64 @@
+"""``uamqp bench``: time the IK step of every method and the validation simulator."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def default_scenarios() -> list[Path]:
+    """scenarios/paper/*.yaml, then scenarios/qp/*.yaml if present."""
+    out = sorted((ROOT / "scenarios" / "paper").glob("*.yaml"))
+    out += sorted((ROOT / "scenarios" / "qp").glob("*.yaml"))
+    return out
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from uamqp.ik.registry import known_method_names
+    from uamqp.reports.bench import run_bench, write_report
+    from uamqp.scenarios import load_scenario
+
+    paths = [Path(p) for p in args.scenarios] or default_scenarios()
+    scenarios = [load_scenario(p, methods=known_method_names()) for p in paths]
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
+    if args.repeats < 1:
+        print("uamqp bench: --repeats must be >= 1", file=sys.stderr)
+        return 2
+    log = None if args.quiet else (lambda s: (sys.stderr.write(s + "\n"), sys.stderr.flush()))
+    report = run_bench(scenarios, methods=methods, repeats=args.repeats, warmup=args.warmup,
+                       validation=not args.no_validation, log=log)
+    command = "uamqp " + " ".join(shlex.quote(a) for a in (args.argv or sys.argv[1:]))
+    out = Path(args.out)
+    doc = Path(args.doc) if args.doc else None
+    plot = Path(args.plot) if args.plot else out / "bench_step_times.png"
+    written = write_report(report, out, doc, command, plot_path=plot)
+    for r in report["records"]:
+        print(f"  {r['scenario']:<18} {r['method']:<12} median {r['median_us']:.3g} us  "
+              f"total {r['total_s']:.3g} s"
+              + (f"  x{r['ratio_to_paper']:.0f} vs paper" if r["ratio_to_paper"] else ""))
+    print("wrote " + ", ".join(str(p) for p in written.values()))
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    b = subparsers.add_parser("bench", help="time the IK step per method and the validation "
+                              "simulator; regenerate docs/benchmarks.md")
+    b.add_argument("scenarios", nargs="*", help="scenario YAML files (default: "
+                   "scenarios/paper/*.yaml and scenarios/qp/*.yaml)")
+    b.add_argument("--methods", help="comma-separated method names (default: the scenario's "
+                   "own plus every applicable available method)")
+    b.add_argument("--repeats", type=int, default=5, help="timed repeats per case (default 5)")
+    b.add_argument("--warmup", type=int, default=1, help="untimed warm-up runs (default 1)")
+    b.add_argument("--out", default="results/bench", help="folder of bench.json")
+    b.add_argument("--doc", default="docs/benchmarks.md",
+                   help="Markdown report to write ('' for none)")
+    b.add_argument("--plot", default="docs/figures/bench_step_times.png",
+                   help="step-time plot ('' for DIR/bench_step_times.png)")
+    b.add_argument("--no-validation", action="store_true",
+                   help="skip the validation-simulator timing")
+    b.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    b.set_defaults(func=cmd_bench, argv=None)
