@@ -156,3 +156,24 @@ def test_payload_model_adds_mass_at_the_tip():
     np.testing.assert_allclose(b.arm_com, expected, atol=1e-12)
     with pytest.raises(ParameterError, match="payload_kg"):
         build_uam_model(params, payload_kg=-1.0)
+
+
+def test_momentum_about_any_point_and_its_rate_law(uam_n, rng):
+    """K_P from the matrix equals the hand sum about P; about the system CoG it matches
+    Pinocchio's centroidal momentum; K_P - K_Q = (Q - P) x L."""
+    import pinocchio as pin
+
+    cfg = UamConfiguration(uam_n)
+    q = rng.uniform(-1.0, 1.0, uam_n.nv)
+    v = rng.normal(size=uam_n.nv)
+    cfg.update(q, v)
+    L = cfg.momentum()[:2]
+    P, Q = rng.normal(size=2), rng.normal(size=2)
+    KP = cfg.momentum_matrix_about(P)[2] @ v
+    KQ = cfg.momentum_matrix_about(Q)[2] @ v
+    d = Q - P
+    assert KP - KQ == pytest.approx(d[0] * L[1] - d[1] * L[0], abs=1e-12)
+    hg = pin.computeCentroidalMomentum(uam_n.model, uam_n.model.createData(), q, v)
+    KG = cfg.momentum_matrix_about(cfg.com)[2] @ v
+    assert KG == pytest.approx(-hg.angular[1], abs=1e-12)
+    np.testing.assert_allclose(cfg.momentum_matrix_about(cfg.r_uav), cfg.H, atol=1e-15)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -81,7 +82,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     reproduce(PAPER_DIR, out_dir=Path(args.out), doc_path=Path(args.doc),
               plots=not args.no_plots, beyond=not args.paper_only,
-              progress_enabled=not args.quiet)
+              progress_enabled=not args.quiet, jobs=args.jobs)
     print(f"wrote {args.doc} and {args.out}/")
     return 0
 
@@ -114,6 +115,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--no-plots", action="store_true")
     rp.add_argument("--paper-only", action="store_true",
                     help="skip the drift-free (beyond the paper) reruns")
+    rp.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                    help="worker processes, one case each (default: all cores)")
     rp.add_argument("--quiet", action="store_true")
     rp.set_defaults(func=cmd_reproduce)
 

@@ -103,6 +103,15 @@ class UamConfiguration:
         self.arm_gravity_moment = -(self.arm_com[0] - self.r_uav[0]) * ma * self.gravity_mps2
         return self
 
+    def momentum_matrix_about(self, point: np.ndarray) -> np.ndarray:
+        """(3, nv) momentum matrix with the angular row about a fixed world ``point`` (m):
+        K_P = K_B + (r_B - P) x L. Not for the hot path (allocates)."""
+        out = self.H.copy()
+        dx = self.r_uav[0] - float(point[0])
+        dz = self.r_uav[1] - float(point[1])
+        out[2] += dx * self.H[1] - dz * self.H[0]
+        return out
+
     def joint_positions(self) -> np.ndarray:
         """(n + 1, 2) world positions of joints 1..n and of the EE at the last update, m."""
         out = np.empty((self.uam.n_joints + 1, 2))

@@ -21,7 +21,7 @@ from typing import Any
 from uamqp.ik.registry import known_method_names
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.reports.results import summary, write_results
-from uamqp.runner import RunResult, run_scenario
+from uamqp.runner import run_scenario
 from uamqp.scenarios import Scenario, load_scenario
 
 # Paper order of the cases (Secs. 4.2, 4.3, 5.2, 6.2, 7.3).
@@ -237,44 +237,64 @@ def render(cases: list[CaseResult], command: str, figures_rel: str | None,
     return "\n".join(out)
 
 
-def reproduce(paper_dir: Path, *, out_dir: Path, doc_path: Path, plots: bool = True,
-              beyond: bool = True, progress_enabled: bool = True) -> list[CaseResult]:
-    """Run every scenario in ``paper_dir``, write results under ``out_dir`` and the report."""
+def _run_case(path: Path, out_dir: Path, fig_dir: Path, plots: bool, beyond: bool,
+              label: str, progress_enabled: bool) -> CaseResult:
+    """One paper case: paper mode (results folder + figures) and the beyond-paper reruns."""
     from uamqp.cli import _Progress
 
+    sc = load_scenario(path, methods=known_method_names())
+    run = run_scenario(sc, progress=_Progress(label, progress_enabled))
+    paths = write_results(run, out_dir / sc.name, plots=plots)
+    if plots:
+        fig_dir.mkdir(parents=True, exist_ok=True)
+        for role in ("strobe", "time_series"):
+            shutil.copyfile(paths[role], fig_dir / f"{sc.name}_{role}.png")
+    heun = closed = None
+    if beyond:
+        heun = summary(run_scenario(_variant(sc, integrator="heun"),
+                                    progress=_Progress(label + " heun", progress_enabled)))
+        closed = summary(run_scenario(
+            _variant(sc, loop="closed", ee_feedback_gain_per_s=CLOSED_GAIN),
+            progress=_Progress(label + " closed", progress_enabled)))
+    return CaseResult(sc, summary(run), heun, closed)
+
+
+def reproduce(paper_dir: Path, *, out_dir: Path, doc_path: Path, plots: bool = True,
+              beyond: bool = True, progress_enabled: bool = True, jobs: int = 1
+              ) -> list[CaseResult]:
+    """Run every scenario in ``paper_dir``, write results under ``out_dir`` and the report.
+
+    ``jobs`` > 1 runs the cases in that many worker processes (each case is independent).
+    """
     t0 = time.perf_counter()
-    cases: list[CaseResult] = []
     fig_dir = doc_path.parent / "figures"
     files = sorted(Path(paper_dir).glob("*.yaml"),
                    key=lambda p: (ORDER.index(p.stem) if p.stem in ORDER else len(ORDER), p.stem))
-    for i, path in enumerate(files, 1):
-        sc = load_scenario(path, methods=known_method_names())
-        label = f"[{i}/{len(files)}] {sc.name}"
-        run = run_scenario(sc, progress=_Progress(label, progress_enabled))
-        paths = write_results(run, out_dir / sc.name, plots=plots)
-        if plots:
-            fig_dir.mkdir(parents=True, exist_ok=True)
-            for role in ("strobe", "time_series"):
-                shutil.copyfile(paths[role], fig_dir / f"{sc.name}_{role}.png")
-        heun = closed = None
-        if beyond:
-            heun = _summ(run_scenario(_variant(sc, integrator="heun"),
-                                      progress=_Progress(label + " heun", progress_enabled)))
-            closed = _summ(run_scenario(
-                _variant(sc, loop="closed", ee_feedback_gain_per_s=CLOSED_GAIN),
-                progress=_Progress(label + " closed", progress_enabled)))
-        cases.append(CaseResult(sc, _summ(run), heun, closed))
+    args = [(path, out_dir, fig_dir, plots, beyond, f"[{i}/{len(files)}] {path.stem}",
+             progress_enabled and jobs <= 1) for i, path in enumerate(files, 1)]
+    if jobs <= 1:
+        cases = [_run_case(*a) for a in args]
+    else:
+        import sys
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(_run_case, *a) for a in args]
+            cases = []
+            for a, fut in zip(args, futures):
+                cases.append(fut.result())
+                if progress_enabled:
+                    sys.stderr.write(f"{a[5]}: done ({time.perf_counter() - t0:.0f} s)\n")
     elapsed = time.perf_counter() - t0
     cmd = "uamqp reproduce" + ("" if plots else " --no-plots") + (
-        "" if beyond else " --paper-only")
+        "" if beyond else " --paper-only") + (f" --jobs {jobs}" if jobs > 1 else "")
     text = render(cases, cmd, "figures" if plots else None, elapsed)
     doc_path.parent.mkdir(parents=True, exist_ok=True)
     doc_path.write_text(text, encoding="utf-8")
+    out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "reproduction.json").write_text(json.dumps(
         [{"scenario": c.scenario.name, "paper_mode": c.paper_mode, "heun": c.heun,
           "closed": c.closed} for c in cases], indent=2), encoding="utf-8")
     return cases
 
 
-def _summ(run: RunResult) -> dict[str, Any]:
-    return summary(run)
