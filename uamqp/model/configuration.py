@@ -67,40 +67,39 @@ class UamConfiguration:
         self._H_uav = np.zeros((3, nv))
         self._H_uav[0, 0] = self._H_uav[1, 1] = p.uav_mass_kg
         self._H_uav[2, 2] = p.uav_inertia_kgm2
+        self._ee = uam.ee_frame
 
     def update(self, q: np.ndarray, v: np.ndarray | None = None) -> UamConfiguration:
-        """Recompute every quantity at configuration ``q`` (and store ``v`` if given)."""
+        """Recompute every quantity at configuration ``q`` (and store ``v`` if given).
+
+        H is the first three rows of the joint-space inertia matrix M (CRBA): the generalised
+        momenta conjugate to x and z are L_x and L_z, and the one conjugate to phi, whose axis
+        passes through the UAV CoG, is the angular momentum about the UAV CoG (Eq. 23).
+        """
         model, data = self.model, self.data
-        self.q[:] = q
+        qq = self.q
+        qq[:] = q
         if v is not None:
             self.v[:] = v
-        Ag = pin.computeCentroidalMap(model, data, self.q)  # also runs forward kinematics
-        pin.computeJointJacobians(model, data, self.q)
-        pin.updateFramePlacement(model, data, self.uam.ee_frame)
-        J6 = pin.getFrameJacobian(model, data, self.uam.ee_frame, _LWA)
-        self.J_ee[0] = J6[0]
-        self.J_ee[1] = J6[2]
-        t = data.oMf[self.uam.ee_frame].translation
-        self.ee[0] = t[0]
-        self.ee[1] = t[2]
-        c = data.com[0]
-        self.com[0] = c[0]
-        self.com[1] = c[2]
-        self.r_uav[0] = self.q[0]
-        self.r_uav[1] = self.q[1]
-        # Momentum about the UAV CoG: K_B = K_G + (c - r_B) x L.
-        dx = self.com[0] - self.r_uav[0]
-        dz = self.com[1] - self.r_uav[1]
+        M = pin.crba(model, data, qq)
         H = self.H
-        H[0] = Ag[0]
-        H[1] = Ag[2]
-        H[2] = -Ag[4] + dx * Ag[2] - dz * Ag[0]
+        H[:] = M[:3]
+        H[1, 0], H[2, 0], H[2, 1] = H[0, 1], H[0, 2], H[1, 2]  # lower triangle of M
         np.subtract(H, self._H_uav, out=self.H_arm)
-        m, ma = self.total_mass_kg, self.arm_mass_kg
-        self.arm_com[0] = (m * self.com[0] - self.uav_mass_kg * self.r_uav[0]) / ma
-        self.arm_com[1] = (m * self.com[1] - self.uav_mass_kg * self.r_uav[1]) / ma
+        pin.computeJointJacobians(model, data, qq)  # also forward kinematics
+        pin.updateFramePlacement(model, data, self._ee)
+        self.J_ee[:] = pin.getFrameJacobian(model, data, self._ee, _LWA)[0:3:2]  # rows x, z
+        t = data.oMf[self._ee].translation
+        c = pin.centerOfMass(model, data, qq, False)
+        xb, zb = float(qq[0]), float(qq[1])
+        self.ee[0], self.ee[1] = t[0], t[2]
+        self.com[0], self.com[1] = c[0], c[2]
+        self.r_uav[0], self.r_uav[1] = xb, zb
+        m, ma, mb = self.total_mass_kg, self.arm_mass_kg, self.uav_mass_kg
+        ax = (m * c[0] - mb * xb) / ma
+        self.arm_com[0], self.arm_com[1] = ax, (m * c[2] - mb * zb) / ma
         # (c_arm - r_B) x (0, -m_arm g)
-        self.arm_gravity_moment = -(self.arm_com[0] - self.r_uav[0]) * ma * self.gravity_mps2
+        self.arm_gravity_moment = -(ax - xb) * ma * self.gravity_mps2
         return self
 
     def momentum_matrix_about(self, point: np.ndarray) -> np.ndarray:
