@@ -98,12 +98,16 @@ def s6():
 @pytest.mark.parametrize("name", NATIVE)
 def test_hard_mode_equals_egj_on_the_paper_line(s6, name):
     """No inequality is active on s6: hard mode is the exact EGJ at every one of 5001 steps,
-    which also makes every backend agree with every other to 1e-8 rad/s."""
+    which also makes every backend agree with every other to 1e-8 rad/s. The square fast
+    path is off, so the backend itself solves every step; with it on (the default) the
+    square system's solution is taken and is the same."""
     _backend(name)
-    tee = _tee_run(s6, "egj", {name: (name, {"torque_mode": "hard"})})
-    assert all(s is StepStatus.OPTIMAL for s in tee.status[name])
-    diff = np.max(np.abs(np.array(tee.dq[name]) - np.array(tee.lead_dq)))
-    assert diff < 1e-8, f"{name} differs from egj by {diff:.3e} rad/s"
+    tee = _tee_run(s6, "egj", {name: (name, {"torque_mode": "hard", "square_fast_path": False}),
+                               "fast": (name, {"torque_mode": "hard"})})
+    for k in (name, "fast"):
+        assert all(s is StepStatus.OPTIMAL for s in tee.status[k])
+        diff = np.max(np.abs(np.array(tee.dq[k]) - np.array(tee.lead_dq)))
+        assert diff < 1e-8, f"{name} ({k}) differs from egj by {diff:.3e} rad/s"
 
 
 @pytest.mark.parametrize("name", NATIVE)
@@ -225,6 +229,49 @@ def test_infeasible_hard_step_relaxes_torque_then_tracking():
     assert r.tracking_residual > 1e-3 and np.max(np.abs(r.dq)) <= 1e-3 + 1e-12
 
 
+class _Counting(QpBackend):
+    """Wraps the daqp backend and counts its calls."""
+
+    calls = 0
+
+    def __init__(self, problem, max_iter=200):
+        super().__init__(problem, max_iter)
+        from uamqp.qp.backends import DaqpBackend
+
+        self.inner = DaqpBackend(problem, max_iter)
+
+    def solve(self):
+        type(self).calls += 1
+        return self.inner.solve()
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_infeasible_square_level_0_skips_the_solver(fast):
+    """n = 3, hard mode: level 0's only feasible point is outside the box -> level 1 at once,
+    without a level-0 solver call, with the reason recorded; a feasible square step is
+    accepted without any solver call when square_fast_path is set."""
+    _backend("qp-daqp")
+    links = (LinkParams(), LinkParams(), LinkParams(q_min_rad=0.9266, q_max_rad=1.1266))
+    opts = QpOptions(position_margin_rad=0.0999, square_fast_path=fast)
+    m = QpMethod(3, 1e-3, links, opts, _Counting, "qp-counting")
+    m.reset()
+    _, cfg, h, v, target = _state()
+    _Counting.calls = 0
+    r = m.solve(cfg, h, v, target)
+    assert r.status is StepStatus.TORQUE_RELAXED and r.info["qp_level"] == 1
+    assert _Counting.calls == 1  # level 1 only
+    assert r.info["qp_square_precheck"] == 1.0
+    assert m.last_reasons[0].startswith("level 0: infeasible (square pre-check")
+    ok = QpMethod(3, 1e-3, (LinkParams(),) * 3, QpOptions(square_fast_path=fast), _Counting,
+                  "qp-counting")
+    ok.reset()
+    _Counting.calls = 0
+    r = ok.solve(cfg, h, v, target)
+    assert r.status is StepStatus.OPTIMAL and r.torque_residual < 1e-12
+    assert _Counting.calls == (0 if fast else 1)
+    assert r.info["qp_square_precheck"] == (2.0 if fast else 0.0)
+
+
 class _Garbage(QpBackend):
     """A backend that says 'solved' with a NaN answer."""
 
@@ -234,7 +281,8 @@ class _Garbage(QpBackend):
 
 def test_garbage_answer_is_never_a_step():
     m, cfg, h, v, target = _state()
-    bad = QpMethod(3, 1e-3, (LinkParams(),) * 3, QpOptions(), _Garbage, "qp-garbage")
+    bad = QpMethod(3, 1e-3, (LinkParams(),) * 3, QpOptions(square_fast_path=False), _Garbage,
+                   "qp-garbage")
     bad.reset()
     r = bad.solve(cfg, h, v, target)
     assert r.status is StepStatus.FAILED and not r.status.usable
@@ -256,6 +304,7 @@ def test_garbage_answer_is_never_a_step():
     ({"max_iter": 0}, "max_iter"),
     ({"tracking_weight": 1.0}, "tracking_weight"),
     ({"use_velocity_limits": 1}, "use_velocity_limits"),
+    ({"square_fast_path": "yes"}, "square_fast_path"),
 ])
 def test_nonsense_options_are_rejected(options, key):
     with pytest.raises(ParameterError) as e:

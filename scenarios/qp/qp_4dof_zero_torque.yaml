@@ -1,18 +1,22 @@
 name: qp_4dof_zero_torque
 description: >-
-  A 4-DOF arm (Table 1 links; joint 2 limited to [-2.0, 0.5] rad, joint 4 to +-2.0 rad) on
-  the Sec. 6.2 line task. The exact extended generalized Jacobian (egj, min-norm for n = 4)
-  drives joint 2 to 0.81 rad, past its limit. The QP (torque_mode hard,
-  ddq_max 20 rad/s^2) keeps every limit and holds zero torque (status optimal) on about 90 %
-  of the steps; it relaxes the torque row only while joint 2 brakes at its limit (measured
-  on the IK model: 4478 optimal, 523 torque_relaxed steps, peak torque-row 0.24 N m).
+  Redundancy keeps zero torque inside the limits. A 4-DOF arm (Table 1 links; joint 3 limited
+  to q <= 1.8 rad, joint 4 to [0.0, 2.0] rad) on the Sec. 6.2 line task. The exact extended
+  generalized Jacobian (egj, min-norm for n = 4) drives joint 4 to -1.51 rad, 1.5 rad past
+  its limit. The QP (torque_mode hard, preferred posture dq_0 = -2 (q - q_0) towards the
+  initial posture, Eq. 7) uses the one redundant direction to stay inside every limit
+  (joint 4 stays in [0.29, 0.91] rad) and keeps zero reaction torque on every step (status
+  optimal on all 5001 steps; validation simulator peak 7.5e-4 N m, below egj's 1.4e-3 N m).
+  Compare qp_3dof_same_task.yaml: the same task and joint 3 limit on the 3-DOF arm, where
+  the limit can only be kept by paying torque. No acceleration limit here: with ddq_max
+  20 rad/s^2 the QP needs 88 torque_relaxed steps (joint 2 accelerates faster).
 model:
   n_joints: 4
   links:
     - {}
-    - {q_min_rad: -2.0, q_max_rad: 0.5}
     - {}
-    - {q_min_rad: -2.0, q_max_rad: 2.0}
+    - {q_min_rad: -2.9, q_max_rad: 1.8}
+    - {q_min_rad: 0.0, q_max_rad: 2.0}
 initial:
   q_rad: [0.4, -1.4, 1.2]
   solve_last_for_balance: true
@@ -25,7 +29,8 @@ method:
   name: qp-daqp
   options:
     torque_mode: hard
-    ddq_max_rad_s2: 20.0
+    posture_gain_per_s: 2.0
+    rest_q_rad: [0.4, -1.4, 1.2, 0.88739371]
 ik:
   dt_s: 1.0e-3
 validation:

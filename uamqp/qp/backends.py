@@ -6,7 +6,8 @@ first call and only update numbers afterwards, warm-starting from the previous s
 =============  ==========  ==========  ==================================================
 backend        persistent  warm start  tolerances
 =============  ==========  ==========  ==================================================
-proxqp         yes         yes         eps_abs 1e-10, eps_rel 0, max_iter = max_iter
+proxqp         yes         yes         eps_abs 1e-10, eps_rel 0, max_iter = max_iter,
+                                       eps_primal_inf = eps_dual_inf = 1e-12
 osqp           yes         yes         eps_abs = eps_rel = 1e-9, polishing, max_iter 20 x
 daqp           no (dense)  no          primal_tol 1e-10 (active set: exact to round-off)
 quadprog       no (dense)  no          Goldfarb-Idnani (exact to round-off)
@@ -84,6 +85,8 @@ class ProxQpBackend(QpBackend):
             s.eps_rel = 0.0
             s.max_iter = self.max_iter
             s.verbose = False
+            s.eps_primal_inf = 1e-12  # the default 1e-4 calls near-empty level-1 sets
+            s.eps_dual_inf = 1e-12    # infeasible that daqp/quadprog/osqp solve
             # proxsuite 0.8.0 crashes if the guess mode changes between init() and the
             # first solve(): set it before init().
             s.initial_guess = px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT

@@ -14,6 +14,12 @@ Levels (docs/qp.md), tried in order until one gives a checked answer:
 An answer is accepted only if it is finite, keeps the box (and the bounded row) to 1e-9
 rad/s, and keeps the level's equalities to 1e-9 relative; otherwise the next level is tried
 and after level 2 the step is ``failed``.
+
+Square level 0 (hard mode, n = 3: 2 tracking rows + the torque row = n unknowns): the
+feasible set is the single point A^-1 b (the EGJ step). It is computed first; if it leaves
+the box by more than INEQ_TOL, level 0 is infeasible and the solver is not called (reason
+recorded); if it is inside, it is the optimum, accepted directly when ``square_fast_path``
+is set, else the backend solves level 0 as usual.
 """
 
 from __future__ import annotations
@@ -85,6 +91,8 @@ class QpMethod(IkMethod):
         self.dq_prev = np.zeros(n)
         self.q_rest: np.ndarray | None = None
         self.c0 = np.zeros(n)
+        # level 0 has a single feasible point when its equalities are as many as unknowns
+        self.square = self.problems[0].m_eq == n and self.problems[0].m_in == 0
 
     def reset(self) -> None:
         self.dq_prev[:] = 0.0  # every run starts at rest
@@ -159,6 +167,16 @@ class QpMethod(IkMethod):
             return None, f"inequality violated by {viol:.2e}"
         return x, "ok"
 
+    def _square_point(self) -> tuple[np.ndarray | None, str]:
+        """Level 0's only feasible point A^-1 b (square case), checked like a solver answer;
+        (None, reason) if A is singular, the point inexact or outside the box."""
+        p = self.problems[0]
+        try:
+            x = np.linalg.solve(p.A, p.b)
+        except np.linalg.LinAlgError:
+            return None, "singular"
+        return self._accept(p, x)
+
     # -- the step --------------------------------------------------------------------------
 
     def solve(self, cfg, momentum, v_des, arm_momentum_target):
@@ -183,13 +201,28 @@ class QpMethod(IkMethod):
         reasons: list[str] = []
         dq = None
         level_used = -1
+        precheck = 0.0  # 1: square level 0 skipped as infeasible, 2: accepted directly
         for level in self.problems:
             t1 = time.perf_counter()
             self._fill(level, J, r, f, b)
             t2 = time.perf_counter()
+            build += t2 - t1
+            if level == 0 and self.square:
+                x0, why0 = self._square_point()
+                if x0 is None and why0.startswith("inequality"):
+                    solve_t += time.perf_counter() - t2
+                    reasons.append(f"level 0: infeasible (square pre-check: the only "
+                                   f"feasible point {why0.split(' ', 1)[1]})")
+                    precheck = 1.0
+                    continue
+                if x0 is not None and o.square_fast_path:
+                    solve_t += time.perf_counter() - t2
+                    dq, level_used, precheck = x0, 0, 2.0
+                    break
+                # feasible without the fast path, or singular/inexact: the solver decides
+                # (the pre-check's time stays in solve_time_s)
             x, why = self.backends[level].solve()
             t3 = time.perf_counter()
-            build += t2 - t1
             solve_t += t3 - t2
             dq, why2 = self._accept(self.problems[level], x)
             if dq is not None:
@@ -197,7 +230,8 @@ class QpMethod(IkMethod):
                 break
             reasons.append(f"level {level}: {why if x is None else why2}")
         info: dict[str, float] = {"qp_level": float(level_used),
-                                  "acceleration_limits_dropped": float(dropped)}
+                                  "acceleration_limits_dropped": float(dropped),
+                                  "qp_square_precheck": precheck}
         if dq is None:
             res = StepResult(dq=np.zeros(n), base_rate=np.full(3, np.nan),
                              status=StepStatus.FAILED, build_time_s=build,

@@ -19,6 +19,8 @@ ddq_max_rad_s2             null       |dq - dq_prev| <= ddq_max dt; null = off, 
 fallback_torque_weight     1e6        torque weight of the ``torque_relaxed`` level
 tracking_slack_weight      1e8        weight of the tracking slack (``tracking_relaxed`` level)
 max_iter                   200        iteration cap of the iterative backends
+square_fast_path           true       hard mode, n = 3: accept level 0's only feasible point
+                                      (A^-1 b, inside the box) without calling the solver
 =========================  =========  ==========================================================
 """
 
@@ -53,6 +55,7 @@ class QpOptions:
     fallback_torque_weight: float = 1e6
     tracking_slack_weight: float = 1e8
     max_iter: int = 200
+    square_fast_path: bool = True
 
     @classmethod
     def from_mapping(cls, options: Mapping[str, Any] | None, n_joints: int) -> QpOptions:
@@ -108,7 +111,7 @@ def _check(key: str, value: Any, n: int) -> Any:
         if value is None:
             return None
         return _number(key, value, lo_open=True, allowed="null (off) or a finite number > 0")
-    if key == "use_velocity_limits":
+    if key in ("use_velocity_limits", "square_fast_path"):
         if not isinstance(value, bool):
             raise ParameterError(_field(key), value, "true or false")
         return value
