@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from uamqp.ik.closed_loop import ClosedLoopController
 from uamqp.ik.methods import IkMethod
 from uamqp.ik.planner import IkPlan, plan_open_loop
 from uamqp.ik.registry import make_method
@@ -161,60 +162,30 @@ def run_scenario(scenario: Scenario, *, method: str | None = None,
 def _run_closed(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamModel,
                 q0: np.ndarray, trajectory: Trajectory, payload: Payload | None,
                 progress: Progress | None) -> RunResult:
-    """Closed loop: measured state -> momentum h = H v, K_arm = H_arm v -> method -> rates."""
+    """Closed loop: the simulator feeds a :class:`ClosedLoopController` its state each step."""
     opts = scenario.plan_options()
     dt = opts.dt_s
-    gain = opts.ee_feedback_gain_per_s
-    cfg_free = UamConfiguration(uam)
-    # After the grasp the controller knows it holds the load: a point mass at the EE (as in
-    # the simulator), so the measured momentum includes it and only the spring is external.
-    cfg_loaded = (UamConfiguration(build_uam_model(uam.params, payload_kg=payload.params.mass_kg))
-                  if payload is not None else None)
+    ctrl = ClosedLoopController(uam, ik_method, trajectory, dt_s=dt,
+                                ee_feedback_gain_per_s=opts.ee_feedback_gain_per_s,
+                                payload=payload)
     n_steps = int(round(trajectory.duration_s / dt))
     step_us = np.full(n_steps + 1, np.nan)
     statuses: dict[str, int] = {}
     final = {"status": "completed"}
-    target = {"k": 0.0}
-    qf = np.zeros(uam.nv)
-    vf = np.zeros(uam.nv)
 
     def controller(k, t, y, qm, dqm_prev):
-        qf[:3] = y[:3]
-        qf[3:] = qm
-        vf[:3] = y[3:6]
-        vf[3:] = dqm_prev
         t0 = time.perf_counter()
-        held = cfg_loaded is not None and payload.attached(t)
-        cfg = cfg_loaded if held else cfg_free
-        cfg.update(qf, vf)
-        h = cfg.momentum()  # measured momentum, continuous through the rate change
-        s = trajectory.sample(t)
-        # Eq. 33 on the measured state: the arm's momentum must grow by its gravity and load
-        # moments over the step. (Holding it constant instead would make the UAV carry the
-        # arm's gravity moment during every hold interval.)
-        l_arm = cfg.H_arm[:2] @ vf
-        tau_B = cfg.arm_gravity_moment  # includes the held load's weight
-        if held:
-            tau_B += (cfg.ee[0] - qf[0]) * payload.contact_force_z(cfg.ee[1])
-        rate = tau_B - (vf[0] * l_arm[1] - vf[1] * l_arm[0])
-        # The target is integrated (K*_k = K*_k-1 + rate dt), not reset to the measurement:
-        # the measured K_man(t_k^-) pairs the new configuration with the old held rate, and
-        # resetting to it lets the hold intervals' momentum drift through as a net torque.
-        k_arm = (float(cfg.H_arm[2] @ vf) if k == 0 else target["k"]) + rate * dt
-        target["k"] = k_arm
-        v_cmd = s.v + gain * (s.p - cfg.ee) if gain else s.v
-        res = ik_method.solve(cfg, h, v_cmd, k_arm)
+        res = ctrl.step(t, y[:3], y[3:6], qm, dqm_prev)
         step_us[k] = (time.perf_counter() - t0) * 1e6
         statuses[res.status.value] = statuses.get(res.status.value, 0) + 1
         if not res.status.usable:
             final["status"] = res.status.value
             return None
-        ik_method.commit(res.dq)
         return res.dq
 
     sim = ValidationSimulator(uam.params, scenario.simulation_settings(),
                               hover=scenario.hover_params(), payload=scenario.payload_params())
-    ik_method.reset()
+    ctrl.reset()
     t0 = time.perf_counter()
     res, done = sim.run_closed_loop(
         controller, q0, duration_s=trajectory.duration_s, control_dt_s=dt,
