@@ -17,7 +17,7 @@ def _load():
 
 def test_own_robot_example_qp_keeps_limits_and_tracks(capsys):
     pytest.importorskip("daqp", reason="qp-daqp needs the dense extra")
-    m = _load().main(["--method", "qp-daqp", "--duration", "2"])
+    m = _load().main(["--method", "qp-daqp", "--duration", "5"])
     assert m["max_limit_violation_rad"] == 0.0
     assert m["max_ee_error_m"] < 1e-5
     assert "optimal" in capsys.readouterr().out
