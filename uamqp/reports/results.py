@@ -34,9 +34,10 @@ def trajectory_columns(run: RunResult) -> tuple[list[str], np.ndarray]:
     s = run.sim
     n = s.q.shape[1]
     names = (["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"dq{i}" for i in range(1, n + 1)]
-             + ["x", "z", "phi", "ee_x", "ee_z", "ee_des_x", "ee_des_z", "ee_error",
+             + ["x", "z", "phi", "ee_x", "ee_z", "ee_theta", "ee_des_x", "ee_des_z", "ee_error",
                 "tau_reaction", "U1", "U2", "R_x", "R_z", "contact_force"])
-    cols = [s.t[:, None], s.q, s.dq, s.base, s.ee, s.ee_des, s.ee_error[:, None],
+    cols = [s.t[:, None], s.q, s.dq, s.base, s.ee, s.ee_angle[:, None], s.ee_des,
+            s.ee_error[:, None],
             s.tau_reaction[:, None], s.U1[:, None], s.U2[:, None], s.reaction_force,
             s.contact_force[:, None]]
     data = np.hstack(cols)

@@ -44,6 +44,11 @@ class SimulationResult:
     dt_s: float
 
     @property
+    def ee_angle(self) -> np.ndarray:
+        """(N,) absolute angle of the last link, phi + q_1 + ... + q_n, rad (EE orientation)."""
+        return self.base[:, 2] + self.q.sum(axis=1)
+
+    @property
     def ee_error(self) -> np.ndarray:
         """(N,) 2-norm of simulated minus desired EE position, m (the paper's error, Sec. 3)."""
         return np.linalg.norm(self.ee - self.ee_des, axis=1)
