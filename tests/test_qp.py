@@ -272,6 +272,32 @@ def test_infeasible_square_level_0_skips_the_solver(fast):
     assert r.info["qp_square_precheck"] == (2.0 if fast else 0.0)
 
 
+def test_infeasible_level_1_line_skips_the_solver():
+    """n = 3: level 1's feasible set is the line J_G dq = r; if it misses the box (every
+    joint nearly blocked) level 2 follows at once, without a level-1 solver call, with the
+    reason recorded; a level 1 whose line meets the box still calls the solver."""
+    _backend("qp-daqp")
+    slow = (LinkParams(dq_max_rad_s=1e-3),) * 3
+    m = QpMethod(3, 1e-3, slow, QpOptions(), _Counting, "qp-counting")
+    m.reset()
+    _, cfg, h, v, target = _state()
+    _Counting.calls = 0
+    r = m.solve(cfg, h, v, target)
+    assert r.status is StepStatus.TRACKING_RELAXED and r.info["qp_level"] == 2
+    assert _Counting.calls == 1  # level 2 only
+    assert r.info["qp_square_precheck"] == 1.0 and r.info["qp_line_precheck"] == 1.0
+    assert m.last_reasons[1].startswith("level 1: infeasible (line pre-check")
+    assert np.max(np.abs(r.dq)) <= 1e-3 + 1e-12
+    links = (LinkParams(), LinkParams(), LinkParams(q_min_rad=0.9266, q_max_rad=1.1266))
+    m = QpMethod(3, 1e-3, links, QpOptions(position_margin_rad=0.0999), _Counting,
+                 "qp-counting")
+    m.reset()
+    _Counting.calls = 0
+    r = m.solve(cfg, h, v, target)
+    assert r.status is StepStatus.TORQUE_RELAXED and _Counting.calls == 1
+    assert r.info["qp_line_precheck"] == 0.0
+
+
 class _Garbage(QpBackend):
     """A backend that says 'solved' with a NaN answer."""
 
@@ -335,3 +361,55 @@ def test_names_are_explicit_and_uninstalled_ones_give_a_hint():
             make_method(missing[0], build_uam_model(UamParams()), 1e-3)
     with pytest.raises(SolverNotFoundError):
         make_method("qp", None, 1e-3)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("ddq_max", [None, 20.0])
+def test_float_path_equals_the_numpy_reference(ddq_max, rng=None):
+    """The per-step float code in QpMethod (box and objective) equals the readable numpy
+    reference in uamqp.qp.limits / uamqp.qp.tasks on random states."""
+    from uamqp.qp.limits import combine_bounds
+    from uamqp.qp.tasks import add_least_squares
+
+    rng = np.random.default_rng(7)
+    uam = build_uam_model_3()
+    opts = {"torque_mode": "hard", "square_fast_path": False}
+    if ddq_max is not None:
+        opts["ddq_max_rad_s2"] = ddq_max
+    m = make_method("qp-daqp" if "qp-daqp" in available_methods() else "qp-quadprog",
+                    uam, 1e-3, None, opts)
+    m.reset()
+    n = uam.n_joints
+    for _ in range(50):
+        q = rng.uniform(-2.8, 2.8, n)
+        dq_prev = rng.uniform(-3.0, 3.0, n)
+        m.commit(dq_prev)
+        lo, hi, dropped = m._bounds(q.tolist())
+        ref_lo, ref_hi = np.empty(n), np.empty(n)
+        ref_dropped = combine_bounds(q, m.dt, m.position, m.velocity, m.acceleration,
+                                     dq_prev, ref_lo, ref_hi)
+        np.testing.assert_allclose(lo, ref_lo, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(hi, ref_hi, rtol=0, atol=1e-12)
+        assert dropped == ref_dropped
+        # level 2 objective: W + tracking slack + torque penalty
+        J = rng.normal(size=(2, n))
+        r = rng.normal(size=2)
+        f = rng.normal(size=n)
+        b = float(rng.normal())
+        c0 = rng.normal(size=n)
+        rows = {"J": [(J[0].tolist(), float(r[0])), (J[1].tolist(), float(r[1]))],
+                "f": [(f.tolist(), b)]}
+        m._objective(2, rows, c0.tolist())
+        P, c = m.W.copy(), c0.copy()
+        for key, w in m._terms[2]:
+            A, rhs = (J, r) if key == "J" else (f, b)
+            add_least_squares(P, c, A, rhs, w)
+        scale = max(1.0, float(np.max(np.diag(P))))
+        p = m.problems[2]
+        np.testing.assert_allclose(p.P, P / scale, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(p.c, c / scale, rtol=1e-12, atol=1e-12)
+
+
+def build_uam_model_3():
+    from uamqp.model import UamParams, build_uam_model
+
+    return build_uam_model(UamParams.table1(3))

@@ -26,8 +26,6 @@ import numpy as np
 
 from uamqp.qp.problem import QpProblem
 
-_BIG = 1e20  # stands in for an infinite bound where a solver wants finite numbers
-
 
 class QpBackend(ABC):
     """Adapter of one solver to one fixed-size :class:`QpProblem`."""
@@ -50,7 +48,8 @@ class QpBackend(ABC):
 
 
 class ProxQpBackend(QpBackend):
-    """proxsuite.proxqp.dense.QP built once (box constraints on), ``update`` each step."""
+    """proxsuite.proxqp.dense.QP built once (box constraints on), ``update`` each step with
+    only the changed data (H only when P was rewritten)."""
 
     name = "proxqp"
     persistent = True
@@ -61,24 +60,22 @@ class ProxQpBackend(QpBackend):
         from proxsuite import proxqp
 
         self._proxqp = proxqp
+        self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED
         self.qp = None
+        self._p_version = -1
+        p = problem
+        self._eq = (p.A, p.b) if p.m_eq else (None, None)
+        self._in = (p.C, p.l, p.u) if p.m_in else (None, None, None)
 
     def reset(self) -> None:
         self.qp = None
 
-    def _args(self):
-        p = self.problem
-        A = p.A if p.m_eq else None
-        b = p.b if p.m_eq else None
-        C = p.C if p.m_in else None
-        l_ = p.l if p.m_in else None
-        u_ = p.u if p.m_in else None
-        return dict(H=p.P, g=p.c, A=A, b=b, C=C, l=l_, u=u_, l_box=p.lower, u_box=p.upper)
-
     def solve(self):
         p = self.problem
-        px = self._proxqp
+        A, b = self._eq
+        C, l_, u_ = self._in
         if self.qp is None:
+            px = self._proxqp
             qp = px.dense.QP(p.n, p.m_eq, p.m_in, True)
             s = qp.settings
             s.eps_abs = 1e-10
@@ -90,20 +87,27 @@ class ProxQpBackend(QpBackend):
             # proxsuite 0.8.0 crashes if the guess mode changes between init() and the
             # first solve(): set it before init().
             s.initial_guess = px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            qp.init(**self._args())
+            qp.init(H=p.P, g=p.c, A=A, b=b, C=C, l=l_, u=u_, l_box=p.lower, u_box=p.upper)
             self.qp = qp
+        elif p.P_version != self._p_version:
+            self.qp.update(H=p.P, g=p.c, A=A, b=b, C=C, l=l_, u=u_, l_box=p.lower,
+                           u_box=p.upper)
         else:
-            self.qp.update(**self._args())
-        self.qp.solve()
-        status = self.qp.results.info.status
-        if status != px.QPSolverOutput.PROXQP_SOLVED:
+            self.qp.update(g=p.c, A=A, b=b, C=C, l=l_, u=u_, l_box=p.lower, u_box=p.upper)
+        self._p_version = p.P_version
+        qp = self.qp
+        qp.solve()
+        res = qp.results
+        status = res.info.status
+        if status != self._solved:
             return None, str(status).rsplit(".", 1)[-1]
-        return self.qp.results.x.copy(), "solved"
+        return res.x.copy(), "solved"
 
 
 class OsqpBackend(QpBackend):
     """osqp.OSQP set up once on a dense CSC pattern; values updated with
-    ``update(Px=, Ax=, q=, l=, u=)`` each step. Constraint rows: [A; C; I]."""
+    ``update(Px=, Ax=, q=, l=, u=)`` each step (Px only when P changed). Constraint rows:
+    [I; A; C], so that l and u are the problem's packed ``bl`` and ``bu`` as they are."""
 
     name = "osqp"
     persistent = True
@@ -114,70 +118,63 @@ class OsqpBackend(QpBackend):
         import osqp
 
         self._osqp = osqp
+        self._solved = osqp.SolverStatus.OSQP_SOLVED
         n, m_eq, m_in = problem.n, problem.m_eq, problem.m_in
-        m = m_eq + m_in + n
+        m = n + m_eq + m_in
         self.m = m
-        self.Ac = np.zeros((m, n))
-        self.Ac[m_eq + m_in:] = np.eye(n)
-        self.lo = np.zeros(m)
-        self.hi = np.zeros(m)
-        # upper triangle of P, column by column (CSC order)
+        self.Ax = np.zeros(m * n)  # column-major values of [I; A; C]
+        self.Ac = self.Ax.reshape((m, n), order="F")  # a view
+        self.Ac[:n] = np.eye(n)
+        # upper triangle of P, column by column (CSC order), as flat row-major indices
         iu, ju = [], []
         for j in range(n):
             for i in range(j + 1):
                 iu.append(i)
                 ju.append(j)
         self._pi, self._pj = np.array(iu), np.array(ju)
+        self._pflat = self._pi * n + self._pj
+        self.Px = np.zeros(len(iu))
         self.solver = None
+        self._p_version = -1
 
     def reset(self) -> None:
         self.solver = None
 
-    def _fill(self) -> None:
-        p = self.problem
-        me, mi = p.m_eq, p.m_in
-        if me:
-            self.Ac[:me] = p.A
-            self.lo[:me] = p.b
-            self.hi[:me] = p.b
-        if mi:
-            self.Ac[me:me + mi] = p.C
-            self.lo[me:me + mi] = p.l
-            self.hi[me:me + mi] = p.u
-        self.lo[me + mi:] = p.lower
-        self.hi[me + mi:] = p.upper
-
     def solve(self):
-        from scipy import sparse
-
         p = self.problem
-        self._fill()
-        Px = p.P[self._pi, self._pj]
-        Ax = self.Ac.ravel(order="F")
+        n = p.n
+        if p.m_eq + p.m_in:
+            self.Ac[n:] = p.Ad
         if self.solver is None:
-            n, m = p.n, self.m
+            from scipy import sparse
+
+            m = self.m
+            np.take(p.P_flat, self._pflat, out=self.Px)
             P_csc = sparse.csc_matrix(
-                (Px, self._pi, np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])),
-                shape=(n, n))
-            A_csc = sparse.csc_matrix((Ax, np.tile(np.arange(m), n), m * np.arange(n + 1)),
-                                      shape=(m, n))
+                (self.Px.copy(), self._pi,
+                 np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])), shape=(n, n))
+            A_csc = sparse.csc_matrix((self.Ax.copy(), np.tile(np.arange(m), n),
+                                       m * np.arange(n + 1)), shape=(m, n))
             s = self._osqp.OSQP()
-            s.setup(P_csc, p.c.copy(), A_csc, self.lo.copy(), self.hi.copy(), verbose=False,
+            s.setup(P_csc, p.c.copy(), A_csc, p.bl.copy(), p.bu.copy(), verbose=False,
                     eps_abs=1e-9, eps_rel=1e-9, polishing=True, warm_starting=True,
                     max_iter=20 * self.max_iter, polish_refine_iter=5)
             self.solver = s
+        elif p.P_version != self._p_version:
+            np.take(p.P_flat, self._pflat, out=self.Px)
+            self.solver.update(Px=self.Px, Ax=self.Ax, q=p.c, l=p.bl, u=p.bu)
         else:
-            self.solver.update(Px=Px, Ax=Ax, q=p.c, l=self.lo, u=self.hi)
+            self.solver.update(Ax=self.Ax, q=p.c, l=p.bl, u=p.bu)
+        self._p_version = p.P_version
         res = self.solver.solve()
-        st = res.info.status_val
-        if st != self._osqp.SolverStatus.OSQP_SOLVED:
+        if res.info.status_val != self._solved:
             return None, str(res.info.status)
         return np.array(res.x), "solved"
 
 
 class DaqpBackend(QpBackend):
-    """daqp.solve on the dense data (simple bounds first, then [A; C] with sense 5 on the
-    equality rows); stateless, no qpsolvers overhead."""
+    """daqp.solve on the problem's packed arrays as they are (simple bounds first, then
+    [A; C] with sense 5 on the equality rows); stateless, no copies, no qpsolvers."""
 
     name = "daqp"
 
@@ -185,36 +182,23 @@ class DaqpBackend(QpBackend):
         super().__init__(problem, max_iter)
         import daqp
 
-        self._daqp = daqp
+        self._solve = daqp.solve
         n, me, mi = problem.n, problem.m_eq, problem.m_in
-        self.Ad = np.zeros((me + mi, n))
-        self.bu = np.zeros(n + me + mi)
-        self.bl = np.zeros(n + me + mi)
         self.sense = np.zeros(n + me + mi, dtype=np.int32)
         self.sense[n:n + me] = 5
 
     def solve(self):
         p = self.problem
-        n, me, mi = p.n, p.m_eq, p.m_in
-        self.bu[:n] = p.upper
-        self.bl[:n] = p.lower
-        if me:
-            self.Ad[:me] = p.A
-            self.bu[n:n + me] = p.b
-            self.bl[n:n + me] = p.b
-        if mi:
-            self.Ad[me:] = p.C
-            self.bu[n + me:] = p.u
-            self.bl[n + me:] = p.l
-        x, _, flag, _ = self._daqp.solve(p.P, p.c, self.Ad, self.bu, self.bl, self.sense,
-                                          primal_tol=1e-10)
+        x, _, flag, _ = self._solve(p.P, p.c, p.Ad, p.bu, p.bl, self.sense, primal_tol=1e-10)
         if flag != 1:
             return None, f"exitflag {flag}"
-        return np.asarray(x), "solved"
+        return x, "solved"
 
 
 class QuadprogBackend(QpBackend):
-    """quadprog.solve_qp (Goldfarb-Idnani dual active set) on the dense data; stateless."""
+    """quadprog.solve_qp (Goldfarb-Idnani dual active set) on the dense data; stateless.
+    The constraint matrix is kept transposed ((m, n), rows [A; C; -C; I; -I]) so that it
+    is filled by row copies and passed as a transposed view."""
 
     name = "quadprog"
 
@@ -222,33 +206,37 @@ class QuadprogBackend(QpBackend):
         super().__init__(problem, max_iter)
         import quadprog
 
-        self._qp = quadprog
+        self._solve = quadprog.solve_qp
         n, me, mi = problem.n, problem.m_eq, problem.m_in
-        self.Cq = np.zeros((n, me + 2 * mi + 2 * n))
-        self.bq = np.zeros(me + 2 * mi + 2 * n)
+        m = me + 2 * mi + 2 * n
+        self.CqT = np.zeros((m, n))
+        self.Cq = self.CqT.T
+        self.bq = np.zeros(m)
+        self.a = np.zeros(n)
         o = me + 2 * mi
-        self.Cq[:, o:o + n] = np.eye(n)
-        self.Cq[:, o + n:] = -np.eye(n)
+        self.CqT[o:o + n] = np.eye(n)
+        self.CqT[o + n:] = -np.eye(n)
 
     def solve(self):
         p = self.problem
         n, me, mi = p.n, p.m_eq, p.m_in
         if me:
-            self.Cq[:, :me] = p.A.T
+            self.CqT[:me] = p.A
             self.bq[:me] = p.b
         if mi:
-            self.Cq[:, me:me + mi] = p.C.T
+            self.CqT[me:me + mi] = p.C
             self.bq[me:me + mi] = p.l
-            self.Cq[:, me + mi:me + 2 * mi] = -p.C.T
-            self.bq[me + mi:me + 2 * mi] = -p.u
+            np.negative(p.C, out=self.CqT[me + mi:me + 2 * mi])
+            np.negative(p.u, out=self.bq[me + mi:me + 2 * mi])
         o = me + 2 * mi
-        np.clip(p.lower, -_BIG, _BIG, out=self.bq[o:o + n])
-        np.clip(-p.upper, -_BIG, _BIG, out=self.bq[o + n:])
+        self.bq[o:o + n] = p.lower  # finite: the box always comes from the position limits
+        np.negative(p.upper, out=self.bq[o + n:])
+        np.negative(p.c, out=self.a)
         try:
-            x = self._qp.solve_qp(p.P, -p.c, self.Cq, self.bq, me)[0]
+            x = self._solve(p.P, self.a, self.Cq, self.bq, me)[0]
         except ValueError as e:  # "constraints are inconsistent, no solution"
             return None, str(e)
-        return np.asarray(x), "solved"
+        return x, "solved"
 
 
 class QpsolversBackend(QpBackend):

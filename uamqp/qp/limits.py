@@ -1,6 +1,8 @@
 """Joint limits of the QP step. Every limit here is diagonal in dq, so each gives a box
 ``lower <= dq <= upper`` (rad/s); :meth:`compute_qp_inequalities` returns the same as
-pink's ``(G, h)`` with ``G dq <= h`` for callers that want rows.
+pink's ``(G, h)`` with ``G dq <= h`` for callers that want rows. :func:`combine_bounds` is
+the readable numpy reference of the box that :class:`~uamqp.qp.controller.QpMethod` builds
+on plain floats every step (tests/test_qp.py checks they agree).
 """
 
 from __future__ import annotations

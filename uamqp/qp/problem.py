@@ -7,47 +7,73 @@
 
 Each level of the fallback ladder (docs/qp.md) has its own :class:`QpProblem` with fixed
 m_eq and m_in, so a backend can build its workspace once and only update numbers. Arrays are
-preallocated and filled in place every step.
+preallocated once and filled in place every step.
+
+Storage is packed the way DAQP reads it, and the named arrays are views into it:
+
+* ``Ad`` (m_eq + m_in, n) = [A; C] (``A = Ad[:m_eq]``, ``C = Ad[m_eq:]``);
+* ``bu`` (n + m_eq + m_in,) = [upper; b; u] and ``bl`` = [lower; b; l] (b is stored in both:
+  write it with :meth:`set_rows`, or into both halves);
+* ``P`` (n, n) is a view of the flat ``P_flat``; ``P_version`` counts writes of P so that
+  persistent backends pass it to the solver only when it changed.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 
-@dataclass
 class QpProblem:
     """Dense QP data (module docstring); every array has a fixed shape."""
 
-    P: np.ndarray
-    c: np.ndarray
-    A: np.ndarray
-    b: np.ndarray
-    C: np.ndarray
-    l: np.ndarray  # noqa: E741 (the usual name)
-    u: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
+    def __init__(self, n: int, m_eq: int, m_in: int) -> None:
+        self._n, self._me, self._mi = n, m_eq, m_in
+        self.P_flat = np.zeros(n * n)
+        self.P = self.P_flat.reshape(n, n)
+        self.P_version = 0
+        self.c = np.zeros(n)
+        self.Ad_flat = np.zeros((m_eq + m_in) * n)
+        self.Ad = self.Ad_flat.reshape(m_eq + m_in, n)
+        self.A = self.Ad[:m_eq]
+        self.C = self.Ad[m_eq:]
+        self.bu = np.zeros(n + m_eq + m_in)
+        self.bl = np.zeros(n + m_eq + m_in)
+        self.upper = self.bu[:n]
+        self.lower = self.bl[:n]
+        self.b = self.bu[n:n + m_eq]
+        self.u = self.bu[n + m_eq:]
+        self.l = self.bl[n + m_eq:]  # noqa: E741 (the usual name)
 
     @classmethod
     def zeros(cls, n: int, m_eq: int, m_in: int) -> QpProblem:
-        return cls(P=np.zeros((n, n)), c=np.zeros(n), A=np.zeros((m_eq, n)), b=np.zeros(m_eq),
-                   C=np.zeros((m_in, n)), l=np.zeros(m_in), u=np.zeros(m_in),
-                   lower=np.zeros(n), upper=np.zeros(n))
+        return cls(n, m_eq, m_in)
 
     @property
     def n(self) -> int:
-        return self.c.size
+        return self._n
 
     @property
     def m_eq(self) -> int:
-        return self.b.size
+        return self._me
 
     @property
     def m_in(self) -> int:
-        return self.l.size
+        return self._mi
+
+    def set_objective(self, P_flat: list[float] | None, c: list[float]) -> None:
+        """P (row-major floats; None keeps it) and c."""
+        if P_flat is not None:
+            self.P_flat[:] = P_flat
+            self.P_version += 1
+        self.c[:] = c
+
+    def set_rows(self, rows_flat: list[float], upper_rhs: list[float],
+                 lower_rhs: list[float]) -> None:
+        """[A; C] row-major, [upper; b; u] and [lower; b; l] from floats."""
+        if rows_flat:
+            self.Ad_flat[:] = rows_flat
+        self.bu[:] = upper_rhs
+        self.bl[:] = lower_rhs
 
     def inequality_violation(self, x: np.ndarray) -> float:
         """Largest violation of the box and the two-sided rows at ``x`` (0 if feasible)."""
@@ -70,5 +96,6 @@ class QpProblem:
             h = np.concatenate([self.u, -self.l])
         A = b = None
         if self.m_eq:
-            A, b = self.A, self.b
-        return qpsolvers.Problem(self.P, self.c, G, h, A, b, self.lower, self.upper)
+            A, b = self.A.copy(), self.b.copy()
+        return qpsolvers.Problem(self.P.copy(), self.c.copy(), G, h, A, b, self.lower.copy(),
+                                 self.upper.copy())
