@@ -21,6 +21,7 @@ COLUMNS = [
     ("max_base_phi_rad", "max base phi [rad]"),
     ("max_position_limit_violation_rad", "pos. limit viol. [rad]"),
     ("max_velocity_limit_violation_rad_s", "vel. limit viol. [rad/s]"),
+    ("max_commanded_velocity_limit_violation_rad_s", "commanded vel. viol. [rad/s]"),
     ("median_step_us", "median us/step"),
     ("p99_step_us", "p99 us/step"),
     ("step_status_counts", "step statuses"),

@@ -64,16 +64,30 @@ class RunResult:
 
     def limit_violations(self) -> dict[str, float]:
         """Largest excess over the joint position (rad) and speed (rad/s) limits in the
-        validation record (0 when every limit holds)."""
+        validation record, and (open loop) in the commanded samples (0 when every limit
+        holds)."""
         links = self.uam.params.links
         qmin = np.array([lk.q_min_rad for lk in links])
         qmax = np.array([lk.q_max_rad for lk in links])
         dqmax = np.array([lk.dq_max_rad_s for lk in links])
-        q, dq = self.sim.q, self.sim.dq
-        pos = float(max(0.0, np.max(q - qmax), np.max(qmin - q)))
-        vel = float(max(0.0, np.max(np.abs(dq) - dqmax)))
-        return {"max_position_limit_violation_rad": pos,
-                "max_velocity_limit_violation_rad_s": vel}
+        def excess(q: np.ndarray, dq: np.ndarray) -> tuple[float, float]:
+            ok = np.isfinite(dq).all(axis=1)
+            q, dq = q[ok], dq[ok]
+            if not q.size:
+                return 0.0, 0.0
+            return (float(max(0.0, np.max(q - qmax), np.max(qmin - q))),
+                    float(max(0.0, np.max(np.abs(dq) - dqmax))))
+
+        pos, vel = excess(self.sim.q, self.sim.dq)
+        out = {"max_position_limit_violation_rad": pos,
+               "max_velocity_limit_violation_rad_s": vel}
+        if self.plan is not None:  # what the controller commanded (the simulator replays a
+            # C2 spline through the samples, whose slope can overshoot a commanded rate)
+            K = max(self.plan.steps_completed, 1)
+            cpos, cvel = excess(self.plan.q_arm[:K], self.plan.dq[:K])
+            out["max_commanded_position_limit_violation_rad"] = cpos
+            out["max_commanded_velocity_limit_violation_rad_s"] = cvel
+        return out
 
     def metrics(self) -> dict[str, Any]:
         """The summary figures (validation simulator), plus IK timing and statuses."""
