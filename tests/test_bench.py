@@ -94,6 +94,18 @@ def test_default_methods_per_scenario():
     two = load_scenario(root / "s5_gj2_line.yaml", methods=known_method_names())
     assert methods_for(two, avail) == ["gj"]
     three = load_scenario(root / "s5_gj3_line.yaml", methods=known_method_names())
-    assert methods_for(three, avail) == ["gj", "egj", "qp-osqp"]
+    assert methods_for(three, avail) == ["gj", "egj", "qp-osqp",
+                                         "qp-osqp:square_fast_path=false"]
     trolley = load_scenario(root / "s4_trolley_ideal.yaml", methods=known_method_names())
     assert methods_for(trolley, avail) == ["trolley"]
+
+
+def test_method_spec_overrides_and_bad_spec():
+    from uamqp.errors import ParameterError
+    from uamqp.reports.bench import parse_method_spec
+
+    assert parse_method_spec("qp-daqp") == ("qp-daqp", {})
+    assert parse_method_spec("qp-daqp:square_fast_path=false;max_iter=50") == (
+        "qp-daqp", {"square_fast_path": False, "max_iter": 50})
+    with pytest.raises(ParameterError, match="--methods"):
+        parse_method_spec("qp-daqp:square_fast_path")

@@ -49,8 +49,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                               "simulator; regenerate docs/benchmarks.md")
     b.add_argument("scenarios", nargs="*", help="scenario YAML files (default: "
                    "scenarios/paper/*.yaml and scenarios/qp/*.yaml)")
-    b.add_argument("--methods", help="comma-separated method names (default: the scenario's "
-                   "own plus every applicable available method)")
+    b.add_argument("--methods", help="comma-separated method names, each optionally with "
+                   "option overrides, e.g. qp-daqp:square_fast_path=false (default: the "
+                   "scenario's own plus every applicable available method)")
     b.add_argument("--repeats", type=int, default=5, help="timed repeats per case (default 5)")
     b.add_argument("--warmup", type=int, default=1, help="untimed warm-up runs (default 1)")
     b.add_argument("--out", default="results/bench", help="folder of bench.json")

@@ -28,6 +28,8 @@ from uamqp.qp.problem import QpProblem
 
 
 class QpBackend(ABC):
+    settings: dict = {}  # solver settings and tolerances, recorded in reports
+
     """Adapter of one solver to one fixed-size :class:`QpProblem`."""
 
     name = ""
@@ -54,6 +56,9 @@ class ProxQpBackend(QpBackend):
     name = "proxqp"
     persistent = True
     warm_start = True
+
+    settings = {"solver": "proxsuite.proxqp.dense", "eps_abs": 1e-10, "eps_rel": 0.0,
+                "eps_primal_inf": 1e-12, "eps_dual_inf": 1e-12, "warm_start": True}
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         super().__init__(problem, max_iter)
@@ -112,6 +117,9 @@ class OsqpBackend(QpBackend):
     name = "osqp"
     persistent = True
     warm_start = True
+
+    settings = {"solver": "osqp", "eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True,
+                "polish_refine_iter": 5, "warm_starting": True, "max_iter": "20 x max_iter"}
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         super().__init__(problem, max_iter)
@@ -178,6 +186,8 @@ class DaqpBackend(QpBackend):
 
     name = "daqp"
 
+    settings = {"solver": "daqp", "primal_tol": 1e-10}
+
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         super().__init__(problem, max_iter)
         import daqp
@@ -201,6 +211,8 @@ class QuadprogBackend(QpBackend):
     is filled by row copies and passed as a transposed view."""
 
     name = "quadprog"
+
+    settings = {"solver": "quadprog", "note": "dual active set, exact to round-off"}
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         super().__init__(problem, max_iter)
@@ -242,6 +254,8 @@ class QuadprogBackend(QpBackend):
 class QpsolversBackend(QpBackend):
     """Any solver known to qpsolvers, through ``qpsolvers.Problem`` / ``solve_problem``
     (a new problem every call; includes the wrapper's conversion cost)."""
+
+    settings = {"solver": "qpsolvers.solve_problem", "note": "solver defaults"}
 
     def __init__(self, problem: QpProblem, solver: str, max_iter: int = 200) -> None:
         super().__init__(problem, max_iter)

@@ -143,6 +143,15 @@ class QpMethod(IkMethod):
         self.square = self.problems[0].m_eq == n and self.problems[0].m_in == 0
         self.line_check = n == 3 and 1 in self.problems
 
+    @property
+    def options(self) -> dict:
+        """The validated options plus the backend's settings and tolerances (for reports)."""
+        import dataclasses
+
+        be = self.backends[0]
+        return {**dataclasses.asdict(self.opts), "backend": type(be).__name__,
+                "backend_settings": dict(be.settings), "max_iter": be.max_iter}
+
     def reset(self) -> None:
         self.dq_prev[:] = 0.0  # every run starts at rest
         self._dq_prev = [0.0] * self.n

@@ -40,9 +40,35 @@ def _stderr(msg: str) -> None:
     sys.stderr.flush()
 
 
+NO_FAST_PATH = ":square_fast_path=false"
+
+
+def parse_method_spec(spec: str) -> tuple[str, dict[str, Any]]:
+    """``name[:key=value[,key=value...]]`` -> (name, option overrides); values are YAML.
+
+    E.g. ``qp-daqp:square_fast_path=false`` times the DAQP backend solving every step.
+    """
+    import yaml
+
+    from uamqp.errors import ParameterError
+
+    name, _, rest = spec.partition(":")
+    overrides: dict[str, Any] = {}
+    for item in filter(None, (s.strip() for s in rest.split(";"))):
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise ParameterError("--methods", spec, "name[:key=value;key=value...]")
+        overrides[key.strip()] = yaml.safe_load(value)
+    return name.strip(), overrides
+
+
 def methods_for(scenario: Scenario, available: Sequence[str] | None = None) -> list[str]:
     """The scenario's own method, then for n >= 3 every other available method that applies
-    (``egj``, ``gj``, each installed ``qp-*``); the trolley only for its own scenarios."""
+    (``egj``, ``gj``, each installed ``qp-*``); the trolley only for its own scenarios.
+
+    Where the QP's square fast path applies (n = 3, hard zero torque, the default) each
+    backend is also timed with it off (``qp-x:square_fast_path=false``), so the table shows
+    what the solver itself costs and not only the pre-check."""
     avail = list(available if available is not None else available_methods())
     own = scenario.method.name
     out = [own]
@@ -50,6 +76,10 @@ def methods_for(scenario: Scenario, available: Sequence[str] | None = None) -> l
         for name in ["egj", "gj"] + sorted(m for m in avail if m.startswith("qp-")):
             if name in avail and name not in out:
                 out.append(name)
+    opts = scenario.method.options or {}
+    if scenario.n_joints == 3 and opts.get("torque_mode", "hard") == "hard" and opts.get(
+            "square_fast_path", True):
+        out += [m + NO_FAST_PATH for m in list(out) if m.startswith("qp-")]
     return out
 
 
@@ -89,6 +119,8 @@ def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup
                ) -> tuple[dict[str, Any], np.ndarray]:
     """Time ``method_name`` on ``scenario``; returns (record, pooled per-step times in us)."""
     uam, q0, trajectory, payload = prepare(scenario)
+    name, overrides = parse_method_spec(method_name)
+    method_options = {**(scenario.method.options or {}), **overrides}
     steps_us: list[np.ndarray] = []
     loop_us: list[float] = []
     build: list[np.ndarray] = []
@@ -98,8 +130,8 @@ def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup
     steps = 0
     options: dict[str, Any] = {}
     for r in range(warmup + repeats):
-        method = make_method(method_name, uam, scenario.ik.dt_s, scenario.exact_options(),
-                             scenario.method.options)
+        method = make_method(name, uam, scenario.ik.dt_s, scenario.exact_options(),
+                             method_options)
         plan = plan_open_loop(method, uam, trajectory, q0, options=scenario.plan_options(),
                               hover=scenario.hover_params(), payload=payload)
         if r < warmup:
