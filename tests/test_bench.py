@@ -39,7 +39,9 @@ def report(tmp_path):
     out = tmp_path / "out"
     doc = tmp_path / "docs" / "benchmarks.md"
     plot = tmp_path / "docs" / "figures" / "bench.png"
-    rc = main(["bench", str(sc), "--methods", "gj,egj", "--repeats", "2", "--out", str(out),
+    pytest.importorskip("daqp", reason="the dense extra provides qp-daqp")
+    rc = main(["bench", str(sc), "--methods", "gj,egj,qp-daqp:square_fast_path=false",
+               "--repeats", "2", "--out", str(out),
                "--doc", str(doc), "--plot", str(plot), "--quiet"])
     assert rc == 0
     assert plot.is_file() and plot.stat().st_size > 0
@@ -54,7 +56,8 @@ def test_report_schema(report):
     assert isinstance(m["python"], str) and isinstance(m["packages"], dict)
     assert "numpy" in m["packages"]
     recs = data["records"]
-    assert [r["method"] for r in recs] == ["gj", "egj"]
+    assert [r["method"] for r in recs] == ["gj", "egj", "qp-daqp:square_fast_path=false"]
+    assert recs[2]["options"]["square_fast_path"] is False  # the override reached the QP
     for r in recs:
         assert r["scenario"] == "short_line"
         assert r["status"] == "completed"
@@ -64,7 +67,7 @@ def test_report_schema(report):
                   "total_max_s", "task_duration_s", "real_time_factor"):
             assert isinstance(r[k], NUM), k
         assert isinstance(r["options"], dict)
-    gj, egj = recs
+    gj, egj = recs[:2]
     # The paper figure belongs to the scenario's own method only.
     assert gj["paper_s"] is None and gj["ratio_to_paper"] is None
     assert egj["paper_s"] == 3.89 and isinstance(egj["ratio_to_paper"], NUM)

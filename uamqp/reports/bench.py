@@ -218,11 +218,12 @@ def run_bench(scenarios: Sequence[Scenario], *, methods: Sequence[str] | None = 
     for sc in scenarios:
         names = list(methods) if methods else methods_for(sc, avail)
         for name in names:
-            if name == "egj" and sc.n_joints < 3:
+            base = parse_method_spec(name)[0]
+            if base == "egj" and sc.n_joints < 3:
                 continue
-            if name == "trolley" and sc.method.name != "trolley":
+            if base == "trolley" and sc.method.name != "trolley":
                 continue
-            if name not in avail:
+            if base not in avail:
                 if log:
                     log(f"bench: skip {sc.name}/{name}: not installed")
                 continue
