@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uamqp.errors import ParameterError
+from uamqp.ik.floatops import dot as _dot
 from uamqp.ik.generalized_jacobian import (
     GeneralizedJacobian,
     trolley_jacobian,
@@ -231,13 +232,6 @@ class TrolleyMethod(IkMethod):
         return StepResult(dq=dq, base_rate=base, status=status,
                           tracking_residual=float(np.linalg.norm(J_G @ dq - v_des)),
                           build_time_s=t1 - t0, solve_time_s=t2 - t1, condition=cond)
-
-
-def _dot(row: list[float], x: list[float]) -> float:
-    s = 0.0
-    for a, b in zip(row, x):
-        s += a * b
-    return s
 
 
 class GeneralizedJacobianMethod(IkMethod):

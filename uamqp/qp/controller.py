@@ -38,6 +38,7 @@ import time
 
 import numpy as np
 
+from uamqp.ik.floatops import dot as _dot
 from uamqp.ik.generalized_jacobian import GeneralizedJacobian, zero_torque_row_list
 from uamqp.ik.methods import IkMethod
 from uamqp.ik.result import StepResult, StepStatus
@@ -55,13 +56,6 @@ _LINE_MARGIN = 1e-8  # rad/s: level 1 (n = 3) is called infeasible only past thi
 
 LEVEL_STATUS = {0: StepStatus.OPTIMAL, 1: StepStatus.TORQUE_RELAXED,
                 2: StepStatus.TRACKING_RELAXED}
-
-
-def _dot(a: list[float], x: list[float]) -> float:
-    s = 0.0
-    for ai, xi in zip(a, x):
-        s += ai * xi
-    return s
 
 
 class QpMethod(IkMethod):
