@@ -37,7 +37,7 @@ from uamqp.ik.methods import ExactOptions
 from uamqp.ik.planner import PlanOptions
 from uamqp.model.builder import UamModel
 from uamqp.model.initial import balanced_last_joint
-from uamqp.model.params import GRAVITY_MPS2, LinkParams, UamParams
+from uamqp.model.params import LinkParams, UamParams
 from uamqp.payload import PayloadParams
 from uamqp.simulation.validation import SimulationSettings
 from uamqp.trajectories import (
@@ -77,6 +77,11 @@ def problems_error(problems: list[tuple[str, str]]) -> PydanticCustomError:
     )
 
 
+# Table 1 defaults live in uamqp.model.params only; the schema reads them from there.
+_LINK = LinkParams()
+_UAM = UamParams()
+
+
 class _Spec(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
 
@@ -88,13 +93,13 @@ class _Spec(BaseModel):
 class LinkSpec(_Spec):
     """One arm link (Table 1 defaults), see :class:`~uamqp.model.params.LinkParams`."""
 
-    mass_kg: Positive = 1.0
-    inertia_kgm2: Positive = 6e-4
-    length_m: Positive = 0.13
-    com_m: Finite = 0.065
-    q_min_rad: Finite = -2.9
-    q_max_rad: Finite = 2.9
-    dq_max_rad_s: Positive = 4.0
+    mass_kg: Positive = _LINK.mass_kg
+    inertia_kgm2: Positive = _LINK.inertia_kgm2
+    length_m: Positive = _LINK.length_m
+    com_m: Finite = _LINK.com_m
+    q_min_rad: Finite = _LINK.q_min_rad
+    q_max_rad: Finite = _LINK.q_max_rad
+    dq_max_rad_s: Positive = _LINK.dq_max_rad_s
 
     @model_validator(mode="after")
     def _limits(self) -> LinkSpec:
@@ -114,11 +119,11 @@ class ModelSpec(_Spec):
 
     n_joints: Annotated[Int, Field(ge=1)] = 3
     links: Annotated[tuple[LinkSpec, ...] | None, Field(validate_default=True)] = None
-    uav_mass_kg: Positive = 4.2
-    uav_inertia_kgm2: Positive = 0.4097
-    mount_x_m: Finite = 0.0
-    mount_z_m: Finite = -0.06
-    gravity_mps2: NonNegative = GRAVITY_MPS2
+    uav_mass_kg: Positive = _UAM.uav_mass_kg
+    uav_inertia_kgm2: Positive = _UAM.uav_inertia_kgm2
+    mount_x_m: Finite = _UAM.mount_x_m
+    mount_z_m: Finite = _UAM.mount_z_m
+    gravity_mps2: NonNegative = _UAM.gravity_mps2
 
     @field_validator("links", mode="after")
     @classmethod
