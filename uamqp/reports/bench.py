@@ -325,6 +325,16 @@ def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -
               "context switch or cache miss shows up in p99 and max, not in the median. "
               "p99/max say how often a 1 ms control budget could be missed, not how fast the "
               "algebra is.",
+              "- QP rows: a name without options uses the library default, where a hard "
+              "zero-torque step of a 3-DOF arm has a single feasible point that is checked "
+              "against the limits after one 3x3 solve (`square_fast_path`, docs/qp.md); the "
+              "backend then runs only on relaxed steps. Rows ending in "
+              "`:square_fast_path=false` make the backend solve every step: that is the cost "
+              "of the solver itself.",
+              "- max includes preemption on this shared virtual machine and pauses of "
+              "Python's garbage collector. On a robot, run the control loop in a process "
+              "pinned to a core (taskset, chrt) with the collector frozen (gc.freeze(), "
+              "gc.disable()) around it.",
               "- ×paper compares our whole IK phase with the MATLAB time the paper reports for "
               "the same task (a different machine, language and year); read it as an order of "
               "magnitude, not a ranking of hardware.",
