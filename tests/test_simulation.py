@@ -101,3 +101,32 @@ def test_simulator_rejects_bad_input():
         SimulationSettings(mode="adams")
     with pytest.raises(ParameterError, match="simulation.dt_s"):
         SimulationSettings(dt_s=0.0)
+
+
+@pytest.mark.parametrize("mode", ["pid", "free"])
+def test_base_accelerations_agree_with_pinocchio_aba(mode, rng):
+    """Cross-check of the simulator's base solve with an independent algorithm: the joint
+    torques RNEA needs for (a_b, q'') fed to ABA give back exactly (a_b, q''), and the base
+    rows of those torques are the applied thrust/torque."""
+    import pinocchio as pin
+
+    from uamqp.simulation.validation import _Dynamics
+
+    params = UamParams.table1(3)
+    sim = ValidationSimulator(params, SimulationSettings(mode=mode))
+    sim._prepare(None, 0.0)
+    dyn = sim._free
+    for _ in range(10):
+        y = np.r_[rng.normal(size=3) * [0.1, 0.1, 0.2], rng.normal(size=3), rng.normal(size=2)]
+        qm, dqm, ddqm = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+        out = np.zeros(8)
+        ax, az, ap, U1, U2, _ = sim._deriv(dyn, y, qm, dqm, ddqm, out)
+        q = np.r_[y[:3], qm]
+        v = np.r_[y[3:6], dqm]
+        a = np.r_[ax, az, ap, ddqm]
+        model, data = dyn.model, dyn.model.createData()
+        tau = pin.rnea(model, data, q, v, a)
+        Q_b = [-U1 * np.sin(y[2]), U1 * np.cos(y[2]), U2]
+        np.testing.assert_allclose(tau[:3], Q_b, atol=1e-9)
+        np.testing.assert_allclose(pin.aba(model, data, q, v, tau), a, atol=1e-9)
+    assert isinstance(dyn, _Dynamics)

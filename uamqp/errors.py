@@ -48,17 +48,6 @@ class ConfigurationError(UamqpError):
     """A configuration has no solution (e.g. no balancing angle exists)."""
 
 
-class SingularConfigurationError(UamqpError):
-    """A Jacobian or a momentum matrix is (numerically) singular."""
-
-    def __init__(self, what: str, condition_number: float, t: float | None = None) -> None:
-        self.what = what
-        self.condition_number = condition_number
-        self.t = t
-        at = "" if t is None else f" at t = {t:.4f} s"
-        super().__init__(f"{what} is singular{at} (condition number {condition_number:.3e})")
-
-
 class SolverNotFoundError(UamqpError, KeyError):
     """A method or QP backend name is unknown or its package is not installed."""
 
