@@ -109,3 +109,17 @@ class Payload:
         m = self.params.mass_kg
         fz = -m * self.g - m * float(a_c[1]) + self.contact_force_z(z_c)  # Eq. 35, 36
         return np.array((-m * float(a_c[0]), fz))
+
+    def ee_force_3d(self, t: float, a_c: np.ndarray, z_c: float) -> np.ndarray:
+        """Force (3,) of the load ON the end effector in 3-D, N (Eq. 35 with z up, world frame;
+        zero before the grasp): -m_c a_c - m_c g e_z + F_spring e_z.
+
+        Args:
+            t: time, s; a_c: (3,) load (= EE) acceleration, m/s^2; z_c: its height, m.
+        """
+        if t < self.params.grasp_time_s:
+            return np.zeros(3)
+        m = self.params.mass_kg
+        a = np.asarray(a_c, dtype=float)
+        return np.array((-m * a[0], -m * a[1],
+                         -m * self.g - m * a[2] + self.contact_force_z(z_c)))  # Eqs. 35-36
