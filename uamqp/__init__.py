@@ -14,6 +14,7 @@ from importlib import metadata as _metadata
 
 from uamqp.errors import (
     ConfigurationError,
+    ModelError,
     ParameterError,
     ScenarioError,
     SimulationError,
@@ -28,6 +29,7 @@ except _metadata.PackageNotFoundError:  # running from a source tree without ins
 
 __all__ = [
     "ConfigurationError",
+    "ModelError",
     "ParameterError",
     "ScenarioError",
     "SimulationError",

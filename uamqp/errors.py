@@ -44,6 +44,21 @@ class ScenarioError(UamqpError, ValueError):
         super().__init__(f"invalid scenario {path}:\n{lines}")
 
 
+class ModelError(UamqpError):
+    """A robot model cannot be built: missing or malformed URDF, unknown frame or joint,
+    a root link without inertia, a missing optional robot package.
+
+    Attributes:
+        field: the scenario field or argument concerned (e.g. ``model.ee_frame``).
+        detail: what is wrong and what is allowed.
+    """
+
+    def __init__(self, field: str, detail: str) -> None:
+        self.field = field
+        self.detail = detail
+        super().__init__(f"{field}: {detail}")
+
+
 class ConfigurationError(UamqpError):
     """A configuration has no solution (e.g. no balancing angle exists)."""
 

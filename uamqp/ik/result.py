@@ -14,7 +14,9 @@ class StepStatus(str, Enum):
     SOLVED: an exact inverse solved its equations; OPTIMAL: the QP solved with every
     constraint as posed; TORQUE_RELAXED / TRACKING_RELAXED: the QP fallback relaxed the
     zero-torque row, then the tracking rows (docs/qp.md); SINGULAR: the matrix to invert is
-    numerically singular (dq is not usable); FAILED: no solver produced a step.
+    numerically singular (dq is not usable); INSUFFICIENT_DOF: an exact method was given more
+    equality rows than the arm has DOF (use a QP with soft or bounded torque); FAILED: no
+    solver produced a step.
     """
 
     SOLVED = "solved"
@@ -22,11 +24,12 @@ class StepStatus(str, Enum):
     TORQUE_RELAXED = "torque_relaxed"
     TRACKING_RELAXED = "tracking_relaxed"
     SINGULAR = "singular"
+    INSUFFICIENT_DOF = "insufficient_dof"
     FAILED = "failed"
 
     @property
     def usable(self) -> bool:
-        return self not in (StepStatus.SINGULAR, StepStatus.FAILED)
+        return self not in (StepStatus.SINGULAR, StepStatus.INSUFFICIENT_DOF, StepStatus.FAILED)
 
 
 @dataclass
