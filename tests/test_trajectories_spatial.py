@@ -1,0 +1,80 @@
+"""3-D paths: the planar paths embedded in any plane (uamqp.trajectories.spatial)."""
+
+import numpy as np
+import pytest
+
+from uamqp.errors import ParameterError
+from uamqp.trajectories import CircleTrajectory, LineTrajectory, LoadPickingTrajectory
+from uamqp.trajectories.spatial import circle_3d, line_3d, load_picking_3d
+
+START = np.array([0.05, 0.02, -0.2])
+TIMES = np.linspace(0.0, 5.0, 101)
+
+
+def test_two_vectors_keep_meaning_the_xz_plane():
+    pairs = [(line_3d(START, (0.10, 0.06)), LineTrajectory(start=(0.05, -0.2))),
+             (circle_3d(START), CircleTrajectory(start=(0.05, -0.2))),
+             (load_picking_3d(START, (0.08, -0.12)), LoadPickingTrajectory(start=(0.05, -0.2)))]
+    for t3, t2 in pairs:
+        P3, V3, A3 = t3.sample_many(np.linspace(0, t2.duration_s, 301))
+        P2, V2, A2 = t2.sample_many(np.linspace(0, t2.duration_s, 301))
+        np.testing.assert_allclose(P3[:, [0, 2]], P2, atol=1e-15)
+        np.testing.assert_allclose(V3[:, [0, 2]], V2, atol=1e-15)
+        np.testing.assert_allclose(A3[:, [0, 2]], A2, atol=1e-15)
+        assert np.all(P3[:, 1] == START[1]) and np.all(V3[:, 1] == 0.0)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: line_3d(START, (0.1, -0.05, 0.06)),
+    lambda: circle_3d(START, normal=(0.3, -1.0, 0.4), direction=(1.0, 0.2, 0.0)),
+    lambda: load_picking_3d(START, (0.05, 0.06, -0.1)),
+])
+def test_derivatives_match_finite_differences(make):
+    tr = make()
+    ts = np.linspace(0.05, tr.duration_s - 0.05, 37)
+    h = 1e-6
+    for t in ts:
+        s = tr.sample(t)
+        np.testing.assert_allclose((tr.sample(t + h).p - tr.sample(t - h).p) / (2 * h), s.v,
+                                   atol=1e-7)
+        np.testing.assert_allclose((tr.sample(t + h).v - tr.sample(t - h).v) / (2 * h), s.a,
+                                   atol=2e-5)
+    P, _, _ = tr.sample_many(ts)
+    np.testing.assert_allclose(P, [tr.sample(t).p for t in ts], atol=1e-15)
+
+
+def test_tilted_circle_stays_in_its_plane_with_constant_radius():
+    n = np.array([0.3, -1.0, 0.4]) / np.linalg.norm([0.3, -1.0, 0.4])
+    tr = circle_3d(START, normal=n, direction=(1.0, 0.2, 0.0), diameter=0.1)
+    P, V, _ = tr.sample_many(TIMES)
+    np.testing.assert_allclose((P - START) @ n, 0.0, atol=1e-15)
+    centre = START - 0.05 * np.cross(n, tr.E[:, 0])
+    np.testing.assert_allclose(np.linalg.norm(P - centre, axis=1), 0.05, atol=1e-15)
+    assert V[10] @ tr.E[:, 0] > 0  # leaves along the projected direction
+    np.testing.assert_allclose(P[-1], START, atol=1e-15)
+
+
+def test_3d_line_reaches_the_displacement_and_returns():
+    d = np.array([0.1, 0.05, 0.06])
+    tr = line_3d(START, d)
+    np.testing.assert_allclose(tr.sample(2.5).p, START + d, atol=1e-15)
+    np.testing.assert_allclose(tr.sample(5.0).p, START, atol=1e-15)
+
+
+def test_load_picking_grasp_point_and_height():
+    d = np.array([0.05, 0.06, -0.1])
+    tr = load_picking_3d(START, d)
+    np.testing.assert_allclose(tr.sample(1.8).p, START + d, atol=1e-15)
+    assert tr.grasp_time_s == pytest.approx(1.6)
+
+
+@pytest.mark.parametrize("call, field", [
+    (lambda: line_3d(START, (0.0, 0.0, 0.0)), "trajectory.displacement_m"),
+    (lambda: circle_3d(START, normal=(0, 0, 0)), "trajectory.normal"),
+    (lambda: circle_3d(START, normal=(1, 0, 0), direction=(1, 0, 0)), "trajectory.direction"),
+    (lambda: line_3d((0.0, 1.0), (0.1, 0.0, 0.0)), "trajectory.start"),
+])
+def test_bad_input_names_the_field(call, field):
+    with pytest.raises(ParameterError) as e:
+        call()
+    assert e.value.field == field
