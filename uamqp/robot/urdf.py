@@ -63,12 +63,33 @@ def _parse(path: str | Path, field: str) -> tuple[Path, ET.Element]:
         raise ModelError(field, f"{str(p)!r} has root element <{root.tag}>: expected <robot>")
     if root.find("link") is None:
         raise ModelError(field, f"{str(p)!r} has no <link>: a URDF needs at least one link")
-    for j in root.iter("joint"):
-        jtype = j.get("type")
-        if j.find("parent") is not None and jtype not in _JOINT_TYPES:  # skip <transmission>
-            raise ModelError(field, f"joint {j.get('name')!r} has type {jtype!r}: expected one "
-                                    f"of {', '.join(_JOINT_TYPES)}")
+    _check_joints(root, field)
     return p, root
+
+
+def _check_joints(robot: ET.Element, field: str) -> None:
+    """Each ``<joint>`` of the robot: a known one-DOF or fixed type (floating and planar
+    joints are rejected: the free-flyer base is uamqp's), a ``<limit>`` on revolute and
+    prismatic joints, parent and child links that exist."""
+    links = {lk.get("name") for lk in robot.findall("link")}
+    for j in robot.findall("joint"):
+        name, jtype = j.get("name"), j.get("type")
+        if jtype in _MULTI_DOF:
+            raise ModelError(field, f"joint {name!r} is {jtype}: arm joints must have one DOF "
+                                    "(revolute, continuous or prismatic); the free-flyer base "
+                                    "is added by uamqp")
+        if jtype not in _JOINT_TYPES:
+            raise ModelError(field, f"joint {name!r} has type {jtype!r}: expected one of "
+                                    f"{', '.join(_JOINT_TYPES)}")
+        if jtype in ("revolute", "prismatic") and j.find("limit") is None:
+            raise ModelError(field, f"{jtype} joint {name!r} has no <limit lower upper "
+                                    "velocity effort> (URDF requires one)")
+        for tag in ("parent", "child"):
+            el = j.find(tag)
+            if el is None or el.get("link") not in links:
+                got = None if el is None else el.get("link")
+                raise ModelError(field, f"joint {name!r}: <{tag} link={got!r}> is not a link "
+                                        "of the file")
 
 
 def _root_link(robot: ET.Element, path: Path, field: str) -> ET.Element:
@@ -113,15 +134,6 @@ def _uav_cog(link: ET.Element, path: Path, field: str) -> tuple[np.ndarray, floa
         raise ModelError(field, f"root link {name!r}: <inertial><origin xyz={xyz!r}> is not "
                                 "3 finite numbers")
     return offset, mass
-
-
-def _check_one_dof(robot: ET.Element, field: str) -> None:
-    """Raise if a joint of the file has more than one DOF (floating, planar)."""
-    for j in robot.findall("joint"):
-        if j.get("type") in _MULTI_DOF:
-            raise ModelError(field, f"joint {j.get('name')!r} is {j.get('type')}: arm joints "
-                                    "must have one DOF (revolute, continuous or prismatic); "
-                                    "the free-flyer base is added by uamqp")
 
 
 # -- Pinocchio ----------------------------------------------------------------------------------
@@ -205,7 +217,6 @@ def load_urdf(path: str | Path, ee_frame: str, *, name: str | None = None) -> Ro
     p, robot = _parse(path, field)
     root = _root_link(robot, p, field)
     offset, root_mass = _uav_cog(root, p, field)
-    _check_one_dof(robot, field)
     model = _build(p, field, free_flyer=True)
     _check_free_flyer(model, field)
     arm = _arm(model, field)
@@ -255,11 +266,31 @@ def _ee_in_pair(model: pin.Model, ee_frame: str, prefix: str) -> int:
     return frame_id(model, ee_frame)
 
 
-def _load_part(path: str | Path, field: str, free_flyer: bool) -> tuple[Path, ET.Element,
-                                                                          pin.Model]:
+def _uav_part(path: str | Path) -> tuple[Path, ET.Element, np.ndarray, float, pin.Model]:
+    """(path, root link element, B's offset (3,) m, root link mass kg, free-flyer model) of
+    a rigid UAV URDF."""
+    field = "model.uav_urdf"
     p, robot = _parse(path, field)
-    _check_one_dof(robot, field)
-    return p, robot, _build(p, field, free_flyer)
+    root = _root_link(robot, p, field)
+    offset, root_mass = _uav_cog(root, p, field)
+    uav = _build(p, field, free_flyer=True)
+    _check_free_flyer(uav, field)
+    if uav.njoints > _UAV_JOINT + 1:
+        raise ModelError(field, f"{str(p)!r} has movable joints "
+                                f"{list(uav.names)[_UAV_JOINT + 1:]}: the UAV must be one rigid "
+                                "body (put the arm in arm_urdf)")
+    return p, root, offset, root_mass, uav
+
+
+def _arm_part(path: str | Path) -> tuple[Path, pin.Model]:
+    """(path, fixed-base model) of an arm URDF with at least one joint."""
+    field = "model.arm_urdf"
+    p, _ = _parse(path, field)
+    arm = _build(p, field, free_flyer=False)
+    if arm.njoints < 2:
+        raise ModelError(field, f"{str(p)!r} has no arm joint: expected at least one "
+                                "revolute, continuous or prismatic joint")
+    return p, arm
 
 
 def load_urdf_pair(uav_urdf: str | Path, arm_urdf: str | Path, *, mount_xyz_m,
@@ -285,17 +316,8 @@ def load_urdf_pair(uav_urdf: str | Path, arm_urdf: str | Path, *, mount_xyz_m,
     """
     mount = pin.SE3(pin.rpy.rpyToMatrix(_vec3("model.mount.rpy_rad", mount_rpy_rad)),
                     _vec3("model.mount.xyz_m", mount_xyz_m))
-    pu, uav_xml, uav = _load_part(uav_urdf, "model.uav_urdf", free_flyer=True)
-    root = _root_link(uav_xml, pu, "model.uav_urdf")
-    offset, root_mass = _uav_cog(root, pu, "model.uav_urdf")
-    _check_free_flyer(uav, "model.uav_urdf")
-    if uav.njoints > _UAV_JOINT + 1:
-        raise ModelError("model.uav_urdf", f"{str(pu)!r} has movable joints "
-                         f"{list(uav.names)[_UAV_JOINT + 1:]}: the UAV must be one rigid body")
-    pa, _, arm_model = _load_part(arm_urdf, "model.arm_urdf", free_flyer=False)
-    if arm_model.njoints < 2:
-        raise ModelError("model.arm_urdf", f"{str(pa)!r} has no arm joint: expected at least "
-                                           "one revolute, continuous or prismatic joint")
+    pu, root, offset, root_mass, uav = _uav_part(uav_urdf)
+    pa, arm_model = _arm_part(arm_urdf)
     try:
         model = pin.appendModel(uav, prefixed(arm_model, arm_prefix),
                                 frame_id(uav, root.get("name"), "model.uav_urdf"), mount)
