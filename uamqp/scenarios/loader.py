@@ -218,8 +218,38 @@ def _parameter_problem(err: ParameterError) -> tuple[str, str]:
     return key, msg
 
 
+def _spatial_library_problems(s: Scenario) -> list[tuple[str, str]]:
+    """The spatial core's objects: robot model, initial coordinates, 3-D path, options."""
+    from uamqp.errors import ModelError
+    from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
+
+    problems: list[tuple[str, str]] = []
+    for build in (s.hover_params, s.payload_params, s.plan_options, s.simulation_settings,
+                  s.exact_options):
+        try:
+            build()
+        except ParameterError as e:
+            problems.append(_parameter_problem(e))
+    try:
+        robot = build_robot(s)
+        theta = initial_theta(s, robot)
+        make_spatial_trajectory(s, np.zeros(3))
+    except ModelError as e:
+        problems.append((e.field, e.detail))
+    except ParameterError as e:
+        problems.append(_parameter_problem(e))
+    except ConfigurationError as e:
+        key, _, msg = str(e).partition(": ")
+        problems.append((key if key.startswith("initial") else "initial", msg or str(e)))
+    else:
+        del theta
+    return problems
+
+
 def _library_problems(s: Scenario) -> list[tuple[str, str]]:
     """Build every library object once, so that what the library rejects is reported now."""
+    if s.model.is_spatial:
+        return _spatial_library_problems(s)
     problems: list[tuple[str, str]] = []
     uam_params = None
     builders = [
@@ -332,8 +362,9 @@ def load_scenario(path_or_text: str | Path, *, methods: Collection[str] | None =
         p = _method_problem(data, methods)
         if p is not None:
             problems.append(p)
+    base_dir = str(Path(name).resolve().parent) if isinstance(path_or_text, Path) else None
     try:
-        scenario = Scenario.model_validate(data)
+        scenario = Scenario.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as e:
         problems.extend(_convert(e))
         raise ScenarioError(name, problems) from None

@@ -19,17 +19,13 @@ from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 from pydantic import (
-    AllowInfNan,
-    BaseModel,
-    BeforeValidator,
-    ConfigDict,
     Field,
     JsonValue,
+    PrivateAttr,
     ValidationInfo,
     field_validator,
     model_validator,
 )
-from pydantic_core import PydanticCustomError
 
 from uamqp.errors import ParameterError
 from uamqp.hover_pid import HoverPidParams, PidGains
@@ -39,6 +35,23 @@ from uamqp.model.builder import UamModel
 from uamqp.model.initial import balanced_last_joint
 from uamqp.model.params import LinkParams, UamParams
 from uamqp.payload import PayloadParams
+from uamqp.scenarios.spatial_schema import (
+    ArmLinkSpec,
+    JointLimitSpec,
+    MountSpec,
+    TaskSpec,
+)
+from uamqp.scenarios.values import (
+    Finite,
+    Inertia3,
+    Int,
+    NonNegative,
+    Positive,
+    Vec2,
+    Vec3,
+    problems_error,
+)
+from uamqp.scenarios.values import Spec as _Spec
 from uamqp.simulation.validation import SimulationSettings
 from uamqp.trajectories import (
     CircleTrajectory,
@@ -47,43 +60,9 @@ from uamqp.trajectories import (
     Trajectory,
 )
 
-# ---------------------------------------------------------------------------------------------
-# value types
-
-
-def _not_bool(value: Any) -> Any:
-    """YAML ``true`` must not silently become 1.0 or 1."""
-    if isinstance(value, bool):
-        raise PydanticCustomError("bool_not_number", "Input should be a number, not a boolean")
-    return value
-
-
-Finite = Annotated[float, BeforeValidator(_not_bool), AllowInfNan(False)]
-Positive = Annotated[Finite, Field(gt=0.0)]
-NonNegative = Annotated[Finite, Field(ge=0.0)]
-Int = Annotated[int, BeforeValidator(_not_bool)]
-Vec2 = tuple[Finite, Finite]
-
-
-def problems_error(problems: list[tuple[str, str]]) -> PydanticCustomError:
-    """A validation error carrying ``(relative key path, message)`` pairs.
-
-    Raised from validators; the loader prefixes each key path with the validator's location.
-    An empty relative key path means the location itself.
-    """
-    summary = "; ".join(f"{k}: {m}" if k else m for k, m in problems)
-    return PydanticCustomError(
-        "scenario_problems", "{summary}", {"summary": summary, "problems": problems}
-    )
-
-
 # Table 1 defaults live in uamqp.model.params only; the schema reads them from there.
 _LINK = LinkParams()
 _UAM = UamParams()
-
-
-class _Spec(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -114,23 +93,61 @@ class LinkSpec(_Spec):
         return LinkParams(**self.model_dump())
 
 
-class ModelSpec(_Spec):
-    """UAV and arm (Table 1). ``links`` defaults to ``n_joints`` Table 1 links."""
+_SPATIAL_SOURCES = ("urdf", "uav_urdf", "example_robot", "arm")
+_TABLE1_KEYS = ("n_joints", "links", "mount_x_m", "mount_z_m")
 
-    n_joints: Annotated[Int, Field(ge=1)] = 3
+
+class ModelSpec(_Spec):
+    """The robot. Either the paper's Table 1 UAM (``n_joints``, ``links``: planar links, on a
+    ``planar`` base or a ``free_flyer``) or a spatial model from exactly one source:
+    ``urdf`` (+ ``ee_frame``), ``uav_urdf`` + ``arm_urdf`` + ``mount`` (+ ``ee_frame``),
+    ``example_robot`` (a robot of the example-robot-data wheel) or ``arm`` (a parametric 3-D
+    chain). ``links`` defaults to ``n_joints`` Table 1 links. Relative paths are relative to
+    the scenario file."""
+
+    n_joints: Annotated[Int | None, Field(ge=1)] = 3
     links: Annotated[tuple[LinkSpec, ...] | None, Field(validate_default=True)] = None
     uav_mass_kg: Positive = _UAM.uav_mass_kg
-    uav_inertia_kgm2: Positive = _UAM.uav_inertia_kgm2
+    uav_inertia_kgm2: Positive | Inertia3 = _UAM.uav_inertia_kgm2
     mount_x_m: Finite = _UAM.mount_x_m
     mount_z_m: Finite = _UAM.mount_z_m
     gravity_mps2: NonNegative = _UAM.gravity_mps2
+    base: Literal["planar", "free_flyer"] | None = None
+    urdf: Annotated[str, Field(min_length=1)] | None = None
+    uav_urdf: Annotated[str, Field(min_length=1)] | None = None
+    arm_urdf: Annotated[str, Field(min_length=1)] | None = None
+    mount: MountSpec | None = None
+    example_robot: Annotated[str, Field(min_length=1)] | None = None
+    arm: Annotated[tuple[ArmLinkSpec, ...], Field(min_length=1)] | None = None
+    ee_xyz_m: Vec3 | None = None
+    ee_frame: Annotated[str, Field(min_length=1)] | None = None
+    joint_limits: dict[str, JointLimitSpec] | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _one_source(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        given = [k for k in _SPATIAL_SOURCES if data.get(k) is not None]
+        if not given:
+            return data
+        p = []
+        if len(given) > 1:
+            p.append(("", f"give exactly one model source, not {', '.join(given)}"))
+        for k in _TABLE1_KEYS:
+            if k in data:
+                p.append((k, f"{k!r} describes the Table 1 model; a model from {given[0]!r} "
+                          "takes its arm from there"))
+        if p:
+            raise problems_error(p)
+        return {**data, "n_joints": None}
 
     @field_validator("links", mode="after")
     @classmethod
     def _fill_links(cls, links: tuple[LinkSpec, ...] | None, info: ValidationInfo
                     ) -> tuple[LinkSpec, ...] | None:
         n = info.data.get("n_joints")
-        if n is None:  # n_joints itself is invalid and reported
+        if n is None:  # a spatial source, or n_joints itself is invalid and reported
             return links
         if links is None:
             return (LinkSpec(),) * n
@@ -142,17 +159,71 @@ class ModelSpec(_Spec):
             )])
         return links
 
+    @model_validator(mode="after")
+    def _consistent(self) -> ModelSpec:
+        p: list[tuple[str, str]] = []
+        src = self.source
+        if src in ("urdf", "uav_urdf", "example_robot") and self.base == "planar":
+            p.append(("base", f"a model from {src!r} has a free-flying base; remove "
+                      "'base: planar'"))
+        if src == "uav_urdf" and (self.arm_urdf is None or self.mount is None):
+            p.append(("arm_urdf" if self.arm_urdf is None else "mount",
+                      "a UAV URDF needs arm_urdf and mount: {xyz_m, rpy_rad}"))
+        if src != "uav_urdf" and (self.arm_urdf is not None or self.mount is not None):
+            p.append(("arm_urdf" if self.arm_urdf is not None else "mount",
+                      "only used with uav_urdf"))
+        if src in ("urdf", "uav_urdf") and self.ee_frame is None:
+            p.append(("ee_frame", f"a model from {src!r} needs the name of its EE frame"))
+        if src in ("table1", "arm") and self.ee_frame is not None:
+            p.append(("ee_frame", "only used with urdf, uav_urdf or example_robot"))
+        if src != "arm" and self.ee_xyz_m is not None:
+            p.append(("ee_xyz_m", "only used with a parametric 'arm'"))
+        if src == "table1" and self.joint_limits is not None:
+            p.append(("joint_limits", "the Table 1 model takes its limits from links"))
+        if src == "table1" and not isinstance(self.uav_inertia_kgm2, float):
+            p.append(("uav_inertia_kgm2", "the Table 1 model takes one number (kg m^2, about "
+                      "the plane normal)"))
+        if p:
+            raise problems_error(p)
+        return self
+
+    @property
+    def source(self) -> str:
+        """``table1``, ``urdf``, ``uav_urdf``, ``example_robot`` or ``arm``."""
+        for k in _SPATIAL_SOURCES:
+            if getattr(self, k) is not None:
+                return k
+        return "table1"
+
+    @property
+    def base_kind(self) -> str:
+        """The base: as given, else planar for the Table 1 model, free_flyer otherwise."""
+        if self.base is not None:
+            return self.base
+        return "planar" if self.source == "table1" else "free_flyer"
+
+    @property
+    def is_spatial(self) -> bool:
+        """True when the spatial core runs this model (anything but Table 1 on a planar base)."""
+        return not (self.source == "table1" and self.base_kind == "planar")
+
 
 # ---------------------------------------------------------------------------------------------
 # initial configuration
 
 
 class InitialSpec(_Spec):
-    """Initial arm angles (rad). With ``solve_last_for_balance`` the last angle is solved so the
-    arm CoG hangs below the UAV CoG (Sec. 3) and ``q_rad`` holds the first n - 1 angles."""
+    """Initial arm coordinates (rad, or m for prismatic joints). With
+    ``solve_last_for_balance`` (Table 1 models; the default there) the last angle is solved so
+    the arm CoG hangs below the UAV CoG (Sec. 3) and ``q_rad`` holds the first n - 1 angles.
+    Spatial models take all n coordinates (``solve_last_for_balance`` defaults to false) and
+    may name up to two ``balance_joints`` (1-based indices) that are solved, from the given
+    values, so that the arm CoG lies on the vertical through the UAV CoG (the 3-D form of
+    Sec. 3's balanced start). ``base_rpy_rad`` tilts the UAV's start attitude (free flyer)."""
 
     q_rad: tuple[Finite, ...]
     solve_last_for_balance: bool = True
+    balance_joints: Annotated[tuple[Annotated[Int, Field(ge=1)], ...], Field(max_length=2)] = ()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -171,7 +242,7 @@ class LineSpec(_Spec):
     """Sec. 3 task 1: out by ``displacement_m`` in ``half_duration_s``, then back."""
 
     type: Literal["line"]
-    displacement_m: Vec2 = (0.10, 0.06)
+    displacement_m: Vec2 | Vec3 = (0.10, 0.06)
     half_duration_s: Positive = 2.5
     accel_time_s: Positive = 0.4
 
@@ -192,6 +263,8 @@ class CircleSpec(_Spec):
 
     type: Literal["circle"]
     diameter_m: Positive = 0.10
+    normal: Vec3 = (0.0, -1.0, 0.0)
+    direction: Vec3 = (1.0, 0.0, 0.0)
     duration_s: Positive = 5.0
     accel_time_s: Positive = 0.4
 
@@ -207,7 +280,7 @@ class LoadPickingSpec(_Spec):
     """Sec. 7.2 load picking: reach, rest and grasp, lift slowly, return fast."""
 
     type: Literal["load_picking"]
-    displacement_m: Vec2 = (0.08, -0.12)
+    displacement_m: Vec2 | Vec3 = (0.08, -0.12)
     forward_duration_s: Positive = 1.5
     rest_until_s: Positive = 2.0
     contact_free_s: Positive = 7.0
@@ -218,7 +291,7 @@ class LoadPickingSpec(_Spec):
     def _timing(self) -> LoadPickingSpec:
         t_a = self.accel_time_s
         p = _eq13_timing("forward_duration_s", self.forward_duration_s, t_a)
-        if not self.displacement_m[1] < 0.0:
+        if not self.displacement_m[-1] < 0.0:
             p.append(("displacement_m",
                       f"{list(self.displacement_m)} has dz >= 0: the grasp point must be below "
                       f"the start (dz < 0) so that the return leg lifts the load"))
@@ -341,6 +414,9 @@ class HoverPidSpec(_Spec):
     z: ZGains = Field(default_factory=ZGains)
     phi: PhiGains = Field(default_factory=PhiGains)
     gravity_feedforward: bool = True
+    roll: PhiGains | None = None
+    pitch: PhiGains | None = None
+    yaw: PhiGains | None = None
 
 
 class ValidationSpec(_Spec):
@@ -388,26 +464,41 @@ class Scenario(_Spec):
     validation: ValidationSpec = Field(default_factory=ValidationSpec)
     paper: PaperSpec | None = None
     output: OutputSpec = Field(default_factory=OutputSpec)
+    task: TaskSpec | None = None
+    _base_dir: str | None = PrivateAttr(default=None)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _spatial_initial_default(cls, data: Any) -> Any:
+        """A model from URDF or a 3-D arm takes every initial coordinate as given unless told
+        otherwise (the one-angle balance of Sec. 3 is the Table 1 model's)."""
+        if not isinstance(data, dict):
+            return data
+        model, initial = data.get("model"), data.get("initial")
+        if (isinstance(model, dict) and isinstance(initial, dict)
+                and any(model.get(k) is not None for k in _SPATIAL_SOURCES)
+                and "solve_last_for_balance" not in initial):
+            return {**data, "initial": {**initial, "solve_last_for_balance": False}}
+        return data
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when the resolved contents are (where the file was read from does not count)."""
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return self.resolved() == other.resolved()
+
+    def __hash__(self) -> int:
+        return hash(self.digest())
+
+    @model_validator(mode="after")
+    def _remember_base_dir(self, info: ValidationInfo) -> Scenario:
+        if info.context and info.context.get("base_dir"):
+            self._base_dir = str(info.context["base_dir"])
+        return self
 
     @model_validator(mode="after")
     def _cross_checks(self) -> Scenario:
-        p: list[tuple[str, str]] = []
-        n = self.model.n_joints
-        q = self.initial.q_rad
-        need = n - 1 if self.initial.solve_last_for_balance else n
-        if len(q) != need:
-            how = ("the first n_joints - 1 angles (the last one is solved for balance)"
-                   if self.initial.solve_last_for_balance
-                   else "all n_joints angles (solve_last_for_balance is false)")
-            p.append(("initial.q_rad",
-                      f"{len(q)} angles given {list(q)} but the {n}-joint arm needs {need}: "
-                      f"{how}"))
-        else:
-            for i, (qi, link) in enumerate(zip(q, self.model.links or (), strict=False)):
-                if not link.q_min_rad <= qi <= link.q_max_rad:
-                    p.append((f"initial.q_rad.{i}",
-                              f"{qi!r} rad is outside the joint limits "
-                              f"[{link.q_min_rad!r}, {link.q_max_rad!r}] of link {i}"))
+        p = self._planar_only_problems() + self._initial_problems()
         picking = isinstance(self.trajectory, LoadPickingSpec)
         if self.payload is not None and not picking:
             p.append(("payload", f"a payload is only allowed with trajectory type "
@@ -425,6 +516,54 @@ class Scenario(_Spec):
         if p:
             raise problems_error(p)
         return self
+
+    def _planar_only_problems(self) -> list[tuple[str, str]]:
+        """Spatial settings given to the planar (Table 1, planar base) model."""
+        if self.model.is_spatial:
+            return []
+        hint = "needs a spatial model (e.g. model.base: free_flyer)"
+        p = []
+        tr = self.trajectory
+        if len(getattr(tr, "displacement_m", ())) == 3:
+            p.append(("trajectory.displacement_m", f"a 3-D displacement {hint}"))
+        if isinstance(tr, CircleSpec) and (tuple(tr.normal) != (0.0, -1.0, 0.0)
+                                           or tuple(tr.direction) != (1.0, 0.0, 0.0)):
+            p.append(("trajectory.normal", f"a circle outside the x-z plane {hint}"))
+        if self.task is not None:
+            p.append(("task", f"a task section {hint}; the planar model tracks x and z"))
+        if self.initial.balance_joints:
+            p.append(("initial.balance_joints", f"the 3-D balance {hint}"))
+        for axis in ("roll", "pitch", "yaw"):
+            if getattr(self.hover_pid, axis) is not None:
+                p.append((f"hover_pid.{axis}", f"per-axis attitude gains {hint}; the planar "
+                          "model uses hover_pid.phi"))
+        return p
+
+    def _initial_problems(self) -> list[tuple[str, str]]:
+        p: list[tuple[str, str]] = []
+        n = self.model.n_joints
+        q = self.initial.q_rad
+        if n is None:  # spatial source: the arm's size is known once the model is built
+            if self.initial.solve_last_for_balance:
+                p.append(("initial.solve_last_for_balance", "the one-angle balance is the "
+                          "Table 1 model's; give all coordinates and, for a balanced start, "
+                          "initial.balance_joints"))
+            return p
+        need = n - 1 if self.initial.solve_last_for_balance else n
+        if len(q) != need:
+            how = ("the first n_joints - 1 angles (the last one is solved for balance)"
+                   if self.initial.solve_last_for_balance
+                   else "all n_joints angles (solve_last_for_balance is false)")
+            p.append(("initial.q_rad",
+                      f"{len(q)} angles given {list(q)} but the {n}-joint arm needs {need}: "
+                      f"{how}"))
+            return p
+        for i, (qi, link) in enumerate(zip(q, self.model.links or (), strict=False)):
+            if not link.q_min_rad <= qi <= link.q_max_rad:
+                p.append((f"initial.q_rad.{i}",
+                          f"{qi!r} rad is outside the joint limits "
+                          f"[{link.q_min_rad!r}, {link.q_max_rad!r}] of link {i}"))
+        return p
 
     # ------------------------------------------------------------------ library objects
 
@@ -451,8 +590,10 @@ class Scenario(_Spec):
 
     def hover_params(self) -> HoverPidParams:
         h = self.hover_pid
+        axes = {a: getattr(h, a).gains() for a in ("roll", "pitch", "yaw")
+                if getattr(h, a) is not None}
         return HoverPidParams(z=h.z.gains(), phi=h.phi.gains(),
-                              gravity_feedforward=h.gravity_feedforward)
+                              gravity_feedforward=h.gravity_feedforward, **axes)
 
     def payload_params(self) -> PayloadParams | None:
         if self.payload is None:

@@ -1,0 +1,96 @@
+"""Scenario sections of the spatial core: robot models from URDF, from a UAV plus an arm,
+from example-robot-data or from a parametric 3-D arm; the EE task; joint-limit overrides.
+
+These specs only describe and range-check the file; :mod:`uamqp.scenarios.robots` builds the
+:class:`~uamqp.robot.model.RobotModel` from them.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from uamqp.scenarios.values import (
+    Finite,
+    Inertia3,
+    NonNegative,
+    Positive,
+    Spec,
+    Vec3,
+    problems_error,
+)
+
+AXES = ("roll", "pitch", "yaw")
+
+
+class MountSpec(Spec):
+    """Pose of the arm's base on the UAV's root link: translation (m) and roll-pitch-yaw (rad)."""
+
+    xyz_m: Vec3 = (0.0, 0.0, 0.0)
+    rpy_rad: Vec3 = (0.0, 0.0, 0.0)
+
+
+class JointLimitSpec(Spec):
+    """Override of one arm joint's limits (rad or m; rad/s or m/s). Omitted keys keep the
+    model's value."""
+
+    q_min: Finite | None = None
+    q_max: Finite | None = None
+    dq_max: Positive | None = None
+
+    def overrides(self) -> dict[str, float]:
+        return {k: v for k, v in self.model_dump().items() if v is not None}
+
+
+class ArmLinkSpec(Spec):
+    """One link of a parametric 3-D arm (see :class:`~uamqp.robot.parametric.LinkSpec3D`)."""
+
+    joint_type: Literal["revolute", "prismatic"] = "revolute"
+    axis: Vec3 = (0.0, -1.0, 0.0)
+    offset_xyz_m: Vec3 = (0.0, 0.0, 0.0)
+    offset_rpy_rad: Vec3 = (0.0, 0.0, 0.0)
+    mass_kg: Positive = 1.0
+    com_xyz_m: Vec3 = (0.0, 0.0, -0.065)
+    inertia_kgm2: Inertia3 = (6e-4, 6e-4, 6e-4)
+    q_min: Finite = -2.9
+    q_max: Finite = 2.9
+    dq_max: Positive = 4.0
+
+    @model_validator(mode="after")
+    def _limits(self) -> ArmLinkSpec:
+        if not self.q_min < self.q_max:
+            raise problems_error([("q_min", f"q_min = {self.q_min!r} must be < q_max = "
+                                   f"{self.q_max!r}")])
+        if all(a == 0.0 for a in self.axis):
+            raise problems_error([("axis", "the joint axis must be a non-zero 3-vector")])
+        return self
+
+
+class TaskSpec(Spec):
+    """The EE task and the zero-reaction-torque rows of the spatial core.
+
+    position_axes: world axes of the EE position task (any non-empty subset of "xyz");
+    orientation: also hold the EE orientation at its initial value (3 angular rows);
+    zero_torque_axes: UAV body axes of the zero-reaction-torque rows (egj, QP).
+    """
+
+    position_axes: Annotated[str, Field(pattern=r"^[xyz]{0,3}$")] = "xyz"
+    orientation: bool = False
+    zero_torque_axes: tuple[Literal["roll", "pitch", "yaw"], ...] = AXES
+
+    @model_validator(mode="after")
+    def _unique(self) -> TaskSpec:
+        ax = self.position_axes
+        if len(set(ax)) != len(ax):
+            raise problems_error([("position_axes", f"{ax!r} repeats an axis")])
+        if not ax and not self.orientation:
+            raise problems_error([("position_axes", "'' leaves no EE task: give axes among "
+                                   "x, y, z or set orientation: true")])
+        if len(set(self.zero_torque_axes)) != len(self.zero_torque_axes):
+            raise problems_error([("zero_torque_axes", f"{list(self.zero_torque_axes)} "
+                                   "repeats an axis")])
+        return self
+
+
+__all__ = ["AXES", "ArmLinkSpec", "JointLimitSpec", "MountSpec", "NonNegative", "TaskSpec"]
