@@ -180,7 +180,8 @@ def _arm(model: pin.Model, field: str) -> tuple[ArmJoint, ...]:
     for j in arm:
         if j.kind != "continuous" and not j.q_min < j.q_max:
             raise ModelError(field, f"joint {j.name!r} has position limits [{j.q_min}, "
-                                    f"{j.q_max}]: expected lower < upper (URDF <limit>)")
+                                    f"{j.q_max}]: expected lower < upper in its URDF <limit> "
+                                    "(or make it a continuous joint)")
     return arm
 
 
