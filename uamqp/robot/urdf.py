@@ -46,8 +46,8 @@ def _parse(path: str | Path, field: str) -> tuple[Path, ET.Element]:
     """The ``<robot>`` element of the URDF at ``path``.
 
     Raises:
-        ModelError(field): missing file, malformed XML (line, column), no ``<robot>`` root,
-        no ``<link>``, a joint of unknown type.
+        ModelError(field): missing or unreadable file, malformed XML (line, column), no
+        ``<robot>`` root, no ``<link>``, a bad joint (:func:`_check_joints`).
     """
     p = Path(path)
     if not p.is_file():
@@ -59,6 +59,8 @@ def _parse(path: str | Path, field: str) -> tuple[Path, ET.Element]:
         line, col = e.position
         raise ModelError(field, f"malformed XML in {str(p)!r} at line {line}, column {col}: "
                                 f"{e}") from e
+    except OSError as e:
+        raise ModelError(field, f"cannot read {str(p)!r}: {e}") from e
     if root.tag != "robot":
         raise ModelError(field, f"{str(p)!r} has root element <{root.tag}>: expected <robot>")
     if root.find("link") is None:
@@ -211,7 +213,8 @@ def load_urdf(path: str | Path, ee_frame: str, *, name: str | None = None) -> Ro
 
     Raises:
         ModelError: ``model.urdf`` (missing file, malformed XML, no ``<robot>`` or no links,
-        root link without inertia or with zero mass, a multi-DOF joint, no arm joint, a
+        root link without inertia or with zero mass, a multi-DOF joint, a joint without
+        ``<limit>`` or with lower >= upper, a joint to an unknown link, no arm joint, a
         Pinocchio failure) or ``model.ee_frame`` (unknown frame, with the 3 nearest names).
     """
     field = "model.urdf"
