@@ -411,13 +411,14 @@ def test_example_robot_absent_wheel(monkeypatch, tmp_path):
     assert not robots_available()
     with pytest.raises(ModelError) as ei:
         example_robot("borinot_flying_arm_2")
-    assert ei.value.field == "model.robot" and 'pip install "uamqp[robots]"' in str(ei.value)
+    assert ei.value.field == "model.example_robot"
+    assert 'pip install "uamqp[robots]"' in str(ei.value)
 
 
 def test_example_robot_unknown_name():
     with pytest.raises(ModelError) as ei:
         example_robot("borinot_flying_arm")
-    assert ei.value.field == "model.robot" and "borinot_flying_arm_2" in str(ei.value)
+    assert ei.value.field == "model.example_robot" and "borinot_flying_arm_2" in str(ei.value)
 
 
 @pytest.mark.parametrize("name, nq, nv, mass, joints, ee, root", [

@@ -89,11 +89,12 @@ def robots_dir() -> Path:
     """The wheel's ``robots`` folder.
 
     Raises:
-        ModelError(model.robot): the wheel is absent (the message gives the install command).
+        ModelError(model.example_robot): the wheel is absent (the message gives the install
+        command).
     """
     d = find_robots_dir()
     if d is None:
-        raise ModelError("model.robot", "the example-robot-data package is not installed "
+        raise ModelError("model.example_robot", "the example-robot-data package is not installed "
                                         f"(no {_SUBDIR.as_posix()} on sys.path): "
                                         f"{INSTALL_HINT}")
     return d
@@ -109,13 +110,13 @@ def example_robot(name: str) -> RobotModel:
     (velocity limits of Borinot and Hextilt read 10000: override them, module docstring).
 
     Raises:
-        ModelError(model.robot): unknown name (with the known and nearest ones) or the wheel
-        is absent (with ``pip install "uamqp[robots]"``); any error of the URDF loaders.
+        ModelError(model.example_robot): unknown name (with the known and nearest ones) or
+        the wheel is absent (with ``pip install "uamqp[robots]"``); any error of the URDF loaders.
     """
     spec = EXAMPLE_ROBOTS.get(name)
     if spec is None:
         near = difflib.get_close_matches(str(name), EXAMPLE_ROBOTS, n=3, cutoff=0.3)
-        raise ModelError("model.robot", f"unknown example robot {name!r}; expected one of "
+        raise ModelError("model.example_robot", f"unknown example robot {name!r}; expected one of "
                          f"{', '.join(example_robots())}"
                          + (f" (nearest: {', '.join(near)})" if near else ""))
     root = robots_dir()
