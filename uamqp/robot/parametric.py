@@ -60,6 +60,8 @@ class LinkSpec3D:
         mass_kg, com_xyz_m: link mass and CoM in the joint frame.
         inertia_kgm2: about the CoM, joint-frame axes; diagonal or full 3x3.
         q_min, q_max: position limits (rad or m); dq_max: speed limit (rad/s or m/s).
+        parent: the link this joint hangs from: None = the previous link (a chain), -1 = the
+            UAV body (a branch such as a counterweight), k = link k (0-based).
     """
 
     joint_type: str = "revolute"
@@ -72,6 +74,7 @@ class LinkSpec3D:
     q_min: float = -2.9
     q_max: float = 2.9
     dq_max: float = 4.0
+    parent: int | None = None
 
 
 @dataclass(frozen=True)
@@ -82,7 +85,7 @@ class ParametricUam:
         uav_mass_kg, uav_inertia_kgm2: the UAV body (CoG at the base frame origin).
         mount_xyz_m, mount_rpy_rad: the arm's first joint in the UAV frame (joined to the
             first link's own offset).
-        links: the arm; ee_xyz_m: the EE in the last link's frame.
+        links: the arm; ee_xyz_m: the EE in the frame of link ``ee_link`` (default the last).
         gravity_mps2: |g| along -z.
     """
 
@@ -95,6 +98,7 @@ class ParametricUam:
     gravity_mps2: float = 9.81
     name: str = "parametric_uam"
     meta: dict = field(default_factory=dict)
+    ee_link: int | None = None
 
 
 def _add_base(model: pin.Model, base: BaseKind) -> int:
@@ -127,6 +131,28 @@ def _joint_model(prefix: str, link: LinkSpec3D):
     raise ParameterError(f"{prefix}.joint_type", link.joint_type, "'revolute' or 'prismatic'")
 
 
+def _parent_joint(pre: str, link: LinkSpec3D, i: int, uav: int, jids: list[int]) -> int:
+    if link.parent is None:
+        return jids[-1] if jids else uav
+    if link.parent == -1:
+        return uav
+    if not 0 <= link.parent < i:
+        raise ParameterError(f"{pre}.parent", link.parent,
+                             f"-1 (the UAV) or an earlier link index in 0..{i - 1}")
+    return jids[link.parent]
+
+
+def _set_limits(model: pin.Model, jid: int, pre: str, link: LinkSpec3D) -> None:
+    if not link.q_min < link.q_max:
+        raise ParameterError(f"{pre}.q_min", link.q_min, f"< q_max = {link.q_max}")
+    if not (math.isfinite(link.dq_max) and link.dq_max > 0):
+        raise ParameterError(f"{pre}.dq_max", link.dq_max, "a finite number > 0")
+    jm = model.joints[jid]
+    model.lowerPositionLimit[jm.idx_q] = link.q_min
+    model.upperPositionLimit[jm.idx_q] = link.q_max
+    model.velocityLimit[jm.idx_v] = link.dq_max
+
+
 def build_parametric(spec: ParametricUam, base: BaseKind = "free_flyer") -> RobotModel:
     """Build the Pinocchio model of ``spec`` (all values validated, errors name the field)."""
     if not spec.links:
@@ -146,9 +172,11 @@ def build_parametric(spec: ParametricUam, base: BaseKind = "free_flyer") -> Robo
     cog = model.addFrame(pin.Frame(UAV_COG_FRAME, uav, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
     mount = pin.SE3(pin.rpy.rpyToMatrix(_vec3("model.mount_rpy_rad", spec.mount_rpy_rad)),
                     _vec3("model.mount_xyz_m", spec.mount_xyz_m))
-    parent, place = uav, mount
+    jids: list[int] = []
     for i, link in enumerate(spec.links):
         pre = f"model.links.{i}"
+        parent = _parent_joint(pre, link, i, uav, jids)
+        place = mount if parent == uav else pin.SE3.Identity()
         off = pin.SE3(pin.rpy.rpyToMatrix(_vec3(f"{pre}.offset_rpy_rad", link.offset_rpy_rad)),
                       _vec3(f"{pre}.offset_xyz_m", link.offset_xyz_m))
         jid = model.addJoint(parent, _joint_model(pre, link), place * off, f"joint_{i + 1}")
@@ -160,26 +188,25 @@ def build_parametric(spec: ParametricUam, base: BaseKind = "free_flyer") -> Robo
                                                           link.inertia_kgm2)),
                                 pin.SE3.Identity())
         model.addFrame(pin.Frame(f"link_{i + 1}", jid, pin.SE3.Identity(), pin.FrameType.BODY))
-        iv = model.joints[jid].idx_v
-        if not link.q_min < link.q_max:
-            raise ParameterError(f"{pre}.q_min", link.q_min, f"< q_max = {link.q_max}")
-        if not (math.isfinite(link.dq_max) and link.dq_max > 0):
-            raise ParameterError(f"{pre}.dq_max", link.dq_max, "a finite number > 0")
-        model.lowerPositionLimit[model.joints[jid].idx_q] = link.q_min
-        model.upperPositionLimit[model.joints[jid].idx_q] = link.q_max
-        model.velocityLimit[iv] = link.dq_max
-        parent, place = jid, pin.SE3.Identity()
-    ee = model.addFrame(pin.Frame("ee", parent, pin.SE3(np.eye(3), _vec3("model.ee_xyz_m",
-                                                                        spec.ee_xyz_m)),
+        _set_limits(model, jid, pre, link)
+        jids.append(jid)
+    k = len(jids) - 1 if spec.ee_link is None else spec.ee_link
+    if not 0 <= k < len(jids):
+        raise ParameterError("model.ee_link", spec.ee_link, f"a link index in 0..{len(jids) - 1}")
+    ee = model.addFrame(pin.Frame("ee", jids[k], pin.SE3(np.eye(3), _vec3("model.ee_xyz_m",
+                                                                         spec.ee_xyz_m)),
                                   pin.FrameType.OP_FRAME))
     return RobotModel(name=spec.name, model=model, base=base, uav_joint=uav,
                       arm=arm_joints_of(model, uav + 1), ee_frame=ee, ee_frame_name="ee",
                       uav_frame=cog, source="parametric", meta=dict(spec.meta))
 
 
-def paper_spec(params: UamParams) -> ParametricUam:
+def paper_spec(params: UamParams, counterweight: LinkSpec3D | None = None) -> ParametricUam:
     """The planar robot of :class:`~uamqp.model.params.UamParams` as a :class:`ParametricUam`:
-    links along -z, joint axes (0, -1, 0), isotropic inertias (as the planar builder)."""
+    links along -z, joint axes (0, -1, 0), isotropic inertias (as the planar builder).
+
+    ``counterweight`` (Sec. 8): an extra joint, usually prismatic and hung from the UAV
+    (``parent=-1``); it becomes the last arm coordinate and the EE stays on the arm's tip."""
     links = []
     prev = 0.0
     for lk in params.links:
@@ -189,7 +216,10 @@ def paper_spec(params: UamParams) -> ParametricUam:
             inertia_kgm2=(lk.inertia_kgm2,) * 3, q_min=lk.q_min_rad, q_max=lk.q_max_rad,
             dq_max=lk.dq_max_rad_s))
         prev = lk.length_m
-    return ParametricUam(links=tuple(links), ee_xyz_m=(0.0, 0.0, -prev),
+    n_arm = len(links)
+    if counterweight is not None:
+        links.append(counterweight)
+    return ParametricUam(links=tuple(links), ee_xyz_m=(0.0, 0.0, -prev), ee_link=n_arm - 1,
                          uav_mass_kg=params.uav_mass_kg,
                          uav_inertia_kgm2=(params.uav_inertia_kgm2,) * 3,
                          mount_xyz_m=(params.mount_x_m, 0.0, params.mount_z_m),

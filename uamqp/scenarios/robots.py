@@ -32,17 +32,19 @@ def build_robot(scenario) -> RobotModel:
 
     m, base_dir = scenario.model, scenario._base_dir
     src = m.source
+    cw = None if m.counterweight is None else LinkSpec3D(**m.counterweight.model_dump(),
+                                                          parent=-1)
     if src == "table1":
-        robot = build_parametric(paper_spec(scenario.uam_params()), m.base_kind)
+        robot = build_parametric(paper_spec(scenario.uam_params(), cw), m.base_kind)
     elif src == "arm":
         inertia = m.uav_inertia_kgm2
-        links = tuple(LinkSpec3D(**lk.model_dump()) for lk in m.arm)
+        links = tuple(LinkSpec3D(**lk.model_dump()) for lk in m.arm) + ((cw,) if cw else ())
         spec = ParametricUam(
             links=links, ee_xyz_m=m.ee_xyz_m or (0.0, 0.0, 0.0), uav_mass_kg=m.uav_mass_kg,
             uav_inertia_kgm2=(inertia,) * 3 if isinstance(inertia, float) else inertia,
             mount_xyz_m=(m.mount.xyz_m if m.mount else (0.0, 0.0, 0.0)),
             mount_rpy_rad=(m.mount.rpy_rad if m.mount else (0.0, 0.0, 0.0)),
-            gravity_mps2=m.gravity_mps2, name=scenario.name)
+            gravity_mps2=m.gravity_mps2, name=scenario.name, ee_link=len(m.arm) - 1)
         robot = build_parametric(spec, m.base_kind)
     elif src == "urdf":
         from uamqp.robot.urdf import load_urdf
@@ -81,8 +83,11 @@ def initial_theta(scenario, robot: RobotModel) -> np.ndarray:
     if scenario.model.source == "table1" and ini.solve_last_for_balance:
         from uamqp.model.builder import build_uam_model
 
-        return scenario.initial_arm_q(build_uam_model(scenario.uam_params()))
+        q = scenario.initial_arm_q(build_uam_model(scenario.uam_params()))
+        return np.append(q, 0.0) if scenario.model.counterweight is not None else q
     q = np.asarray(ini.q_rad, dtype=float)
+    if scenario.model.counterweight is not None:
+        q = np.append(q, 0.0)  # the counterweight starts centred
     if q.size != robot.n:
         raise ParameterError("initial.q_rad", list(ini.q_rad),
                              f"{robot.n} coordinates for the arm joints "

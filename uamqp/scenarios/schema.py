@@ -37,6 +37,7 @@ from uamqp.model.params import LinkParams, UamParams
 from uamqp.payload import PayloadParams
 from uamqp.scenarios.spatial_schema import (
     ArmLinkSpec,
+    CounterweightSpec,
     JointLimitSpec,
     MountSpec,
     TaskSpec,
@@ -122,6 +123,7 @@ class ModelSpec(_Spec):
     ee_xyz_m: Vec3 | None = None
     ee_frame: Annotated[str, Field(min_length=1)] | None = None
     joint_limits: dict[str, JointLimitSpec] | None = None
+    counterweight: CounterweightSpec | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -180,6 +182,9 @@ class ModelSpec(_Spec):
             p.append(("ee_xyz_m", "only used with a parametric 'arm'"))
         if src == "table1" and self.joint_limits is not None:
             p.append(("joint_limits", "the Table 1 model takes its limits from links"))
+        if self.counterweight is not None and src not in ("table1", "arm"):
+            p.append(("counterweight", "a counterweight is added to a Table 1 or parametric "
+                      "'arm' model; put it into the URDF otherwise"))
         if src == "table1" and not isinstance(self.uav_inertia_kgm2, float):
             p.append(("uav_inertia_kgm2", "the Table 1 model takes one number (kg m^2, about "
                       "the plane normal)"))
@@ -204,8 +209,10 @@ class ModelSpec(_Spec):
 
     @property
     def is_spatial(self) -> bool:
-        """True when the spatial core runs this model (anything but Table 1 on a planar base)."""
-        return not (self.source == "table1" and self.base_kind == "planar")
+        """True when the spatial core runs this model (anything but the plain Table 1 model on
+        a planar base)."""
+        return not (self.source == "table1" and self.base_kind == "planar"
+                    and self.counterweight is None)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -67,6 +67,30 @@ class ArmLinkSpec(Spec):
         return self
 
 
+class CounterweightSpec(Spec):
+    """A moving counterweight hung from the UAV body (Sec. 8): by default a 1 kg mass on a
+    prismatic rail along the body x axis through the UAV CoG, +-0.2 m, 1 m/s. It becomes the
+    last arm coordinate (m), starts at 0 (``initial.q_rad`` lists the arm joints only) and can
+    shift the system CoG without moving the EE."""
+
+    joint_type: Literal["revolute", "prismatic"] = "prismatic"
+    axis: Vec3 = (1.0, 0.0, 0.0)
+    offset_xyz_m: Vec3 = (0.0, 0.0, 0.0)
+    mass_kg: Positive = 1.0
+    com_xyz_m: Vec3 = (0.0, 0.0, 0.0)
+    inertia_kgm2: Inertia3 = (1e-4, 1e-4, 1e-4)
+    q_min: Finite = -0.2
+    q_max: Finite = 0.2
+    dq_max: Positive = 1.0
+
+    @model_validator(mode="after")
+    def _limits(self) -> CounterweightSpec:
+        if not self.q_min < self.q_max:
+            raise problems_error([("q_min", f"q_min = {self.q_min!r} must be < q_max = "
+                                   f"{self.q_max!r}")])
+        return self
+
+
 class TaskSpec(Spec):
     """The EE task and the zero-reaction-torque rows of the spatial core.
 
@@ -93,4 +117,5 @@ class TaskSpec(Spec):
         return self
 
 
-__all__ = ["AXES", "ArmLinkSpec", "JointLimitSpec", "MountSpec", "NonNegative", "TaskSpec"]
+__all__ = ["AXES", "ArmLinkSpec", "CounterweightSpec", "JointLimitSpec", "MountSpec",
+           "NonNegative", "TaskSpec"]
