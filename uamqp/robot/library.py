@@ -94,9 +94,9 @@ def robots_dir() -> Path:
     """
     d = find_robots_dir()
     if d is None:
-        raise ModelError("model.example_robot", "the example-robot-data package is not installed "
-                                        f"(no {_SUBDIR.as_posix()} on sys.path): "
-                                        f"{INSTALL_HINT}")
+        raise ModelError("model.example_robot",
+                         "the example-robot-data package is not installed (no "
+                         f"{_SUBDIR.as_posix()} on sys.path): {INSTALL_HINT}")
     return d
 
 
@@ -116,7 +116,8 @@ def example_robot(name: str) -> RobotModel:
     spec = EXAMPLE_ROBOTS.get(name)
     if spec is None:
         near = difflib.get_close_matches(str(name), EXAMPLE_ROBOTS, n=3, cutoff=0.3)
-        raise ModelError("model.example_robot", f"unknown example robot {name!r}; expected one of "
+        raise ModelError("model.example_robot",
+                         f"unknown example robot {name!r}; expected one of "
                          f"{', '.join(example_robots())}"
                          + (f" (nearest: {', '.join(near)})" if near else ""))
     root = robots_dir()
