@@ -1,0 +1,110 @@
+"""The IK's internal momentum model in 3-D (Eqs. 27-28, 31, 33 generalised; world, z up).
+
+    dL/dt     = U1 R_B e_z - m_T g e_z + F_load                                        (Eq. 27)
+    dK_B/dt   = R_B tau_B + (r_G - r_B) x (-m_T g e_z) + (r_E - r_B) x F_load - v_B x L (Eq. 28)
+    dK_arm/dt = tau_arm,B - v_B x L_arm,
+                tau_arm,B = (r_Garm - r_B) x (-m_arm g e_z) + (r_E - r_B) x F_load       (Eq. 31)
+    d/dt (int (z - z_0), int e_R) = (z_B - z_0, e_R)
+
+U1 and the body torque tau_B come from :class:`~uamqp.hover_pid.SpatialHover` on the
+model's own B height and vertical speed, attitude error e_R = log3(R_0^T R_B) and body
+angular velocity. Gravity is -m_T g e_z (the paper prints +, docs/methods.md); the pole B
+moves, hence -v_B x L (Eq. 28 as corrected). m_T is the model's mass without payload; after
+the grasp the load is the external force F_load (Eqs. 35-36) at the desired EE acceleration.
+On the planar base this is the planar planner's model exactly (K_phi = -K_y).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uamqp.hover_pid import HoverPidParams, SpatialHover
+from uamqp.payload import Payload
+from uamqp.robot.model import RobotModel
+from uamqp.robot.state import RobotState
+
+
+@dataclass
+class ModelRates:
+    """Rates of the IK's internal state at one (q, v, h, t).
+
+    Attributes:
+        dh (6,): [dL/dt (N); dK_B/dt (N m)], world.
+        dinteg (4,): rates of (int (z - z_0) (m s), int e_R (rad s)).
+        k_arm (3,): the arm's angular momentum about B now, kg m^2/s, world (Eq. 32).
+        k_arm_rate (3,): its rate under zero reaction torque, N m (Eq. 31).
+        U1 (N), tau_body (3,) (N m, body frame), F_load (3,) (N, world).
+    """
+
+    dh: np.ndarray
+    dinteg: np.ndarray
+    k_arm: np.ndarray
+    k_arm_rate: np.ndarray
+    U1: float
+    tau_body: np.ndarray
+    F_load: np.ndarray
+
+
+class CoreMomentumModel:
+    """External forces and momentum rates of the IK's own model (module docstring).
+
+    Args:
+        robot: the model without payload (m_T its mass).
+        hover: hover-controller gains; z_ref_m: z_0, m; R_ref: R_0 (3, 3) of the UAV.
+        payload: the load to pick (its force acts from the grasp on), or None.
+    """
+
+    def __init__(self, robot: RobotModel, hover: HoverPidParams, payload: Payload | None,
+                 z_ref_m: float, R_ref: np.ndarray) -> None:
+        self.robot = robot
+        self.m_T = robot.total_mass_kg
+        self.g = robot.gravity_mps2
+        self.hover = SpatialHover(hover, self.m_T, self.g, z_ref_m=z_ref_m, R_ref=R_ref)
+        self.payload = payload
+        self._weight = np.array([0.0, 0.0, -self.m_T * self.g])
+
+    def load_force(self, state: RobotState, t: float, a_des: np.ndarray) -> np.ndarray:
+        """F_load (3,) on the EE, N, world: Eqs. 35-36 at the desired EE acceleration."""
+        if self.payload is None or not self.payload.attached(t):
+            return np.zeros(3)
+        return self.payload.ee_force_3d(t, a_des, float(state.ee[2]))  # Eqs. 35-36
+
+    def rates(self, state: RobotState, v: np.ndarray, h: np.ndarray, integ: np.ndarray,
+              t: float, a_des: np.ndarray) -> ModelRates:
+        """Rates at the state's q with velocity ``v`` (nv,), momentum ``h`` (6,), hover
+        integrators ``integ`` (4,), time ``t`` (s) and desired EE acceleration (3,) m/s^2."""
+        twist = state.J_B @ v
+        v_B, omega = twist[:3], twist[3:]
+        R_B = state.R_B
+        hv = self.hover
+        U1 = hv.thrust(float(state.r_B[2]), float(v_B[2]), float(integ[0]))
+        e_R = hv.attitude_error(R_B)
+        tau = hv.torque(e_R, R_B.T @ omega, integ[1:4])
+        F = self.load_force(state, t, a_des)
+        lever_e = state.ee - state.r_B
+        load_moment = np.cross(lever_e, F)
+        dh = np.empty(6)
+        dh[:3] = U1 * R_B[:, 2] + self._weight + F  # Eq. 27 (gravity -m_T g e_z)
+        dh[3:] = (R_B @ tau + state.com_gravity_moment + load_moment
+                  - np.cross(v_B, h[:3]))  # Eq. 28 (moving pole B)
+        dinteg = np.empty(4)
+        dinteg[0] = state.r_B[2] - hv.z_ref_m
+        dinteg[1:] = e_R
+        arm = state.H_arm @ v
+        k_rate = state.arm_gravity_moment + load_moment - np.cross(v_B, arm[:3])  # Eq. 31
+        return ModelRates(dh=dh, dinteg=dinteg, k_arm=arm[3:], k_arm_rate=k_rate, U1=U1,
+                          tau_body=tau, F_load=F)
+
+
+def arm_momentum_rate(state: RobotState, v: np.ndarray, f_ee: np.ndarray | None = None
+                      ) -> np.ndarray:
+    """dK_arm/dt (3,) under zero reaction torque, N m, world (Eq. 31): the arm's weight
+    moment about B plus the moment of an external EE force ``f_ee`` (3,) N, minus v_B x L_arm.
+    """
+    v_B = state.J_B[:3] @ v
+    rate = state.arm_gravity_moment - np.cross(v_B, state.H_arm[:3] @ v)  # Eq. 31
+    if f_ee is not None:
+        rate = rate + np.cross(state.ee - state.r_B, f_ee)
+    return rate

@@ -1,0 +1,305 @@
+"""The paper's open-loop IK (Sec. 5.1) over any :class:`~uamqp.robot.model.RobotModel`.
+
+State X = (q on the configuration Lie group, h = [L; K_B] (6), hover integrators
+(int (z - z_0), int e_R) (4), K_arm target (3)). At (X, t_k):
+
+    dq, v_b = method(state(q), h, v_task, K_target)            Eq. 26 (gj) / Eqs. 29, 34 (egj)
+    h', integ', K_arm' from the momentum model                 Eqs. 27-28, 31
+    euler: q+ = q (+) v dt,  h+ = h + h' dt,  K_target+ = K_arm + K_arm' dt         (Eq. 33)
+    heun:  predictor at q1 = q (+) v dt, then q+ = q (+) (v + v1)/2 dt (tangent space at q)
+
+(+) is Pinocchio's Lie-group integrate for the arm joints; a free-flyer base steps on
+R^3 x SO(3): p+ = p + R v_lin dt (the root's world velocity), R+ = R exp3(w dt) -- the paper's
+Euler on (x, z, phi), which the planar base does exactly. SE(3)'s exp6 (``pin.integrate`` of a
+free flyer) couples translation with rotation, another first-order scheme: on the s5 GJ line
+it moves the joints 3e-5 rad away from the planar run. In Heun, v1's linear part is carried
+from q1's frame to q's (R^T R1 v1_lin), so the two stages' world velocities are averaged.
+
+with the task rows v_task = S [v_d; 0] + K [(p_d - p); log3(R_d R^T)] (K = 0 in the paper;
+R_d the initial EE orientation). K_target starts at the arm's weight moment times dt (the
+arm at rest, K_arm,-1 = 0, Eq. 33), exactly as the planar planner (``uamqp.ik.planner``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+import pinocchio as pin
+
+from uamqp.core.methods import CoreMethod, CoreStepResult
+from uamqp.core.momentum_model import CoreMomentumModel, ModelRates
+from uamqp.core.rows import full_velocity
+from uamqp.core.tasks import TaskSpec
+from uamqp.errors import ParameterError
+from uamqp.hover_pid import HoverPidParams
+from uamqp.ik.planner import PlanOptions
+from uamqp.ik.result import StepStatus
+from uamqp.payload import Payload
+from uamqp.robot.model import RobotModel
+from uamqp.robot.state import RobotState
+
+
+class Sample3(Protocol):
+    p: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
+class Trajectory3(Protocol):
+    """A 3-D EE trajectory: ``sample(t)`` gives p (m), v (m/s), a (m/s^2) as 3-vectors."""
+
+    duration_s: float
+
+    def sample(self, t: float) -> Sample3: ...
+
+
+@dataclass(frozen=True)
+class CorePlan:
+    """Record of an open-loop core IK run (K = steps + 1 samples).
+
+    Attributes:
+        t (K,) s; q (K, nq) the model's configuration; theta (K, n) arm coordinates;
+        dtheta (K, n) commanded arm rates, theta_{k+1} = theta_k + dtheta_k dt (the last row
+        repeats the one before); h (K, 6) model momentum; ee_model, ee_des (K, 3) m;
+        status (K,) StepStatus values; tracking_residual, torque_residual, condition,
+        build_time_s, solve_time_s (K,); steps_completed; final_status (``completed`` or
+        the status that stopped the run); reason (why it stopped, else ""); ik_time_s.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    theta: np.ndarray
+    dtheta: np.ndarray
+    h: np.ndarray
+    ee_model: np.ndarray
+    ee_des: np.ndarray
+    status: np.ndarray
+    tracking_residual: np.ndarray
+    torque_residual: np.ndarray
+    condition: np.ndarray
+    build_time_s: np.ndarray
+    solve_time_s: np.ndarray
+    steps_completed: int
+    final_status: str
+    reason: str
+    ik_time_s: float
+
+
+_SO3 = pin.liegroups.SO3()
+
+
+def integrate_configuration(robot: RobotModel, q: np.ndarray, v: np.ndarray, dt: float
+                            ) -> np.ndarray:
+    """q (+) v dt (nq,): arm joints by ``pin.integrate``; a free-flyer base on R^3 x SO(3)
+    (module docstring); a planar base by ``pin.integrate`` (x, z, phi add exactly)."""
+    if robot.base != "free_flyer":
+        return pin.integrate(robot.model, q, v * dt)
+    va = v * dt
+    va[:6] = 0.0
+    out = pin.integrate(robot.model, q, va)
+    R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+    out[:3] = q[:3] + R @ v[:3] * dt
+    out[3:7] = _SO3.integrate(q[3:7], v[3:6] * dt)
+    return out
+
+
+def transport_velocity(robot: RobotModel, q_to: np.ndarray, q_from: np.ndarray,
+                       v: np.ndarray) -> np.ndarray:
+    """v (nv,) given at ``q_from`` with its free-flyer linear part re-expressed in the root
+    frame at ``q_to`` (same world velocity); other entries unchanged."""
+    if robot.base != "free_flyer":
+        return v
+    out = v.copy()
+    R_to = pin.Quaternion(q_to[6], q_to[3], q_to[4], q_to[5]).toRotationMatrix()
+    R_from = pin.Quaternion(q_from[6], q_from[3], q_from[4], q_from[5]).toRotationMatrix()
+    out[:3] = R_to.T @ (R_from @ v[:3])
+    return out
+
+
+class _Record:
+    """Preallocated per-step arrays of a :class:`CorePlan`."""
+
+    def __init__(self, K: int, nq: int, n: int) -> None:
+        nan = np.nan
+        self.q = np.full((K, nq), nan)
+        self.theta = np.full((K, n), nan)
+        self.dtheta = np.full((K, n), nan)
+        self.h = np.full((K, 6), nan)
+        self.ee = np.full((K, 3), nan)
+        self.des = np.full((K, 3), nan)
+        self.status = np.array([StepStatus.FAILED.value] * K, dtype=object)
+        self.track, self.torque, self.cond = np.full(K, nan), np.full(K, nan), np.full(K, nan)
+        self.build, self.solve = np.full(K, nan), np.full(K, nan)
+
+    def store(self, k: int, robot: RobotModel, state: RobotState, h: np.ndarray,
+              p_des: np.ndarray, res: CoreStepResult) -> None:
+        self.q[k] = state.q
+        self.theta[k] = robot.arm_coordinates(state.q)
+        self.h[k] = h
+        self.ee[k] = state.ee
+        self.des[k] = p_des
+        self.status[k] = res.status.value
+        self.track[k], self.torque[k] = res.tracking_residual, res.torque_residual
+        self.cond[k] = res.condition
+        self.build[k], self.solve[k] = res.build_time_s, res.solve_time_s
+
+
+class TaskCommand:
+    """v_task of the task rows at one state: S [v_d; 0] + K [(p_d - p); log3(R_d R^T)]."""
+
+    def __init__(self, task: TaskSpec, trajectory: Trajectory3, gain_per_s: float,
+                 R_des: np.ndarray) -> None:
+        self.task, self.trajectory, self.gain = task, trajectory, float(gain_per_s)
+        self.R_des = np.array(R_des, dtype=float)
+        self.pos = task.position_rows
+
+    def __call__(self, t: float, state: RobotState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p_d (3,), v_task (n_ee,), a_d (3,)) at time t (s)."""
+        s = self.trajectory.sample(t)
+        p_d, a_d = np.asarray(s.p, dtype=float), np.asarray(s.a, dtype=float)
+        v = np.asarray(s.v, dtype=float)
+        if self.gain:
+            v = v + self.gain * (p_d - state.ee)
+        parts = [v[self.pos]]
+        if self.task.orientation:
+            w = self.gain * pin.log3(self.R_des @ state.R_e.T) if self.gain else np.zeros(3)
+            parts.append(w)
+        return p_d, np.concatenate(parts), a_d
+
+
+def _check_inputs(method: CoreMethod, robot: RobotModel, task: TaskSpec | None,
+                  theta0: np.ndarray) -> tuple[TaskSpec, np.ndarray]:
+    task = task or method.task
+    if task != method.task:
+        raise ParameterError("task", task, f"the method's own task {method.task}")
+    if method.robot is not robot:
+        raise ParameterError("robot", robot.name, "the robot the method was made for")
+    th = np.asarray(theta0, dtype=float).reshape(-1)
+    if th.shape != (robot.n,) or not np.isfinite(th).all():
+        raise ParameterError("theta0", np.asarray(theta0).tolist(),
+                             f"{robot.n} finite arm coordinates (rad or m)")
+    return task, th
+
+
+def plan_open_loop_core(method: CoreMethod, robot: RobotModel, trajectory: Trajectory3,
+                        theta0: np.ndarray, *, task: TaskSpec | None = None,
+                        options: PlanOptions | None = None,
+                        hover: HoverPidParams | None = None, payload: Payload | None = None,
+                        base0: np.ndarray | None = None,
+                        progress: Callable[[float], None] | None = None) -> CorePlan:
+    """Run ``method`` over ``trajectory`` on its internal momentum model (module docstring).
+
+    Args:
+        theta0: (n,) initial arm coordinates; base0: base pose (see
+            :meth:`RobotModel.base_configuration`); hover: gains (Table 2 by default);
+        payload: the load (its force from the grasp on); progress: called with a fraction.
+
+    Stops at the first step whose status is not usable, or whose state is not finite
+    (``failed``), with ``final_status`` and ``reason`` naming why.
+    """
+    task, th0 = _check_inputs(method, robot, task, theta0)
+    opts = options or PlanOptions()
+    dt = opts.dt_s
+    n_steps = int(round(trajectory.duration_s / dt))
+    state = RobotState(robot)
+    q = robot.configuration(th0, base0)
+    state.update(q)
+    model = CoreMomentumModel(robot, hover or HoverPidParams(), payload,
+                              z_ref_m=float(state.r_B[2]), R_ref=state.R_B)
+    command = TaskCommand(task, trajectory, opts.ee_feedback_gain_per_s, state.R_e)
+    loop = _Loop(method, robot, state, model, command, dt, opts.integrator == "heun")
+    K = n_steps + 1
+    rec = _Record(K, robot.nq, robot.n)
+    h, integ = np.zeros(6), np.zeros(4)
+    k_target = state.arm_gravity_moment * dt  # at rest: K_arm,-1 = 0 (Eq. 33)
+    final, reason, completed = "completed", "", 0
+    report = max(1, n_steps // 50)
+    method.reset()
+    t_start = time.perf_counter()
+    for k in range(K):
+        out = loop.step(k, q, h, integ, k_target, rec, last=(k == n_steps))
+        if isinstance(out, str):  # the step could not be used
+            final, reason = out, loop.reason
+            break
+        if out is None:  # last sample recorded
+            completed = K
+            break
+        q, h, integ, k_target = out
+        completed = k + 1
+        if progress is not None and k % report == 0:
+            progress(k / max(n_steps, 1))
+    ik_time = time.perf_counter() - t_start
+    if progress is not None:
+        progress(1.0)
+    return CorePlan(t=dt * np.arange(K), q=rec.q, theta=rec.theta, dtheta=rec.dtheta, h=rec.h,
+                    ee_model=rec.ee, ee_des=rec.des, status=rec.status,
+                    tracking_residual=rec.track, torque_residual=rec.torque,
+                    condition=rec.cond, build_time_s=rec.build, solve_time_s=rec.solve,
+                    steps_completed=completed, final_status=final, reason=reason,
+                    ik_time_s=ik_time)
+
+
+class _Loop:
+    """One step of the open-loop IK (Euler or Heun); workspaces built once."""
+
+    def __init__(self, method: CoreMethod, robot: RobotModel, state: RobotState,
+                 model: CoreMomentumModel, command: TaskCommand, dt: float, heun: bool) -> None:
+        self.method, self.robot, self.state, self.model = method, robot, state, model
+        self.command, self.dt, self.heun = command, dt, heun
+        self.reason = ""
+
+    def _stage(self, t: float, q: np.ndarray, h: np.ndarray, integ: np.ndarray,
+               k_target: np.ndarray) -> tuple[CoreStepResult, np.ndarray, ModelRates | None,
+                                              np.ndarray]:
+        state = self.state
+        state.update(q)
+        p_des, v_task, a_des = self.command(t, state)
+        res = self.method.solve(state, h, v_task, k_target)
+        if not res.status.usable:
+            return res, p_des, None, np.empty(0)
+        v = full_velocity(state, res.base_rate, res.dq)
+        return res, p_des, self.model.rates(state, v, h, integ, t, a_des), v
+
+    def step(self, k: int, q: np.ndarray, h: np.ndarray, integ: np.ndarray,
+             k_target: np.ndarray, rec: _Record, last: bool):
+        """Record step k; returns the next (q, h, integ, k_target), None after the last
+        sample, or the status string that stops the run."""
+        dt, robot = self.dt, self.robot
+        t = k * dt
+        res, p_des, r, v = self._stage(t, q, h, integ, k_target)
+        rec.store(k, robot, self.state, h, p_des, res)
+        if r is None:
+            self.reason = res.reason
+            return res.status.value
+        if last:  # nothing follows: hold the last applied rate
+            rec.dtheta[k] = rec.dtheta[k - 1] if k > 0 else res.dq
+            return None
+        if not self.heun:
+            rec.dtheta[k] = res.dq
+            nxt = (integrate_configuration(robot, q, v, dt), h + r.dh * dt, integ + r.dinteg * dt,
+                   r.k_arm + r.k_arm_rate * dt)  # Eq. 33
+        else:
+            q1 = integrate_configuration(robot, q, v, dt)
+            res1, _, r1, v1 = self._stage(t + dt, q1, h + r.dh * dt, integ + r.dinteg * dt,
+                                          r.k_arm + r.k_arm_rate * dt)
+            if r1 is None:
+                rec.status[k] = res1.status.value
+                self.reason = res1.reason
+                return res1.status.value
+            rec.build[k] += res1.build_time_s
+            rec.solve[k] += res1.solve_time_s
+            vm = 0.5 * (v + transport_velocity(robot, q, q1, v1))
+            rec.dtheta[k] = vm[self.state.iv_arm]
+            nxt = (integrate_configuration(robot, q, vm, dt), h + 0.5 * (r.dh + r1.dh) * dt,
+                   integ + 0.5 * (r.dinteg + r1.dinteg) * dt,
+                   r.k_arm + 0.5 * (r.k_arm_rate + r1.k_arm_rate) * dt)
+        self.method.commit(rec.dtheta[k])
+        if not (np.isfinite(nxt[0]).all() and np.isfinite(nxt[1]).all()):
+            rec.status[k] = StepStatus.FAILED.value
+            self.reason = f"the model state is not finite after step {k} (t = {t:g} s)"
+            return StepStatus.FAILED.value
+        return nxt
