@@ -29,7 +29,7 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
-from uamqp.errors import ParameterError
+from uamqp.errors import ModelError, ParameterError
 
 BaseKind = Literal["planar", "free_flyer"]
 BASE_DOF = {"planar": 3, "free_flyer": 6}
@@ -258,7 +258,7 @@ def arm_joints_of(model: pin.Model, first_arm_joint: int) -> tuple[ArmJoint, ...
     from ``model`` (lower/upperPositionLimit, velocityLimit).
 
     Raises:
-        ParameterError: a joint with more than one DOF (spherical, planar, ...) in the arm.
+        ModelError: a joint with more than one DOF (spherical, planar, ...) in the arm.
     """
     out = []
     for jid in range(first_arm_joint, model.njoints):
@@ -266,8 +266,9 @@ def arm_joints_of(model: pin.Model, first_arm_joint: int) -> tuple[ArmJoint, ...
         sname = jm.shortname()
         nq, nv = jm.nq, jm.nv
         if nv != 1:
-            raise ParameterError(f"joint {model.names[jid]}", sname,
-                                 "a one-DOF arm joint (revolute, continuous or prismatic)")
+            raise ModelError(f"model.joint.{model.names[jid]}",
+                             f"{sname} has {nv} DOF; arm joints must have one (revolute, "
+                             "continuous or prismatic)")
         if nq == 2:
             kind: JointKind = "continuous"
             lo, hi = -math.inf, math.inf

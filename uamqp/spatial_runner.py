@@ -1,0 +1,238 @@
+"""Run a scenario on the spatial core (any :class:`~uamqp.robot.model.RobotModel`): the IK
+phase on the core's momentum model (open loop, the paper's procedure) or a controller reading
+the simulated state (closed loop), then the 3-D validation simulator. Every reported figure
+comes from the validation simulator, as in :mod:`uamqp.runner`."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from uamqp.core.methods import CoreMethod, make_core_method
+from uamqp.core.planner import CorePlan, plan_open_loop_core
+from uamqp.core.tasks import TaskSpec
+from uamqp.ik.result import StepStatus
+from uamqp.payload import Payload
+from uamqp.robot.model import RobotModel
+from uamqp.robot.state import RobotState
+from uamqp.scenarios import Scenario
+from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
+from uamqp.simulation.spatial import SpatialValidationSimulator
+from uamqp.simulation.spatial_result import SpatialSimulationResult
+from uamqp.trajectories.spatial import SpatialTrajectory
+
+Progress = Callable[[str, float], None]
+
+
+@dataclass
+class SpatialRunResult:
+    """Everything one spatial run produced (the spatial twin of :class:`uamqp.runner.RunResult`).
+
+    Attributes:
+        scenario, method: the scenario and the method name used; robot: the model;
+        task: the EE and torque rows; theta0: initial arm coordinates; trajectory: the path.
+        plan: the open-loop IK record, or None (closed loop).
+        t_cmd (K,), theta_cmd (K, n), dtheta_cmd (K, n): the commanded samples, forward
+            convention theta_{k+1} = theta_k + dtheta_k dt.
+        sim: the validation record; status: ``completed`` or the named status that stopped
+        the run; reason: why (empty when completed).
+        step_status_counts, step_times_us (per-step IK time, us), ik_time_s, sim_time_s.
+    """
+
+    scenario: Scenario
+    method: str
+    robot: RobotModel
+    task: TaskSpec
+    theta0: np.ndarray
+    trajectory: SpatialTrajectory
+    plan: CorePlan | None
+    t_cmd: np.ndarray
+    theta_cmd: np.ndarray
+    dtheta_cmd: np.ndarray
+    sim: SpatialSimulationResult
+    status: str
+    reason: str
+    step_status_counts: dict[str, int]
+    step_times_us: np.ndarray
+    ik_time_s: float
+    sim_time_s: float
+    payload: Payload | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def limit_violations(self) -> dict[str, float]:
+        """Largest excess over the joint position and speed limits of the commanded samples
+        (rad or m; rad/s or m/s) and of the replay's spline slopes (0 when every limit holds)."""
+        lo, hi, vmax = self.robot.q_min, self.robot.q_max, self.robot.dq_max
+        ok = np.isfinite(self.dtheta_cmd).all(axis=1)
+        th, dth = self.theta_cmd[ok], self.dtheta_cmd[ok]
+
+        def over(x: np.ndarray, bound: np.ndarray) -> float:
+            return float(max(0.0, np.max(x - bound))) if x.size else 0.0
+
+        return {
+            "max_commanded_position_limit_violation_rad": max(over(th, hi), over(-th, -lo)),
+            "max_commanded_velocity_limit_violation_rad_s": over(np.abs(dth), vmax),
+            "max_position_limit_violation_rad": max(over(self.sim.theta, hi),
+                                                    over(-self.sim.theta, -lo)),
+            "max_replay_velocity_limit_violation_rad_s": over(np.abs(self.sim.dtheta_replay),
+                                                              vmax),
+        }
+
+    def metrics(self) -> dict[str, Any]:
+        """The summary figures (validation simulator), plus IK timing, rows and statuses."""
+        m: dict[str, Any] = dict(self.sim.metrics())
+        m.update(self.limit_violations())
+        st = self.step_times_us[np.isfinite(self.step_times_us)]
+        m.update({
+            "status": self.status, "reason": self.reason, "method": self.method,
+            "robot": self.robot.name, "base": self.robot.base, "arm_dof": self.robot.n,
+            "task_rows": self.task.n_ee, "torque_rows": self.task.n_torque,
+            "ik_time_s": self.ik_time_s, "validation_time_s": self.sim_time_s,
+            "median_step_us": float(np.median(st)) if st.size else float("nan"),
+            "p99_step_us": float(np.percentile(st, 99)) if st.size else float("nan"),
+            "max_step_us": float(np.max(st)) if st.size else float("nan"),
+            "steps": int(st.size), "step_status_counts": self.step_status_counts,
+            "task_duration_s": float(self.trajectory.duration_s),
+        })
+        if self.plan is not None:
+            K = max(self.plan.steps_completed, 1)
+            tr, tk = self.plan.torque_residual[:K], self.plan.tracking_residual[:K]
+            m["max_torque_row_residual"] = (float(np.nanmax(tr)) if np.isfinite(tr).any()
+                                            else float("nan"))
+            m["max_tracking_row_residual"] = (float(np.nanmax(tk)) if np.isfinite(tk).any()
+                                              else float("nan"))
+            cond = self.plan.condition[:K]
+            m["max_condition"] = (float(np.nanmax(cond)) if np.isfinite(cond).any()
+                                  else float("nan"))
+            m["max_commanded_rate_rad_s"] = float(np.nanmax(np.abs(self.dtheta_cmd)))
+        m.update(self.extra)
+        return m
+
+
+def core_task(scenario: Scenario) -> TaskSpec:
+    """The core's :class:`TaskSpec` of the scenario's ``task`` (defaults when absent)."""
+    t = scenario.task
+    if t is None:
+        return TaskSpec()
+    return TaskSpec(position_axes=t.position_axes, orientation=t.orientation,
+                    zero_torque_axes=tuple(t.zero_torque_axes))
+
+
+def prepare_spatial(scenario: Scenario) -> tuple[RobotModel, np.ndarray, SpatialTrajectory,
+                                                 Payload | None]:
+    """Robot, initial arm coordinates, 3-D path from the initial EE and the payload."""
+    robot = build_robot(scenario)
+    theta0 = initial_theta(scenario, robot)
+    st = RobotState(robot).update(robot.configuration(theta0))
+    trajectory = make_spatial_trajectory(scenario, st.ee.copy())
+    payload = None
+    pp = scenario.payload_params()
+    if pp is not None:
+        z_grasp = float(trajectory.sample(pp.grasp_time_s).p[2])
+        payload = Payload(pp, robot.gravity_mps2, z_grasp)
+    return robot, theta0, trajectory, payload
+
+
+def make_method_for(scenario: Scenario, name: str, robot: RobotModel, task: TaskSpec
+                    ) -> CoreMethod:
+    """The core method ``name`` with the scenario's options (``singular_condition`` included)."""
+    opts = dict(scenario.method.options)
+    if name in ("gj", "egj"):
+        opts.setdefault("singular_condition", scenario.method.singular_condition)
+    return make_core_method(name, robot, task, scenario.ik.dt_s, opts)
+
+
+def _report(progress: Progress | None, phase: str) -> Callable[[float], None] | None:
+    return None if progress is None else (lambda f: progress(phase, f))
+
+
+def run_spatial(scenario: Scenario, *, method: str | None = None,
+                progress: Progress | None = None) -> SpatialRunResult:
+    """Run ``scenario`` on the spatial core end to end; a singular, insufficient or failed step
+    stops the run with its named status (never raises for it)."""
+    robot, theta0, trajectory, payload = prepare_spatial(scenario)
+    task = core_task(scenario)
+    name = method or scenario.method.name
+    ik = make_method_for(scenario, name, robot, task)
+    sim = SpatialValidationSimulator(robot, scenario.simulation_settings(),
+                                     hover=scenario.hover_params(),
+                                     payload=scenario.payload_params())
+    common = dict(scenario=scenario, method=name, robot=robot, task=task, theta0=theta0,
+                  trajectory=trajectory, payload=payload)
+    if scenario.ik.loop == "closed":
+        return _run_closed(scenario, ik, sim, common, progress)
+    plan = plan_open_loop_core(ik, robot, trajectory, theta0, task=task,
+                               options=scenario.plan_options(), hover=scenario.hover_params(),
+                               payload=payload, progress=_report(progress, "ik"))
+    K = plan.steps_completed
+    t_cmd, th_cmd, dth_cmd = plan.t[:max(K, 1)], plan.theta[:max(K, 1)], plan.dtheta[:max(K, 1)]
+    if K < 2:  # stopped at once: replay the start held for one step
+        t_cmd = np.array([0.0, scenario.ik.dt_s])
+        th_cmd = np.tile(theta0, (2, 1))
+        dth_cmd = np.zeros_like(th_cmd)
+    t0 = time.perf_counter()
+    res = sim.run(t_cmd, th_cmd, desired=lambda ts: trajectory.sample_many(ts)[0],
+                  payload_z_grasp_m=None if payload is None else payload.z_grasp_m,
+                  progress=_report(progress, "validation"))
+    sim_time = time.perf_counter() - t0
+    counts: dict[str, int] = {}
+    for s in plan.status[: max(K, 1)]:
+        counts[str(s)] = counts.get(str(s), 0) + 1
+    step_us = (plan.build_time_s + plan.solve_time_s)[:K] * 1e6
+    return SpatialRunResult(plan=plan, t_cmd=t_cmd, theta_cmd=th_cmd, dtheta_cmd=dth_cmd,
+                            sim=res, status=plan.final_status, reason=plan.reason,
+                            step_status_counts=counts, step_times_us=step_us,
+                            ik_time_s=plan.ik_time_s, sim_time_s=sim_time, **common)
+
+
+def _run_closed(scenario: Scenario, ik: CoreMethod, sim: SpatialValidationSimulator,
+                common: dict[str, Any], progress: Progress | None) -> SpatialRunResult:
+    """Closed loop: the simulator feeds a CoreClosedLoopController its state each step."""
+    from uamqp.core.closed_loop import CoreClosedLoopController
+
+    robot, trajectory, payload = common["robot"], common["trajectory"], common["payload"]
+    opts = scenario.plan_options()
+    dt = opts.dt_s
+    ctrl = CoreClosedLoopController(robot, ik, trajectory, task=common["task"], dt_s=dt,
+                                    ee_feedback_gain_per_s=opts.ee_feedback_gain_per_s,
+                                    payload=payload)
+    n_steps = int(round(trajectory.duration_s / dt))
+    step_us = np.full(n_steps + 1, np.nan)
+    cmd = np.full((n_steps + 1, robot.n), np.nan)
+    statuses: dict[str, int] = {}
+    final = {"status": "completed", "reason": ""}
+
+    def controller(k, t, q, v, dtheta_prev):
+        t0 = time.perf_counter()
+        res = ctrl.step(t, q, v, dtheta_prev)
+        step_us[k] = (time.perf_counter() - t0) * 1e6
+        statuses[res.status.value] = statuses.get(res.status.value, 0) + 1
+        if not res.status.usable:
+            final["status"] = res.status.value
+            final["reason"] = str(res.info.get("reason", "")) if res.info else ""
+            return None
+        cmd[k] = res.dq
+        return res.dq
+
+    ctrl.reset()
+    t0 = time.perf_counter()
+    res, done = sim.run_closed_loop(
+        controller, common["theta0"], duration_s=trajectory.duration_s, control_dt_s=dt,
+        desired=lambda ts: trajectory.sample_many(ts)[0],
+        payload_z_grasp_m=None if payload is None else payload.z_grasp_m,
+        progress=_report(progress, "closed loop"))
+    wall = time.perf_counter() - t0
+    if final["status"] == "completed" and done < n_steps:
+        final["status"] = StepStatus.FAILED.value
+    K = max(done, 1)
+    ik_time = float(np.nansum(step_us)) * 1e-6
+    theta = res.theta[:K] if res.theta.shape[0] >= K else res.theta
+    return SpatialRunResult(plan=None, t_cmd=dt * np.arange(theta.shape[0]), theta_cmd=theta,
+                            dtheta_cmd=cmd[: theta.shape[0]], sim=res, status=final["status"],
+                            reason=final["reason"], step_status_counts=statuses,
+                            step_times_us=step_us[np.isfinite(step_us)], ik_time_s=ik_time,
+                            sim_time_s=wall - ik_time, **common)
