@@ -1,0 +1,566 @@
+"""3-D dynamic validation simulator: the arm motion is imposed, the base is integrated.
+
+The independent check of every IK method (the role ADAMS plays in the paper) for any
+:class:`~uamqp.robot.model.RobotModel`, planar base (nb = 3) or free flyer (nb = 6). The arm
+coordinates theta(t) are imposed exactly (a C2 not-a-knot cubic spline through the samples);
+the base configuration q_b (on its Lie group), the base velocity v_b (Pinocchio's coordinates;
+free flyer: body-frame linear and angular velocity of the root frame) and the hover
+controller's integrators int(z_B - z_0), int e_R (3) are integrated. The base rows of the
+equations of motion,
+
+    M_bb a_b = Q_b - n_b,     n_b = rnea(q, v, [0, theta''])[:nb]      (gravity in the model)
+    Q_b      = J_Bb^T W,      W = thrust U1 R_B e_z at B, torque R_B tau_body,
+                                  the support force F_c e_z at the EE (Eq. 36)
+
+are solved each RK4 stage; W enters RNEA as external forces in the joint frames (RNEA returns
+M a + n - J^T f_ext), so Q_b - n_b is minus the base rows of one RNEA call. Modes: ``pid``
+(:class:`~uamqp.hover_pid.SpatialHover`, Eq. 1-2 in 3-D), ``free`` (no thrust, no torque),
+``ideal`` (base rotation and height locked, B free in world x and y -- planar base: x only --
+and nothing pushes it, Sec. 4.2).
+
+Integration: fixed-step Runge-Kutta-Munthe-Kaas of order 4 on the base group (free flyer:
+SE(3) as in Pinocchio's ``integrate``, q = q_k exp(u)); the tangent increment obeys
+u' = dexp_{-u}^{-1}(v_b) = v_b + 1/2 [u, v_b] + 1/12 [u, [u, v_b]] (body velocities,
+[.,.] = Pinocchio's motion cross product; two terms suffice for order 4). For the planar base
+(R^2 x SO(2) about one axis, commutative) the brackets vanish and it is plain RK4.
+
+Reaction torque (the paper's "torque disturbance"): at a recorded instant RNEA is run with the
+full accelerations; the wrench that the UAV applies to each arm subtree hanging from it is
+``data.f[j]``; minus their sum is the arm's wrench on the UAV, reported as its moment about B
+in the body frame (tau, N m) and its force in the world frame (N). After the grasp (Sec. 7)
+the load is a point mass fixed at the EE (``robot.with_payload``) and the support spring acts
+at the actual EE height.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+from scipy.interpolate import CubicSpline
+
+from uamqp.errors import ModelError, ParameterError, SimulationError
+from uamqp.hover_pid import HoverPidParams, SpatialHover
+from uamqp.payload import Payload, PayloadParams
+from uamqp.robot.model import RobotModel
+from uamqp.simulation.spatial_result import SpatialSimulationResult
+from uamqp.simulation.validation import SimulationSettings, _solve3_upper
+
+Desired = Callable[[np.ndarray], np.ndarray]
+Controller = Callable[[int, float, np.ndarray, np.ndarray, np.ndarray], np.ndarray | None]
+_LOCAL = pin.ReferenceFrame.LOCAL
+
+
+def dexpinv_se3(u: np.ndarray, xi: np.ndarray) -> list[float]:
+    """u' of q = q_k exp(u) for the body twist ``xi`` (6,), to order 2 in u (RKMK4).
+
+    u' = xi + 1/2 ad_u xi + 1/12 ad_u ad_u xi, with ad_u x = [u, x] the se(3) bracket of
+    (linear, angular) twists, (w_u x v_x + v_u x w_x, w_u x w_x) = ``pin.Motion.cross``.
+    """
+    u0, u1, u2, u3, u4, u5 = u.tolist()
+    x0, x1, x2, x3, x4, x5 = xi.tolist()
+
+    def ad(a0, a1, a2, a3, a4, a5):
+        return (u4 * a2 - u5 * a1 + u1 * a5 - u2 * a4,
+                u5 * a0 - u3 * a2 + u2 * a3 - u0 * a5,
+                u3 * a1 - u4 * a0 + u0 * a4 - u1 * a3,
+                u4 * a5 - u5 * a4, u5 * a3 - u3 * a5, u3 * a4 - u4 * a3)
+
+    b = ad(x0, x1, x2, x3, x4, x5)
+    c = ad(*b)
+    return [x0 + 0.5 * b[0] + c[0] / 12.0, x1 + 0.5 * b[1] + c[1] / 12.0,
+            x2 + 0.5 * b[2] + c[2] / 12.0, x3 + 0.5 * b[3] + c[3] / 12.0,
+            x4 + 0.5 * b[4] + c[4] / 12.0, x5 + 0.5 * b[5] + c[5] / 12.0]
+
+
+def base_model_of(robot: RobotModel) -> pin.Model:
+    """A Pinocchio model of the base joints alone (for ``pin.integrate`` on q_b)."""
+    m = robot.model
+    bm = pin.Model()
+    for j in range(1, robot.uav_joint + 1):
+        bm.addJoint(m.parents[j], m.joints[j], m.jointPlacements[j], m.names[j])
+    return bm
+
+
+def arm_configuration(robot: RobotModel, theta: np.ndarray) -> np.ndarray:
+    """Arm part q[nq_b:] of the configuration for rows of arm coordinates (N, n) -> (N, nq_a);
+    continuous joints become (cos, sin), as :meth:`RobotModel.set_arm`."""
+    nqb = robot.nq - sum(j.nq for j in robot.arm)
+    out = np.empty((theta.shape[0], robot.nq - nqb))
+    for i, j in enumerate(robot.arm):
+        c = j.idx_q - nqb
+        if j.kind == "continuous":
+            out[:, c] = np.cos(theta[:, i])
+            out[:, c + 1] = np.sin(theta[:, i])
+        else:
+            out[:, c] = theta[:, i]
+    return out
+
+
+class _Workspace:
+    """Pinocchio model, data and preallocated vectors of one model (built once per model)."""
+
+    def __init__(self, robot: RobotModel) -> None:
+        m = robot.model
+        self.robot, self.model, self.data = robot, m, m.createData()
+        self.nb = nb = robot.nb
+        self.nqb = nqb = robot.nq - sum(j.nq for j in robot.arm)
+        if (list(robot.arm_v_indices) != list(range(nb, robot.nv))
+                or robot.arm[0].idx_q != nqb):
+            raise ModelError("model.arm", "the arm joints must follow the base joints in "
+                             "Pinocchio's order (v = (v_b, dtheta))")
+        self.q = pin.neutral(m)
+        self.v = np.zeros(m.nv)
+        self.a = np.zeros(m.nv)
+        self.fext = pin.StdVec_Force()
+        for _ in range(m.njoints):
+            self.fext.append(pin.Force.Zero())
+        self.uav = robot.uav_joint
+        self.uav_frame = robot.uav_frame
+        self.B = np.array(m.frames[robot.uav_frame].placement.translation)  # B in UAV frame
+        fr = m.frames[robot.ee_frame]
+        self.ee_joint = fr.parentJoint
+        self.tip = np.array(fr.placement.translation)
+        self.children = [j.joint_id for j in robot.arm if m.parents[j.joint_id] == self.uav]
+        self.free_flyer = robot.base == "free_flyer"
+
+    def load(self, qb: np.ndarray, vb: np.ndarray, qa: np.ndarray, va: np.ndarray,
+             aa: np.ndarray) -> None:
+        """Store q = (q_b, q_a), v = (v_b, dtheta), a = (0, theta'') and run kinematics."""
+        nb, nqb = self.nb, self.nqb
+        self.q[:nqb] = qb
+        self.q[nqb:] = qa
+        self.v[:nb] = vb
+        self.v[nb:] = va
+        self.a[nb:] = aa
+        pin.forwardKinematics(self.model, self.data, self.q, self.v)
+
+    def uav_state(self) -> tuple[np.ndarray, float, float, np.ndarray]:
+        """(R_B (3, 3), z_B m, world vertical speed of B m/s, body angular velocity (3,))."""
+        oMB = pin.updateFramePlacement(self.model, self.data, self.uav_frame)
+        R = oMB.rotation
+        vB = pin.getFrameVelocity(self.model, self.data, self.uav_frame, _LOCAL)
+        return R, float(oMB.translation[2]), float(R[2] @ vB.linear), vB.angular
+
+    def ee_position(self) -> np.ndarray:
+        """EE position (3,), m, from the last :meth:`load`."""
+        return self.data.oMi[self.ee_joint].act(self.tip)
+
+    def set_thrust(self, U1: float, tau_body: np.ndarray) -> None:
+        """Thrust U1 along body z at B and the body torque, as f_ext in the UAV joint frame."""
+        bx, by, _ = self.B.tolist()
+        t0, t1, t2 = tau_body.tolist()
+        self.fext[self.uav] = pin.Force(np.array([0.0, 0.0, U1, by * U1 + t0,
+                                                  -bx * U1 + t1, t2]))  # moment B x U1 e_z
+
+    def set_contact(self, fz: float) -> None:
+        """Support force fz e_z (world, N) at the EE, as f_ext in the EE joint's frame."""
+        lin = fz * self.data.oMi[self.ee_joint].rotation[2]  # R^T (0, 0, fz)
+        self.fext[self.ee_joint] = pin.Force(lin, np.cross(self.tip, lin))
+
+    def base_rhs(self) -> np.ndarray:
+        """Q_b - n_b - M_bm theta'' (nb,): minus the base rows of RNEA(q, v, (0, theta''))."""
+        return -pin.rnea(self.model, self.data, self.q, self.v, self.a, self.fext)[:self.nb]
+
+    def reaction(self, a_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(tau (3,) body, N m, about B; force (3,) world, N): the arm's wrench on the UAV at
+        the stored state with base acceleration ``a_b`` (RNEA joint wrenches, module doc)."""
+        nb = self.nb
+        self.a[:nb] = a_b
+        pin.rnea(self.model, self.data, self.q, self.v, self.a, self.fext)
+        self.a[:nb] = 0.0
+        f = pin.Force.Zero()
+        for j in self.children:
+            f += self.data.liMi[j].act(self.data.f[j])  # UAV on subtree j, UAV frame
+        F, n = -f.linear, -f.angular
+        tau = n - np.cross(self.B, F)  # moment about B
+        return tau, self.data.oMi[self.uav].rotation @ F
+
+
+class _BaseSolver:
+    """a_b from M_bb a_b = r, or in ``ideal`` mode v_b = T u with T^T M_bb T u' = T^T r."""
+
+    def __init__(self, ws: _Workspace, mode: str, R0: np.ndarray) -> None:
+        self.ws, self.mode = ws, mode
+        nb = ws.nb
+        if ws.free_flyer:
+            T = np.zeros((6, 2))
+            T[:3] = R0.T[:, :2]  # body linear velocity of a world x/y motion at R0
+        else:
+            T = np.zeros((3, 1))
+            T[0, 0] = 1.0
+        self.T = T
+        self.nb = nb
+
+    def solve(self, r: np.ndarray) -> np.ndarray:
+        """Base acceleration (nb,) for the rhs r = Q_b - n_b - M_bm theta'' (CRBA at ws.q)."""
+        ws = self.ws
+        M = pin.crba(ws.model, ws.data, ws.q)
+        if self.mode == "ideal":
+            Mbb = np.triu(M[:self.nb, :self.nb])
+            Mbb = Mbb + np.triu(Mbb, 1).T
+            T = self.T
+            return T @ np.linalg.solve(T.T @ Mbb @ T, T.T @ r)
+        if ws.free_flyer:
+            return _solve_composite(ws.data.Ycrb[ws.uav], r)
+        return np.array(_solve3_upper(M, *r.tolist()))
+
+    def solve_impulse(self, d_dtheta: np.ndarray) -> np.ndarray:
+        """Base velocity jump dv_b of an arm rate jump: M_bb dv_b = -M_bm d(dtheta)."""
+        ws = self.ws
+        M = pin.crba(ws.model, ws.data, ws.q)
+        r = -(M[:self.nb, self.nb:] @ d_dtheta)
+        return self.solve(r)
+
+
+def _solve_composite(Y: pin.Inertia, r: np.ndarray) -> np.ndarray:
+    """Solve Y (a; alpha) = (f; n) for the composite spatial inertia Y = M_bb of a free flyer
+    (mass m, CoG c, inertia I_c about it; root frame): alpha = I_c^-1 (n - c x f),
+    a = f / m + c x alpha."""
+    m = Y.mass
+    c = Y.lever
+    f, n = r[:3], r[3:]
+    alpha = np.linalg.solve(Y.inertia, n - np.cross(c, f))
+    return np.concatenate((f / m + np.cross(c, alpha), alpha))
+
+
+class _Recorder:
+    """Preallocated time series, filled at the recording instants."""
+
+    def __init__(self, n_rec: int, n: int, nqb: int) -> None:
+        self.r = 0
+        e = np.empty
+        self.t, self.theta, self.dtheta = e(n_rec), e((n_rec, n)), e((n_rec, n))
+        self.qb, self.rB, self.quat, self.rpy = (e((n_rec, nqb)), e((n_rec, 3)),
+                                                 e((n_rec, 4)), e((n_rec, 3)))
+        self.vB, self.wB, self.ee, self.U = e((n_rec, 3)), e((n_rec, 3)), e((n_rec, 3)), \
+            e((n_rec, 4))
+        self.tau, self.F, self.fc = e((n_rec, 3)), e((n_rec, 3)), e(n_rec)
+
+    def record(self, ws: _Workspace, t: float, qb: np.ndarray, theta: np.ndarray,
+               dtheta: np.ndarray, out: tuple) -> None:
+        """Record the state stored in ``ws`` by the stage just evaluated (``out`` its
+        (a_b, U1, tau_body, contact force))."""
+        a_b, U1, tau_body, fz = out
+        tau, F = ws.reaction(a_b)
+        oMB = pin.updateFramePlacement(ws.model, ws.data, ws.uav_frame)
+        R = oMB.rotation
+        vB = pin.getFrameVelocity(ws.model, ws.data, ws.uav_frame, _LOCAL)
+        r = self.r
+        quat = pin.Quaternion(R).coeffs()
+        if r > 0 and float(quat @ self.quat[r - 1]) < 0:
+            quat = -quat  # keep the sign continuous
+        self.t[r] = t
+        self.theta[r], self.dtheta[r], self.qb[r] = theta, dtheta, qb
+        self.rB[r], self.quat[r], self.rpy[r] = oMB.translation, quat, pin.rpy.matrixToRpy(R)
+        self.vB[r], self.wB[r] = R @ vB.linear, vB.angular
+        self.ee[r] = ws.ee_position()
+        self.U[r, 0] = U1
+        self.U[r, 1:] = tau_body
+        self.tau[r], self.F[r], self.fc[r] = tau, F, fz
+        self.r = r + 1
+
+    def result(self, desired: Desired | None, mode: str, dt: float) -> SpatialSimulationResult:
+        sl = slice(0, self.r)
+        ee_des = _desired_at(desired, self.t[sl])
+        return SpatialSimulationResult(
+            t=self.t[sl], theta=self.theta[sl], dtheta_replay=self.dtheta[sl],
+            q_base=self.qb[sl], r_B=self.rB[sl], quat=self.quat[sl], rpy=self.rpy[sl],
+            v_B=self.vB[sl], w_B=self.wB[sl], ee=self.ee[sl], ee_des=ee_des, U=self.U[sl],
+            tau=self.tau[sl], reaction_force=self.F[sl], contact_force=self.fc[sl], mode=mode,
+            dt_s=dt)
+
+
+def _desired_at(desired: Desired | None, t: np.ndarray) -> np.ndarray:
+    """Desired EE positions (N, 3) at ``t``; (N, 2) answers mean the x-z plane (y = 0)."""
+    if desired is None:
+        return np.full((t.size, 3), np.nan)
+    p = np.asarray(desired(t), dtype=float)
+    if p.shape == (t.size, 2):
+        p = np.column_stack((p[:, 0], np.zeros(t.size), p[:, 1]))
+    if p.shape != (t.size, 3):
+        raise SimulationError(f"desired(t) returned shape {p.shape}, expected ({t.size}, 3)")
+    return p
+
+
+class SpatialValidationSimulator:
+    """Replays an arm trajectory on the full rigid-body model of any UAM (module docstring).
+
+    Args:
+        robot: the UAM (planar base or free flyer), without payload.
+        settings: mode and RK4 step (``SimulationSettings``).
+        hover: hover-controller gains (``pid`` mode).
+        payload: the load to grasp (Sec. 7), or None.
+    """
+
+    def __init__(self, robot: RobotModel, settings: SimulationSettings | None = None,
+                 hover: HoverPidParams | None = None, payload: PayloadParams | None = None
+                 ) -> None:
+        if not isinstance(robot, RobotModel):
+            raise ParameterError("robot", type(robot).__name__, "a RobotModel")
+        self.robot = robot
+        self.settings = settings or SimulationSettings()
+        self.hover_params = hover or HoverPidParams()
+        self.payload_params = payload
+        self.nb = robot.nb
+        self._free = _Workspace(robot)
+        self._loaded = (_Workspace(robot.with_payload(payload.mass_kg))
+                        if payload is not None else None)
+        self._base_model = base_model_of(robot)
+        self._payload: Payload | None = None
+        self._hover: SpatialHover | None = None
+        self._solvers: dict[int, _BaseSolver] = {}
+        self._z0 = 0.0
+        ny = 2 * self.nb + 4
+        self._k = [np.zeros(ny) for _ in range(4)]
+        self._yt = np.zeros(ny)
+
+    # -- set-up ---------------------------------------------------------------------------
+    def _prepare(self, qb0: np.ndarray, theta0: np.ndarray, payload_z_grasp_m: float | None
+                 ) -> float:
+        """Hover reference (z_0, R_0 of B at the start), payload, solvers; returns the grasp
+        time (inf without payload)."""
+        rb = self.robot
+        ws = self._free
+        ws.load(qb0, np.zeros(self.nb), arm_configuration(rb, theta0[None])[0],
+                np.zeros(rb.n), np.zeros(rb.n))
+        R0, z0, _, _ = ws.uav_state()
+        R0 = np.array(R0)
+        self._z0 = z0
+        self._hover = SpatialHover(self.hover_params, rb.total_mass_kg, rb.gravity_mps2,
+                                   z_ref_m=z0, R_ref=R0)
+        mode = self.settings.mode
+        self._solvers = {id(w): _BaseSolver(w, mode, R0) for w in (self._free, self._loaded)
+                         if w is not None}
+        self._payload = None
+        if self.payload_params is None:
+            return math.inf
+        if payload_z_grasp_m is None or not math.isfinite(payload_z_grasp_m):
+            raise ParameterError("payload_z_grasp_m", payload_z_grasp_m,
+                                 "the EE height at the grasp (m) when a payload is set")
+        self._payload = Payload(self.payload_params, rb.gravity_mps2, payload_z_grasp_m)
+        return self.payload_params.grasp_time_s
+
+    def _workspace_at(self, t: float, t_grasp: float) -> _Workspace:
+        if self._loaded is not None and t >= t_grasp - 1e-12:
+            return self._loaded
+        return self._free
+
+    def _base0(self, base0) -> np.ndarray:
+        return self.robot.base_configuration(base0)
+
+    # -- the state rate -------------------------------------------------------------------
+    def _deriv(self, ws: _Workspace, qb: np.ndarray, y: np.ndarray, qa: np.ndarray,
+               va: np.ndarray, aa: np.ndarray, out: np.ndarray) -> tuple:
+        """Rate of y = (u, v_b, int(z - z_0), int e_R) at base configuration q_b (exp(u)
+        applied) into ``out``; returns (a_b, U1, tau_body, contact force)."""
+        nb = self.nb
+        vb = y[nb:2 * nb]
+        ws.load(qb, vb, qa, va, aa)
+        fz = 0.0
+        if ws is self._loaded and self._payload is not None:
+            fz = self._payload.contact_force_z(float(ws.ee_position()[2]))  # Eq. 36
+            ws.set_contact(fz)
+        U1, tau = 0.0, _ZERO3
+        if self.settings.mode == "pid":
+            hv = self._hover
+            R, z, vz, w = ws.uav_state()
+            U1 = hv.thrust(z, vz, float(y[2 * nb]))  # Eq. 2 (3-D)
+            e_R = hv.attitude_error(R)
+            tau = hv.torque(e_R, w, y[2 * nb + 1:])
+            ws.set_thrust(U1, tau)
+            out[2 * nb] = z - self._z0
+            out[2 * nb + 1:] = e_R
+        else:
+            out[2 * nb:] = 0.0
+        a_b = self._solvers[id(ws)].solve(ws.base_rhs())
+        out[nb:2 * nb] = a_b
+        out[:nb] = dexpinv_se3(y[:nb], vb) if ws.free_flyer else vb
+        return a_b, U1, tau, fz
+
+    def _rk4_rest(self, ws: _Workspace, qb: np.ndarray, y: np.ndarray, dt: float,
+                  mid: tuple, end: tuple) -> None:
+        """Finish one RKMK4 step from k1 = f(y) (in ``self._k[0]``); updates qb, y in place."""
+        k1, k2, k3, k4 = self._k
+        yt, bm, nb, deriv = self._yt, self._base_model, self.nb, self._deriv
+        for k_in, k_out, c, arm in ((k1, k2, 0.5, mid), (k2, k3, 0.5, mid), (k3, k4, 1.0, end)):
+            np.multiply(k_in, c * dt, out=yt)
+            yt += y
+            deriv(ws, pin.integrate(bm, qb, yt[:nb]), yt, *arm, k_out)
+        k2 += k3
+        k2 *= 2.0
+        k1 += k2
+        k1 += k4
+        k1 *= dt / 6.0
+        y += k1
+        qb[:] = pin.integrate(bm, qb, y[:nb])
+        y[:nb] = 0.0
+
+    # -- open loop: replay samples ----------------------------------------------------------
+    def _check_samples(self, t: np.ndarray, theta: np.ndarray) -> int:
+        """Validate the samples; returns the number of RK4 steps over their span."""
+        n = self.robot.n
+        if t.ndim != 1 or t.size < 2:
+            raise SimulationError(f"t must be a 1-D array of >= 2 times, got shape {t.shape}")
+        if not np.isfinite(t).all():
+            raise SimulationError("t contains NaN or inf")
+        if not np.all(np.diff(t) > 0):
+            k = int(np.argmin(np.diff(t)))
+            raise SimulationError(f"t must be strictly increasing (t[{k}] = {t[k]!r}, "
+                                  f"t[{k + 1}] = {t[k + 1]!r})")
+        if theta.shape != (t.size, n):
+            raise SimulationError(f"theta has shape {theta.shape}, expected ({t.size}, {n})")
+        if not np.isfinite(theta).all():
+            raise SimulationError("theta contains NaN or inf")
+        dt = self.settings.dt_s
+        span = float(t[-1] - t[0])
+        n_steps = int(round(span / dt))
+        if abs(n_steps * dt - span) > 1e-6 * dt:
+            raise SimulationError(f"the sample span {span!r} s is not a whole multiple of the "
+                                  f"simulator step dt_s = {dt:g} s")
+        return n_steps
+
+    def run(self, t: np.ndarray, theta: np.ndarray, *, desired: Desired | None = None,
+            payload_z_grasp_m: float | None = None, base0: np.ndarray | None = None,
+            record_every: int | None = None, progress: Callable[[float], None] | None = None
+            ) -> SpatialSimulationResult:
+        """Impose the arm samples (t_k, theta_k) and integrate the base.
+
+        Args:
+            t: (K,) strictly increasing sample times, s; their span a multiple of dt_s.
+            theta: (K, n) arm coordinates (rad or m; continuous joints as plain angles).
+            desired: maps times (N,) to desired EE positions (N, 3) (or (N, 2): x-z plane).
+            payload_z_grasp_m: EE height at the grasp (sets the spring's rest height,
+                Eq. 36); required when a payload is configured.
+            base0: initial q_b (planar (x, z, phi); free flyer (x, y, z, qx, qy, qz, qw) of
+                the root, or (x, y, z)); at rest; z_0, R_0 = B's initial height, attitude.
+            record_every: record every this many steps (default: once per sample interval).
+            progress: called with the completed fraction in [0, 1] now and then.
+        """
+        t = np.asarray(t, dtype=float)
+        theta = np.asarray(theta, dtype=float)
+        n_steps = self._check_samples(t, theta)
+        dt = self.settings.dt_s
+        if record_every is None:
+            record_every = max(1, int(round(float(np.median(np.diff(t))) / dt)))
+        if isinstance(record_every, bool) or not isinstance(record_every, int) \
+                or record_every < 1:
+            raise ParameterError("record_every", record_every, "an integer >= 1")
+        t0 = float(t[0])
+        # Not-a-knot ends (C2; clamped end slopes give a spurious last-interval spike).
+        spline = CubicSpline(t, theta, axis=0, bc_type="not-a-knot")
+        th = t0 + 0.5 * dt * np.arange(2 * n_steps + 1)
+        TH, DTH, DDTH = spline(th), spline(th, 1), spline(th, 2)
+        QA = arm_configuration(self.robot, TH)
+        qb = self._base0(base0)
+        t_grasp = self._prepare(qb, theta[0], payload_z_grasp_m)
+        rec = _Recorder(n_steps // record_every + 1, self.robot.n, qb.size)
+        y = np.zeros(2 * self.nb + 4)
+        k1 = self._k[0]
+        report = max(1, n_steps // 50)
+        for i in range(n_steps + 1):
+            ti = t0 + i * dt
+            ws = self._workspace_at(ti, t_grasp)
+            h = 2 * i
+            out = self._deriv(ws, qb, y, QA[h], DTH[h], DDTH[h], k1)
+            if i % record_every == 0:
+                rec.record(ws, ti, qb, TH[h], DTH[h], out)
+            if i == n_steps:
+                break
+            self._rk4_rest(ws, qb, y, dt, (QA[h + 1], DTH[h + 1], DDTH[h + 1]),
+                           (QA[h + 2], DTH[h + 2], DDTH[h + 2]))
+            if not (np.isfinite(y).all() and np.isfinite(qb).all()):
+                raise SimulationError(f"the base state diverged at t = {ti:.4f} s")
+            if progress is not None and i % report == 0:
+                progress(i / n_steps)
+        if progress is not None:
+            progress(1.0)
+        return rec.result(desired, self.settings.mode, dt)
+
+    # -- closed loop: a controller reads the simulated state every control step --------------
+    def run_closed_loop(self, controller: Controller, theta0: np.ndarray, *, duration_s: float,
+                        control_dt_s: float, desired: Desired | None = None,
+                        payload_z_grasp_m: float | None = None,
+                        base0: np.ndarray | None = None,
+                        progress: Callable[[float], None] | None = None
+                        ) -> tuple[SpatialSimulationResult, int]:
+        """Run a velocity-commanding controller against the simulated UAM.
+
+        Every ``control_dt_s`` the controller gets ``(k, t, q (nq,), v (nv,), dtheta_prev
+        (n,))`` -- the full Pinocchio state -- and returns the arm rates (n,) to hold over the
+        next interval, or None to stop. An ideal velocity servo makes the rate change
+        instantaneous: the base velocity jumps so that the base rows of the generalised
+        momentum are conserved, M_bb dv_b = -M_bm d(dtheta) (an internal impulse).
+
+        Returns the record (one instant per control step) and the control steps completed.
+        """
+        dt = self.settings.dt_s
+        if not (isinstance(control_dt_s, (int, float)) and math.isfinite(control_dt_s)
+                and control_dt_s > 0):
+            raise ParameterError("control_dt_s", control_dt_s, "a finite number > 0 (s)")
+        sub = int(round(control_dt_s / dt))
+        if sub < 1 or abs(sub * dt - control_dt_s) > 1e-9 * control_dt_s:
+            raise ParameterError("control_dt_s", control_dt_s,
+                                 f"a whole multiple of the simulator step {dt:g} s")
+        if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s)
+                and duration_s > 0):
+            raise ParameterError("duration_s", duration_s, "a finite number > 0 (s)")
+        rb = self.robot
+        th = np.array(theta0, dtype=float).reshape(-1)
+        if th.shape != (rb.n,) or not np.isfinite(th).all():
+            raise SimulationError(f"theta0 must be {rb.n} finite arm coordinates, got "
+                                  f"{np.asarray(theta0).tolist()}")
+        n_ctrl = int(round(duration_s / control_dt_s))
+        qb = self._base0(base0)
+        t_grasp = self._prepare(qb, th, payload_z_grasp_m)
+        rec = _Recorder(n_ctrl + 1, rb.n, qb.size)
+        nb = self.nb
+        y = np.zeros(2 * nb + 4)
+        dth = np.zeros(rb.n)
+        zeros = np.zeros(rb.n)
+        k1 = self._k[0]
+        done = 0
+        report = max(1, n_ctrl // 50)
+        for k in range(n_ctrl + 1):
+            tk = k * control_dt_s
+            ws = self._workspace_at(tk, t_grasp)
+            qa = arm_configuration(rb, th[None])[0]
+            cmd = dth
+            if k < n_ctrl:
+                ws.load(qb, y[nb:2 * nb], qa, dth, zeros)
+                cmd = controller(k, tk, ws.q.copy(), ws.v.copy(), dth.copy())
+                if cmd is None:
+                    break
+                cmd = np.asarray(cmd, dtype=float).reshape(-1)
+                if cmd.shape != (rb.n,) or not np.isfinite(cmd).all():
+                    raise SimulationError(f"the controller returned {cmd.tolist()} at step "
+                                          f"{k}, expected {rb.n} finite arm rates")
+                # Ideal velocity servo: internal impulse, base momentum rows conserved.
+                y[nb:2 * nb] += self._solvers[id(ws)].solve_impulse(cmd - dth)
+            dth = cmd
+            for s in range(sub):
+                ws = self._workspace_at(tk + s * dt, t_grasp)
+                rows = arm_configuration(rb, th + np.outer([s, s + 0.5, s + 1], dth) * dt)
+                out = self._deriv(ws, qb, y, rows[0], dth, zeros, k1)
+                if s == 0:
+                    rec.record(ws, tk, qb, th + dth * (s * dt), dth, out)
+                if k == n_ctrl:
+                    break
+                self._rk4_rest(ws, qb, y, dt, (rows[1], dth, zeros), (rows[2], dth, zeros))
+            if k == n_ctrl:
+                done = n_ctrl
+                break
+            th = th + dth * control_dt_s
+            if not (np.isfinite(y).all() and np.isfinite(qb).all()):
+                raise SimulationError(f"the base state diverged at t = {tk:.4f} s")
+            done = k + 1
+            if progress is not None and k % report == 0:
+                progress(k / n_ctrl)
+        if progress is not None:
+            progress(1.0)
+        return rec.result(desired, self.settings.mode, dt), done
+
+
+_ZERO3 = np.zeros(3)
