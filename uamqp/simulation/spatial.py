@@ -158,7 +158,8 @@ class _Workspace:
     def set_contact(self, fz: float) -> None:
         """Support force fz e_z (world, N) at the EE, as f_ext in the EE joint's frame."""
         lin = fz * self.data.oMi[self.ee_joint].rotation[2]  # R^T (0, 0, fz)
-        self.fext[self.ee_joint] = pin.Force(lin, np.cross(self.tip, lin))
+        self.fext[self.ee_joint] = pin.Force(lin, np.array(_cross(self.tip.tolist(),
+                                                                  lin.tolist())))
 
     def base_rhs(self) -> np.ndarray:
         """Q_b - n_b - M_bm theta'' (nb,): minus the base rows of RNEA(q, v, (0, theta''))."""
@@ -175,7 +176,7 @@ class _Workspace:
         for j in self.children:
             f += self.data.liMi[j].act(self.data.f[j])  # UAV on subtree j, UAV frame
         F, n = -f.linear, -f.angular
-        tau = n - np.cross(self.B, F)  # moment about B
+        tau = n - np.array(_cross(self.B.tolist(), F.tolist()))  # moment about B
         return tau, self.data.oMi[self.uav].rotation @ F
 
 
@@ -204,7 +205,7 @@ class _BaseSolver:
             T = self.T
             return T @ np.linalg.solve(T.T @ Mbb @ T, T.T @ r)
         if ws.free_flyer:
-            return _solve_composite(ws.data.Ycrb[ws.uav], r)
+            return np.array(_solve_composite(ws.data.Ycrb[ws.uav], r))
         return np.array(_solve3_upper(M, *r.tolist()))
 
     def solve_impulse(self, d_dtheta: np.ndarray) -> np.ndarray:
@@ -215,23 +216,31 @@ class _BaseSolver:
         return self.solve(r)
 
 
-def _solve_composite(Y: pin.Inertia, r: np.ndarray) -> np.ndarray:
+def _cross(a: list[float], b: list[float]) -> list[float]:
+    """a x b on plain floats (np.cross costs ~30 us per call on 3-vectors)."""
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _solve_composite(Y: pin.Inertia, r: np.ndarray) -> list[float]:
     """Solve Y (a; alpha) = (f; n) for the composite spatial inertia Y = M_bb of a free flyer
     (mass m, CoG c, inertia I_c about it; root frame): alpha = I_c^-1 (n - c x f),
-    a = f / m + c x alpha."""
+    a = f / m + c x alpha (plain floats)."""
     m = Y.mass
-    c = Y.lever
-    f, n = r[:3], r[3:]
-    alpha = np.linalg.solve(Y.inertia, n - np.cross(c, f))
-    return np.concatenate((f / m + np.cross(c, alpha), alpha))
-
+    c = Y.lever.tolist()
+    f0, f1, f2, n0, n1, n2 = r.tolist()
+    cf = _cross(c, [f0, f1, f2])
+    alpha = _solve3_upper(Y.inertia, n0 - cf[0], n1 - cf[1], n2 - cf[2])
+    ca = _cross(c, alpha)
+    return [f0 / m + ca[0], f1 / m + ca[1], f2 / m + ca[2], alpha[0], alpha[1], alpha[2]]
 
 class _Recorder:
     """Preallocated time series, filled at the recording instants."""
 
-    def __init__(self, n_rec: int, n: int, nqb: int) -> None:
+    def __init__(self, n_rec: int, n: int, nqb: int, nb: int) -> None:
         self.r = 0
+        self.nb = nb
         e = np.empty
+        self.vb, self.zi = e((n_rec, nb)), e((n_rec, 4))
         self.t, self.theta, self.dtheta = e(n_rec), e((n_rec, n)), e((n_rec, n))
         self.qb, self.rB, self.quat, self.rpy = (e((n_rec, nqb)), e((n_rec, 3)),
                                                  e((n_rec, 4)), e((n_rec, 3)))
@@ -239,10 +248,10 @@ class _Recorder:
             e((n_rec, 4))
         self.tau, self.F, self.fc = e((n_rec, 3)), e((n_rec, 3)), e(n_rec)
 
-    def record(self, ws: _Workspace, t: float, qb: np.ndarray, theta: np.ndarray,
-               dtheta: np.ndarray, out: tuple) -> None:
-        """Record the state stored in ``ws`` by the stage just evaluated (``out`` its
-        (a_b, U1, tau_body, contact force))."""
+    def record(self, ws: _Workspace, t: float, qb: np.ndarray, y: np.ndarray,
+               theta: np.ndarray, dtheta: np.ndarray, out: tuple) -> None:
+        """Record the state stored in ``ws`` by the stage just evaluated at (qb, y) (``out``
+        its (a_b, U1, tau_body, contact force))."""
         a_b, U1, tau_body, fz = out
         tau, F = ws.reaction(a_b)
         oMB = pin.updateFramePlacement(ws.model, ws.data, ws.uav_frame)
@@ -254,6 +263,7 @@ class _Recorder:
             quat = -quat  # keep the sign continuous
         self.t[r] = t
         self.theta[r], self.dtheta[r], self.qb[r] = theta, dtheta, qb
+        self.vb[r], self.zi[r] = y[self.nb:2 * self.nb], y[2 * self.nb:]
         self.rB[r], self.quat[r], self.rpy[r] = oMB.translation, quat, pin.rpy.matrixToRpy(R)
         self.vB[r], self.wB[r] = R @ vB.linear, vB.angular
         self.ee[r] = ws.ee_position()
@@ -267,9 +277,11 @@ class _Recorder:
         ee_des = _desired_at(desired, self.t[sl])
         return SpatialSimulationResult(
             t=self.t[sl], theta=self.theta[sl], dtheta_replay=self.dtheta[sl],
-            q_base=self.qb[sl], r_B=self.rB[sl], quat=self.quat[sl], rpy=self.rpy[sl],
-            v_B=self.vB[sl], w_B=self.wB[sl], ee=self.ee[sl], ee_des=ee_des, U=self.U[sl],
-            tau=self.tau[sl], reaction_force=self.F[sl], contact_force=self.fc[sl], mode=mode,
+            q_base=self.qb[sl], v_base=self.vb[sl], r_B=self.rB[sl], quat=self.quat[sl],
+            rpy=self.rpy[sl], v_B=self.vB[sl], w_B=self.wB[sl], ee=self.ee[sl], ee_des=ee_des,
+            U=self.U[sl],
+            tau=self.tau[sl], reaction_force=self.F[sl], contact_force=self.fc[sl],
+            pid_integral=self.zi[sl], mode=mode,
             dt_s=dt)
 
 
@@ -456,7 +468,7 @@ class SpatialValidationSimulator:
         QA = arm_configuration(self.robot, TH)
         qb = self._base0(base0)
         t_grasp = self._prepare(qb, theta[0], payload_z_grasp_m)
-        rec = _Recorder(n_steps // record_every + 1, self.robot.n, qb.size)
+        rec = _Recorder(n_steps // record_every + 1, self.robot.n, qb.size, self.nb)
         y = np.zeros(2 * self.nb + 4)
         k1 = self._k[0]
         report = max(1, n_steps // 50)
@@ -466,7 +478,7 @@ class SpatialValidationSimulator:
             h = 2 * i
             out = self._deriv(ws, qb, y, QA[h], DTH[h], DDTH[h], k1)
             if i % record_every == 0:
-                rec.record(ws, ti, qb, TH[h], DTH[h], out)
+                rec.record(ws, ti, qb, y, TH[h], DTH[h], out)
             if i == n_steps:
                 break
             self._rk4_rest(ws, qb, y, dt, (QA[h + 1], DTH[h + 1], DDTH[h + 1]),
@@ -515,8 +527,8 @@ class SpatialValidationSimulator:
         n_ctrl = int(round(duration_s / control_dt_s))
         qb = self._base0(base0)
         t_grasp = self._prepare(qb, th, payload_z_grasp_m)
-        rec = _Recorder(n_ctrl + 1, rb.n, qb.size)
         nb = self.nb
+        rec = _Recorder(n_ctrl + 1, rb.n, qb.size, nb)
         y = np.zeros(2 * nb + 4)
         dth = np.zeros(rb.n)
         zeros = np.zeros(rb.n)
@@ -545,7 +557,7 @@ class SpatialValidationSimulator:
                 rows = arm_configuration(rb, th + np.outer([s, s + 0.5, s + 1], dth) * dt)
                 out = self._deriv(ws, qb, y, rows[0], dth, zeros, k1)
                 if s == 0:
-                    rec.record(ws, tk, qb, th + dth * (s * dt), dth, out)
+                    rec.record(ws, tk, qb, y, th, dth, out)
                 if k == n_ctrl:
                     break
                 self._rk4_rest(ws, qb, y, dt, (rows[1], dth, zeros), (rows[2], dth, zeros))

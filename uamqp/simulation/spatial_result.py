@@ -22,7 +22,8 @@ class SpatialSimulationResult:
         dtheta_replay: (N, n) their rates as replayed (the spline's slopes, or the held
             command in closed loop), rad/s or m/s.
         q_base: (N, nq_b) base configuration (planar (x, z, phi); free flyer root position
-            and quaternion xyzw).
+            and quaternion xyzw); v_base: (N, nb) base velocity in Pinocchio's coordinates
+            (free flyer: root-frame linear and angular velocity), so that (q, v) rebuild.
         r_B: (N, 3) UAV CoG position, m; quat: (N, 4) UAV orientation, xyzw (sign kept
             continuous); rpy: (N, 3) roll, pitch, yaw (``pin.rpy.matrixToRpy``), rad.
         v_B: (N, 3) velocity of B, world, m/s; w_B: (N, 3) UAV angular velocity, body, rad/s.
@@ -31,6 +32,8 @@ class SpatialSimulationResult:
         tau: (N, 3) moment about B of the wrench the arm applies to the UAV, body frame, N m.
         reaction_force: (N, 3) force the arm applies to the UAV, world, N.
         contact_force: (N,) support spring force on the load (Eq. 36), N, along world +z.
+        pid_integral: (N, 4) the hover controller's integrator states, int (z_B - z_0) dt
+            (m s) and int e_R dt (rad s, body); zero outside ``pid`` mode.
         mode: ``pid``, ``ideal`` or ``free``; dt_s: integration step, s.
     """
 
@@ -38,6 +41,7 @@ class SpatialSimulationResult:
     theta: np.ndarray
     dtheta_replay: np.ndarray
     q_base: np.ndarray
+    v_base: np.ndarray
     r_B: np.ndarray
     quat: np.ndarray
     rpy: np.ndarray
@@ -49,6 +53,7 @@ class SpatialSimulationResult:
     tau: np.ndarray
     reaction_force: np.ndarray
     contact_force: np.ndarray
+    pid_integral: np.ndarray
     mode: str
     dt_s: float
 
