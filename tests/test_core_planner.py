@@ -1,0 +1,247 @@
+"""The spatial core's open-loop planner, momentum model and closed-loop controller.
+
+The paper's 3-DOF robot on a planar base and on a free flyer must reproduce the planar
+reference (``uamqp.ik``) to 1e-9; a free-floating 7-DOF robot keeps its momentum.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from uamqp.core.closed_loop import CoreClosedLoopController
+from uamqp.core.methods import make_core_method
+from uamqp.core.momentum_model import CoreMomentumModel
+from uamqp.core.planner import PlanOptions, plan_open_loop_core
+from uamqp.core.rows import full_velocity
+from uamqp.core.tasks import PLANAR_TASK, TaskSpec
+from uamqp.hover_pid import HoverPid, HoverPidParams, PidGains
+from uamqp.ik.closed_loop import ClosedLoopController
+from uamqp.ik.planner import MomentumModel, plan_open_loop
+from uamqp.ik.registry import make_method
+from uamqp.ik.result import StepResult, StepStatus
+from uamqp.robot.parametric import build_parametric, paper_robot
+from uamqp.robot.state import RobotState
+from uamqp.runner import prepare
+from uamqp.scenarios import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "paper"
+
+
+class _Sample3:
+    def __init__(self, p, v, a):
+        self.p, self.v, self.a = p, v, a
+
+
+class XZTrajectory:
+    """A 2-D (x-z) trajectory as 3-vectors with y held at ``y``."""
+
+    def __init__(self, traj, y: float = 0.0) -> None:
+        self.traj, self.y = traj, y
+        self.duration_s = traj.duration_s
+
+    def sample(self, t):
+        s = self.traj.sample(t)
+        return _Sample3(np.array([s.p[0], self.y, s.p[1]]), np.array([s.v[0], 0.0, s.v[1]]),
+                        np.array([s.a[0], 0.0, s.a[1]]))
+
+
+class Line3:
+    """p = p0 + d s(t), s a quintic from 0 to 1 over T (zero rate and acceleration at ends)."""
+
+    def __init__(self, p0, d, T: float) -> None:
+        self.p0, self.d, self.duration_s = np.asarray(p0, float), np.asarray(d, float), T
+
+    def sample(self, t):
+        u = min(max(t / self.duration_s, 0.0), 1.0)
+        s = 10 * u**3 - 15 * u**4 + 6 * u**5
+        ds = (30 * u**2 - 60 * u**3 + 30 * u**4) / self.duration_s
+        dds = (60 * u - 180 * u**2 + 120 * u**3) / self.duration_s**2
+        return _Sample3(self.p0 + s * self.d, ds * self.d, dds * self.d)
+
+
+def _pitch_quat(phi: float) -> np.ndarray:
+    """Free-flyer quaternion (x, y, z, w) of the planar attitude phi (axis (0, -1, 0))."""
+    return pin.Quaternion(pin.exp3(np.array([0.0, -phi, 0.0]))).coeffs()
+
+
+def _pitch(quat: np.ndarray) -> float:
+    R = pin.Quaternion(quat[3], quat[0], quat[1], quat[2]).toRotationMatrix()
+    return -float(pin.log3(R)[1])
+
+
+@cache
+def _scenario(name: str):
+    sc = load_scenario(SCENARIOS / f"{name}.yaml")
+    return (sc, *prepare(sc))
+
+
+@cache
+def _reference(name: str, integrator: str):
+    sc, uam, q0, traj, payload = _scenario(name)
+    opts = PlanOptions(dt_s=sc.ik.dt_s, integrator=integrator)
+    return plan_open_loop(make_method(sc.method.name, uam, sc.ik.dt_s), uam, traj, q0,
+                          options=opts, hover=sc.hover_params(), payload=payload)
+
+
+CASES = [(s, i, b) for s in ("s6_egj_line", "s5_gj3_line") for i in ("euler", "heun")
+         for b in ("planar", "free_flyer")] + [("s7_egj_load", "euler", "free_flyer")]
+
+
+@pytest.mark.parametrize("name,integrator,base", CASES)
+def test_planar_equivalence(name, integrator, base):
+    """Joint angles, base x, z and pitch equal the planar run to 1e-9 at every step; on the
+    free flyer y, roll and yaw stay 0 (1e-12)."""
+    sc, uam, q0, traj, payload = _scenario(name)
+    ref = _reference(name, integrator)
+    robot = paper_robot(sc.uam_params(), base)
+    method = make_core_method(sc.method.name, robot, PLANAR_TASK, sc.ik.dt_s)
+    plan = plan_open_loop_core(method, robot, XZTrajectory(traj), q0, task=PLANAR_TASK,
+                               options=PlanOptions(dt_s=sc.ik.dt_s, integrator=integrator),
+                               hover=sc.hover_params(), payload=payload)
+    assert plan.final_status == ref.final_status == "completed"
+    K = plan.steps_completed
+    assert K == ref.steps_completed == len(ref.t)
+    assert np.abs(plan.theta - ref.q[:, 3:]).max() < 1e-9
+    assert np.abs(plan.dtheta - ref.dq).max() < 1e-9
+    np.testing.assert_allclose(plan.theta[1:], plan.theta[:-1] + plan.dtheta[:-1] * sc.ik.dt_s,
+                               atol=1e-12)  # forward convention
+    if base == "planar":
+        assert np.abs(plan.q[:, :3] - ref.q[:, :3]).max() < 1e-9
+    else:
+        assert np.abs(plan.q[:, 0] - ref.q[:, 0]).max() < 1e-9
+        assert np.abs(plan.q[:, 2] - ref.q[:, 1]).max() < 1e-9
+        pitch = np.array([_pitch(qq[3:7]) for qq in plan.q])
+        assert np.abs(pitch - ref.q[:, 2]).max() < 1e-9
+        assert np.abs(plan.q[:, 1]).max() < 1e-12
+        assert np.abs(plan.q[:, 3]).max() < 1e-12 and np.abs(plan.q[:, 5]).max() < 1e-12
+    assert np.abs(plan.h[:, [0, 2]] - ref.momentum[:, :2]).max() < 1e-9
+    assert np.abs(-plan.h[:, 4] - ref.momentum[:, 2]).max() < 1e-9
+    np.testing.assert_allclose(plan.ee_model[:, [0, 2]], ref.ee_model, atol=1e-9)
+
+
+def _planar_to_core(robot, q3, v3):
+    """Core (q, v) of a planar state (x, z, phi, theta) with rates (x', z', phi', theta')."""
+    x, z, phi = q3[:3]
+    theta, dtheta = q3[3:], v3[3:]
+    if robot.base == "planar":
+        return robot.configuration(theta, q3[:3]), np.array(v3, dtype=float)
+    q = robot.configuration(theta, np.concatenate(((x, 0.0, z), _pitch_quat(phi))))
+    R = pin.exp3(np.array([0.0, -phi, 0.0]))
+    v = np.concatenate((R.T @ np.array([v3[0], 0.0, v3[1]]), (0.0, -v3[2], 0.0), dtheta))
+    return q, v
+
+
+class _Fixed:
+    """A stand-in planar method returning given rates (to drive MomentumModel.rate)."""
+
+    def __init__(self, dq, base_rate):
+        self.dq, self.base_rate = dq, base_rate
+
+    def solve(self, cfg, momentum, v_des, target):
+        return StepResult(dq=self.dq, base_rate=self.base_rate, status=StepStatus.SOLVED)
+
+
+@pytest.mark.parametrize("base", ["planar", "free_flyer"])
+def test_hover_planar_case_is_eq2(base, rng):
+    """Inside the momentum model, U1 and the phi-sense torque are Eq. 2 (HoverPid), and the
+    momentum, integrator and arm-momentum rates equal the planar model's, load included."""
+    sc, uam, q0, traj, payload = _scenario("s7_egj_load")
+    hover = HoverPidParams()
+    robot = paper_robot(sc.uam_params(), base)
+    state = RobotState(robot)
+    planar = MomentumModel(uam, hover, payload, z_ref_m=0.02)
+    pid = HoverPid(hover, uam.params.total_mass_kg, uam.params.gravity_mps2, z_ref_m=0.02)
+    core = CoreMomentumModel(robot, hover, payload, z_ref_m=0.02, R_ref=np.eye(3))
+    for t in (0.5, 2.5):  # before and after the grasp
+        q3 = np.concatenate((rng.normal(size=3) * 0.1, q0 + rng.normal(size=3) * 0.2))
+        v3 = rng.normal(size=6) * 0.3
+        h3, integ2, a = rng.normal(size=3), rng.normal(size=2) * 0.1, rng.normal(size=2)
+        planar.cfg.update(q3)
+        res, _, dh3, di2, k3 = planar.rate(_Fixed(v3[3:], v3[:3]), q3, h3, integ2, 0.0, t,
+                                           np.zeros(2), a)
+        q, v = _planar_to_core(robot, q3, v3)
+        state.update(q)
+        h6 = np.array([h3[0], 0.0, h3[1], 0.0, -h3[2], 0.0])
+        integ4 = np.array([integ2[0], 0.0, -integ2[1], 0.0])
+        r = core.rates(state, v, h6, integ4, t, np.array([a[0], 0.0, a[1]]))
+        assert r.U1 == pytest.approx(pid.thrust(q3[1], v3[1], integ2[0]), abs=1e-12)
+        assert -r.tau_body[1] == pytest.approx(pid.torque(q3[2], v3[2], integ2[1]), abs=1e-12)
+        assert r.U1 == pytest.approx(res.info["U1"], abs=1e-12)
+        assert abs(r.tau_body[0]) < 1e-12 and abs(r.tau_body[2]) < 1e-12
+        np.testing.assert_allclose([r.dh[0], r.dh[2], -r.dh[4]], dh3, atol=1e-11)
+        np.testing.assert_allclose(r.dh[[1, 3, 5]], 0.0, atol=1e-12)
+        np.testing.assert_allclose([r.dinteg[0], -r.dinteg[2]], di2, atol=1e-12)
+        assert -r.k_arm_rate[1] == pytest.approx(k3, abs=1e-11)
+
+
+def test_free_floating_gj_keeps_momentum():
+    """g = 0, no thrust and no torque: the model's h stays 0 while GJ moves the 7-DOF arm;
+    the EE tracks a 3-D line and the base drifts."""
+    import test_core_rows as rows_tests
+
+    robot = build_parametric(rows_tests.seven_dof_spec(gravity=0.0), "free_flyer")
+    theta0 = np.array([0.3, -0.5, 0.2, 0.8, -0.3, 0.6, 0.1])
+    state = RobotState(robot).update(robot.configuration(theta0))
+    traj = Line3(state.ee, [0.06, -0.04, 0.05], 1.0)
+    zero = PidGains(0.0, 0.0, 0.0)
+    hover = HoverPidParams(z=zero, phi=zero, gravity_feedforward=False)
+    task = TaskSpec(zero_torque_axes=())
+    plan = plan_open_loop_core(make_core_method("gj", robot, task), robot, traj, theta0,
+                               task=task, options=PlanOptions(integrator="heun"), hover=hover)
+    assert plan.final_status == "completed"
+    assert np.abs(plan.h).max() < 1e-12
+    assert np.abs(plan.ee_model - plan.ee_des).max() < 1e-5
+    assert np.linalg.norm(plan.q[-1, :3] - plan.q[0, :3]) > 1e-3  # the base moved
+    assert np.abs(plan.tracking_residual).max() < 1e-10
+
+
+def test_plan_stops_on_insufficient_dof():
+    import test_core_rows as rows_tests
+
+    robot = build_parametric(rows_tests.seven_dof_spec(n=5), "free_flyer")
+    theta0 = np.full(5, 0.3)
+    state = RobotState(robot).update(robot.configuration(theta0))
+    method = make_core_method("egj", robot, TaskSpec())
+    plan = plan_open_loop_core(method, robot, Line3(state.ee, [0.05, 0, 0], 0.5), theta0)
+    assert plan.final_status == StepStatus.INSUFFICIENT_DOF.value
+    assert plan.steps_completed == 0 and "QP" in plan.reason
+    assert plan.status[0] == "insufficient_dof"
+
+
+@pytest.mark.parametrize("base", ["planar", "free_flyer"])
+def test_closed_loop_equals_planar_controller(base):
+    """Fed the same measured states (the planar plan around the grasp of the load task, base
+    rates from its differences), the core controller commands the planar controller's rates."""
+    sc, uam, q0, traj, payload = _scenario("s7_egj_load")
+    ref = _reference("s7_egj_load", "euler")
+    dt = sc.ik.dt_s
+    planar = ClosedLoopController(uam, make_method("egj", uam, dt), traj, dt_s=dt,
+                                  ee_feedback_gain_per_s=5.0, payload=payload)
+    robot = paper_robot(sc.uam_params(), base)
+    core = CoreClosedLoopController(robot, make_core_method("egj", robot, PLANAR_TASK, dt),
+                                    XZTrajectory(traj), dt_s=dt, ee_feedback_gain_per_s=5.0,
+                                    payload=payload)
+    planar.reset()
+    core.reset()
+    k0 = int(round(payload.params.grasp_time_s / dt)) - 20
+    for k in range(k0, k0 + 40):
+        t = k * dt
+        base_rate = (ref.q[k + 1, :3] - ref.q[k, :3]) / dt
+        dq_prev = ref.dq[k - 1]
+        a = planar.step(t, ref.q[k, :3], base_rate, ref.q[k, 3:], dq_prev)
+        q, v = _planar_to_core(robot, ref.q[k], np.concatenate((base_rate, dq_prev)))
+        b = core.step(t, q, v, dq_prev)
+        assert a.status.usable and b.status.usable
+        np.testing.assert_allclose(b.dq, a.dq, atol=1e-10)
+
+
+def test_full_velocity_layout():
+    robot = paper_robot(base="free_flyer")
+    state = RobotState(robot)
+    v = full_velocity(state, np.arange(6.0), np.array([6.0, 7.0, 8.0]))
+    np.testing.assert_array_equal(v, np.arange(9.0))
