@@ -200,6 +200,61 @@ def test_free_floating_gj_keeps_momentum():
     assert np.abs(plan.tracking_residual).max() < 1e-10
 
 
+def _balanced(robot, theta, joints):
+    """theta with ``joints`` solved so that the arm CoG lies on the vertical through B (two
+    conditions): the arm starts with no gravity moment about B, so zero reaction torque does
+    not ask its angular momentum to grow without bound."""
+    from scipy.optimize import least_squares
+
+    state = RobotState(robot)
+    th = np.array(theta, dtype=float)
+
+    def offset(x):
+        th[joints] = x
+        state.update(robot.configuration(th))
+        return (state.arm_com - state.r_B)[:2]
+
+    sol = least_squares(offset, th[joints], xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    assert np.abs(offset(sol.x)).max() < 1e-12
+    return th
+
+
+def _orientation_error(plan, robot):
+    state = RobotState(robot)
+    R0 = state.update(plan.q[0]).R_e.copy()
+    return max(np.linalg.norm(pin.log3(R0 @ state.update(q).R_e.T)) for q in plan.q[::50])
+
+
+def test_seven_dof_pose_and_zero_torque_in_3d():
+    """Under gravity and the 3-D hover controller, on a 3-D line: GJ with the 6 pose rows
+    holds the EE orientation; EGJ with 3 position + 3 torque rows holds every torque row
+    (residual < 1e-10) and tracks the line; 6 pose + 3 torque rows exceed 7 DOF."""
+    import test_core_rows as rows_tests
+
+    robot = build_parametric(rows_tests.seven_dof_spec(), "free_flyer")
+    theta0 = np.array([0.3, -0.5, 0.2, 0.8, -0.3, 0.6, 0.1])
+    state = RobotState(robot).update(robot.configuration(theta0))
+    traj = Line3(state.ee, [0.06, -0.04, 0.05], 1.0)
+    pose = TaskSpec(orientation=True, zero_torque_axes=())
+    opts = PlanOptions(integrator="heun", ee_feedback_gain_per_s=10.0)
+    plan = plan_open_loop_core(make_core_method("gj", robot, pose), robot, traj, theta0,
+                               options=opts)
+    assert plan.final_status == "completed"
+    assert np.abs(plan.ee_model - plan.ee_des).max() < 1e-5
+    assert _orientation_error(plan, robot) < 1e-5
+    theta_b = _balanced(robot, theta0, joints=[1, 2])  # the 3-D form of Sec. 3's start
+    traj = Line3(state.update(robot.configuration(theta_b)).ee, [0.06, -0.04, 0.05], 1.0)
+    task = TaskSpec()
+    plan = plan_open_loop_core(make_core_method("egj", robot, task), robot, traj, theta_b,
+                               options=opts)
+    assert plan.final_status == "completed"
+    assert np.nanmax(plan.torque_residual) < 1e-10
+    assert np.abs(plan.ee_model - plan.ee_des).max() < 1e-5
+    full = TaskSpec(orientation=True)
+    plan = plan_open_loop_core(make_core_method("egj", robot, full), robot, traj, theta0)
+    assert plan.final_status == "insufficient_dof" and "9 equality rows" in plan.reason
+
+
 def test_plan_stops_on_insufficient_dof():
     import test_core_rows as rows_tests
 

@@ -7,6 +7,7 @@ paper's Table 1 robot on both bases.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -51,9 +52,22 @@ def seven_dof_spec(gravity: float = 9.81, n: int = 7, seed: int = 7) -> Parametr
                          name=f"test_uam_{n}dof")
 
 
-@pytest.fixture(scope="module")
-def robot7():
-    return build_parametric(seven_dof_spec(), "free_flyer")
+def with_uav_cog_offset(robot, lever=(0.02, -0.01, -0.03)):
+    """The same robot with the UAV CoG B (and the ``uav_cog`` frame) off the root frame's
+    origin, as a URDF's root inertial origin usually is."""
+    m = robot.model.copy()
+    Y = m.inertias[robot.uav_joint]
+    m.inertias[robot.uav_joint] = pin.Inertia(Y.mass, np.array(lever), Y.inertia)
+    f = m.frames[robot.uav_frame]
+    f.placement = pin.SE3(np.eye(3), np.array(lever))
+    m.frames[robot.uav_frame] = f
+    return replace(robot, model=m)
+
+
+@pytest.fixture(scope="module", params=["cog_at_root", "cog_offset"])
+def robot7(request):
+    robot = build_parametric(seven_dof_spec(), "free_flyer")
+    return robot if request.param == "cog_at_root" else with_uav_cog_offset(robot)
 
 
 def random_state(robot, rng, base_scale: float = 0.5):
@@ -161,10 +175,13 @@ def _ee_after_momentum_conserving_motion(robot, q, h, dq, dt, substeps=20):
     return state.ee.copy()
 
 
-def test_generalized_jacobian_against_finite_differences(rng):
+@pytest.mark.parametrize("offset", [False, True], ids=["cog_at_root", "cog_offset"])
+def test_generalized_jacobian_against_finite_differences(rng, offset):
     """(ee(q_dt) - ee(q)) / dt -> J* dq + drift, error O(dt), along the momentum-conserving
     motion (g = 0, L = 0 so that K about B is conserved, arbitrary K)."""
     robot = build_parametric(seven_dof_spec(gravity=0.0), "free_flyer")
+    if offset:
+        robot = with_uav_cog_offset(robot)
     state = RobotState(robot)
     builder = RowBuilder(state, TaskSpec(zero_torque_axes=()))
     for _ in range(3):

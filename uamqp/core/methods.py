@@ -26,6 +26,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
+from scipy.linalg import lapack
 
 from uamqp.core.rows import CoreRows, RowBuilder
 from uamqp.core.tasks import TaskSpec
@@ -55,7 +56,9 @@ def min_norm_solve(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     Args:
         A: (m, n) with m <= n; b: (m,). Returns (x (n,), condition; inf if rank-deficient).
     """
-    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    U, s, Vt, info = lapack.dgesdd(A, full_matrices=0)  # LAPACK directly: numpy's svd
+    if info != 0:  # wrapper costs ~3 us more at 6 x 7; on no convergence, numpy's path
+        U, s, Vt = np.linalg.svd(A, full_matrices=False)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
     if not math.isfinite(cond):
         return np.zeros(A.shape[1]), cond
@@ -100,6 +103,8 @@ class ExactCoreMethod(CoreMethod):
         self._state_id = -1
         self.n_rows = task.n_ee + (task.n_torque if self.uses_torque_rows else 0)
         self.rows: CoreRows | None = None  # the last step's rows (for inspection)
+        self._info_keys = ([f"track_{k}" for k in task.ee_row_names]
+                           + [f"torque_{k}" for k in task.zero_torque_axes])
 
     def _rows(self, state: RobotState, h: np.ndarray) -> CoreRows:
         if self._builder is None or self._state_id != id(state):
@@ -118,38 +123,35 @@ class ExactCoreMethod(CoreMethod):
         rows = self.rows = self._rows(state, np.asarray(h, dtype=float))
         b_tau = rows.torque_rhs(np.asarray(k_arm_target, dtype=float))
         rhs_ee = np.asarray(v_task, dtype=float) - rows.drift  # Eq. 26
-        if self.uses_torque_rows:
-            A = np.vstack((rows.J, rows.F))  # Eq. 29
-            rhs = np.concatenate((rhs_ee, b_tau))
-        else:
-            A, rhs = rows.J, rhs_ee
+        rhs_all = np.concatenate((rhs_ee, b_tau))  # [J*; f] dq = rhs_all (Eq. 29)
+        A, rhs = (rows.A, rhs_all) if self.uses_torque_rows else (rows.J, rhs_ee)
         t1 = time.perf_counter()
         if self.n_rows > self.n:
-            return self._result(rows, np.zeros(self.n), rhs_ee, b_tau,
+            return self._result(rows, np.zeros(self.n), rhs_all,
                                 StepStatus.INSUFFICIENT_DOF, math.nan, t0, t1,
                                 self._insufficient())
         dq, cond = min_norm_solve(A, rhs)  # Eqs. 26 / 29, Eq. 8
         if not cond <= self.options.singular_condition:
             reason = (f"{self.name}: the {A.shape[0]} x {self.n} row matrix is singular "
                       f"(condition {cond:.3g} > method.singular_condition = "
-                      f"{self.options.singular_condition:g}); the posture cannot move the EE "
-                      f"and hold the torque rows independently; {QP_HINT}")
-            return self._result(rows, np.zeros(self.n), rhs_ee, b_tau, StepStatus.SINGULAR,
+                      f"{self.options.singular_condition:g}): the posture is singular for these "
+                      f"rows; change the posture or the task rows, or use a QP method whose "
+                      f"rows are soft or bounded")
+            return self._result(rows, np.zeros(self.n), rhs_all, StepStatus.SINGULAR,
                                 cond, t0, t1, reason)
-        return self._result(rows, dq, rhs_ee, b_tau, StepStatus.SOLVED, cond, t0, t1, "")
+        return self._result(rows, dq, rhs_all, StepStatus.SOLVED, cond, t0, t1, "")
 
-    def _result(self, rows: CoreRows, dq: np.ndarray, rhs_ee: np.ndarray, b_tau: np.ndarray,
+    def _result(self, rows: CoreRows, dq: np.ndarray, rhs_all: np.ndarray,
                 status: StepStatus, cond: float, t0: float, t1: float, reason: str
                 ) -> CoreStepResult:
         t2 = time.perf_counter()
-        r_ee = rows.J @ dq - rhs_ee
-        r_tau = rows.F @ dq - b_tau
-        info = {f"track_{k}": float(r) for k, r in zip(self.task.ee_row_names, r_ee)}
-        info.update({f"torque_{k}": float(r) for k, r in zip(self.task.zero_torque_axes, r_tau)})
+        r = (rows.A @ dq - rhs_all).tolist()  # row residuals, EE rows then torque rows
+        r_ee, r_tau = r[: rows.n_ee], r[rows.n_ee:]
+        info = dict(zip(self._info_keys, r))
         return CoreStepResult(
             dq=dq, base_rate=rows.base_rate(dq), status=status,
-            tracking_residual=float(np.linalg.norm(r_ee)),
-            torque_residual=float(np.linalg.norm(r_tau)) if r_tau.size else math.nan,
+            tracking_residual=math.sqrt(sum(x * x for x in r_ee)),
+            torque_residual=math.sqrt(sum(x * x for x in r_tau)) if r_tau else math.nan,
             build_time_s=t1 - t0, solve_time_s=t2 - t1, condition=cond, info=info,
             reason=reason)
 

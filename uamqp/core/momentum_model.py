@@ -47,6 +47,13 @@ class ModelRates:
     F_load: np.ndarray
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs ~12 us per call at this size, this ~1.5 us)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
+
+
 class CoreMomentumModel:
     """External forces and momentum rates of the IK's own model (module docstring).
 
@@ -83,17 +90,16 @@ class CoreMomentumModel:
         e_R = hv.attitude_error(R_B)
         tau = hv.torque(e_R, R_B.T @ omega, integ[1:4])
         F = self.load_force(state, t, a_des)
-        lever_e = state.ee - state.r_B
-        load_moment = np.cross(lever_e, F)
+        load_moment = cross(state.ee - state.r_B, F) if F.any() else F
         dh = np.empty(6)
         dh[:3] = U1 * R_B[:, 2] + self._weight + F  # Eq. 27 (gravity -m_T g e_z)
         dh[3:] = (R_B @ tau + state.com_gravity_moment + load_moment
-                  - np.cross(v_B, h[:3]))  # Eq. 28 (moving pole B)
+                  - cross(v_B, h[:3]))  # Eq. 28 (moving pole B)
         dinteg = np.empty(4)
         dinteg[0] = state.r_B[2] - hv.z_ref_m
         dinteg[1:] = e_R
         arm = state.H_arm @ v
-        k_rate = state.arm_gravity_moment + load_moment - np.cross(v_B, arm[:3])  # Eq. 31
+        k_rate = state.arm_gravity_moment + load_moment - cross(v_B, arm[:3])  # Eq. 31
         return ModelRates(dh=dh, dinteg=dinteg, k_arm=arm[3:], k_arm_rate=k_rate, U1=U1,
                           tau_body=tau, F_load=F)
 
@@ -104,7 +110,7 @@ def arm_momentum_rate(state: RobotState, v: np.ndarray, f_ee: np.ndarray | None 
     moment about B plus the moment of an external EE force ``f_ee`` (3,) N, minus v_B x L_arm.
     """
     v_B = state.J_B[:3] @ v
-    rate = state.arm_gravity_moment - np.cross(v_B, state.H_arm[:3] @ v)  # Eq. 31
+    rate = state.arm_gravity_moment - cross(v_B, state.H_arm[:3] @ v)  # Eq. 31
     if f_ee is not None:
-        rate = rate + np.cross(state.ee - state.r_B, f_ee)
+        rate = rate + cross(state.ee - state.r_B, f_ee)
     return rate

@@ -135,10 +135,9 @@ class _Record:
         self.track, self.torque, self.cond = np.full(K, nan), np.full(K, nan), np.full(K, nan)
         self.build, self.solve = np.full(K, nan), np.full(K, nan)
 
-    def store(self, k: int, robot: RobotModel, state: RobotState, h: np.ndarray,
+    def store(self, k: int, state: RobotState, h: np.ndarray,
               p_des: np.ndarray, res: CoreStepResult) -> None:
         self.q[k] = state.q
-        self.theta[k] = robot.arm_coordinates(state.q)
         self.h[k] = h
         self.ee[k] = state.ee
         self.des[k] = p_des
@@ -235,6 +234,8 @@ def plan_open_loop_core(method: CoreMethod, robot: RobotModel, trajectory: Traje
     ik_time = time.perf_counter() - t_start
     if progress is not None:
         progress(1.0)
+    for k in range(completed if completed == K else completed + 1):
+        rec.theta[k] = robot.arm_coordinates(rec.q[k])
     return CorePlan(t=dt * np.arange(K), q=rec.q, theta=rec.theta, dtheta=rec.dtheta, h=rec.h,
                     ee_model=rec.ee, ee_des=rec.des, status=rec.status,
                     tracking_residual=rec.track, torque_residual=rec.torque,
@@ -271,7 +272,7 @@ class _Loop:
         dt, robot = self.dt, self.robot
         t = k * dt
         res, p_des, r, v = self._stage(t, q, h, integ, k_target)
-        rec.store(k, robot, self.state, h, p_des, res)
+        rec.store(k, self.state, h, p_des, res)
         if r is None:
             self.reason = res.reason
             return res.status.value

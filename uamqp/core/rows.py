@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 
 from uamqp.core.tasks import TaskSpec
 from uamqp.robot.state import RobotState
@@ -35,27 +36,57 @@ def base_momentum(state: RobotState, h: np.ndarray) -> np.ndarray:
     return state.J_Bb.T @ h  # Eq. 23
 
 
+def solve_spd(M: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """M^-1 B for a symmetric positive-definite M (the base inertia M_bb) by Cholesky,
+    LAPACK ``dposv`` called directly (numpy's ``solve`` wrapper costs ~3 us more at 6 x 6);
+    a matrix that is not positive definite goes to ``np.linalg.solve`` (LU)."""
+    _, x, info = lapack.dposv(M, B)
+    return x if info == 0 else np.linalg.solve(M, B)
+
+
 @dataclass
 class CoreRows:
-    """The rows of one step (module docstring); every array is a fresh copy.
+    """The rows of one step (module docstring).
+
+    Every task row is linear in v, g v, with g = [g_b, g_m] (base and arm columns): the EE
+    rows S J_e, the torque rows S_tau R_B^T H_arm[3:]. Eliminating the base with
+    v_b = v_free - X dq gives (g_m - g_b X) dq + g_b v_free, computed for all rows at once:
+    ``A`` = [J*; f] (n_ee + n_tau, n) and ``c`` = [drift; k_free].
 
     Attributes:
         p_b (nb,): generalised base momentum. X (nb, n): M_bb^-1 M_bm.
         base_free (nb,): M_bb^-1 p_b, the base rate with the arm at rest.
-        J (n_ee, n), drift (n_ee,): the selected EE rows of Eq. 25 (m/s or rad/s per rad/s).
-        F (n_tau, n), k_free (n_tau,): zero-torque rows f and S_tau R_B^T H_arm,b v_free
-            (kg m^2/s per rad/s, kg m^2/s); b = S_tau R_B^T K_target - k_free (Eq. 34).
+        A, c: as above; n_ee: how many of their rows are EE rows.
         R_sel (n_tau, 3): S_tau R_B^T (world -> selected body axes).
     """
 
     p_b: np.ndarray
     X: np.ndarray
     base_free: np.ndarray
-    J: np.ndarray
-    drift: np.ndarray
-    F: np.ndarray
-    k_free: np.ndarray
+    A: np.ndarray
+    c: np.ndarray
+    n_ee: int
     R_sel: np.ndarray
+
+    @property
+    def J(self) -> np.ndarray:
+        """(n_ee, n) J* = S (J_em - J_eb X), m/s or rad/s per arm rate (Eq. 25)."""
+        return self.A[: self.n_ee]
+
+    @property
+    def drift(self) -> np.ndarray:
+        """(n_ee,) S J_eb M_bb^-1 p_b, the EE rows' motion with the arm at rest (Eq. 25)."""
+        return self.c[: self.n_ee]
+
+    @property
+    def F(self) -> np.ndarray:
+        """(n_tau, n) f = S_tau R_B^T (H_arm,m - H_arm,b X), kg m^2/s per arm rate (Eq. 34)."""
+        return self.A[self.n_ee:]
+
+    @property
+    def k_free(self) -> np.ndarray:
+        """(n_tau,) S_tau R_B^T H_arm,b M_bb^-1 p_b, kg m^2/s (Eq. 34)."""
+        return self.c[self.n_ee:]
 
     def base_rate(self, dq: np.ndarray) -> np.ndarray:
         """v_b = M_bb^-1 (p_b - M_bm dq) (nb,) (Eqs. 23-24)."""
@@ -71,27 +102,22 @@ class RowBuilder:
 
     def __init__(self, state: RobotState, task: TaskSpec) -> None:
         self.nb, self.n = state.nb, state.n
-        self.iv_arm = state.iv_arm
         self.ee_rows = task.ee_rows
         self.torque_rows = task.torque_rows
+        self.n_ee = task.n_ee
 
     def build(self, state: RobotState, h: np.ndarray) -> CoreRows:
-        """Rows at the state's q for the system momentum ``h`` (6,) (module docstring)."""
+        """Rows at the state's q for the system momentum ``h`` (6,) (module docstring).
+        The arm's columns of v follow the base's (``RobotState`` guarantees it)."""
         nb, n = self.nb, self.n
         p_b = state.J_Bb.T @ h  # Eq. 23
-        sol = np.linalg.solve(state.M_bb, np.column_stack((state.M_bm, p_b)))  # Eq. 24
-        X, base_free = sol[:, :n], sol[:, n]
-        Je = state.J_e[self.ee_rows]
-        Jeb = Je[:, :nb]
-        J = Je[:, self.iv_arm] - Jeb @ X  # Eq. 25
-        drift = Jeb @ base_free  # Eq. 25
-        Ha = state.H_arm[3:]
-        Hab = Ha[:, :nb]
+        sol = solve_spd(state.M_bb, np.column_stack((state.M_bm, p_b)))  # Eq. 24
         R_sel = state.R_B.T[self.torque_rows]
-        F = R_sel @ (Ha[:, self.iv_arm] - Hab @ X)  # Eq. 34, corrected
-        k_free = R_sel @ (Hab @ base_free)
-        return CoreRows(p_b=p_b, X=X, base_free=base_free, J=J, drift=drift, F=F,
-                        k_free=k_free, R_sel=R_sel)
+        G = np.vstack((state.J_e[self.ee_rows], R_sel @ state.H_arm[3:]))  # rows g v
+        P = G[:, :nb] @ sol
+        A = G[:, nb:] - P[:, :n]  # Eq. 25 (EE rows), Eq. 34 corrected (torque rows)
+        return CoreRows(p_b=p_b, X=sol[:, :n], base_free=sol[:, n], A=A, c=P[:, n],
+                        n_ee=self.n_ee, R_sel=R_sel)
 
 
 def full_velocity(state: RobotState, base_rate: np.ndarray, dq: np.ndarray) -> np.ndarray:
