@@ -120,6 +120,9 @@ class _Workspace:
         self.uav = robot.uav_joint
         self.uav_frame = robot.uav_frame
         self.B = np.array(m.frames[robot.uav_frame].placement.translation)  # B in UAV frame
+        self._bxy = (float(self.B[0]), float(self.B[1]))
+        self._f_uav = self.fext[self.uav]  # a reference into fext, written in place
+        self.solver: _BaseSolver | None = None
         fr = m.frames[robot.ee_frame]
         self.ee_joint = fr.parentJoint
         self.tip = np.array(fr.placement.translation)
@@ -137,23 +140,26 @@ class _Workspace:
         self.a[nb:] = aa
         pin.forwardKinematics(self.model, self.data, self.q, self.v)
 
-    def uav_state(self) -> tuple[np.ndarray, float, float, np.ndarray]:
-        """(R_B (3, 3), z_B m, world vertical speed of B m/s, body angular velocity (3,))."""
+    def uav_state(self) -> tuple[np.ndarray, float, float, list[float]]:
+        """(R_B (3, 3), z_B m, world vertical speed of B m/s, body angular velocity [3] rad/s)
+        from the last :meth:`load`."""
         oMB = pin.updateFramePlacement(self.model, self.data, self.uav_frame)
         R = oMB.rotation
-        vB = pin.getFrameVelocity(self.model, self.data, self.uav_frame, _LOCAL)
-        return R, float(oMB.translation[2]), float(R[2] @ vB.linear), vB.angular
+        v0, v1, v2, w0, w1, w2 = pin.getFrameVelocity(self.model, self.data, self.uav_frame,
+                                                      _LOCAL).vector.tolist()
+        r0, r1, r2 = R[2].tolist()
+        return R, float(oMB.translation[2]), r0 * v0 + r1 * v1 + r2 * v2, [w0, w1, w2]
 
     def ee_position(self) -> np.ndarray:
         """EE position (3,), m, from the last :meth:`load`."""
         return self.data.oMi[self.ee_joint].act(self.tip)
 
-    def set_thrust(self, U1: float, tau_body: np.ndarray) -> None:
-        """Thrust U1 along body z at B and the body torque, as f_ext in the UAV joint frame."""
-        bx, by, _ = self.B.tolist()
-        t0, t1, t2 = tau_body.tolist()
-        self.fext[self.uav] = pin.Force(np.array([0.0, 0.0, U1, by * U1 + t0,
-                                                  -bx * U1 + t1, t2]))  # moment B x U1 e_z
+    def set_thrust(self, U1: float, tau_body: list[float]) -> None:
+        """Thrust U1 along body z at B and the body torque (N, N m), as f_ext in the UAV joint
+        frame (moment about the joint origin: B x U1 e_z + tau)."""
+        bx, by = self._bxy
+        t0, t1, t2 = tau_body
+        self._f_uav.vector[:] = [0.0, 0.0, U1, by * U1 + t0, -bx * U1 + t1, t2]
 
     def set_contact(self, fz: float) -> None:
         """Support force fz e_z (world, N) at the EE, as f_ext in the EE joint's frame."""
@@ -161,9 +167,10 @@ class _Workspace:
         self.fext[self.ee_joint] = pin.Force(lin, np.array(_cross(self.tip.tolist(),
                                                                   lin.tolist())))
 
-    def base_rhs(self) -> np.ndarray:
-        """Q_b - n_b - M_bm theta'' (nb,): minus the base rows of RNEA(q, v, (0, theta''))."""
-        return -pin.rnea(self.model, self.data, self.q, self.v, self.a, self.fext)[:self.nb]
+    def base_rhs(self) -> list[float]:
+        """Q_b - n_b - M_bm theta'' [nb]: minus the base rows of RNEA(q, v, (0, theta''))."""
+        tau = pin.rnea(self.model, self.data, self.q, self.v, self.a, self.fext)
+        return [-x for x in tau[:self.nb].tolist()]
 
     def reaction(self, a_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(tau (3,) body, N m, about B; force (3,) world, N): the arm's wrench on the UAV at
@@ -195,25 +202,24 @@ class _BaseSolver:
         self.T = T
         self.nb = nb
 
-    def solve(self, r: np.ndarray) -> np.ndarray:
-        """Base acceleration (nb,) for the rhs r = Q_b - n_b - M_bm theta'' (CRBA at ws.q)."""
+    def solve(self, r: list[float]) -> list[float]:
+        """Base acceleration [nb] for the rhs r = Q_b - n_b - M_bm theta'' (CRBA at ws.q)."""
         ws = self.ws
         M = pin.crba(ws.model, ws.data, ws.q)
         if self.mode == "ideal":
             Mbb = np.triu(M[:self.nb, :self.nb])
             Mbb = Mbb + np.triu(Mbb, 1).T
             T = self.T
-            return T @ np.linalg.solve(T.T @ Mbb @ T, T.T @ r)
+            return (T @ np.linalg.solve(T.T @ Mbb @ T, T.T @ np.asarray(r))).tolist()
         if ws.free_flyer:
-            return np.array(_solve_composite(ws.data.Ycrb[ws.uav], r))
-        return np.array(_solve3_upper(M, *r.tolist()))
+            return _solve_composite(ws.data.Ycrb[ws.uav], r)
+        return list(_solve3_upper(M, *r))
 
-    def solve_impulse(self, d_dtheta: np.ndarray) -> np.ndarray:
+    def solve_impulse(self, d_dtheta: np.ndarray) -> list[float]:
         """Base velocity jump dv_b of an arm rate jump: M_bb dv_b = -M_bm d(dtheta)."""
         ws = self.ws
         M = pin.crba(ws.model, ws.data, ws.q)
-        r = -(M[:self.nb, self.nb:] @ d_dtheta)
-        return self.solve(r)
+        return self.solve((-(M[:self.nb, self.nb:] @ d_dtheta)).tolist())
 
 
 def _cross(a: list[float], b: list[float]) -> list[float]:
@@ -221,13 +227,13 @@ def _cross(a: list[float], b: list[float]) -> list[float]:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
-def _solve_composite(Y: pin.Inertia, r: np.ndarray) -> list[float]:
+def _solve_composite(Y: pin.Inertia, r: list[float]) -> list[float]:
     """Solve Y (a; alpha) = (f; n) for the composite spatial inertia Y = M_bb of a free flyer
     (mass m, CoG c, inertia I_c about it; root frame): alpha = I_c^-1 (n - c x f),
     a = f / m + c x alpha (plain floats)."""
     m = Y.mass
     c = Y.lever.tolist()
-    f0, f1, f2, n0, n1, n2 = r.tolist()
+    f0, f1, f2, n0, n1, n2 = r
     cf = _cross(c, [f0, f1, f2])
     alpha = _solve3_upper(Y.inertia, n0 - cf[0], n1 - cf[1], n2 - cf[2])
     ca = _cross(c, alpha)
@@ -323,7 +329,9 @@ class SpatialValidationSimulator:
         self._base_model = base_model_of(robot)
         self._payload: Payload | None = None
         self._hover: SpatialHover | None = None
-        self._solvers: dict[int, _BaseSolver] = {}
+        self._pid = self.settings.mode == "pid"
+        self._R0T = np.eye(3)
+        self._gains: tuple = ()
         self._z0 = 0.0
         ny = 2 * self.nb + 4
         self._k = [np.zeros(ny) for _ in range(4)]
@@ -344,8 +352,13 @@ class SpatialValidationSimulator:
         self._hover = SpatialHover(self.hover_params, rb.total_mass_kg, rb.gravity_mps2,
                                    z_ref_m=z0, R_ref=R0)
         mode = self.settings.mode
-        self._solvers = {id(w): _BaseSolver(w, mode, R0) for w in (self._free, self._loaded)
-                         if w is not None}
+        self._pid = mode == "pid"
+        self._R0T = np.ascontiguousarray(R0.T)
+        hv = self._hover
+        self._gains = (hv.kp.tolist(), hv.kd.tolist(), hv.ki.tolist())
+        for w in (self._free, self._loaded):
+            if w is not None:
+                w.solver = _BaseSolver(w, mode, R0)
         self._payload = None
         if self.payload_params is None:
             return math.inf
@@ -367,29 +380,30 @@ class SpatialValidationSimulator:
     def _deriv(self, ws: _Workspace, qb: np.ndarray, y: np.ndarray, qa: np.ndarray,
                va: np.ndarray, aa: np.ndarray, out: np.ndarray) -> tuple:
         """Rate of y = (u, v_b, int(z - z_0), int e_R) at base configuration q_b (exp(u)
-        applied) into ``out``; returns (a_b, U1, tau_body, contact force)."""
+        applied) into ``out``; returns (a_b, U1, tau_body, contact force) (plain floats)."""
         nb = self.nb
+        yl = y.tolist()
         vb = y[nb:2 * nb]
         ws.load(qb, vb, qa, va, aa)
         fz = 0.0
         if ws is self._loaded and self._payload is not None:
             fz = self._payload.contact_force_z(float(ws.ee_position()[2]))  # Eq. 36
             ws.set_contact(fz)
-        U1, tau = 0.0, _ZERO3
-        if self.settings.mode == "pid":
-            hv = self._hover
-            R, z, vz, w = ws.uav_state()
-            U1 = hv.thrust(z, vz, float(y[2 * nb]))  # Eq. 2 (3-D)
-            e_R = hv.attitude_error(R)
-            tau = hv.torque(e_R, w, y[2 * nb + 1:])
+        U1, tau, rates = 0.0, _ZERO3, _ZERO4
+        if self._pid:
+            R, z, vz, (w0, w1, w2) = ws.uav_state()
+            U1 = self._hover.thrust(z, vz, yl[2 * nb])  # Eq. 2 in 3-D
+            # SpatialHover.attitude_error and .torque on plain floats (a test pins them):
+            e0, e1, e2 = pin.log3(self._R0T.dot(R)).tolist()  # e_R = log3(R_0^T R)
+            i0, i1, i2 = yl[2 * nb + 1:]
+            (p0, p1, p2), (d0, d1, d2), (k0, k1, k2) = self._gains
+            tau = [-p0 * e0 - d0 * w0 - k0 * i0, -p1 * e1 - d1 * w1 - k1 * i1,
+                   -p2 * e2 - d2 * w2 - k2 * i2]
             ws.set_thrust(U1, tau)
-            out[2 * nb] = z - self._z0
-            out[2 * nb + 1:] = e_R
-        else:
-            out[2 * nb:] = 0.0
-        a_b = self._solvers[id(ws)].solve(ws.base_rhs())
-        out[nb:2 * nb] = a_b
-        out[:nb] = dexpinv_se3(y[:nb], vb) if ws.free_flyer else vb
+            rates = [z - self._z0, e0, e1, e2]
+        a_b = ws.solver.solve(ws.base_rhs())
+        kq = dexpinv_se3(y[:nb], vb) if ws.free_flyer else yl[nb:2 * nb]
+        out[:] = kq + a_b + rates
         return a_b, U1, tau, fz
 
     def _rk4_rest(self, ws: _Workspace, qb: np.ndarray, y: np.ndarray, dt: float,
@@ -483,8 +497,8 @@ class SpatialValidationSimulator:
                 break
             self._rk4_rest(ws, qb, y, dt, (QA[h + 1], DTH[h + 1], DDTH[h + 1]),
                            (QA[h + 2], DTH[h + 2], DDTH[h + 2]))
-            if not (np.isfinite(y).all() and np.isfinite(qb).all()):
-                raise SimulationError(f"the base state diverged at t = {ti:.4f} s")
+            if i % 100 == 99 and not math.isfinite(float(y @ y + qb @ qb)):
+                raise SimulationError(f"the base state diverged by t = {ti + dt:.4f} s")
             if progress is not None and i % report == 0:
                 progress(i / n_steps)
         if progress is not None:
@@ -550,7 +564,7 @@ class SpatialValidationSimulator:
                     raise SimulationError(f"the controller returned {cmd.tolist()} at step "
                                           f"{k}, expected {rb.n} finite arm rates")
                 # Ideal velocity servo: internal impulse, base momentum rows conserved.
-                y[nb:2 * nb] += self._solvers[id(ws)].solve_impulse(cmd - dth)
+                y[nb:2 * nb] += ws.solver.solve_impulse(cmd - dth)
             dth = cmd
             for s in range(sub):
                 ws = self._workspace_at(tk + s * dt, t_grasp)
@@ -575,4 +589,5 @@ class SpatialValidationSimulator:
         return rec.result(desired, self.settings.mode, dt), done
 
 
-_ZERO3 = np.zeros(3)
+_ZERO3 = [0.0, 0.0, 0.0]
+_ZERO4 = [0.0, 0.0, 0.0, 0.0]
