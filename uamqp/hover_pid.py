@@ -41,6 +41,7 @@ class HoverPidParams:
     roll: PidGains | None = None
     pitch: PidGains | None = None
     yaw: PidGains | None = None
+    torque_trim_Nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         self.z.validate("hover_pid.z")
@@ -49,6 +50,10 @@ class HoverPidParams:
             g = getattr(self, axis)
             if g is not None:
                 g.validate(f"hover_pid.{axis}")
+        trim = self.torque_trim_Nm
+        if len(trim) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x)
+                                     for x in trim):
+            raise ParameterError("hover_pid.torque_trim_Nm", trim, "three finite numbers, N m")
 
     def attitude_gains(self) -> tuple[PidGains, PidGains, PidGains]:
         """(roll, pitch, yaw) gains of the 3-D controller; each defaults to ``phi``."""
@@ -89,12 +94,14 @@ class SpatialHover:
     """The hover controller in 3-D (docs/spatial.md); with a planar base it is Eq. 2 exactly.
 
         U1    = m_T g - kPz (z - z_0) - kDz z' - kIz int (z - z_0) dt      (no tilt compensation)
-        tau_B = -K_P e_R - K_D w_B - K_I int e_R dt,   e_R = log3(R_0^T R)  (body frame)
+        tau_B = tau_trim - K_P e_R - K_D w_B - K_I int e_R dt,  e_R = log3(R_0^T R)  (body)
 
     z, z' are the UAV CoG's height and vertical speed; w_B the body-frame angular velocity;
     gains per body axis (roll, pitch, yaw). In the planar case R = R_y(-phi), so
     e_R = (0, -phi, 0) and the phi-sense torque -tau_y equals Eq. 2's U2. The integrator
     states (int (z - z_0), int e_R) are owned by the caller: d/dt = (z - z_0, e_R).
+    ``tau_trim`` (``params.torque_trim_Nm``, body frame, default 0) is a constant feed-forward
+    that can cancel the start's static gravity moment, the torque counterpart of m_T g.
     """
 
     def __init__(self, params: HoverPidParams, total_mass_kg: float, gravity_mps2: float,
@@ -110,6 +117,7 @@ class SpatialHover:
         self.kp = np.array([g.kp for g in att])
         self.kd = np.array([g.kd for g in att])
         self.ki = np.array([g.ki for g in att])
+        self.trim = np.array(params.torque_trim_Nm, dtype=float)
 
     def thrust(self, z: float, dz: float, int_z: float) -> float:
         """U1 in N, along the body z axis."""
@@ -124,4 +132,4 @@ class SpatialHover:
 
     def torque(self, e_R, w_body, int_e_R):
         """(U2, U3, U4) body torque about the body x, y, z axes, N m."""
-        return -self.kp * e_R - self.kd * w_body - self.ki * int_e_R
+        return self.trim - self.kp * e_R - self.kd * w_body - self.ki * int_e_R

@@ -137,6 +137,20 @@ def prepare_spatial(scenario: Scenario) -> tuple[RobotModel, np.ndarray, Spatial
     return robot, theta0, trajectory, payload
 
 
+def hover_for(scenario: Scenario, robot: RobotModel, theta0: np.ndarray):
+    """The scenario's hover gains; with ``hover_pid.trim_initial_moment`` the body torque gets
+    the constant feed-forward that cancels the start's gravity moment about the UAV CoG,
+    tau_trim = -R_B^T ((r_G - r_B) x (-m_T g e_z)), so that any start is an equilibrium."""
+    from dataclasses import replace
+
+    hover = scenario.hover_params()
+    if not scenario.hover_pid.trim_initial_moment:
+        return hover
+    st = RobotState(robot).update(robot.configuration(theta0))
+    trim = -(st.R_B.T @ st.com_gravity_moment)
+    return replace(hover, torque_trim_Nm=tuple(float(x) for x in trim))
+
+
 def make_method_for(scenario: Scenario, name: str, robot: RobotModel, task: TaskSpec
                     ) -> CoreMethod:
     """The core method ``name`` with the scenario's options (``singular_condition`` included)."""
@@ -158,15 +172,16 @@ def run_spatial(scenario: Scenario, *, method: str | None = None,
     task = core_task(scenario)
     name = method or scenario.method.name
     ik = make_method_for(scenario, name, robot, task)
-    sim = SpatialValidationSimulator(robot, scenario.simulation_settings(),
-                                     hover=scenario.hover_params(),
+    hover = hover_for(scenario, robot, theta0)
+    sim = SpatialValidationSimulator(robot, scenario.simulation_settings(), hover=hover,
                                      payload=scenario.payload_params())
     common = dict(scenario=scenario, method=name, robot=robot, task=task, theta0=theta0,
-                  trajectory=trajectory, payload=payload)
+                  trajectory=trajectory, payload=payload, extra={"hover_torque_trim_Nm":
+                                                                 list(hover.torque_trim_Nm)})
     if scenario.ik.loop == "closed":
         return _run_closed(scenario, ik, sim, common, progress)
     plan = plan_open_loop_core(ik, robot, trajectory, theta0, task=task,
-                               options=scenario.plan_options(), hover=scenario.hover_params(),
+                               options=scenario.plan_options(), hover=hover,
                                payload=payload, progress=_report(progress, "ik"))
     K = plan.steps_completed
     t_cmd, th_cmd, dth_cmd = plan.t[:max(K, 1)], plan.theta[:max(K, 1)], plan.dtheta[:max(K, 1)]

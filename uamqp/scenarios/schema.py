@@ -171,9 +171,11 @@ class ModelSpec(_Spec):
         if src == "uav_urdf" and (self.arm_urdf is None or self.mount is None):
             p.append(("arm_urdf" if self.arm_urdf is None else "mount",
                       "a UAV URDF needs arm_urdf and mount: {xyz_m, rpy_rad}"))
-        if src != "uav_urdf" and (self.arm_urdf is not None or self.mount is not None):
-            p.append(("arm_urdf" if self.arm_urdf is not None else "mount",
-                      "only used with uav_urdf"))
+        if src != "uav_urdf" and self.arm_urdf is not None:
+            p.append(("arm_urdf", "only used with uav_urdf"))
+        if src not in ("uav_urdf", "arm") and self.mount is not None:
+            p.append(("mount", "only used with uav_urdf or a parametric arm (the Table 1 "
+                      "model takes mount_x_m and mount_z_m)"))
         if src in ("urdf", "uav_urdf") and self.ee_frame is None:
             p.append(("ee_frame", f"a model from {src!r} needs the name of its EE frame"))
         if src in ("table1", "arm") and self.ee_frame is not None:
@@ -424,6 +426,7 @@ class HoverPidSpec(_Spec):
     roll: PhiGains | None = None
     pitch: PhiGains | None = None
     yaw: PhiGains | None = None
+    trim_initial_moment: bool = False
 
 
 class ValidationSpec(_Spec):
@@ -540,6 +543,9 @@ class Scenario(_Spec):
             p.append(("task", f"a task section {hint}; the planar model tracks x and z"))
         if self.initial.balance_joints:
             p.append(("initial.balance_joints", f"the 3-D balance {hint}"))
+        if self.hover_pid.trim_initial_moment:
+            p.append(("hover_pid.trim_initial_moment", f"the attitude trim {hint}; the planar "
+                      "model starts balanced"))
         for axis in ("roll", "pitch", "yaw"):
             if getattr(self.hover_pid, axis) is not None:
                 p.append((f"hover_pid.{axis}", f"per-axis attitude gains {hint}; the planar "
