@@ -112,6 +112,9 @@ def test_registry_errors(robot7):
     with pytest.raises(ParameterError) as e:
         make_core_method("gj", robot7, TaskSpec(), -1.0)
     assert e.value.field == "ik.dt_s"
+    with pytest.raises(ParameterError) as e:
+        make_core_method("egj", robot7, TaskSpec(), 1e-3, {"singular_condition": 0.5})
+    assert e.value.field == "method.options.singular_condition"
     m = make_core_method("egj", robot7, TaskSpec(), 1e-3, {"singular_condition": 1e6})
     assert m.options.singular_condition == 1e6
 

@@ -183,7 +183,12 @@ CoreMethodFactory = Callable[[RobotModel, TaskSpec, float, Mapping[str, Any]], C
 
 def _exact_factory(cls: type[ExactCoreMethod]) -> CoreMethodFactory:
     def make(robot, task, dt_s, opts):
-        return cls(robot, task, dt_s, ExactOptions(**opts))
+        try:
+            options = ExactOptions(**opts)
+        except ParameterError as e:  # name the scenario's key path
+            key = e.field.rsplit(".", 1)[-1]
+            raise ParameterError(f"method.options.{key}", e.value, e.allowed) from e
+        return cls(robot, task, dt_s, options)
     return make
 
 
