@@ -300,3 +300,30 @@ def test_full_velocity_layout():
     state = RobotState(robot)
     v = full_velocity(state, np.arange(6.0), np.array([6.0, 7.0, 8.0]))
     np.testing.assert_array_equal(v, np.arange(9.0))
+
+
+def test_simulator_reaction_torque_is_the_rows_prediction():
+    """Replayed in the independent 3-D simulator (RK4, 1e-4 s, hover PID): the reaction
+    torque under GJ is the one its zero-torque rows predict (|K_arm - K_target| / dt, the
+    step's mean, compared at mid-step) to 0.5 % of its peak, and EGJ (3 + 3 rows) removes it."""
+    import test_core_rows as rows_tests
+
+    from uamqp.simulation.spatial import SpatialValidationSimulator
+
+    robot = build_parametric(rows_tests.seven_dof_spec(), "free_flyer")
+    theta0 = _balanced(robot, np.array([0.3, -0.5, 0.2, 0.8, -0.3, 0.6, 0.1]), [1, 2])
+    state = RobotState(robot).update(robot.configuration(theta0))
+    traj = Line3(state.ee, [0.06, -0.04, 0.05], 1.0)
+    sim = SpatialValidationSimulator(robot)
+    dt = 1e-3
+    gj = plan_open_loop_core(make_core_method("gj", robot, TaskSpec()), robot, traj, theta0)
+    res = sim.run(gj.t, gj.theta)
+    predicted = gj.torque_residual / dt
+    simulated = np.interp(gj.t - 0.5 * dt, res.t, res.tau_norm)
+    peak = res.tau_norm.max()
+    assert peak > 0.5
+    assert np.abs(predicted - simulated)[1:].max() < 5e-3 * peak
+    egj = plan_open_loop_core(make_core_method("egj", robot, TaskSpec()), robot, traj, theta0,
+                              options=PlanOptions(integrator="heun"))
+    res = sim.run(egj.t, egj.theta)
+    assert res.tau_norm.max() < 1e-5  # N m, ~1e-7 against GJ's ~0.85
