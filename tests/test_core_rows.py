@@ -302,6 +302,14 @@ def test_egj_on_five_dof_is_insufficient_dof(rng):
     assert ok.solve(state, h, np.zeros(3), np.zeros(3)).status is StepStatus.SOLVED
 
 
+def test_non_finite_input_fails_by_name(robot7):
+    method = make_core_method("gj", robot7, TaskSpec())
+    state = RobotState(robot7).update(robot7.configuration(np.full(7, 0.3)))
+    res = method.solve(state, np.full(6, np.nan), np.zeros(3), np.zeros(3))
+    assert res.status is StepStatus.FAILED and "non-finite" in res.reason
+    assert np.array_equal(res.dq, np.zeros(7))
+
+
 @pytest.mark.parametrize("base", ["planar", "free_flyer"])
 def test_folded_arm_is_singular(base):
     """Links 1 and 2 folded onto one line, link 3 along it: every joint moves the EE

@@ -56,8 +56,10 @@ def min_norm_solve(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     Args:
         A: (m, n) with m <= n; b: (m,). Returns (x (n,), condition; inf if rank-deficient).
     """
-    U, s, Vt, info = lapack.dgesdd(A, full_matrices=0)  # LAPACK directly: numpy's svd
-    if info != 0:  # wrapper costs ~3 us more at 6 x 7; on no convergence, numpy's path
+    # LAPACK's dgesdd directly (numpy's svd wrapper costs ~3 us more at 6 x 7); numpy's
+    # path if it does not converge.
+    U, s, Vt, info = lapack.dgesdd(A, full_matrices=0)
+    if info != 0:
         U, s, Vt = np.linalg.svd(A, full_matrices=False)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
     if not math.isfinite(cond):
@@ -126,6 +128,10 @@ class ExactCoreMethod(CoreMethod):
         rhs_all = np.concatenate((rhs_ee, b_tau))  # [J*; f] dq = rhs_all (Eq. 29)
         A, rhs = (rows.A, rhs_all) if self.uses_torque_rows else (rows.J, rhs_ee)
         t1 = time.perf_counter()
+        if not math.isfinite(float(A.sum()) + float(rhs.sum())):
+            return self._result(rows, np.zeros(self.n), rhs_all, StepStatus.FAILED, math.nan,
+                                t0, t1, f"{self.name}: non-finite rows (the state, momentum "
+                                "or command is not finite)")
         if self.n_rows > self.n:
             return self._result(rows, np.zeros(self.n), rhs_all,
                                 StepStatus.INSUFFICIENT_DOF, math.nan, t0, t1,
