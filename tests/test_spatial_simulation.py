@@ -370,3 +370,47 @@ def test_controller_can_stop_the_run():
     res, done = sim.run_closed_loop(lambda k, *a: None if k == 5 else np.full(3, 0.1), Q0,
                                     duration_s=0.02, control_dt_s=1e-3)
     assert done == 5 and res.t.size == 5
+
+
+def _two_link_robot(continuous: bool):
+    """A UAV on a free flyer with a y-axis revolute joint then a z-axis joint, the second
+    bounded (RZ, nq = 1) or continuous (RUBZ, nq = 2: cos, sin)."""
+    from uamqp.robot.model import UAV_COG_FRAME, RobotModel, arm_joints_of
+
+    model = pin.Model()
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -G]), np.zeros(3))
+    root = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root_joint")
+    model.appendBodyToJoint(root, pin.Inertia(2.0, np.zeros(3), np.diag([0.03, 0.04, 0.05])),
+                            pin.SE3.Identity())
+    cog = model.addFrame(pin.Frame(UAV_COG_FRAME, root, pin.SE3.Identity(),
+                                   pin.FrameType.OP_FRAME))
+    j1 = model.addJoint(root, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0.02, 0, -0.05])),
+                        "j1")
+    model.appendBodyToJoint(j1, pin.Inertia(0.5, np.array([0.0, 0.01, -0.06]),
+                                            np.diag([1e-3, 1.2e-3, 8e-4])), pin.SE3.Identity())
+    jm = pin.JointModelRUBZ() if continuous else pin.JointModelRZ()
+    j2 = model.addJoint(j1, jm, pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.12])), "j2")
+    model.appendBodyToJoint(j2, pin.Inertia(0.4, np.array([0.05, 0.0, -0.02]),
+                                            np.diag([6e-4, 9e-4, 7e-4])), pin.SE3.Identity())
+    ee = model.addFrame(pin.Frame("ee", j2, pin.SE3(np.eye(3), np.array([0.1, 0.0, -0.03])),
+                                  pin.FrameType.OP_FRAME))
+    return RobotModel(name="two_link", model=model, base="free_flyer", uav_joint=root,
+                      arm=arm_joints_of(model, root + 1), ee_frame=ee, ee_frame_name="ee",
+                      uav_frame=cog)
+
+
+def test_continuous_joint_matches_its_bounded_twin():
+    """nq != nv in the arm: a continuous joint (cos, sin in q) replays plain angles exactly as
+    the same robot with a bounded revolute joint does."""
+    cont, bounded = _two_link_robot(True), _two_link_robot(False)
+    assert cont.arm[1].kind == "continuous" and cont.nq == bounded.nq + 1
+    t, th = swing(2, 0.5, 1e-3, amp=2.0)
+    th[:, 1] += 3.0  # through +-pi: the angle wraps in (cos, sin) but not in theta
+    q = cont.configuration(th[123])
+    np.testing.assert_allclose(arm_configuration(cont, th[123][None])[0], q[7:], atol=1e-15)
+    res = [SpatialValidationSimulator(r).run(t, th, base0=yawed_base(0.3)) for r in
+           (cont, bounded)]
+    for name in ("q_base", "r_B", "quat", "ee", "tau", "reaction_force", "U"):
+        np.testing.assert_allclose(getattr(res[0], name), getattr(res[1], name), rtol=0,
+                                   atol=1e-10, err_msg=name)
+    assert res[0].metrics()["max_reaction_torque_z_Nm"] > 1e-3

@@ -239,6 +239,7 @@ def _solve_composite(Y: pin.Inertia, r: list[float]) -> list[float]:
     ca = _cross(c, alpha)
     return [f0 / m + ca[0], f1 / m + ca[1], f2 / m + ca[2], alpha[0], alpha[1], alpha[2]]
 
+
 class _Recorder:
     """Preallocated time series, filled at the recording instants."""
 
