@@ -43,6 +43,21 @@ def seven_dof(gravity: float = G):
     return build_parametric(spec, "free_flyer")
 
 
+def off_centre(robot):
+    """``robot`` with a mounting plate fixed to the UAV (Pinocchio merges it into the root
+    body) and B moved off the root joint origin."""
+    from dataclasses import replace
+
+    from uamqp.robot.model import UAV_COG_FRAME
+
+    model = robot.model.copy()
+    model.appendBodyToJoint(robot.uav_joint, pin.Inertia(
+        0.4, np.array([0.05, -0.03, -0.04]), np.diag([4e-4, 3e-4, 5e-4])), pin.SE3.Identity())
+    B = model.addFrame(pin.Frame(UAV_COG_FRAME + "_moved", robot.uav_joint, pin.SE3(
+        np.eye(3), np.array([0.01, -0.02, 0.015])), pin.FrameType.OP_FRAME))
+    return replace(robot, model=model, uav_frame=B)
+
+
 def swing(n: int, duration_s: float, sample_dt_s: float, amp: float = 0.9, seed: int = 1):
     """Smooth joint motion starting at rest: theta_i = a_i (1 - cos w_i t)."""
     t = np.arange(0.0, duration_s + sample_dt_s / 2, sample_dt_s)
@@ -244,8 +259,10 @@ def test_hover_controller_is_eq2_in_the_planar_case():
 def test_reaction_torque_satisfies_uav_newton_euler():
     """The RNEA reaction wrench equals what the UAV body's own Newton-Euler equation needs,
     with its accelerations from central differences of the recorded motion:
-    Y_B (A_B - g_B) + V_B x* Y_B V_B = thrust wrench + arm wrench (about B, body frame)."""
-    robot = seven_dof()
+    Y_B (A_B - g_B) + V_B x* Y_B V_B = thrust wrench + arm wrench (about B, body frame).
+    A fixed mounting plate merged into the root body and a point B off the joint origin make
+    the root body's CoG differ from B (as for a URDF whose B is the root link's own CoG)."""
+    robot = off_centre(seven_dof())
     t, th = swing(robot.n, 0.3, 1e-3, amp=1.2)
     dt = 1e-4
     res = SpatialValidationSimulator(robot, SimulationSettings(dt_s=dt)).run(
