@@ -201,19 +201,28 @@ class _BaseSolver:
             T[0, 0] = 1.0
         self.T = T
         self.nb = nb
+        # T spans linear rows only, and the linear block of M_bb is m_T I for both base kinds
+        # (the whole robot translates), so P = T (T^T M_bb T)^-1 T^T is constant: build once.
+        M = pin.crba(ws.model, ws.data, ws.q)
+        Mbb = np.triu(M[:nb, :nb]) + np.triu(M[:nb, :nb], 1).T
+        self._P = (T @ np.linalg.solve(T.T @ Mbb @ T, T.T))[:3, :3].tolist()
 
     def solve(self, r: list[float]) -> list[float]:
         """Base acceleration [nb] for the rhs r = Q_b - n_b - M_bm theta'' (CRBA at ws.q)."""
+        if self.mode == "ideal":
+            return self._solve_projected(r)
         ws = self.ws
         M = pin.crba(ws.model, ws.data, ws.q)
-        if self.mode == "ideal":
-            Mbb = np.triu(M[:self.nb, :self.nb])
-            Mbb = Mbb + np.triu(Mbb, 1).T
-            T = self.T
-            return (T @ np.linalg.solve(T.T @ Mbb @ T, T.T @ np.asarray(r))).tolist()
         if ws.free_flyer:
             return _solve_composite(ws.data.Ycrb[ws.uav], r)
         return list(_solve3_upper(M, *r))
+
+    def _solve_projected(self, r: list[float]) -> list[float]:
+        """a_b = T u' with (T^T M_bb T) u' = T^T r, i.e. a_b = P r (plain floats)."""
+        (p00, p01, p02), (p10, p11, p12), (p20, p21, p22) = self._P
+        r0, r1, r2 = r[:3]
+        return [p00 * r0 + p01 * r1 + p02 * r2, p10 * r0 + p11 * r1 + p12 * r2,
+                p20 * r0 + p21 * r1 + p22 * r2] + [0.0] * (self.nb - 3)
 
     def solve_impulse(self, d_dtheta: np.ndarray) -> list[float]:
         """Base velocity jump dv_b of an arm rate jump: M_bb dv_b = -M_bm d(dtheta)."""
