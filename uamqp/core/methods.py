@@ -42,12 +42,10 @@ QP_HINT = ("use a QP method whose zero-torque rows are soft (weighted) or bounde
 
 @dataclass
 class CoreStepResult(StepResult):
-    """A :class:`~uamqp.ik.result.StepResult` plus ``reason`` (why a step is not usable,
-    empty when it is). ``base_rate`` is (nb,); ``torque_residual`` is |f dq - b| over the
-    selected zero-torque rows, kg m^2/s (= N m s; divide by dt for the mean torque, N m);
-    ``info`` holds per-row residuals ``track_<row>`` and ``torque_<axis>``."""
-
-    reason: str = ""
+    """A :class:`~uamqp.ik.result.StepResult` of the core: ``base_rate`` is (nb,);
+    ``torque_residual`` is |f dq - b| over the selected zero-torque rows, kg m^2/s (= N m s;
+    divide by dt for the mean torque, N m); ``info`` holds per-row residuals ``track_<row>``
+    and ``torque_<axis>``; ``reason`` says why a step is not usable."""
 
 
 def min_norm_solve(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:

@@ -38,7 +38,8 @@ class StepResult:
 
     Attributes:
         dq: (n,) joint velocities, rad/s.
-        base_rate: (3,) base velocity (x', z', phi') implied by the momentum model, m/s, rad/s.
+        base_rate: (nb,) base velocity implied by the momentum model (planar (x', z', phi'),
+            m/s, rad/s; free flyer: root-frame linear and angular velocity).
         status: see :class:`StepStatus`.
         tracking_residual: |J_G dq - (v_e - p)|, m/s (Eq. 26).
         torque_residual: |f dq - b| of the zero-torque row (Eq. 34), kg m^2/s; NaN if the
@@ -46,6 +47,7 @@ class StepResult:
         limit_violation: largest joint-limit violation after the step (rad or rad/s), 0 if none.
         build_time_s, solve_time_s: time to assemble the problem and to solve it, s.
         condition: condition estimate of the matrix inverted (exact methods), or NaN.
+        reason: why the step is not usable (empty when it is), one line for the user.
     """
 
     dq: np.ndarray
@@ -58,3 +60,4 @@ class StepResult:
     solve_time_s: float = 0.0
     condition: float = float("nan")
     info: dict[str, float] = field(default_factory=dict)
+    reason: str = ""
