@@ -384,9 +384,12 @@ def test_bad_input_raises_named_errors():
 
 def test_controller_can_stop_the_run():
     sim = SpatialValidationSimulator(paper_robot(PARAMS, "free_flyer"))
+    seen: list[float] = []
     res, done = sim.run_closed_loop(lambda k, *a: None if k == 5 else np.full(3, 0.1), Q0,
-                                    duration_s=0.02, control_dt_s=1e-3)
+                                    duration_s=0.02, control_dt_s=1e-3, progress=seen.append)
     assert done == 5 and res.t.size == 5
+    assert seen[-1] == 1.0 and all(0.0 <= f <= 1.0 for f in seen)
+    np.testing.assert_allclose(res.theta[-1], Q0 + 4e-3 * 0.1)
 
 
 def _two_link_robot(continuous: bool):

@@ -30,6 +30,10 @@ full accelerations; the wrench that the UAV applies to each arm subtree hanging 
 in the body frame (tau, N m) and its force in the world frame (N). After the grasp (Sec. 7)
 the load is a point mass fixed at the EE (``robot.with_payload``) and the support spring acts
 at the actual EE height.
+
+Step: with samples every 1 ms, ``dt_s`` = 1e-3 puts every RK4 step on one cubic piece of the
+spline; on the paper cases it reproduces the 1e-4 s results to <= 3e-10 (m, rad, N m) at
+~12-18x real time (1e-4 s: ~2x); ``scripts/spatial_sim_speed.py`` measures both.
 """
 
 from __future__ import annotations
