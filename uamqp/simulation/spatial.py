@@ -520,6 +520,64 @@ class SpatialValidationSimulator:
         return rec.result(desired, self.settings.mode, dt)
 
     # -- closed loop: a controller reads the simulated state every control step --------------
+    def _check_closed_loop(self, theta0: np.ndarray, duration_s: float, control_dt_s: float
+                           ) -> tuple[np.ndarray, int, int]:
+        """Validate the closed-loop arguments; returns (theta0 (n,), steps per control
+        interval, control steps)."""
+        dt = self.settings.dt_s
+        if not (isinstance(control_dt_s, (int, float)) and math.isfinite(control_dt_s)
+                and control_dt_s > 0):
+            raise ParameterError("control_dt_s", control_dt_s, "a finite number > 0 (s)")
+        sub = int(round(control_dt_s / dt))
+        if sub < 1 or abs(sub * dt - control_dt_s) > 1e-9 * control_dt_s:
+            raise ParameterError("control_dt_s", control_dt_s,
+                                 f"a whole multiple of the simulator step {dt:g} s")
+        if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s)
+                and duration_s > 0):
+            raise ParameterError("duration_s", duration_s, "a finite number > 0 (s)")
+        n = self.robot.n
+        th = np.array(theta0, dtype=float).reshape(-1)
+        if th.shape != (n,) or not np.isfinite(th).all():
+            raise SimulationError(f"theta0 must be {n} finite arm coordinates, got "
+                                  f"{np.asarray(theta0).tolist()}")
+        return th, sub, int(round(duration_s / control_dt_s))
+
+    def _command(self, controller: Controller, ws: _Workspace, k: int, tk: float,
+                 qb: np.ndarray, y: np.ndarray, th: np.ndarray, dth: np.ndarray
+                 ) -> np.ndarray | None:
+        """Ask the controller for the next rates and apply the servo's internal impulse
+        M_bb dv_b = -M_bm d(dtheta) to the base velocity in y; None stops the run."""
+        nb, n = self.nb, self.robot.n
+        ws.load(qb, y[nb:2 * nb], arm_configuration(self.robot, th[None])[0], dth,
+                np.zeros(n))
+        cmd = controller(k, tk, ws.q.copy(), ws.v.copy(), dth.copy())
+        if cmd is None:
+            return None
+        cmd = np.asarray(cmd, dtype=float).reshape(-1)
+        if cmd.shape != (n,) or not np.isfinite(cmd).all():
+            raise SimulationError(f"the controller returned {cmd.tolist()} at step {k}, "
+                                  f"expected {n} finite arm rates")
+        y[nb:2 * nb] += ws.solver.solve_impulse(cmd - dth)
+        return cmd
+
+    def _hold(self, rec: _Recorder, tk: float, t_grasp: float, sub: int, last: bool,
+              qb: np.ndarray, y: np.ndarray, th: np.ndarray, dth: np.ndarray) -> None:
+        """Record the instant tk and integrate ``sub`` steps with the arm rates held at dth
+        (theta'' = 0); only the record if ``last``."""
+        dt = self.settings.dt_s
+        zeros = np.zeros(self.robot.n)
+        for s in range(sub):
+            ws = self._workspace_at(tk + s * dt, t_grasp)
+            rows = arm_configuration(self.robot, th + np.outer([s, s + 0.5, s + 1], dth) * dt)
+            out = self._deriv(ws, qb, y, rows[0], dth, zeros, self._k[0])
+            if s == 0:
+                rec.record(ws, tk, qb, y, th, dth, out)
+            if last:
+                return
+            self._rk4_rest(ws, qb, y, dt, (rows[1], dth, zeros), (rows[2], dth, zeros))
+        if not math.isfinite(float(y @ y + qb @ qb)):
+            raise SimulationError(f"the base state diverged by t = {tk + sub * dt:.4f} s")
+
     def run_closed_loop(self, controller: Controller, theta0: np.ndarray, *, duration_s: float,
                         control_dt_s: float, desired: Desired | None = None,
                         payload_z_grasp_m: float | None = None,
@@ -536,72 +594,33 @@ class SpatialValidationSimulator:
 
         Returns the record (one instant per control step) and the control steps completed.
         """
-        dt = self.settings.dt_s
-        if not (isinstance(control_dt_s, (int, float)) and math.isfinite(control_dt_s)
-                and control_dt_s > 0):
-            raise ParameterError("control_dt_s", control_dt_s, "a finite number > 0 (s)")
-        sub = int(round(control_dt_s / dt))
-        if sub < 1 or abs(sub * dt - control_dt_s) > 1e-9 * control_dt_s:
-            raise ParameterError("control_dt_s", control_dt_s,
-                                 f"a whole multiple of the simulator step {dt:g} s")
-        if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s)
-                and duration_s > 0):
-            raise ParameterError("duration_s", duration_s, "a finite number > 0 (s)")
-        rb = self.robot
-        th = np.array(theta0, dtype=float).reshape(-1)
-        if th.shape != (rb.n,) or not np.isfinite(th).all():
-            raise SimulationError(f"theta0 must be {rb.n} finite arm coordinates, got "
-                                  f"{np.asarray(theta0).tolist()}")
-        n_ctrl = int(round(duration_s / control_dt_s))
+        th, sub, n_ctrl = self._check_closed_loop(theta0, duration_s, control_dt_s)
         qb = self._base0(base0)
         t_grasp = self._prepare(qb, th, payload_z_grasp_m)
-        nb = self.nb
-        rec = _Recorder(n_ctrl + 1, rb.n, qb.size, nb)
-        y = np.zeros(2 * nb + 4)
-        dth = np.zeros(rb.n)
-        zeros = np.zeros(rb.n)
-        k1 = self._k[0]
+        rec = _Recorder(n_ctrl + 1, self.robot.n, qb.size, self.nb)
+        y = np.zeros(2 * self.nb + 4)
+        dth = np.zeros(self.robot.n)
         done = 0
         report = max(1, n_ctrl // 50)
         for k in range(n_ctrl + 1):
             tk = k * control_dt_s
-            ws = self._workspace_at(tk, t_grasp)
-            qa = arm_configuration(rb, th[None])[0]
-            cmd = dth
             if k < n_ctrl:
-                ws.load(qb, y[nb:2 * nb], qa, dth, zeros)
-                cmd = controller(k, tk, ws.q.copy(), ws.v.copy(), dth.copy())
+                cmd = self._command(controller, self._workspace_at(tk, t_grasp), k, tk, qb, y,
+                                    th, dth)
                 if cmd is None:
                     break
-                cmd = np.asarray(cmd, dtype=float).reshape(-1)
-                if cmd.shape != (rb.n,) or not np.isfinite(cmd).all():
-                    raise SimulationError(f"the controller returned {cmd.tolist()} at step "
-                                          f"{k}, expected {rb.n} finite arm rates")
-                # Ideal velocity servo: internal impulse, base momentum rows conserved.
-                y[nb:2 * nb] += ws.solver.solve_impulse(cmd - dth)
-            dth = cmd
-            for s in range(sub):
-                ws = self._workspace_at(tk + s * dt, t_grasp)
-                rows = arm_configuration(rb, th + np.outer([s, s + 0.5, s + 1], dth) * dt)
-                out = self._deriv(ws, qb, y, rows[0], dth, zeros, k1)
-                if s == 0:
-                    rec.record(ws, tk, qb, y, th, dth, out)
-                if k == n_ctrl:
-                    break
-                self._rk4_rest(ws, qb, y, dt, (rows[1], dth, zeros), (rows[2], dth, zeros))
+                dth = cmd
+            self._hold(rec, tk, t_grasp, sub, k == n_ctrl, qb, y, th, dth)
             if k == n_ctrl:
                 done = n_ctrl
                 break
             th = th + dth * control_dt_s
-            if not (np.isfinite(y).all() and np.isfinite(qb).all()):
-                raise SimulationError(f"the base state diverged at t = {tk:.4f} s")
             done = k + 1
             if progress is not None and k % report == 0:
                 progress(k / n_ctrl)
         if progress is not None:
             progress(1.0)
-        return rec.result(desired, self.settings.mode, dt), done
-
+        return rec.result(desired, self.settings.mode, self.settings.dt_s), done
 
 _ZERO3 = [0.0, 0.0, 0.0]
 _ZERO4 = [0.0, 0.0, 0.0, 0.0]
