@@ -57,6 +57,69 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool
 
 _StrictLoader.add_constructor(
     yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+# YAML 1.1 (PyYAML) reads ``1e-3`` (no dot) as a string; YAML 1.2 and every user read it as a
+# number. Checked after the built-in resolvers, so only what they leave as a string changes.
+_StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
+
+MAX_FILE_CHARS = 1_000_000
+"""Largest scenario text read, characters (the shipped files are about 2 000)."""
+MAX_YAML_NODES = 100_000
+"""Most values a document may hold once its aliases are expanded (the shipped files hold
+about 150): a file of nested aliases (a "billion laughs" bomb) is rejected before it is
+built."""
+
+
+def _expanded_size(root: yaml.Node, limit: int) -> int:
+    """Number of values of the document rooted at ``root`` with every alias expanded,
+    counted up to just past ``limit``; a recursive alias counts as past ``limit``."""
+    size: dict[int, int] = {}
+    active: set[int] = set()
+
+    def count(node: yaml.Node) -> int:
+        key = id(node)
+        if key in size:
+            return size[key]
+        if key in active:
+            return limit + 1
+        total = 1
+        if isinstance(node, (yaml.SequenceNode, yaml.MappingNode)):
+            active.add(key)
+            children = (node.value if isinstance(node, yaml.SequenceNode)
+                        else [c for pair in node.value for c in pair])
+            for child in children:
+                total += count(child)
+                if total > limit:
+                    break
+            active.discard(key)
+        size[key] = min(total, limit + 1)
+        return size[key]
+
+    return count(root)
+
+
+def parse_yaml(text: str) -> Any:
+    """Parse YAML text with the scenario loader's rules (duplicate keys rejected, ``1e-3``
+    a number, aliases bounded by :data:`MAX_YAML_NODES`).
+
+    Raises:
+        yaml.YAMLError: bad syntax, duplicate key, or too many expanded values.
+    """
+    loader = _StrictLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        if _expanded_size(node, MAX_YAML_NODES) > MAX_YAML_NODES:
+            raise yaml.composer.ComposerError(
+                None, None, f"the document holds more than {MAX_YAML_NODES} values once its "
+                f"aliases (*name) are expanded, or an alias refers to itself; write the "
+                f"values out", node.start_mark)
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
 
 
 def _yaml_problem(err: yaml.YAMLError) -> tuple[str, str]:
@@ -119,8 +182,44 @@ def _fields_of(tp: Any) -> list[str]:
     return []
 
 
+def _bounded_repr(value: Any, budget: int) -> str:
+    """repr() of ``value``, stopped once about ``budget`` characters are written (never
+    renders more of a large nested value than is shown)."""
+    out: list[str] = []
+    used = 0
+
+    def put(text: str) -> bool:
+        nonlocal used
+        out.append(text[: max(budget - used, 0) + 1])
+        used += len(text)
+        return used <= budget
+
+    def walk(v: Any) -> bool:
+        if isinstance(v, dict):
+            if not put("{"):
+                return False
+            for i, (k, x) in enumerate(v.items()):
+                if not (put(", " if i else "") and walk(k) and put(": ") and walk(x)):
+                    return False
+            return put("}")
+        if isinstance(v, (list, tuple)):
+            o, c = ("[", "]") if isinstance(v, list) else ("(", ",)" if len(v) == 1 else ")")
+            if not put(o):
+                return False
+            for i, x in enumerate(v):
+                if not (put(", " if i else "") and walk(x)):
+                    return False
+            return put(c)
+        if isinstance(v, str) and len(v) > budget:
+            return put(repr(v[: budget + 1]))
+        return put(repr(v))
+
+    walk(value)
+    return "".join(out)
+
+
 def _short(value: Any, limit: int = 80) -> str:
-    text = repr(value)
+    text = _bounded_repr(value, limit)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -275,7 +374,8 @@ def _read(path_or_text: str | Path, source: str | None) -> tuple[str, str]:
     if isinstance(path_or_text, Path):
         name = source or str(path_or_text)
         try:
-            return path_or_text.read_text(encoding="utf-8"), name
+            with open(path_or_text, encoding="utf-8") as fh:
+                return fh.read(MAX_FILE_CHARS + 1), name
         except (OSError, UnicodeDecodeError) as e:
             raise ScenarioError(name, [(FILE_KEY, f"cannot read {str(path_or_text)!r}: {e}")]
                                 ) from e
@@ -314,8 +414,11 @@ def load_scenario(path_or_text: str | Path, *, methods: Collection[str] | None =
         ScenarioError: listing every problem found, each with its dotted key path.
     """
     text, name = _read(path_or_text, source)
+    if len(text) > MAX_FILE_CHARS:
+        raise ScenarioError(name, [(FILE_KEY, f"the file has {len(text)} characters; a "
+                                    f"scenario may have at most {MAX_FILE_CHARS}")])
     try:
-        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (SafeLoader subclass)
+        data = parse_yaml(text)
     except yaml.YAMLError as e:
         raise ScenarioError(name, [_yaml_problem(e)]) from e
     if not isinstance(data, dict):

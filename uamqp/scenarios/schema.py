@@ -62,7 +62,32 @@ Finite = Annotated[float, BeforeValidator(_not_bool), AllowInfNan(False)]
 Positive = Annotated[Finite, Field(gt=0.0)]
 NonNegative = Annotated[Finite, Field(ge=0.0)]
 Int = Annotated[int, BeforeValidator(_not_bool)]
-Vec2 = tuple[Finite, Finite]
+
+# Allowed ranges of the physical quantities (docs/conventions.md, "Allowed ranges"): wide
+# enough for any aerial manipulator, narrow enough that a typo such as 1e308 is reported
+# at its own key and not as a failure somewhere downstream.
+MAX_JOINTS = 10
+"""Most arm joints (the model, the IK and the simulator grow with n; the paper uses 2-3)."""
+MAX_DURATION_S = 600.0
+"""Longest task time, s."""
+MAX_IK_STEPS = 500_000
+"""Most control steps of a run: task duration / ik.dt_s."""
+MAX_SIM_STEPS = 500_000
+"""Most validation-simulator steps of a run: task duration / validation.dt_s."""
+MAX_ANGLE_RAD = 2.0 * math.pi
+"""Largest |angle| of a joint limit or initial joint angle, rad."""
+
+Mass = Annotated[Finite, Field(gt=0.0, le=1000.0)]  # kg
+Inertia = Annotated[Finite, Field(gt=0.0, le=1000.0)]  # kg m^2
+Length = Annotated[Finite, Field(gt=0.0, le=10.0)]  # m
+Offset = Annotated[Finite, Field(ge=-10.0, le=10.0)]  # m
+Angle = Annotated[Finite, Field(ge=-MAX_ANGLE_RAD, le=MAX_ANGLE_RAD)]  # rad
+Rate = Annotated[Finite, Field(gt=0.0, le=100.0)]  # rad/s
+Gravity = Annotated[Finite, Field(ge=0.0, le=100.0)]  # m/s^2
+Duration = Annotated[Finite, Field(gt=0.0, le=MAX_DURATION_S)]  # s
+Gain = Annotated[Finite, Field(ge=0.0, le=1e6)]  # PID gain, SI units of its axis
+Stiffness = Annotated[Finite, Field(gt=0.0, le=1e7)]  # N/m
+Vec2 = tuple[Offset, Offset]  # m
 
 
 def problems_error(problems: list[tuple[str, str]]) -> PydanticCustomError:
@@ -93,13 +118,13 @@ class _Spec(BaseModel):
 class LinkSpec(_Spec):
     """One arm link (Table 1 defaults), see :class:`~uamqp.model.params.LinkParams`."""
 
-    mass_kg: Positive = _LINK.mass_kg
-    inertia_kgm2: Positive = _LINK.inertia_kgm2
-    length_m: Positive = _LINK.length_m
-    com_m: Finite = _LINK.com_m
-    q_min_rad: Finite = _LINK.q_min_rad
-    q_max_rad: Finite = _LINK.q_max_rad
-    dq_max_rad_s: Positive = _LINK.dq_max_rad_s
+    mass_kg: Mass = _LINK.mass_kg
+    inertia_kgm2: Inertia = _LINK.inertia_kgm2
+    length_m: Length = _LINK.length_m
+    com_m: Offset = _LINK.com_m
+    q_min_rad: Angle = _LINK.q_min_rad
+    q_max_rad: Angle = _LINK.q_max_rad
+    dq_max_rad_s: Rate = _LINK.dq_max_rad_s
 
     @model_validator(mode="after")
     def _limits(self) -> LinkSpec:
@@ -117,13 +142,14 @@ class LinkSpec(_Spec):
 class ModelSpec(_Spec):
     """UAV and arm (Table 1). ``links`` defaults to ``n_joints`` Table 1 links."""
 
-    n_joints: Annotated[Int, Field(ge=1)] = 3
-    links: Annotated[tuple[LinkSpec, ...] | None, Field(validate_default=True)] = None
-    uav_mass_kg: Positive = _UAM.uav_mass_kg
-    uav_inertia_kgm2: Positive = _UAM.uav_inertia_kgm2
-    mount_x_m: Finite = _UAM.mount_x_m
-    mount_z_m: Finite = _UAM.mount_z_m
-    gravity_mps2: NonNegative = _UAM.gravity_mps2
+    n_joints: Annotated[Int, Field(ge=1, le=MAX_JOINTS)] = 3
+    links: Annotated[tuple[LinkSpec, ...] | None,
+                     Field(validate_default=True, max_length=MAX_JOINTS)] = None
+    uav_mass_kg: Mass = _UAM.uav_mass_kg
+    uav_inertia_kgm2: Inertia = _UAM.uav_inertia_kgm2
+    mount_x_m: Offset = _UAM.mount_x_m
+    mount_z_m: Offset = _UAM.mount_z_m
+    gravity_mps2: Gravity = _UAM.gravity_mps2
 
     @field_validator("links", mode="after")
     @classmethod
@@ -151,7 +177,7 @@ class InitialSpec(_Spec):
     """Initial arm angles (rad). With ``solve_last_for_balance`` the last angle is solved so the
     arm CoG hangs below the UAV CoG (Sec. 3) and ``q_rad`` holds the first n - 1 angles."""
 
-    q_rad: tuple[Finite, ...]
+    q_rad: Annotated[tuple[Angle, ...], Field(max_length=MAX_JOINTS)]
     solve_last_for_balance: bool = True
 
 
@@ -172,8 +198,8 @@ class LineSpec(_Spec):
 
     type: Literal["line"]
     displacement_m: Vec2 = (0.10, 0.06)
-    half_duration_s: Positive = 2.5
-    accel_time_s: Positive = 0.4
+    half_duration_s: Duration = 2.5
+    accel_time_s: Duration = 0.4
 
     @model_validator(mode="after")
     def _timing(self) -> LineSpec:
@@ -191,9 +217,9 @@ class CircleSpec(_Spec):
     """Sec. 3 task 2: one turn of a circle whose top point is the initial EE position."""
 
     type: Literal["circle"]
-    diameter_m: Positive = 0.10
-    duration_s: Positive = 5.0
-    accel_time_s: Positive = 0.4
+    diameter_m: Length = 0.10
+    duration_s: Duration = 5.0
+    accel_time_s: Duration = 0.4
 
     @model_validator(mode="after")
     def _timing(self) -> CircleSpec:
@@ -208,11 +234,11 @@ class LoadPickingSpec(_Spec):
 
     type: Literal["load_picking"]
     displacement_m: Vec2 = (0.08, -0.12)
-    forward_duration_s: Positive = 1.5
-    rest_until_s: Positive = 2.0
-    contact_free_s: Positive = 7.0
-    end_s: Positive = 12.0
-    accel_time_s: Positive = 0.4
+    forward_duration_s: Duration = 1.5
+    rest_until_s: Duration = 2.0
+    contact_free_s: Duration = 7.0
+    end_s: Duration = 12.0
+    accel_time_s: Duration = 0.4
 
     @model_validator(mode="after")
     def _timing(self) -> LoadPickingSpec:
@@ -257,7 +283,7 @@ class MethodSpec(_Spec):
     """IK method; ``name`` is checked against the method registry by the loader."""
 
     name: Annotated[str, Field(min_length=1)]
-    singular_condition: Annotated[Finite, Field(gt=1.0)] = 1e8
+    singular_condition: Annotated[Finite, Field(gt=1.0, le=1e16)] = 1e8
     options: dict[str, JsonValue] = Field(default_factory=dict)
 
     @field_validator("options", mode="after")
@@ -305,15 +331,15 @@ class IkSpec(_Spec):
 class PayloadSpec(_Spec):
     """Sec. 7.2 load: 0.2 kg on a 200 N/m support, grasped at 1.6 s."""
 
-    mass_kg: Positive = 0.2
-    spring_stiffness_N_per_m: Positive = 200.0
-    grasp_time_s: Positive = 1.6
+    mass_kg: Mass = 0.2
+    spring_stiffness_N_per_m: Stiffness = 200.0
+    grasp_time_s: Duration = 1.6
 
 
 class _Gains(_Spec):
-    kp: NonNegative
-    kd: NonNegative
-    ki: NonNegative
+    kp: Gain
+    kd: Gain
+    ki: Gain
 
     def gains(self) -> PidGains:
         return PidGains(kp=self.kp, kd=self.kd, ki=self.ki)
@@ -322,17 +348,17 @@ class _Gains(_Spec):
 class ZGains(_Gains):
     """Altitude gains (Table 2): N/m, N s/m, N/(m s)."""
 
-    kp: NonNegative = 37.0
-    kd: NonNegative = 18.0
-    ki: NonNegative = 8.0
+    kp: Gain = 37.0
+    kd: Gain = 18.0
+    ki: Gain = 8.0
 
 
 class PhiGains(_Gains):
     """Attitude gains (Table 2): N m/rad, N m s/rad, N m/(rad s)."""
 
-    kp: NonNegative = 40.0
-    kd: NonNegative = 3.0
-    ki: NonNegative = 35.0
+    kp: Gain = 40.0
+    kd: Gain = 3.0
+    ki: Gain = 35.0
 
 
 class HoverPidSpec(_Spec):
@@ -366,7 +392,7 @@ class PaperSpec(_Spec):
 
 class OutputSpec(_Spec):
     plots: bool = True
-    strobe_frames: Annotated[Int, Field(ge=2)] = 10
+    strobe_frames: Annotated[Int, Field(ge=2, le=100)] = 10
 
 
 # ---------------------------------------------------------------------------------------------
@@ -408,6 +434,7 @@ class Scenario(_Spec):
                     p.append((f"initial.q_rad.{i}",
                               f"{qi!r} rad is outside the joint limits "
                               f"[{link.q_min_rad!r}, {link.q_max_rad!r}] of link {i}"))
+        p += self._step_counts()
         picking = isinstance(self.trajectory, LoadPickingSpec)
         if self.payload is not None and not picking:
             p.append(("payload", f"a payload is only allowed with trajectory type "
@@ -425,6 +452,22 @@ class Scenario(_Spec):
         if p:
             raise problems_error(p)
         return self
+
+    def _step_counts(self) -> list[tuple[str, str]]:
+        """The run's size: control and simulator steps within their bounds; the closed loop
+        needs whole simulator steps per control step."""
+        p: list[tuple[str, str]] = []
+        T = float(self.trajectory.duration_s)
+        for key, dt, limit in (("ik.dt_s", self.ik.dt_s, MAX_IK_STEPS),
+                               ("validation.dt_s", self.validation.dt_s, MAX_SIM_STEPS)):
+            if T / dt > limit:
+                p.append((key, f"{dt!r} s gives {T / dt:.4g} steps over the {T:g} s task; "
+                          f"at most {limit} are allowed (dt_s >= {T / limit:.3g} s)"))
+        ratio = self.ik.dt_s / self.validation.dt_s
+        if self.ik.loop == "closed" and abs(ratio - round(ratio)) > 1e-9 * ratio:
+            p.append(("ik.dt_s", f"{self.ik.dt_s!r} s must be a whole multiple of "
+                      f"validation.dt_s = {self.validation.dt_s!r} s in the closed loop"))
+        return p
 
     # ------------------------------------------------------------------ library objects
 
