@@ -43,6 +43,12 @@ class HoverPidParams:
         self.z.validate("hover_pid.z")
         self.phi.validate("hover_pid.phi")
 
+    @classmethod
+    def off(cls) -> HoverPidParams:
+        """No controller: U1 = U2 = 0 (a free-floating UAV)."""
+        zero = PidGains(kp=0.0, kd=0.0, ki=0.0)
+        return cls(z=zero, phi=zero, gravity_feedforward=False)
+
 
 class HoverPid:
     """Evaluates Eq. 2 for one UAM. Integrator states are owned by the caller (they are part

@@ -317,6 +317,21 @@ def _parameter_problem(err: ParameterError) -> tuple[str, str]:
     return key, msg
 
 
+def _method_problems(s: Scenario) -> list[tuple[str, str]]:
+    """``method.options`` the method does not take, and a ``validation.mode`` it does not
+    model, checked for every method."""
+    from uamqp.ik.registry import check_method_mode, check_method_options
+
+    problems: list[tuple[str, str]] = []
+    for check in (lambda: check_method_options(s.method.name, s.method.options, s.n_joints),
+                  lambda: check_method_mode(s.method.name, s.validation.mode)):
+        try:
+            check()
+        except ParameterError as e:
+            problems.append(_parameter_problem(e))
+    return problems
+
+
 def _library_problems(s: Scenario) -> list[tuple[str, str]]:
     """Build every library object once, so that what the library rejects is reported now."""
     problems: list[tuple[str, str]] = []
@@ -334,6 +349,7 @@ def _library_problems(s: Scenario) -> list[tuple[str, str]]:
             continue
         if what == "uam":
             uam_params = obj
+    problems += _method_problems(s)
     if uam_params is None:
         return problems
     from uamqp.model.builder import build_uam_model

@@ -370,7 +370,12 @@ class HoverPidSpec(_Spec):
 
 
 class ValidationSpec(_Spec):
-    """Dynamic validation simulator (the paper's ADAMS run)."""
+    """Dynamic validation simulator (the paper's ADAMS run).
+
+    ``mode`` is the UAV's controller, for the IK's momentum model and the simulator alike:
+    ``pid`` the hover PID (Eq. 2), ``free`` none (U1 = U2 = 0: free floating, gravity 0 by
+    default), ``ideal`` z and phi locked (the trolley model of Sec. 4, method ``trolley``).
+    """
 
     mode: Literal["pid", "ideal", "free"] = "pid"
     dt_s: Annotated[Finite, Field(gt=0.0, le=0.01)] = 1e-4
@@ -415,9 +420,37 @@ class Scenario(_Spec):
     paper: PaperSpec | None = None
     output: OutputSpec = Field(default_factory=OutputSpec)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _free_floating_gravity(cls, data: Any) -> Any:
+        """``validation: {mode: free}`` alone is the free-floating case: no thrust, so the
+        default gravity is 0 (an explicit non-zero gravity is reported by the cross checks)."""
+        if not isinstance(data, dict):
+            return data
+        v, m = data.get("validation"), data.get("model", {})
+        if (isinstance(v, dict) and v.get("mode") == "free" and isinstance(m, dict)
+                and "gravity_mps2" not in m):
+            data = {**data, "model": {**m, "gravity_mps2": 0.0}}
+        return data
+
+    def _controller_checks(self) -> list[tuple[str, str]]:
+        """One setting, ``validation.mode``, is the UAV controller of both the IK's model
+        and the simulator: what contradicts it is an error naming the setting to change."""
+        p: list[tuple[str, str]] = []
+        mode, g = self.validation.mode, self.model.gravity_mps2
+        if mode == "free" and g != 0.0:
+            p.append(("model.gravity_mps2", f"{g!r} m/s^2 with validation.mode 'free': without "
+                      f"thrust the UAM falls and no EE task can be tracked; free floating has "
+                      f"gravity 0 (omit model.gravity_mps2), or set validation.mode: pid"))
+        if mode != "pid" and "hover_pid" in self.model_fields_set:
+            p.append(("hover_pid", f"the hover PID is not used with validation.mode {mode!r} "
+                      f"(no UAV controller in 'free', z and phi locked in 'ideal'); remove "
+                      f"hover_pid or set validation.mode: pid"))
+        return p
+
     @model_validator(mode="after")
     def _cross_checks(self) -> Scenario:
-        p: list[tuple[str, str]] = []
+        p: list[tuple[str, str]] = self._controller_checks()
         n = self.model.n_joints
         q = self.initial.q_rad
         need = n - 1 if self.initial.solve_last_for_balance else n
@@ -493,6 +526,10 @@ class Scenario(_Spec):
         )
 
     def hover_params(self) -> HoverPidParams:
+        """The UAV controller of ``validation.mode``, for the IK's momentum model and the
+        simulator alike: the hover PID, or none (U1 = U2 = 0) in ``free`` mode."""
+        if self.validation.mode == "free":
+            return HoverPidParams.off()
         h = self.hover_pid
         return HoverPidParams(z=h.z.gains(), phi=h.phi.gains(),
                               gravity_feedforward=h.gravity_feedforward)
@@ -549,8 +586,10 @@ class Scenario(_Spec):
     # ------------------------------------------------------------------ identity
 
     def resolved(self) -> dict[str, Any]:
-        """Every field with its default filled in, as plain JSON/YAML types."""
-        return self.model_dump(mode="json")
+        """Every field with its default filled in, as plain JSON/YAML types (``hover_pid``
+        only where ``validation.mode`` is ``pid``, the one mode that uses it)."""
+        exclude = None if self.validation.mode == "pid" else {"hover_pid"}
+        return self.model_dump(mode="json", exclude=exclude)
 
     def digest(self) -> str:
         """First 12 hex digits of the sha256 of the canonical JSON of :meth:`resolved`."""
