@@ -21,7 +21,7 @@ COLUMNS = [
     ("max_base_phi_rad", "max base phi [rad]"),
     ("max_position_limit_violation_rad", "pos. limit viol. [rad]"),
     ("max_velocity_limit_violation_rad_s", "vel. limit viol. [rad/s]"),
-    ("max_commanded_velocity_limit_violation_rad_s", "commanded vel. viol. [rad/s]"),
+    ("max_replay_velocity_limit_violation_rad_s", "replay vel. viol. [rad/s]"),
     ("median_step_us", "median us/step"),
     ("p99_step_us", "p99 us/step"),
     ("step_status_counts", "step statuses"),
@@ -39,37 +39,50 @@ def _fmt(v: Any) -> str:
 def compare(scenario_path: Path, methods: list[str], out: Path,
             summary_only: bool = False) -> dict[str, dict[str, Any]]:
     """Run ``scenario_path`` with every method in ``methods``; write the reports to ``out``
-    (with ``summary_only`` only comparison.{md,json,png}, no per-method result folders).
+    (with ``summary_only`` only comparison.{md,json,png}, no per-method result folders), one
+    results folder written whole or not at all.
 
     A method that fails to build or run still appears, with its status and error."""
     from uamqp.errors import UamqpError
     from uamqp.ik.registry import known_method_names
-    from uamqp.reports.plots import plot_comparison
-    from uamqp.reports.provenance import machine, package_versions
-    from uamqp.reports.results import write_results
+    from uamqp.reports.output import check_output_folder, results_folder
     from uamqp.runner import run_scenario
     from uamqp.scenarios import load_scenario
 
     sc = load_scenario(scenario_path, methods=known_method_names())
-    out.mkdir(parents=True, exist_ok=True)
+    check_output_folder(out)
     rows: dict[str, dict[str, Any]] = {}
-    sims = {}
+    runs = {}
     for m in methods:
         try:
             run = run_scenario(sc, method=m)
         except UamqpError as e:
             rows[m] = {"status": f"error: {e}"}
             continue
-        if not summary_only:
-            write_results(run, out / m, plots=False)
         met = run.metrics()
         rows[m] = {k: met.get(k) for k, _ in COLUMNS}
         rows[m]["final_status"] = run.status
-        sims[m] = run.sim
+        runs[m] = run
+    with results_folder(out, "compare") as tmp:
+        _write_reports(tmp, sc, scenario_path, methods, out, rows, runs, summary_only)
+    return rows
+
+
+def _write_reports(tmp: Path, sc: Any, scenario_path: Path, methods: list[str], out: Path,
+                   rows: dict[str, dict[str, Any]], runs: dict[str, Any],
+                   summary_only: bool) -> None:
+    """comparison.json, .md, .png (and the per-method folders) into ``tmp``."""
+    from uamqp.reports.plots import plot_comparison
+    from uamqp.reports.provenance import machine, package_versions
+    from uamqp.reports.results import write_results
+
+    if not summary_only:
+        for m, run in runs.items():
+            write_results(run, tmp / m, plots=False)
     versions = package_versions()
     prov = {"scenario": sc.name, "scenario_digest": sc.digest(), "versions": versions,
             "machine": machine()}
-    (out / "comparison.json").write_text(json.dumps({"provenance": prov, "methods": rows},
+    (tmp / "comparison.json").write_text(json.dumps({"provenance": prov, "methods": rows},
                                                     indent=2, default=float) + "\n",
                                          encoding="utf-8")
     table = markdown_table(rows)
@@ -79,10 +92,10 @@ def compare(scenario_path: Path, methods: list[str], out: Path,
           f"--out {out}{' --summary-only' if summary_only else ''}`. "
           f"Versions: {vline}. CPU: {prov['machine']['cpu']} ({prov['machine']['cores']} "
           f"cores). Scenario digest {sc.digest()}.\n")
-    (out / "comparison.md").write_text(md, encoding="utf-8")
-    if sims:
-        plot_comparison(out / "comparison.png", sims, title=f"{sc.name}: method comparison")
-    return rows
+    (tmp / "comparison.md").write_text(md, encoding="utf-8")
+    if runs:
+        plot_comparison(tmp / "comparison.png", {m: r.sim for m, r in runs.items()},
+                        title=f"{sc.name}: method comparison")
 
 
 def markdown_table(rows: dict[str, dict[str, Any]]) -> str:
@@ -94,19 +107,25 @@ def markdown_table(rows: dict[str, dict[str, Any]]) -> str:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    out = Path(args.out) if args.out else Path("results") / (Path(args.scenario).stem + "_cmp")
-    rows = compare(Path(args.scenario), methods, out, summary_only=args.summary_only)
+    from uamqp.cli import exit_code, parse_methods
+    from uamqp.reports.output import check_output_folder
+    from uamqp.scenarios.shipped import resolve_scenario
+
+    methods = parse_methods(args.methods)
+    path = resolve_scenario(args.scenario)
+    out = check_output_folder(Path(args.out) if args.out
+                              else Path("results") / (path.stem + "_cmp"))
+    rows = compare(path, methods, out, summary_only=args.summary_only)
     print(markdown_table(rows))
     print(f"-> {out}/comparison.md, comparison.json, comparison.png", file=sys.stderr)
-    return 0 if all(r.get("final_status") == "completed" for r in rows.values()) else 3
+    return exit_code([r.get("final_status", "error") for r in rows.values()])
 
 
 def register(subparsers) -> None:
     """Add the ``compare`` sub-command to the ``uamqp`` parser."""
     c = subparsers.add_parser("compare", help="run one scenario with several methods, side "
                               "by side")
-    c.add_argument("scenario", help="scenario YAML file")
+    c.add_argument("scenario", help="scenario YAML file, or a shipped scenario by name")
     c.add_argument("--methods", required=True,
                    help="comma-separated method names (as in scenario files), e.g. "
                    "egj,qp-proxqp,qp-osqp")

@@ -66,3 +66,17 @@ class SolverNotFoundError(UamqpError, KeyError):
 
 class SimulationError(UamqpError):
     """The validation simulator was given an inconsistent joint trajectory or diverged."""
+
+
+class OutputError(UamqpError):
+    """An output path cannot be written (an existing file, a path under a file, no write
+    permission, a folder that is not a uamqp results folder).
+
+    Attributes:
+        path: the offending path; reason: why it cannot be used.
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"cannot write {path!r}: {reason}")

@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 
 from uamqp.ik.planner import plan_open_loop
-from uamqp.ik.registry import available_methods, make_method
+from uamqp.ik.registry import available_methods, make_method, options_for
+from uamqp.reports.output import results_folder, write_text_file
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.runner import prepare
 from uamqp.scenarios import Scenario
@@ -51,6 +52,7 @@ def parse_method_spec(spec: str) -> tuple[str, dict[str, Any]]:
     import yaml
 
     from uamqp.errors import ParameterError
+    from uamqp.scenarios.loader import parse_yaml
 
     name, _, rest = spec.partition(":")
     overrides: dict[str, Any] = {}
@@ -58,7 +60,10 @@ def parse_method_spec(spec: str) -> tuple[str, dict[str, Any]]:
         key, eq, value = item.partition("=")
         if not eq or not key:
             raise ParameterError("--methods", spec, "name[:key=value;key=value...]")
-        overrides[key.strip()] = yaml.safe_load(value)
+        try:
+            overrides[key.strip()] = parse_yaml(value)  # a scenario file's value rules
+        except yaml.YAMLError as e:
+            raise ParameterError("--methods", spec, "key=value with a YAML value") from e
     return name.strip(), overrides
 
 
@@ -120,7 +125,8 @@ def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup
     """Time ``method_name`` on ``scenario``; returns (record, pooled per-step times in us)."""
     uam, q0, trajectory, payload = prepare(scenario)
     name, overrides = parse_method_spec(method_name)
-    method_options = {**(scenario.method.options or {}), **overrides}
+    own = options_for(name, scenario.method.name, scenario.method.options)
+    method_options = {**own, **overrides}
     steps_us: list[np.ndarray] = []
     loop_us: list[float] = []
     build: list[np.ndarray] = []
@@ -349,30 +355,36 @@ def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -
 
 def write_report(report: dict[str, Any], out_dir: Path, doc_path: Path | None, command: str,
                  plot_path: Path | None = None) -> dict[str, Path]:
-    """bench.json into ``out_dir``, the Markdown page and the step-time plot."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    """bench.json into ``out_dir`` (one results folder, whole or not at all), the Markdown
+    page and the step-time plot."""
     samples = report.get("_samples", {})
     data = {k: v for k, v in report.items() if not k.startswith("_")}
     data["command"] = command
     written: dict[str, Path] = {}
     plot_rel = None
-    if plot_path is not None and samples and any(np.size(v) for v in samples.values()):
-        from uamqp.reports.plots import plot_step_times
-
-        written["plot"] = plot_step_times(plot_path, samples,
-                                          title="IK step time per method (all scenarios)",
-                                          budget_us=1000.0)
-        if doc_path is not None:
-            try:
-                plot_rel = str(Path(written["plot"]).resolve().relative_to(
-                    doc_path.resolve().parent))
-            except ValueError:
-                plot_rel = str(written["plot"])
-    js = out_dir / "bench.json"
-    js.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    written["json"] = js
+    with results_folder(out_dir, "bench") as tmp:
+        if plot_path is not None and samples and any(np.size(v) for v in samples.values()):
+            written["plot"] = _write_plot(plot_path, out_dir, tmp, samples)
+            if doc_path is not None:
+                try:
+                    plot_rel = str(Path(written["plot"]).resolve().relative_to(
+                        doc_path.resolve().parent))
+                except ValueError:
+                    plot_rel = str(written["plot"])
+        (tmp / "bench.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n",
+                                        encoding="utf-8")
+    written["json"] = out_dir / "bench.json"
     if doc_path is not None:
-        doc_path.parent.mkdir(parents=True, exist_ok=True)
-        doc_path.write_text(markdown(data, command, plot_rel), encoding="utf-8")
-        written["doc"] = doc_path
+        written["doc"] = write_text_file(doc_path, markdown(data, command, plot_rel))
     return written
+
+
+def _write_plot(plot_path: Path, out_dir: Path, tmp: Path, samples: Mapping[str, Any]) -> Path:
+    """The step-time plot; one inside ``out_dir`` is written into its temporary copy."""
+    from uamqp.reports.plots import plot_step_times
+
+    inside = plot_path.resolve().parent == out_dir.resolve()
+    target = tmp / plot_path.name if inside else plot_path
+    plot_step_times(target, samples, title="IK step time per method (all scenarios)",
+                    budget_us=1000.0)
+    return plot_path

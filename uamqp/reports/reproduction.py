@@ -18,7 +18,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from uamqp.errors import ScenarioError
 from uamqp.ik.registry import known_method_names
+from uamqp.reports.output import results_folder, write_text_file
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.reports.results import summary, write_results
 from uamqp.runner import run_scenario
@@ -262,39 +264,49 @@ def _run_case(path: Path, out_dir: Path, fig_dir: Path, plots: bool, beyond: boo
 def reproduce(paper_dir: Path, *, out_dir: Path, doc_path: Path, plots: bool = True,
               beyond: bool = True, progress_enabled: bool = True, jobs: int = 1
               ) -> list[CaseResult]:
-    """Run every scenario in ``paper_dir``, write results under ``out_dir`` and the report.
+    """Run every scenario in ``paper_dir``, write results under ``out_dir`` (one results
+    folder, whole or not at all) and the report.
 
     ``jobs`` > 1 runs the cases in that many worker processes (each case is independent).
+
+    Raises:
+        ScenarioError: ``paper_dir`` holds no scenario file.
+        OutputError: ``out_dir`` or ``doc_path`` cannot be written.
     """
     t0 = time.perf_counter()
     fig_dir = doc_path.parent / "figures"
     files = sorted(Path(paper_dir).glob("*.yaml"),
                    key=lambda p: (ORDER.index(p.stem) if p.stem in ORDER else len(ORDER), p.stem))
-    args = [(path, out_dir, fig_dir, plots, beyond, f"[{i}/{len(files)}] {path.stem}",
-             progress_enabled and jobs <= 1) for i, path in enumerate(files, 1)]
-    if jobs <= 1:
-        cases = [_run_case(*a) for a in args]
-    else:
-        import sys
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(_run_case, *a) for a in args]
-            cases = []
-            for a, fut in zip(args, futures):
-                cases.append(fut.result())
-                if progress_enabled:
-                    sys.stderr.write(f"{a[5]}: done ({time.perf_counter() - t0:.0f} s)\n")
+    if not files:
+        raise ScenarioError(str(paper_dir), [("<file>", "no scenario files (*.yaml) found: "
+                                              "nothing to reproduce")])
+    with results_folder(out_dir, "reproduce") as tmp:
+        cases = _run_cases(files, tmp, fig_dir, plots, beyond, progress_enabled, jobs, t0)
+        (tmp / "reproduction.json").write_text(json.dumps(
+            [{"scenario": c.scenario.name, "paper_mode": c.paper_mode, "heun": c.heun,
+              "closed": c.closed} for c in cases], indent=2), encoding="utf-8")
     elapsed = time.perf_counter() - t0
     cmd = "uamqp reproduce" + ("" if plots else " --no-plots") + (
         "" if beyond else " --paper-only") + (f" --jobs {jobs}" if jobs > 1 else "")
-    text = render(cases, cmd, "figures" if plots else None, elapsed)
-    doc_path.parent.mkdir(parents=True, exist_ok=True)
-    doc_path.write_text(text, encoding="utf-8")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "reproduction.json").write_text(json.dumps(
-        [{"scenario": c.scenario.name, "paper_mode": c.paper_mode, "heun": c.heun,
-          "closed": c.closed} for c in cases], indent=2), encoding="utf-8")
+    write_text_file(doc_path, render(cases, cmd, "figures" if plots else None, elapsed))
     return cases
 
 
+def _run_cases(files: list[Path], out_dir: Path, fig_dir: Path, plots: bool, beyond: bool,
+               progress_enabled: bool, jobs: int, t0: float) -> list[CaseResult]:
+    """Every case, in order, in this process or in ``jobs`` worker processes."""
+    args = [(path, out_dir, fig_dir, plots, beyond, f"[{i}/{len(files)}] {path.stem}",
+             progress_enabled and jobs <= 1) for i, path in enumerate(files, 1)]
+    if jobs <= 1:
+        return [_run_case(*a) for a in args]
+    import sys
+    from concurrent.futures import ProcessPoolExecutor
+
+    cases = []
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(_run_case, *a) for a in args]
+        for a, fut in zip(args, futures):
+            cases.append(fut.result())
+            if progress_enabled:
+                sys.stderr.write(f"{a[5]}: done ({time.perf_counter() - t0:.0f} s)\n")
+    return cases

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from uamqp.reports.output import results_folder
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.runner import RunResult
 
@@ -30,16 +31,23 @@ def _clean(obj: Any) -> Any:
 
 
 def trajectory_columns(run: RunResult) -> tuple[list[str], np.ndarray]:
-    """Column names and (N, C) data of trajectory.csv (SI units, rad)."""
+    """Column names and (N, C) data of trajectory.csv (SI units, rad).
+
+    ``dq<i>`` are the commanded rates (forward convention, q_k+1 = q_k + dq_k dt); in open
+    loop ``dq<i>_replay`` are the slopes of the simulator's spline through the samples."""
     s = run.sim
     n = s.q.shape[1]
-    names = (["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"dq{i}" for i in range(1, n + 1)]
+    idx = range(1, n + 1)
+    names = (["t"] + [f"q{i}" for i in idx] + [f"dq{i}" for i in idx]
              + ["x", "z", "phi", "ee_x", "ee_z", "ee_theta", "ee_des_x", "ee_des_z", "ee_error",
                 "tau_reaction", "U1", "U2", "R_x", "R_z", "contact_force"])
-    cols = [s.t[:, None], s.q, s.dq, s.base, s.ee, s.ee_angle[:, None], s.ee_des,
+    cols = [s.t[:, None], s.q, run.dq_commanded, s.base, s.ee, s.ee_angle[:, None], s.ee_des,
             s.ee_error[:, None],
             s.tau_reaction[:, None], s.U1[:, None], s.U2[:, None], s.reaction_force,
             s.contact_force[:, None]]
+    if run.plan is not None:
+        names += [f"dq{i}_replay" for i in idx]
+        cols.append(s.dq)
     data = np.hstack(cols)
     if run.plan is not None and run.plan.t.size >= s.t.size:
         N = s.t.size
@@ -84,24 +92,36 @@ def summary(run: RunResult) -> dict[str, Any]:
 
 def write_results(run: RunResult, out_dir: Path | str, *, plots: bool | None = None
                   ) -> dict[str, Path]:
-    """Write the results folder; returns the written paths by role."""
+    """Write the results folder, whole or not at all (:func:`results_folder`); returns the
+    written paths by role.
+
+    Raises:
+        OutputError: ``out_dir`` cannot be written or is not a uamqp results folder.
+    """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths: dict[str, Path] = {}
-    paths["trajectory"] = out / "trajectory.csv"
-    write_trajectory_csv(paths["trajectory"], run)
-    paths["summary"] = out / "summary.json"
-    paths["summary"].write_text(json.dumps(summary(run), indent=2) + "\n", encoding="utf-8")
-    paths["scenario"] = out / "scenario.yaml"
+    with results_folder(out, "run") as tmp:
+        names = _write_files(run, tmp, plots)
+    return {role: out / name for role, name in names.items()}
+
+
+def _write_files(run: RunResult, out: Path, plots: bool | None) -> dict[str, str]:
+    """The files of a results folder into ``out``; returns their names by role."""
+    write_trajectory_csv(out / "trajectory.csv", run)
+    (out / "summary.json").write_text(json.dumps(summary(run), indent=2) + "\n",
+                                      encoding="utf-8")
     resolved = dict(run.scenario.resolved())
-    resolved.setdefault("method", {})
-    if run.method != run.scenario.method.name:
-        resolved["method"] = {**resolved["method"], "name": run.method}
-    paths["scenario"].write_text(yaml.safe_dump(resolved, sort_keys=False), encoding="utf-8")
+    resolved["method"] = {**resolved.get("method", {}), "name": run.method,
+                          "options": _clean(run.method_options)}
+    (out / "scenario.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False),
+                                       encoding="utf-8")
+    names = {"trajectory": "trajectory.csv", "summary": "summary.json",
+             "scenario": "scenario.yaml"}
+    if run.plan is not None:
+        names["steps"] = "steps.csv"
     do_plots = run.scenario.output.plots if plots is None else plots
     if do_plots:
-        paths.update(write_plots(run, out))
-    return paths
+        names.update({role: p.name for role, p in write_plots(run, out).items()})
+    return names
 
 
 def write_plots(run: RunResult, out: Path) -> dict[str, Path]:
