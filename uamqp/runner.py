@@ -18,7 +18,7 @@ import numpy as np
 from uamqp.ik.closed_loop import ClosedLoopController
 from uamqp.ik.methods import IkMethod
 from uamqp.ik.planner import IkPlan, plan_open_loop
-from uamqp.ik.registry import make_method
+from uamqp.ik.registry import check_method_mode, make_method, options_for
 from uamqp.ik.result import StepStatus
 from uamqp.model.builder import UamModel, build_uam_model
 from uamqp.model.configuration import UamConfiguration
@@ -28,6 +28,19 @@ from uamqp.simulation import SimulationResult, ValidationSimulator
 from uamqp.trajectories.base import Trajectory
 
 Progress = Callable[[str, float], None]
+
+
+DEGRADING = (StepStatus.TRACKING_RELAXED.value,)
+"""Step statuses on which the EE task was not done as commanded: a run that completes with
+any of them has the run status ``degraded``."""
+
+
+def run_status(final: str, counts: dict[str, int]) -> str:
+    """Run-level status: the step status that stopped the run (``singular``, ``failed``), else
+    ``degraded`` if any step relaxed the tracking, else ``completed``."""
+    if final != "completed":
+        return final
+    return "degraded" if any(counts.get(s, 0) for s in DEGRADING) else "completed"
 
 
 @dataclass
@@ -40,11 +53,17 @@ class RunResult:
         uam: the model; q0_arm: initial arm configuration (rad); trajectory: desired path.
         plan: the IK record (open loop), or None (closed loop).
         sim: the validation simulator's record.
-        status: ``completed`` or the named status that stopped the run.
+        dq_commanded: (N, n) joint rates the controller commanded at the instants ``sim.t``,
+            rad/s, forward convention: q(t_k+1) = q(t_k) + dq_k dt (0 while the arm holds
+            after a stop). In open loop ``sim.dq`` are instead the slopes of the simulator's
+            spline through the samples.
+        status: ``completed``, ``degraded`` (completed with relaxed tracking) or the named
+            step status that stopped the run (:func:`run_status`).
         step_status_counts: how many steps ended with each status.
         step_times_us: (K,) per-step IK time (build + solve), us.
         ik_time_s: wall time of the IK phase; sim_time_s: of the validation phase.
         payload: the load model, if any.
+        method_options: the ``method.options`` the method ran with.
     """
 
     scenario: Scenario
@@ -54,39 +73,33 @@ class RunResult:
     trajectory: Trajectory
     plan: IkPlan | None
     sim: SimulationResult
+    dq_commanded: np.ndarray
     status: str
     step_status_counts: dict[str, int]
     step_times_us: np.ndarray
     ik_time_s: float
     sim_time_s: float
     payload: Payload | None = None
+    method_options: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
 
     def limit_violations(self) -> dict[str, float]:
-        """Largest excess over the joint position (rad) and speed (rad/s) limits in the
-        validation record, and (open loop) in the commanded samples (0 when every limit
-        holds)."""
+        """Largest excess over the joint position limits (rad, recorded angles) and speed
+        limits (rad/s, commanded rates), and in open loop over the speed limits by the
+        simulator's spline slopes (0 when every limit holds)."""
         links = self.uam.params.links
         qmin = np.array([lk.q_min_rad for lk in links])
         qmax = np.array([lk.q_max_rad for lk in links])
         dqmax = np.array([lk.dq_max_rad_s for lk in links])
-        def excess(q: np.ndarray, dq: np.ndarray) -> tuple[float, float]:
-            ok = np.isfinite(dq).all(axis=1)
-            q, dq = q[ok], dq[ok]
-            if not q.size:
-                return 0.0, 0.0
-            return (float(max(0.0, np.max(q - qmax), np.max(qmin - q))),
-                    float(max(0.0, np.max(np.abs(dq) - dqmax))))
 
-        pos, vel = excess(self.sim.q, self.sim.dq)
-        out = {"max_position_limit_violation_rad": pos,
-               "max_velocity_limit_violation_rad_s": vel}
-        if self.plan is not None:  # what the controller commanded (the simulator replays a
-            # C2 spline through the samples, whose slope can overshoot a commanded rate)
-            K = max(self.plan.steps_completed, 1)
-            cpos, cvel = excess(self.plan.q_arm[:K], self.plan.dq[:K])
-            out["max_commanded_position_limit_violation_rad"] = cpos
-            out["max_commanded_velocity_limit_violation_rad_s"] = cvel
+        def excess(a: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+            a = a[np.isfinite(a).all(axis=1)]
+            return float(max(0.0, np.max(a - hi), np.max(lo - a))) if a.size else 0.0
+
+        out = {"max_position_limit_violation_rad": excess(self.sim.q, qmin, qmax),
+               "max_velocity_limit_violation_rad_s": excess(self.dq_commanded, -dqmax, dqmax)}
+        if self.plan is not None:  # the C2 replay spline's slope can overshoot a commanded rate
+            out["max_replay_velocity_limit_violation_rad_s"] = excess(self.sim.dq, -dqmax, dqmax)
         return out
 
     def metrics(self) -> dict[str, Any]:
@@ -95,6 +108,7 @@ class RunResult:
         m.update(self.limit_violations())
         st = self.step_times_us
         st = st[np.isfinite(st)]
+        steps = int(sum(self.step_status_counts.values()))
         m.update({
             "status": self.status,
             "method": self.method,
@@ -105,6 +119,8 @@ class RunResult:
             "max_step_us": float(np.max(st)) if st.size else float("nan"),
             "steps": int(st.size),
             "step_status_counts": self.step_status_counts,
+            "degraded_steps": int(sum(self.step_status_counts.get(s, 0) for s in DEGRADING)),
+            "steps_attempted": steps,
             "task_duration_s": float(self.trajectory.duration_s),
         })
         if self.plan is not None:
@@ -143,10 +159,30 @@ def run_scenario(scenario: Scenario, *, method: str | None = None,
     singular or failed step: the run stops and ``status`` names why."""
     uam, q0, trajectory, payload = prepare(scenario)
     name = method or scenario.method.name
-    ik_method = make_method(name, uam, scenario.ik.dt_s, scenario.exact_options(),
-                            scenario.method.options)
+    check_method_mode(name, scenario.validation.mode)
+    options = options_for(name, scenario.method.name, scenario.method.options)
+    ik_method = make_method(name, uam, scenario.ik.dt_s, scenario.exact_options(), options)
     if scenario.ik.loop == "closed":
-        return _run_closed(scenario, name, ik_method, uam, q0, trajectory, payload, progress)
+        run = _run_closed(scenario, name, ik_method, uam, q0, trajectory, payload, progress)
+    else:
+        run = _run_open(scenario, name, ik_method, uam, q0, trajectory, payload, progress)
+    run.method_options = options
+    return run
+
+
+def _commanded_at(plan: IkPlan, K: int, t: np.ndarray) -> np.ndarray:
+    """(N, n) commanded rates at the instants ``t``: dq_k of the sample interval holding each
+    instant (forward convention), 0 where the arm holds still (no usable step)."""
+    if K < 2:
+        return np.zeros((t.size, plan.dq.shape[1]))
+    k = np.clip(np.searchsorted(plan.t[:K], t + 1e-9 * plan.t[1], side="right") - 1, 0, K - 1)
+    return np.nan_to_num(plan.dq[k], nan=0.0)
+
+
+def _run_open(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamModel,
+              q0: np.ndarray, trajectory: Trajectory, payload: Payload | None,
+              progress: Progress | None) -> RunResult:
+    """Open loop (the paper's): plan on the momentum model, then replay in the simulator."""
     plan = plan_open_loop(ik_method, uam, trajectory, q0, options=scenario.plan_options(),
                           hover=scenario.hover_params(), payload=payload,
                           progress=_report(progress, "ik"))
@@ -154,21 +190,21 @@ def run_scenario(scenario: Scenario, *, method: str | None = None,
     sim = ValidationSimulator(uam.params, scenario.simulation_settings(),
                               hover=scenario.hover_params(), payload=scenario.payload_params())
     t0 = time.perf_counter()
-    if K >= 2:
-        res = sim.run(plan.t[:K], plan.q_arm[:K], desired=lambda ts: trajectory.sample_many(ts)[0],
-                      payload_z_grasp_m=None if payload is None else payload.z_grasp_m,
-                      progress=_report(progress, "validation"))
-    else:
-        res = sim.run(np.array([0.0, plan.t[1]]), np.tile(q0, (2, 1)),
-                      desired=lambda ts: trajectory.sample_many(ts)[0],
-                      payload_z_grasp_m=None if payload is None else payload.z_grasp_m)
+    t, q = (plan.t[:K], plan.q_arm[:K]) if K >= 2 else (np.array([0.0, plan.t[1]]),
+                                                         np.tile(q0, (2, 1)))
+    res = sim.run(t, q, desired=lambda ts: trajectory.sample_many(ts)[0],
+                  payload_z_grasp_m=None if payload is None else payload.z_grasp_m,
+                  progress=_report(progress, "validation") if K >= 2 else None)
     sim_time = time.perf_counter() - t0
     counts: dict[str, int] = {}
     for s in plan.status[: plan.steps_completed or 1]:
         counts[s] = counts.get(s, 0) + 1
+    if plan.final_status != "completed" and plan.steps_completed:
+        counts[plan.final_status] = counts.get(plan.final_status, 0) + 1  # the stopping step
     step_us = (plan.build_time_s + plan.solve_time_s)[: plan.steps_completed] * 1e6
     return RunResult(scenario=scenario, method=name, uam=uam, q0_arm=q0, trajectory=trajectory,
-                     plan=plan, sim=res, status=plan.final_status, step_status_counts=counts,
+                     plan=plan, sim=res, dq_commanded=_commanded_at(plan, K, res.t),
+                     status=run_status(plan.final_status, counts), step_status_counts=counts,
                      step_times_us=step_us, ik_time_s=plan.ik_time_s, sim_time_s=sim_time,
                      payload=payload)
 
@@ -211,6 +247,7 @@ def _run_closed(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamMode
     if final["status"] == "completed" and done < n_steps:
         final["status"] = StepStatus.FAILED.value
     return RunResult(scenario=scenario, method=name, uam=uam, q0_arm=q0, trajectory=trajectory,
-                     plan=None, sim=res, status=final["status"], step_status_counts=statuses,
+                     plan=None, sim=res, dq_commanded=res.dq.copy(),
+                     status=run_status(final["status"], statuses), step_status_counts=statuses,
                      step_times_us=step_us[np.isfinite(step_us)], ik_time_s=ik_time,
                      sim_time_s=wall - ik_time, payload=payload)

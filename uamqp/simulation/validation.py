@@ -345,8 +345,9 @@ class ValidationSimulator:
 
         Every ``control_dt_s`` the controller gets ``(k, t, y, q_m, dq_m_prev)`` with the
         measured base state y = (x, z, phi, x', z', phi', int_z, int_phi) and returns the joint
-        rates to hold over the next interval (or None to stop). An ideal velocity servo makes
-        the rate change instantaneous: the base velocity jumps so that the base rows of the
+        rates to hold over the next interval (or None to stop: the state reached is recorded
+        with the rate held until then, so the record is never empty). An ideal velocity servo
+        makes the rate change instantaneous: the base velocity jumps so that the base rows of the
         generalised momentum are conserved, M_bb dv_b = -M_bm d(q_m') (an internal impulse).
 
         Returns the record and the number of control steps completed.
@@ -374,7 +375,8 @@ class ValidationSimulator:
             tk = k * control_dt_s
             dyn = self._dynamics_at(tk, t_grasp)
             cmd = controller(k, tk, y.copy(), qm.copy(), dqm.copy()) if k < n_ctrl else dqm
-            if cmd is None:
+            if cmd is None:  # stopped: record the state reached, the last rate held
+                rec.record(dyn, tk, y, qm, dqm, deriv(dyn, y, qm, dqm, zeros, k1))
                 break
             cmd = np.asarray(cmd, dtype=float)
             # Impulsive rate change of an ideal velocity servo: conserve base momentum rows.
