@@ -1,5 +1,6 @@
 """`uamqp compare`: every method gets a row, from the validation simulator, failures too."""
 
+import importlib.util
 import json
 
 import pytest
@@ -21,13 +22,17 @@ def test_compare_writes_side_by_side_reports(tmp_path, capsys):
     sc = tmp_path / "short.yaml"
     sc.write_text(SHORT)
     out = tmp_path / "cmp"
-    rc = main(["compare", str(sc), "--methods", "egj,gj,qp-daqp,qp-cvxopt-nope",
+    # qp-gurobi is a known method whose backend is not installed here: a row with its error
+    # (an unknown name is a usage error before anything runs, tests/test_robustness.py).
+    if importlib.util.find_spec("gurobipy") is not None:
+        pytest.skip("gurobipy is installed: qp-gurobi would run")
+    rc = main(["compare", str(sc), "--methods", "egj,gj,qp-daqp,qp-gurobi",
                "--out", str(out)])
     assert rc == 3  # one method could not run: the exit code says so
     data = json.loads((out / "comparison.json").read_text())
     rows = data["methods"]
-    assert list(rows) == ["egj", "gj", "qp-daqp", "qp-cvxopt-nope"]
-    assert rows["qp-cvxopt-nope"]["status"].startswith("error")
+    assert list(rows) == ["egj", "gj", "qp-daqp", "qp-gurobi"]
+    assert rows["qp-gurobi"]["status"].startswith("error")
     for m in ("egj", "gj", "qp-daqp"):
         assert rows[m]["final_status"] == "completed"
         assert (out / m / "summary.json").is_file()  # the usual results folder per method

@@ -1,6 +1,7 @@
 """Issue 10, "Nothing lost, nothing hidden": one test per defect, numbered as in the issue."""
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -107,3 +108,204 @@ def test_12_exponent_without_a_dot_is_a_number_everywhere():
                        methods=known_method_names())
     assert sc.ik.dt_s == 1e-3 and sc.validation.dt_s == 5e-4
     assert sc.method.options == {"tau_max_Nm": 1e-3}
+
+
+def one_error_line(capsys) -> str:
+    """The CLI's stderr: exactly one ``uamqp: error:`` line, no traceback."""
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uamqp: error: "), err
+    return err[0]
+
+
+@pytest.fixture
+def no_run(monkeypatch):
+    """Fail the test if a run (the computation) starts."""
+    import uamqp.runner
+
+    def boom(*a, **k):
+        raise AssertionError("the computation started before the arguments were checked")
+
+    monkeypatch.setattr(uamqp.runner, "run_scenario", boom)
+
+
+# ------------------------------------------------------------------------------- defect 3
+
+
+@pytest.mark.parametrize("method", ["egj", "gj"])
+def test_3_options_an_exact_method_does_not_take_are_an_error(method):
+    p = problems(SHORT.replace("method: {name: egj}",
+                               f'method: {{name: {method}, options: {{torque_mode: "off"}}}}'))
+    assert list(p) == ["method.options.torque_mode"]
+    assert f"method {method!r} takes none" in p["method.options.torque_mode"]
+
+
+def test_3_qp_options_are_checked_at_load_time():
+    p = problems(SHORT.replace("method: {name: egj}",
+                               "method: {name: qp-proxqp, options: {torque_mod: hard}}"))
+    assert list(p) == ["method.options.torque_mod"]
+
+
+def test_3_bench_method_spec_options_are_checked(tmp_path, capsys, no_run):
+    sc = write(tmp_path, SHORT)
+    out = tmp_path / "bench"
+    rc = main(["bench", str(sc), "--methods", "egj:torque_mode=off", "--out", str(out),
+               "--doc", "", "--quiet"])
+    assert rc == 2
+    assert "method.options.torque_mode" in one_error_line(capsys)
+    assert not out.exists()
+
+
+# ------------------------------------------------------------------------------- defect 4
+
+
+def _bad_outs(tmp_path: Path) -> list[tuple[Path, str]]:
+    f = tmp_path / "a_file"
+    f.write_text("x")
+    return [(f, "it is an existing file, not a folder"),
+            (f / "sub", f"{str(f)!r} is a file, not a folder")]
+
+
+@pytest.mark.parametrize("command", ["run", "compare", "bench", "reproduce"])
+def test_4_bad_out_is_one_line_before_any_computation(command, tmp_path, capsys, no_run,
+                                                      monkeypatch):
+    import uamqp.reports.reproduction
+
+    monkeypatch.setattr(uamqp.reports.reproduction, "_run_case", lambda *a: 1 / 0)
+    sc = write(tmp_path, SHORT)
+    argv = {"run": ["run", str(sc), "--quiet"],
+            "compare": ["compare", str(sc), "--methods", "egj"],
+            "bench": ["bench", str(sc), "--methods", "egj", "--doc", "", "--quiet"],
+            "reproduce": ["reproduce", "--doc", str(tmp_path / "r.md"), "--quiet"]}[command]
+    for out, reason in _bad_outs(tmp_path):
+        assert main([*argv, "--out", str(out)]) == 2
+        assert f"cannot write {str(out)!r}: {reason}" in one_error_line(capsys)
+
+
+def test_4_doc_and_plot_paths_are_checked_too(tmp_path, capsys, no_run):
+    sc = write(tmp_path, SHORT)
+    (tmp_path / "a_file").write_text("x")
+    bad = str(tmp_path / "a_file" / "bench.md")
+    assert main(["bench", str(sc), "--methods", "egj", "--out", str(tmp_path / "b"),
+                 "--doc", bad, "--quiet"]) == 2
+    assert f"cannot write {bad!r}" in one_error_line(capsys)
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--doc", bad, "--quiet"]) == 2
+    assert f"cannot write {bad!r}" in one_error_line(capsys)
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() == 0,
+                    reason="root may write into a read-only folder")
+def test_4_read_only_parent(tmp_path, capsys, no_run):
+    sc = write(tmp_path, SHORT)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        assert main(["run", str(sc), "--out", str(ro / "x"), "--quiet"]) == 2
+        assert "no permission to write in" in one_error_line(capsys)
+    finally:
+        ro.chmod(0o755)
+
+
+# ------------------------------------------------------------------------------- defect 5
+
+
+@pytest.mark.parametrize("loop", ["open", "closed"])
+def test_5_singular_first_step_is_a_named_status_in_both_loops(loop, tmp_path, capsys):
+    sc = write(tmp_path, SHORT.replace("q_rad: [0.6, -1.7333]", "q_rad: [0.0, 0.0]")
+               + f"ik: {{loop: {loop}}}\n")
+    out = tmp_path / "out"
+    assert main(["run", str(sc), "--out", str(out), "--quiet"]) == 3
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "singular" and s["step_status_counts"] == {"singular": 1}
+    rows = (out / "trajectory.csv").read_text().splitlines()
+    assert len(rows) >= 2  # the header and at least the initial state
+    assert "singular" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------------------- defect 6
+
+
+def test_6_a_rerun_replaces_the_whole_folder(tmp_path):
+    sc = write(tmp_path, SHORT.replace("plots: false", "plots: true, strobe_frames: 3"))
+    out = tmp_path / "out"
+    assert main(["run", str(sc), "--out", str(out), "--quiet"]) == 0
+    assert (out / "strobe.png").is_file() and (out / "steps.csv").is_file()
+    closed = write(tmp_path, SHORT + "ik: {loop: closed}\n", "closed.yaml")
+    assert main(["run", str(closed), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert names == {".uamqp-results", "trajectory.csv", "summary.json", "scenario.yaml"}
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_6_compare_folder_holds_one_comparison(tmp_path, capsys):
+    sc = write(tmp_path, SHORT)
+    out = tmp_path / "cmp"
+    assert main(["compare", str(sc), "--methods", "egj,gj", "--out", str(out)]) == 0
+    assert (out / "gj" / "summary.json").is_file()
+    assert main(["compare", str(sc), "--methods", "egj,qp-nosuch", "--out", str(out)]) == 2
+    assert (out / "gj").is_dir()  # a usage error leaves the earlier comparison untouched
+    assert main(["compare", str(sc), "--methods", "egj", "--out", str(out)]) == 0
+    assert not (out / "gj").exists()
+    assert list(json.loads((out / "comparison.json").read_text())["methods"]) == ["egj"]
+
+
+def test_6_a_crash_leaves_the_earlier_folder_untouched(tmp_path, monkeypatch):
+    import uamqp.reports.results as results
+
+    sc = write(tmp_path, SHORT)
+    out = tmp_path / "out"
+    assert main(["run", str(sc), "--out", str(out), "--quiet"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    monkeypatch.setattr(results, "write_trajectory_csv", lambda *a: 1 / 0)
+    with pytest.raises(ZeroDivisionError):
+        main(["run", str(sc), "--out", str(out), "--quiet"])
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "sc.yaml"]
+
+
+def test_6_refuses_to_replace_a_folder_uamqp_did_not_write(tmp_path, capsys, no_run):
+    sc = write(tmp_path, SHORT)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("precious")
+    assert main(["run", str(sc), "--out", str(mine), "--quiet"]) == 2
+    assert "a folder that uamqp did not write" in one_error_line(capsys)
+    assert (mine / "thesis.tex").read_text() == "precious"
+
+
+# ------------------------------------------------------------------------------- defect 7
+
+
+@pytest.mark.parametrize("methods,needle", [
+    ("", "none empty"), (",,", "none empty"), ("egj,,gj", "none empty"),
+    ("egj,qp-nosuch", "'qp-nosuch' is unknown"), ("egj,egj", "'egj' is repeated"),
+])
+def test_7_compare_methods_are_validated_up_front(methods, needle, tmp_path, capsys, no_run):
+    sc = write(tmp_path, SHORT)
+    out = tmp_path / "cmp"
+    assert main(["compare", str(sc), "--methods", methods, "--out", str(out)]) == 2
+    line = one_error_line(capsys)
+    assert "--methods" in line and needle in line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--methods", "nosuch"], "'nosuch' is unknown"),
+    (["--methods", ""], "none empty"),
+    (["--warmup", "-1"], "--warmup = -1 is invalid: expected an integer >= 0"),
+    (["--repeats", "0"], "--repeats = 0 is invalid: expected an integer >= 1"),
+])
+def test_7_bench_arguments_are_validated_up_front(args, needle, tmp_path, capsys, no_run):
+    sc = write(tmp_path, SHORT)
+    out = tmp_path / "bench"
+    assert main(["bench", str(sc), *args, "--out", str(out), "--doc", "", "--quiet"]) == 2
+    assert needle in one_error_line(capsys)
+    assert not out.exists()
+
+
+def test_7_run_method_and_reproduce_jobs(tmp_path, capsys, no_run):
+    sc = write(tmp_path, SHORT)
+    assert main(["run", str(sc), "--method", "eg", "--quiet"]) == 2
+    assert "did you mean 'egj'" in one_error_line(capsys)
+    assert main(["reproduce", "--jobs", "0", "--out", str(tmp_path / "r")]) == 2
+    assert "--jobs = 0" in one_error_line(capsys)

@@ -7,34 +7,47 @@ import shlex
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-
 
 def default_scenarios() -> list[Path]:
-    """scenarios/paper/*.yaml, then scenarios/qp/*.yaml if present."""
-    out = sorted((ROOT / "scenarios" / "paper").glob("*.yaml"))
-    out += sorted((ROOT / "scenarios" / "qp").glob("*.yaml"))
-    return out
+    """The shipped scenarios/paper/*.yaml, then scenarios/qp/*.yaml."""
+    from uamqp.scenarios.shipped import shipped_files
+
+    return shipped_files("paper") + shipped_files("qp")
+
+
+def _check_specs(methods: list[str], scenarios: list) -> None:
+    """Every ``name:key=value`` spec's options against its method, on every scenario."""
+    from uamqp.ik.registry import check_method_options, options_for
+    from uamqp.reports.bench import parse_method_spec
+
+    for spec in methods:
+        name, overrides = parse_method_spec(spec)
+        for sc in scenarios:
+            own = options_for(name, sc.method.name, sc.method.options)
+            check_method_options(name, {**own, **overrides}, sc.n_joints)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    from uamqp.cli import check_int, parse_methods
     from uamqp.ik.registry import known_method_names
     from uamqp.reports.bench import run_bench, write_report
+    from uamqp.reports.output import check_output_file, check_output_folder
     from uamqp.scenarios import load_scenario
+    from uamqp.scenarios.shipped import resolve_scenario
 
-    paths = [Path(p) for p in args.scenarios] or default_scenarios()
+    check_int("--repeats", args.repeats, 1)
+    check_int("--warmup", args.warmup, 0)
+    paths = [resolve_scenario(p) for p in args.scenarios] or default_scenarios()
     scenarios = [load_scenario(p, methods=known_method_names()) for p in paths]
-    methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
-    if args.repeats < 1:
-        print("uamqp bench: --repeats must be >= 1", file=sys.stderr)
-        return 2
+    methods = parse_methods(args.methods) if args.methods is not None else None
+    _check_specs(methods or [], scenarios)
+    out = check_output_folder(Path(args.out))
+    doc = check_output_file(Path(args.doc)) if args.doc else None
+    plot = check_output_file(Path(args.plot) if args.plot else out / "bench_step_times.png")
     log = None if args.quiet else (lambda s: (sys.stderr.write(s + "\n"), sys.stderr.flush()))
     report = run_bench(scenarios, methods=methods, repeats=args.repeats, warmup=args.warmup,
                        validation=not args.no_validation, log=log)
     command = "uamqp " + " ".join(shlex.quote(a) for a in (args.argv or sys.argv[1:]))
-    out = Path(args.out)
-    doc = Path(args.doc) if args.doc else None
-    plot = Path(args.plot) if args.plot else out / "bench_step_times.png"
     written = write_report(report, out, doc, command, plot_path=plot)
     for r in report["records"]:
         print(f"  {r['scenario']:<18} {r['method']:<12} median {r['median_us']:.3g} us  "
@@ -47,8 +60,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     b = subparsers.add_parser("bench", help="time the IK step per method and the validation "
                               "simulator; regenerate docs/benchmarks.md")
-    b.add_argument("scenarios", nargs="*", help="scenario YAML files (default: "
-                   "scenarios/paper/*.yaml and scenarios/qp/*.yaml)")
+    b.add_argument("scenarios", nargs="*", help="scenario YAML files or shipped names "
+                   "(default: the shipped scenarios/paper/*.yaml and scenarios/qp/*.yaml)")
     b.add_argument("--methods", help="comma-separated method names, each optionally with "
                    "option overrides, e.g. qp-daqp:square_fast_path=false (default: the "
                    "scenario's own plus every applicable available method)")

@@ -10,8 +10,6 @@ from pathlib import Path
 
 from uamqp.errors import UamqpError
 
-PAPER_DIR = Path(__file__).resolve().parent.parent / "scenarios" / "paper"
-
 
 class _Progress:
     """One-line progress on stderr for long runs (quiet when stderr is not a terminal,
@@ -53,7 +51,7 @@ def _fmt(v: object) -> str:
 
 def print_summary(metrics: dict, file=None) -> None:
     file = file or sys.stdout
-    keys = ["status", "method", "max_ee_error_m", "max_base_dx_m", "max_base_dz_m",
+    keys = ["status", "degraded_steps", "steps_attempted", "method", "max_ee_error_m", "max_base_dx_m", "max_base_dz_m",
             "max_base_phi_rad", "max_reaction_torque_Nm", "max_position_limit_violation_rad",
             "max_velocity_limit_violation_rad_s", "ik_time_s", "median_step_us", "p99_step_us",
             "validation_time_s"]
@@ -63,29 +61,88 @@ def print_summary(metrics: dict, file=None) -> None:
             print(f"  {k:<{width}}  {_fmt(metrics[k])}", file=file)
 
 
+EXIT_CODES = {"completed": 0, "error": 2, "stopped": 3, "degraded": 4}
+"""Exit codes (README, "Using it"): 0 every run completed; 2 bad input (one ``uamqp: error``
+line); 3 a run stopped early (``singular``, ``failed``) or a compared method could not run;
+4 every run went to the end but one is ``degraded`` (tracking relaxed on some steps)."""
+
+
+def exit_code(statuses: list[str]) -> int:
+    """The exit code of runs ending with ``statuses`` (the worst one wins)."""
+    if any(s not in ("completed", "degraded") for s in statuses):
+        return EXIT_CODES["stopped"]
+    return EXIT_CODES["degraded"] if "degraded" in statuses else EXIT_CODES["completed"]
+
+
+def parse_methods(text: str, flag: str = "--methods") -> list[str]:
+    """``a,b,c`` -> names, each a known method (``name[:options]`` in bench), none twice.
+
+    Raises:
+        ParameterError: empty list, unknown name (with a suggestion) or a repeated one.
+    """
+    import difflib
+
+    from uamqp.errors import ParameterError
+    from uamqp.ik.registry import known_method_names
+
+    items = [m.strip() for m in text.split(",")]
+    known = known_method_names()
+    names = f"known method names ({', '.join(known)})"
+    if not any(items) or not all(items):
+        raise ParameterError(flag, text, f"one or more comma-separated {names}, none empty")
+    for i, item in enumerate(items):
+        base = item.partition(":")[0].strip()
+        if base not in known:
+            hint = difflib.get_close_matches(base, known, n=1)
+            raise ParameterError(flag, text, f"{names}; {base!r} is unknown"
+                                 + (f" (did you mean {hint[0]!r}?)" if hint else ""))
+        if item in items[:i]:
+            raise ParameterError(flag, text, f"each method once; {item!r} is repeated")
+    return items
+
+
+def check_int(flag: str, value: int, minimum: int) -> int:
+    """``value`` of ``flag`` must be an integer >= ``minimum``."""
+    from uamqp.errors import ParameterError
+
+    if value < minimum:
+        raise ParameterError(flag, value, f"an integer >= {minimum}")
+    return value
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from uamqp.ik.registry import known_method_names
+    from uamqp.reports.output import check_output_folder
     from uamqp.reports.results import summary, write_results
     from uamqp.runner import run_scenario
     from uamqp.scenarios import load_scenario
+    from uamqp.scenarios.shipped import resolve_scenario
 
-    sc = load_scenario(Path(args.scenario), methods=known_method_names())
+    sc = load_scenario(resolve_scenario(args.scenario), methods=known_method_names())
+    if args.method:
+        parse_methods(args.method, "--method")
+    out = check_output_folder(Path(args.out) if args.out else Path("results") / sc.name)
     run = run_scenario(sc, method=args.method, progress=_Progress(sc.name, not args.quiet))
-    out = Path(args.out) if args.out else Path("results") / sc.name
     write_results(run, out, plots=False if args.no_plots else None)
     print(f"{sc.name} ({run.method}) -> {out}")
     print_summary(summary(run))
-    return 0 if run.status == "completed" else 3
+    return exit_code([run.status])
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    from uamqp.reports.output import check_output_file, check_output_folder
     from uamqp.reports.reproduction import reproduce
+    from uamqp.scenarios.shipped import shipped_dir
 
-    reproduce(PAPER_DIR, out_dir=Path(args.out), doc_path=Path(args.doc),
-              plots=not args.no_plots, beyond=not args.paper_only,
-              progress_enabled=not args.quiet, jobs=args.jobs)
+    check_int("--jobs", args.jobs, 1)
+    out, doc = check_output_folder(Path(args.out)), check_output_file(Path(args.doc))
+    if not args.no_plots:  # figures are replaced one file at a time beside the report
+        check_output_file(doc.parent / "figures" / "s4_trolley_ideal_strobe.png")
+    cases = reproduce(shipped_dir() / "paper", out_dir=out, doc_path=doc,
+                      plots=not args.no_plots, beyond=not args.paper_only,
+                      progress_enabled=not args.quiet, jobs=args.jobs)
     print(f"wrote {args.doc} and {args.out}/")
-    return 0
+    return exit_code([c.paper_mode.get("status", "failed") for c in cases])
 
 
 def cmd_methods(args: argparse.Namespace) -> int:
@@ -102,7 +159,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("run", help="run one scenario file and write its results folder")
-    r.add_argument("scenario", help="scenario YAML file")
+    r.add_argument("scenario", help="scenario YAML file, or a shipped scenario by name such "
+                   "as paper/s6_egj_line")
     r.add_argument("--out", help="results folder (default results/<scenario name>)")
     r.add_argument("--method", help="override the scenario's method (same names as files)")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -124,12 +182,10 @@ def build_parser() -> argparse.ArgumentParser:
     m = sub.add_parser("methods", help="list method names and whether they are installed")
     m.set_defaults(func=cmd_methods)
 
-    for extra in ("compare", "bench"):
-        try:
-            mod = __import__(f"uamqp.{extra}_cli", fromlist=["register"])
-        except ImportError:
-            continue
-        mod.register(sub)
+    from uamqp import bench_cli, compare_cli
+
+    compare_cli.register(sub)
+    bench_cli.register(sub)
     return p
 
 

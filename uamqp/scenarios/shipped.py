@@ -1,0 +1,54 @@
+"""The scenario files shipped with uamqp (``scenarios/`` of the source tree, installed as the
+package data ``uamqp.scenario_files``), and scenario arguments resolved against them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from uamqp.errors import ScenarioError
+
+_PACKAGE = Path(__file__).resolve().parents[1]  # the uamqp package folder
+
+
+def shipped_dir() -> Path:
+    """Folder of the shipped scenarios: the installed package data, else (an editable install
+    or a checkout) the source tree's ``scenarios/``.
+
+    Raises:
+        ScenarioError: neither exists (a broken installation).
+    """
+    for folder in (_PACKAGE / "scenario_files", _PACKAGE.parent / "scenarios"):
+        if (folder / "paper").is_dir():
+            return folder
+    raise ScenarioError(str(_PACKAGE / "scenario_files"),
+                        [("<file>", "the shipped scenario files are missing: reinstall uamqp")])
+
+
+def shipped_files(group: str | None = None) -> list[Path]:
+    """Sorted shipped scenario files, of one group (``paper``, ``qp``) or of all."""
+    root = shipped_dir()
+    return sorted(root.glob(f"{group}/*.yaml" if group else "*/*.yaml"))
+
+
+def shipped_names() -> list[str]:
+    """Names such as ``paper/s6_egj_line`` that :func:`resolve_scenario` accepts."""
+    root = shipped_dir()
+    return [p.relative_to(root).with_suffix("").as_posix() for p in shipped_files()]
+
+
+def resolve_scenario(arg: str | Path) -> Path:
+    """A scenario argument: an existing file, else a shipped one by name, with or without
+    ``.yaml`` (``paper/s6_egj_line``), from any directory.
+
+    Raises:
+        ScenarioError: neither exists; the message lists the shipped names.
+    """
+    path = Path(arg)
+    if path.is_file():
+        return path
+    root = shipped_dir()
+    for candidate in (root / path, root / path.with_name(path.name + ".yaml")):
+        if candidate.is_file():
+            return candidate
+    raise ScenarioError(str(arg), [("<file>", f"no such file, and no shipped scenario of that "
+                                    f"name; shipped: {', '.join(shipped_names())}")])
