@@ -5,6 +5,7 @@ import json
 import pytest
 
 from uamqp.cli import main
+from uamqp.scenarios.shipped import shipped_dir
 
 SHORT = """\
 name: short_line
@@ -86,13 +87,12 @@ def test_markdown_page(report):
 
 
 def test_default_methods_per_scenario():
-    from pathlib import Path
 
     from uamqp.ik.registry import known_method_names
     from uamqp.reports.bench import methods_for
     from uamqp.scenarios import load_scenario
 
-    root = Path(__file__).resolve().parent.parent / "scenarios" / "paper"
+    root = shipped_dir() / "paper"
     avail = ["trolley", "gj", "egj", "qp-osqp"]
     two = load_scenario(root / "s5_gj2_line.yaml", methods=known_method_names())
     assert methods_for(two, avail) == ["gj"]

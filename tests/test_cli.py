@@ -2,13 +2,13 @@
 
 import csv
 import json
-from pathlib import Path
 
 import pytest
 
 from uamqp.cli import main
+from uamqp.scenarios.shipped import shipped_dir
 
-PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper"
+PAPER = shipped_dir() / "paper"
 
 SHORT = """
 name: short_egj_line

@@ -1,6 +1,5 @@
 """The plain-float exact step equals a textbook np.linalg implementation to 1e-12."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,8 +18,9 @@ from uamqp.ik.result import StepResult, StepStatus
 from uamqp.model import UamConfiguration, UamParams, build_uam_model
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario
+from uamqp.scenarios.shipped import shipped_dir
 
-PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper"
+PAPER = shipped_dir() / "paper"
 STEPS = 500
 
 

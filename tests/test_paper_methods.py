@@ -4,7 +4,6 @@ Bounds are the ones we can honestly meet with our own start poses (docs/reproduc
 explains every difference); the paper's figure is quoted beside each.
 """
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +16,9 @@ from uamqp.ik.registry import known_method_names, make_method
 from uamqp.model import UamConfiguration, UamParams, build_uam_model
 from uamqp.runner import prepare, run_scenario
 from uamqp.scenarios import load_scenario
+from uamqp.scenarios.shipped import shipped_dir
 
-PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper"
+PAPER = shipped_dir() / "paper"
 _cache: dict[str, dict] = {}
 
 

@@ -23,12 +23,12 @@ from uamqp.qp.options import QpOptions
 from uamqp.qp.registry import all_qp_method_names, install_hint
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario
+from uamqp.scenarios.shipped import shipped_dir
 
 pytestmark = pytest.mark.filterwarnings("ignore::PendingDeprecationWarning")
 
-ROOT = Path(__file__).resolve().parent.parent
-S6 = ROOT / "scenarios" / "paper" / "s6_egj_line.yaml"
-QP_DIR = ROOT / "scenarios" / "qp"
+S6 = shipped_dir() / "paper" / "s6_egj_line.yaml"
+QP_DIR = shipped_dir() / "qp"
 NATIVE = ["qp-proxqp", "qp-osqp", "qp-daqp", "qp-quadprog"]
 
 

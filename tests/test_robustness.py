@@ -4,13 +4,13 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from uamqp.cli import main
 from uamqp.errors import ScenarioError
 from uamqp.ik.registry import known_method_names
 from uamqp.scenarios import load_scenario
-from uamqp.scenarios.loader import MAX_YAML_NODES
 
 SHORT = """\
 name: short_egj_line
@@ -47,16 +47,29 @@ def alias_bomb(levels: int) -> str:
 
 
 def test_1_alias_bomb_is_rejected_before_it_is_expanded():
+    from uamqp.scenarios.loader import MAX_YAML_NODES
+
     p = problems(alias_bomb(9) + SHORT)
     assert list(p) == ["<yaml>"]
     assert f"more than {MAX_YAML_NODES} values" in p["<yaml>"] and "alias" in p["<yaml>"]
 
 
 def test_1_unknown_key_message_never_renders_a_large_value():
+    from uamqp.scenarios.loader import _short
+
+    rendered = []
+
+    class Item:
+        def __repr__(self) -> str:
+            rendered.append(1)
+            return "item"
+
+    text = _short({"k": [Item()] * 10_000})
+    assert text.startswith("{'k': [item, item") and text.endswith("...") and len(text) == 80
+    assert len(rendered) < 20  # only what the message shows is rendered
     p = problems(alias_bomb(5) + SHORT)  # 59 049 values: allowed, but unknown keys
     assert set(p) == {f"a{i}" for i in range(5)}
     assert all(len(msg) < 400 for msg in p.values())
-    assert "..." in p["a4"]
 
 
 def test_1_recursive_alias_is_an_error():
@@ -206,6 +219,15 @@ def test_4_read_only_parent(tmp_path, capsys, no_run):
         ro.chmod(0o755)
 
 
+def test_4_no_write_permission_is_named(tmp_path, capsys, no_run, monkeypatch):
+    import uamqp.reports.output as output
+
+    monkeypatch.setattr(output.os, "access", lambda path, mode: False)
+    sc = write(tmp_path, SHORT)
+    assert main(["run", str(sc), "--out", str(tmp_path / "x"), "--quiet"]) == 2
+    assert f"no permission to write in {str(tmp_path)!r}" in one_error_line(capsys)
+
+
 # ------------------------------------------------------------------------------- defect 5
 
 
@@ -256,7 +278,7 @@ def test_6_a_crash_leaves_the_earlier_folder_untouched(tmp_path, monkeypatch):
     out = tmp_path / "out"
     assert main(["run", str(sc), "--out", str(out), "--quiet"]) == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    monkeypatch.setattr(results, "write_trajectory_csv", lambda *a: 1 / 0)
+    monkeypatch.setattr(results, "summary", lambda *a: 1 / 0)  # after trajectory.csv
     with pytest.raises(ZeroDivisionError):
         main(["run", str(sc), "--out", str(out), "--quiet"])
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
@@ -309,3 +331,137 @@ def test_7_run_method_and_reproduce_jobs(tmp_path, capsys, no_run):
     assert "did you mean 'egj'" in one_error_line(capsys)
     assert main(["reproduce", "--jobs", "0", "--out", str(tmp_path / "r")]) == 2
     assert "--jobs = 0" in one_error_line(capsys)
+
+
+# ------------------------------------------------------------------------------- defect 8
+
+
+def test_8_shipped_scenarios_run_by_name_from_any_directory(tmp_path, monkeypatch, capsys):
+    from uamqp.scenarios.shipped import resolve_scenario, shipped_dir
+
+    monkeypatch.chdir(tmp_path)
+    path = resolve_scenario("paper/s4_trolley_ideal")
+    assert path == shipped_dir() / "paper" / "s4_trolley_ideal.yaml" and path.is_file()
+    assert resolve_scenario("qp/qp_egj_limits_3dof.yaml").is_file()
+    assert main(["run", "paper/s4_trolley_ideal", "--out", "o", "--no-plots", "--quiet"]) == 0
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["status"] == "completed"
+    capsys.readouterr()
+    assert main(["run", "paper/s6_nosuch", "--quiet"]) == 2
+    assert "paper/s6_egj_line" in capsys.readouterr().err
+
+
+def test_8_reproduce_that_finds_no_case_is_an_error(tmp_path, monkeypatch, capsys):
+    import uamqp.scenarios.shipped as shipped
+
+    (tmp_path / "empty" / "paper").mkdir(parents=True)
+    monkeypatch.setattr(shipped, "shipped_dir", lambda: tmp_path / "empty")
+    out, doc = tmp_path / "rep", tmp_path / "docs" / "reproduction.md"
+    assert main(["reproduce", "--out", str(out), "--doc", str(doc), "--quiet"]) == 2
+    assert "no scenario files" in capsys.readouterr().err
+    assert not out.exists() and not doc.exists()
+
+
+def test_8_the_wheel_ships_every_scenario_file():
+    """pyproject maps uamqp.scenario_files to scenarios/ and lists every package."""
+    tomllib = pytest.importorskip("tomllib")
+    from uamqp.scenarios.shipped import shipped_dir
+
+    root = Path(__file__).resolve().parents[1]
+    conf = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+    on_disk = {".".join(p.parent.relative_to(root).parts)
+               for p in (root / "uamqp").rglob("__init__.py")}
+    assert set(conf["packages"]) == on_disk | {"uamqp.scenario_files"}
+    assert conf["package-dir"] == {"uamqp.scenario_files": "scenarios"}
+    shipped = {p.relative_to(root / "scenarios") for p in (root / "scenarios").glob(
+        conf["package-data"]["uamqp.scenario_files"][0])}
+    assert shipped == {p.relative_to(root / "scenarios")
+                       for p in (root / "scenarios").rglob("*.yaml")}
+    assert shipped_dir() == root / "scenarios"  # the source of truth in a checkout
+
+
+# ------------------------------------------------------------------------------- defect 9
+
+LIMITED = SHORT.replace(
+    "model: {n_joints: 3}", "model: {n_joints: 3, links: [{dq_max_rad_s: 0.3}, "
+    "{dq_max_rad_s: 0.3}, {dq_max_rad_s: 0.3}]}").replace(
+    "displacement_m: [0.02, 0.01]", "displacement_m: [0.04, 0.02]").replace(
+    "method: {name: egj}", "method: {name: qp-proxqp}")
+
+
+def _csv(path: Path) -> tuple[list[str], np.ndarray]:
+    rows = path.read_text().splitlines()
+    return rows[0].split(","), np.array([r.split(",") for r in rows[1:]], dtype=float)
+
+
+@pytest.mark.parametrize("loop", ["open", "closed"])
+def test_9_dq_columns_are_the_commanded_rates(loop, tmp_path):
+    pytest.importorskip("proxsuite")
+    sc = write(tmp_path, LIMITED + f"ik: {{loop: {loop}}}\n")
+    out = tmp_path / "out"
+    main(["run", str(sc), "--out", str(out), "--quiet"])
+    names, d = _csv(out / "trajectory.csv")
+    q, dq = d[:, 1:4], d[:, 4:7]
+    assert names[4:7] == ["dq1", "dq2", "dq3"]
+    np.testing.assert_allclose(np.diff(q, axis=0), dq[:-1] * 1e-3, rtol=0, atol=1e-8)
+    assert np.abs(dq).max() == pytest.approx(0.3, abs=1e-8)  # at the limit, never past it
+    s = json.loads((out / "summary.json").read_text())
+    assert s["max_velocity_limit_violation_rad_s"] < 1e-8
+    replay = [n for n in names if n.endswith("_replay")]
+    if loop == "open":  # the simulator's spline overshoots; its columns say so
+        assert replay == ["dq1_replay", "dq2_replay", "dq3_replay"]
+        assert np.abs(d[:, [names.index(n) for n in replay]]).max() > 0.3 + 1e-4
+        assert s["max_replay_velocity_limit_violation_rad_s"] > 1e-4
+    else:  # the closed loop holds each command: no interpolation to report
+        assert replay == [] and "max_replay_velocity_limit_violation_rad_s" not in s
+
+
+# ------------------------------------------------------------------------------ defect 10
+
+
+def test_10_free_floating_is_one_line_and_drives_both_models(tmp_path):
+    from uamqp.runner import run_scenario
+
+    text = SHORT.replace("method: {name: egj}", "method: {name: gj}\nvalidation: {mode: free}")
+    sc = load_scenario(text, methods=known_method_names())
+    assert sc.model.gravity_mps2 == 0.0
+    h = sc.hover_params()  # what the IK's momentum model and the simulator both use
+    assert (h.z.kp, h.z.kd, h.z.ki, h.phi.kp, h.phi.kd, h.phi.ki) == (0,) * 6
+    assert not h.gravity_feedforward
+    m = run_scenario(sc).metrics()
+    assert m["status"] == "completed" and m["max_ee_error_m"] < 1e-4  # 4 mm before
+
+
+@pytest.mark.parametrize("old,new,key", [
+    ("method: {name: egj}", "method: {name: egj}\nvalidation: {mode: free}\n"
+     "model: {gravity_mps2: 9.81}", "model.gravity_mps2"),
+    ("method: {name: egj}", "method: {name: egj}\nvalidation: {mode: free}\n"
+     "hover_pid: {z: {kp: 10}}", "hover_pid"),
+    ("method: {name: egj}", "method: {name: egj}\nvalidation: {mode: ideal}", "validation.mode"),
+])
+def test_10_a_controller_mismatch_names_the_setting(old, new, key):
+    text = SHORT.replace(old, new)
+    if "gravity_mps2: 9.81" in new:
+        text = text.replace("model: {n_joints: 3}\n", "")
+    p = problems(text)
+    assert list(p) == [key]
+
+
+def test_10_method_override_is_checked_against_the_mode(tmp_path, capsys):
+    assert main(["run", "paper/s4_trolley_ideal", "--method", "gj", "--out",
+                 str(tmp_path / "o"), "--quiet"]) == 2
+    assert "validation.mode = 'ideal'" in one_error_line(capsys)
+
+
+# ------------------------------------------------------------------------------ defect 11
+
+
+def test_11_relaxed_tracking_is_a_degraded_run_with_its_own_exit_code(tmp_path, capsys):
+    pytest.importorskip("proxsuite")
+    sc = write(tmp_path, LIMITED.replace("0.3}", "1.0e-6}"))
+    out = tmp_path / "out"
+    assert main(["run", str(sc), "--out", str(out), "--quiet"]) == 4
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "degraded"
+    relaxed = s["step_status_counts"]["tracking_relaxed"]
+    assert s["degraded_steps"] == relaxed > 0.9 * s["steps_attempted"]
+    assert "degraded" in capsys.readouterr().out

@@ -1,4 +1,3 @@
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,10 +10,11 @@ from uamqp.ik.planner import PlanOptions
 from uamqp.model import UamParams, build_uam_model
 from uamqp.payload import PayloadParams
 from uamqp.scenarios import Scenario, load_scenario
+from uamqp.scenarios.shipped import shipped_dir
 from uamqp.simulation.validation import SimulationSettings
 from uamqp.trajectories import CircleTrajectory, LineTrajectory, LoadPickingTrajectory
 
-PAPER_DIR = Path(__file__).resolve().parents[1] / "scenarios" / "paper"
+PAPER_DIR = shipped_dir() / "paper"
 PAPER_FILES = sorted(PAPER_DIR.glob("*.yaml"))
 METHODS = {"trolley", "gj", "egj"}
 

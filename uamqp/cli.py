@@ -51,7 +51,8 @@ def _fmt(v: object) -> str:
 
 def print_summary(metrics: dict, file=None) -> None:
     file = file or sys.stdout
-    keys = ["status", "degraded_steps", "steps_attempted", "method", "max_ee_error_m", "max_base_dx_m", "max_base_dz_m",
+    keys = ["status", "degraded_steps", "steps_attempted", "method", "max_ee_error_m",
+            "max_base_dx_m", "max_base_dz_m",
             "max_base_phi_rad", "max_reaction_torque_Nm", "max_position_limit_violation_rad",
             "max_velocity_limit_violation_rad_s", "ik_time_s", "median_step_us", "p99_step_us",
             "validation_time_s"]
