@@ -77,6 +77,13 @@ def test_1_recursive_alias_is_an_error():
     assert "refers to itself" in p["<yaml>"]
 
 
+@pytest.mark.parametrize("prefix", ["deep: " + "[" * 5000 + "]" * 5000 + "\n",
+                                    "deep: " + "{a: " * 3000 + "1" + "}" * 3000 + "\n"])
+def test_1_deep_nesting_is_an_error_not_a_recursion_error(prefix):
+    p = problems(prefix + SHORT)
+    assert list(p) == ["<yaml>"] and "nested more than 50 levels" in p["<yaml>"]
+
+
 # ------------------------------------------------------------------------------- defect 2
 
 

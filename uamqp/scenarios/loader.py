@@ -31,8 +31,26 @@ FILE_KEY = "<file>"
 # YAML
 
 
+MAX_YAML_DEPTH = 50
+"""Deepest nesting of sequences and mappings in a scenario file (the shipped ones: 4)."""
+
+
 class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that rejects duplicate mapping keys (a silent override is always a typo)."""
+    """SafeLoader that rejects duplicate mapping keys (a silent override is always a typo)
+    and values nested deeper than :data:`MAX_YAML_DEPTH`."""
+
+    _depth = 0
+
+    def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node:
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                raise yaml.composer.ComposerError(
+                    None, None, f"values are nested more than {MAX_YAML_DEPTH} levels deep",
+                    self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
 
 
 def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False
@@ -72,37 +90,39 @@ about 150): a file of nested aliases (a "billion laughs" bomb) is rejected befor
 built."""
 
 
-def _expanded_size(root: yaml.Node, limit: int) -> int:
-    """Number of values of the document rooted at ``root`` with every alias expanded,
-    counted up to just past ``limit``; a recursive alias counts as past ``limit``."""
-    size: dict[int, int] = {}
+def _expanded_size(root: yaml.Node, limit: int) -> tuple[int, int]:
+    """(values, nesting depth) of the document rooted at ``root`` with every alias expanded,
+    the count stopped just past ``limit``; a recursive alias counts as past ``limit``."""
+    memo: dict[int, tuple[int, int]] = {}
     active: set[int] = set()
 
-    def count(node: yaml.Node) -> int:
+    def count(node: yaml.Node) -> tuple[int, int]:
         key = id(node)
-        if key in size:
-            return size[key]
+        if key in memo:
+            return memo[key]
         if key in active:
-            return limit + 1
-        total = 1
+            return limit + 1, 0
+        total, depth = 1, 0
         if isinstance(node, (yaml.SequenceNode, yaml.MappingNode)):
             active.add(key)
             children = (node.value if isinstance(node, yaml.SequenceNode)
                         else [c for pair in node.value for c in pair])
             for child in children:
-                total += count(child)
+                n, d = count(child)
+                total, depth = total + n, max(depth, d)
                 if total > limit:
                     break
             active.discard(key)
-        size[key] = min(total, limit + 1)
-        return size[key]
+        memo[key] = min(total, limit + 1), depth + 1
+        return memo[key]
 
     return count(root)
 
 
 def parse_yaml(text: str) -> Any:
     """Parse YAML text with the scenario loader's rules (duplicate keys rejected, ``1e-3``
-    a number, aliases bounded by :data:`MAX_YAML_NODES`).
+    a number, at most :data:`MAX_YAML_NODES` values and :data:`MAX_YAML_DEPTH` levels with
+    the aliases expanded).
 
     Raises:
         yaml.YAMLError: bad syntax, duplicate key, or too many expanded values.
@@ -112,11 +132,13 @@ def parse_yaml(text: str) -> Any:
         node = loader.get_single_node()
         if node is None:
             return None
-        if _expanded_size(node, MAX_YAML_NODES) > MAX_YAML_NODES:
+        size, depth = _expanded_size(node, MAX_YAML_NODES)
+        if size > MAX_YAML_NODES or depth > MAX_YAML_DEPTH:
             raise yaml.composer.ComposerError(
-                None, None, f"the document holds more than {MAX_YAML_NODES} values once its "
-                f"aliases (*name) are expanded, or an alias refers to itself; write the "
-                f"values out", node.start_mark)
+                None, None, f"the document holds more than {MAX_YAML_NODES} values or is "
+                f"nested more than {MAX_YAML_DEPTH} levels deep once its aliases (*name) "
+                f"are expanded, or an alias refers to itself; write the values out",
+                node.start_mark)
         return loader.construct_document(node)
     finally:
         loader.dispose()
