@@ -280,16 +280,26 @@ def reproduce(paper_dir: Path, *, out_dir: Path, doc_path: Path, plots: bool = T
     if not files:
         raise ScenarioError(str(paper_dir), [("<file>", "no scenario files (*.yaml) found: "
                                               "nothing to reproduce")])
+    cmd = "uamqp reproduce" + ("" if plots else " --no-plots") + (
+        "" if beyond else " --paper-only") + (f" --jobs {jobs}" if jobs > 1 else "")
     with results_folder(out_dir, "reproduce") as tmp:
-        cases = _run_cases(files, tmp, fig_dir, plots, beyond, progress_enabled, jobs, t0)
+        cases = _run_cases(files, tmp, _within(fig_dir, out_dir, tmp), plots, beyond,
+                           progress_enabled, jobs, t0)
         (tmp / "reproduction.json").write_text(json.dumps(
             [{"scenario": c.scenario.name, "paper_mode": c.paper_mode, "heun": c.heun,
               "closed": c.closed} for c in cases], indent=2), encoding="utf-8")
-    elapsed = time.perf_counter() - t0
-    cmd = "uamqp reproduce" + ("" if plots else " --no-plots") + (
-        "" if beyond else " --paper-only") + (f" --jobs {jobs}" if jobs > 1 else "")
-    write_text_file(doc_path, render(cases, cmd, "figures" if plots else None, elapsed))
+        text = render(cases, cmd, "figures" if plots else None, time.perf_counter() - t0)
+        write_text_file(_within(doc_path, out_dir, tmp), text)
     return cases
+
+
+def _within(path: Path, out_dir: Path, tmp: Path) -> Path:
+    """``path``, or its place in ``tmp`` when it lies inside ``out_dir`` (which ``tmp``
+    replaces as a whole)."""
+    try:
+        return tmp / Path(path).resolve().relative_to(Path(out_dir).resolve())
+    except ValueError:
+        return Path(path)
 
 
 def _run_cases(files: list[Path], out_dir: Path, fig_dir: Path, plots: bool, beyond: bool,
