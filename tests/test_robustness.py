@@ -130,6 +130,13 @@ def test_12_exponent_without_a_dot_is_a_number_everywhere():
     assert sc.method.options == {"tau_max_Nm": 1e-3}
 
 
+def test_12_yaml_1_2_scalars_off_is_a_string_where_a_string_is_expected():
+    sc = load_scenario(SHORT.replace("method: {name: egj}",
+                                     "method: {name: qp-proxqp, options: {torque_mode: off}}")
+                       .replace("plots: false", "plots: no"), methods=known_method_names())
+    assert sc.method.options == {"torque_mode": "off"} and sc.output.plots is False
+
+
 def one_error_line(capsys) -> str:
     """The CLI's stderr: exactly one ``uamqp: error:`` line, no traceback."""
     err = capsys.readouterr().err.strip().splitlines()

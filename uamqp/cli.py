@@ -120,8 +120,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from uamqp.scenarios.shipped import resolve_scenario
 
     sc = load_scenario(resolve_scenario(args.scenario), methods=known_method_names())
-    if args.method:
-        parse_methods(args.method, "--method")
+    if args.method and (len(parse_methods(args.method, "--method")) != 1 or ":" in args.method):
+        from uamqp.errors import ParameterError
+
+        raise ParameterError("--method", args.method, "one method name, without options")
     out = check_output_folder(Path(args.out) if args.out else Path("results") / sc.name)
     run = run_scenario(sc, method=args.method, progress=_Progress(sc.name, not args.quiet))
     write_results(run, out, plots=False if args.no_plots else None)

@@ -75,8 +75,16 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool
 
 _StrictLoader.add_constructor(
     yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-# YAML 1.1 (PyYAML) reads ``1e-3`` (no dot) as a string; YAML 1.2 and every user read it as a
-# number. Checked after the built-in resolvers, so only what they leave as a string changes.
+# YAML 1.2 scalars where PyYAML's YAML 1.1 surprises: only true/false are booleans (``off``,
+# ``yes`` stay strings, as in ``torque_mode: off``; the schema still reads them as booleans
+# where a boolean is expected), and ``1e-3`` (no dot) is a number. The float resolver is
+# checked after the built-in ones, so only what they leave as a string changes.
+_BOOL = "tag:yaml.org,2002:bool"
+_StrictLoader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != _BOOL]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_StrictLoader.add_implicit_resolver(
+    _BOOL, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
 _StrictLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$"),
