@@ -30,8 +30,10 @@ leaves = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=20),
     st.sampled_from(["1e-3", "off", "hard", "line", "egj", "qp-proxqp", "closed", "free"]),
 )
+keys = st.one_of(st.text(max_size=8), st.integers(-3, 3), st.booleans(), st.none(),
+                 st.sampled_from(["name", "q_rad", "type", "options", "links", "<<"]))
 values = st.recursive(leaves, lambda inner: st.one_of(
-    st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=8), inner, max_size=4)),
+    st.lists(inner, max_size=4), st.dictionaries(keys, inner, max_size=4)),
     max_leaves=12)
 
 
@@ -77,10 +79,9 @@ def value_mutants(draw) -> str:
     elif action == "delete":
         del parent[key]
     elif isinstance(parent[key], dict):
-        parent[key][draw(st.text(min_size=1, max_size=10))] = draw(values)
+        parent[key][draw(keys)] = draw(values)
     else:
-        parent[draw(st.text(min_size=1, max_size=10)) if isinstance(parent, dict)
-               else key] = draw(values)
+        parent[draw(keys) if isinstance(parent, dict) else key] = draw(values)
     return yaml.safe_dump(data, allow_unicode=True)
 
 

@@ -132,6 +132,7 @@ def write_text_file(path: Path | str, text: str) -> Path:
         OutputError: the file cannot be written.
     """
     path = check_output_file(path)
+    tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-", dir=path.parent)
@@ -139,5 +140,7 @@ def write_text_file(path: Path | str, text: str) -> Path:
             fh.write(text)
         os.replace(tmp, path)
     except OSError as e:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
         raise OutputError(str(path), e.strerror or str(e)) from e
     return path
