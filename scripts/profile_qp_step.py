@@ -18,8 +18,7 @@ from uamqp.ik.planner import plan_open_loop
 from uamqp.ik.registry import available_methods, known_method_names, make_method
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario
-
-ROOT = Path(__file__).resolve().parent.parent
+from uamqp.scenarios.shipped import resolve_scenario
 
 
 def _plan(sc, name, opts):
@@ -45,12 +44,12 @@ def _bare(m, reps=2000):
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("scenario", nargs="?", default=str(ROOT / "scenarios/paper/s6_egj_line.yaml"))
+    ap.add_argument("scenario", nargs="?", default="paper/s6_egj_line")
     ap.add_argument("--fast", action="store_true", help="square_fast_path on")
     ap.add_argument("--cprofile", action="store_true")
     ap.add_argument("--methods", default="qp-daqp,qp-quadprog,qp-proxqp,qp-osqp")
     a = ap.parse_args()
-    sc = load_scenario(Path(a.scenario), methods=known_method_names())
+    sc = load_scenario(resolve_scenario(a.scenario), methods=known_method_names())
     base = dict(sc.method.options) if sc.method.name.startswith("qp-") else {}
     base["square_fast_path"] = a.fast
     print(f"{Path(a.scenario).name}  square_fast_path={a.fast}")

@@ -82,6 +82,7 @@ def summary(run: RunResult) -> dict[str, Any]:
         "scenario": sc.name,
         "scenario_digest": sc.digest(),
         **run.metrics(),
+        "method_options": run.method_options,
         "ik": {"dt_s": sc.ik.dt_s, "integrator": sc.ik.integrator, "loop": sc.ik.loop,
                "ee_feedback_gain_per_s": sc.ik.ee_feedback_gain_per_s},
         "validation": {"mode": sc.validation.mode, "dt_s": sc.validation.dt_s},
