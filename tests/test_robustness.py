@@ -121,6 +121,13 @@ def test_12_huge_values_name_their_own_field(old, new, key):
     assert "less than or equal to" in p[key]
 
 
+def test_12_huge_method_options_name_their_own_field():
+    p = problems(SHORT.replace("method: {name: egj}",
+                               "method: {name: qp-proxqp, options: {torque_weight: 1e308}}"))
+    assert list(p) == ["method.options.torque_weight"]
+    assert "[0, 1e12]" in p["method.options.torque_weight"]
+
+
 def test_12_exponent_without_a_dot_is_a_number_everywhere():
     sc = load_scenario(SHORT.replace("method: {name: egj}",
                                      "method: {name: qp-proxqp, options: {tau_max_Nm: 1e-3}}\n"

@@ -22,6 +22,10 @@ max_iter                   200        iteration cap of the iterative backends
 square_fast_path           true       hard mode, n = 3: accept level 0's only feasible point
                                       (A^-1 b, inside the box) without calling the solver
 =========================  =========  ==========================================================
+
+Upper bounds (so that a typo such as 1e308 is named here, not by a solver): every weight
+<= 1e12, posture_gain_per_s <= 1e3 1/s, position_margin_rad <= pi, tau_max_Nm <= 1e3 N m,
+ddq_max_rad_s2 <= 1e6 rad/s^2, max_iter <= 100000, |rest_q_rad| <= 2 pi rad.
 """
 
 from __future__ import annotations
@@ -96,42 +100,55 @@ def _number(key: str, value: Any, *, lo: float = 0.0, lo_open: bool = False,
     return float(value)
 
 
+MAX_WEIGHT = 1e12
+_SCALARS: dict[str, dict[str, Any]] = {  # key: bounds of _number
+    "torque_weight": {"hi": MAX_WEIGHT, "allowed": "a number in [0, 1e12]"},
+    "posture_gain_per_s": {"hi": 1e3, "allowed": "a number in [0, 1000] 1/s"},
+    "position_margin_rad": {"hi": math.pi, "allowed": "a number in [0, pi] rad"},
+    "tau_max_Nm": {"lo_open": True, "hi": 1e3, "allowed": "a number in (0, 1000] N m"},
+    "fallback_torque_weight": {"lo_open": True, "hi": MAX_WEIGHT,
+                               "allowed": "a number in (0, 1e12]"},
+    "tracking_slack_weight": {"lo_open": True, "hi": MAX_WEIGHT,
+                              "allowed": "a number in (0, 1e12]"},
+    "position_gain": {"lo_open": True, "hi": 1.0, "allowed": "a number in (0, 1]"},
+}
+
+
 def _check(key: str, value: Any, n: int) -> Any:
     if key == "torque_mode":
         if value not in TORQUE_MODES:
             raise ParameterError(_field(key), value, "one of " + ", ".join(TORQUE_MODES))
         return value
-    if key in ("torque_weight", "posture_gain_per_s", "position_margin_rad"):
-        return _number(key, value)
-    if key in ("tau_max_Nm", "fallback_torque_weight", "tracking_slack_weight"):
-        return _number(key, value, lo_open=True, allowed="a finite number > 0")
-    if key == "position_gain":
-        return _number(key, value, lo_open=True, hi=1.0, allowed="a number in (0, 1]")
+    if key in _SCALARS:
+        return _number(key, value, **_SCALARS[key])
     if key == "ddq_max_rad_s2":
         if value is None:
             return None
-        return _number(key, value, lo_open=True, allowed="null (off) or a finite number > 0")
+        return _number(key, value, lo_open=True, hi=1e6,
+                       allowed="null (off) or a number in (0, 1e6] rad/s^2")
     if key in ("use_velocity_limits", "square_fast_path"):
         if not isinstance(value, bool):
             raise ParameterError(_field(key), value, "true or false")
         return value
     if key == "max_iter":
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ParameterError(_field(key), value, "an integer >= 1")
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 100_000:
+            raise ParameterError(_field(key), value, "an integer in [1, 100000]")
         return value
     if key == "weights":
+        one = "a number in (0, 1e12]"
         if isinstance(value, (list, tuple)):
             if len(value) != n:
                 raise ParameterError(_field(key), value,
-                                     f"a number > 0 or a list of {n} numbers > 0 (one per joint)")
-            return tuple(_number(f"{key}[{i}]", v, lo_open=True, allowed="a finite number > 0")
+                                     f"{one} or a list of {n} of them (one per joint)")
+            return tuple(_number(f"{key}[{i}]", v, lo_open=True, hi=MAX_WEIGHT, allowed=one)
                          for i, v in enumerate(value))
-        return _number(key, value, lo_open=True, allowed=f"a number > 0 or a list of {n}")
+        return _number(key, value, lo_open=True, hi=MAX_WEIGHT, allowed=f"{one} or a list of {n}")
     if key == "rest_q_rad":
         if value is None:
             return None
         if not isinstance(value, (list, tuple)) or len(value) != n:
             raise ParameterError(_field(key), value, f"null or a list of {n} angles (rad)")
-        return tuple(_number(f"{key}[{i}]", v, lo=-math.inf, allowed="a finite angle, rad")
+        return tuple(_number(f"{key}[{i}]", v, lo=-2 * math.pi, hi=2 * math.pi,
+                             allowed="an angle in [-2 pi, 2 pi] rad")
                      for i, v in enumerate(value))
     raise ParameterError(_field(key), value, "a known QP option")  # unreachable
