@@ -100,7 +100,7 @@ def _load_within_bounds(text: str) -> None:
     assert peak < MEMORY_BOUND_B, f"{peak / 2**20:.0f} MiB"
 
 
-COMMON = settings(max_examples=60, deadline=None, derandomize=True,
+COMMON = settings(max_examples=60, deadline=TIME_BOUND_S * 1000, derandomize=True,
                   suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 

@@ -95,7 +95,7 @@ def results_folder(path: Path | str, kind: str) -> Iterator[Path]:
     Raises:
         OutputError: ``path`` fails :func:`check_output_folder`, or a write fails.
     """
-    path = check_output_folder(path)
+    path = Path(os.path.abspath(check_output_folder(path)))  # "." has no name to move
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.tmp-", dir=path.parent))
