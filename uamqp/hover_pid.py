@@ -59,6 +59,12 @@ class HoverPidParams:
         """(roll, pitch, yaw) gains of the 3-D controller; each defaults to ``phi``."""
         return (self.roll or self.phi, self.pitch or self.phi, self.yaw or self.phi)
 
+    @classmethod
+    def off(cls) -> HoverPidParams:
+        """No controller: U1 = U2 = 0 (a free-floating UAV)."""
+        zero = PidGains(kp=0.0, kd=0.0, ki=0.0)
+        return cls(z=zero, phi=zero, gravity_feedforward=False)
+
 
 class HoverPid:
     """Evaluates Eq. 2 for one UAM. Integrator states are owned by the caller (they are part

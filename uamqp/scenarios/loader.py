@@ -31,8 +31,26 @@ FILE_KEY = "<file>"
 # YAML
 
 
+MAX_YAML_DEPTH = 50
+"""Deepest nesting of sequences and mappings in a scenario file (the shipped ones: 4)."""
+
+
 class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that rejects duplicate mapping keys (a silent override is always a typo)."""
+    """SafeLoader that rejects duplicate mapping keys (a silent override is always a typo)
+    and values nested deeper than :data:`MAX_YAML_DEPTH`."""
+
+    _depth = 0
+
+    def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node:
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                raise yaml.composer.ComposerError(
+                    None, None, f"values are nested more than {MAX_YAML_DEPTH} levels deep",
+                    self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
 
 
 def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False
@@ -57,6 +75,81 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool
 
 _StrictLoader.add_constructor(
     yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+# YAML 1.2 scalars where PyYAML's YAML 1.1 surprises: only true/false are booleans (``off``,
+# ``yes`` stay strings, as in ``torque_mode: off``; the schema still reads them as booleans
+# where a boolean is expected), and ``1e-3`` (no dot) is a number. The float resolver is
+# checked after the built-in ones, so only what they leave as a string changes.
+_BOOL = "tag:yaml.org,2002:bool"
+_StrictLoader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != _BOOL]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_StrictLoader.add_implicit_resolver(
+    _BOOL, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
+_StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
+
+MAX_FILE_CHARS = 1_000_000
+"""Largest scenario text read, characters (the shipped files are about 2 000)."""
+MAX_YAML_NODES = 100_000
+"""Most values a document may hold once its aliases are expanded (the shipped files hold
+about 150): a file of nested aliases (a "billion laughs" bomb) is rejected before it is
+built."""
+
+
+def _expanded_size(root: yaml.Node, limit: int) -> tuple[int, int]:
+    """(values, nesting depth) of the document rooted at ``root`` with every alias expanded,
+    the count stopped just past ``limit``; a recursive alias counts as past ``limit``."""
+    memo: dict[int, tuple[int, int]] = {}
+    active: set[int] = set()
+
+    def count(node: yaml.Node) -> tuple[int, int]:
+        key = id(node)
+        if key in memo:
+            return memo[key]
+        if key in active:
+            return limit + 1, 0
+        total, depth = 1, 0
+        if isinstance(node, (yaml.SequenceNode, yaml.MappingNode)):
+            active.add(key)
+            children = (node.value if isinstance(node, yaml.SequenceNode)
+                        else [c for pair in node.value for c in pair])
+            for child in children:
+                n, d = count(child)
+                total, depth = total + n, max(depth, d)
+                if total > limit:
+                    break
+            active.discard(key)
+        memo[key] = min(total, limit + 1), depth + 1
+        return memo[key]
+
+    return count(root)
+
+
+def parse_yaml(text: str) -> Any:
+    """Parse YAML text with the scenario loader's rules (duplicate keys rejected, ``1e-3``
+    a number, at most :data:`MAX_YAML_NODES` values and :data:`MAX_YAML_DEPTH` levels with
+    the aliases expanded).
+
+    Raises:
+        yaml.YAMLError: bad syntax, duplicate key, or too many expanded values.
+    """
+    loader = _StrictLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        size, depth = _expanded_size(node, MAX_YAML_NODES)
+        if size > MAX_YAML_NODES or depth > MAX_YAML_DEPTH:
+            raise yaml.composer.ComposerError(
+                None, None, f"the document holds more than {MAX_YAML_NODES} values or is "
+                f"nested more than {MAX_YAML_DEPTH} levels deep once its aliases (*name) "
+                f"are expanded, or an alias refers to itself; write the values out",
+                node.start_mark)
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
 
 
 def _yaml_problem(err: yaml.YAMLError) -> tuple[str, str]:
@@ -119,8 +212,44 @@ def _fields_of(tp: Any) -> list[str]:
     return []
 
 
+def _bounded_repr(value: Any, budget: int) -> str:
+    """repr() of ``value``, stopped once about ``budget`` characters are written (never
+    renders more of a large nested value than is shown)."""
+    out: list[str] = []
+    used = 0
+
+    def put(text: str) -> bool:
+        nonlocal used
+        out.append(text[: max(budget - used, 0) + 1])
+        used += len(text)
+        return used <= budget
+
+    def walk(v: Any) -> bool:
+        if isinstance(v, dict):
+            if not put("{"):
+                return False
+            for i, (k, x) in enumerate(v.items()):
+                if not (put(", " if i else "") and walk(k) and put(": ") and walk(x)):
+                    return False
+            return put("}")
+        if isinstance(v, (list, tuple)):
+            o, c = ("[", "]") if isinstance(v, list) else ("(", ",)" if len(v) == 1 else ")")
+            if not put(o):
+                return False
+            for i, x in enumerate(v):
+                if not (put(", " if i else "") and walk(x)):
+                    return False
+            return put(c)
+        if isinstance(v, str) and len(v) > budget:
+            return put(repr(v[: budget + 1]))
+        return put(repr(v))
+
+    walk(value)
+    return "".join(out)
+
+
 def _short(value: Any, limit: int = 80) -> str:
-    text = repr(value)
+    text = _bounded_repr(value, limit)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -246,6 +375,21 @@ def _spatial_library_problems(s: Scenario) -> list[tuple[str, str]]:
     return problems
 
 
+def _method_problems(s: Scenario) -> list[tuple[str, str]]:
+    """``method.options`` the method does not take, and a ``validation.mode`` it does not
+    model, checked for every method."""
+    from uamqp.ik.registry import check_method_mode, check_method_options
+
+    problems: list[tuple[str, str]] = []
+    for check in (lambda: check_method_options(s.method.name, s.method.options, s.n_joints),
+                  lambda: check_method_mode(s.method.name, s.validation.mode)):
+        try:
+            check()
+        except ParameterError as e:
+            problems.append(_parameter_problem(e))
+    return problems
+
+
 def _library_problems(s: Scenario) -> list[tuple[str, str]]:
     """Build every library object once, so that what the library rejects is reported now."""
     if s.model.is_spatial:
@@ -265,6 +409,7 @@ def _library_problems(s: Scenario) -> list[tuple[str, str]]:
             continue
         if what == "uam":
             uam_params = obj
+    problems += _method_problems(s)
     if uam_params is None:
         return problems
     from uamqp.model.builder import build_uam_model
@@ -305,7 +450,8 @@ def _read(path_or_text: str | Path, source: str | None) -> tuple[str, str]:
     if isinstance(path_or_text, Path):
         name = source or str(path_or_text)
         try:
-            return path_or_text.read_text(encoding="utf-8"), name
+            with open(path_or_text, encoding="utf-8") as fh:
+                return fh.read(MAX_FILE_CHARS + 1), name
         except (OSError, UnicodeDecodeError) as e:
             raise ScenarioError(name, [(FILE_KEY, f"cannot read {str(path_or_text)!r}: {e}")]
                                 ) from e
@@ -344,8 +490,11 @@ def load_scenario(path_or_text: str | Path, *, methods: Collection[str] | None =
         ScenarioError: listing every problem found, each with its dotted key path.
     """
     text, name = _read(path_or_text, source)
+    if len(text) > MAX_FILE_CHARS:
+        raise ScenarioError(name, [(FILE_KEY, f"the file has {len(text)} characters; a "
+                                    f"scenario may have at most {MAX_FILE_CHARS}")])
     try:
-        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (SafeLoader subclass)
+        data = parse_yaml(text)
     except yaml.YAMLError as e:
         raise ScenarioError(name, [_yaml_problem(e)]) from e
     if not isinstance(data, dict):

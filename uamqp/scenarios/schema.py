@@ -43,11 +43,23 @@ from uamqp.scenarios.spatial_schema import (
     TaskSpec,
 )
 from uamqp.scenarios.values import (
+    MAX_IK_STEPS,
+    MAX_JOINTS,
+    MAX_SIM_STEPS,
+    Angle,
+    Duration,
     Finite,
+    Gain,
+    Gravity,
+    Inertia,
     Inertia3,
     Int,
+    Length,
+    Mass,
     NonNegative,
-    Positive,
+    Offset,
+    Rate,
+    Stiffness,
     Vec2,
     Vec3,
     problems_error,
@@ -73,13 +85,13 @@ _UAM = UamParams()
 class LinkSpec(_Spec):
     """One arm link (Table 1 defaults), see :class:`~uamqp.model.params.LinkParams`."""
 
-    mass_kg: Positive = _LINK.mass_kg
-    inertia_kgm2: Positive = _LINK.inertia_kgm2
-    length_m: Positive = _LINK.length_m
-    com_m: Finite = _LINK.com_m
-    q_min_rad: Finite = _LINK.q_min_rad
-    q_max_rad: Finite = _LINK.q_max_rad
-    dq_max_rad_s: Positive = _LINK.dq_max_rad_s
+    mass_kg: Mass = _LINK.mass_kg
+    inertia_kgm2: Inertia = _LINK.inertia_kgm2
+    length_m: Length = _LINK.length_m
+    com_m: Offset = _LINK.com_m
+    q_min_rad: Angle = _LINK.q_min_rad
+    q_max_rad: Angle = _LINK.q_max_rad
+    dq_max_rad_s: Rate = _LINK.dq_max_rad_s
 
     @model_validator(mode="after")
     def _limits(self) -> LinkSpec:
@@ -106,20 +118,22 @@ class ModelSpec(_Spec):
     chain). ``links`` defaults to ``n_joints`` Table 1 links. Relative paths are relative to
     the scenario file."""
 
-    n_joints: Annotated[Int | None, Field(ge=1)] = 3
-    links: Annotated[tuple[LinkSpec, ...] | None, Field(validate_default=True)] = None
-    uav_mass_kg: Positive = _UAM.uav_mass_kg
-    uav_inertia_kgm2: Positive | Inertia3 = _UAM.uav_inertia_kgm2
-    mount_x_m: Finite = _UAM.mount_x_m
-    mount_z_m: Finite = _UAM.mount_z_m
-    gravity_mps2: NonNegative = _UAM.gravity_mps2
+    n_joints: Annotated[Int | None, Field(ge=1, le=MAX_JOINTS)] = 3
+    links: Annotated[tuple[LinkSpec, ...] | None,
+                     Field(validate_default=True, max_length=MAX_JOINTS)] = None
+    uav_mass_kg: Mass = _UAM.uav_mass_kg
+    uav_inertia_kgm2: Inertia | Inertia3 = _UAM.uav_inertia_kgm2
+    mount_x_m: Offset = _UAM.mount_x_m
+    mount_z_m: Offset = _UAM.mount_z_m
+    gravity_mps2: Gravity = _UAM.gravity_mps2
     base: Literal["planar", "free_flyer"] | None = None
     urdf: Annotated[str, Field(min_length=1)] | None = None
     uav_urdf: Annotated[str, Field(min_length=1)] | None = None
     arm_urdf: Annotated[str, Field(min_length=1)] | None = None
     mount: MountSpec | None = None
     example_robot: Annotated[str, Field(min_length=1)] | None = None
-    arm: Annotated[tuple[ArmLinkSpec, ...], Field(min_length=1)] | None = None
+    arm: Annotated[tuple[ArmLinkSpec, ...],
+                   Field(min_length=1, max_length=MAX_JOINTS)] | None = None
     ee_xyz_m: Vec3 | None = None
     ee_frame: Annotated[str, Field(min_length=1)] | None = None
     joint_limits: dict[str, JointLimitSpec] | None = None
@@ -230,7 +244,7 @@ class InitialSpec(_Spec):
     values, so that the arm CoG lies on the vertical through the UAV CoG (the 3-D form of
     Sec. 3's balanced start). ``base_rpy_rad`` tilts the UAV's start attitude (free flyer)."""
 
-    q_rad: tuple[Finite, ...]
+    q_rad: Annotated[tuple[Angle, ...], Field(max_length=MAX_JOINTS)]
     solve_last_for_balance: bool = True
     balance_joints: Annotated[tuple[Annotated[Int, Field(ge=1)], ...], Field(max_length=2)] = ()
 
@@ -252,8 +266,8 @@ class LineSpec(_Spec):
 
     type: Literal["line"]
     displacement_m: Vec2 | Vec3 = (0.10, 0.06)
-    half_duration_s: Positive = 2.5
-    accel_time_s: Positive = 0.4
+    half_duration_s: Duration = 2.5
+    accel_time_s: Duration = 0.4
 
     @model_validator(mode="after")
     def _timing(self) -> LineSpec:
@@ -271,11 +285,11 @@ class CircleSpec(_Spec):
     """Sec. 3 task 2: one turn of a circle whose top point is the initial EE position."""
 
     type: Literal["circle"]
-    diameter_m: Positive = 0.10
+    diameter_m: Length = 0.10
     normal: Vec3 = (0.0, -1.0, 0.0)
     direction: Vec3 = (1.0, 0.0, 0.0)
-    duration_s: Positive = 5.0
-    accel_time_s: Positive = 0.4
+    duration_s: Duration = 5.0
+    accel_time_s: Duration = 0.4
 
     @model_validator(mode="after")
     def _timing(self) -> CircleSpec:
@@ -290,11 +304,11 @@ class LoadPickingSpec(_Spec):
 
     type: Literal["load_picking"]
     displacement_m: Vec2 | Vec3 = (0.08, -0.12)
-    forward_duration_s: Positive = 1.5
-    rest_until_s: Positive = 2.0
-    contact_free_s: Positive = 7.0
-    end_s: Positive = 12.0
-    accel_time_s: Positive = 0.4
+    forward_duration_s: Duration = 1.5
+    rest_until_s: Duration = 2.0
+    contact_free_s: Duration = 7.0
+    end_s: Duration = 12.0
+    accel_time_s: Duration = 0.4
 
     @model_validator(mode="after")
     def _timing(self) -> LoadPickingSpec:
@@ -339,7 +353,7 @@ class MethodSpec(_Spec):
     """IK method; ``name`` is checked against the method registry by the loader."""
 
     name: Annotated[str, Field(min_length=1)]
-    singular_condition: Annotated[Finite, Field(gt=1.0)] = 1e8
+    singular_condition: Annotated[Finite, Field(gt=1.0, le=1e16)] = 1e8
     options: dict[str, JsonValue] = Field(default_factory=dict)
 
     @field_validator("options", mode="after")
@@ -387,15 +401,15 @@ class IkSpec(_Spec):
 class PayloadSpec(_Spec):
     """Sec. 7.2 load: 0.2 kg on a 200 N/m support, grasped at 1.6 s."""
 
-    mass_kg: Positive = 0.2
-    spring_stiffness_N_per_m: Positive = 200.0
-    grasp_time_s: Positive = 1.6
+    mass_kg: Mass = 0.2
+    spring_stiffness_N_per_m: Stiffness = 200.0
+    grasp_time_s: Duration = 1.6
 
 
 class _Gains(_Spec):
-    kp: NonNegative
-    kd: NonNegative
-    ki: NonNegative
+    kp: Gain
+    kd: Gain
+    ki: Gain
 
     def gains(self) -> PidGains:
         return PidGains(kp=self.kp, kd=self.kd, ki=self.ki)
@@ -404,17 +418,17 @@ class _Gains(_Spec):
 class ZGains(_Gains):
     """Altitude gains (Table 2): N/m, N s/m, N/(m s)."""
 
-    kp: NonNegative = 37.0
-    kd: NonNegative = 18.0
-    ki: NonNegative = 8.0
+    kp: Gain = 37.0
+    kd: Gain = 18.0
+    ki: Gain = 8.0
 
 
 class PhiGains(_Gains):
     """Attitude gains (Table 2): N m/rad, N m s/rad, N m/(rad s)."""
 
-    kp: NonNegative = 40.0
-    kd: NonNegative = 3.0
-    ki: NonNegative = 35.0
+    kp: Gain = 40.0
+    kd: Gain = 3.0
+    ki: Gain = 35.0
 
 
 class HoverPidSpec(_Spec):
@@ -430,7 +444,12 @@ class HoverPidSpec(_Spec):
 
 
 class ValidationSpec(_Spec):
-    """Dynamic validation simulator (the paper's ADAMS run)."""
+    """Dynamic validation simulator (the paper's ADAMS run).
+
+    ``mode`` is the UAV's controller, for the IK's momentum model and the simulator alike:
+    ``pid`` the hover PID (Eq. 2), ``free`` none (U1 = U2 = 0: free floating, gravity 0 by
+    default), ``ideal`` z and phi locked (the trolley model of Sec. 4, method ``trolley``).
+    """
 
     mode: Literal["pid", "ideal", "free"] = "pid"
     dt_s: Annotated[Finite, Field(gt=0.0, le=0.01)] = 1e-4
@@ -452,7 +471,7 @@ class PaperSpec(_Spec):
 
 class OutputSpec(_Spec):
     plots: bool = True
-    strobe_frames: Annotated[Int, Field(ge=2)] = 10
+    strobe_frames: Annotated[Int, Field(ge=2, le=100)] = 10
 
 
 # ---------------------------------------------------------------------------------------------
@@ -506,9 +525,38 @@ class Scenario(_Spec):
             self._base_dir = str(info.context["base_dir"])
         return self
 
+    @model_validator(mode="before")
+    @classmethod
+    def _free_floating_gravity(cls, data: Any) -> Any:
+        """``validation: {mode: free}`` alone is the free-floating case: no thrust, so the
+        default gravity is 0 (an explicit non-zero gravity is reported by the cross checks)."""
+        if not isinstance(data, dict):
+            return data
+        v, m = data.get("validation"), data.get("model", {})
+        if (isinstance(v, dict) and v.get("mode") == "free" and isinstance(m, dict)
+                and "gravity_mps2" not in m):
+            data = {**data, "model": {**m, "gravity_mps2": 0.0}}
+        return data
+
+    def _controller_checks(self) -> list[tuple[str, str]]:
+        """One setting, ``validation.mode``, is the UAV controller of both the IK's model
+        and the simulator: what contradicts it is an error naming the setting to change."""
+        p: list[tuple[str, str]] = []
+        mode, g = self.validation.mode, self.model.gravity_mps2
+        if mode == "free" and g != 0.0:
+            p.append(("model.gravity_mps2", f"{g!r} m/s^2 with validation.mode 'free': without "
+                      f"thrust the UAM falls and no EE task can be tracked; free floating has "
+                      f"gravity 0 (omit model.gravity_mps2), or set validation.mode: pid"))
+        if mode != "pid" and "hover_pid" in self.model_fields_set:
+            p.append(("hover_pid", f"the hover PID is not used with validation.mode {mode!r} "
+                      f"(no UAV controller in 'free', z and phi locked in 'ideal'); remove "
+                      f"hover_pid or set validation.mode: pid"))
+        return p
+
     @model_validator(mode="after")
     def _cross_checks(self) -> Scenario:
-        p = self._planar_only_problems() + self._initial_problems()
+        p = (self._controller_checks() + self._planar_only_problems()
+             + self._initial_problems() + self._step_counts())
         picking = isinstance(self.trajectory, LoadPickingSpec)
         if self.payload is not None and not picking:
             p.append(("payload", f"a payload is only allowed with trajectory type "
@@ -578,6 +626,22 @@ class Scenario(_Spec):
                           f"[{link.q_min_rad!r}, {link.q_max_rad!r}] of link {i}"))
         return p
 
+    def _step_counts(self) -> list[tuple[str, str]]:
+        """The run's size: control and simulator steps within their bounds; the closed loop
+        needs whole simulator steps per control step."""
+        p: list[tuple[str, str]] = []
+        T = float(self.trajectory.duration_s)
+        for key, dt, limit in (("ik.dt_s", self.ik.dt_s, MAX_IK_STEPS),
+                               ("validation.dt_s", self.validation.dt_s, MAX_SIM_STEPS)):
+            if T / dt > limit:
+                p.append((key, f"{dt!r} s gives {T / dt:.4g} steps over the {T:g} s task; "
+                          f"at most {limit} are allowed (dt_s >= {T / limit:.3g} s)"))
+        ratio = self.ik.dt_s / self.validation.dt_s
+        if self.ik.loop == "closed" and abs(ratio - round(ratio)) > 1e-9 * ratio:
+            p.append(("ik.dt_s", f"{self.ik.dt_s!r} s must be a whole multiple of "
+                      f"validation.dt_s = {self.validation.dt_s!r} s in the closed loop"))
+        return p
+
     # ------------------------------------------------------------------ library objects
 
     @property
@@ -602,6 +666,10 @@ class Scenario(_Spec):
         )
 
     def hover_params(self) -> HoverPidParams:
+        """The UAV controller of ``validation.mode``, for the IK's momentum model and the
+        simulator alike: the hover PID, or none (U1 = U2 = 0) in ``free`` mode."""
+        if self.validation.mode == "free":
+            return HoverPidParams.off()
         h = self.hover_pid
         axes = {a: getattr(h, a).gains() for a in ("roll", "pitch", "yaw")
                 if getattr(h, a) is not None}
@@ -660,8 +728,10 @@ class Scenario(_Spec):
     # ------------------------------------------------------------------ identity
 
     def resolved(self) -> dict[str, Any]:
-        """Every field with its default filled in, as plain JSON/YAML types."""
-        return self.model_dump(mode="json")
+        """Every field with its default filled in, as plain JSON/YAML types (``hover_pid``
+        only where ``validation.mode`` is ``pid``, the one mode that uses it)."""
+        exclude = None if self.validation.mode == "pid" else {"hover_pid"}
+        return self.model_dump(mode="json", exclude=exclude)
 
     def digest(self) -> str:
         """First 12 hex digits of the sha256 of the canonical JSON of :meth:`resolved`."""

@@ -12,10 +12,11 @@ from typing import Annotated, Literal
 from pydantic import Field, model_validator
 
 from uamqp.scenarios.values import (
-    Finite,
     Inertia3,
+    Mass,
     NonNegative,
-    Positive,
+    Offset,
+    Rate,
     Spec,
     Vec3,
     problems_error,
@@ -35,9 +36,9 @@ class JointLimitSpec(Spec):
     """Override of one arm joint's limits (rad or m; rad/s or m/s). Omitted keys keep the
     model's value."""
 
-    q_min: Finite | None = None
-    q_max: Finite | None = None
-    dq_max: Positive | None = None
+    q_min: Offset | None = None
+    q_max: Offset | None = None
+    dq_max: Rate | None = None
 
     def overrides(self) -> dict[str, float]:
         return {k: v for k, v in self.model_dump().items() if v is not None}
@@ -50,12 +51,12 @@ class ArmLinkSpec(Spec):
     axis: Vec3 = (0.0, -1.0, 0.0)
     offset_xyz_m: Vec3 = (0.0, 0.0, 0.0)
     offset_rpy_rad: Vec3 = (0.0, 0.0, 0.0)
-    mass_kg: Positive = 1.0
+    mass_kg: Mass = 1.0
     com_xyz_m: Vec3 = (0.0, 0.0, -0.065)
     inertia_kgm2: Inertia3 = (6e-4, 6e-4, 6e-4)
-    q_min: Finite = -2.9
-    q_max: Finite = 2.9
-    dq_max: Positive = 4.0
+    q_min: Offset = -2.9
+    q_max: Offset = 2.9
+    dq_max: Rate = 4.0
 
     @model_validator(mode="after")
     def _limits(self) -> ArmLinkSpec:
@@ -76,12 +77,12 @@ class CounterweightSpec(Spec):
     joint_type: Literal["revolute", "prismatic"] = "prismatic"
     axis: Vec3 = (1.0, 0.0, 0.0)
     offset_xyz_m: Vec3 = (0.0, 0.0, 0.0)
-    mass_kg: Positive = 1.0
+    mass_kg: Mass = 1.0
     com_xyz_m: Vec3 = (0.0, 0.0, 0.0)
     inertia_kgm2: Inertia3 = (1e-4, 1e-4, 1e-4)
-    q_min: Finite = -0.2
-    q_max: Finite = 0.2
-    dq_max: Positive = 1.0
+    q_min: Offset = -0.2
+    q_max: Offset = 0.2
+    dq_max: Rate = 1.0
 
     @model_validator(mode="after")
     def _limits(self) -> CounterweightSpec:

@@ -3,6 +3,7 @@ vectors, inertias, and the validation error that carries (key path, message) pai
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any
 
 from pydantic import AllowInfNan, BaseModel, BeforeValidator, ConfigDict, Field
@@ -20,7 +21,33 @@ Finite = Annotated[float, BeforeValidator(_not_bool), AllowInfNan(False)]
 Positive = Annotated[Finite, Field(gt=0.0)]
 NonNegative = Annotated[Finite, Field(ge=0.0)]
 Int = Annotated[int, BeforeValidator(_not_bool)]
-Vec2 = tuple[Finite, Finite]
+
+# Allowed ranges of the physical quantities (docs/conventions.md, "Allowed ranges"): wide
+# enough for any aerial manipulator, narrow enough that a typo such as 1e308 is reported
+# at its own key and not as a failure somewhere downstream.
+MAX_JOINTS = 10
+"""Most arm joints (the model, the IK and the simulator grow with n; the paper uses 2-3)."""
+MAX_DURATION_S = 600.0
+"""Longest task time, s."""
+MAX_IK_STEPS = 500_000
+"""Most control steps of a run: task duration / ik.dt_s."""
+MAX_SIM_STEPS = 500_000
+"""Most validation-simulator steps of a run: task duration / validation.dt_s."""
+MAX_ANGLE_RAD = 2.0 * math.pi
+"""Largest |angle| of a joint limit or initial joint angle, rad."""
+
+Mass = Annotated[Finite, Field(gt=0.0, le=1000.0)]  # kg
+Inertia = Annotated[Finite, Field(gt=0.0, le=1000.0)]  # kg m^2
+Length = Annotated[Finite, Field(gt=0.0, le=10.0)]  # m
+Offset = Annotated[Finite, Field(ge=-10.0, le=10.0)]  # m
+Angle = Annotated[Finite, Field(ge=-MAX_ANGLE_RAD, le=MAX_ANGLE_RAD)]  # rad
+Rate = Annotated[Finite, Field(gt=0.0, le=100.0)]  # rad/s
+Gravity = Annotated[Finite, Field(ge=0.0, le=100.0)]  # m/s^2
+Duration = Annotated[Finite, Field(gt=0.0, le=MAX_DURATION_S)]  # s
+Gain = Annotated[Finite, Field(ge=0.0, le=1e6)]  # PID gain, SI units of its axis
+Stiffness = Annotated[Finite, Field(gt=0.0, le=1e7)]  # N/m
+InertiaEntry = Annotated[Finite, Field(ge=-1000.0, le=1000.0)]  # kg m^2
+Vec2 = tuple[Offset, Offset]  # m
 
 
 def problems_error(problems: list[tuple[str, str]]) -> PydanticCustomError:
@@ -35,9 +62,11 @@ def problems_error(problems: list[tuple[str, str]]) -> PydanticCustomError:
     )
 
 
-Vec3 = tuple[Finite, Finite, Finite]
-Mat3 = tuple[Vec3, Vec3, Vec3]
-Inertia3 = Annotated[Vec3 | Mat3, Field(union_mode="left_to_right")]
+Vec3 = tuple[Offset, Offset, Offset]  # m, rad or a direction
+Row3 = tuple[InertiaEntry, InertiaEntry, InertiaEntry]
+Mat3 = tuple[Row3, Row3, Row3]
+Inertia3 = Annotated[tuple[Inertia, Inertia, Inertia] | Mat3,
+                     Field(union_mode="left_to_right")]  # diagonal or full 3x3, kg m^2
 
 
 class Spec(BaseModel):
