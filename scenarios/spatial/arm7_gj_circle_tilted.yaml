@@ -6,7 +6,7 @@ description: >-
 model:
   base: free_flyer
   uav_mass_kg: 4.5
-  uav_inertia_kgm2: [0.09, 0.09, 0.16]
+  uav_inertia_matrix_kgm2: [0.09, 0.09, 0.16]
   mount: {xyz_m: [0.0, 0.0, -0.08]}
   arm:
     - {axis: [0, 0, 1], mass_kg: 0.35, com_xyz_m: [0, 0, -0.03], inertia_kgm2: [4.0e-4, 4.0e-4, 2.0e-4]}

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import difflib
 import re
+import types
 import typing
 from collections.abc import Collection
 from pathlib import Path
@@ -182,7 +183,8 @@ def _unwrap(tp: Any) -> Any:
 def _walk(loc: tuple[Any, ...]) -> tuple[list[str], Any]:
     """Dotted key path of a pydantic location and the schema type found there.
 
-    The tag segment pydantic inserts for the ``trajectory`` discriminated union is dropped.
+    The tag segments pydantic inserts for unions (the ``trajectory`` discriminator, the member
+    of a union such as ``Vec2 | Vec3``) are dropped.
     """
     tp: Any = Scenario
     out: list[str] = []
@@ -193,9 +195,13 @@ def _walk(loc: tuple[Any, ...]) -> tuple[list[str], Any]:
             args = typing.get_args(tp)
             tp = args[0] if args else None
             continue
-        members = typing.get_args(tp) if typing.get_origin(tp) is typing.Union else ()
+        union = typing.get_origin(tp) in (typing.Union, types.UnionType)
+        members = typing.get_args(tp) if union else ()
         if members and part in TRAJECTORY_TYPES and TRAJECTORY_TYPES[part] in members:
             tp = TRAJECTORY_TYPES[part]
+            continue
+        if union:  # pydantic's tag of the union member tried (e.g. 'tuple[...]'): not a key
+            tp = None
             continue
         out.append(str(part))
         if isinstance(tp, type) and issubclass(tp, BaseModel) and part in tp.model_fields:

@@ -37,11 +37,12 @@ def build_robot(scenario) -> RobotModel:
     if src == "table1":
         robot = build_parametric(paper_spec(scenario.uam_params(), cw), m.base_kind)
     elif src == "arm":
-        inertia = m.uav_inertia_kgm2
+        inertia = (m.uav_inertia_matrix_kgm2 if m.uav_inertia_matrix_kgm2 is not None
+                   else (m.uav_inertia_kgm2,) * 3)
         links = tuple(LinkSpec3D(**lk.model_dump()) for lk in m.arm) + ((cw,) if cw else ())
         spec = ParametricUam(
             links=links, ee_xyz_m=m.ee_xyz_m or (0.0, 0.0, 0.0), uav_mass_kg=m.uav_mass_kg,
-            uav_inertia_kgm2=(inertia,) * 3 if isinstance(inertia, float) else inertia,
+            uav_inertia_kgm2=inertia,
             mount_xyz_m=(m.mount.xyz_m if m.mount else (0.0, 0.0, 0.0)),
             mount_rpy_rad=(m.mount.rpy_rad if m.mount else (0.0, 0.0, 0.0)),
             gravity_mps2=m.gravity_mps2, name=scenario.name, ee_link=len(m.arm) - 1)

@@ -47,6 +47,7 @@ from uamqp.scenarios.values import (
     MAX_JOINTS,
     MAX_SIM_STEPS,
     Angle,
+    Displacement,
     Duration,
     Finite,
     Gain,
@@ -60,7 +61,6 @@ from uamqp.scenarios.values import (
     Offset,
     Rate,
     Stiffness,
-    Vec2,
     Vec3,
     problems_error,
 )
@@ -122,7 +122,8 @@ class ModelSpec(_Spec):
     links: Annotated[tuple[LinkSpec, ...] | None,
                      Field(validate_default=True, max_length=MAX_JOINTS)] = None
     uav_mass_kg: Mass = _UAM.uav_mass_kg
-    uav_inertia_kgm2: Inertia | Inertia3 = _UAM.uav_inertia_kgm2
+    uav_inertia_kgm2: Inertia = _UAM.uav_inertia_kgm2
+    uav_inertia_matrix_kgm2: Inertia3 | None = None
     mount_x_m: Offset = _UAM.mount_x_m
     mount_z_m: Offset = _UAM.mount_z_m
     gravity_mps2: Gravity = _UAM.gravity_mps2
@@ -201,9 +202,10 @@ class ModelSpec(_Spec):
         if self.counterweight is not None and src not in ("table1", "arm"):
             p.append(("counterweight", "a counterweight is added to a Table 1 or parametric "
                       "'arm' model; put it into the URDF otherwise"))
-        if src == "table1" and not isinstance(self.uav_inertia_kgm2, float):
-            p.append(("uav_inertia_kgm2", "the Table 1 model takes one number (kg m^2, about "
-                      "the plane normal)"))
+        if src != "arm" and self.uav_inertia_matrix_kgm2 is not None:
+            p.append(("uav_inertia_matrix_kgm2", "only used with a parametric 'arm' (the Table 1 "
+                      "model takes uav_inertia_kgm2 about the plane normal; URDFs carry their "
+                      "own)"))
         if p:
             raise problems_error(p)
         return self
@@ -265,7 +267,7 @@ class LineSpec(_Spec):
     """Sec. 3 task 1: out by ``displacement_m`` in ``half_duration_s``, then back."""
 
     type: Literal["line"]
-    displacement_m: Vec2 | Vec3 = (0.10, 0.06)
+    displacement_m: Displacement = (0.10, 0.06)
     half_duration_s: Duration = 2.5
     accel_time_s: Duration = 0.4
 
@@ -303,7 +305,7 @@ class LoadPickingSpec(_Spec):
     """Sec. 7.2 load picking: reach, rest and grasp, lift slowly, return fast."""
 
     type: Literal["load_picking"]
-    displacement_m: Vec2 | Vec3 = (0.08, -0.12)
+    displacement_m: Displacement = (0.08, -0.12)
     forward_duration_s: Duration = 1.5
     rest_until_s: Duration = 2.0
     contact_free_s: Duration = 7.0

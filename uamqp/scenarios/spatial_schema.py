@@ -19,6 +19,7 @@ from uamqp.scenarios.values import (
     Rate,
     Spec,
     Vec3,
+    diagonal,
     problems_error,
 )
 
@@ -53,7 +54,7 @@ class ArmLinkSpec(Spec):
     offset_rpy_rad: Vec3 = (0.0, 0.0, 0.0)
     mass_kg: Mass = 1.0
     com_xyz_m: Vec3 = (0.0, 0.0, -0.065)
-    inertia_kgm2: Inertia3 = (6e-4, 6e-4, 6e-4)
+    inertia_kgm2: Inertia3 = diagonal(6e-4, 6e-4, 6e-4)
     q_min: Offset = -2.9
     q_max: Offset = 2.9
     dq_max: Rate = 4.0
@@ -79,7 +80,7 @@ class CounterweightSpec(Spec):
     offset_xyz_m: Vec3 = (0.0, 0.0, 0.0)
     mass_kg: Mass = 1.0
     com_xyz_m: Vec3 = (0.0, 0.0, 0.0)
-    inertia_kgm2: Inertia3 = (1e-4, 1e-4, 1e-4)
+    inertia_kgm2: Inertia3 = diagonal(1e-4, 1e-4, 1e-4)
     q_min: Offset = -0.2
     q_max: Offset = 0.2
     dq_max: Rate = 1.0

@@ -50,6 +50,17 @@ InertiaEntry = Annotated[Finite, Field(ge=-1000.0, le=1000.0)]  # kg m^2
 Vec2 = tuple[Offset, Offset]  # m
 
 
+def _two_or_three(value: Any) -> Any:
+    if isinstance(value, (list, tuple)) and len(value) not in (2, 3):
+        raise PydanticCustomError("vector_size", "expected (dx, dz) in the x-z plane or "
+                                  "(dx, dy, dz): 2 or 3 numbers, got {n}", {"n": len(value)})
+    return value
+
+
+Displacement = Annotated[tuple[Offset, ...], BeforeValidator(_two_or_three)]
+"""(dx, dz) in the x-z plane or (dx, dy, dz), m."""
+
+
 def problems_error(problems: list[tuple[str, str]]) -> PydanticCustomError:
     """A validation error carrying ``(relative key path, message)`` pairs.
 
@@ -65,8 +76,24 @@ def problems_error(problems: list[tuple[str, str]]) -> PydanticCustomError:
 Vec3 = tuple[Offset, Offset, Offset]  # m, rad or a direction
 Row3 = tuple[InertiaEntry, InertiaEntry, InertiaEntry]
 Mat3 = tuple[Row3, Row3, Row3]
-Inertia3 = Annotated[tuple[Inertia, Inertia, Inertia] | Mat3,
-                     Field(union_mode="left_to_right")]  # diagonal or full 3x3, kg m^2
+
+
+def _diagonal_to_matrix(value: Any) -> Any:
+    """An inertia given as its diagonal (3 numbers) becomes the 3x3 matrix."""
+    if isinstance(value, (list, tuple)) and len(value) == 3 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
+        a, b, c = value
+        return ((a, 0.0, 0.0), (0.0, b, 0.0), (0.0, 0.0, c))
+    return value
+
+
+Inertia3 = Annotated[Mat3, BeforeValidator(_diagonal_to_matrix)]
+
+
+def diagonal(a: float, b: float, c: float) -> tuple:
+    """The 3x3 inertia diag(a, b, c) as an :data:`Inertia3` value (for defaults)."""
+    return _diagonal_to_matrix((a, b, c))
+"""A 3x3 inertia about the CoM, kg m^2, given in full or as its diagonal (3 numbers)."""
 
 
 class Spec(BaseModel):
