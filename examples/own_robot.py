@@ -15,7 +15,7 @@ import argparse
 import numpy as np
 
 from uamqp.ik.closed_loop import ClosedLoopController
-from uamqp.ik.registry import make_method
+from uamqp.methods import make_method
 from uamqp.model import (
     LinkParams,
     UamConfiguration,

@@ -88,7 +88,7 @@ def test_markdown_page(report):
 
 def test_default_methods_per_scenario():
 
-    from uamqp.ik.registry import known_method_names
+    from uamqp.methods import known_method_names
     from uamqp.reports.bench import methods_for
     from uamqp.scenarios import load_scenario
 

@@ -22,8 +22,8 @@ from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.hover_pid import HoverPid, HoverPidParams, PidGains
 from uamqp.ik.closed_loop import ClosedLoopController
 from uamqp.ik.planner import MomentumModel, plan_open_loop
-from uamqp.ik.registry import make_method
 from uamqp.ik.result import StepResult, StepStatus
+from uamqp.methods import make_method
 from uamqp.robot.parametric import build_parametric, paper_robot
 from uamqp.robot.state import RobotState
 from uamqp.runner import prepare

@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from uamqp.errors import UamqpError
-from uamqp.ik.registry import known_method_names
+from uamqp.methods import known_method_names
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import shipped_files
 

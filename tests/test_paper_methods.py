@@ -12,7 +12,7 @@ from uamqp.errors import ParameterError, ScenarioError, SolverNotFoundError
 from uamqp.ik.generalized_jacobian import GeneralizedJacobian, zero_torque_row
 from uamqp.ik.methods import ExtendedGeneralizedJacobianMethod, GeneralizedJacobianMethod
 from uamqp.ik.planner import PlanOptions, plan_open_loop
-from uamqp.ik.registry import known_method_names, make_method
+from uamqp.methods import known_method_names, make_method
 from uamqp.model import UamConfiguration, UamParams, build_uam_model
 from uamqp.runner import prepare, run_scenario
 from uamqp.scenarios import load_scenario

@@ -9,7 +9,7 @@ import pytest
 
 from uamqp.cli import main
 from uamqp.errors import ScenarioError
-from uamqp.ik.registry import known_method_names
+from uamqp.methods import known_method_names
 from uamqp.scenarios import load_scenario
 
 SHORT = """\

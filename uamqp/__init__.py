@@ -3,7 +3,7 @@
 Main entry points (see README.md):
 
 * :mod:`uamqp.model`: parameters, the Pinocchio model, per-state kinematics and momentum;
-* :func:`uamqp.ik.registry.make_method`: every way of solving a step, by name
+* :func:`uamqp.methods.make_method`: every way of solving a step, by name
   (``trolley``, ``gj``, ``egj``, ``qp-<backend>``);
 * :class:`uamqp.ik.closed_loop.ClosedLoopController`: measured state in, joint rates out;
 * :class:`uamqp.simulation.ValidationSimulator`: the independent dynamic validation;

@@ -17,7 +17,7 @@ def default_scenarios() -> list[Path]:
 
 def _check_specs(methods: list[str], scenarios: list) -> None:
     """Every ``name:key=value`` spec's options against its method, on every scenario."""
-    from uamqp.ik.registry import check_method_options, options_for
+    from uamqp.methods import check_method_options, options_for
     from uamqp.reports.bench import parse_method_spec
 
     for spec in methods:
@@ -29,7 +29,7 @@ def _check_specs(methods: list[str], scenarios: list) -> None:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from uamqp.cli import check_int, parse_methods
-    from uamqp.ik.registry import known_method_names
+    from uamqp.methods import known_method_names
     from uamqp.reports.bench import run_bench, write_report
     from uamqp.reports.output import check_output_file, check_output_folder
     from uamqp.scenarios import load_scenario

@@ -84,7 +84,7 @@ def parse_methods(text: str, flag: str = "--methods") -> list[str]:
     import difflib
 
     from uamqp.errors import ParameterError
-    from uamqp.ik.registry import known_method_names
+    from uamqp.methods import known_method_names
 
     items = [m.strip() for m in text.split(",")]
     known = known_method_names()
@@ -112,7 +112,7 @@ def check_int(flag: str, value: int, minimum: int) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from uamqp.ik.registry import known_method_names
+    from uamqp.methods import known_method_names
     from uamqp.reports.output import check_output_folder
     from uamqp.reports.results import summary, write_results
     from uamqp.runner import run_scenario
@@ -149,7 +149,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_methods(args: argparse.Namespace) -> int:
-    from uamqp.ik.registry import available_methods, known_method_names
+    from uamqp.methods import available_methods, known_method_names
 
     avail = set(available_methods())
     for name in known_method_names():

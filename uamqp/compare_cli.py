@@ -44,7 +44,7 @@ def compare(scenario_path: Path, methods: list[str], out: Path,
 
     A method that fails to build or run still appears, with its status and error."""
     from uamqp.errors import UamqpError
-    from uamqp.ik.registry import known_method_names
+    from uamqp.methods import known_method_names
     from uamqp.reports.output import check_output_folder, results_folder
     from uamqp.runner import run_scenario
     from uamqp.scenarios import load_scenario

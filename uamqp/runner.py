@@ -18,11 +18,12 @@ import numpy as np
 from uamqp.ik.closed_loop import ClosedLoopController
 from uamqp.ik.methods import IkMethod
 from uamqp.ik.planner import IkPlan, plan_open_loop
-from uamqp.ik.registry import check_method_mode, make_method, options_for
 from uamqp.ik.result import StepStatus
+from uamqp.methods import check_method_mode, is_core_only, make_method, options_for
 from uamqp.model.builder import UamModel, build_uam_model
 from uamqp.model.configuration import UamConfiguration
 from uamqp.payload import Payload
+from uamqp.run_metrics import acceleration_figures, torque_chatter
 from uamqp.scenarios import Scenario
 from uamqp.simulation import SimulationResult, ValidationSimulator
 from uamqp.trajectories.base import Trajectory
@@ -123,6 +124,9 @@ class RunResult:
             "steps_attempted": steps,
             "task_duration_s": float(self.trajectory.duration_s),
         })
+        m.update(acceleration_figures(self.dq_commanded, self.scenario.ik.dt_s,
+                                      self.method_options.get("ddq_max_rad_s2")))
+        m.update(torque_chatter(self.sim.tau_reaction))
         if self.plan is not None:
             tr = self.plan.torque_residual
             m["max_torque_row_residual"] = (float(np.nanmax(tr)) if np.isfinite(tr).any()
@@ -156,9 +160,17 @@ def prepare(scenario: Scenario) -> tuple[UamModel, np.ndarray, Trajectory, Paylo
 def run_scenario(scenario: Scenario, *, method: str | None = None,
                  progress: Progress | None = None) -> RunResult:
     """Run ``scenario`` (optionally with another method) end to end; never raises on a
-    singular or failed step: the run stops and ``status`` names why."""
-    uam, q0, trajectory, payload = prepare(scenario)
+    singular or failed step: the run stops and ``status`` names why.
+
+    A spatial scenario, or a method that exists on the spatial core only (``fixed-base``,
+    ``pink``), runs on the core (:func:`uamqp.spatial_runner.run_spatial`, which returns a
+    :class:`~uamqp.spatial_runner.SpatialRunResult`)."""
     name = method or scenario.method.name
+    if scenario.model.is_spatial or is_core_only(name):
+        from uamqp.spatial_runner import run_spatial
+
+        return run_spatial(scenario, method=name, progress=progress)
+    uam, q0, trajectory, payload = prepare(scenario)
     check_method_mode(name, scenario.validation.mode)
     options = options_for(name, scenario.method.name, scenario.method.options)
     ik_method = make_method(name, uam, scenario.ik.dt_s, scenario.exact_options(), options)

@@ -12,13 +12,16 @@ from typing import Any
 
 import numpy as np
 
-from uamqp.core.methods import CoreMethod, make_core_method
+from uamqp.core.methods import CoreMethod
 from uamqp.core.planner import CorePlan, plan_open_loop_core
-from uamqp.core.tasks import TaskSpec
+from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.ik.result import StepStatus
+from uamqp.methods import check_method_mode, make_core_method, options_for
 from uamqp.payload import Payload
 from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
+from uamqp.run_metrics import acceleration_figures, torque_chatter
+from uamqp.runner import DEGRADING, run_status
 from uamqp.scenarios import Scenario
 from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
 from uamqp.simulation.spatial import SpatialValidationSimulator
@@ -61,11 +64,14 @@ class SpatialRunResult:
     ik_time_s: float
     sim_time_s: float
     payload: Payload | None = None
+    method_options: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
 
     def limit_violations(self) -> dict[str, float]:
-        """Largest excess over the joint position and speed limits of the commanded samples
-        (rad or m; rad/s or m/s) and of the replay's spline slopes (0 when every limit holds)."""
+        """Largest excess over the joint position limits (rad or m; commanded and replayed
+        coordinates) and speed limits (rad/s or m/s; commanded rates), and in open loop of
+        the replay's spline slopes (0 when every limit holds); the keys of
+        :meth:`uamqp.runner.RunResult.limit_violations`."""
         lo, hi, vmax = self.robot.q_min, self.robot.q_max, self.robot.dq_max
         ok = np.isfinite(self.dtheta_cmd).all(axis=1)
         th, dth = self.theta_cmd[ok], self.dtheta_cmd[ok]
@@ -73,14 +79,16 @@ class SpatialRunResult:
         def over(x: np.ndarray, bound: np.ndarray) -> float:
             return float(max(0.0, np.max(x - bound))) if x.size else 0.0
 
-        return {
-            "max_commanded_position_limit_violation_rad": max(over(th, hi), over(-th, -lo)),
-            "max_commanded_velocity_limit_violation_rad_s": over(np.abs(dth), vmax),
-            "max_position_limit_violation_rad": max(over(self.sim.theta, hi),
+        out = {
+            "max_position_limit_violation_rad": max(over(th, hi), over(-th, -lo),
+                                                    over(self.sim.theta, hi),
                                                     over(-self.sim.theta, -lo)),
-            "max_replay_velocity_limit_violation_rad_s": over(np.abs(self.sim.dtheta_replay),
-                                                              vmax),
+            "max_velocity_limit_violation_rad_s": over(np.abs(dth), vmax),
         }
+        if self.plan is not None:  # the C2 replay spline's slope can overshoot a commanded rate
+            out["max_replay_velocity_limit_violation_rad_s"] = over(
+                np.abs(self.sim.dtheta_replay), vmax)
+        return out
 
     def metrics(self) -> dict[str, Any]:
         """The summary figures (validation simulator), plus IK timing, rows and statuses."""
@@ -96,8 +104,13 @@ class SpatialRunResult:
             "p99_step_us": float(np.percentile(st, 99)) if st.size else float("nan"),
             "max_step_us": float(np.max(st)) if st.size else float("nan"),
             "steps": int(st.size), "step_status_counts": self.step_status_counts,
+            "degraded_steps": int(sum(self.step_status_counts.get(s, 0) for s in DEGRADING)),
+            "steps_attempted": int(sum(self.step_status_counts.values())),
             "task_duration_s": float(self.trajectory.duration_s),
         })
+        m.update(acceleration_figures(self.dtheta_cmd, self.scenario.ik.dt_s,
+                                      self.method_options.get("ddq_max_rad_s2")))
+        m.update(torque_chatter(self.sim.tau))
         if self.plan is not None:
             K = max(self.plan.steps_completed, 1)
             tr, tk = self.plan.torque_residual[:K], self.plan.tracking_residual[:K]
@@ -113,11 +126,12 @@ class SpatialRunResult:
         return m
 
 
-def core_task(scenario: Scenario) -> TaskSpec:
-    """The core's :class:`TaskSpec` of the scenario's ``task`` (defaults when absent)."""
+def core_task(scenario: Scenario, robot: RobotModel) -> TaskSpec:
+    """The core's :class:`TaskSpec` of the scenario's ``task``; when absent, every position
+    axis and torque axis, or on a planar base the paper's rows (x, z and pitch)."""
     t = scenario.task
     if t is None:
-        return TaskSpec()
+        return PLANAR_TASK if robot.base == "planar" else TaskSpec()
     return TaskSpec(position_axes=t.position_axes, orientation=t.orientation,
                     zero_torque_axes=tuple(t.zero_torque_axes))
 
@@ -152,12 +166,15 @@ def hover_for(scenario: Scenario, robot: RobotModel, theta0: np.ndarray):
 
 
 def make_method_for(scenario: Scenario, name: str, robot: RobotModel, task: TaskSpec
-                    ) -> CoreMethod:
-    """The core method ``name`` with the scenario's options (``singular_condition`` included)."""
-    opts = dict(scenario.method.options)
-    if name in ("gj", "egj"):
-        opts.setdefault("singular_condition", scenario.method.singular_condition)
-    return make_core_method(name, robot, task, scenario.ik.dt_s, opts)
+                    ) -> tuple[CoreMethod, dict[str, Any]]:
+    """The core method ``name`` with the options it runs with on this scenario
+    (:func:`uamqp.methods.options_for`; exact methods get ``method.singular_condition``)."""
+    check_method_mode(name, scenario.validation.mode)
+    opts = options_for(name, scenario.method.name, scenario.method.options)
+    run_opts = dict(opts)
+    if name in ("gj", "egj", "fixed-base"):
+        run_opts.setdefault("singular_condition", scenario.method.singular_condition)
+    return make_core_method(name, robot, task, scenario.ik.dt_s, run_opts), opts
 
 
 def _report(progress: Progress | None, phase: str) -> Callable[[float], None] | None:
@@ -169,15 +186,15 @@ def run_spatial(scenario: Scenario, *, method: str | None = None,
     """Run ``scenario`` on the spatial core end to end; a singular, insufficient or failed step
     stops the run with its named status (never raises for it)."""
     robot, theta0, trajectory, payload = prepare_spatial(scenario)
-    task = core_task(scenario)
+    task = core_task(scenario, robot)
     name = method or scenario.method.name
-    ik = make_method_for(scenario, name, robot, task)
+    ik, opts = make_method_for(scenario, name, robot, task)
     hover = hover_for(scenario, robot, theta0)
     sim = SpatialValidationSimulator(robot, scenario.simulation_settings(), hover=hover,
                                      payload=scenario.payload_params())
     common = dict(scenario=scenario, method=name, robot=robot, task=task, theta0=theta0,
-                  trajectory=trajectory, payload=payload, extra={"hover_torque_trim_Nm":
-                                                                 list(hover.torque_trim_Nm)})
+                  trajectory=trajectory, payload=payload, method_options=opts,
+                  extra={"hover_torque_trim_Nm": list(hover.torque_trim_Nm)})
     if scenario.ik.loop == "closed":
         return _run_closed(scenario, ik, sim, common, progress)
     plan = plan_open_loop_core(ik, robot, trajectory, theta0, task=task,
@@ -197,9 +214,12 @@ def run_spatial(scenario: Scenario, *, method: str | None = None,
     counts: dict[str, int] = {}
     for s in plan.status[: max(K, 1)]:
         counts[str(s)] = counts.get(str(s), 0) + 1
+    if plan.final_status != "completed" and K:
+        counts[plan.final_status] = counts.get(plan.final_status, 0) + 1  # the stopping step
     step_us = (plan.build_time_s + plan.solve_time_s)[:K] * 1e6
     return SpatialRunResult(plan=plan, t_cmd=t_cmd, theta_cmd=th_cmd, dtheta_cmd=dth_cmd,
-                            sim=res, status=plan.final_status, reason=plan.reason,
+                            sim=res, status=run_status(plan.final_status, counts),
+                            reason=plan.reason,
                             step_status_counts=counts, step_times_us=step_us,
                             ik_time_s=plan.ik_time_s, sim_time_s=sim_time, **common)
 
@@ -247,7 +267,8 @@ def _run_closed(scenario: Scenario, ik: CoreMethod, sim: SpatialValidationSimula
     ik_time = float(np.nansum(step_us)) * 1e-6
     theta = res.theta[:K] if res.theta.shape[0] >= K else res.theta
     return SpatialRunResult(plan=None, t_cmd=dt * np.arange(theta.shape[0]), theta_cmd=theta,
-                            dtheta_cmd=cmd[: theta.shape[0]], sim=res, status=final["status"],
+                            dtheta_cmd=np.nan_to_num(cmd[: theta.shape[0]]), sim=res,
+                            status=run_status(final["status"], statuses),
                             reason=final["reason"], step_status_counts=statuses,
                             step_times_us=step_us[np.isfinite(step_us)], ik_time_s=ik_time,
                             sim_time_s=wall - ik_time, **common)

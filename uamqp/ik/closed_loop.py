@@ -31,7 +31,7 @@ class ClosedLoopController:
 
     Args:
         uam: the robot model (without payload).
-        method: any registered method (exact or QP), see :func:`uamqp.ik.registry.make_method`.
+        method: any registered method (exact or QP), see :func:`uamqp.methods.make_method`.
         trajectory: desired EE path (m, m/s, m/s^2 at time t).
         dt_s: control period, s.
         ee_feedback_gain_per_s: K in v_e = v_d + K (p_d - p_measured), 1/s.

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from uamqp.ik.planner import plan_open_loop
-from uamqp.ik.registry import available_methods, make_method, options_for
+from uamqp.methods import available_methods, make_method, options_for
 from uamqp.reports.output import results_folder, write_text_file
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.runner import prepare

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from uamqp.errors import ScenarioError
-from uamqp.ik.registry import known_method_names
+from uamqp.methods import known_method_names
 from uamqp.reports.output import results_folder, write_text_file
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.reports.results import summary, write_results

@@ -384,7 +384,7 @@ def _spatial_library_problems(s: Scenario) -> list[tuple[str, str]]:
 def _method_problems(s: Scenario) -> list[tuple[str, str]]:
     """``method.options`` the method does not take, and a ``validation.mode`` it does not
     model, checked for every method."""
-    from uamqp.ik.registry import check_method_mode, check_method_options
+    from uamqp.methods import check_method_mode, check_method_options
 
     problems: list[tuple[str, str]] = []
     for check in (lambda: check_method_options(s.method.name, s.method.options, s.n_joints),

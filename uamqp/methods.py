@@ -1,4 +1,12 @@
-"""One registry of every way of solving a step, by the name a scenario file or the CLI uses."""
+"""One registry of every way of solving a step, by the name a scenario file or the CLI uses.
+
+It sits above the packages that implement the methods (``uamqp.ik``: trolley, gj, egj on the
+planar model; ``uamqp.qp``: the planar QP; ``uamqp.core``: gj, egj, the QP and the baselines
+``fixed-base`` and ``pink`` over any :class:`~uamqp.robot.model.RobotModel`), so that none of
+them imports another's registry. The planar paper scenarios run on the planar path (its
+float fast path); every spatial scenario, and any scenario with a core-only method, runs on
+the core.
+"""
 
 from __future__ import annotations
 
@@ -27,14 +35,32 @@ EXACT_METHODS: dict[str, MethodFactory] = {
 }
 
 
+CORE_ONLY = ("fixed-base", "pink")
+"""Methods that exist on the spatial core only (baselines: arm-only IK, pink's QP IK)."""
+PEERS_HINT = 'pink: pip install "uamqp[peers]"'
+
+
+def _pink_installed() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("pink") is not None
+
+
 def available_methods() -> list[str]:
-    """Names usable in ``method.name`` and ``--methods``: exact ones, then installed QPs."""
-    return list(EXACT_METHODS) + sorted(qp_method_factories())
+    """Names usable in ``method.name`` and ``--methods``: exact ones, installed QPs, then the
+    installed core-only baselines."""
+    core = [m for m in CORE_ONLY if m != "pink" or _pink_installed()]
+    return list(EXACT_METHODS) + sorted(qp_method_factories()) + core
 
 
 def known_method_names() -> list[str]:
     """Every name uamqp knows, installed or not (for scenario validation)."""
-    return list(EXACT_METHODS) + sorted(all_qp_method_names())
+    return list(EXACT_METHODS) + sorted(all_qp_method_names()) + list(CORE_ONLY)
+
+
+def is_core_only(name: str) -> bool:
+    """Whether ``name`` runs on the spatial core only (``fixed-base``, ``pink``)."""
+    return name in CORE_ONLY
 
 
 def is_qp(name: str) -> bool:
@@ -51,7 +77,13 @@ def check_method_options(name: str, options: Mapping[str, Any], n_joints: int) -
     Raises:
         ParameterError: ``field`` is ``method.options.<key>``.
     """
-    if name in EXACT_METHODS:
+    if name in CORE_ONLY:
+        keys = core_option_keys(name)
+        for key, value in options.items():
+            if key not in keys:
+                raise ParameterError(f"method.options.{key}", value,
+                                     f"an option of {name!r}: {', '.join(sorted(keys)) or 'none'}")
+    elif name in EXACT_METHODS:
         for key, value in options.items():
             raise ParameterError(f"method.options.{key}", value,
                                  f"no option at all: method {name!r} takes none (the qp-* "
@@ -98,3 +130,47 @@ def make_method(name: str, uam: UamModel, dt_s: float, options: ExactOptions | N
         raise SolverNotFoundError(name, available_methods(), install_hint(name))
     check_method_options(name, extra or {}, uam.n_joints)
     return factories[name](uam, dt_s, options or ExactOptions(), extra or {})
+
+
+_CORE_READY = False
+
+
+def _register_core() -> None:
+    """Register the QP backends and the baselines with the core's registry (once)."""
+    global _CORE_READY
+    if _CORE_READY:
+        return
+    from uamqp.core.baselines import register_baselines
+    from uamqp.core.qp import register_qp_methods
+
+    register_qp_methods()
+    register_baselines()
+    _CORE_READY = True
+
+
+def core_option_keys(name: str) -> frozenset[str]:
+    """The ``method.options`` keys core method ``name`` takes."""
+    _register_core()
+    from uamqp.core.methods import CORE_METHODS
+
+    return CORE_METHODS[name][1] if name in CORE_METHODS else frozenset()
+
+
+def make_core_method(name: str, robot, task=None, dt_s: float = 1e-3,
+                     options: Mapping[str, Any] | None = None):
+    """A method of the spatial core by name (``gj``, ``egj``, ``qp-<backend>``,
+    ``fixed-base``, ``pink``) for ``robot`` (:class:`~uamqp.robot.model.RobotModel`) and
+    ``task`` (:class:`~uamqp.core.tasks.TaskSpec`) at control step ``dt_s`` (s).
+
+    Raises:
+        SolverNotFoundError: unknown or uninstalled name (with the install hint).
+        ParameterError: ``method.options.<key>`` the method does not take.
+    """
+    _register_core()
+    from uamqp.core.methods import CORE_METHODS
+    from uamqp.core.methods import make_core_method as _make
+
+    if name not in CORE_METHODS:
+        hint = PEERS_HINT if name == "pink" else install_hint(name)
+        raise SolverNotFoundError(name, sorted(CORE_METHODS), hint)
+    return _make(name, robot, task, dt_s, options)
