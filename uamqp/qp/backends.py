@@ -26,6 +26,8 @@ import numpy as np
 
 from uamqp.qp.problem import QpProblem
 
+_BIG = 1e20  # stands for an infinite bound where a backend needs finite numbers
+
 
 class QpBackend(ABC):
     settings: dict = {}  # solver settings and tolerances, recorded in reports
@@ -118,7 +120,7 @@ class OsqpBackend(QpBackend):
     persistent = True
     warm_start = True
 
-    settings = {"solver": "osqp", "eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True,
+    settings = {"solver": "osqp", "eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True,
                 "polish_refine_iter": 5, "warm_starting": True, "max_iter": "20 x max_iter"}
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
@@ -142,6 +144,8 @@ class OsqpBackend(QpBackend):
         self._pi, self._pj = np.array(iu), np.array(ju)
         self._pflat = self._pi * n + self._pj
         self.Px = np.zeros(len(iu))
+        self.l = np.zeros(m)  # bl / bu with infinite entries as +-1e30 (OSQP's infinity)
+        self.u = np.zeros(m)
         self.solver = None
         self._p_version = -1
 
@@ -153,6 +157,8 @@ class OsqpBackend(QpBackend):
         n = p.n
         if p.m_eq + p.m_in:
             self.Ac[n:] = p.Ad
+        np.clip(p.bl, -1e30, 1e30, out=self.l)
+        np.clip(p.bu, -1e30, 1e30, out=self.u)
         if self.solver is None:
             from scipy import sparse
 
@@ -164,15 +170,15 @@ class OsqpBackend(QpBackend):
             A_csc = sparse.csc_matrix((self.Ax.copy(), np.tile(np.arange(m), n),
                                        m * np.arange(n + 1)), shape=(m, n))
             s = self._osqp.OSQP()
-            s.setup(P_csc, p.c.copy(), A_csc, p.bl.copy(), p.bu.copy(), verbose=False,
-                    eps_abs=1e-9, eps_rel=1e-9, polishing=True, warm_starting=True,
+            s.setup(P_csc, p.c.copy(), A_csc, self.l.copy(), self.u.copy(), verbose=False,
+                    eps_abs=1e-6, eps_rel=1e-6, polishing=True, warm_starting=True,
                     max_iter=20 * self.max_iter, polish_refine_iter=5)
             self.solver = s
         elif p.P_version != self._p_version:
             np.take(p.P_flat, self._pflat, out=self.Px)
-            self.solver.update(Px=self.Px, Ax=self.Ax, q=p.c, l=p.bl, u=p.bu)
+            self.solver.update(Px=self.Px, Ax=self.Ax, q=p.c, l=self.l, u=self.u)
         else:
-            self.solver.update(Ax=self.Ax, q=p.c, l=p.bl, u=p.bu)
+            self.solver.update(Ax=self.Ax, q=p.c, l=self.l, u=self.u)
         self._p_version = p.P_version
         res = self.solver.solve()
         if res.info.status_val != self._solved:
@@ -241,8 +247,8 @@ class QuadprogBackend(QpBackend):
             np.negative(p.C, out=self.CqT[me + mi:me + 2 * mi])
             np.negative(p.u, out=self.bq[me + mi:me + 2 * mi])
         o = me + 2 * mi
-        self.bq[o:o + n] = p.lower  # finite: the box always comes from the position limits
-        np.negative(p.upper, out=self.bq[o + n:])
+        np.maximum(p.lower, -_BIG, out=self.bq[o:o + n])  # quadprog needs finite bounds
+        np.negative(np.minimum(p.upper, _BIG), out=self.bq[o + n:])
         np.negative(p.c, out=self.a)
         try:
             x = self._solve(p.P, self.a, self.Cq, self.bq, me)[0]

@@ -5,22 +5,29 @@ Every key, its default and its unit (docs/qp.md):
 =========================  =========  ==========================================================
 key                        default    meaning
 =========================  =========  ==========================================================
-torque_mode                ``hard``   zero-reaction-torque row (Eq. 34): ``hard`` equality,
-                                      ``soft`` penalty, ``bounded`` |tau| <= tau_max, ``off``
-torque_weight              1e4        soft mode weight w_tau, (kg m^2/s)^-2 (objective units)
-tau_max_Nm                 0.01       bounded mode bound on the reaction torque, N m
+torque_mode                ``hard``   zero-reaction-torque rows (Eq. 34): ``hard`` (exact
+                                      penalty, = equality where feasible), ``soft`` (quadratic
+                                      penalty), ``bounded`` (|tau| <= tau_max), ``off``; one mode
+                                      or a mapping per axis {roll, pitch, yaw}
+torque_weight              1e4        soft mode weight w_soft, (kg m^2/s)^-2 (objective units);
+                                      a number or a mapping per axis
+tau_max_Nm                 0.01       bounded mode bound on the reaction torque, N m; a number
+                                      or a mapping per axis
 weights                    1.0        W = diag(weights) of Eq. 5 (scalar or one per joint), > 0
 posture_gain_per_s         0          k of dq_0 = -k (q - q_rest) (Eq. 7), 1/s
 rest_q_rad                 null       q_rest (n angles, rad); null = the first state after reset
 position_margin_rad        0.05       joints stay ``margin`` inside [q_min, q_max], rad
-position_gain              0.5        fraction of the remaining range a step may use, (0, 1]
-use_velocity_limits        true       |dq| <= dq_max (per link, rad/s)
+position_gain              0.5        fraction of the remaining range braking may use, (0, 1]
+use_velocity_limits        true       |dq| <= dq_max (per joint, rad/s)
 ddq_max_rad_s2             null       |dq - dq_prev| <= ddq_max dt; null = off, rad/s^2
-fallback_torque_weight     1e6        torque weight of the ``torque_relaxed`` level
-tracking_slack_weight      1e8        weight of the tracking slack (``tracking_relaxed`` level)
+tracking_penalty           1e6        exact-penalty (L1) weight w_track of the tracking rows
+torque_penalty             1e4        exact-penalty (L1) weight w_tau of hard/bounded torque
+                                      rows (w_track >> w_tau: tracking has priority)
+slack_regularization       1e-4       eps: slack terms w (|s| + eps s^2 / 2) (strict convexity),
+                                      per row unit
 max_iter                   200        iteration cap of the iterative backends
-square_fast_path           true       hard mode, n = 3: accept level 0's only feasible point
-                                      (A^-1 b, inside the box) without calling the solver
+square_fast_path           true       no effect (the ladder's n = 3 shortcut is gone; accepted
+                                      so that old bench specs still parse)
 =========================  =========  ==========================================================
 """
 
@@ -36,15 +43,17 @@ import numpy as np
 from uamqp.errors import ParameterError
 
 TORQUE_MODES = ("hard", "soft", "bounded", "off")
+AXES = ("roll", "pitch", "yaw")
+PerAxis = Any  # a value, or a mapping {axis: value} over AXES
 
 
 @dataclass(frozen=True)
 class QpOptions:
     """Validated QP options (module docstring); build with :meth:`from_mapping`."""
 
-    torque_mode: str = "hard"
-    torque_weight: float = 1e4
-    tau_max_Nm: float = 0.01
+    torque_mode: PerAxis = "hard"
+    torque_weight: PerAxis = 1e4
+    tau_max_Nm: PerAxis = 0.01
     weights: tuple[float, ...] | float = 1.0
     posture_gain_per_s: float = 0.0
     rest_q_rad: tuple[float, ...] | None = None
@@ -52,8 +61,9 @@ class QpOptions:
     position_gain: float = 0.5
     use_velocity_limits: bool = True
     ddq_max_rad_s2: float | None = None
-    fallback_torque_weight: float = 1e6
-    tracking_slack_weight: float = 1e8
+    tracking_penalty: float = 1e6
+    torque_penalty: float = 1e4
+    slack_regularization: float = 1e-4
     max_iter: int = 200
     square_fast_path: bool = True
 
@@ -76,6 +86,14 @@ class QpOptions:
             kw[key] = _check(key, value, n_joints)
         return cls(**kw)
 
+    def axis(self, key: str, axis: str) -> Any:
+        """The value of a per-axis option (``torque_mode``, ``torque_weight``, ``tau_max_Nm``)
+        for one axis (roll, pitch or yaw)."""
+        v = getattr(self, key)
+        if isinstance(v, Mapping):
+            return v.get(axis, getattr(QpOptions, key))
+        return v
+
     def weight_vector(self, n: int) -> np.ndarray:
         """diag(W) as an (n,) array."""
         if isinstance(self.weights, tuple):
@@ -96,15 +114,45 @@ def _number(key: str, value: Any, *, lo: float = 0.0, lo_open: bool = False,
     return float(value)
 
 
+def _per_axis(key: str, value: Any, n: int) -> Any:
+    """A per-axis option: one value, or a mapping {roll, pitch, yaw: value} (frozen)."""
+    if not isinstance(value, Mapping):
+        return _check_one(key, value, n)
+    out = {}
+    for axis, v in value.items():
+        if axis not in AXES:
+            raise ParameterError(_field(f"{key}.{axis}"), v, "an axis among roll, pitch, yaw")
+        out[axis] = _check_one(key, v, n, f"{key}.{axis}")
+    return _FrozenMap(out)
+
+
+class _FrozenMap(dict):
+    """A read-only, hashable per-axis mapping (QpOptions is frozen)."""
+
+    def __hash__(self) -> int:  # type: ignore[override]
+        return hash(tuple(sorted(self.items())))
+
+    def __setitem__(self, key, value):
+        raise TypeError("per-axis options are read-only")
+
+
 def _check(key: str, value: Any, n: int) -> Any:
+    if key in ("torque_mode", "torque_weight", "tau_max_Nm"):
+        return _per_axis(key, value, n)
+    return _check_one(key, value, n)
+
+
+def _check_one(key: str, value: Any, n: int, name: str | None = None) -> Any:
+    name = name or key
     if key == "torque_mode":
-        if value not in TORQUE_MODES:
-            raise ParameterError(_field(key), value, "one of " + ", ".join(TORQUE_MODES))
+        if not isinstance(value, str) or value not in TORQUE_MODES:
+            raise ParameterError(_field(name), value, "one of " + ", ".join(TORQUE_MODES)
+                                 + " (or a mapping per axis roll, pitch, yaw)")
         return value
     if key in ("torque_weight", "posture_gain_per_s", "position_margin_rad"):
-        return _number(key, value)
-    if key in ("tau_max_Nm", "fallback_torque_weight", "tracking_slack_weight"):
-        return _number(key, value, lo_open=True, allowed="a finite number > 0")
+        return _number(name, value)
+    if key in ("tau_max_Nm", "tracking_penalty", "torque_penalty", "slack_regularization"):
+        return _number(name, value, lo_open=True, allowed="a finite number > 0")
     if key == "position_gain":
         return _number(key, value, lo_open=True, hi=1.0, allowed="a number in (0, 1]")
     if key == "ddq_max_rad_s2":

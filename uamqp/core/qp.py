@@ -1,0 +1,158 @@
+"""The QP whole-body step of the spatial core, over any RobotModel and task (docs/qp.md).
+
+Per step, from :class:`~uamqp.core.rows.CoreRows` at the state:
+
+    tracking   J* dq = v_task - drift                     exact penalty w_track   (Eqs. 25-26)
+    torque     f_a dq = b_a per UAV body axis a           hard / soft / bounded / off (Eq. 34)
+    limits     the viable box of uamqp.qp.viability (position, velocity, acceleration)
+    objective  1/2 (dq - dq_0)^T W (dq - dq_0),  dq_0 = -k (q - q_rest)             (Eqs. 5, 7)
+
+solved by :class:`~uamqp.qp.formulation.StepQp` (the same QP as the planar ``QpMethod``).
+The base rate follows from ``rows.base_rate(dq)`` (Eqs. 23-24). Every installed backend is
+registered in the core registry as ``qp-<backend>``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import fields
+from typing import Any
+
+import numpy as np
+
+from uamqp.core.methods import CoreMethod, CoreStepResult, register_core_method
+from uamqp.core.rows import CoreRows, RowBuilder
+from uamqp.core.tasks import TaskSpec
+from uamqp.ik.result import StepStatus
+from uamqp.qp.formulation import StepQp, backend_chain, step_rows, torque_axes_on
+from uamqp.qp.options import QpOptions
+from uamqp.qp.viability import ViabilityBounds
+from uamqp.robot.model import RobotModel
+from uamqp.robot.state import RobotState
+
+
+class CoreQpMethod(CoreMethod):
+    """Arm rates from one QP per step (module docstring).
+
+    Args:
+        robot, task, dt_s: as every core method; options: validated :class:`QpOptions`
+        (per-axis torque modes over ``task.zero_torque_axes``); backend: a factory
+        ``(problem, max_iter) -> QpBackend``; name: the registry name.
+    """
+
+    uses_torque_rows = True
+    option_keys = frozenset(f.name for f in fields(QpOptions))
+
+    def __init__(self, robot: RobotModel, task: TaskSpec, dt_s: float, options: QpOptions,
+                 backend, name: str, fallback: bool = True) -> None:
+        super().__init__(robot, task, dt_s)
+        n = self.n
+        self.name, self.opts = name, options
+        dq_max = robot.dq_max if options.use_velocity_limits else np.full(n, math.inf)
+        self.limits = ViabilityBounds(robot.q_min, robot.q_max, dq_max, self.dt_s,
+                                      margin=options.position_margin_rad,
+                                      gain=options.position_gain,
+                                      ddq_max=options.ddq_max_rad_s2, names=robot.arm_names)
+        axes = torque_axes_on(options, task.zero_torque_axes)
+        self.sel = np.concatenate([np.arange(task.n_ee), task.n_ee + np.array(
+            [task.zero_torque_axes.index(a) for a in axes], dtype=int)])
+        self.w = options.weight_vector(n)
+        rows = step_rows(options, task.n_ee, axes, self.dt_s)
+        self.qp = StepQp(n, rows, self.w, backend_chain(backend, fallback), options.max_iter,
+                         options.slack_regularization)
+        self.lower, self.upper, self.c = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.dq_prev = np.zeros(n)
+        self._q_rest: np.ndarray | None = None
+        self._theta = np.zeros(n)
+        self._builder: RowBuilder | None = None
+        self._state_id = -1
+        self.rows: CoreRows | None = None
+        self._info_keys = ([f"track_{k}" for k in task.ee_row_names]
+                           + [f"torque_{k}" for k in task.zero_torque_axes])
+
+    def reset(self) -> None:
+        self.dq_prev[:] = 0.0  # every run starts at rest
+        self._q_rest = (None if self.opts.rest_q_rad is None
+                        else np.array(self.opts.rest_q_rad, dtype=float))
+        self.qp.reset()
+
+    def commit(self, dq: np.ndarray) -> None:
+        self.dq_prev[:] = dq
+
+    def _posture(self, theta: np.ndarray) -> np.ndarray | None:
+        """c = -W dq_0, dq_0 = -k (q - q_rest) (Eq. 7), or None without a posture term."""
+        k = self.opts.posture_gain_per_s
+        if not k > 0:
+            return None
+        if self._q_rest is None:
+            self._q_rest = theta.copy()
+        np.multiply(theta - self._q_rest, k * self.w, out=self.c)
+        return self.c
+
+    def _rows(self, state: RobotState, h: np.ndarray) -> CoreRows:
+        if self._builder is None or self._state_id != id(state):
+            self._builder, self._state_id = RowBuilder(state, self.task), id(state)
+        return self._builder.build(state, h)
+
+    def solve(self, state, h, v_task, k_arm_target):
+        t0 = time.perf_counter()
+        rows = self.rows = self._rows(state, np.asarray(h, dtype=float))
+        rhs = np.concatenate((np.asarray(v_task, dtype=float) - rows.drift,  # Eq. 26
+                              rows.torque_rhs(np.asarray(k_arm_target, dtype=float))))  # 34
+        A, r = rows.A[self.sel], rhs[self.sel]
+        theta = self._theta = self.robot.arm_coordinates(state.q)
+        viable, why = self.limits.box(theta.tolist(), self.dq_prev.tolist(), self.lower,
+                                      self.upper)
+        self.qp.set_step(A, r, self.lower, self.upper, self._posture(theta))
+        t1 = time.perf_counter()
+        if not (math.isfinite(float(A.sum()) + float(r.sum()))):
+            why = f"{self.name}: non-finite rows (the state, momentum or command)"
+        if not viable or why.startswith(self.name):
+            return self._result(rows, None, rhs, StepStatus.FAILED, why, t0, t1, 0.0)
+        ans = self.qp.solve(A, r, self.lower, self.upper)
+        reason = ans.reason if ans.dq is None else ""
+        return self._result(rows, ans.dq, rhs, ans.status, reason, t0, t1, ans.solve_time_s)
+
+    def _result(self, rows: CoreRows, dq: np.ndarray | None, rhs: np.ndarray,
+                status: StepStatus, reason: str, t0: float, t1: float, solve: float
+                ) -> CoreStepResult:
+        if dq is None:
+            dq = np.zeros(self.n)
+            status = StepStatus.FAILED
+        res = (rows.A @ dq - rhs).tolist()  # every task row, used or not
+        r_ee, r_tau = res[: rows.n_ee], res[rows.n_ee:]
+        info = dict(zip(self._info_keys, res))
+        return CoreStepResult(
+            dq=dq, base_rate=rows.base_rate(dq), status=status,
+            tracking_residual=math.sqrt(sum(x * x for x in r_ee)),
+            torque_residual=math.sqrt(sum(x * x for x in r_tau)) if r_tau else math.nan,
+            limit_violation=(self.limits.violation(self._theta + dq * self.dt_s, dq,
+                                                   self.dq_prev) if status.usable else 0.0),
+            build_time_s=t1 - t0, solve_time_s=solve, info=info, reason=reason)
+
+
+def _factory(backend, name: str):
+    def make(robot: RobotModel, task: TaskSpec, dt_s: float, opts: Mapping[str, Any]
+             ) -> CoreQpMethod:
+        return CoreQpMethod(robot, task, dt_s, QpOptions.from_mapping(opts, robot.n),
+                            backend, name)
+    return make
+
+
+def register_qp_methods() -> list[str]:
+    """Register ``qp-<backend>`` for every installed native backend (core registry)."""
+    from uamqp.qp.backends import NATIVE_BACKENDS
+    from uamqp.qp.registry import _NATIVE_MODULES, _installed
+
+    names = []
+    for s, mod in _NATIVE_MODULES.items():
+        if _installed(mod):
+            register_core_method(f"qp-{s}", _factory(NATIVE_BACKENDS[s], f"qp-{s}"),
+                                 CoreQpMethod.option_keys)
+            names.append(f"qp-{s}")
+    return names
+
+
+register_qp_methods()

@@ -1,0 +1,250 @@
+"""The one QP of a step, backend-agnostic (docs/qp.md), shared by the planar ``QpMethod``
+and the core ``CoreQpMethod``.
+
+Unknowns x = [dq (n, rad/s); s+ (m); s- (m)], one pair of non-negative slacks per row:
+
+    minimise  1/2 (dq - dq_0)^T W (dq - dq_0)                                    (Eqs. 5, 7)
+              + sum_i w_i (s+_i + s-_i + eps/2 (s+_i^2 + s-_i^2)) + q_i (s+_i^2 + s-_i^2)
+    s.t.      a_i dq - s+_i + s-_i = r_i                  hard, soft and tracking rows
+              r_i - beta_i <= a_i dq - s+_i + s-_i <= r_i + beta_i      bounded rows
+              lower <= dq <= upper   (viability box),   s+, s- >= 0
+
+Tracking rows (J* dq = v - drift, Eqs. 25-26) carry the L1 weight w_track; hard and bounded
+zero-torque rows (f dq = b, Eq. 34; |f dq - b| <= tau_max dt) the weight w_tau << w_track;
+soft rows no L1 weight but q_i = w_soft (the penalty w_soft (f dq - b)^2). eps (1e-4 per row
+unit) makes the QP strictly convex and keeps P well conditioned: the slacks' unconstrained
+minimiser -1/eps stays small enough for an active-set solver to cancel without losing
+digits (with an absolute 1e-6 next to w = 1e6 DAQP lost 1e-7 on the rows). The slacks make
+the QP feasible whenever the box is non-empty. The
+L1 terms are exact penalties: with w_i above the multiplier the hard-constrained problem
+gives row i, the optimum has s_i = 0 and equals that problem's answer exactly; where the
+rows cannot all hold, the answer moves continuously into the least violation, tracking
+last. P is constant (diagonal), so the persistent backends never refactor it.
+
+Every answer is checked: finite, in the box to ``BOX_TOL``, rows as claimed (a dq - s+ + s-
+in the row's range) to ``ROW_TOL``; the status follows from the residuals e_i = a_i dq - r_i.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from uamqp.ik.result import StepStatus
+from uamqp.qp.backends import QpBackend
+from uamqp.qp.problem import QpProblem
+
+BOX_TOL = 1e-9  # rad/s: accepted box violation (the answer is then projected onto the box)
+ROW_TOL = 1e-9  # relative (to 1 + |a||dq| + |r|): accepted row error of a checked answer
+STATUS_TOL = 1e-8  # row units (m/s, kg m^2/s): a residual above this is a relaxed row
+INF = math.inf
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of the step.
+
+    Attributes:
+        kind: ``track`` or ``torque``; mode: ``hard``, ``soft`` or ``bounded``
+        (tracking rows are ``hard``); l1: exact-penalty weight w_i (0 for soft rows);
+        quad: soft weight q_i; beta: half-width of a bounded row (row units, >= 0).
+    """
+
+    kind: str
+    mode: str
+    l1: float
+    quad: float = 0.0
+    beta: float = 0.0
+
+
+@dataclass
+class QpAnswer:
+    """What one solve gives: ``dq`` (n,) (None if failed), ``residual`` (m,) = A dq - r in the
+    caller's row order, ``status``, ``reason`` (why not optimal / why failed), ``backend``
+    (the name of the one that answered), ``solve_time_s``."""
+
+    dq: np.ndarray | None
+    residual: np.ndarray
+    status: StepStatus
+    reason: str
+    backend: str
+    solve_time_s: float
+
+
+BackendFactory = Callable[[QpProblem, int], QpBackend]
+
+
+def step_rows(options, n_track: int, axes: Sequence[str], dt: float) -> list[Row]:
+    """The rows of a step from validated :class:`~uamqp.qp.options.QpOptions`: ``n_track``
+    tracking rows, then one torque row per axis in ``axes`` whose mode is not ``off``
+    (bounded: beta = tau_max dt, kg m^2/s)."""
+    rows = [Row("track", "hard", options.tracking_penalty) for _ in range(n_track)]
+    for axis in axes:
+        mode = options.axis("torque_mode", axis)
+        if mode == "hard":
+            rows.append(Row("torque", "hard", options.torque_penalty))
+        elif mode == "soft":
+            rows.append(Row("torque", "soft", 0.0, quad=options.axis("torque_weight", axis)))
+        elif mode == "bounded":
+            rows.append(Row("torque", "bounded", options.torque_penalty,
+                            beta=options.axis("tau_max_Nm", axis) * dt))
+    return rows
+
+
+def torque_axes_on(options, axes: Sequence[str]) -> list[str]:
+    """The axes of ``axes`` whose torque row enters the QP (mode not ``off``)."""
+    return [a for a in axes if options.axis("torque_mode", a) != "off"]
+
+
+def backend_chain(primary: BackendFactory, fallback: bool = True) -> list[BackendFactory]:
+    """``primary``, then (if ``fallback``) one exact dense active-set backend of another
+    kind (DAQP, else quadprog) for the steps whose answer fails the check."""
+    chain = [primary]
+    if not fallback:
+        return chain
+    import importlib.util
+
+    from uamqp.qp.backends import DaqpBackend, QuadprogBackend
+
+    for cls, mod in ((DaqpBackend, "daqp"), (QuadprogBackend, "quadprog")):
+        if primary is not cls and importlib.util.find_spec(mod) is not None:
+            chain.append(cls)
+            break
+    return chain
+
+
+class StepQp:
+    """Preallocated QP of one step (module docstring).
+
+    Args:
+        n: arm DOF; rows: the m rows in the caller's order; weights: (n,) diag(W) > 0;
+        backends: factories ``(problem, max_iter) -> QpBackend``, tried in order until one
+            gives a checked answer; max_iter: iteration cap; eps: slack regularisation
+            (per row unit, times w_i).
+    """
+
+    def __init__(self, n: int, rows: Sequence[Row], weights: Sequence[float],
+                 backends: Sequence[BackendFactory], max_iter: int = 200,
+                 eps: float = 1e-4) -> None:
+        self.n, self.rows = n, tuple(rows)
+        m = self.m = len(self.rows)
+        eq = [i for i, r in enumerate(self.rows) if r.mode != "bounded" or r.beta == 0.0]
+        ineq = [i for i in range(m) if i not in eq]
+        self.order = np.array(eq + ineq, dtype=int)  # solver row -> caller row
+        self._perm = None if list(self.order) == list(range(m)) else self.order
+        N = n + 2 * m
+        self.problem = p = QpProblem(N, len(eq), len(ineq))
+        self._fill_constants(np.asarray(weights, float), eps)
+        self.beta = np.array([self.rows[i].beta for i in self.order])
+        self.kind_track = np.array([self.rows[i].kind == "track" for i in range(m)])
+        self.relaxable = np.array([r.kind == "torque" and r.mode != "soft" for r in self.rows])
+        self.backends = [f(p, max_iter) for f in backends]
+        self._wdq = np.asarray(weights, float)
+        self.x = np.zeros(N)
+
+    def _fill_constants(self, w: np.ndarray, eps: float) -> None:
+        p, n, m = self.problem, self.n, self.m
+        P = np.zeros(p.n)
+        P[:n] = w
+        c = np.zeros(p.n)
+        for k, i in enumerate(self.order):
+            r = self.rows[i]
+            P[n + k] = P[n + m + k] = eps * r.l1 + 2.0 * r.quad
+            c[n + k] = c[n + m + k] = r.l1
+            p.Ad[k, n + k] = -1.0
+            p.Ad[k, n + m + k] = 1.0
+        p.set_objective(np.diag(P).ravel().tolist(), c.tolist())
+        self.c_slack = c[n:].copy()
+        p.lower[n:] = 0.0
+        p.upper[n:] = INF
+
+    def reset(self) -> None:
+        for be in self.backends:
+            be.reset()
+
+    def set_step(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                 c_dq: np.ndarray | None) -> None:
+        """Write the step's numbers: rows A (m, n) and r (m,) in the caller's order, the box
+        (n,) rad/s, the dq part of the linear term c = -W dq_0 (None: zero)."""
+        p, n, m = self.problem, self.n, self.m
+        if self._perm is not None:
+            A, r = A[self._perm], r[self._perm]
+        p.Ad[:, :n] = A
+        me, N = p.m_eq, p.n
+        p.b[:] = r[:me]
+        p.bl[N:N + me] = r[:me]  # b lives in both packed halves (QpProblem)
+        if m > me:
+            p.u[:] = r[me:] + self.beta[me:]
+            p.l[:] = r[me:] - self.beta[me:]
+        p.upper[:n] = upper
+        p.lower[:n] = lower
+        p.c[:n] = 0.0 if c_dq is None else c_dq
+
+    def solve(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray
+              ) -> QpAnswer:
+        """Solve the numbers set by :meth:`set_step` (A, r, box passed again for the check)."""
+        t0 = time.perf_counter()
+        reasons = []
+        for be in self.backends:
+            x, why = be.solve()
+            if x is None:
+                reasons.append(f"{be.name}: {why}")
+                continue
+            ans = self._check(np.asarray(x, dtype=float), A, r, lower, upper)
+            if isinstance(ans, str):
+                reasons.append(f"{be.name}: {ans}")
+                continue
+            dq, res = ans
+            status, why = self._status(res)
+            if reasons:
+                why = "; ".join(reasons + ([why] if why else []))
+            return QpAnswer(dq, res, status, why, be.name, time.perf_counter() - t0)
+        return QpAnswer(None, np.full(self.m, np.nan), StepStatus.FAILED,
+                        "no backend gave a checked answer: " + "; ".join(reasons), "",
+                        time.perf_counter() - t0)
+
+    def _check(self, x: np.ndarray, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
+               upper: np.ndarray) -> tuple[np.ndarray, np.ndarray] | str:
+        n, m = self.n, self.m
+        if x.shape != (n + 2 * m,) or not np.isfinite(x).all():
+            return "not finite"
+        dq = x[:n]
+        out = max(float(np.max(dq - upper)), float(np.max(lower - dq)))
+        if m:
+            out = max(out, -float(np.min(x[n:])))
+        if out > BOX_TOL:
+            return f"outside the box by {out:.2e}"
+        dq = np.minimum(np.maximum(dq, lower), upper)  # <= BOX_TOL: keeps the state viable
+        if not m:
+            return dq, np.zeros(0)
+        res = A @ dq - r
+        s = np.empty(m)
+        s[self.order] = x[n:n + m] - x[n + m:]  # caller's order
+        beta = np.empty(m)
+        beta[self.order] = self.beta
+        err = np.abs(res - s)  # equality part of each row
+        over = np.maximum(np.abs(res) - beta - np.abs(s), 0.0)  # bounded rows
+        scale = 1.0 + np.abs(A) @ np.abs(dq) + np.abs(r)
+        bad = np.where(beta > 0.0, over, err) / scale
+        worst = float(np.max(bad))
+        if worst > ROW_TOL:
+            return f"rows not as claimed (relative error {worst:.2e})"
+        return dq, res
+
+    def _status(self, res: np.ndarray) -> tuple[StepStatus, str]:
+        beta = np.empty(self.m)
+        beta[self.order] = self.beta
+        excess = np.abs(res) - beta
+        track = excess[self.kind_track]
+        if track.size and float(np.max(track)) > STATUS_TOL:
+            return StepStatus.TRACKING_RELAXED, (f"tracking relaxed (residual "
+                                                 f"{float(np.max(track)):.3g})")
+        tau = excess[self.relaxable]
+        if tau.size and float(np.max(tau)) > STATUS_TOL:
+            return StepStatus.TORQUE_RELAXED, (f"torque rows relaxed (excess "
+                                               f"{float(np.max(tau)):.3g} kg m^2/s)")
+        return StepStatus.OPTIMAL, ""
