@@ -1,0 +1,32 @@
+"""``uamqp animate RESULTS_DIR [--out anim.html] [--fps N]``: a self-contained 3-D animation
+(HTML, no network needed to open it) of a results folder written by ``uamqp run``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def cmd_animate(args: argparse.Namespace) -> int:
+    from uamqp.reports.animate import animate_results
+
+    out = Path(args.out) if args.out else Path(args.results_dir) / "animation.html"
+    fr = animate_results(Path(args.results_dir), out, fps=args.fps)
+    size_mb = out.stat().st_size / 1e6
+    print(f"{fr.name} ({fr.method}): {fr.n_frames} frames over {fr.t[-1]:.2f} s -> {out} "
+          f"({size_mb:.2f} MB)", file=sys.stderr)
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add the ``animate`` sub-command to the ``uamqp`` parser."""
+    a = subparsers.add_parser("animate", help="write a self-contained 3-D HTML animation of a "
+                              "results folder (UAV, arm, desired and simulated EE paths)")
+    a.add_argument("results_dir", help="results folder written by `uamqp run` (scenario.yaml, "
+                   "trajectory.csv)")
+    a.add_argument("--out", help="HTML file to write (default RESULTS_DIR/animation.html)")
+    a.add_argument("--fps", type=float, default=30.0,
+                   help="animation frames per second of simulated time (default 30, at most "
+                   "240)")
+    a.set_defaults(func=cmd_animate)

@@ -1,0 +1,601 @@
+"""A self-contained 3-D animation of one results folder (issue 9, item 6).
+
+``animate_results(results_dir, out, fps)`` reads ``scenario.yaml`` and ``trajectory.csv`` as
+written by ``uamqp run``, rebuilds the robot, places it at every animation frame with
+Pinocchio's forward kinematics and writes one HTML file that plays the UAV and the arm with
+the desired and simulated EE paths. The file needs no network: meshcat's three.js viewer
+bundle (``meshcat/viewer/dist/main.min.js``) is inlined, and the scene is a list of meshcat
+commands (``meshcat.commands`` objects lowered and msgpack-encoded, as meshcat's own static
+export does), base64 in a JSON ``<script>`` block and replayed synchronously into the viewer.
+No meshcat server is started.
+
+Geometry (the robots have no meshes): a flat hub with four rotor discs at the UAV CoG frame
+``uav_cog`` (B), a sphere per arm joint at its joint frame origin, a cylinder per link from
+its parent joint (or B) to the joint and from the last joint to the EE, spheres for the
+actual and desired EE, and three polylines: desired EE path, simulated EE path, UAV CoG path.
+
+Base pose from the CSV: planar results give (x, z, phi) of B; spatial results give B's
+position (x, y, z) and the root frame's quaternion (qx, qy, qz, qw). The root frame is
+placed so that the frame ``uav_cog`` lands on B: oM_root = oM_B * (rootM_B)^-1. The FK EE is
+checked against the CSV's ``ee_*`` columns, so a scenario.yaml that does not describe the
+robot of the run is an error, not a wrong picture.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from uamqp.errors import ModelError, ParameterError, UamqpError
+from uamqp.robot.model import RobotModel
+
+EE_CHECK_TOL_M = 1e-6  # FK EE vs the CSV's ee columns (written with 10 significant digits)
+MAX_PATH_POINTS = 2000  # polyline vertices per path (file size)
+MAX_FPS = 240.0
+_EY = np.array([0.0, 1.0, 0.0])  # three.js cylinders lie along their local y axis
+COLORS = {"hub": 0x3a3f4b, "rotor": 0x7fa7d9, "joint": 0xf2a541, "link": 0xb8c0cc,
+          "ee": 0xd62728, "ee_des": 0x00e5ff, "path_des": 0x00e5ff, "path_ee": 0xd62728,
+          "path_uav": 0x111111}
+
+
+class ResultsFolderError(UamqpError):
+    """A folder is not a usable results folder: missing, no scenario.yaml or trajectory.csv,
+    unreadable or malformed CSV, or a scenario that does not reproduce the CSV.
+
+    Attributes:
+        path: the folder or file concerned; detail: what is wrong and what is expected.
+    """
+
+    def __init__(self, path: Path | str, detail: str) -> None:
+        self.path = str(path)
+        self.detail = detail
+        super().__init__(f"{self.path}: {detail}")
+
+
+@dataclass(frozen=True)
+class RunFrames:
+    """A run sampled for the animation (world frame, z up, SI units).
+
+    Attributes:
+        t: (F,) simulated time of each animation frame, s.
+        uav: (F, 4, 4) world placement of the UAV CoG frame ``uav_cog``.
+        joints: (F, n, 3) arm joint origins; ee, ee_des: (F, 3) FK and desired EE, m.
+        parents: (n,) index of each joint's parent joint, -1 for the UAV (B).
+        ee_parent: index of the joint carrying the EE frame.
+        path_ee, path_des, path_uav: (P, 3) full-rate polylines (subsampled to <= 2000).
+        name, method, robot: labels; ee_check_m: max |FK EE - CSV EE| over all rows, m.
+    """
+
+    t: np.ndarray
+    uav: np.ndarray
+    joints: np.ndarray
+    ee: np.ndarray
+    ee_des: np.ndarray
+    parents: tuple[int, ...]
+    ee_parent: int
+    path_ee: np.ndarray
+    path_des: np.ndarray
+    path_uav: np.ndarray
+    name: str
+    method: str
+    robot: str
+    ee_check_m: float
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.t.size)
+
+
+# -- reading the folder -----------------------------------------------------------------------
+def read_table(path: Path) -> dict[str, np.ndarray]:
+    """trajectory.csv as ``{column: (N,) float array}``.
+
+    Raises:
+        ResultsFolderError(path): missing, empty, ragged or non-numeric file.
+    """
+    if not path.is_file():
+        raise ResultsFolderError(path, "no such file (a results folder written by `uamqp run` "
+                                 "holds scenario.yaml and trajectory.csv)")
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise ResultsFolderError(path, f"cannot read the CSV: {e}") from e
+    if len(rows) < 2:
+        raise ResultsFolderError(path, "expected a header row and at least one data row")
+    head = [h.strip() for h in rows[0]]
+    try:
+        data = np.array([[float(v) for v in r] for r in rows[1:]], dtype=float)
+    except ValueError as e:
+        raise ResultsFolderError(path, f"non-numeric value: {e}") from e
+    if data.ndim != 2 or data.shape[1] != len(head):
+        raise ResultsFolderError(path, f"every row must have the header's {len(head)} columns")
+    return {h: data[:, i] for i, h in enumerate(head)}
+
+
+def _need(table: dict[str, np.ndarray], cols: list[str], path: Path) -> np.ndarray:
+    missing = [c for c in cols if c not in table]
+    if missing:
+        raise ResultsFolderError(path, f"missing columns {', '.join(missing)} (planar results "
+                                 "have x, z, phi; spatial results x, y, z, qx, qy, qz, qw)")
+    return np.column_stack([table[c] for c in cols])
+
+
+def load_results(results_dir: Path | str):
+    """(scenario, robot, table) of a results folder.
+
+    Raises:
+        ResultsFolderError: not a folder, scenario.yaml or trajectory.csv missing, or the
+        robot of scenario.yaml cannot be built (ScenarioError propagates as it is).
+    """
+    from uamqp.scenarios import load_scenario
+    from uamqp.scenarios.robots import build_robot
+
+    d = Path(results_dir)
+    if not d.is_dir():
+        raise ResultsFolderError(d, "not a folder (expected a results folder written by "
+                                 "`uamqp run`, with scenario.yaml and trajectory.csv)")
+    sc_path = d / "scenario.yaml"
+    if not sc_path.is_file():
+        raise ResultsFolderError(sc_path, "no such file (a results folder holds the resolved "
+                                 "scenario.yaml beside trajectory.csv)")
+    table = read_table(d / "trajectory.csv")
+    scenario = load_scenario(sc_path)  # any method name: the animation needs only the model
+    try:
+        robot = build_robot(scenario)
+    except (ModelError, ParameterError) as e:
+        raise ResultsFolderError(sc_path, f"cannot rebuild the robot: {e}") from e
+    return scenario, robot, table
+
+
+# -- kinematics ---------------------------------------------------------------------------------
+def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
+    """Row indices nearest to t_0 + k / fps (k = 0, 1, ...) with the last row always included,
+    without repeats.
+
+    Raises:
+        ParameterError(fps): not a finite number in (0, 240].
+    """
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= MAX_FPS):
+        raise ParameterError("fps", fps, f"a number in (0, {MAX_FPS:g}] (frames per second of "
+                             "simulated time)")
+    n_frames = int(math.floor((t[-1] - t[0]) * fps + 1e-9)) + 1
+    targets = t[0] + np.arange(n_frames) / fps
+    idx = np.clip(np.searchsorted(t, targets), 0, t.size - 1)
+    left = np.clip(idx - 1, 0, t.size - 1)
+    idx = np.where(np.abs(t[left] - targets) <= np.abs(t[idx] - targets), left, idx)
+    return np.unique(np.append(idx, t.size - 1))
+
+
+def base_configurations(robot: RobotModel, table: dict[str, np.ndarray], path: Path
+                        ) -> np.ndarray:
+    """(N, nq) Pinocchio configurations of every CSV row (base and arm columns).
+
+    The base columns describe B (the frame ``uav_cog``); the root joint is placed so that
+    ``uav_cog`` lands there: oM_root = oM_B * (rootM_B)^-1."""
+    theta = _need(table, [f"q{i}" for i in range(1, robot.n + 1)], path)
+    rootMB = robot.model.frames[robot.uav_frame].placement
+    if robot.model.frames[robot.uav_frame].parentJoint != robot.uav_joint:
+        raise ModelError("model.uav_frame", "uav_cog must be attached to the UAV joint")
+    Q = np.empty((theta.shape[0], robot.nq))
+    if robot.base == "planar":
+        pose = _need(table, ["x", "z", "phi"], path)
+        off = rootMB.translation
+        for k, (x, z, phi) in enumerate(pose):
+            R = pin.AngleAxis(phi, np.array([0.0, -1.0, 0.0])).matrix()  # phi axis (0,-1,0)
+            p = np.array([x, 0.0, z]) - R @ off
+            Q[k] = robot.configuration(theta[k], np.array([p[0], p[2], phi]))
+        return Q
+    pose = _need(table, ["x", "y", "z", "qx", "qy", "qz", "qw"], path)
+    inv = rootMB.inverse()
+    for k, row in enumerate(pose):
+        oMB = pin.XYZQUATToSE3(np.concatenate([row[:3], row[3:] / np.linalg.norm(row[3:])]))
+        Q[k] = robot.configuration(theta[k], pin.SE3ToXYZQUAT(oMB * inv))
+    return Q
+
+
+def _parents(robot: RobotModel) -> tuple[tuple[int, ...], int]:
+    """Parent index of each arm joint (-1 = the UAV) and the joint carrying the EE."""
+    pos = {j.joint_id: i for i, j in enumerate(robot.arm)}
+    par = tuple(pos.get(robot.model.parents[j.joint_id], -1) for j in robot.arm)
+    ee = pos.get(robot.model.frames[robot.ee_frame].parentJoint, -1)
+    return par, ee
+
+
+def _polyline(p: np.ndarray) -> np.ndarray:
+    step = max(1, math.ceil(p.shape[0] / MAX_PATH_POINTS))
+    idx = np.unique(np.append(np.arange(0, p.shape[0], step), p.shape[0] - 1))
+    return p[idx]
+
+
+def _xyz(table: dict[str, np.ndarray], stem: str, path: Path) -> np.ndarray:
+    """(N, 3) from ``stem_x, stem_y, stem_z`` (planar results: no y, y = 0)."""
+    if f"{stem}_y" in table:
+        return _need(table, [f"{stem}_x", f"{stem}_y", f"{stem}_z"], path)
+    xz = _need(table, [f"{stem}_x", f"{stem}_z"], path)
+    return np.column_stack([xz[:, 0], np.zeros(xz.shape[0]), xz[:, 1]])
+
+
+def sample_run(scenario, robot: RobotModel, table: dict[str, np.ndarray], fps: float,
+               path: Path) -> RunFrames:
+    """Sample the run at ``fps`` frames per second of simulated time; FK per frame (joint
+    origins data.oMi, frames data.oMf) on one Pinocchio Data.
+
+    Raises:
+        ResultsFolderError(path): no finite rows, or the FK EE differs from the CSV's EE by
+        more than 1e-6 m (scenario.yaml does not describe the run's robot)."""
+    t = _need(table, ["t"], path)[:, 0]
+    ee_csv, des = _xyz(table, "ee", path), _xyz(table, "ee_des", path)
+    Q = base_configurations(robot, table, path)
+    ok = np.isfinite(Q).all(axis=1) & np.isfinite(t) & np.isfinite(ee_csv).all(axis=1)
+    if not ok.any():
+        raise ResultsFolderError(path, "no row with a finite configuration")
+    t, Q, ee_csv, des = t[ok], Q[ok], ee_csv[ok], des[ok]
+    model, data = robot.model, robot.model.createData()
+    ee_all, uav_all = np.empty((t.size, 3)), np.empty((t.size, 4, 4))
+    joints_all = np.empty((t.size, robot.n, 3))
+    for k, q in enumerate(Q):
+        pin.framesForwardKinematics(model, data, q)
+        ee_all[k] = data.oMf[robot.ee_frame].translation
+        uav_all[k] = data.oMf[robot.uav_frame].homogeneous
+        for i, j in enumerate(robot.arm):
+            joints_all[k, i] = data.oMi[j.joint_id].translation
+    check = float(np.max(np.linalg.norm(ee_all - ee_csv, axis=1)))
+    if not check <= EE_CHECK_TOL_M:
+        raise ResultsFolderError(path, f"the robot of scenario.yaml puts the EE up to {check:.3g}"
+                                 f" m away from the CSV's ee columns (allowed {EE_CHECK_TOL_M:g}"
+                                 " m): the folder's files do not belong to one run")
+    idx = frame_indices(t, fps)
+    par, ee_par = _parents(robot)
+    des_ok = np.isfinite(des).all(axis=1)
+    return RunFrames(
+        t=t[idx] - t[0], uav=uav_all[idx], joints=joints_all[idx], ee=ee_all[idx],
+        ee_des=np.where(des_ok[idx, None], des[idx], ee_all[idx]), parents=par, ee_parent=ee_par,
+        path_ee=_polyline(ee_all), path_des=_polyline(des[des_ok]) if des_ok.any() else
+        _polyline(ee_all), path_uav=_polyline(uav_all[:, :3, 3]), name=scenario.name,
+        method=scenario.method.name, robot=robot.name, ee_check_m=check)
+
+
+# -- the scene ----------------------------------------------------------------------------------
+def _segments(fr: RunFrames) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(name, start (F, 3), end (F, 3)) of every drawn link; zero-length links are left out."""
+    B = fr.uav[:, :3, 3]
+
+    def at(i: int) -> np.ndarray:
+        return B if i < 0 else fr.joints[:, i]
+
+    segs = [(f"link_{i + 1}", at(p), fr.joints[:, i]) for i, p in enumerate(fr.parents)]
+    segs.append(("link_ee", at(fr.ee_parent), fr.ee))
+    return [s for s in segs if np.max(np.linalg.norm(s[2] - s[1], axis=1)) > 1e-6]
+
+
+def robot_scale_m(fr: RunFrames) -> float:
+    """Drawing scale: the largest distance from B to a joint or the EE over the run, m
+    (at least 0.1 m)."""
+    B = fr.uav[:, None, :3, 3]
+    pts = np.concatenate([fr.joints, fr.ee[:, None]], axis=1)
+    return max(0.1, float(np.max(np.linalg.norm(pts - B, axis=2))))
+
+
+def _link_pose(a: np.ndarray, b: np.ndarray) -> tuple[list[float], list[float], list[float]]:
+    """Position (midpoint), quaternion (x, y, z, w) turning the cylinder's y axis onto b - a,
+    and scale (1, |b - a|, 1) of a unit-height cylinder from a to b."""
+    d = b - a
+    length = float(np.linalg.norm(d))
+    quat = (pin.Quaternion.FromTwoVectors(_EY, d / length) if length > 1e-12
+            else pin.Quaternion.Identity())
+    return list(0.5 * (a + b)), list(quat.coeffs()), [1.0, max(length, 1e-9), 1.0]
+
+
+def _uav_parts(s: float) -> list[tuple[str, object, np.ndarray]]:
+    """(name, meshcat object, 4x4 placement in the uav_cog frame) of the UAV drawing: a flat hub,
+    two crossed bars and four rotor discs, span ~1.1 s."""
+    import meshcat.geometry as g
+    import meshcat.transformations as tf
+
+    hub = g.MeshLambertMaterial(color=COLORS["hub"])
+    rot = g.MeshLambertMaterial(color=COLORS["rotor"], opacity=0.6)
+    r = 0.38 * s
+    parts = [("hub", g.Mesh(g.Box([0.3 * s, 0.3 * s, 0.06 * s]), hub), np.eye(4))]
+    for k, ang in enumerate((math.pi / 4, -math.pi / 4)):
+        parts.append((f"bar_{k + 1}", g.Mesh(g.Box([2 * r, 0.04 * s, 0.02 * s]), hub),
+                      tf.rotation_matrix(ang, [0, 0, 1])))
+    for k in range(4):
+        ang = math.pi / 4 + k * math.pi / 2
+        T = tf.translation_matrix([r * math.cos(ang), r * math.sin(ang), 0.03 * s])
+        disc = g.Mesh(g.Cylinder(0.01 * s, radius=0.17 * s), rot)
+        parts.append((f"rotor_{k + 1}", disc, T @ tf.rotation_matrix(math.pi / 2, [1, 0, 0])))
+    return parts
+
+
+def _path_line(points: np.ndarray, color: int):
+    import meshcat.geometry as g
+
+    return g.Line(g.PointsGeometry(np.ascontiguousarray(points.T, dtype=np.float32)),
+                  g.LineBasicMaterial(color=color))
+
+
+def scene_objects(fr: RunFrames) -> list[tuple[str, object, np.ndarray | None]]:
+    """(meshcat path, object, fixed placement or None) of every drawn object."""
+    import meshcat.geometry as g
+
+    s = robot_scale_m(fr)
+    out: list[tuple[str, object, np.ndarray | None]] = [
+        (f"/meshcat/uav/{n}", o, T) for n, o, T in _uav_parts(s)]
+    joint_mat = g.MeshLambertMaterial(color=COLORS["joint"])
+    link_mat = g.MeshLambertMaterial(color=COLORS["link"])
+    for i in range(fr.joints.shape[1]):
+        out.append((f"/meshcat/arm/joint_{i + 1}", g.Mesh(g.Sphere(0.035 * s), joint_mat), None))
+    for name, _, _ in _segments(fr):
+        out.append((f"/meshcat/arm/{name}", g.Mesh(g.Cylinder(1.0, radius=0.016 * s), link_mat),
+                    None))
+    out.append(("/meshcat/ee", g.Mesh(g.Sphere(0.03 * s), g.MeshLambertMaterial(
+        color=COLORS["ee"])), None))
+    out.append(("/meshcat/ee_des", g.Mesh(g.Sphere(0.022 * s), g.MeshLambertMaterial(
+        color=COLORS["ee_des"], opacity=0.7)), None))
+    # the desired path as dots, so that it stays visible where the simulated path covers it
+    dots = np.ascontiguousarray(fr.path_des[:: max(1, fr.path_des.shape[0] // 120)].T,
+                                dtype=np.float32)
+    rgb = np.array([(COLORS["path_des"] >> sh & 0xFF) / 255.0 for sh in (16, 8, 0)],
+                   dtype=np.float32)  # meshcat's PointsMaterial colours by vertex
+    out.append(("/meshcat/paths/desired_ee", g.Points(
+        g.PointsGeometry(dots, color=np.ascontiguousarray(np.repeat(rgb[:, None], dots.shape[1],
+                                                                    axis=1))),
+        g.PointsMaterial(size=0.008 * s)), None))
+    out.append(("/meshcat/paths/actual_ee", _path_line(fr.path_ee, COLORS["path_ee"]), None))
+    out.append(("/meshcat/paths/uav_cog", _path_line(fr.path_uav, COLORS["path_uav"]), None))
+    return out
+
+
+def animation_tracks(fr: RunFrames, fps: float) -> dict[str, dict[str, list]]:
+    """``{meshcat path: {"position" | "quaternion" | "scale": values per frame}}`` for every
+    moving object (one value per animation frame)."""
+    F = fr.n_frames
+    tracks: dict[str, dict[str, list]] = {"/meshcat/uav": {"position": [], "quaternion": []}}
+    for k in range(F):
+        T = fr.uav[k]
+        tracks["/meshcat/uav"]["position"].append(list(T[:3, 3]))
+        tracks["/meshcat/uav"]["quaternion"].append(list(pin.Quaternion(T[:3, :3]).coeffs()))
+    for i in range(fr.joints.shape[1]):
+        tracks[f"/meshcat/arm/joint_{i + 1}"] = {"position": [list(p) for p in fr.joints[:, i]]}
+    for name, a, b in _segments(fr):
+        poses = [_link_pose(a[k], b[k]) for k in range(F)]
+        tracks[f"/meshcat/arm/{name}"] = {"position": [p[0] for p in poses],
+                                          "quaternion": [p[1] for p in poses],
+                                          "scale": [p[2] for p in poses]}
+    tracks["/meshcat/ee"] = {"position": [list(p) for p in fr.ee]}
+    tracks["/meshcat/ee_des"] = {"position": [list(p) for p in fr.ee_des]}
+    return tracks
+
+
+def _animation(fr: RunFrames, fps: float):
+    """meshcat Animation: keys at frame numbers t * fps of one clip at ``fps`` (three.js
+    divides by the clip's fps), so it plays in simulated time."""
+    from meshcat.animation import Animation, AnimationClip, AnimationTrack
+    from meshcat.path import Path as McPath
+
+    keys = [float(v) for v in fr.t * fps]
+    jstype = {"position": "vector3", "quaternion": "quaternion", "scale": "vector3"}
+    anim = Animation(default_framerate=fps)
+    for path, props in animation_tracks(fr, fps).items():
+        clip = AnimationClip(fps=fps)
+        for prop, values in props.items():
+            clip.tracks[prop] = AnimationTrack(prop, jstype[prop], list(keys),
+                                               [[float(x) for x in v] for v in values])
+        anim.clips[McPath(tuple(p for p in path.split("/") if p))] = clip
+    return anim
+
+
+def _bounds(fr: RunFrames) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper corners (3,) of everything drawn over the run, m."""
+    s = robot_scale_m(fr)
+    B = fr.uav[:, :3, 3]
+    rotors = np.array([0.55 * s, 0.55 * s, 0.05 * s])  # the UAV drawing's half extents
+    pts = np.concatenate([fr.path_ee, fr.path_des, fr.path_uav, fr.joints.reshape(-1, 3),
+                          B + rotors, B - rotors])
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+def floor_grid(fr: RunFrames):
+    """Grid of 0.1 m cells (0.5 m beyond 4 m) on the floor just under the lowest point drawn,
+    covering the run's footprint with a margin: a scale reference."""
+    import meshcat.geometry as g
+
+    lo, hi = _bounds(fr)
+    span = float(np.max(hi[:2] - lo[:2]))
+    cell = 0.1 if span < 4.0 else 0.5
+    margin = 0.5 * span + 2 * cell
+    x0, x1 = (math.floor((lo[0] - margin) / cell) * cell, math.ceil((hi[0] + margin) / cell) * cell)
+    y0, y1 = (math.floor((lo[1] - margin) / cell) * cell, math.ceil((hi[1] + margin) / cell) * cell)
+    z = lo[2] - 0.05 * span
+    segs = [[(x, y0, z), (x, y1, z)] for x in np.arange(x0, x1 + 0.5 * cell, cell)]
+    segs += [[(x0, y, z), (x1, y, z)] for y in np.arange(y0, y1 + 0.5 * cell, cell)]
+    verts = np.asarray(segs, dtype=np.float32).reshape(-1, 3)
+    return g.LineSegments(g.PointsGeometry(np.ascontiguousarray(verts.T)),
+                          g.LineBasicMaterial(color=0x9aa3ad)), z
+
+
+def camera_view(fr: RunFrames) -> dict[str, list[float]]:
+    """Camera ``position`` and orbit ``target`` in three.js coordinates (y up: (x, z, -y) of
+    the z-up world): aimed at the centre of everything drawn, from the -y side, to the right
+    and above (the x-z plane of planar runs faces the viewer), at a distance that fits the
+    bounding sphere in the viewer's 75 deg vertical field of view."""
+    lo, hi = _bounds(fr)
+    c, radius = 0.5 * (lo + hi), max(0.5 * float(np.linalg.norm(hi - lo)), 0.15)
+    direction = np.array([0.5, -1.0, 0.8]) / np.linalg.norm([0.5, -1.0, 0.8])
+    eye = c + direction * radius / math.sin(math.radians(75.0) / 2) * 0.85
+
+    def three(p: np.ndarray) -> list[float]:
+        return [float(p[0]), float(p[2]), float(-p[1])]
+
+    return {"position": three(eye), "target": three(c)}
+
+
+def _view_commands(fr: RunFrames, floor_z: float) -> list[dict]:
+    """meshcat's own 10 m grid hidden (``floor_grid`` replaces it); world axes on the floor
+    below the initial B, 0.5 s long."""
+    import meshcat.transformations as tf
+
+    B0 = fr.uav[0, :3, 3]
+    s = robot_scale_m(fr)
+    return [
+        {"type": "set_property", "path": "/Grid", "property": "visible", "value": False},
+        {"type": "set_transform", "path": "/Axes", "matrix": list(
+            (tf.translation_matrix([B0[0], B0[1], floor_z]) @ np.diag([s] * 3 + [1.0])
+             ).T.flatten())},
+    ]
+
+
+def scene_commands(fr: RunFrames, fps: float) -> list[dict]:
+    """Every meshcat command of the animation, lowered to plain dicts (msgpack-ready)."""
+    from meshcat.commands import SetAnimation, SetObject, SetTransform
+    from meshcat.path import Path as McPath
+
+    cmds: list[dict] = []
+    for path, obj, T in scene_objects(fr):
+        mp = McPath(tuple(p for p in path.split("/") if p))
+        cmds.append(SetObject(obj, path=mp).lower())
+        if T is not None:
+            cmds.append(SetTransform(T, mp).lower())
+    grid, floor_z = floor_grid(fr)
+    cmds.append(SetObject(grid, path=McPath(("meshcat", "floor_grid"))).lower())
+    cmds += _view_commands(fr, floor_z)
+    cmds.append(SetAnimation(_animation(fr, fps), play=True, repetitions=1_000_000).lower())
+    return cmds
+
+
+# -- the HTML file ------------------------------------------------------------------------------
+COMMANDS_ELEMENT_ID = "uamqp-commands"
+
+_PAGE = """<!DOCTYPE html>
+<html>
+<head>
+<meta charset="utf-8">
+<title>{title}</title>
+<style>
+body {{ margin: 0; }}
+#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+#uamqp-legend {{ position: absolute; left: 10px; top: 10px; padding: 6px 10px;
+  font: 13px/1.45 sans-serif; color: #222; background: rgba(255, 255, 255, 0.82);
+  border-radius: 4px; pointer-events: none; }}
+#uamqp-legend b {{ font-size: 14px; }}
+.sw {{ display: inline-block; width: 18px; height: 3px; vertical-align: middle;
+  margin-right: 5px; }}
+</style>
+</head>
+<body>
+<div id="meshcat-pane"></div>
+<div id="uamqp-legend">{legend}</div>
+<script>
+{viewer_js}
+</script>
+<script type="application/json" id="{cmd_id}">{commands}</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+var uamqpCommands = JSON.parse(document.getElementById("{cmd_id}").textContent);
+for (var i = 0; i < uamqpCommands.length; i++) {{
+  var bin = atob(uamqpCommands[i]);
+  var bytes = new Uint8Array(bin.length);
+  for (var k = 0; k < bin.length; k++) {{ bytes[k] = bin.charCodeAt(k); }}
+  viewer.handle_command_bytearray(bytes);
+}}
+// meshcat 0.3's orbit controls look at a world point: set camera and target directly
+var uamqpView = {view};
+viewer.camera.position.set(uamqpView.position[0], uamqpView.position[1], uamqpView.position[2]);
+viewer.controls.target.set(uamqpView.target[0], uamqpView.target[1], uamqpView.target[2]);
+viewer.controls.update();
+viewer.set_dirty();
+(function clock() {{
+  document.getElementById("uamqp-time").textContent = viewer.animator.time.toFixed(2);
+  requestAnimationFrame(clock);
+}})();
+</script>
+</body>
+</html>
+"""
+
+
+def viewer_bundle() -> str:
+    """meshcat's three.js viewer bundle (main.min.js), to inline.
+
+    Raises:
+        ModelError(viz): meshcat is not installed (with the pip extra that adds it).
+    """
+    try:
+        import meshcat
+    except ImportError as e:
+        raise ModelError("viz", "the animation needs meshcat: pip install 'uamqp[viz]' (or "
+                         "pip install meshcat)") from e
+    js = Path(meshcat.__file__).resolve().parent / "viewer" / "dist" / "main.min.js"
+    if not js.is_file():
+        raise ModelError("viz", f"meshcat's viewer bundle is missing: {js}")
+    return js.read_text(encoding="utf-8").replace("</script", "<\\/script")
+
+
+def _legend(fr: RunFrames) -> str:
+    def sw(key: str) -> str:
+        return f'<span class="sw" style="background:#{COLORS[key]:06x}"></span>'
+
+    e = html.escape
+    return (f"<b>{e(fr.name)}</b> &middot; {e(fr.method)} &middot; {e(fr.robot)}<br>"
+            f"{fr.t[-1]:.2f} s simulated, {fr.n_frames} frames<br>"
+            f"{sw('path_des')}desired EE path (dots) {sw('path_ee')}simulated EE path "
+            f"{sw('path_uav')}UAV CoG path<br>"
+            't = <span id="uamqp-time">0.00</span> s &middot; Open Controls &rarr; '
+            "Animations: play, pause, time")
+
+
+def animation_html(fr: RunFrames, fps: float) -> str:
+    """The self-contained page: viewer bundle, scene commands (msgpack, base64) and legend."""
+    import umsgpack
+
+    payload = [base64.b64encode(umsgpack.packb(c)).decode("ascii")
+               for c in scene_commands(fr, fps)]
+    return _PAGE.format(title=html.escape(f"uamqp: {fr.name} ({fr.method})"),
+                        legend=_legend(fr), viewer_js=viewer_bundle(), cmd_id=COMMANDS_ELEMENT_ID,
+                        commands=json.dumps(payload), view=json.dumps(camera_view(fr)))
+
+
+def decode_commands(page: str) -> list[dict]:
+    """The meshcat commands embedded in a page written by :func:`animation_html`."""
+    import umsgpack
+
+    start_tag = f'id="{COMMANDS_ELEMENT_ID}">'
+    i = page.index(start_tag) + len(start_tag)
+    j = page.index("</script>", i)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in json.loads(page[i:j])]
+
+
+def animate_results(results_dir: Path | str, out: Path | str, fps: float = 30.0) -> RunFrames:
+    """Write the animation of ``results_dir`` to the HTML file ``out``; returns the sampled
+    frames.
+
+    Args:
+        results_dir: a folder written by ``uamqp run`` (scenario.yaml, trajectory.csv).
+        out: HTML file to write (its folder is created).
+        fps: animation frames per second of simulated time, in (0, 240].
+
+    Raises:
+        ResultsFolderError: not a results folder, a missing or malformed file (names the path);
+        ParameterError(fps); ModelError(viz): meshcat missing; ScenarioError: bad scenario.yaml.
+    """
+    frame_indices(np.zeros(1), fps)  # validates fps before any work
+    d = Path(results_dir)
+    scenario, robot, table = load_results(d)
+    fr = sample_run(scenario, robot, table, fps, d / "trajectory.csv")
+    page = animation_html(fr, fps)
+    out = Path(out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(page, encoding="utf-8")
+    except OSError as e:
+        raise ResultsFolderError(out, f"cannot write the animation: {e}") from e
+    return fr
