@@ -1,0 +1,339 @@
+"""``uamqp animate``: the HTML holds the scene and every frame, needs no network, and what it
+draws is the simulated motion (FK of the CSV's configurations reproduces the CSV's EE and B,
+the links join the joints, the planar and free-flyer runs of one task draw the same robot).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import re
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+pytest.importorskip("meshcat", reason="the animation needs the viz extra: pip install "
+                    "'uamqp[viz]'")
+
+from uamqp.errors import ParameterError, UamqpError  # noqa: E402
+from uamqp.reports.animate import (  # noqa: E402
+    ResultsFolderError,
+    animate_results,
+    decode_commands,
+    frame_indices,
+    read_table,
+)
+from uamqp.scenarios import load_scenario  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+FPS = 30.0
+
+
+def _short(path: Path):
+    """The scenario at ``path`` with a 1 s line (half_duration 0.5 s, accel 0.1 s)."""
+    data = load_scenario(path).resolved()
+    data["trajectory"].update(half_duration_s=0.5, accel_time_s=0.1)
+    return load_scenario(yaml.safe_dump(data, sort_keys=False))
+
+
+def _write_folder(out: Path, scenario, names: list[str], data: np.ndarray) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "scenario.yaml").write_text(yaml.safe_dump(scenario.resolved(), sort_keys=False),
+                                       encoding="utf-8")
+    with open(out / "trajectory.csv", "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(names)
+        for row in data:
+            w.writerow([f"{v:.10g}" for v in row])
+    return out
+
+
+@pytest.fixture(scope="module")
+def spatial_dir(tmp_path_factory) -> Path:
+    from uamqp.reports.spatial_results import spatial_trajectory_columns
+    from uamqp.spatial_runner import run_spatial
+
+    sc = _short(ROOT / "scenarios/spatial/paper_egj_line_free_flyer.yaml")
+    run = run_spatial(sc)
+    assert run.status == "completed"
+    return _write_folder(tmp_path_factory.mktemp("ff"), sc, *spatial_trajectory_columns(run))
+
+
+@pytest.fixture(scope="module")
+def planar_dir(tmp_path_factory) -> Path:
+    from uamqp.reports.results import trajectory_columns
+    from uamqp.runner import run_scenario
+
+    sc = _short(ROOT / "scenarios/paper/s6_egj_line.yaml")
+    run = run_scenario(sc)
+    assert run.status == "completed"
+    return _write_folder(tmp_path_factory.mktemp("planar"), sc, *trajectory_columns(run))
+
+
+@pytest.fixture(scope="module", params=["planar", "free_flyer"])
+def animated(request, planar_dir, spatial_dir, tmp_path_factory):
+    """(results dir, html path, page text, decoded commands, frames) per base kind."""
+    d = planar_dir if request.param == "planar" else spatial_dir
+    out = tmp_path_factory.mktemp("html") / "anim.html"
+    fr = animate_results(d, out, fps=FPS)
+    page = out.read_text(encoding="utf-8")
+    return d, out, page, decode_commands(page), fr
+
+
+def _tracks(cmds: list[dict]) -> dict[str, dict[str, list]]:
+    """{object path: {property: [key values]}} of the one set_animation command."""
+    anims = [c for c in cmds if c["type"] == "set_animation"]
+    assert len(anims) == 1
+    out: dict[str, dict[str, list]] = {}
+    for a in anims[0]["animations"]:
+        out[a["path"]] = {t["name"].lstrip("."): t["keys"] for t in a["clip"]["tracks"]}
+    return out
+
+
+# -- scene and frames -------------------------------------------------------------------------
+def test_html_holds_the_scene_by_name(animated):
+    _, out, _, cmds, _ = animated
+    assert out.is_file() and out.stat().st_size < 3e6
+    objects = {c["path"] for c in cmds if c["type"] == "set_object"}
+    expected = ({"/meshcat/uav/hub", "/meshcat/ee", "/meshcat/ee_des", "/meshcat/floor_grid",
+                 "/meshcat/paths/desired_ee", "/meshcat/paths/actual_ee",
+                 "/meshcat/paths/uav_cog"}
+                | {f"/meshcat/uav/rotor_{k}" for k in range(1, 5)}
+                | {f"/meshcat/arm/joint_{i}" for i in range(1, 4)}
+                | {f"/meshcat/arm/link_{i}" for i in range(1, 4)} | {"/meshcat/arm/link_ee"})
+    assert expected <= objects
+    # every animated node is drawn (the UAV group through its parts)
+    for path in _tracks(cmds):
+        assert path in objects or any(o.startswith(path + "/") for o in objects)
+
+
+def test_every_frame_is_in_the_animation(animated):
+    d, _, _, cmds, fr = animated
+    t = read_table(d / "trajectory.csv")["t"]
+    n_frames = frame_indices(t, FPS).size
+    assert n_frames == fr.n_frames == round((t[-1] - t[0]) * FPS) + 1  # 1 s at 30 fps: 31
+    anim = [c for c in cmds if c["type"] == "set_animation"][0]
+    for a in anim["animations"]:
+        assert a["clip"]["fps"] == FPS
+        for track in a["clip"]["tracks"]:
+            times = np.array([k["time"] for k in track["keys"]])
+            assert times.size == n_frames
+            assert np.all(np.diff(times) > 0)
+            # keys are frame numbers of a clip at FPS: the last one is the end of the run
+            assert times[-1] / FPS == pytest.approx(t[-1] - t[0], abs=1e-12)
+
+
+def test_drawn_ee_and_uav_are_the_simulated_ones(animated):
+    """FK of the rebuilt robot at the CSV's configuration reproduces the CSV's EE (to its 10
+    printed digits), and the UAV node sits at B with the CSV's attitude."""
+    d, _, _, cmds, fr = animated
+    tab = read_table(d / "trajectory.csv")
+    idx = frame_indices(tab["t"], FPS)
+    tr = _tracks(cmds)
+    ee = np.array([k["value"] for k in tr["/meshcat/ee"]["position"]])
+    y = tab["ee_y"][idx] if "ee_y" in tab else np.zeros(idx.size)
+    np.testing.assert_allclose(ee, np.column_stack([tab["ee_x"][idx], y, tab["ee_z"][idx]]),
+                               atol=1e-8)
+    assert fr.ee_check_m < 1e-8
+    B = np.array([k["value"] for k in tr["/meshcat/uav"]["position"]])
+    quat = np.array([k["value"] for k in tr["/meshcat/uav"]["quaternion"]])  # x, y, z, w
+    if "y" in tab:
+        np.testing.assert_allclose(B, np.column_stack([tab[c][idx] for c in "xyz"]), atol=1e-12)
+        q_csv = np.column_stack([tab[c][idx] for c in ("qx", "qy", "qz", "qw")])
+        np.testing.assert_allclose(np.abs(np.sum(quat * q_csv, axis=1)), 1.0, atol=1e-9)
+    else:
+        np.testing.assert_allclose(B, np.column_stack([tab["x"][idx], np.zeros(idx.size),
+                                                       tab["z"][idx]]), atol=1e-12)
+        for q, phi in zip(quat, tab["phi"][idx]):  # rotation phi about (0, -1, 0)
+            R = pin.Quaternion(q[3], q[0], q[1], q[2]).toRotationMatrix()
+            np.testing.assert_allclose(R, pin.AngleAxis(phi, np.array([0.0, -1.0, 0.0]))
+                                       .matrix(), atol=1e-12)
+
+
+def test_links_join_their_joints(animated):
+    """Each unit cylinder (local axis y), scaled by (1, L, 1), rotated and centred as
+    animated, has its ends on its two joints (B for the first link, the EE for the last)."""
+    _, _, _, cmds, fr = animated
+    tr = _tracks(cmds)
+    pts = {f"joint_{i + 1}": np.array([k["value"] for k in tr[f"/meshcat/arm/joint_{i + 1}"]
+                                       ["position"]]) for i in range(3)}
+    pts["B"] = np.array([k["value"] for k in tr["/meshcat/uav"]["position"]])
+    pts["ee"] = np.array([k["value"] for k in tr["/meshcat/ee"]["position"]])
+    ends = {"link_1": ("B", "joint_1"), "link_2": ("joint_1", "joint_2"),
+            "link_3": ("joint_2", "joint_3"), "link_ee": ("joint_3", "ee")}
+    for name, (a, b) in ends.items():
+        link = tr[f"/meshcat/arm/{name}"]
+        for k in range(fr.n_frames):
+            c = np.array(link["position"][k]["value"])
+            x, y, z, w = link["quaternion"][k]["value"]
+            half = 0.5 * link["scale"][k]["value"][1] * (pin.Quaternion(w, x, y, z)
+                                                        .toRotationMatrix()[:, 1])
+            np.testing.assert_allclose(c - half, pts[a][k], atol=1e-9)
+            np.testing.assert_allclose(c + half, pts[b][k], atol=1e-9)
+
+
+def test_planar_and_free_flyer_runs_draw_the_same_robot(planar_dir, spatial_dir, tmp_path):
+    """The paper robot's line on a planar base and on a free flyer is one motion (spatial core
+    equivalence, 1e-9): both animations put every joint at the same place."""
+    tracks = []
+    for i, d in enumerate((planar_dir, spatial_dir)):
+        animate_results(d, tmp_path / f"{i}.html", fps=FPS)
+        tracks.append(_tracks(decode_commands((tmp_path / f"{i}.html").read_text())))
+    a, b = tracks
+    for path in [f"/meshcat/arm/joint_{i}" for i in range(1, 4)] + ["/meshcat/ee",
+                                                                     "/meshcat/uav"]:
+        pa = np.array([k["value"] for k in a[path]["position"]])
+        pb = np.array([k["value"] for k in b[path]["position"]])
+        np.testing.assert_allclose(pa, pb, atol=1e-8)
+
+
+# -- no network ----------------------------------------------------------------------------------
+# Namespace URIs are identifiers handed to createElementNS / setAttributeNS, never fetched; they
+# are the only http(s) strings allowed, and only outside any src=, href=, import, url( or fetch(.
+NAMESPACE_PREFIXES = ("http://www.w3.org/",)
+_FETCHING = [
+    re.compile(r"""\b(?:src|href|action|poster|data)\s*=\s*["']?\s*(?:https?:)?//""", re.I),
+    re.compile(r"""\bimport\s*(?:\(\s*)?["'`]\s*(?:https?:)?//""", re.I),
+    re.compile(r"""\bfrom\s*["'`]\s*(?:https?:)?//""", re.I),
+    re.compile(r"""url\(\s*["']?\s*(?:https?:)?//""", re.I),
+    re.compile(r"""\bfetch\(\s*["'`]\s*(?:https?:)?//""", re.I),
+    re.compile(r"""@import\s""", re.I),
+]
+
+
+def test_page_needs_no_network(animated):
+    _, _, page, _, _ = animated
+    for rx in _FETCHING:
+        assert not rx.search(page), rx.pattern
+    # no element loads anything: no src/href attribute on any tag of the page itself
+    assert not re.search(r"<(?:script|link|img|iframe|source|video|audio)\b[^>]*\b(?:src|href)"
+                         r"\s*=", page, re.I)
+    for m in re.finditer(r"https?://[^\s\"'`<>)]*", page):
+        assert m.group(0).startswith(NAMESPACE_PREFIXES), m.group(0)
+    assert "viewer.connect(" not in page  # no websocket to a meshcat server
+
+
+# -- errors ----------------------------------------------------------------------------------------
+def test_folder_without_trajectory_is_a_named_error(spatial_dir, tmp_path):
+    d = tmp_path / "no_csv"
+    d.mkdir()
+    (d / "scenario.yaml").write_text((spatial_dir / "scenario.yaml").read_text())
+    with pytest.raises(ResultsFolderError) as e:
+        animate_results(d, tmp_path / "x.html")
+    assert isinstance(e.value, UamqpError)
+    assert e.value.path == str(d / "trajectory.csv") and str(d / "trajectory.csv") in str(e.value)
+    assert "\n" not in str(e.value)
+    assert not (tmp_path / "x.html").exists()
+
+
+def test_not_a_results_folder(spatial_dir, tmp_path):
+    with pytest.raises(ResultsFolderError, match="not a folder"):
+        animate_results(tmp_path / "missing", tmp_path / "x.html")
+    d = tmp_path / "no_yaml"
+    d.mkdir()
+    (d / "trajectory.csv").write_text((spatial_dir / "trajectory.csv").read_text())
+    with pytest.raises(ResultsFolderError) as e:
+        animate_results(d, tmp_path / "x.html")
+    assert e.value.path == str(d / "scenario.yaml")
+
+
+def test_csv_problems_name_the_file_and_columns(spatial_dir, tmp_path):
+    d = tmp_path / "bad"
+    d.mkdir()
+    (d / "scenario.yaml").write_text((spatial_dir / "scenario.yaml").read_text())
+    rows = (spatial_dir / "trajectory.csv").read_text().splitlines()
+    head = rows[0].split(",")
+    keep = [i for i, h in enumerate(head) if h not in ("qw", "ee_y")]
+    (d / "trajectory.csv").write_text("\n".join(",".join(r.split(",")[i] for i in keep)
+                                                for r in rows[:50]) + "\n")
+    with pytest.raises(ResultsFolderError, match="missing columns qw") as e:
+        animate_results(d, tmp_path / "x.html")
+    assert str(d / "trajectory.csv") in str(e.value)
+    (d / "trajectory.csv").write_text(rows[0] + "\n")
+    with pytest.raises(ResultsFolderError, match="at least one data row"):
+        animate_results(d, tmp_path / "x.html")
+    (d / "trajectory.csv").write_text(rows[0] + "\n" + rows[1].replace(",", ",abc,", 1) + "\n")
+    with pytest.raises(ResultsFolderError, match="non-numeric|columns"):
+        animate_results(d, tmp_path / "x.html")
+
+
+def test_scenario_of_another_robot_is_refused(planar_dir, tmp_path):
+    """scenario.yaml with longer links than the run's: the FK EE leaves the CSV's EE."""
+    d = tmp_path / "other"
+    d.mkdir()
+    data = yaml.safe_load((planar_dir / "scenario.yaml").read_text())
+    for link in data["model"]["links"]:
+        link["length_m"] = 0.15
+    (d / "scenario.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    (d / "trajectory.csv").write_text((planar_dir / "trajectory.csv").read_text())
+    with pytest.raises(ResultsFolderError, match="do not belong to one run"):
+        animate_results(d, tmp_path / "x.html")
+
+
+@pytest.mark.parametrize("fps", [0.0, -5.0, float("nan"), 1000.0])
+def test_bad_fps_is_a_parameter_error(spatial_dir, tmp_path, fps):
+    with pytest.raises(ParameterError) as e:
+        animate_results(spatial_dir, tmp_path / "x.html", fps=fps)
+    assert e.value.field == "fps"
+
+
+# -- sampling and size ---------------------------------------------------------------------------
+@pytest.mark.parametrize("dt, fps", [(1e-3, 30.0), (1e-4, 24.0), (0.05, 30.0), (1e-3, 7.0)])
+def test_frame_indices(dt, fps):
+    t = np.arange(0, 2.0 + 0.5 * dt, dt)
+    idx = frame_indices(t, fps)
+    assert idx[0] == 0 and idx[-1] == t.size - 1
+    assert np.all(np.diff(idx) > 0)
+    if dt < 0.5 / fps:  # rows denser than frames: one row per frame, nearest to k / fps
+        k = np.arange(idx.size - 1)
+        assert np.max(np.abs(t[idx[:-1]] - k / fps)) <= 0.5 * dt + 1e-12
+
+
+def test_twelve_second_run_stays_small(spatial_dir, tmp_path):
+    """A 12 s run at 1 kHz (the rows of the short run repeated: each row stays a consistent
+    configuration) gives 361 frames in a file of a few MB."""
+    tab = (spatial_dir / "trajectory.csv").read_text().splitlines()
+    head, rows = tab[0], tab[1:]
+    d = tmp_path / "long"
+    d.mkdir()
+    (d / "scenario.yaml").write_text((spatial_dir / "scenario.yaml").read_text())
+    lines = [head]
+    for k in range(12001):
+        r = rows[k % len(rows)].split(",")
+        r[0] = f"{k * 1e-3:.10g}"
+        lines.append(",".join(r))
+    (d / "trajectory.csv").write_text("\n".join(lines) + "\n")
+    fr = animate_results(d, tmp_path / "long.html")
+    assert fr.n_frames == 361
+    assert (tmp_path / "long.html").stat().st_size < 3e6
+
+
+# -- command line ----------------------------------------------------------------------------------
+def test_cli_writes_the_file(spatial_dir, tmp_path, capsys):
+    from uamqp.animate_cli import register
+
+    p = argparse.ArgumentParser(prog="uamqp")
+    register(p.add_subparsers(dest="command", required=True))
+    out = tmp_path / "cli.html"
+    args = p.parse_args(["animate", str(spatial_dir), "--out", str(out), "--fps", "10"])
+    assert args.func(args) == 0
+    assert out.is_file()
+    assert "11 frames" in capsys.readouterr().err
+    args = p.parse_args(["animate", str(tmp_path / "nothing")])
+    with pytest.raises(ResultsFolderError):
+        args.func(args)
+
+
+def test_cli_main_one_line_error(tmp_path, capsys):
+    from uamqp import cli
+
+    try:
+        cli.build_parser().parse_args(["animate", str(tmp_path)])
+    except SystemExit:
+        pytest.skip("animate is not hooked into uamqp/cli.py yet (uamqp.animate_cli.register)")
+    assert cli.main(["animate", str(tmp_path / "nothing")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and str(tmp_path / "nothing") in err
