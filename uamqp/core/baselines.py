@@ -22,10 +22,18 @@ they see the UAV kinematically, so neither reports a torque residual (NaN).
   with the EE target p + S^T v_task dt (= p_d(t + dt) to first order plus the planner's
   feedback) and exp3(w_task dt) R_e when the orientation is tracked; the UAV target its
   initial pose (a hovering UAV, pink's README ``base`` task); the posture target the initial
-  configuration. Only the arm part of v is commanded (the real base is not driven by IK);
-  the base part is returned as ``base_rate``, pink's belief, which the open-loop plan's
-  model integrates. ``base_cost`` = 0 drops the UAV task: pink then flies the base (it is
-  the cheapest way to move the EE) and commands almost no arm motion.
+  configuration (pink's posture skips only a free-flyer joint named ``root_joint``: on the
+  planar base it also covers x, z, phi). Only the arm part of v is commanded (the real base
+  is not driven by IK); the base part is returned as ``base_rate``, pink's belief, which
+  the open-loop plan's model integrates. ``base_cost`` = 0 drops the UAV task: pink then
+  flies the base (the cheapest way to move the EE) and commands almost no arm motion.
+
+  Costs: pink is kinematic and mass-blind; how it splits the EE motion between base and arm
+  is set by c_b against c_p, not by the UAV's inertia. The EE error of one step is only
+  v dt (~5e-5 m) while the posture error is a whole displacement (~0.3 rad), so the posture
+  cost must be small: c_p = 1e-3 (pink's examples) costs 4.5 mm/s of tracking (3 % of the
+  peak speed) on the 7-DOF line, c_p = 1e-4 0.03 %. Whatever c_p, the posture task decides the
+  null-space motion (dead-beat back toward the initial posture), not the min-norm rule.
 
 Both register with the core registry through :func:`register_baselines`.
 """
