@@ -32,7 +32,7 @@ they see the UAV kinematically, so neither reports a torque residual (NaN).
   is set by c_b against c_p, not by the UAV's inertia. The EE error of one step is only
   v dt (~5e-5 m) while the posture error is a whole displacement (~0.3 rad), so the posture
   cost must be small: c_p = 1e-3 (pink's examples) costs 4.5 mm/s of tracking (3 % of the
-  peak speed) on the 7-DOF line, c_p = 1e-4 0.03 %. Whatever c_p, the posture task decides the
+  peak speed) on the 7-DOF line, c_p = 1e-4 about 0.03 %. Whatever c_p, the posture task decides the
   null-space motion (dead-beat back toward the initial posture), not the min-norm rule.
 
 Both register with the core registry through :func:`register_baselines`.
