@@ -130,6 +130,8 @@ class _Workspace:
         fr = m.frames[robot.ee_frame]
         self.ee_joint = fr.parentJoint
         self.tip = np.array(fr.placement.translation)
+        self._tip = self.tip.tolist()
+        self._f_ee = self.fext[self.ee_joint]  # a reference into fext, written in place
         self.children = [j.joint_id for j in robot.arm if m.parents[j.joint_id] == self.uav]
         self.free_flyer = robot.base == "free_flyer"
 
@@ -165,11 +167,18 @@ class _Workspace:
         t0, t1, t2 = tau_body
         self._f_uav.vector[:] = [0.0, 0.0, U1, by * U1 + t0, -bx * U1 + t1, t2]
 
-    def set_contact(self, fz: float) -> None:
-        """Support force fz e_z (world, N) at the EE, as f_ext in the EE joint's frame."""
-        lin = fz * self.data.oMi[self.ee_joint].rotation[2]  # R^T (0, 0, fz)
-        self.fext[self.ee_joint] = pin.Force(lin, np.array(_cross(self.tip.tolist(),
-                                                                  lin.tolist())))
+    def set_contact(self, payload: Payload) -> float:
+        """Support force F_c = k_S max(0, z_S - z_E) (Eq. 36) at the EE height z_E of the last
+        :meth:`load`, applied along world +z at the EE as f_ext in the EE joint's frame;
+        returns F_c, N."""
+        oMj = self.data.oMi[self.ee_joint]
+        r0, r1, r2 = oMj.rotation[2].tolist()  # R^T e_z, the world z axis in the joint frame
+        t0, t1, t2 = self._tip
+        fz = payload.contact_force_z(float(oMj.translation[2]) + r0 * t0 + r1 * t1 + r2 * t2)
+        f0, f1, f2 = fz * r0, fz * r1, fz * r2
+        self._f_ee.vector[:] = [f0, f1, f2, t1 * f2 - t2 * f1, t2 * f0 - t0 * f2,
+                                t0 * f1 - t1 * f0]  # moment tip x f
+        return fz
 
     def base_rhs(self) -> list[float]:
         """Q_b - n_b - M_bm theta'' [nb]: minus the base rows of RNEA(q, v, (0, theta''))."""
@@ -401,8 +410,7 @@ class SpatialValidationSimulator:
         ws.load(qb, vb, qa, va, aa)
         fz = 0.0
         if ws is self._loaded and self._payload is not None:
-            fz = self._payload.contact_force_z(float(ws.ee_position()[2]))  # Eq. 36
-            ws.set_contact(fz)
+            fz = ws.set_contact(self._payload)  # Eq. 36 at the actual EE height
         U1, tau, rates = 0.0, _ZERO3, _ZERO4
         if self._pid:
             R, z, vz, (w0, w1, w2) = ws.uav_state()
