@@ -6,9 +6,9 @@ first call and only update numbers afterwards, warm-starting from the previous s
 =============  ==========  ==========  ==================================================
 backend        persistent  warm start  tolerances
 =============  ==========  ==========  ==================================================
-proxqp         yes         yes         eps_abs 1e-10, eps_rel 0, max_iter = max_iter,
+proxqp         yes         yes         eps_abs 1e-12, eps_rel 0, max_iter = max_iter,
                                        eps_primal_inf = eps_dual_inf = 1e-12
-osqp           yes         yes         eps_abs = eps_rel = 1e-9, polishing, max_iter 20 x
+osqp           yes         yes         eps_abs = eps_rel = 1e-6, polishing, max_iter 2 x
 daqp           no (dense)  no          primal_tol 1e-10 (active set: exact to round-off)
 quadprog       no (dense)  no          Goldfarb-Idnani (exact to round-off)
 qpsolvers:<s>  no          no          the solver's defaults through qpsolvers.solve_problem
@@ -59,7 +59,7 @@ class ProxQpBackend(QpBackend):
     persistent = True
     warm_start = True
 
-    settings = {"solver": "proxsuite.proxqp.dense", "eps_abs": 1e-10, "eps_rel": 0.0,
+    settings = {"solver": "proxsuite.proxqp.dense", "eps_abs": 1e-12, "eps_rel": 0.0,
                 "eps_primal_inf": 1e-12, "eps_dual_inf": 1e-12, "warm_start": True}
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
@@ -85,7 +85,7 @@ class ProxQpBackend(QpBackend):
             px = self._proxqp
             qp = px.dense.QP(p.n, p.m_eq, p.m_in, True)
             s = qp.settings
-            s.eps_abs = 1e-10
+            s.eps_abs = 1e-12
             s.eps_rel = 0.0
             s.max_iter = self.max_iter
             s.verbose = False
@@ -121,7 +121,7 @@ class OsqpBackend(QpBackend):
     warm_start = True
 
     settings = {"solver": "osqp", "eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True,
-                "polish_refine_iter": 5, "warm_starting": True, "max_iter": "20 x max_iter"}
+                "polish_refine_iter": 5, "warm_starting": True, "max_iter": "2 x max_iter"}
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         super().__init__(problem, max_iter)
@@ -172,7 +172,7 @@ class OsqpBackend(QpBackend):
             s = self._osqp.OSQP()
             s.setup(P_csc, p.c.copy(), A_csc, self.l.copy(), self.u.copy(), verbose=False,
                     eps_abs=1e-6, eps_rel=1e-6, polishing=True, warm_starting=True,
-                    max_iter=20 * self.max_iter, polish_refine_iter=5)
+                    max_iter=2 * self.max_iter, polish_refine_iter=5)
             self.solver = s
         elif p.P_version != self._p_version:
             np.take(p.P_flat, self._pflat, out=self.Px)

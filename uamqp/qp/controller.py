@@ -128,15 +128,16 @@ class QpMethod(IkMethod):
             return self._failed(ans.reason, build, ans.solve_time_s)
         dq = ans.dq
         xl = dq.tolist()
-        torque = abs(sum(fj * xj for fj, xj in zip(f, xl)) - b)  # recorded even when off
+        tau = sum(fj * xj for fj, xj in zip(f, xl)) - b  # kg m^2/s, recorded even when off
         viol = 0.0
         for qj, xj, lo, hi, sm in zip(q, xl, self.limits.q_min, self.limits.q_max, self._smax):
             qn = qj + xj * self.dt
             viol = max(viol, qn - hi, lo - qn, abs(xj) - sm)
-        info = {"qp_fallback": float(ans.backend != self.qp.backends[0].name)}
+        info = {"qp_fallback": float(ans.backend != self.qp.backends[0].name),
+                "torque_pitch": tau}
         return StepResult(dq=dq, base_rate=gj.base_rate_list(xl), status=ans.status,
                           tracking_residual=math.hypot(ans.residual[0], ans.residual[1]),
-                          torque_residual=torque, limit_violation=viol, build_time_s=build,
+                          torque_residual=abs(tau), limit_violation=viol, build_time_s=build,
                           solve_time_s=ans.solve_time_s, info=info)
 
     def _failed(self, why: str, build: float, solve: float) -> StepResult:
