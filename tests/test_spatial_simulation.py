@@ -216,6 +216,11 @@ def test_static_equilibrium_under_pid(base):
     t = np.linspace(0.0, 1.0, 101)
     res = SpatialValidationSimulator(robot).run(t, np.zeros((t.size, 3)), base0=base0)
     m = res.metrics()
+    assert {"max_ee_error_m", "max_base_dx_m", "max_base_dy_m", "max_base_dz_m",
+            "max_base_tilt_rad", "max_base_yaw_rad", "max_base_phi_rad",
+            "max_reaction_torque_Nm", "max_reaction_torque_x_Nm", "max_reaction_torque_y_Nm",
+            "max_reaction_torque_z_Nm", "final_base_dx_m"} <= set(m)
+    assert np.isnan(m["max_ee_error_m"]) and np.isnan(res.ee_des).all()  # no desired path
     for key in ("max_base_dx_m", "max_base_dy_m", "max_base_dz_m", "max_base_tilt_rad",
                 "max_base_yaw_rad", "max_base_phi_rad", "max_reaction_torque_Nm"):
         assert m[key] < 1e-9, key
