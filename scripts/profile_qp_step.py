@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from uamqp.ik.planner import plan_open_loop
-from uamqp.ik.registry import available_methods, known_method_names, make_method
+from uamqp.methods import available_methods, known_method_names, make_method
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import resolve_scenario

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from uamqp.ik.planner import plan_open_loop
-from uamqp.ik.registry import make_method
+from uamqp.methods import make_method
 from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario

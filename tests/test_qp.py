@@ -13,8 +13,8 @@ import yaml
 from uamqp.errors import ParameterError, SolverNotFoundError
 from uamqp.ik.methods import IkMethod
 from uamqp.ik.planner import plan_open_loop
-from uamqp.ik.registry import available_methods, known_method_names, make_method
 from uamqp.ik.result import StepStatus
+from uamqp.methods import available_methods, known_method_names, make_method
 from uamqp.model.params import LinkParams
 from uamqp.qp.backends import QpBackend
 from uamqp.qp.controller import QpMethod

@@ -6,9 +6,9 @@ first call and only update numbers afterwards, warm-starting from the previous s
 =============  ==========  ==========  ==================================================
 backend        persistent  warm start  tolerances
 =============  ==========  ==========  ==================================================
-proxqp         yes         yes         eps_abs 1e-10, eps_rel 0, max_iter = max_iter,
+proxqp         yes         yes         eps_abs 1e-12, eps_rel 0, max_iter = max_iter,
                                        eps_primal_inf = eps_dual_inf = 1e-12
-osqp           yes         yes         eps_abs = eps_rel = 1e-9, polishing, max_iter 20 x
+osqp           yes         yes         eps_abs = eps_rel = 1e-6, polishing, max_iter 2 x
 daqp           no (dense)  no          primal_tol 1e-10 (active set: exact to round-off)
 quadprog       no (dense)  no          Goldfarb-Idnani (exact to round-off)
 qpsolvers:<s>  no          no          the solver's defaults through qpsolvers.solve_problem
@@ -25,6 +25,8 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from uamqp.qp.problem import QpProblem
+
+_BIG = 1e20  # stands for an infinite bound where a backend needs finite numbers
 
 
 class QpBackend(ABC):
@@ -57,7 +59,7 @@ class ProxQpBackend(QpBackend):
     persistent = True
     warm_start = True
 
-    settings = {"solver": "proxsuite.proxqp.dense", "eps_abs": 1e-10, "eps_rel": 0.0,
+    settings = {"solver": "proxsuite.proxqp.dense", "eps_abs": 1e-12, "eps_rel": 0.0,
                 "eps_primal_inf": 1e-12, "eps_dual_inf": 1e-12, "warm_start": True}
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
@@ -83,7 +85,7 @@ class ProxQpBackend(QpBackend):
             px = self._proxqp
             qp = px.dense.QP(p.n, p.m_eq, p.m_in, True)
             s = qp.settings
-            s.eps_abs = 1e-10
+            s.eps_abs = 1e-12
             s.eps_rel = 0.0
             s.max_iter = self.max_iter
             s.verbose = False
@@ -118,8 +120,8 @@ class OsqpBackend(QpBackend):
     persistent = True
     warm_start = True
 
-    settings = {"solver": "osqp", "eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True,
-                "polish_refine_iter": 5, "warm_starting": True, "max_iter": "20 x max_iter"}
+    settings = {"solver": "osqp", "eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True,
+                "polish_refine_iter": 5, "warm_starting": True, "max_iter": "2 x max_iter"}
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         super().__init__(problem, max_iter)
@@ -142,6 +144,8 @@ class OsqpBackend(QpBackend):
         self._pi, self._pj = np.array(iu), np.array(ju)
         self._pflat = self._pi * n + self._pj
         self.Px = np.zeros(len(iu))
+        self.l = np.zeros(m)  # bl / bu with infinite entries as +-1e30 (OSQP's infinity)
+        self.u = np.zeros(m)
         self.solver = None
         self._p_version = -1
 
@@ -153,6 +157,8 @@ class OsqpBackend(QpBackend):
         n = p.n
         if p.m_eq + p.m_in:
             self.Ac[n:] = p.Ad
+        np.clip(p.bl, -1e30, 1e30, out=self.l)
+        np.clip(p.bu, -1e30, 1e30, out=self.u)
         if self.solver is None:
             from scipy import sparse
 
@@ -164,15 +170,15 @@ class OsqpBackend(QpBackend):
             A_csc = sparse.csc_matrix((self.Ax.copy(), np.tile(np.arange(m), n),
                                        m * np.arange(n + 1)), shape=(m, n))
             s = self._osqp.OSQP()
-            s.setup(P_csc, p.c.copy(), A_csc, p.bl.copy(), p.bu.copy(), verbose=False,
-                    eps_abs=1e-9, eps_rel=1e-9, polishing=True, warm_starting=True,
-                    max_iter=20 * self.max_iter, polish_refine_iter=5)
+            s.setup(P_csc, p.c.copy(), A_csc, self.l.copy(), self.u.copy(), verbose=False,
+                    eps_abs=1e-6, eps_rel=1e-6, polishing=True, warm_starting=True,
+                    max_iter=2 * self.max_iter, polish_refine_iter=5)
             self.solver = s
         elif p.P_version != self._p_version:
             np.take(p.P_flat, self._pflat, out=self.Px)
-            self.solver.update(Px=self.Px, Ax=self.Ax, q=p.c, l=p.bl, u=p.bu)
+            self.solver.update(Px=self.Px, Ax=self.Ax, q=p.c, l=self.l, u=self.u)
         else:
-            self.solver.update(Ax=self.Ax, q=p.c, l=p.bl, u=p.bu)
+            self.solver.update(Ax=self.Ax, q=p.c, l=self.l, u=self.u)
         self._p_version = p.P_version
         res = self.solver.solve()
         if res.info.status_val != self._solved:
@@ -241,8 +247,8 @@ class QuadprogBackend(QpBackend):
             np.negative(p.C, out=self.CqT[me + mi:me + 2 * mi])
             np.negative(p.u, out=self.bq[me + mi:me + 2 * mi])
         o = me + 2 * mi
-        self.bq[o:o + n] = p.lower  # finite: the box always comes from the position limits
-        np.negative(p.upper, out=self.bq[o + n:])
+        np.maximum(p.lower, -_BIG, out=self.bq[o:o + n])  # quadprog needs finite bounds
+        np.negative(np.minimum(p.upper, _BIG), out=self.bq[o + n:])
         np.negative(p.c, out=self.a)
         try:
             x = self._solve(p.P, self.a, self.Cq, self.bq, me)[0]
