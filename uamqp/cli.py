@@ -51,9 +51,10 @@ def _fmt(v: object) -> str:
 
 def print_summary(metrics: dict, file=None) -> None:
     file = file or sys.stdout
-    keys = ["status", "degraded_steps", "steps_attempted", "method", "max_ee_error_m",
-            "max_base_dx_m", "max_base_dz_m",
-            "max_base_phi_rad", "max_reaction_torque_Nm", "max_position_limit_violation_rad",
+    keys = ["status", "reason", "degraded_steps", "steps_attempted", "method", "robot",
+            "max_ee_error_m", "max_base_dx_m", "max_base_dy_m", "max_base_dz_m",
+            "max_base_phi_rad", "max_base_tilt_rad", "max_reaction_torque_Nm",
+            "max_position_limit_violation_rad",
             "max_velocity_limit_violation_rad_s", "ik_time_s", "median_step_us", "p99_step_us",
             "validation_time_s"]
     width = max(len(k) for k in keys)
@@ -185,10 +186,12 @@ def build_parser() -> argparse.ArgumentParser:
     m = sub.add_parser("methods", help="list method names and whether they are installed")
     m.set_defaults(func=cmd_methods)
 
-    from uamqp import bench_cli, compare_cli
+    from uamqp import animate_cli, bench_cli, compare_cli, spatial_cli
 
     compare_cli.register(sub)
     bench_cli.register(sub)
+    spatial_cli.register(sub)
+    animate_cli.register(sub)
     return p
 
 

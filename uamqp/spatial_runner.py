@@ -126,12 +126,12 @@ class SpatialRunResult:
         return m
 
 
-def core_task(scenario: Scenario, robot: RobotModel) -> TaskSpec:
+def core_task(scenario: Scenario) -> TaskSpec:
     """The core's :class:`TaskSpec` of the scenario's ``task``; when absent, every position
     axis and torque axis, or on a planar base the paper's rows (x, z and pitch)."""
     t = scenario.task
     if t is None:
-        return PLANAR_TASK if robot.base == "planar" else TaskSpec()
+        return PLANAR_TASK if scenario.model.base_kind == "planar" else TaskSpec()
     return TaskSpec(position_axes=t.position_axes, orientation=t.orientation,
                     zero_torque_axes=tuple(t.zero_torque_axes))
 
@@ -186,7 +186,7 @@ def run_spatial(scenario: Scenario, *, method: str | None = None,
     """Run ``scenario`` on the spatial core end to end; a singular, insufficient or failed step
     stops the run with its named status (never raises for it)."""
     robot, theta0, trajectory, payload = prepare_spatial(scenario)
-    task = core_task(scenario, robot)
+    task = core_task(scenario)
     name = method or scenario.method.name
     ik, opts = make_method_for(scenario, name, robot, task)
     hover = hover_for(scenario, robot, theta0)

@@ -58,21 +58,38 @@ def trajectory_columns(run: RunResult) -> tuple[list[str], np.ndarray]:
     return names, data
 
 
-def write_trajectory_csv(path: Path, run: RunResult) -> None:
-    names, data = trajectory_columns(run)
+def _is_spatial(run: Any) -> bool:
+    from uamqp.spatial_runner import SpatialRunResult
+
+    return isinstance(run, SpatialRunResult)
+
+
+def _write_rows(path: Path, head: list[str], rows) -> None:
     with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow(names)
-        for row in data:
-            w.writerow([f"{v:.10g}" for v in row])
-    if run.plan is not None:  # per-step statuses as text, beside the numbers
-        with open(path.with_name("steps.csv"), "w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
-            w.writerow(["t", "status", "condition"])
-            K = run.plan.steps_completed
-            for k in range(K):
-                w.writerow([f"{run.plan.t[k]:.6f}", run.plan.status[k],
-                            f"{run.plan.condition[k]:.4g}"])
+        w.writerow(head)
+        w.writerows(rows)
+
+
+def write_trajectory_csv(path: Path, run: RunResult) -> None:
+    """trajectory.csv (and steps.csv, the per-step statuses, in open loop) of a planar or a
+    spatial run (:func:`uamqp.reports.spatial_results.spatial_trajectory_columns`)."""
+    if _is_spatial(run):
+        from uamqp.reports.spatial_results import spatial_step_rows, spatial_trajectory_columns
+
+        names, data = spatial_trajectory_columns(run)
+        steps = spatial_step_rows(run) if run.plan is not None else None
+    else:
+        names, data = trajectory_columns(run)
+        steps = None
+        if run.plan is not None:
+            steps = (["t", "status", "condition"],
+                     [[f"{run.plan.t[k]:.6f}", run.plan.status[k],
+                       f"{run.plan.condition[k]:.4g}"]
+                      for k in range(run.plan.steps_completed)])
+    _write_rows(path, names, ([f"{v:.10g}" for v in row] for row in data))
+    if steps is not None:  # per-step statuses as text, beside the numbers
+        _write_rows(path.with_name("steps.csv"), *steps)
 
 
 def summary(run: RunResult) -> dict[str, Any]:
@@ -113,6 +130,7 @@ def _write_files(run: RunResult, out: Path, plots: bool | None) -> dict[str, str
     resolved = dict(run.scenario.resolved())
     resolved["method"] = {**resolved.get("method", {}), "name": run.method,
                           "options": _clean(run.method_options)}
+    resolved["model"] = _absolute_paths(run.scenario, resolved.get("model", {}))
     (out / "scenario.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False),
                                        encoding="utf-8")
     names = {"trajectory": "trajectory.csv", "summary": "summary.json",
@@ -125,7 +143,22 @@ def _write_files(run: RunResult, out: Path, plots: bool | None) -> dict[str, str
     return names
 
 
+def _absolute_paths(scenario: Any, model: dict[str, Any]) -> dict[str, Any]:
+    """The model section with its URDF paths made absolute, so that the saved scenario.yaml
+    rebuilds the same robot from any folder (``uamqp animate``)."""
+    base = getattr(scenario, "_base_dir", None)
+    out = dict(model)
+    for key in ("urdf", "uav_urdf", "arm_urdf"):
+        if out.get(key) and base is not None and not Path(out[key]).is_absolute():
+            out[key] = str((Path(base) / out[key]).resolve())
+    return out
+
+
 def write_plots(run: RunResult, out: Path) -> dict[str, Path]:
+    if _is_spatial(run):
+        from uamqp.reports.spatial_results import write_spatial_plots
+
+        return write_spatial_plots(run, out)
     from uamqp.reports.plots import plot_strobe, plot_time_series
 
     sc = run.scenario

@@ -108,6 +108,8 @@ class LinkSpec(_Spec):
 
 _SPATIAL_SOURCES = ("urdf", "uav_urdf", "example_robot", "arm")
 _TABLE1_KEYS = ("n_joints", "links", "mount_x_m", "mount_z_m")
+_TABLE1_FIELDS = ("n_joints", "links", "uav_mass_kg", "uav_inertia_kgm2", "mount_x_m",
+                  "mount_z_m", "gravity_mps2")
 
 
 class ModelSpec(_Spec):
@@ -199,6 +201,11 @@ class ModelSpec(_Spec):
             p.append(("ee_xyz_m", "only used with a parametric 'arm'"))
         if src == "table1" and self.joint_limits is not None:
             p.append(("joint_limits", "the Table 1 model takes its limits from links"))
+        if src in ("urdf", "uav_urdf", "example_robot"):
+            for k in ("uav_mass_kg", "uav_inertia_kgm2", "uav_inertia_matrix_kgm2"):
+                if k in self.model_fields_set:
+                    p.append((k, f"a model from {src!r} takes the UAV's mass and inertia from "
+                              "its URDF; remove it"))
         if self.counterweight is not None and src not in ("table1", "arm"):
             p.append(("counterweight", "a counterweight is added to a Table 1 or parametric "
                       "'arm' model; put it into the URDF otherwise"))
@@ -730,10 +737,30 @@ class Scenario(_Spec):
     # ------------------------------------------------------------------ identity
 
     def resolved(self) -> dict[str, Any]:
-        """Every field with its default filled in, as plain JSON/YAML types (``hover_pid``
-        only where ``validation.mode`` is ``pid``, the one mode that uses it)."""
-        exclude = None if self.validation.mode == "pid" else {"hover_pid"}
+        """Every field with its default filled in, as plain JSON/YAML types, that reloads to
+        an equal scenario: ``hover_pid`` only where ``validation.mode`` is ``pid`` (the one
+        mode that uses it); the model's fields of its own source only (the Table 1 fields
+        for the Table 1 model, the spatial ones for the others); unset optional sections
+        (``task``, per-axis hover gains) left out."""
+        exclude: dict[str, Any] = {"model": self._unused_model_fields()}
+        if self.validation.mode != "pid":
+            exclude["hover_pid"] = True
+        else:
+            exclude["hover_pid"] = {a for a in ("roll", "pitch", "yaw")
+                                    if getattr(self.hover_pid, a) is None}
+        if self.task is None:
+            exclude["task"] = True
         return self.model_dump(mode="json", exclude=exclude)
+
+    def _unused_model_fields(self) -> set[str]:
+        m = self.model
+        if m.source == "table1":
+            return {k for k in ModelSpec.model_fields
+                    if k not in _TABLE1_FIELDS and getattr(m, k) is None}
+        keep = ("gravity_mps2",) if m.source != "arm" else (
+            "gravity_mps2", "uav_mass_kg", "uav_inertia_kgm2")
+        return ({k for k in _TABLE1_FIELDS if k not in keep}
+                | {k for k in ModelSpec.model_fields if getattr(m, k) is None})
 
     def digest(self) -> str:
         """First 12 hex digits of the sha256 of the canonical JSON of :meth:`resolved`."""
