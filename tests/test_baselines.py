@@ -189,7 +189,7 @@ def test_pink_tracks_in_its_own_model(name):
     """pink on the paper robot (planar base, free flyer) and the 7-DOF free flyer: every step
     optimal with finite arm rates; its EE error in its own model stays within fixed-base's
     integration drift plus the integral of its per-step residual; its base belief barely
-    moves (the UAV task holds it)."""
+    moves (< 0.1 % of the EE path: the UAV task penalises the base twist)."""
     robot, theta0, traj, task = PINK_CASES[name]()
     fb = plan_open_loop_core(make_core_method("fixed-base", robot, task), robot, traj, theta0)
     method = make_core_method("pink", robot, task)
@@ -202,7 +202,8 @@ def test_pink_tracks_in_its_own_model(name):
     assert err <= 2 * drift + plan.tracking_residual.sum() * 1e-3 + 1e-7
     assert np.abs(plan.tracking_residual).max() < 1e-3 * 0.1  # < 0.1 % of the path's speed
     nqb = robot.nq - robot.n
-    assert np.abs(plan.q[:, :nqb] - plan.q[0, :nqb]).max() < 1e-6
+    path = np.linalg.norm(traj.d)
+    assert np.abs(plan.q[:, :nqb] - plan.q[0, :nqb]).max() < 1e-3 * path
     assert np.isnan(plan.torque_residual).all()
 
 

@@ -20,8 +20,9 @@ they see the UAV kinematically, so neither reports a torque residual (NaN).
            + damping |Dq|^2,        s.t. pink's configuration and velocity limits
 
   with the EE target p + S^T v_task dt (= p_d(t + dt) to first order plus the planner's
-  feedback) and exp3(w_task dt) R_e when the orientation is tracked; the UAV target its
-  initial pose (a hovering UAV, pink's README ``base`` task); the posture target the initial
+  feedback) and exp3(w_task dt) R_e when the orientation is tracked; the UAV target its pose
+  at the step (pink's README ``base`` task; e_B = 0, so it penalises the base twist alone:
+  the IK plans no base motion, open or closed loop); the posture target the initial
   configuration (pink's posture skips only a free-flyer joint named ``root_joint``: on the
   planar base it also covers x, z, phi). Only the arm part of v is commanded (the real base
   is not driven by IK); the base part is returned as ``base_rate``, pink's belief, which
@@ -167,8 +168,8 @@ class PinkOptions:
         position_cost: EE FrameTask position cost, [cost]/m (> 0).
         orientation_cost: EE orientation cost, [cost]/rad, used only if ``task.orientation``.
         posture_cost: PostureTask cost on the arm joints, [cost]/rad (a regulariser).
-        base_cost: cost of the FrameTask holding the UAV at its initial pose, [cost]/m and
-            [cost]/rad; 0 leaves the base twist penalised only by ``damping``.
+        base_cost: cost of the FrameTask holding the UAV at its pose of the step, [cost]/m
+            and [cost]/rad; 0 leaves the base twist penalised only by ``damping``.
         damping: pink's Tikhonov damping on every velocity, [cost]^2/[tangent] (> 0).
         joint_limits: pink's configuration and velocity limits from the arm's limits.
 
@@ -232,7 +233,8 @@ def _frame_name(model: pin.Model, index: int, field: str) -> str:
 class PinkIK(CoreMethod):
     """pin-pink's QP IK on the full model (module docstring), built once: one
     ``pink.Configuration`` on a copy of the model, the EE ``FrameTask``, the ``PostureTask``
-    and the UAV ``FrameTask``; each step updates the configuration and the EE target.
+    and the UAV ``FrameTask``; each step updates the configuration and the EE and UAV
+    targets.
 
     ``tracking_residual`` is |S J_e v - v_task| with pink's whole velocity v (base included):
     the tracking in pink's own model (m/s, rad/s). ``condition`` is NaN (a QP)."""
@@ -265,7 +267,7 @@ class PinkIK(CoreMethod):
         self._targets_set = False
 
     def reset(self) -> None:
-        """The next step takes the posture and UAV targets from its configuration."""
+        """The next step takes the posture target from its configuration."""
         self._targets_set = False
 
     def _ee_target(self, state: RobotState, v_task: np.ndarray) -> pin.SE3:
@@ -289,12 +291,11 @@ class PinkIK(CoreMethod):
                              time.perf_counter(), f"{self.name}: non-finite state or command")
         conf = self.configuration
         conf.update(state.q)
-        if not self._targets_set:
-            if self.posture_task is not None:
-                self.posture_task.set_target(conf.q)
-            if self.base_task is not None:
-                self.base_task.set_target_from_configuration(conf)
-            self._targets_set = True
+        if not self._targets_set and self.posture_task is not None:
+            self.posture_task.set_target(conf.q)
+        self._targets_set = True
+        if self.base_task is not None:
+            self.base_task.set_target_from_configuration(conf)  # hold the UAV: e_B = 0
         self.ee_task.set_target(self._ee_target(state, v_task))
         t1 = time.perf_counter()
         o = self.options
