@@ -197,7 +197,7 @@ class _Workspace:
             f += self.data.liMi[j].act(self.data.f[j])  # UAV on subtree j, UAV frame
         F, n = -f.linear, -f.angular
         tau = n - np.array(_cross(self.B.tolist(), F.tolist()))  # moment about B
-        return tau, self.data.oMi[self.uav].rotation @ F
+        return tau, self.data.oMi[self.uav].rotation.dot(F)
 
 
 class _BaseSolver:
@@ -288,13 +288,13 @@ class _Recorder:
         vB = pin.getFrameVelocity(ws.model, ws.data, ws.uav_frame, _LOCAL)
         r = self.r
         quat = pin.Quaternion(R).coeffs()
-        if r > 0 and float(quat @ self.quat[r - 1]) < 0:
+        if r > 0 and float(quat.dot(self.quat[r - 1])) < 0:
             quat = -quat  # keep the sign continuous
         self.t[r] = t
         self.theta[r], self.dtheta[r], self.qb[r] = theta, dtheta, qb
         self.vb[r], self.zi[r] = y[self.nb:2 * self.nb], y[2 * self.nb:]
         self.rB[r], self.quat[r], self.rpy[r] = oMB.translation, quat, pin.rpy.matrixToRpy(R)
-        self.vB[r], self.wB[r] = R @ vB.linear, vB.angular
+        self.vB[r], self.wB[r] = R.dot(vB.linear), vB.angular
         self.ee[r] = ws.ee_position()
         self.U[r, 0] = U1
         self.U[r, 1:] = tau_body
