@@ -337,3 +337,56 @@ def test_cli_main_one_line_error(tmp_path, capsys):
     assert cli.main(["animate", str(tmp_path / "nothing")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and str(tmp_path / "nothing") in err
+
+
+# -- base reconstruction ---------------------------------------------------------------------
+def test_planar_base_with_spatial_columns(planar_dir, tmp_path):
+    """A planar-base robot whose results carry the spatial columns (B, quaternion of a
+    rotation phi about (0, -1, 0)) draws exactly what its planar columns draw."""
+    tab = read_table(planar_dir / "trajectory.csv")
+    d = tmp_path / "planar_spatial_columns"
+    d.mkdir()
+    (d / "scenario.yaml").write_text((planar_dir / "scenario.yaml").read_text())
+    names = ["t", "q1", "q2", "q3", "x", "y", "z", "qx", "qy", "qz", "qw", "ee_x", "ee_y", "ee_z",
+             "ee_des_x", "ee_des_y", "ee_des_z"]
+    zero = np.zeros(tab["t"].size)
+    quat = np.array([pin.Quaternion(pin.AngleAxis(p, np.array([0.0, -1.0, 0.0])).matrix())
+                     .coeffs() for p in tab["phi"]])
+    cols = [tab["t"], tab["q1"], tab["q2"], tab["q3"], tab["x"], zero, tab["z"], *quat.T,
+            tab["ee_x"], zero, tab["ee_z"], tab["ee_des_x"], zero, tab["ee_des_z"]]
+    with open(d / "trajectory.csv", "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(names)
+        for row in np.column_stack(cols):
+            w.writerow([f"{v:.17g}" for v in row])
+    a = animate_results(planar_dir, tmp_path / "a.html")
+    b = animate_results(d, tmp_path / "b.html")
+    np.testing.assert_allclose(b.joints, a.joints, atol=1e-12)
+    np.testing.assert_allclose(b.uav, a.uav, atol=1e-12)
+
+
+def test_free_flyer_with_cog_off_the_root_origin(tmp_path):
+    """hextilt_flying_arm_5: B (the root link's inertial origin) is 18 mm from the root frame;
+    the root is placed from B and the quaternion (oM_root = oM_B rootM_B^-1), and the FK EE
+    then reproduces the simulated EE."""
+    from uamqp.robot.library import robots_available
+
+    if not robots_available():
+        pytest.skip("needs the robots extra: pip install 'uamqp[robots]'")
+    from uamqp.reports.spatial_results import spatial_trajectory_columns
+    from uamqp.spatial_runner import run_spatial
+
+    data = yaml.safe_load((ROOT / "scenarios/spatial/hextilt_gj_line.yaml").read_text())
+    data["trajectory"].update(half_duration_s=0.25, accel_time_s=0.05)
+    sc = load_scenario(yaml.safe_dump(data))
+    run = run_spatial(sc)
+    off = run.robot.model.frames[run.robot.uav_frame].placement.translation
+    assert np.linalg.norm(off) > 0.01
+    d = _write_folder(tmp_path / "hextilt", sc, *spatial_trajectory_columns(run))
+    (d / "scenario.yaml").write_text(yaml.safe_dump(data))  # the file as given (see report)
+    fr = animate_results(d, tmp_path / "h.html")
+    assert fr.ee_check_m < 1e-8
+    tab = read_table(d / "trajectory.csv")
+    idx = frame_indices(tab["t"], FPS)
+    np.testing.assert_allclose(fr.uav[:, :3, 3], np.column_stack([tab[c][idx] for c in "xyz"]),
+                               atol=1e-12)

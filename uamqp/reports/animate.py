@@ -41,6 +41,7 @@ EE_CHECK_TOL_M = 1e-6  # FK EE vs the CSV's ee columns (written with 10 signific
 MAX_PATH_POINTS = 2000  # polyline vertices per path (file size)
 MAX_FPS = 240.0
 _EY = np.array([0.0, 1.0, 0.0])  # three.js cylinders lie along their local y axis
+AXIS_PHI = np.array([0.0, -1.0, 0.0])  # the planar pitch axis (docs/conventions.md)
 COLORS = {"hub": 0x3a3f4b, "rotor": 0x7fa7d9, "joint": 0xf2a541, "link": 0xb8c0cc,
           "ee": 0xd62728, "ee_des": 0x00e5ff, "path_des": 0x00e5ff, "path_ee": 0xd62728,
           "path_uav": 0x111111}
@@ -175,6 +176,18 @@ def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
     return np.unique(np.append(idx, t.size - 1))
 
 
+def _planar_pose(table: dict[str, np.ndarray], path: Path) -> np.ndarray:
+    """(N, 3) (x, z, phi) of B for a planar-base robot: the planar columns, or (spatial-core
+    results of a planar base) x, z and phi = log3(R) . (0, -1, 0) from the quaternion."""
+    if "phi" in table or "qw" not in table:
+        return _need(table, ["x", "z", "phi"], path)
+    xz = _need(table, ["x", "z"], path)
+    quat = _need(table, ["qx", "qy", "qz", "qw"], path)
+    phi = [float(pin.log3(pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()) @ AXIS_PHI)
+           for x, y, z, w in quat]
+    return np.column_stack([xz, phi])
+
+
 def base_configurations(robot: RobotModel, table: dict[str, np.ndarray], path: Path
                         ) -> np.ndarray:
     """(N, nq) Pinocchio configurations of every CSV row (base and arm columns).
@@ -187,10 +200,9 @@ def base_configurations(robot: RobotModel, table: dict[str, np.ndarray], path: P
         raise ModelError("model.uav_frame", "uav_cog must be attached to the UAV joint")
     Q = np.empty((theta.shape[0], robot.nq))
     if robot.base == "planar":
-        pose = _need(table, ["x", "z", "phi"], path)
         off = rootMB.translation
-        for k, (x, z, phi) in enumerate(pose):
-            R = pin.AngleAxis(phi, np.array([0.0, -1.0, 0.0])).matrix()  # phi axis (0,-1,0)
+        for k, (x, z, phi) in enumerate(_planar_pose(table, path)):
+            R = pin.AngleAxis(phi, AXIS_PHI).matrix()  # phi about (0, -1, 0), conventions.md
             p = np.array([x, 0.0, z]) - R @ off
             Q[k] = robot.configuration(theta[k], np.array([p[0], p[2], phi]))
         return Q
