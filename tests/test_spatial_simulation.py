@@ -320,6 +320,41 @@ def test_payload_held_at_rest_in_3d():
     assert m["max_reaction_torque_Nm"] < 1e-12
 
 
+@pytest.mark.parametrize("mode", ["pid", "free"])
+def test_base_accelerations_satisfy_the_base_rows(mode, rng):
+    """Independent check of the base solve and of the f_ext frames: with the simulator's a_b
+    and the imposed theta'', the base rows of RNEA equal Q_b = J_Bb^T W + J_Eb^T F_c e_z,
+    W the world wrench at B (thrust U1 R_B e_z, torque R_B tau_body) from B's Jacobian,
+    for a root body whose CoG is not B, before and after the grasp."""
+    robot = off_centre(seven_dof())
+    sim = SpatialValidationSimulator(robot, SimulationSettings(mode=mode),
+                                     payload=PayloadParams(grasp_time_s=0.1))
+    sim._prepare(yawed_base(0.2), np.zeros(robot.n), payload_z_grasp_m=10.0)
+    nb, lwa = robot.nb, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for ws in (sim._free, sim._loaded):
+        model, data = ws.model, ws.model.createData()
+        for _ in range(5):
+            quat = rng.normal(size=4)
+            qb = np.r_[rng.normal(size=3), quat / np.linalg.norm(quat)]
+            y = np.r_[np.zeros(nb), rng.normal(size=nb), 0.1 * rng.normal(size=4)]
+            qa, va, aa = (rng.normal(size=robot.n) for _ in range(3))
+            a_b, U1, tau_body, fz = sim._deriv(ws, qb, y, qa, va, aa, np.zeros(2 * nb + 4))
+            q, v, a = np.r_[qb, qa], np.r_[y[nb:2 * nb], va], np.r_[a_b, aa]
+            tau = pin.rnea(model, data, q, v, a)
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            R = data.oMf[robot.uav_frame].rotation
+            W = np.r_[U1 * R[:, 2], R @ np.asarray(tau_body)]
+            Q = (pin.getFrameJacobian(model, data, robot.uav_frame, lwa).T @ W
+                 + pin.getFrameJacobian(model, data, robot.ee_frame, lwa).T
+                 @ np.r_[0.0, 0.0, fz, 0.0, 0.0, 0.0])
+            np.testing.assert_allclose(tau[:nb], Q[:nb], rtol=0, atol=1e-9)
+            if ws is sim._loaded:
+                assert fz > 0.0  # the spring is compressed (z_S above every EE here)
+            if mode == "pid":
+                assert abs(U1) > 1.0
+
+
 # -- integration scheme ---------------------------------------------------------------------
 def test_dexpinv_sign_against_pinocchio_exp6(rng):
     """q = q_k exp(u): the body twist of d/dt exp(u(t)) is xi; dexpinv_se3 inverts that map
