@@ -339,3 +339,36 @@ def test_pink_step_solves_the_qp_pink_builds():
     np.testing.assert_allclose(np.concatenate((res.base_rate, res.dq)), x,
                                atol=1e-6 * np.abs(x).max())
     assert pin.isNormalized(robot.model, state.q)
+
+
+def _closed_loop_error(robot, name, theta0, traj, gain):
+    from uamqp.core.closed_loop import CoreClosedLoopController
+
+    ctrl = CoreClosedLoopController(robot, make_core_method(name, robot, NO_TORQUE), traj,
+                                    dt_s=1e-3, ee_feedback_gain_per_s=gain)
+    ctrl.reset()
+
+    def command(k, t, q, v, dq_prev):
+        res = ctrl.step(t, q, v, dq_prev)
+        return res.dq if res.status.usable else None
+
+    res, done = SpatialValidationSimulator(robot).run_closed_loop(
+        command, theta0, duration_s=traj.duration_s, control_dt_s=1e-3,
+        desired=lambda ts: np.array([traj.sample(t).p for t in ts]))
+    assert done == int(round(traj.duration_s / 1e-3))
+    return res.ee_error.max()
+
+
+@pytest.mark.parametrize("name", ["fixed-base", pytest.param("pink", marks=needs_pink)])
+def test_closed_loop_feedback_cannot_replace_the_momentum_model(name):
+    """In closed loop on the measured state (EE feedback K = 10/s) a baseline's miss shrinks
+    (the feedback sees the recoil), yet stays > 10x GJ's: the base velocity it ignores acts as
+    a disturbance the feedback only divides by K (error ~ |J_eb v_b| / K)."""
+    robot = seven_dof()
+    theta0 = _balanced(robot, THETA7, [1, 2])
+    traj = _line7(robot, theta0)
+    base_err = _closed_loop_error(robot, name, theta0, traj, 0.0)
+    fb_err = _closed_loop_error(robot, name, theta0, traj, 10.0)
+    gj_err = _closed_loop_error(robot, "gj", theta0, traj, 10.0)
+    assert fb_err < 0.75 * base_err
+    assert fb_err > 10 * gj_err
