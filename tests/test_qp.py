@@ -97,14 +97,12 @@ def s6():
 
 @pytest.mark.parametrize("name", NATIVE)
 def test_hard_mode_equals_egj_on_the_paper_line(s6, name):
-    """No inequality is active on s6: hard mode is the exact EGJ at every one of 5001 steps,
-    which also makes every backend agree with every other to 1e-8 rad/s. The square fast
-    path is off, so the backend itself solves every step; with it on (the default) the
-    square system's solution is taken and is the same."""
+    """No inequality is active on s6: hard mode (exact-penalty slacks) is the exact EGJ at
+    every one of 5001 steps, which also makes every backend agree with every other to 1e-8
+    rad/s."""
     _backend(name)
-    tee = _tee_run(s6, "egj", {name: (name, {"torque_mode": "hard", "square_fast_path": False}),
-                               "fast": (name, {"torque_mode": "hard"})})
-    for k in (name, "fast"):
+    tee = _tee_run(s6, "egj", {name: (name, {"torque_mode": "hard"})})
+    for k in (name,):
         assert all(s is StepStatus.OPTIMAL for s in tee.status[k])
         diff = np.max(np.abs(np.array(tee.dq[k]) - np.array(tee.lead_dq)))
         assert diff < 1e-8, f"{name} ({k}) differs from egj by {diff:.3e} rad/s"
@@ -186,7 +184,7 @@ def test_limits_hold_where_egj_violates_them(scenario):
                           ["optimal", "torque_relaxed", "tracking_relaxed"]))
 
 
-# -- fallback ladder ---------------------------------------------------------------------------
+# -- one QP per step: statuses from the answer, no chatter -------------------------------------
 
 
 def _state(n=3, links=None, options=None, backend="qp-daqp"):
@@ -208,111 +206,111 @@ def _state(n=3, links=None, options=None, backend="qp-daqp"):
 def test_feasible_step_is_optimal_with_tight_residuals():
     m, cfg, h, v, target = _state()
     r = m.solve(cfg, h, v, target)
-    assert r.status is StepStatus.OPTIMAL and r.info["qp_level"] == 0
+    assert r.status is StepStatus.OPTIMAL and r.info["qp_fallback"] == 0.0
     assert r.tracking_residual < 1e-12 and r.torque_residual < 1e-12
 
 
 def test_infeasible_hard_step_relaxes_torque_then_tracking():
-    # joint 3 blocked (its range is all margin but 1 mrad) -> hard zero torque infeasible
+    """Statuses follow from the one QP's answer: a blocked joint 3 leaves no room for zero
+    torque (torque_relaxed, tracking exact: w_track >> w_tau); all joints nearly blocked,
+    the EE cannot follow (tracking_relaxed), the box still kept."""
     links = (LinkParams(), LinkParams(), LinkParams(q_min_rad=0.9266, q_max_rad=1.1266))
     m, cfg, h, v, target = _state(links=links, options={"position_margin_rad": 0.0999})
     r = m.solve(cfg, h, v, target)
-    assert r.status is StepStatus.TORQUE_RELAXED and r.info["qp_level"] == 1
+    assert r.status is StepStatus.TORQUE_RELAXED
     assert r.tracking_residual < 1e-12 and r.torque_residual > 1e-9
     assert r.limit_violation == 0.0
-    assert m.last_reasons and m.last_reasons[0].startswith("level 0")
-    # every joint nearly blocked: the EE cannot follow -> tracking relaxed, limits kept
     slow = (LinkParams(dq_max_rad_s=1e-3),) * 3
     m, cfg, h, v, target = _state(links=slow)
     r = m.solve(cfg, h, v, target)
-    assert r.status is StepStatus.TRACKING_RELAXED and r.info["qp_level"] == 2
+    assert r.status is StepStatus.TRACKING_RELAXED
     assert r.tracking_residual > 1e-3 and np.max(np.abs(r.dq)) <= 1e-3 + 1e-12
 
 
-class _Counting(QpBackend):
-    """Wraps the daqp backend and counts its calls."""
-
-    calls = 0
-
-    def __init__(self, problem, max_iter=200):
-        super().__init__(problem, max_iter)
-        from uamqp.qp.backends import DaqpBackend
-
-        self.inner = DaqpBackend(problem, max_iter)
-
-    def solve(self):
-        type(self).calls += 1
-        return self.inner.solve()
-
-
-@pytest.mark.parametrize("fast", [True, False])
-def test_infeasible_square_level_0_skips_the_solver(fast):
-    """n = 3, hard mode: level 0's only feasible point is outside the box -> level 1 at once,
-    without a level-0 solver call, with the reason recorded; a feasible square step is
-    accepted without any solver call when square_fast_path is set."""
-    _backend("qp-daqp")
+def test_relaxed_answer_is_the_least_torque_under_exact_tracking():
+    """On the torque-relaxed step the exact penalty gives the smallest |f dq - b| the box and
+    the tracking rows allow: a brute-force scan of the tracking line inside the box finds
+    nothing smaller."""
     links = (LinkParams(), LinkParams(), LinkParams(q_min_rad=0.9266, q_max_rad=1.1266))
-    opts = QpOptions(position_margin_rad=0.0999, square_fast_path=fast)
-    m = QpMethod(3, 1e-3, links, opts, _Counting, "qp-counting")
-    m.reset()
-    _, cfg, h, v, target = _state()
-    _Counting.calls = 0
+    m, cfg, h, v, target = _state(links=links, options={"position_margin_rad": 0.0999})
     r = m.solve(cfg, h, v, target)
-    assert r.status is StepStatus.TORQUE_RELAXED and r.info["qp_level"] == 1
-    assert _Counting.calls == 1  # level 1 only
-    assert r.info["qp_square_precheck"] == 1.0
-    assert m.last_reasons[0].startswith("level 0: infeasible (square pre-check")
-    ok = QpMethod(3, 1e-3, (LinkParams(),) * 3, QpOptions(square_fast_path=fast), _Counting,
-                  "qp-counting")
-    ok.reset()
-    _Counting.calls = 0
-    r = ok.solve(cfg, h, v, target)
-    assert r.status is StepStatus.OPTIMAL and r.torque_residual < 1e-12
-    assert _Counting.calls == (0 if fast else 1)
-    assert r.info["qp_square_precheck"] == (2.0 if fast else 0.0)
-
-
-def test_infeasible_level_1_line_skips_the_solver():
-    """n = 3: level 1's feasible set is the line J_G dq = r; if it misses the box (every
-    joint nearly blocked) level 2 follows at once, without a level-1 solver call, with the
-    reason recorded; a level 1 whose line meets the box still calls the solver."""
-    _backend("qp-daqp")
-    slow = (LinkParams(dq_max_rad_s=1e-3),) * 3
-    m = QpMethod(3, 1e-3, slow, QpOptions(), _Counting, "qp-counting")
-    m.reset()
-    _, cfg, h, v, target = _state()
-    _Counting.calls = 0
-    r = m.solve(cfg, h, v, target)
-    assert r.status is StepStatus.TRACKING_RELAXED and r.info["qp_level"] == 2
-    assert _Counting.calls == 1  # level 2 only
-    assert r.info["qp_square_precheck"] == 1.0 and r.info["qp_line_precheck"] == 1.0
-    assert m.last_reasons[1].startswith("level 1: infeasible (line pre-check")
-    assert np.max(np.abs(r.dq)) <= 1e-3 + 1e-12
-    links = (LinkParams(), LinkParams(), LinkParams(q_min_rad=0.9266, q_max_rad=1.1266))
-    m = QpMethod(3, 1e-3, links, QpOptions(position_margin_rad=0.0999), _Counting,
-                 "qp-counting")
-    m.reset()
-    _Counting.calls = 0
-    r = m.solve(cfg, h, v, target)
-    assert r.status is StepStatus.TORQUE_RELAXED and _Counting.calls == 1
-    assert r.info["qp_line_precheck"] == 0.0
+    A, rhs = m.A[:2], m.r[:2]
+    f, b = m.A[2], m.r[2]
+    z = np.linalg.svd(A)[2][-1]  # null space of the tracking rows (n = 3)
+    p = np.linalg.lstsq(A, rhs, rcond=None)[0]
+    best = np.inf
+    for s in np.linspace(-50, 50, 200001):
+        x = p + s * z
+        if np.all(x >= m.lower - 1e-12) and np.all(x <= m.upper + 1e-12):
+            best = min(best, abs(f @ x - b))
+    assert r.torque_residual <= best + 1e-9
 
 
 class _Garbage(QpBackend):
     """A backend that says 'solved' with a NaN answer."""
+
+    name = "garbage"
 
     def solve(self):
         return np.full(self.problem.n, np.nan), "solved"
 
 
 def test_garbage_answer_is_never_a_step():
+    """An unchecked answer is never a step: with the fallback the exact dense backend
+    answers (recorded), without it the step fails with the reason."""
+    _backend("qp-daqp")
     m, cfg, h, v, target = _state()
-    bad = QpMethod(3, 1e-3, (LinkParams(),) * 3, QpOptions(square_fast_path=False), _Garbage,
-                   "qp-garbage")
+    ok = QpMethod(3, 1e-3, (LinkParams(),) * 3, QpOptions(), _Garbage, "qp-garbage")
+    ok.reset()
+    r = ok.solve(cfg, h, v, target)
+    assert r.status is StepStatus.OPTIMAL and r.info["qp_fallback"] == 1.0
+    assert "garbage: not finite" in ok.last_reasons[0]
+    bad = QpMethod(3, 1e-3, (LinkParams(),) * 3, QpOptions(), _Garbage, "qp-garbage",
+                   fallback=False)
     bad.reset()
     r = bad.solve(cfg, h, v, target)
     assert r.status is StepStatus.FAILED and not r.status.usable
-    assert len(bad.last_reasons) == 3
+    assert "no backend gave a checked answer" in r.reason
+
+
+def _flips(x: np.ndarray, threshold: float = 0.05) -> int:
+    """Sign changes between values whose magnitude exceeds ``threshold``."""
+    big = x[np.abs(x) > threshold]
+    return int(np.count_nonzero(np.diff(np.sign(big)) != 0))
+
+
+# torque-row sign flips above 0.05 N m allowed per scenario (in the IK's rows); the old
+# ladder gave 28 on qp_egj_limits_3dof in the validation simulator
+FLIPS = {"qp_3dof_same_task.yaml": 1, "qp_4dof_zero_torque.yaml": 0,
+         "qp_egj_limits_3dof.yaml": 1, "qp_load_limits.yaml": 0}
+
+
+@pytest.mark.parametrize("scenario", WORKSPACE)
+def test_no_chatter_and_acceleration_within_its_limit(scenario):
+    """Every commanded rate change stays within ddq_max dt (no bound dropped), and the
+    reaction torque in the IK's rows moves continuously: sign flips above 0.05 N m held."""
+    sc = load_scenario(QP_DIR / scenario, methods=known_method_names())
+    uam, q0, traj, payload = prepare(sc)
+    m = make_method(_backend(sc.method.name), uam, sc.ik.dt_s, sc.exact_options(),
+                    sc.method.options)
+    taus: list[float] = []
+    solve = m.solve
+
+    def record(*args):
+        res = solve(*args)
+        taus.append(res.info.get("torque_pitch", np.nan) / sc.ik.dt_s)  # N m
+        return res
+
+    m.solve = record
+    plan = plan_open_loop(m, uam, traj, q0, options=sc.plan_options(), hover=sc.hover_params(),
+                          payload=payload)
+    assert plan.final_status == "completed"
+    dq = plan.dq[:plan.steps_completed - 1]
+    ddq = sc.method.options.get("ddq_max_rad_s2")
+    if ddq is not None:
+        rate_change = np.abs(np.diff(np.vstack([np.zeros(uam.n_joints), dq]), axis=0))
+        assert np.max(rate_change) <= ddq * sc.ik.dt_s + 1e-9
+    assert _flips(np.array(taus)) <= FLIPS[scenario]
 
 
 # -- validation of options and names ----------------------------------------------------------
@@ -331,6 +329,8 @@ def test_garbage_answer_is_never_a_step():
     ({"tracking_weight": 1.0}, "tracking_weight"),
     ({"use_velocity_limits": 1}, "use_velocity_limits"),
     ({"square_fast_path": "yes"}, "square_fast_path"),
+    ({"torque_mode": {"pitch": "firm"}}, "torque_mode.pitch"),
+    ({"tracking_penalty": 0.0}, "tracking_penalty"),
 ])
 def test_nonsense_options_are_rejected(options, key):
     with pytest.raises(ParameterError) as e:
@@ -364,49 +364,31 @@ def test_names_are_explicit_and_uninstalled_ones_give_a_hint():
 
 
 @pytest.mark.parametrize("ddq_max", [None, 20.0])
-def test_float_path_equals_the_numpy_reference(ddq_max, rng=None):
-    """The per-step float code in QpMethod (box and objective) equals the readable numpy
-    reference in uamqp.qp.limits / uamqp.qp.tasks on random states."""
+def test_planar_box_is_the_viability_box(ddq_max):
+    """The planar QpMethod's box is uamqp.qp.viability's (one implementation) and equals the
+    numpy reference of uamqp.qp.limits.combine_bounds on random states."""
     from uamqp.qp.limits import combine_bounds
-    from uamqp.qp.tasks import add_least_squares
 
     rng = np.random.default_rng(7)
     uam = build_uam_model_3()
-    opts = {"torque_mode": "hard", "square_fast_path": False}
-    if ddq_max is not None:
-        opts["ddq_max_rad_s2"] = ddq_max
-    m = make_method("qp-daqp" if "qp-daqp" in available_methods() else "qp-quadprog",
-                    uam, 1e-3, None, opts)
+    opts = {"torque_mode": "hard"} if ddq_max is None else {"ddq_max_rad_s2": ddq_max}
+    m = make_method(_backend("qp-daqp"), uam, 1e-3, None, opts)
     m.reset()
     n = uam.n_joints
+    checked = 0
     for _ in range(50):
         q = rng.uniform(-2.8, 2.8, n)
-        dq_prev = rng.uniform(-3.0, 3.0, n)
-        m.commit(dq_prev)
-        lo, hi, dropped = m._bounds(q.tolist())
+        dq_prev = rng.uniform(-0.5, 0.5, n)
+        lo, hi = np.empty(n), np.empty(n)
+        viable, _ = m.limits.box(q.tolist(), dq_prev.tolist(), lo, hi)
         ref_lo, ref_hi = np.empty(n), np.empty(n)
-        ref_dropped = combine_bounds(q, m.dt, m.position, m.velocity, m.acceleration,
-                                     dq_prev, ref_lo, ref_hi)
-        np.testing.assert_allclose(lo, ref_lo, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(hi, ref_hi, rtol=0, atol=1e-12)
-        assert dropped == ref_dropped
-        # level 2 objective: W + tracking slack + torque penalty
-        J = rng.normal(size=(2, n))
-        r = rng.normal(size=2)
-        f = rng.normal(size=n)
-        b = float(rng.normal())
-        c0 = rng.normal(size=n)
-        rows = {"J": [(J[0].tolist(), float(r[0])), (J[1].tolist(), float(r[1]))],
-                "f": [(f.tolist(), b)]}
-        m._objective(2, rows, c0.tolist())
-        P, c = m.W.copy(), c0.copy()
-        for key, w in m._terms[2]:
-            A, rhs = (J, r) if key == "J" else (f, b)
-            add_least_squares(P, c, A, rhs, w)
-        scale = max(1.0, float(np.max(np.diag(P))))
-        p = m.problems[2]
-        np.testing.assert_allclose(p.P, P / scale, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(p.c, c / scale, rtol=1e-12, atol=1e-12)
+        ref_viable = combine_bounds(q, m.dt, m.limits, dq_prev, ref_lo, ref_hi)
+        assert viable == ref_viable
+        if viable:  # (a non-viable joint gets the per-step code's recovery box)
+            checked += 1
+            np.testing.assert_allclose(lo, ref_lo, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(hi, ref_hi, rtol=0, atol=1e-12)
+    assert checked >= 25
 
 
 def build_uam_model_3():

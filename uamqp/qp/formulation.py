@@ -87,7 +87,7 @@ def step_rows(options, n_track: int, axes: Sequence[str], dt: float) -> list[Row
         mode = options.axis("torque_mode", axis)
         if mode == "hard":
             rows.append(Row("torque", "hard", options.torque_penalty))
-        elif mode == "soft":
+        elif mode == "soft" and options.axis("torque_weight", axis) > 0.0:  # 0: as off
             rows.append(Row("torque", "soft", 0.0, quad=options.axis("torque_weight", axis)))
         elif mode == "bounded":
             rows.append(Row("torque", "bounded", options.torque_penalty,
@@ -96,8 +96,11 @@ def step_rows(options, n_track: int, axes: Sequence[str], dt: float) -> list[Row
 
 
 def torque_axes_on(options, axes: Sequence[str]) -> list[str]:
-    """The axes of ``axes`` whose torque row enters the QP (mode not ``off``)."""
-    return [a for a in axes if options.axis("torque_mode", a) != "off"]
+    """The axes of ``axes`` whose torque row enters the QP (mode not ``off``, and not
+    ``soft`` with weight 0, which is the same problem)."""
+    return [a for a in axes if options.axis("torque_mode", a) != "off"
+            and not (options.axis("torque_mode", a) == "soft"
+                     and options.axis("torque_weight", a) == 0.0)]
 
 
 def backend_chain(primary: BackendFactory, fallback: bool = True) -> list[BackendFactory]:

@@ -1,8 +1,9 @@
-"""Joint limits of the QP step. Every limit here is diagonal in dq, so each gives a box
-``lower <= dq <= upper`` (rad/s); :meth:`compute_qp_inequalities` returns the same as
-pink's ``(G, h)`` with ``G dq <= h`` for callers that want rows. :func:`combine_bounds` is
-the readable numpy reference of the box that :class:`~uamqp.qp.controller.QpMethod` builds
-on plain floats every step (tests/test_qp.py checks they agree).
+"""Joint limits of the QP step as separate, pink-style objects. Every limit here is
+diagonal in dq, so each gives a box ``lower <= dq <= upper`` (rad/s);
+:meth:`compute_qp_inequalities` returns the same as pink's ``(G, h)`` with ``G dq <= h``.
+The box both QPs use is :class:`uamqp.qp.viability.ViabilityBounds` (position, velocity and
+acceleration jointly viable, never dropped); :func:`combine_bounds` is its readable numpy
+reference (tests/test_qp.py checks they agree).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from uamqp.errors import ParameterError
+from uamqp.qp.viability import ROUND_TOL, ViabilityBounds
 
 
 def _as_inequalities(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -99,38 +101,32 @@ class AccelerationLimit:
         return _as_inequalities(dq_prev - d, dq_prev + d)
 
 
-def combine_bounds(q_arm: np.ndarray, dt: float, position: PositionLimit,
-                   velocity: VelocityLimit | None, acceleration: AccelerationLimit | None,
-                   dq_prev: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> int:
-    """Intersect the limits into ``lower <= dq <= upper`` (written in place).
+def braking_rates(d: np.ndarray, u: float, dt: float, gain: float) -> np.ndarray:
+    """Vectorised :func:`uamqp.qp.viability.braking_rate` (rad/s) for distances d (rad)."""
+    gd = gain * np.maximum(d, 0.0)
+    if np.isinf(u):
+        return gd / dt
+    with np.errstate(invalid="ignore"):
+        m = np.floor((np.sqrt(1.0 + 8.0 * gd / (u * dt)) - 1.0) / 2.0)
+        v = gd / ((m + 1.0) * dt) + u * m / 2.0
+    return np.where(np.isinf(gd), np.inf, v)
 
-    Priorities keep the box non-empty: the position limit never asks for more than the
-    speed limit (a joint pushed back from inside its margin retreats at most at dq_max); with
-    an acceleration limit the speed towards a limit is also capped by the braking bound
-    sqrt(2 ddq_max (q_max - margin - q)), and the acceleration limit is dropped on a joint
-    where it contradicts the others.
-    Returns the number of joints whose acceleration limit was dropped.
-    """
-    position.bounds(q_arm, dt, lower, upper)
-    if velocity is not None:
-        vm = velocity.dq_max
-        np.minimum(upper, vm, out=upper)
-        np.maximum(lower, -vm, out=lower)
-        np.maximum(upper, -vm, out=upper)
-        np.minimum(lower, vm, out=lower)
-    np.minimum(lower, upper, out=lower)  # only possible with no speed limit: keep the box
-    dropped = 0
-    if acceleration is not None:
-        # braking distance: a joint must be able to stop before q_max - margin at ddq_max
-        a2 = 2.0 * acceleration.ddq_max
-        np.minimum(upper, np.sqrt(a2 * np.maximum(position.hi - q_arm, 0.0)), out=upper)
-        np.maximum(lower, -np.sqrt(a2 * np.maximum(q_arm - position.lo, 0.0)), out=lower)
-        np.minimum(lower, upper, out=lower)
-        d = acceleration.ddq_max * dt
-        lo_a = np.maximum(lower, dq_prev - d)
-        hi_a = np.minimum(upper, dq_prev + d)
-        ok = lo_a <= hi_a
-        dropped = int(np.count_nonzero(~ok))
-        lower[ok] = lo_a[ok]
-        upper[ok] = hi_a[ok]
-    return dropped
+
+def combine_bounds(q_arm: np.ndarray, dt: float, limits: ViabilityBounds,
+                   dq_prev: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
+    """Readable numpy reference of :meth:`ViabilityBounds.box` (docs/qp.md): writes
+
+        max(-dq_max, dq_prev - u, -v_brake(q - lo)) <= dq <= min(dq_max, dq_prev + u,
+                                                                 v_brake(hi - q))
+
+    with u = ddq_max dt (inf without an acceleration limit) and returns whether every joint
+    is viable (inside [lo, hi] with a non-empty box). Non-viable joints are not repaired
+    here (the per-step code gives them a recovery box)."""
+    lo, hi = np.array(limits.lo), np.array(limits.hi)
+    vm, u = np.array(limits.vmax), limits.u
+    up = braking_rates(hi - q_arm, u, dt, limits.gain)
+    dn = -braking_rates(q_arm - lo, u, dt, limits.gain)
+    np.minimum(np.minimum(vm, dq_prev + u), up, out=upper)
+    np.maximum(np.maximum(-vm, dq_prev - u), dn, out=lower)
+    inside = (q_arm >= lo - ROUND_TOL) & (q_arm <= hi + ROUND_TOL)
+    return bool(np.all(inside) and np.all(lower <= upper + ROUND_TOL))
