@@ -420,6 +420,11 @@ def test_bad_input_raises_named_errors():
         SpatialValidationSimulator(robot, payload=PayloadParams()).run(t, th)
     with pytest.raises(ParameterError, match="robot"):
         SpatialValidationSimulator(PARAMS)
+    wild = np.zeros((11, 3))
+    wild[:, 0] = 1e3 * np.linspace(0.0, 1.0, 11) ** 3  # absurd rates on a coarse step
+    with pytest.raises(SimulationError, match="diverged"):
+        SpatialValidationSimulator(robot, SimulationSettings(mode="free", dt_s=0.01)).run(
+            np.linspace(0.0, 1.0, 11), wild)
 
 
 def test_controller_can_stop_the_run():

@@ -523,6 +523,8 @@ class SpatialValidationSimulator:
                 raise SimulationError(f"the base state diverged by t = {ti + dt:.4f} s")
             if progress is not None and i % report == 0:
                 progress(i / n_steps)
+        if not math.isfinite(float(y @ y + qb @ qb)):
+            raise SimulationError(f"the base state diverged by t = {float(t[-1]):.4f} s")
         if progress is not None:
             progress(1.0)
         return rec.result(desired, self.settings.mode, dt)
