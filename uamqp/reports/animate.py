@@ -12,7 +12,9 @@ No meshcat server is started.
 Geometry (the robots have no meshes): a flat hub with four rotor discs at the UAV CoG frame
 ``uav_cog`` (B), a sphere per arm joint at its joint frame origin, a cylinder per link from
 its parent joint (or B) to the joint and from the last joint to the EE, spheres for the
-actual and desired EE, and three polylines: desired EE path, simulated EE path, UAV CoG path.
+actual and desired EE, the desired EE path (dots), the simulated EE path and the UAV CoG path
+(lines), a 0.1 m floor grid under the lowest point and the world axes. The camera looks at the
+centre of the run from the -y side, right and above, so the x-z plane of planar runs faces it.
 
 Base pose from the CSV: planar results give (x, z, phi) of B; spatial results give B's
 position (x, y, z) and the root frame's quaternion (qx, qy, qz, qw). The root frame is
@@ -314,7 +316,7 @@ def _uav_parts(s: float) -> list[tuple[str, object, np.ndarray]]:
     import meshcat.transformations as tf
 
     hub = g.MeshLambertMaterial(color=COLORS["hub"])
-    rot = g.MeshLambertMaterial(color=COLORS["rotor"], opacity=0.6)
+    rot = g.MeshLambertMaterial(color=COLORS["rotor"], opacity=0.45)
     r = 0.38 * s
     parts = [("hub", g.Mesh(g.Box([0.3 * s, 0.3 * s, 0.06 * s]), hub), np.eye(4))]
     for k, ang in enumerate((math.pi / 4, -math.pi / 4)):
@@ -367,7 +369,7 @@ def scene_objects(fr: RunFrames) -> list[tuple[str, object, np.ndarray | None]]:
     return out
 
 
-def animation_tracks(fr: RunFrames, fps: float) -> dict[str, dict[str, list]]:
+def animation_tracks(fr: RunFrames) -> dict[str, dict[str, list]]:
     """``{meshcat path: {"position" | "quaternion" | "scale": values per frame}}`` for every
     moving object (one value per animation frame)."""
     F = fr.n_frames
@@ -397,7 +399,7 @@ def _animation(fr: RunFrames, fps: float):
     keys = [float(v) for v in fr.t * fps]
     jstype = {"position": "vector3", "quaternion": "quaternion", "scale": "vector3"}
     anim = Animation(default_framerate=fps)
-    for path, props in animation_tracks(fr, fps).items():
+    for path, props in animation_tracks(fr).items():
         clip = AnimationClip(fps=fps)
         for prop, values in props.items():
             clip.tracks[prop] = AnimationTrack(prop, jstype[prop], list(keys),
@@ -417,7 +419,7 @@ def _bounds(fr: RunFrames) -> tuple[np.ndarray, np.ndarray]:
 
 
 def floor_grid(fr: RunFrames):
-    """Grid of 0.1 m cells (0.5 m beyond 4 m) on the floor just under the lowest point drawn,
+    """Grid of 0.1 m cells (0.5 m beyond 4 m) on a floor 0.2 s under the lowest point drawn,
     covering the run's footprint with a margin: a scale reference."""
     import meshcat.geometry as g
 
@@ -427,7 +429,7 @@ def floor_grid(fr: RunFrames):
     margin = 0.5 * span + 2 * cell
     x0, x1 = (math.floor((lo[0] - margin) / cell) * cell, math.ceil((hi[0] + margin) / cell) * cell)
     y0, y1 = (math.floor((lo[1] - margin) / cell) * cell, math.ceil((hi[1] + margin) / cell) * cell)
-    z = lo[2] - 0.05 * span
+    z = lo[2] - 0.2 * robot_scale_m(fr)  # a little below, so that nothing stands on it
     segs = [[(x, y0, z), (x, y1, z)] for x in np.arange(x0, x1 + 0.5 * cell, cell)]
     segs += [[(x0, y, z), (x1, y, z)] for y in np.arange(y0, y1 + 0.5 * cell, cell)]
     verts = np.asarray(segs, dtype=np.float32).reshape(-1, 3)
