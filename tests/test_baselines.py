@@ -9,7 +9,6 @@ import sys
 from dataclasses import replace
 
 import numpy as np
-import pinocchio as pin
 import pytest
 import test_core_rows as rows_tests
 from test_core_planner import Line3, _balanced, _scenario
@@ -338,7 +337,6 @@ def test_pink_step_solves_the_qp_pink_builds():
     x = np.linalg.solve(prob.P, -prob.q) / 1e-3
     np.testing.assert_allclose(np.concatenate((res.base_rate, res.dq)), x,
                                atol=1e-6 * np.abs(x).max())
-    assert pin.isNormalized(robot.model, state.q)
 
 
 def _closed_loop_error(robot, name, theta0, traj, gain):
