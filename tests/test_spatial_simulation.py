@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from uamqp.errors import ParameterError, SimulationError
-from uamqp.hover_pid import HoverPid, HoverPidParams, SpatialHover
+from uamqp.hover_pid import HoverPid, HoverPidParams, PidGains, SpatialHover
 from uamqp.model import UamParams, balanced_last_joint, build_uam_model
 from uamqp.payload import PayloadParams
 from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
@@ -259,6 +259,39 @@ def test_hover_controller_is_eq2_in_the_planar_case():
     np.testing.assert_allclose(res.U[:, 0], U1, rtol=0, atol=1e-12)
     np.testing.assert_allclose(-res.U[:, 2], U2, rtol=0, atol=1e-12)
     assert np.abs(U2).max() > 0.1 and np.abs(res.U[:, [1, 3]]).max() == 0.0
+
+
+def test_hover_torque_is_spatial_hover_with_axis_gains_and_trim(monkeypatch):
+    """The simulator's body torque is SpatialHover.torque on the recorded state (per-axis
+    gains, a trim); were SpatialHover's law to change, the plain-float copy steps aside."""
+    import uamqp.simulation.spatial as spatial
+
+    robot = seven_dof()
+    hp = HoverPidParams(roll=PidGains(30.0, 2.0, 10.0), pitch=PidGains(45.0, 4.0, 20.0),
+                        yaw=PidGains(5.0, 1.0, 0.5), torque_trim_Nm=(0.05, -0.1, 0.02))
+    t, th = swing(robot.n, 0.2, 1e-3)
+
+    def check(hover_cls):
+        sim = SpatialValidationSimulator(robot, hover=hp)
+        res = sim.run(t, th, base0=yawed_base(0.4))
+        R = res.rotations()
+        hover = hover_cls(hp, robot.total_mass_kg, G, res.r_B[0, 2], R[0])
+        want = [hover.torque(pin.log3(R[0].T @ Rk), w, i)
+                for Rk, w, i in zip(R, res.w_B, res.pid_integral[:, 1:])]
+        np.testing.assert_allclose(res.U[:, 1:], want, rtol=0, atol=1e-10)
+        assert np.abs(res.U[:, 1:] - res.U[0, 1:]).max() > 0.01  # the PID acted
+        return sim
+
+    sim = check(SpatialHover)
+    assert sim._torque == sim._torque_fast
+
+    class Shifted(SpatialHover):
+        def torque(self, e_R, w_body, int_e_R):
+            return super().torque(e_R, w_body, int_e_R) + 0.3
+
+    monkeypatch.setattr(spatial, "SpatialHover", Shifted)
+    sim = check(Shifted)
+    assert sim._torque == sim._torque_reference
 
 
 def test_reaction_torque_satisfies_uav_newton_euler():

@@ -355,6 +355,7 @@ class SpatialValidationSimulator:
         self._pid = self.settings.mode == "pid"
         self._R0T = np.eye(3)
         self._gains: tuple = ()
+        self._torque = self._torque_fast
         self._z0 = 0.0
         ny = 2 * self.nb + 4
         self._k = [np.zeros(ny) for _ in range(4)]
@@ -377,8 +378,7 @@ class SpatialValidationSimulator:
         mode = self.settings.mode
         self._pid = mode == "pid"
         self._R0T = np.ascontiguousarray(R0.T)
-        hv = self._hover
-        self._gains = (hv.kp.tolist(), hv.kd.tolist(), hv.ki.tolist())
+        self._choose_torque()
         for w in (self._free, self._loaded):
             if w is not None:
                 w.solver = _BaseSolver(w, mode, R0)
@@ -390,6 +390,31 @@ class SpatialValidationSimulator:
                                  "the EE height at the grasp (m) when a payload is set")
         self._payload = Payload(self.payload_params, rb.gravity_mps2, payload_z_grasp_m)
         return self.payload_params.grasp_time_s
+
+    def _torque_fast(self, e: list[float], w: list[float], i: list[float]) -> list[float]:
+        """SpatialHover.torque on plain floats: tau_trim - K_P e_R - K_D w_B - K_I int e_R."""
+        (p0, p1, p2), (d0, d1, d2), (k0, k1, k2), (t0, t1, t2) = self._gains
+        return [t0 - p0 * e[0] - d0 * w[0] - k0 * i[0], t1 - p1 * e[1] - d1 * w[1] - k1 * i[1],
+                t2 - p2 * e[2] - d2 * w[2] - k2 * i[2]]
+
+    def _torque_reference(self, e: list[float], w: list[float], i: list[float]
+                          ) -> list[float]:
+        return np.asarray(self._hover.torque(np.array(e), np.array(w), np.array(i)),
+                          dtype=float).tolist()
+
+    def _choose_torque(self) -> None:
+        """Use the plain-float torque only if it reproduces ``SpatialHover`` (attitude error
+        and torque) on test inputs; otherwise call ``SpatialHover.torque`` every stage."""
+        hv = self._hover
+        self._gains = (hv.kp.tolist(), hv.kd.tolist(), hv.ki.tolist(),
+                       np.broadcast_to(getattr(hv, "trim", 0.0), 3).tolist())
+        R = hv.R_ref @ pin.exp3(np.array([0.3, -0.2, 0.5]))
+        e_fast = pin.log3(self._R0T.dot(R))
+        args = (e_fast.tolist(), [0.7, -1.1, 0.4], [0.05, 0.02, -0.08])
+        ok = (np.allclose(hv.attitude_error(R), e_fast, rtol=0, atol=1e-12)
+              and np.allclose(self._torque_fast(*args), self._torque_reference(*args),
+                              rtol=1e-12, atol=1e-12))
+        self._torque = self._torque_fast if ok else self._torque_reference
 
     def _workspace_at(self, t: float, t_grasp: float) -> _Workspace:
         if self._loaded is not None and t >= t_grasp - 1e-12:
@@ -413,16 +438,12 @@ class SpatialValidationSimulator:
             fz = ws.set_contact(self._payload)  # Eq. 36 at the actual EE height
         U1, tau, rates = 0.0, _ZERO3, _ZERO4
         if self._pid:
-            R, z, vz, (w0, w1, w2) = ws.uav_state()
+            R, z, vz, w = ws.uav_state()
             U1 = self._hover.thrust(z, vz, yl[2 * nb])  # Eq. 2 in 3-D
-            # SpatialHover.attitude_error and .torque on plain floats (a test pins them):
-            e0, e1, e2 = pin.log3(self._R0T.dot(R)).tolist()  # e_R = log3(R_0^T R)
-            i0, i1, i2 = yl[2 * nb + 1:]
-            (p0, p1, p2), (d0, d1, d2), (k0, k1, k2) = self._gains
-            tau = [-p0 * e0 - d0 * w0 - k0 * i0, -p1 * e1 - d1 * w1 - k1 * i1,
-                   -p2 * e2 - d2 * w2 - k2 * i2]
+            e_R = pin.log3(self._R0T.dot(R)).tolist()  # log3(R_0^T R)
+            tau = self._torque(e_R, w, yl[2 * nb + 1:])
             ws.set_thrust(U1, tau)
-            rates = [z - self._z0, e0, e1, e2]
+            rates = [z - self._z0] + e_R
         a_b = ws.solver.solve(ws.base_rhs())
         kq = dexpinv_se3(y[:nb], vb) if ws.free_flyer else yl[nb:2 * nb]
         out[:] = kq + a_b + rates
