@@ -99,10 +99,12 @@ def s6():
 def test_hard_mode_equals_egj_on_the_paper_line(s6, name):
     """No inequality is active on s6: hard mode (exact-penalty slacks) is the exact EGJ at
     every one of 5001 steps, which also makes every backend agree with every other to 1e-8
-    rad/s."""
+    rad/s. ``square_fast_path: false``: the backend itself solves every step; with it (the
+    default) the KKT shortcut takes the equality solution, which is the same."""
     _backend(name)
-    tee = _tee_run(s6, "egj", {name: (name, {"torque_mode": "hard"})})
-    for k in (name,):
+    tee = _tee_run(s6, "egj", {name: (name, {"torque_mode": "hard", "square_fast_path": False}),
+                               "fast": (name, {"torque_mode": "hard"})})
+    for k in (name, "fast"):
         assert all(s is StepStatus.OPTIMAL for s in tee.status[k])
         diff = np.max(np.abs(np.array(tee.dq[k]) - np.array(tee.lead_dq)))
         assert diff < 1e-8, f"{name} ({k}) differs from egj by {diff:.3e} rad/s"
@@ -127,7 +129,8 @@ def test_backends_agree_in_soft_and_bounded_modes(name):
     sc = _scenario(S6, half_duration_s=1.0)
     for opts in ({"torque_mode": "soft", "torque_weight": 10.0},
                  {"torque_mode": "bounded", "tau_max_Nm": 0.05}):
-        tee = _tee_run(sc, "qp-daqp", {name: (name, opts)}, lead_options=opts)
+        tee = _tee_run(sc, "qp-daqp", {name: (name, {**opts, "square_fast_path": False})},
+                       lead_options=opts)
         diff = np.max(np.abs(np.array(tee.dq[name]) - np.array(tee.lead_dq)))
         assert diff < 1e-6, f"{name} {opts}: {diff:.3e}"
 
@@ -260,13 +263,13 @@ def test_garbage_answer_is_never_a_step():
     answers (recorded), without it the step fails with the reason."""
     _backend("qp-daqp")
     m, cfg, h, v, target = _state()
-    ok = QpMethod(3, 1e-3, (LinkParams(),) * 3, QpOptions(), _Garbage, "qp-garbage")
+    opts = QpOptions(square_fast_path=False)  # the backend answers every step
+    ok = QpMethod(3, 1e-3, (LinkParams(),) * 3, opts, _Garbage, "qp-garbage")
     ok.reset()
     r = ok.solve(cfg, h, v, target)
     assert r.status is StepStatus.OPTIMAL and r.info["qp_fallback"] == 1.0
     assert "garbage: not finite" in ok.last_reasons[0]
-    bad = QpMethod(3, 1e-3, (LinkParams(),) * 3, QpOptions(), _Garbage, "qp-garbage",
-                   fallback=False)
+    bad = QpMethod(3, 1e-3, (LinkParams(),) * 3, opts, _Garbage, "qp-garbage", fallback=False)
     bad.reset()
     r = bad.solve(cfg, h, v, target)
     assert r.status is StepStatus.FAILED and not r.status.usable

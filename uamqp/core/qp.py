@@ -58,14 +58,16 @@ class CoreQpMethod(CoreMethod):
         axes = torque_axes_on(options, task.zero_torque_axes)
         self.sel = np.concatenate([np.arange(task.n_ee), task.n_ee + np.array(
             [task.zero_torque_axes.index(a) for a in axes], dtype=int)])
+        self._all_rows = len(axes) == task.n_torque
         self.w = options.weight_vector(n)
         rows = step_rows(options, task.n_ee, axes, self.dt_s)
         self.qp = StepQp(n, rows, self.w, backend_chain(backend, fallback), options.max_iter,
-                         options.slack_regularization)
+                         options.slack_regularization, options.square_fast_path)
         self.lower, self.upper, self.c = np.zeros(n), np.zeros(n), np.zeros(n)
         self.dq_prev = np.zeros(n)
+        self._dq_prev = [0.0] * n
         self._q_rest: np.ndarray | None = None
-        self._theta = np.zeros(n)
+        self._theta = [0.0] * n
         self._builder: RowBuilder | None = None
         self._state_id = -1
         self.rows: CoreRows | None = None
@@ -74,12 +76,14 @@ class CoreQpMethod(CoreMethod):
 
     def reset(self) -> None:
         self.dq_prev[:] = 0.0  # every run starts at rest
+        self._dq_prev = [0.0] * self.n
         self._q_rest = (None if self.opts.rest_q_rad is None
                         else np.array(self.opts.rest_q_rad, dtype=float))
         self.qp.reset()
 
     def commit(self, dq: np.ndarray) -> None:
         self.dq_prev[:] = dq
+        self._dq_prev = self.dq_prev.tolist()
 
     def _posture(self, theta: np.ndarray) -> np.ndarray | None:
         """c = -W dq_0, dq_0 = -k (q - q_rest) (Eq. 7), or None without a posture term."""
@@ -101,10 +105,10 @@ class CoreQpMethod(CoreMethod):
         rows = self.rows = self._rows(state, np.asarray(h, dtype=float))
         rhs = np.concatenate((np.asarray(v_task, dtype=float) - rows.drift,  # Eq. 26
                               rows.torque_rhs(np.asarray(k_arm_target, dtype=float))))  # 34
-        A, r = rows.A[self.sel], rhs[self.sel]
-        theta = self._theta = self.robot.arm_coordinates(state.q)
-        viable, why = self.limits.box(theta.tolist(), self.dq_prev.tolist(), self.lower,
-                                      self.upper)
+        A, r = (rows.A, rhs) if self._all_rows else (rows.A[self.sel], rhs[self.sel])
+        theta = self.robot.arm_coordinates(state.q)
+        self._theta = theta.tolist()
+        viable, why = self.limits.box(self._theta, self._dq_prev, self.lower, self.upper)
         self.qp.set_step(A, r, self.lower, self.upper, self._posture(theta))
         t1 = time.perf_counter()
         if not (math.isfinite(float(A.sum()) + float(r.sum()))):
@@ -113,23 +117,29 @@ class CoreQpMethod(CoreMethod):
             return self._result(rows, None, rhs, StepStatus.FAILED, why, t0, t1, 0.0)
         ans = self.qp.solve(A, r, self.lower, self.upper)
         reason = ans.reason if ans.dq is None else ""
-        return self._result(rows, ans.dq, rhs, ans.status, reason, t0, t1, ans.solve_time_s)
+        out = self._result(rows, ans.dq, rhs, ans.status, reason, t0, t1, ans.solve_time_s,
+                           ans.residual if self._all_rows and ans.dq is not None else None)
+        out.info["qp_shortcut"] = float(ans.shortcut)
+        out.info["qp_fallback"] = float(ans.backend not in (self.qp.backends[0].name, "kkt"))
+        return out
 
     def _result(self, rows: CoreRows, dq: np.ndarray | None, rhs: np.ndarray,
-                status: StepStatus, reason: str, t0: float, t1: float, solve: float
-                ) -> CoreStepResult:
+                status: StepStatus, reason: str, t0: float, t1: float, solve: float,
+                residual: np.ndarray | None = None) -> CoreStepResult:
         if dq is None:
             dq = np.zeros(self.n)
             status = StepStatus.FAILED
-        res = (rows.A @ dq - rhs).tolist()  # every task row, used or not
+        if residual is None:
+            residual = rows.A @ dq - rhs
+        res = residual.tolist()  # every task row, used or not
         r_ee, r_tau = res[: rows.n_ee], res[rows.n_ee:]
         info = dict(zip(self._info_keys, res))
         return CoreStepResult(
             dq=dq, base_rate=rows.base_rate(dq), status=status,
             tracking_residual=math.sqrt(sum(x * x for x in r_ee)),
             torque_residual=math.sqrt(sum(x * x for x in r_tau)) if r_tau else math.nan,
-            limit_violation=(self.limits.violation(self._theta + dq * self.dt_s, dq,
-                                                   self.dq_prev) if status.usable else 0.0),
+            limit_violation=(self.limits.step_violation(self._theta, dq.tolist(),
+                                                        self._dq_prev) if status.usable else 0.0),
             build_time_s=t1 - t0, solve_time_s=solve, info=info, reason=reason)
 
 

@@ -58,7 +58,7 @@ class QpMethod(IkMethod):
         self.w = options.weight_vector(n)
         rows = step_rows(options, 2, ("pitch",) if self.uses_torque_row else (), self.dt)
         self.qp = StepQp(n, rows, self.w, backend_chain(backend, fallback), options.max_iter,
-                         options.slack_regularization)
+                         options.slack_regularization, options.square_fast_path)
         self.m = len(rows)
         self.A = np.zeros((self.m, n))
         self.r = np.zeros(self.m)
@@ -133,8 +133,8 @@ class QpMethod(IkMethod):
         for qj, xj, lo, hi, sm in zip(q, xl, self.limits.q_min, self.limits.q_max, self._smax):
             qn = qj + xj * self.dt
             viol = max(viol, qn - hi, lo - qn, abs(xj) - sm)
-        info = {"qp_fallback": float(ans.backend != self.qp.backends[0].name),
-                "torque_pitch": tau}
+        info = {"qp_fallback": float(ans.backend not in (self.qp.backends[0].name, "kkt")),
+                "qp_shortcut": float(ans.shortcut), "torque_pitch": tau}
         return StepResult(dq=dq, base_rate=gj.base_rate_list(xl), status=ans.status,
                           tracking_residual=math.hypot(ans.residual[0], ans.residual[1]),
                           torque_residual=abs(tau), limit_violation=viol, build_time_s=build,

@@ -33,6 +33,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 
 from uamqp.ik.result import StepStatus
 from uamqp.qp.backends import QpBackend
@@ -65,7 +66,8 @@ class Row:
 class QpAnswer:
     """What one solve gives: ``dq`` (n,) (None if failed), ``residual`` (m,) = A dq - r in the
     caller's row order, ``status``, ``reason`` (why not optimal / why failed), ``backend``
-    (the name of the one that answered), ``solve_time_s``."""
+    (the name of the one that answered, ``kkt`` for the equality shortcut), ``solve_time_s``,
+    ``shortcut`` (the KKT shortcut gave the answer, no backend was called)."""
 
     dq: np.ndarray | None
     residual: np.ndarray
@@ -73,6 +75,7 @@ class QpAnswer:
     reason: str
     backend: str
     solve_time_s: float
+    shortcut: bool = False
 
 
 BackendFactory = Callable[[QpProblem, int], QpBackend]
@@ -132,7 +135,7 @@ class StepQp:
 
     def __init__(self, n: int, rows: Sequence[Row], weights: Sequence[float],
                  backends: Sequence[BackendFactory], max_iter: int = 200,
-                 eps: float = 1e-4) -> None:
+                 eps: float = 1e-4, shortcut: bool = True) -> None:
         self.n, self.rows = n, tuple(rows)
         m = self.m = len(self.rows)
         eq = [i for i, r in enumerate(self.rows) if r.mode != "bounded" or r.beta == 0.0]
@@ -143,11 +146,25 @@ class StepQp:
         self.problem = p = QpProblem(N, len(eq), len(ineq))
         self._fill_constants(np.asarray(weights, float), eps)
         self.beta = np.array([self.rows[i].beta for i in self.order])
-        self.kind_track = np.array([self.rows[i].kind == "track" for i in range(m)])
-        self.relaxable = np.array([r.kind == "torque" and r.mode != "soft" for r in self.rows])
         self.backends = [f(p, max_iter) for f in backends]
         self._wdq = np.asarray(weights, float)
+        self._w_col = self._wdq[:, None]
+        self._w_unit = bool(np.all(self._wdq == 1.0))
         self.x = np.zeros(N)
+        self.shortcut = shortcut
+        kinds = [(r.mode == "soft", r.mode == "bounded" and r.beta > 0.0) for r in self.rows]
+        self._eq = np.array([i for i, (so, bo) in enumerate(kinds) if not (so or bo)], int)
+        self._soft = np.array([i for i, (so, _) in enumerate(kinds) if so], int)
+        self._bnd = np.array([i for i, (_, bo) in enumerate(kinds) if bo], int)
+        self._l1_eq = np.array([self.rows[i].l1 for i in self._eq])
+        self._q2 = np.array([2.0 * self.rows[i].quad for i in self._soft])
+        self._beta_b = np.array([self.rows[i].beta for i in self._bnd])
+        self._c_dq = np.zeros(n)
+        self._beta_c = [r.beta for r in self.rows]  # caller's order
+        self._kind_c = [1 if r.kind == "track" else 2 if (r.kind == "torque" and r.mode != "soft")
+                        else 0 for r in self.rows]
+        self._all_eq = self._eq.size == m and list(self._eq) == list(range(m))
+        self._l1_eq_list = self._l1_eq.tolist()
 
     def _fill_constants(self, w: np.ndarray, eps: float) -> None:
         p, n, m = self.problem, self.n, self.m
@@ -186,11 +203,63 @@ class StepQp:
         p.upper[:n] = upper
         p.lower[:n] = lower
         p.c[:n] = 0.0 if c_dq is None else c_dq
+        self._c_dq = p.c[:n]
+
+    def _equality_optimum(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
+                          upper: np.ndarray) -> np.ndarray | None:
+        """The QP's optimum when no inequality is active and no slack is needed, else None.
+
+        x minimises 1/2 x^T W x + c^T x + sum_soft q_i (a_i x - r_i)^2 subject to the
+        tracking and hard rows as equalities: with P = W + 2 A_s^T Q A_s, g = c - 2 A_s^T Q
+        r_s, Y = P^-1 A_e^T, x = -P^-1 g + Y lambda, (A_e Y) lambda = r_e + A_e P^-1 g. With
+        zero slacks this is a KKT point of the exact-penalty QP (module docstring) iff x is
+        in the box, keeps the bounded rows, and |lambda_i| <= w_i (the slack multipliers
+        w_i +- lambda_i >= 0); the QP being strictly convex, it is then *the* optimum.
+        """
+        w = self._wdq
+        Ae = A if self._all_eq else A[self._eq]
+        if self._soft.size:
+            As = A[self._soft]
+            P = np.diag(w) + (As.T * self._q2) @ As
+            g = self._c_dq - As.T @ (self._q2 * r[self._soft])
+            _, x0, info = lapack.dposv(P, -g)
+            if info != 0:
+                return None
+            if Ae.shape[0]:
+                _, Y, info = lapack.dposv(P, Ae.T)
+        else:
+            x0 = -self._c_dq / w
+            Y = Ae.T if self._w_unit else Ae.T / self._w_col
+        me = Ae.shape[0]
+        if me:
+            if me > self.n:
+                return None
+            re = r if self._all_eq else r[self._eq]
+            _, lam, info = lapack.dposv(Ae @ Y, re - Ae @ x0)
+            if info != 0:
+                return None
+            for li, wi in zip(lam.tolist(), self._l1_eq_list):
+                if not abs(li) < wi:  # also catches NaN
+                    return None
+            x = x0 + Y @ lam
+        else:
+            x = x0
+        for xj, lj, uj in zip(x.tolist(), lower.tolist(), upper.tolist()):
+            if not lj <= xj <= uj:  # also catches NaN
+                return None
+        if self._bnd.size and np.any(np.abs(A[self._bnd] @ x - r[self._bnd]) > self._beta_b):
+            return None
+        return x
 
     def solve(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray
               ) -> QpAnswer:
         """Solve the numbers set by :meth:`set_step` (A, r, box passed again for the check)."""
         t0 = time.perf_counter()
+        if self.shortcut:
+            x = self._equality_optimum(A, r, lower, upper)
+            if x is not None:  # every row but the soft ones holds by construction: optimal
+                return QpAnswer(x, A @ x - r, StepStatus.OPTIMAL, "", "kkt",
+                                time.perf_counter() - t0, True)
         reasons = []
         for be in self.backends:
             x, why = be.solve()
@@ -239,15 +308,17 @@ class StepQp:
         return dq, res
 
     def _status(self, res: np.ndarray) -> tuple[StepStatus, str]:
-        beta = np.empty(self.m)
-        beta[self.order] = self.beta
-        excess = np.abs(res) - beta
-        track = excess[self.kind_track]
-        if track.size and float(np.max(track)) > STATUS_TOL:
-            return StepStatus.TRACKING_RELAXED, (f"tracking relaxed (residual "
-                                                 f"{float(np.max(track)):.3g})")
-        tau = excess[self.relaxable]
-        if tau.size and float(np.max(tau)) > STATUS_TOL:
-            return StepStatus.TORQUE_RELAXED, (f"torque rows relaxed (excess "
-                                               f"{float(np.max(tau)):.3g} kg m^2/s)")
+        """From the residuals (m,): tracking relaxed beats torque relaxed beats optimal."""
+        worst_t = worst_tau = 0.0
+        for e, b, kind in zip(res.tolist(), self._beta_c, self._kind_c):
+            x = abs(e) - b
+            if kind == 1 and x > worst_t:
+                worst_t = x
+            elif kind == 2 and x > worst_tau:
+                worst_tau = x
+        if worst_t > STATUS_TOL:
+            return StepStatus.TRACKING_RELAXED, f"tracking relaxed (residual {worst_t:.3g})"
+        if worst_tau > STATUS_TOL:
+            return StepStatus.TORQUE_RELAXED, (f"torque rows relaxed (excess {worst_tau:.3g} "
+                                               "kg m^2/s)")
         return StepStatus.OPTIMAL, ""

@@ -26,8 +26,10 @@ torque_penalty             1e4        exact-penalty (L1) weight w_tau of hard/bo
 slack_regularization       1e-4       eps: slack terms w (|s| + eps s^2 / 2) (strict convexity),
                                       per row unit
 max_iter                   200        iteration cap of the iterative backends
-square_fast_path           true       no effect (the ladder's n = 3 shortcut is gone; accepted
-                                      so that old bench specs still parse)
+square_fast_path           true       KKT shortcut: take the equality-constrained solution when
+                                      it is in the box with multipliers below the penalties
+                                      (then it is the QP's optimum, no backend call); false:
+                                      the backend solves every step
 =========================  =========  ==========================================================
 """
 

@@ -69,7 +69,7 @@ def braking_distance(v: float, u: float, dt: float) -> float:
     """S(v) (rad): distance covered by holding v for one step and then braking at u per
     step to rest (module docstring); v of either sign (the distance is |.|)."""
     v = abs(v)
-    if math.isinf(u):
+    if math.isinf(u) or math.isinf(v):
         return v * dt
     m = math.floor(v / u)
     return dt * (m + 1) * (v - u * m / 2.0)
@@ -117,8 +117,11 @@ class ViabilityBounds:
         self.q_min, self.q_max, self.dq_max = q_min, q_max, dq_max
         self.lo, self.hi = (q_min + margin).tolist(), (q_max - margin).tolist()
         self.vmax = dq_max.tolist()
+        self._qmin, self._qmax = q_min.tolist(), q_max.tolist()
         self.ddq_max = ddq_max
         self.u = math.inf if ddq_max is None else float(ddq_max) * self.dt
+        # beyond this distance from a bound the braking rate exceeds dq_max: no need for it
+        self._far = [braking_distance(v, self.u, self.dt) / self.gain for v in self.vmax]
 
     def box(self, q: list[float], dq_prev: list[float], lower: np.ndarray,
             upper: np.ndarray) -> tuple[bool, str]:
@@ -134,9 +137,11 @@ class ViabilityBounds:
         dt, g, u = self.dt, self.gain, self.u
         viable, reason = True, ""
         for j in range(self.n):
-            qj, pj, vm = q[j], dq_prev[j], self.vmax[j]
-            hi_b = braking_rate(self.hi[j] - qj, u, dt, g)
-            lo_b = -braking_rate(qj - self.lo[j], u, dt, g)
+            qj, pj, vm, far = q[j], dq_prev[j], self.vmax[j], self._far[j]
+            d = self.hi[j] - qj
+            hi_b = math.inf if d >= far else braking_rate(d, u, dt, g)
+            d = qj - self.lo[j]
+            lo_b = -math.inf if d >= far else -braking_rate(d, u, dt, g)
             lj = max(-vm, pj - u, lo_b)
             hj = min(vm, pj + u, hi_b)
             if viable and not (self.lo[j] - ROUND_TOL <= qj <= self.hi[j] + ROUND_TOL):
@@ -173,14 +178,28 @@ class ViabilityBounds:
         lo, hi = np.empty(self.n), np.empty(self.n)
         return self.box(q, dq_prev, lo, hi)[0]
 
-    def violation(self, q_next: np.ndarray, dq: np.ndarray, dq_prev: np.ndarray) -> float:
-        """Largest excess after a step (no margin, no gain): position (rad) over
-        [q_min, q_max], rate over dq_max (rad/s), rate change over ddq_max dt (rad/s)."""
-        v = max(0.0, float(np.max(q_next - self.q_max)), float(np.max(self.q_min - q_next)),
-                float(np.max(np.abs(dq) - self.dq_max)))
-        if self.ddq_max is not None:
-            v = max(v, float(np.max(np.abs(dq - dq_prev))) - self.u)
+    def step_violation(self, q: list[float], dq: list[float], dq_prev: list[float]) -> float:
+        """:meth:`violation` of the step q -> q + dq dt, on lists (the per-step path)."""
+        v, u, dt = 0.0, self.u, self.dt
+        for qj, d, p, lo, hi, vm in zip(q, dq, dq_prev, self._qmin, self._qmax, self.vmax):
+            qn = qj + d * dt
+            v = max(v, qn - hi, lo - qn, abs(d) - vm, abs(d - p) - u)
         return v
+
+    def violation(self, q_next, dq, dq_prev) -> float:
+        """Largest excess after a step (no margin, no gain): position (rad) over
+        [q_min, q_max], rate over dq_max (rad/s), rate change over ddq_max dt (rad/s).
+        Arguments (n,) arrays or lists."""
+        v = 0.0
+        u = self.u
+        for qn, d, p, lo, hi, vm in zip(_floats(q_next), _floats(dq), _floats(dq_prev),
+                                        self._qmin, self._qmax, self.vmax):
+            v = max(v, qn - hi, lo - qn, abs(d) - vm, abs(d - p) - u)
+        return v
+
+
+def _floats(x) -> list[float]:
+    return x.tolist() if isinstance(x, np.ndarray) else list(x)
 
 
 def _check_limits(q_min, q_max, dq_max, margin, gain, ddq_max, names) -> None:
