@@ -398,3 +398,25 @@ def build_uam_model_3():
     from uamqp.model import UamParams, build_uam_model
 
     return build_uam_model(UamParams.table1(3))
+
+
+# sign flips above 0.05 N m of the validation simulator's reaction torque (the old ladder:
+# 28 on qp_egj_limits_3dof). The two left there are the braking transient at t = 1.61 s
+# (joint 3's braking bound takes over: the commanded acceleration steps by up to 2 ddq_max,
+# which this acceleration-level limit allows) and the return of the torque through zero
+# at t = 2.7-3.7 s.
+VALIDATED_FLIPS = {"qp_egj_limits_3dof.yaml": 2, "qp_4dof_zero_torque.yaml": 0}
+
+
+@pytest.mark.parametrize("scenario", sorted(VALIDATED_FLIPS))
+def test_validated_reaction_torque_does_not_chatter(scenario):
+    from uamqp.runner import run_scenario
+
+    sc = load_scenario(QP_DIR / scenario, methods=known_method_names())
+    _backend(sc.method.name)
+    run = run_scenario(sc)
+    assert run.status == "completed"
+    tau = run.sim.tau_reaction
+    assert _flips(tau) <= VALIDATED_FLIPS[scenario]
+    if scenario == "qp_egj_limits_3dof.yaml":  # total variation: 23 N m with the old ladder
+        assert float(np.sum(np.abs(np.diff(tau)))) < 8.0
