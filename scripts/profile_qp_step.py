@@ -1,80 +1,94 @@
-"""Profile the QP step on a scenario: median/p99 of build and solve per backend (the times
-``uamqp bench`` reports), and the bare backend call on the same matrices (the floor).
+"""Profile the QP step: median / p99 of build and solve per backend, with the KKT shortcut
+(``square_fast_path``) on and off, on a planar scenario (QpMethod) and on the 7-DOF spatial
+line (CoreQpMethod.solve, excluding RobotState.update), plus the bare backend call on the
+last step's numbers (the floor) and how often the shortcut answered.
 
-    python scripts/profile_qp_step.py [scenario.yaml] [--fast] [--cprofile]
+    python scripts/profile_qp_step.py [--planar S.yaml] [--spatial S.yaml] [--methods ...]
 """
 
 from __future__ import annotations
 
 import argparse
-import cProfile
-import pstats
+import platform
 import time
 from pathlib import Path
 
 import numpy as np
 
+import uamqp.qp  # noqa: F401  (registers the core QP methods)
+from uamqp.core.methods import CORE_METHODS, make_core_method
+from uamqp.core.planner import plan_open_loop_core
 from uamqp.ik.planner import plan_open_loop
 from uamqp.ik.registry import available_methods, known_method_names, make_method
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario
+from uamqp.spatial_runner import core_task, hover_for, prepare_spatial
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _plan(sc, name, opts):
+def _planar(sc, name, opts):
     uam, q0, traj, payload = prepare(sc)
     m = make_method(name, uam, sc.ik.dt_s, sc.exact_options(), opts)
     plan = plan_open_loop(m, uam, traj, q0, options=sc.plan_options(), hover=sc.hover_params(),
                           payload=payload)
-    return m, plan
+    return m, plan, plan.steps_completed
 
 
-def _bare(m, reps=2000):
-    """Time the backend's solve() and the native call on level 0's current numbers."""
-    out = {}
-    for lv, be in m.backends.items():
-        t = []
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            be.solve()
-            t.append(time.perf_counter() - t0)
-        out[lv] = np.median(t) * 1e6
-    return out
+def _spatial(sc, name, opts):
+    robot, th0, traj, payload = prepare_spatial(sc)
+    m = make_core_method(name, robot, core_task(sc), sc.ik.dt_s, opts)
+    plan = plan_open_loop_core(m, robot, traj, th0, options=sc.plan_options(),
+                               hover=hover_for(sc, robot, th0), payload=payload)
+    return m, plan, plan.steps_completed
+
+
+def _bare(m, reps: int = 2000) -> float:
+    be = m.qp.backends[0]
+    be.solve()
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        be.solve()
+    return (time.perf_counter() - t0) / reps * 1e6
+
+
+def _row(label, m, plan, K, shortcut_hits=None):
+    b = np.asarray(plan.build_time_s[:K]) * 1e6
+    s = np.asarray(plan.solve_time_s[:K]) * 1e6
+    tot = b + s
+    bare = _bare(m) if hasattr(m, "qp") else float("nan")
+    st, c = np.unique(plan.status[:K], return_counts=True)
+    counts = ", ".join(f"{k} {v}" for k, v in zip(st, c))
+    print(f"{label:26s} {np.median(b):7.1f} {np.median(s):7.1f} {np.median(tot):7.1f} "
+          f"{np.percentile(tot, 99):7.1f} {bare:7.1f}   {counts}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("scenario", nargs="?", default=str(ROOT / "scenarios/paper/s6_egj_line.yaml"))
-    ap.add_argument("--fast", action="store_true", help="square_fast_path on")
-    ap.add_argument("--cprofile", action="store_true")
+    ap.add_argument("--planar", default=str(ROOT / "scenarios/paper/s6_egj_line.yaml"))
+    ap.add_argument("--spatial", default=str(ROOT / "scenarios/spatial/arm7_egj_line.yaml"))
     ap.add_argument("--methods", default="qp-daqp,qp-quadprog,qp-proxqp,qp-osqp")
     a = ap.parse_args()
-    sc = load_scenario(Path(a.scenario), methods=known_method_names())
-    base = dict(sc.method.options) if sc.method.name.startswith("qp-") else {}
-    base["square_fast_path"] = a.fast
-    print(f"{Path(a.scenario).name}  square_fast_path={a.fast}")
-    print(f"{'method':13s} {'build med':>9s} {'solve med':>9s} {'step med':>9s} {'step p99':>9s}"
-          f" {'backend.solve() per level (us)':>32s}")
-    for name in a.methods.split(","):
-        if name not in available_methods():
-            continue
-        _plan(sc, name, base)  # warm-up
-        if a.cprofile:
-            pr = cProfile.Profile()
-            pr.enable()
-        m, plan = _plan(sc, name, base)
-        if a.cprofile:
-            pr.disable()
-            pstats.Stats(pr).sort_stats("tottime").print_stats(18)
-        K = plan.steps_completed
-        b = np.asarray(plan.build_time_s[:K]) * 1e6
-        s = np.asarray(plan.solve_time_s[:K]) * 1e6
-        tot = b + s
-        bare = _bare(m)
-        print(f"{name:13s} {np.median(b):9.1f} {np.median(s):9.1f} {np.median(tot):9.1f} "
-              f"{np.percentile(tot, 99):9.1f}   "
-              + "  ".join(f"L{lv}: {v:5.1f}" for lv, v in bare.items()))
+    print(f"{platform.processor() or platform.machine()}, python {platform.python_version()}")
+    head = (f"{'method':26s} {'build':>7s} {'solve':>7s} {'step':>7s} {'p99':>7s} "
+            f"{'bare':>7s}   statuses   (us, medians; bare = backend.solve() alone)")
+    for kind, path, run, names in (("planar", a.planar, _planar, available_methods()),
+                                   ("spatial", a.spatial, _spatial, list(CORE_METHODS))):
+        sc = load_scenario(Path(path), methods=known_method_names())
+        base = dict(sc.method.options) if sc.method.name.startswith("qp-") else {}
+        print(f"\n{kind}: {Path(path).name}\n{head}")
+        ref = "egj"
+        m, plan, K = run(sc, ref, {})
+        m, plan, K = run(sc, ref, {})
+        _row(ref, m, plan, K)
+        for name in a.methods.split(","):
+            if name not in names:
+                continue
+            for fast in (True, False):
+                opts = {**base, "square_fast_path": fast}
+                run(sc, name, opts)  # warm-up
+                m, plan, K = run(sc, name, opts)
+                _row(f"{name} shortcut={'on' if fast else 'off'}", m, plan, K)
 
 
 if __name__ == "__main__":

@@ -109,13 +109,13 @@ class CoreQpMethod(CoreMethod):
         theta = self.robot.arm_coordinates(state.q)
         self._theta = theta.tolist()
         viable, why = self.limits.box(self._theta, self._dq_prev, self.lower, self.upper)
-        self.qp.set_step(A, r, self.lower, self.upper, self._posture(theta))
+        c = self._posture(theta)
         t1 = time.perf_counter()
         if not (math.isfinite(float(A.sum()) + float(r.sum()))):
             why = f"{self.name}: non-finite rows (the state, momentum or command)"
         if not viable or why.startswith(self.name):
             return self._result(rows, None, rhs, StepStatus.FAILED, why, t0, t1, 0.0)
-        ans = self.qp.solve(A, r, self.lower, self.upper)
+        ans = self.qp.solve(A, r, self.lower, self.upper, c)
         reason = ans.reason if ans.dq is None else ""
         out = self._result(rows, ans.dq, rhs, ans.status, reason, t0, t1, ans.solve_time_s,
                            ans.residual if self._all_rows and ans.dq is not None else None)

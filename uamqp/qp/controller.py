@@ -118,11 +118,11 @@ class QpMethod(IkMethod):
         if self.m == 3:
             A[2], r[2] = f, b  # Eq. 34, corrected
         viable, why = self.limits.box(q, self._dq_prev, self.lower, self.upper)
-        self.qp.set_step(A, r, self.lower, self.upper, self._posture(q))
+        c = self._posture(q)
         build = time.perf_counter() - t0
         if not viable:
             return self._failed(why, build, 0.0)
-        ans = self.qp.solve(A, r, self.lower, self.upper)
+        ans = self.qp.solve(A, r, self.lower, self.upper, c)
         self.last_reasons = [ans.reason] if ans.reason else []
         if ans.dq is None:
             return self._failed(ans.reason, build, ans.solve_time_s)

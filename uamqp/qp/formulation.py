@@ -203,7 +203,6 @@ class StepQp:
         p.upper[:n] = upper
         p.lower[:n] = lower
         p.c[:n] = 0.0 if c_dq is None else c_dq
-        self._c_dq = p.c[:n]
 
     def _equality_optimum(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
                           upper: np.ndarray) -> np.ndarray | None:
@@ -251,15 +250,22 @@ class StepQp:
             return None
         return x
 
-    def solve(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray
-              ) -> QpAnswer:
-        """Solve the numbers set by :meth:`set_step` (A, r, box passed again for the check)."""
+    def solve(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+              c_dq: np.ndarray | None = None) -> QpAnswer:
+        """Solve the step: rows A (m, n), r (m,) in the caller's order, box (n,) rad/s, the
+        dq part of the linear term c = -W dq_0 (None: zero). The KKT shortcut first (if on);
+        the problem arrays are written (:meth:`set_step`) only when a backend is needed."""
         t0 = time.perf_counter()
+        if c_dq is None:
+            self._c_dq[:] = 0.0
+        else:
+            self._c_dq[:] = c_dq
         if self.shortcut:
             x = self._equality_optimum(A, r, lower, upper)
             if x is not None:  # every row but the soft ones holds by construction: optimal
                 return QpAnswer(x, A @ x - r, StepStatus.OPTIMAL, "", "kkt",
                                 time.perf_counter() - t0, True)
+        self.set_step(A, r, lower, upper, self._c_dq)
         reasons = []
         for be in self.backends:
             x, why = be.solve()
@@ -281,28 +287,37 @@ class StepQp:
 
     def _check(self, x: np.ndarray, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
                upper: np.ndarray) -> tuple[np.ndarray, np.ndarray] | str:
+        """(dq projected on the box, residual A dq - r) if ``x`` is finite, in the box to
+        BOX_TOL and its rows hold as claimed (a dq - r = s+ - s-, or within +-beta) to
+        ROW_TOL (1 + max|r|); else why not."""
         n, m = self.n, self.m
-        if x.shape != (n + 2 * m,) or not np.isfinite(x).all():
+        if x.shape != (n + 2 * m,) or not math.isfinite(float(x.sum())):
             return "not finite"
-        dq = x[:n]
-        out = max(float(np.max(dq - upper)), float(np.max(lower - dq)))
-        if m:
-            out = max(out, -float(np.min(x[n:])))
+        xl = x.tolist()
+        out = 0.0
+        for xj, lj, uj in zip(xl[:n], lower.tolist(), upper.tolist()):
+            out = max(out, xj - uj, lj - xj)
+        for sj in xl[n:]:
+            out = max(out, -sj)
         if out > BOX_TOL:
             return f"outside the box by {out:.2e}"
-        dq = np.minimum(np.maximum(dq, lower), upper)  # <= BOX_TOL: keeps the state viable
+        dq = np.minimum(np.maximum(x[:n], lower), upper) if out > 0.0 else x[:n].copy()
         if not m:
             return dq, np.zeros(0)
         res = A @ dq - r
-        s = np.empty(m)
-        s[self.order] = x[n:n + m] - x[n + m:]  # caller's order
-        beta = np.empty(m)
-        beta[self.order] = self.beta
-        err = np.abs(res - s)  # equality part of each row
-        over = np.maximum(np.abs(res) - beta - np.abs(s), 0.0)  # bounded rows
-        scale = 1.0 + np.abs(A) @ np.abs(dq) + np.abs(r)
-        bad = np.where(beta > 0.0, over, err) / scale
-        worst = float(np.max(bad))
+        s = x[n:n + m] - x[n + m:]
+        if self._perm is not None:
+            s_c = np.empty(m)
+            s_c[self.order] = s  # caller's order
+            s = s_c
+        if self._bnd.size:
+            err = np.abs(res - s)
+            b = self._bnd
+            err[b] = np.maximum(np.abs(res[b]) - self._beta_b - np.abs(s[b]), 0.0)
+            worst = float(err.max())
+        else:
+            worst = float(np.abs(res - s).max())
+        worst /= 1.0 + float(np.abs(r).max())
         if worst > ROW_TOL:
             return f"rows not as claimed (relative error {worst:.2e})"
         return dq, res
