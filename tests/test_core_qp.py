@@ -165,3 +165,32 @@ def test_a_start_outside_the_limits_is_a_named_failure():
                           limits=_freeze(((name, {"q_min": 0.5, "q_max": 1.0}),)))
     assert plan.final_status == "failed"
     assert "limits not viable" in plan.reason and name in plan.reason
+
+
+def test_hextilt_three_torque_rows_where_the_exact_egj_has_no_answer():
+    """hextilt_flying_arm_5 (URDF, 5 DOF), EE position + all three torque rows = 6 rows: the
+    exact EGJ stops with insufficient_dof; the QP (torque bounded at 5 mN m, 3 rad/s,
+    50 rad/s^2) completes the line with every commanded limit kept."""
+    from uamqp.robot.library import INSTALL_HINT, robots_available
+
+    if not robots_available():
+        pytest.skip(f"example-robot-data not installed: {INSTALL_HINT}")
+    data = yaml.safe_load((ROOT / "scenarios/spatial/hextilt_egj_rp_line.yaml").read_text())
+    data["task"]["zero_torque_axes"] = ["roll", "pitch", "yaw"]
+    data["trajectory"]["half_duration_s"] = 1.0
+    sc = load_scenario(yaml.safe_dump(data), methods=known_method_names())
+    robot, th0, traj, payload = prepare_spatial(sc)
+    task = core_task(sc)
+    plan_e = plan_open_loop_core(make_core_method("egj", robot, task, sc.ik.dt_s), robot,
+                                 traj, th0, hover=hover_for(sc, robot, th0))
+    assert plan_e.final_status == "insufficient_dof"
+    opts = {"torque_mode": "bounded", "tau_max_Nm": 0.005, "ddq_max_rad_s2": 50.0}
+    m = make_core_method(_backend("qp-daqp"), robot, task, sc.ik.dt_s, opts)
+    plan = plan_open_loop_core(m, robot, traj, th0, options=sc.plan_options(),
+                               hover=hover_for(sc, robot, th0))
+    assert plan.final_status == "completed"
+    pos, vel, acc = _commanded_excess(plan, robot, sc.ik.dt_s, 50.0)
+    assert pos <= 1e-9 and vel <= 1e-9 and acc <= 1e-9
+    K = plan.steps_completed
+    ok = plan.status[:K] == "optimal"
+    assert np.all(plan.torque_residual[:K][ok] <= np.sqrt(3) * 0.005 * sc.ik.dt_s + 1e-9)
