@@ -58,6 +58,23 @@ def off_centre(robot):
     return replace(robot, model=model, uav_frame=B)
 
 
+def robot_named(name: str, gravity: float = G):
+    """``seven`` (the 7-DOF arm with B off the root CoG) or a shipped example robot (skipped
+    when the optional ``robots`` extra is absent), with gravity |g| = ``gravity``."""
+    from dataclasses import replace
+
+    from uamqp.robot import example_robot, robots_available
+
+    if name == "seven":
+        return off_centre(seven_dof(gravity))
+    if not robots_available():
+        pytest.skip("example-robot-data is not installed (pip install 'uamqp[robots]')")
+    robot = example_robot(name)
+    model = robot.model.copy()
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
+    return replace(robot, model=model)
+
+
 def swing(n: int, duration_s: float, sample_dt_s: float, amp: float = 0.9, seed: int = 1):
     """Smooth joint motion starting at rest: theta_i = a_i (1 - cos w_i t)."""
     t = np.arange(0.0, duration_s + sample_dt_s / 2, sample_dt_s)
@@ -171,10 +188,11 @@ def test_planar_equivalence_with_payload(base):
 
 
 # -- 3-D physics ----------------------------------------------------------------------------
-def test_free_floating_conserves_momentum_3d():
+@pytest.mark.parametrize("name", ["seven", "hextilt_flying_arm_5"])
+def test_free_floating_conserves_momentum_3d(name):
     """g = 0, mode free: world linear and angular momentum constant, the CoG moves uniformly,
-    while the 7-DOF arm tumbles the base."""
-    robot = seven_dof(gravity=0.0)
+    while the arm (7-DOF mixed axes; the URDF hextilt's 5-DOF) turns the base about 3 axes."""
+    robot = robot_named(name, gravity=0.0)
     t, th = swing(robot.n, 1.0, 1e-3, amp=1.2)
     res = SpatialValidationSimulator(robot, SimulationSettings(mode="free")).run(t, th)
     h = world_momentum(robot, res)
@@ -183,8 +201,8 @@ def test_free_floating_conserves_momentum_3d():
     np.testing.assert_allclose(h[:, 6:] - h[0, 6:] - np.outer(res.t, v_com), 0.0, rtol=0,
                                atol=1e-10)
     m = res.metrics()
-    assert m["max_base_phi_rad"] > 0.3 and m["max_base_tilt_rad"] > 0.1  # not vacuous
-    assert m["max_reaction_torque_x_Nm"] > 0.01 and m["max_reaction_torque_z_Nm"] > 0.01
+    assert m["max_base_phi_rad"] > 0.01 and m["max_base_tilt_rad"] > 0.005  # not vacuous
+    assert min(m[f"max_reaction_torque_{a}_Nm"] for a in "xyz") > 1e-3
 
 
 def test_closed_loop_rate_jumps_conserve_momentum_3d():
@@ -294,13 +312,14 @@ def test_hover_torque_is_spatial_hover_with_axis_gains_and_trim(monkeypatch):
     assert sim._torque == sim._torque_reference
 
 
-def test_reaction_torque_satisfies_uav_newton_euler():
+@pytest.mark.parametrize("name", ["seven", "hextilt_flying_arm_5"])
+def test_reaction_torque_satisfies_uav_newton_euler(name):
     """The RNEA reaction wrench equals what the UAV body's own Newton-Euler equation needs,
     with its accelerations from central differences of the recorded motion:
     Y_B (A_B - g_B) + V_B x* Y_B V_B = thrust wrench + arm wrench (about B, body frame).
     A fixed mounting plate merged into the root body and a point B off the joint origin make
     the root body's CoG differ from B (as for a URDF whose B is the root link's own CoG)."""
-    robot = off_centre(seven_dof())
+    robot = robot_named(name)
     t, th = swing(robot.n, 0.3, 1e-3, amp=1.2)
     dt = 1e-4
     res = SpatialValidationSimulator(robot, SimulationSettings(dt_s=dt)).run(
@@ -324,10 +343,12 @@ def test_reaction_torque_satisfies_uav_newton_euler():
                                                                res.pid_integral[k, 1:]),
                                    rtol=0, atol=1e-12)
     scale = np.abs(res.tau).max()
-    assert scale > 0.5 and np.abs(res.tau[:, 2]).max() > 0.05
-    np.testing.assert_allclose(res.tau[1:-1], tau_pred, rtol=0, atol=1e-6 * scale)
+    assert np.abs(res.tau).max(axis=0).min() > 1e-3  # all three components act
+    # Central differences at 1e-4 s: O(dt^2) error, 2e-6 of the scale on the hextilt (it
+    # falls 25x at dt / 5); dropping the B x F transfer alone gives errors ~1e-2 N m.
+    np.testing.assert_allclose(res.tau[1:-1], tau_pred, rtol=0, atol=1e-5 * scale)
     np.testing.assert_allclose(res.reaction_force[1:-1], force_pred, rtol=0,
-                               atol=1e-6 * np.abs(res.reaction_force).max())
+                               atol=1e-5 * np.abs(res.reaction_force).max())
 
 
 def test_payload_held_at_rest_in_3d():
