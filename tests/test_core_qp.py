@@ -117,22 +117,37 @@ def _commanded_excess(plan, robot, dt, ddq):
 def test_limits_hold_after_every_step_on_the_7dof_arm(mode):
     """Joint 4 limited to [-1.45, -0.9] rad and 0.6 rad/s, ddq_max 5 rad/s^2: the exact EGJ
     leaves the range; the QP keeps position, rate and rate change of every commanded step
-    (forward convention), and in bounded mode each torque axis stays within tau_max."""
+    (forward convention), and in bounded mode every torque axis stays within tau_max dt in
+    the IK's rows on every step the QP calls optimal."""
     sc, robot0, *_ = _arm7(1.0)
     limits = _tight_limits(robot0)
     plan_e, _, robot, _ = _run7("egj", {}, limits=limits)
     pos_e = _commanded_excess(plan_e, robot, sc.ik.dt_s, np.inf)[0]
     assert pos_e > 1e-3 or plan_e.final_status != "completed"
     opts = {"torque_mode": mode, "ddq_max_rad_s2": 5.0, "tau_max_Nm": 0.05}
-    plan, m, robot, _ = _run7(_backend("qp-daqp"), opts, limits=limits)
+    _, robot, th0, traj, payload = _arm7(1.0, limits)
+    m = make_core_method(_backend("qp-daqp"), robot, core_task(sc), sc.ik.dt_s, opts)
+    per_axis: list[tuple[str, list[float]]] = []
+    solve = m.solve
+
+    def record(*args):
+        res = solve(*args)
+        per_axis.append((res.status.value, [res.info[f"torque_{a}"]
+                                            for a in ("roll", "pitch", "yaw")]))
+        return res
+
+    m.solve = record
+    plan = plan_open_loop_core(m, robot, traj, th0, options=sc.plan_options(),
+                               hover=hover_for(sc, robot, th0), payload=payload)
     assert plan.final_status == "completed"
     pos, vel, acc = _commanded_excess(plan, robot, sc.ik.dt_s, 5.0)
     assert pos <= 1e-9 and vel <= 1e-9 and acc <= 1e-9
+    statuses = {s for s, _ in per_axis}
+    assert statuses <= {"optimal", "torque_relaxed"}  # tracking always kept
     if mode == "bounded":
         bound = 0.05 * sc.ik.dt_s  # kg m^2/s per step
-        tau = plan.torque_residual[:plan.steps_completed]
-        relaxed = plan.status[:plan.steps_completed] == "torque_relaxed"
-        assert np.all(tau[~relaxed] <= np.sqrt(3) * bound + 1e-9)
+        worst = max(max(abs(t) for t in tau) for s, tau in per_axis if s == "optimal")
+        assert worst <= bound + 1e-9
 
 
 def _freeze(limits):
