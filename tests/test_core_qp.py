@@ -63,16 +63,18 @@ def _egj7():
 @pytest.mark.parametrize("name", NATIVE)
 def test_hard_mode_equals_the_exact_egj_on_the_7dof_line(name):
     """6 rows (EE position + 3 torque axes), 7 DOF, no limit active: the exact-penalty QP's
-    slacks are zero and its minimiser is the min-norm EGJ step, at every step, to 1e-8 rad/s.
+    slacks are zero and its minimiser is the min-norm EGJ step, at every step, to 1e-8 rad/s,
+    both from the backend itself (``square_fast_path: false``) and from the KKT shortcut.
     (qp-osqp does not converge on this QP within its cap; its steps come from the checked
     DAQP fallback, recorded as such, so they must match too.)"""
     _backend(name)
     ref = _egj7()
-    plan, m, _, _ = _run7(name, {"torque_mode": "hard"})
-    assert plan.final_status == ref.final_status == "completed"
-    assert set(plan.status[:plan.steps_completed]) == {"optimal"}
-    assert np.abs(plan.dtheta - ref.dtheta).max() < 1e-8
-    assert np.nanmax(plan.torque_residual) < 1e-9
+    for fast in (False, True):
+        plan, m, _, _ = _run7(name, {"torque_mode": "hard", "square_fast_path": fast})
+        assert plan.final_status == ref.final_status == "completed"
+        assert set(plan.status[:plan.steps_completed]) == {"optimal"}
+        assert np.abs(plan.dtheta - ref.dtheta).max() < 1e-8
+        assert np.nanmax(plan.torque_residual) < 1e-9
 
 
 def test_core_qp_equals_the_planar_qp_on_the_paper_line():
@@ -115,22 +117,37 @@ def _commanded_excess(plan, robot, dt, ddq):
 def test_limits_hold_after_every_step_on_the_7dof_arm(mode):
     """Joint 4 limited to [-1.45, -0.9] rad and 0.6 rad/s, ddq_max 5 rad/s^2: the exact EGJ
     leaves the range; the QP keeps position, rate and rate change of every commanded step
-    (forward convention), and in bounded mode each torque axis stays within tau_max."""
+    (forward convention), and in bounded mode every torque axis stays within tau_max dt in
+    the IK's rows on every step the QP calls optimal."""
     sc, robot0, *_ = _arm7(1.0)
     limits = _tight_limits(robot0)
     plan_e, _, robot, _ = _run7("egj", {}, limits=limits)
     pos_e = _commanded_excess(plan_e, robot, sc.ik.dt_s, np.inf)[0]
     assert pos_e > 1e-3 or plan_e.final_status != "completed"
     opts = {"torque_mode": mode, "ddq_max_rad_s2": 5.0, "tau_max_Nm": 0.05}
-    plan, m, robot, _ = _run7(_backend("qp-daqp"), opts, limits=limits)
+    _, robot, th0, traj, payload = _arm7(1.0, limits)
+    m = make_core_method(_backend("qp-daqp"), robot, core_task(sc), sc.ik.dt_s, opts)
+    per_axis: list[tuple[str, list[float]]] = []
+    solve = m.solve
+
+    def record(*args):
+        res = solve(*args)
+        per_axis.append((res.status.value, [res.info[f"torque_{a}"]
+                                            for a in ("roll", "pitch", "yaw")]))
+        return res
+
+    m.solve = record
+    plan = plan_open_loop_core(m, robot, traj, th0, options=sc.plan_options(),
+                               hover=hover_for(sc, robot, th0), payload=payload)
     assert plan.final_status == "completed"
     pos, vel, acc = _commanded_excess(plan, robot, sc.ik.dt_s, 5.0)
     assert pos <= 1e-9 and vel <= 1e-9 and acc <= 1e-9
+    statuses = {s for s, _ in per_axis}
+    assert statuses <= {"optimal", "torque_relaxed"}  # tracking always kept
     if mode == "bounded":
         bound = 0.05 * sc.ik.dt_s  # kg m^2/s per step
-        tau = plan.torque_residual[:plan.steps_completed]
-        relaxed = plan.status[:plan.steps_completed] == "torque_relaxed"
-        assert np.all(tau[~relaxed] <= np.sqrt(3) * bound + 1e-9)
+        worst = max(max(abs(t) for t in tau) for s, tau in per_axis if s == "optimal")
+        assert worst <= bound + 1e-9
 
 
 def _freeze(limits):
@@ -163,3 +180,32 @@ def test_a_start_outside_the_limits_is_a_named_failure():
                           limits=_freeze(((name, {"q_min": 0.5, "q_max": 1.0}),)))
     assert plan.final_status == "failed"
     assert "limits not viable" in plan.reason and name in plan.reason
+
+
+def test_hextilt_three_torque_rows_where_the_exact_egj_has_no_answer():
+    """hextilt_flying_arm_5 (URDF, 5 DOF), EE position + all three torque rows = 6 rows: the
+    exact EGJ stops with insufficient_dof; the QP (torque bounded at 5 mN m, 3 rad/s,
+    50 rad/s^2) completes the line with every commanded limit kept."""
+    from uamqp.robot.library import INSTALL_HINT, robots_available
+
+    if not robots_available():
+        pytest.skip(f"example-robot-data not installed: {INSTALL_HINT}")
+    data = yaml.safe_load((ROOT / "scenarios/spatial/hextilt_egj_rp_line.yaml").read_text())
+    data["task"]["zero_torque_axes"] = ["roll", "pitch", "yaw"]
+    data["trajectory"]["half_duration_s"] = 1.0
+    sc = load_scenario(yaml.safe_dump(data), methods=known_method_names())
+    robot, th0, traj, payload = prepare_spatial(sc)
+    task = core_task(sc)
+    plan_e = plan_open_loop_core(make_core_method("egj", robot, task, sc.ik.dt_s), robot,
+                                 traj, th0, hover=hover_for(sc, robot, th0))
+    assert plan_e.final_status == "insufficient_dof"
+    opts = {"torque_mode": "bounded", "tau_max_Nm": 0.005, "ddq_max_rad_s2": 50.0}
+    m = make_core_method(_backend("qp-daqp"), robot, task, sc.ik.dt_s, opts)
+    plan = plan_open_loop_core(m, robot, traj, th0, options=sc.plan_options(),
+                               hover=hover_for(sc, robot, th0))
+    assert plan.final_status == "completed"
+    pos, vel, acc = _commanded_excess(plan, robot, sc.ik.dt_s, 50.0)
+    assert pos <= 1e-9 and vel <= 1e-9 and acc <= 1e-9
+    K = plan.steps_completed
+    ok = plan.status[:K] == "optimal"
+    assert np.all(plan.torque_residual[:K][ok] <= np.sqrt(3) * 0.005 * sc.ik.dt_s + 1e-9)

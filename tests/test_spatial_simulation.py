@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from uamqp.errors import ParameterError, SimulationError
-from uamqp.hover_pid import HoverPid, HoverPidParams, SpatialHover
+from uamqp.hover_pid import HoverPid, HoverPidParams, PidGains, SpatialHover
 from uamqp.model import UamParams, balanced_last_joint, build_uam_model
 from uamqp.payload import PayloadParams
 from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
@@ -56,6 +56,23 @@ def off_centre(robot):
     B = model.addFrame(pin.Frame(UAV_COG_FRAME + "_moved", robot.uav_joint, pin.SE3(
         np.eye(3), np.array([0.01, -0.02, 0.015])), pin.FrameType.OP_FRAME))
     return replace(robot, model=model, uav_frame=B)
+
+
+def robot_named(name: str, gravity: float = G):
+    """``seven`` (the 7-DOF arm with B off the root CoG) or a shipped example robot (skipped
+    when the optional ``robots`` extra is absent), with gravity |g| = ``gravity``."""
+    from dataclasses import replace
+
+    from uamqp.robot import example_robot, robots_available
+
+    if name == "seven":
+        return off_centre(seven_dof(gravity))
+    if not robots_available():
+        pytest.skip("example-robot-data is not installed (pip install 'uamqp[robots]')")
+    robot = example_robot(name)
+    model = robot.model.copy()
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
+    return replace(robot, model=model)
 
 
 def swing(n: int, duration_s: float, sample_dt_s: float, amp: float = 0.9, seed: int = 1):
@@ -171,10 +188,11 @@ def test_planar_equivalence_with_payload(base):
 
 
 # -- 3-D physics ----------------------------------------------------------------------------
-def test_free_floating_conserves_momentum_3d():
+@pytest.mark.parametrize("name", ["seven", "hextilt_flying_arm_5"])
+def test_free_floating_conserves_momentum_3d(name):
     """g = 0, mode free: world linear and angular momentum constant, the CoG moves uniformly,
-    while the 7-DOF arm tumbles the base."""
-    robot = seven_dof(gravity=0.0)
+    while the arm (7-DOF mixed axes; the URDF hextilt's 5-DOF) turns the base about 3 axes."""
+    robot = robot_named(name, gravity=0.0)
     t, th = swing(robot.n, 1.0, 1e-3, amp=1.2)
     res = SpatialValidationSimulator(robot, SimulationSettings(mode="free")).run(t, th)
     h = world_momentum(robot, res)
@@ -183,8 +201,8 @@ def test_free_floating_conserves_momentum_3d():
     np.testing.assert_allclose(h[:, 6:] - h[0, 6:] - np.outer(res.t, v_com), 0.0, rtol=0,
                                atol=1e-10)
     m = res.metrics()
-    assert m["max_base_phi_rad"] > 0.3 and m["max_base_tilt_rad"] > 0.1  # not vacuous
-    assert m["max_reaction_torque_x_Nm"] > 0.01 and m["max_reaction_torque_z_Nm"] > 0.01
+    assert m["max_base_phi_rad"] > 0.01 and m["max_base_tilt_rad"] > 0.005  # not vacuous
+    assert min(m[f"max_reaction_torque_{a}_Nm"] for a in "xyz") > 1e-3
 
 
 def test_closed_loop_rate_jumps_conserve_momentum_3d():
@@ -261,13 +279,47 @@ def test_hover_controller_is_eq2_in_the_planar_case():
     assert np.abs(U2).max() > 0.1 and np.abs(res.U[:, [1, 3]]).max() == 0.0
 
 
-def test_reaction_torque_satisfies_uav_newton_euler():
+def test_hover_torque_is_spatial_hover_with_axis_gains_and_trim(monkeypatch):
+    """The simulator's body torque is SpatialHover.torque on the recorded state (per-axis
+    gains, a trim); were SpatialHover's law to change, the plain-float copy steps aside."""
+    import uamqp.simulation.spatial as spatial
+
+    robot = seven_dof()
+    hp = HoverPidParams(roll=PidGains(30.0, 2.0, 10.0), pitch=PidGains(45.0, 4.0, 20.0),
+                        yaw=PidGains(5.0, 1.0, 0.5), torque_trim_Nm=(0.05, -0.1, 0.02))
+    t, th = swing(robot.n, 0.2, 1e-3)
+
+    def check(hover_cls):
+        sim = SpatialValidationSimulator(robot, hover=hp)
+        res = sim.run(t, th, base0=yawed_base(0.4))
+        R = res.rotations()
+        hover = hover_cls(hp, robot.total_mass_kg, G, res.r_B[0, 2], R[0])
+        want = [hover.torque(pin.log3(R[0].T @ Rk), w, i)
+                for Rk, w, i in zip(R, res.w_B, res.pid_integral[:, 1:])]
+        np.testing.assert_allclose(res.U[:, 1:], want, rtol=0, atol=1e-10)
+        assert np.abs(res.U[:, 1:] - res.U[0, 1:]).max() > 0.01  # the PID acted
+        return sim
+
+    sim = check(SpatialHover)
+    assert sim._torque == sim._torque_fast
+
+    class Shifted(SpatialHover):
+        def torque(self, e_R, w_body, int_e_R):
+            return super().torque(e_R, w_body, int_e_R) + 0.3
+
+    monkeypatch.setattr(spatial, "SpatialHover", Shifted)
+    sim = check(Shifted)
+    assert sim._torque == sim._torque_reference
+
+
+@pytest.mark.parametrize("name", ["seven", "hextilt_flying_arm_5"])
+def test_reaction_torque_satisfies_uav_newton_euler(name):
     """The RNEA reaction wrench equals what the UAV body's own Newton-Euler equation needs,
     with its accelerations from central differences of the recorded motion:
     Y_B (A_B - g_B) + V_B x* Y_B V_B = thrust wrench + arm wrench (about B, body frame).
     A fixed mounting plate merged into the root body and a point B off the joint origin make
     the root body's CoG differ from B (as for a URDF whose B is the root link's own CoG)."""
-    robot = off_centre(seven_dof())
+    robot = robot_named(name)
     t, th = swing(robot.n, 0.3, 1e-3, amp=1.2)
     dt = 1e-4
     res = SpatialValidationSimulator(robot, SimulationSettings(dt_s=dt)).run(
@@ -291,10 +343,12 @@ def test_reaction_torque_satisfies_uav_newton_euler():
                                                                res.pid_integral[k, 1:]),
                                    rtol=0, atol=1e-12)
     scale = np.abs(res.tau).max()
-    assert scale > 0.5 and np.abs(res.tau[:, 2]).max() > 0.05
-    np.testing.assert_allclose(res.tau[1:-1], tau_pred, rtol=0, atol=1e-6 * scale)
+    assert np.abs(res.tau).max(axis=0).min() > 1e-3  # all three components act
+    # Central differences at 1e-4 s: O(dt^2) error, 2e-6 of the scale on the hextilt (it
+    # falls 25x at dt / 5); dropping the B x F transfer alone gives errors ~1e-2 N m.
+    np.testing.assert_allclose(res.tau[1:-1], tau_pred, rtol=0, atol=1e-5 * scale)
     np.testing.assert_allclose(res.reaction_force[1:-1], force_pred, rtol=0,
-                               atol=1e-6 * np.abs(res.reaction_force).max())
+                               atol=1e-5 * np.abs(res.reaction_force).max())
 
 
 def test_payload_held_at_rest_in_3d():
@@ -318,6 +372,41 @@ def test_payload_held_at_rest_in_3d():
     m = res.metrics()
     assert m["max_base_dz_m"] < 1e-12 and m["max_base_phi_rad"] < 1e-12
     assert m["max_reaction_torque_Nm"] < 1e-12
+
+
+@pytest.mark.parametrize("mode", ["pid", "free"])
+def test_base_accelerations_satisfy_the_base_rows(mode, rng):
+    """Independent check of the base solve and of the f_ext frames: with the simulator's a_b
+    and the imposed theta'', the base rows of RNEA equal Q_b = J_Bb^T W + J_Eb^T F_c e_z,
+    W the world wrench at B (thrust U1 R_B e_z, torque R_B tau_body) from B's Jacobian,
+    for a root body whose CoG is not B, before and after the grasp."""
+    robot = off_centre(seven_dof())
+    sim = SpatialValidationSimulator(robot, SimulationSettings(mode=mode),
+                                     payload=PayloadParams(grasp_time_s=0.1))
+    sim._prepare(yawed_base(0.2), np.zeros(robot.n), payload_z_grasp_m=10.0)
+    nb, lwa = robot.nb, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for ws in (sim._free, sim._loaded):
+        model, data = ws.model, ws.model.createData()
+        for _ in range(5):
+            quat = rng.normal(size=4)
+            qb = np.r_[rng.normal(size=3), quat / np.linalg.norm(quat)]
+            y = np.r_[np.zeros(nb), rng.normal(size=nb), 0.1 * rng.normal(size=4)]
+            qa, va, aa = (rng.normal(size=robot.n) for _ in range(3))
+            a_b, U1, tau_body, fz = sim._deriv(ws, qb, y, qa, va, aa, np.zeros(2 * nb + 4))
+            q, v, a = np.r_[qb, qa], np.r_[y[nb:2 * nb], va], np.r_[a_b, aa]
+            tau = pin.rnea(model, data, q, v, a)
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            R = data.oMf[robot.uav_frame].rotation
+            W = np.r_[U1 * R[:, 2], R @ np.asarray(tau_body)]
+            Q = (pin.getFrameJacobian(model, data, robot.uav_frame, lwa).T @ W
+                 + pin.getFrameJacobian(model, data, robot.ee_frame, lwa).T
+                 @ np.r_[0.0, 0.0, fz, 0.0, 0.0, 0.0])
+            np.testing.assert_allclose(tau[:nb], Q[:nb], rtol=0, atol=1e-9)
+            if ws is sim._loaded:
+                assert fz > 0.0  # the spring is compressed (z_S above every EE here)
+            if mode == "pid":
+                assert abs(U1) > 1.0
 
 
 # -- integration scheme ---------------------------------------------------------------------
@@ -385,6 +474,11 @@ def test_bad_input_raises_named_errors():
         SpatialValidationSimulator(robot, payload=PayloadParams()).run(t, th)
     with pytest.raises(ParameterError, match="robot"):
         SpatialValidationSimulator(PARAMS)
+    wild = np.zeros((11, 3))
+    wild[:, 0] = 1e3 * np.linspace(0.0, 1.0, 11) ** 3  # absurd rates on a coarse step
+    with pytest.raises(SimulationError, match="diverged"):
+        SpatialValidationSimulator(robot, SimulationSettings(mode="free", dt_s=0.01)).run(
+            np.linspace(0.0, 1.0, 11), wild)
 
 
 def test_controller_can_stop_the_run():

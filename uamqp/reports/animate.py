@@ -12,7 +12,9 @@ No meshcat server is started.
 Geometry (the robots have no meshes): a flat hub with four rotor discs at the UAV CoG frame
 ``uav_cog`` (B), a sphere per arm joint at its joint frame origin, a cylinder per link from
 its parent joint (or B) to the joint and from the last joint to the EE, spheres for the
-actual and desired EE, and three polylines: desired EE path, simulated EE path, UAV CoG path.
+actual and desired EE, the desired EE path (dots), the simulated EE path and the UAV CoG path
+(lines), a 0.1 m floor grid under the lowest point and the world axes. The camera looks at the
+centre of the run from the -y side, right and above, so the x-z plane of planar runs faces it.
 
 Base pose from the CSV: planar results give (x, z, phi) of B; spatial results give B's
 position (x, y, z) and the root frame's quaternion (qx, qy, qz, qw). The root frame is
@@ -41,6 +43,7 @@ EE_CHECK_TOL_M = 1e-6  # FK EE vs the CSV's ee columns (written with 10 signific
 MAX_PATH_POINTS = 2000  # polyline vertices per path (file size)
 MAX_FPS = 240.0
 _EY = np.array([0.0, 1.0, 0.0])  # three.js cylinders lie along their local y axis
+AXIS_PHI = np.array([0.0, -1.0, 0.0])  # the planar pitch axis (docs/conventions.md)
 COLORS = {"hub": 0x3a3f4b, "rotor": 0x7fa7d9, "joint": 0xf2a541, "link": 0xb8c0cc,
           "ee": 0xd62728, "ee_des": 0x00e5ff, "path_des": 0x00e5ff, "path_ee": 0xd62728,
           "path_uav": 0x111111}
@@ -175,6 +178,18 @@ def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
     return np.unique(np.append(idx, t.size - 1))
 
 
+def _planar_pose(table: dict[str, np.ndarray], path: Path) -> np.ndarray:
+    """(N, 3) (x, z, phi) of B for a planar-base robot: the planar columns, or (spatial-core
+    results of a planar base) x, z and phi = log3(R) . (0, -1, 0) from the quaternion."""
+    if "phi" in table or "qw" not in table:
+        return _need(table, ["x", "z", "phi"], path)
+    xz = _need(table, ["x", "z"], path)
+    quat = _need(table, ["qx", "qy", "qz", "qw"], path)
+    phi = [float(pin.log3(pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()) @ AXIS_PHI)
+           for x, y, z, w in quat]
+    return np.column_stack([xz, phi])
+
+
 def base_configurations(robot: RobotModel, table: dict[str, np.ndarray], path: Path
                         ) -> np.ndarray:
     """(N, nq) Pinocchio configurations of every CSV row (base and arm columns).
@@ -187,10 +202,9 @@ def base_configurations(robot: RobotModel, table: dict[str, np.ndarray], path: P
         raise ModelError("model.uav_frame", "uav_cog must be attached to the UAV joint")
     Q = np.empty((theta.shape[0], robot.nq))
     if robot.base == "planar":
-        pose = _need(table, ["x", "z", "phi"], path)
         off = rootMB.translation
-        for k, (x, z, phi) in enumerate(pose):
-            R = pin.AngleAxis(phi, np.array([0.0, -1.0, 0.0])).matrix()  # phi axis (0,-1,0)
+        for k, (x, z, phi) in enumerate(_planar_pose(table, path)):
+            R = pin.AngleAxis(phi, AXIS_PHI).matrix()  # phi about (0, -1, 0), conventions.md
             p = np.array([x, 0.0, z]) - R @ off
             Q[k] = robot.configuration(theta[k], np.array([p[0], p[2], phi]))
         return Q
@@ -302,7 +316,7 @@ def _uav_parts(s: float) -> list[tuple[str, object, np.ndarray]]:
     import meshcat.transformations as tf
 
     hub = g.MeshLambertMaterial(color=COLORS["hub"])
-    rot = g.MeshLambertMaterial(color=COLORS["rotor"], opacity=0.6)
+    rot = g.MeshLambertMaterial(color=COLORS["rotor"], opacity=0.45)
     r = 0.38 * s
     parts = [("hub", g.Mesh(g.Box([0.3 * s, 0.3 * s, 0.06 * s]), hub), np.eye(4))]
     for k, ang in enumerate((math.pi / 4, -math.pi / 4)):
@@ -355,7 +369,7 @@ def scene_objects(fr: RunFrames) -> list[tuple[str, object, np.ndarray | None]]:
     return out
 
 
-def animation_tracks(fr: RunFrames, fps: float) -> dict[str, dict[str, list]]:
+def animation_tracks(fr: RunFrames) -> dict[str, dict[str, list]]:
     """``{meshcat path: {"position" | "quaternion" | "scale": values per frame}}`` for every
     moving object (one value per animation frame)."""
     F = fr.n_frames
@@ -385,7 +399,7 @@ def _animation(fr: RunFrames, fps: float):
     keys = [float(v) for v in fr.t * fps]
     jstype = {"position": "vector3", "quaternion": "quaternion", "scale": "vector3"}
     anim = Animation(default_framerate=fps)
-    for path, props in animation_tracks(fr, fps).items():
+    for path, props in animation_tracks(fr).items():
         clip = AnimationClip(fps=fps)
         for prop, values in props.items():
             clip.tracks[prop] = AnimationTrack(prop, jstype[prop], list(keys),
@@ -405,7 +419,7 @@ def _bounds(fr: RunFrames) -> tuple[np.ndarray, np.ndarray]:
 
 
 def floor_grid(fr: RunFrames):
-    """Grid of 0.1 m cells (0.5 m beyond 4 m) on the floor just under the lowest point drawn,
+    """Grid of 0.1 m cells (0.5 m beyond 4 m) on a floor 0.2 s under the lowest point drawn,
     covering the run's footprint with a margin: a scale reference."""
     import meshcat.geometry as g
 
@@ -415,7 +429,7 @@ def floor_grid(fr: RunFrames):
     margin = 0.5 * span + 2 * cell
     x0, x1 = (math.floor((lo[0] - margin) / cell) * cell, math.ceil((hi[0] + margin) / cell) * cell)
     y0, y1 = (math.floor((lo[1] - margin) / cell) * cell, math.ceil((hi[1] + margin) / cell) * cell)
-    z = lo[2] - 0.05 * span
+    z = lo[2] - 0.2 * robot_scale_m(fr)  # a little below, so that nothing stands on it
     segs = [[(x, y0, z), (x, y1, z)] for x in np.arange(x0, x1 + 0.5 * cell, cell)]
     segs += [[(x0, y, z), (x1, y, z)] for y in np.arange(y0, y1 + 0.5 * cell, cell)]
     verts = np.asarray(segs, dtype=np.float32).reshape(-1, 3)
