@@ -134,7 +134,7 @@ def test_minimal_scenario_gets_paper_defaults():
     assert r["hover_pid"]["phi"] == {"kp": 40.0, "kd": 3.0, "ki": 35.0}
     assert r["ik"] == {"dt_s": 1e-3, "integrator": "euler", "ee_feedback_gain_per_s": 0.0,
                        "loop": "open"}
-    assert r["validation"] == {"mode": "pid", "dt_s": 1e-4}
+    assert r["validation"] == {"mode": "pid", "dt_s": 1e-3}
     assert r["method"] == {"name": "gj", "singular_condition": 1e8, "options": {}}
     assert r["payload"] is None and r["paper"] is None
     assert r["output"] == {"plots": True, "strobe_frames": 10}

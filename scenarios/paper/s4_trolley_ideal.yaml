@@ -19,7 +19,7 @@ ik:
   dt_s: 1.0e-3
 validation:
   mode: ideal
-  dt_s: 1.0e-4
+  dt_s: 1.0e-3
 paper:
   section: "4.2"
   figures: "Figs. 6-7"

@@ -18,7 +18,7 @@ ik:
   dt_s: 1.0e-3
 validation:
   mode: pid
-  dt_s: 1.0e-4
+  dt_s: 1.0e-3
 paper:
   section: "6.2"
   figures: "Figs. 19-20"

@@ -26,7 +26,7 @@ ik:
   dt_s: 1.0e-3
 validation:
   mode: pid
-  dt_s: 1.0e-4
+  dt_s: 1.0e-3
 paper:
   section: "7.3"
   figures: "Figs. 22-23"

@@ -35,4 +35,4 @@ ik:
   dt_s: 1.0e-3
 validation:
   mode: pid
-  dt_s: 1.0e-4
+  dt_s: 1.0e-3

@@ -33,4 +33,4 @@ method:
   name: gj
 validation:
   mode: pid
-  dt_s: 1.0e-4
+  dt_s: 1.0e-3

@@ -28,7 +28,7 @@ hover_pid:
   yaw: {kp: 2.0, kd: 0.1, ki: 1.0}
 validation:
   mode: pid
-  dt_s: 1.0e-4
+  dt_s: 1.0e-3
 task:
   position_axes: xyz
   zero_torque_axes: [roll, pitch]

@@ -23,4 +23,4 @@ method:
   name: egj
 validation:
   mode: pid
-  dt_s: 1.0e-4
+  dt_s: 1.0e-3

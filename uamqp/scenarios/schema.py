@@ -461,7 +461,7 @@ class ValidationSpec(_Spec):
     """
 
     mode: Literal["pid", "ideal", "free"] = "pid"
-    dt_s: Annotated[Finite, Field(gt=0.0, le=0.01)] = 1e-4
+    dt_s: Annotated[Finite, Field(gt=0.0, le=0.01)] = 1e-3
 
 
 class PaperSpec(_Spec):

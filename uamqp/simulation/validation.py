@@ -44,11 +44,14 @@ class SimulationSettings:
 
     Attributes:
         mode: ``pid``, ``ideal`` or ``free`` (see module docstring).
-        dt_s: RK4 step, s (default 1e-4 s, ten steps per 1 ms IK sample).
+        dt_s: RK4 step, s (default 1e-3 s: one step per 1 ms IK sample, aligned with the
+            spline's knots, so every step integrates smooth data; on the paper cases it
+            reproduces the 1e-4 s results to <= 3e-10 (m, rad, N m), tests/
+            test_validation_step.py, at ~10x less cost).
     """
 
     mode: SimMode = "pid"
-    dt_s: float = 1e-4
+    dt_s: float = 1e-3
 
     def __post_init__(self) -> None:
         if self.mode not in _MODES:
