@@ -41,7 +41,7 @@ def report(tmp_path):
     doc = tmp_path / "docs" / "benchmarks.md"
     plot = tmp_path / "docs" / "figures" / "bench.png"
     pytest.importorskip("daqp", reason="the dense extra provides qp-daqp")
-    rc = main(["bench", str(sc), "--methods", "gj,egj,qp-daqp:square_fast_path=false",
+    rc = main(["bench", str(sc), "--methods", "gj,egj,qp-daqp:max_iter=50",
                "--repeats", "2", "--out", str(out),
                "--doc", str(doc), "--plot", str(plot), "--quiet"])
     assert rc == 0
@@ -57,8 +57,8 @@ def test_report_schema(report):
     assert isinstance(m["python"], str) and isinstance(m["packages"], dict)
     assert "numpy" in m["packages"]
     recs = data["records"]
-    assert [r["method"] for r in recs] == ["gj", "egj", "qp-daqp:square_fast_path=false"]
-    assert recs[2]["options"]["square_fast_path"] is False  # the override reached the QP
+    assert [r["method"] for r in recs] == ["gj", "egj", "qp-daqp:max_iter=50"]
+    assert recs[2]["options"]["max_iter"] == 50  # the override reached the QP
     for r in recs:
         assert r["scenario"] == "short_line"
         assert r["status"] == "completed"
@@ -97,8 +97,10 @@ def test_default_methods_per_scenario():
     two = load_scenario(root / "s5_gj2_line.yaml", methods=known_method_names())
     assert methods_for(two, avail) == ["gj"]
     three = load_scenario(root / "s5_gj3_line.yaml", methods=known_method_names())
-    assert methods_for(three, avail) == ["gj", "egj", "qp-osqp",
-                                         "qp-osqp:square_fast_path=false"]
+    assert methods_for(three, avail) == ["gj", "egj", "qp-osqp"]
+    spatial = load_scenario(shipped_dir() / "spatial" / "arm7_egj_line.yaml")
+    assert methods_for(spatial, avail + ["qp-daqp", "fixed-base"]) == [
+        "egj", "gj", "qp-daqp", "fixed-base"]  # the same 3-D task, the ways people solve it
     trolley = load_scenario(root / "s4_trolley_ideal.yaml", methods=known_method_names())
     assert methods_for(trolley, avail) == ["trolley"]
 
@@ -108,7 +110,7 @@ def test_method_spec_overrides_and_bad_spec():
     from uamqp.reports.bench import parse_method_spec
 
     assert parse_method_spec("qp-daqp") == ("qp-daqp", {})
-    assert parse_method_spec("qp-daqp:square_fast_path=false;max_iter=50") == (
-        "qp-daqp", {"square_fast_path": False, "max_iter": 50})
+    assert parse_method_spec("qp-daqp:torque_mode=soft;max_iter=50") == (
+        "qp-daqp", {"torque_mode": "soft", "max_iter": 50})
     with pytest.raises(ParameterError, match="--methods"):
         parse_method_spec("qp-daqp:square_fast_path")

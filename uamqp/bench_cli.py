@@ -9,10 +9,14 @@ from pathlib import Path
 
 
 def default_scenarios() -> list[Path]:
-    """The shipped scenarios/paper/*.yaml, then scenarios/qp/*.yaml."""
+    """The shipped scenarios/paper/*.yaml, scenarios/qp/*.yaml, then scenarios/spatial/*.yaml
+    (those needing the optional robots wheel only when it is installed)."""
+    from uamqp.robot.library import robots_available
     from uamqp.scenarios.shipped import shipped_files
 
-    return shipped_files("paper") + shipped_files("qp")
+    spatial = [p for p in shipped_files("spatial")
+               if robots_available() or "example_robot" not in p.read_text(encoding="utf-8")]
+    return shipped_files("paper") + shipped_files("qp") + spatial
 
 
 def _check_specs(methods: list[str], scenarios: list) -> None:
@@ -63,7 +67,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     b.add_argument("scenarios", nargs="*", help="scenario YAML files or shipped names "
                    "(default: the shipped scenarios/paper/*.yaml and scenarios/qp/*.yaml)")
     b.add_argument("--methods", help="comma-separated method names, each optionally with "
-                   "option overrides, e.g. qp-daqp:square_fast_path=false (default: the "
+                   "option overrides, e.g. qp-osqp:max_iter=50 (default: the "
                    "scenario's own plus every applicable available method)")
     b.add_argument("--repeats", type=int, default=5, help="timed repeats per case (default 5)")
     b.add_argument("--warmup", type=int, default=1, help="untimed warm-up runs (default 1)")

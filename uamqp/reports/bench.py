@@ -20,7 +20,13 @@ from typing import Any
 import numpy as np
 
 from uamqp.ik.planner import plan_open_loop
-from uamqp.methods import available_methods, make_method, options_for
+from uamqp.methods import (
+    available_methods,
+    is_core_only,
+    make_core_method,
+    make_method,
+    options_for,
+)
 from uamqp.reports.output import results_folder, write_text_file
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.runner import prepare
@@ -41,13 +47,10 @@ def _stderr(msg: str) -> None:
     sys.stderr.flush()
 
 
-NO_FAST_PATH = ":square_fast_path=false"
-
-
 def parse_method_spec(spec: str) -> tuple[str, dict[str, Any]]:
     """``name[:key=value[,key=value...]]`` -> (name, option overrides); values are YAML.
 
-    E.g. ``qp-daqp:square_fast_path=false`` times the DAQP backend solving every step.
+    E.g. ``qp-daqp:max_iter=50`` times the DAQP backend with another iteration cap.
     """
     import yaml
 
@@ -67,24 +70,25 @@ def parse_method_spec(spec: str) -> tuple[str, dict[str, Any]]:
     return name.strip(), overrides
 
 
-def methods_for(scenario: Scenario, available: Sequence[str] | None = None) -> list[str]:
-    """The scenario's own method, then for n >= 3 every other available method that applies
-    (``egj``, ``gj``, each installed ``qp-*``); the trolley only for its own scenarios.
+SPATIAL_PEERS = ("gj", "qp-daqp", "qp-proxqp", "fixed-base", "pink")
+"""Methods timed beside a spatial scenario whose own method is ``egj``: the same task with
+the other ways people solve it (the QP on two backends, arm-only IK, pink)."""
 
-    Where the QP's square fast path applies (n = 3, hard zero torque, the default) each
-    backend is also timed with it off (``qp-x:square_fast_path=false``), so the table shows
-    what the solver itself costs and not only the pre-check."""
+
+def methods_for(scenario: Scenario, available: Sequence[str] | None = None) -> list[str]:
+    """The scenario's own method, then the others that apply: on the planar model for
+    n >= 3 every available ``egj``, ``gj`` and ``qp-*``; on a spatial scenario whose own
+    method is ``egj``, :data:`SPATIAL_PEERS`; the trolley only for its own scenarios."""
     avail = list(available if available is not None else available_methods())
     own = scenario.method.name
     out = [own]
-    if scenario.n_joints >= 3:
-        for name in ["egj", "gj"] + sorted(m for m in avail if m.startswith("qp-")):
-            if name in avail and name not in out:
-                out.append(name)
-    opts = scenario.method.options or {}
-    if scenario.n_joints == 3 and opts.get("torque_mode", "hard") == "hard" and opts.get(
-            "square_fast_path", True):
-        out += [m + NO_FAST_PATH for m in list(out) if m.startswith("qp-")]
+    if scenario.model.is_spatial:
+        others = list(SPATIAL_PEERS) if own == "egj" else []
+    elif scenario.n_joints >= 3:
+        others = ["egj", "gj"] + sorted(m for m in avail if m.startswith("qp-"))
+    else:
+        others = []
+    out += [m for m in others if m in avail and m not in out]
     return out
 
 
@@ -120,13 +124,46 @@ def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+def _planner(scenario: Scenario, name: str, method_options: dict[str, Any]):
+    """(make a fresh method, run the IK phase with it, the trajectory, n): the planar path
+    (``plan_open_loop``) or the spatial core's (``plan_open_loop_core``)."""
+    if scenario.model.is_spatial or is_core_only(name):
+        from uamqp.core.planner import plan_open_loop_core
+        from uamqp.spatial_runner import core_task, hover_for, prepare_spatial
+
+        robot, th0, trajectory, payload = prepare_spatial(scenario)
+        task, hover = core_task(scenario), hover_for(scenario, robot, th0)
+        opts = dict(method_options)
+        if name in ("gj", "egj", "fixed-base"):
+            opts.setdefault("singular_condition", scenario.method.singular_condition)
+
+        def make():
+            return make_core_method(name, robot, task, scenario.ik.dt_s, opts)
+
+        def plan(method):
+            return plan_open_loop_core(method, robot, trajectory, th0, task=task,
+                                       options=scenario.plan_options(), hover=hover,
+                                       payload=payload)
+        return make, plan, trajectory, robot.n
+    uam, q0, trajectory, payload = prepare(scenario)
+
+    def make_planar():
+        return make_method(name, uam, scenario.ik.dt_s, scenario.exact_options(),
+                           method_options)
+
+    def plan_planar(method):
+        return plan_open_loop(method, uam, trajectory, q0, options=scenario.plan_options(),
+                              hover=scenario.hover_params(), payload=payload)
+    return make_planar, plan_planar, trajectory, uam.n_joints
+
+
 def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup: int = 1
                ) -> tuple[dict[str, Any], np.ndarray]:
     """Time ``method_name`` on ``scenario``; returns (record, pooled per-step times in us)."""
-    uam, q0, trajectory, payload = prepare(scenario)
     name, overrides = parse_method_spec(method_name)
     own = options_for(name, scenario.method.name, scenario.method.options)
     method_options = {**own, **overrides}
+    make, run_plan, trajectory, n_joints = _planner(scenario, name, method_options)
     steps_us: list[np.ndarray] = []
     loop_us: list[float] = []
     build: list[np.ndarray] = []
@@ -136,10 +173,8 @@ def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup
     steps = 0
     options: dict[str, Any] = {}
     for r in range(warmup + repeats):
-        method = make_method(name, uam, scenario.ik.dt_s, scenario.exact_options(),
-                             method_options)
-        plan = plan_open_loop(method, uam, trajectory, q0, options=scenario.plan_options(),
-                              hover=scenario.hover_params(), payload=payload)
+        method = make()
+        plan = run_plan(method)
         if r < warmup:
             continue
         options = _method_options(method, scenario)
@@ -167,7 +202,7 @@ def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup
     rec = {
         "scenario": scenario.name,
         "method": method_name,
-        "n_joints": scenario.n_joints,
+        "n_joints": n_joints,
         "status": status,
         "steps": steps,
         "repeats": repeats,
@@ -194,17 +229,31 @@ def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup
 def bench_validation(scenario: Scenario) -> dict[str, Any]:
     """Wall time of the validation simulator per simulated second, on the plan of the
     scenario's own method (default simulator step)."""
-    uam, q0, trajectory, payload = prepare(scenario)
-    method = make_method(scenario.method.name, uam, scenario.ik.dt_s, scenario.exact_options(),
-                         scenario.method.options)
-    plan = plan_open_loop(method, uam, trajectory, q0, options=scenario.plan_options(),
-                          hover=scenario.hover_params(), payload=payload)
-    K = max(plan.steps_completed, 2)
     settings = scenario.simulation_settings()
-    sim = ValidationSimulator(uam.params, settings, hover=scenario.hover_params(),
-                              payload=scenario.payload_params())
+    if scenario.model.is_spatial:
+        from uamqp.simulation.spatial import SpatialValidationSimulator
+        from uamqp.spatial_runner import hover_for, prepare_spatial
+
+        robot, th0, trajectory, payload = prepare_spatial(scenario)
+        make, run_plan, _, _ = _planner(scenario, scenario.method.name,
+                                        dict(scenario.method.options))
+        plan = run_plan(make())
+        K = max(plan.steps_completed, 2)
+        sim = SpatialValidationSimulator(robot, settings, hover=hover_for(scenario, robot, th0),
+                                         payload=scenario.payload_params())
+        samples = plan.theta[:K]
+    else:
+        uam, q0, trajectory, payload = prepare(scenario)
+        method = make_method(scenario.method.name, uam, scenario.ik.dt_s,
+                             scenario.exact_options(), scenario.method.options)
+        plan = plan_open_loop(method, uam, trajectory, q0, options=scenario.plan_options(),
+                              hover=scenario.hover_params(), payload=payload)
+        K = max(plan.steps_completed, 2)
+        sim = ValidationSimulator(uam.params, settings, hover=scenario.hover_params(),
+                                  payload=scenario.payload_params())
+        samples = plan.q_arm[:K]
     t0 = time.perf_counter()
-    sim.run(plan.t[:K], plan.q_arm[:K],
+    sim.run(plan.t[:K], samples,
             payload_z_grasp_m=None if payload is None else payload.z_grasp_m)
     wall = time.perf_counter() - t0
     simulated = float(plan.t[K - 1] - plan.t[0])
@@ -225,7 +274,7 @@ def run_bench(scenarios: Sequence[Scenario], *, methods: Sequence[str] | None = 
         names = list(methods) if methods else methods_for(sc, avail)
         for name in names:
             base = parse_method_spec(name)[0]
-            if base == "egj" and sc.n_joints < 3:
+            if base == "egj" and not sc.model.is_spatial and sc.n_joints < 3:
                 continue
             if base == "trolley" and sc.method.name != "trolley":
                 continue
@@ -331,12 +380,11 @@ def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -
               "context switch or cache miss shows up in p99 and max, not in the median. "
               "p99/max say how often a 1 ms control budget could be missed, not how fast the "
               "algebra is.",
-              "- QP rows: a name without options uses the library default, where a hard "
-              "zero-torque step of a 3-DOF arm has a single feasible point that is checked "
-              "against the limits after one 3x3 solve (`square_fast_path`, docs/qp.md); the "
-              "backend then runs only on relaxed steps. Rows ending in "
-              "`:square_fast_path=false` make the backend solve every step: that is the cost "
-              "of the solver itself.",
+              "- QP rows: one strictly convex QP per step (docs/qp.md); build is the rows, "
+              "box and objective, solve the backend call plus the answer check. Spatial rows "
+              "(7-DOF and the shipped robots) run on the spatial core: their steps include "
+              "the generic per-state kinematics and momentum (RobotState), the planar rows "
+              "use the planar float path.",
               "- max includes preemption on this shared virtual machine and pauses of "
               "Python's garbage collector. On a robot, run the control loop in a process "
               "pinned to a core (taskset, chrt) with the collector frozen (gc.freeze(), "
