@@ -37,6 +37,7 @@ class QpBackend(ABC):
     name = ""
     persistent = False
     warm_start = False
+    iterative = False  # approximate answers: the formulation polishes them on their active set
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         self.problem = problem
@@ -58,6 +59,7 @@ class ProxQpBackend(QpBackend):
     name = "proxqp"
     persistent = True
     warm_start = True
+    iterative = True
 
     settings = {"solver": "proxsuite.proxqp.dense", "eps_abs": 1e-12, "eps_rel": 0.0,
                 "eps_primal_inf": 1e-12, "eps_dual_inf": 1e-12, "warm_start": True}
@@ -106,8 +108,8 @@ class ProxQpBackend(QpBackend):
         qp.solve()
         res = qp.results
         status = res.info.status
-        if status != self._solved:
-            return None, str(status).rsplit(".", 1)[-1]
+        if status != self._solved:  # the iterate, for the formulation's polish to try
+            return res.x.copy(), str(status).rsplit(".", 1)[-1]
         return res.x.copy(), "solved"
 
 
@@ -119,6 +121,7 @@ class OsqpBackend(QpBackend):
     name = "osqp"
     persistent = True
     warm_start = True
+    iterative = True
 
     settings = {"solver": "osqp", "eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True,
                 "polish_refine_iter": 5, "warm_starting": True, "max_iter": "2 x max_iter"}
@@ -181,8 +184,8 @@ class OsqpBackend(QpBackend):
             self.solver.update(Ax=self.Ax, q=p.c, l=self.l, u=self.u)
         self._p_version = p.P_version
         res = self.solver.solve()
-        if res.info.status_val != self._solved:
-            return None, str(res.info.status)
+        if res.info.status_val != self._solved:  # the iterate, for the polish to try
+            return (None if res.x is None else np.array(res.x)), str(res.info.status)
         return np.array(res.x), "solved"
 
 

@@ -41,6 +41,7 @@ from uamqp.qp.problem import QpProblem
 
 BOX_TOL = 1e-9  # rad/s: accepted box violation (the answer is then projected onto the box)
 ROW_TOL = 1e-9  # relative (to 1 + |a||dq| + |r|): accepted row error of a checked answer
+POLISH_TOLS = (1e-7, 1e-4)  # rad/s, row units: active-set guesses from an iterative answer
 STATUS_TOL = 1e-8  # row units (m/s, kg m^2/s): a residual above this is a relaxed row
 INF = math.inf
 
@@ -152,6 +153,7 @@ class StepQp:
         self._w_unit = bool(np.all(self._wdq == 1.0))
         self.x = np.zeros(N)
         self.shortcut = shortcut
+        self._eps = eps
         kinds = [(r.mode == "soft", r.mode == "bounded" and r.beta > 0.0) for r in self.rows]
         self._eq = np.array([i for i, (so, bo) in enumerate(kinds) if not (so or bo)], int)
         self._soft = np.array([i for i, (so, _) in enumerate(kinds) if so], int)
@@ -272,7 +274,15 @@ class StepQp:
             if x is None:
                 reasons.append(f"{be.name}: {why}")
                 continue
-            ans = self._check(np.asarray(x, dtype=float), A, r, lower, upper)
+            x = np.asarray(x, dtype=float)
+            ans = self._check(x, A, r, lower, upper) if why == "solved" else why
+            if (isinstance(ans, str) and be.iterative and x.shape == (self.problem.n,)
+                    and np.isfinite(x).all()):
+                for tol in POLISH_TOLS:  # exact on the answer's active set, if it is one
+                    xp = self._polish(x, A, r, lower, upper, tol)
+                    if xp is not None:
+                        ans = (xp, A @ xp - r)
+                        break
             if isinstance(ans, str):
                 reasons.append(f"{be.name}: {ans}")
                 continue
@@ -284,6 +294,99 @@ class StepQp:
         return QpAnswer(None, np.full(self.m, np.nan), StepStatus.FAILED,
                         "no backend gave a checked answer: " + "; ".join(reasons), "",
                         time.perf_counter() - t0)
+
+    def _polish(self, x: np.ndarray, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
+                upper: np.ndarray, tol: float = 1e-7) -> np.ndarray | None:
+        """The exact optimum on the active set read from an approximate answer ``x`` (an
+        iterative backend's), or None if that active set does not satisfy the KKT conditions.
+
+        From x: joints within ``tol`` of a bound are fixed there; a row with |s| below
+        tol holds (a dq = r, a bounded row at r +- beta when there), otherwise it is
+        relaxed with the sign of s and enters the cost as w sigma e + (w eps/2 + q) e^2
+        (e = a dq - r - sigma beta); soft rows enter as q e^2. The equality-constrained QP
+        on that set is solved exactly (KKT system), then accepted only if it is a KKT point
+        of the full QP: in the box, |lambda_i| <= w_i on held rows (and the one-sided sign
+        at a bounded row's edge), bound multipliers of the right sign, relaxed rows on the
+        side assumed, bounded rows inside their range.
+        """
+        n, m, rows = self.n, self.m, self.rows
+        dq = x[:n]
+        sl = np.empty(m)
+        sl[self.order] = x[n:n + m] - x[n + m:]
+        e = A @ dq - r
+        H = np.diag(self._wdq)
+        g = self._c_dq.copy()
+        held, t, kind = [], [], []  # kind: 0 equality, +1 bounded at +beta, -1 at -beta
+        relaxed, inactive = [], []  # (row, sign) assumed violated; bounded rows inside
+        for i, row in enumerate(rows):
+            a = A[i]
+            k2 = 2.0 * (row.quad + 0.5 * self._eps * row.l1)  # curvature of the slack cost
+            if row.mode == "soft":
+                H += k2 * np.outer(a, a)
+                g -= k2 * r[i] * a
+                continue
+            beta = row.beta
+            if beta > 0.0 and abs(e[i]) < beta - tol:
+                inactive.append(i)  # bounded row inside its range
+                continue
+            sig = 1.0 if e[i] > 0 else -1.0
+            if abs(sl[i]) <= tol:
+                held.append(i)
+                t.append(r[i] + sig * beta)
+                kind.append(0 if beta == 0.0 else int(sig))
+                continue
+            sig = 1.0 if sl[i] > 0 else -1.0
+            relaxed.append((i, sig))
+            ri = r[i] + sig * beta
+            H += k2 * np.outer(a, a)
+            g += (row.l1 * sig - k2 * ri) * a
+        lo_fix = dq <= lower + tol
+        hi_fix = dq >= upper - tol
+        fixed = lo_fix | hi_fix
+        free = ~fixed
+        xb = np.where(lo_fix, lower, upper)
+        nf, nh = int(free.sum()), len(held)
+        if nh > nf:
+            return None
+        Ah = A[held][:, free] if nh else np.zeros((0, nf))
+        K = np.zeros((nf + nh, nf + nh))
+        K[:nf, :nf] = H[np.ix_(free, free)]
+        K[:nf, nf:] = -Ah.T
+        K[nf:, :nf] = Ah
+        rhs = np.empty(nf + nh)
+        rhs[:nf] = -g[free] - H[np.ix_(free, fixed)] @ xb[fixed]
+        if nh:
+            rhs[nf:] = np.array(t) - A[held][:, fixed] @ xb[fixed]
+        try:
+            sol = np.linalg.solve(K, rhs)
+        except np.linalg.LinAlgError:
+            return None
+        out = xb.copy()
+        out[free] = sol[:nf]
+        lam = sol[nf:]
+        ok = self._is_kkt(out, lam, held, kind, relaxed, inactive, A, r, H, g, lower, upper,
+                          lo_fix, hi_fix)
+        return out if ok else None
+
+    def _is_kkt(self, x, lam, held, kind, relaxed, inactive, A, r, H, g, lower, upper,
+                lo_fix, hi_fix) -> bool:
+        """Whether the polished point is a KKT point of the full QP (see :meth:`_polish`)."""
+        tol = 1e-9
+        if not (np.isfinite(x).all() and np.all(x >= lower) and np.all(x <= upper)):
+            return False
+        for li, i, k in zip(lam.tolist(), held, kind):
+            w = self.rows[i].l1
+            if abs(li) > w or (k > 0 and li > 0.0) or (k < 0 and li < 0.0):
+                return False
+        nu = H @ x + g - (A[held].T @ lam if held else 0.0)  # bound multipliers
+        scale = tol * (1.0 + float(np.abs(g).max()))
+        if np.any(nu[lo_fix] < -scale) or np.any(nu[hi_fix] > scale):
+            return False
+        e = A @ x - r
+        for i, sig in relaxed:
+            if sig * e[i] < self.rows[i].beta:  # must violate on the side assumed
+                return False
+        return all(abs(e[i]) <= self.rows[i].beta for i in inactive)
 
     def _check(self, x: np.ndarray, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
                upper: np.ndarray) -> tuple[np.ndarray, np.ndarray] | str:
