@@ -420,3 +420,41 @@ def test_validated_reaction_torque_does_not_chatter(scenario):
     assert _flips(tau) <= VALIDATED_FLIPS[scenario]
     if scenario == "qp_egj_limits_3dof.yaml":  # total variation: 23 N m with the old ladder
         assert float(np.sum(np.abs(np.diff(tau)))) < 8.0
+
+
+class _Noisy(QpBackend):
+    """An 'iterative' backend: DAQP's answer plus 1e-6 noise, reported as not converged."""
+
+    name = "noisy"
+    iterative = True
+
+    def __init__(self, problem, max_iter=200):
+        super().__init__(problem, max_iter)
+        from uamqp.qp.backends import DaqpBackend
+
+        self.inner = DaqpBackend(problem, max_iter)
+        self.rng = np.random.default_rng(3)
+
+    def solve(self):
+        x, _ = self.inner.solve()
+        return x + 1e-6 * self.rng.standard_normal(x.size), "max iterations"
+
+
+@pytest.mark.parametrize("links, options", [
+    ((LinkParams(),) * 3, {}),  # every row held, no bound active
+    ((LinkParams(), LinkParams(), LinkParams(q_min_rad=0.9266, q_max_rad=1.1266)),
+     {"position_margin_rad": 0.0999}),  # joint 3 at its bound, torque row relaxed
+])
+def test_polish_recovers_the_exact_answer_from_an_inexact_iterate(links, options):
+    """An iterative backend's inexact iterate is polished on its active set into the exact
+    optimum (the KKT conditions checked), without the fallback backend."""
+    _backend("qp-daqp")
+    opts = QpOptions.from_mapping({**options, "square_fast_path": False}, 3)
+    exact, cfg, h, v, target = _state(links=links, options={**options,
+                                                            "square_fast_path": False})
+    ref = exact.solve(cfg, h, v, target)
+    m = QpMethod(3, 1e-3, links, opts, _Noisy, "qp-noisy")
+    m.reset()
+    r = m.solve(cfg, h, v, target)
+    assert r.status is ref.status and r.info["qp_fallback"] == 0.0
+    np.testing.assert_allclose(r.dq, ref.dq, rtol=0, atol=1e-12)
