@@ -458,3 +458,15 @@ def test_polish_recovers_the_exact_answer_from_an_inexact_iterate(links, options
     r = m.solve(cfg, h, v, target)
     assert r.status is ref.status and r.info["qp_fallback"] == 0.0
     np.testing.assert_allclose(r.dq, ref.dq, rtol=0, atol=1e-12)
+
+
+def test_planar_rows_equal_the_numpy_reference():
+    """The rows QpMethod reads from the float path equal uamqp.qp.tasks' numpy form."""
+    from uamqp.qp.tasks import reaction_torque_row, tracking_rows
+
+    m, cfg, h, v, target = _state()
+    m.solve(cfg, h, v, target)
+    J, rhs = tracking_rows(m.gj, v)
+    f, b = reaction_torque_row(cfg, m.gj, target)
+    np.testing.assert_allclose(m.A, np.vstack([J, f]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(m.r, np.concatenate([rhs, [b]]), rtol=0, atol=1e-15)

@@ -1,13 +1,13 @@
 """One dense QP over the joint velocities dq (rad/s), with fixed dimensions:
 
     minimise    1/2 dq^T P dq + c^T dq
-    subject to  A dq = b                  (m_eq rows: tracking, maybe the torque row)
-                l <= C dq <= u            (m_in rows: the bounded torque row)
-                lower <= dq <= upper      (joint limits, a box)
+    subject to  A x = b                   (m_eq rows: tracking, hard and soft torque rows)
+                l <= C x <= u             (m_in rows: bounded torque rows)
+                lower <= x <= upper       (the viable joint box, slacks >= 0)
 
-Each level of the fallback ladder (docs/qp.md) has its own :class:`QpProblem` with fixed
-m_eq and m_in, so a backend can build its workspace once and only update numbers. Arrays are
-preallocated once and filled in place every step.
+over x = [dq; s+; s-] (uamqp.qp.formulation, docs/qp.md). One :class:`QpProblem` of fixed
+dimensions per method, so a backend builds its workspace once and only updates numbers.
+Arrays are preallocated once and filled in place every step.
 
 Storage is packed the way DAQP reads it, and the named arrays are views into it:
 

@@ -1,11 +1,12 @@
 """Tasks of the QP step: each supplies rows ``(A, b)`` over the joint velocities dq (rad/s).
 
-This is the readable numpy form of the rows; :class:`~uamqp.qp.controller.QpMethod` builds
-the same rows on plain floats every step for speed, and tests/test_qp.py checks that the two
-agree (``test_float_path_equals_the_numpy_reference``).
+This is the readable numpy form of the planar rows; :class:`~uamqp.qp.controller.QpMethod`
+reads the same rows from the generalized Jacobian's float rows every step for speed, and
+tests/test_qp.py checks that the two agree (``test_planar_rows_equal_the_numpy_reference``).
 
-A task enters the QP either as an equality ``A dq = b`` or as an objective term
-``w |A dq - b|^2`` (:func:`add_least_squares`). All rows are read from the one per-step
+A task enters the QP as a row with slacks (uamqp.qp.formulation); :func:`add_least_squares`
+is the objective form ``w |A dq - b|^2`` of a soft row, kept for callers that want it. All
+rows are read from the one per-step
 :class:`~uamqp.ik.generalized_jacobian.GeneralizedJacobian` (kinematics and momentum are
 computed once per state, never here).
 """
