@@ -16,12 +16,20 @@ COLUMNS = [
     ("status", "status"),
     ("max_ee_error_m", "max EE error [m]"),
     ("max_reaction_torque_Nm", "max reaction torque [N m]"),
+    ("max_reaction_torque_x_Nm", "tau_x [N m]"),
+    ("max_reaction_torque_y_Nm", "tau_y [N m]"),
+    ("max_reaction_torque_z_Nm", "tau_z [N m]"),
+    ("reaction_torque_total_variation_Nm", "tau total var. [N m]"),
+    ("reaction_torque_sign_flips", "tau sign flips > 0.05"),
     ("max_base_dx_m", "max base dx [m]"),
+    ("max_base_dy_m", "max base dy [m]"),
     ("max_base_dz_m", "max base dz [m]"),
-    ("max_base_phi_rad", "max base phi [rad]"),
+    ("max_base_phi_rad", "max base rotation [rad]"),
+    ("max_base_tilt_rad", "max base tilt [rad]"),
     ("max_position_limit_violation_rad", "pos. limit viol. [rad]"),
     ("max_velocity_limit_violation_rad_s", "vel. limit viol. [rad/s]"),
     ("max_replay_velocity_limit_violation_rad_s", "replay vel. viol. [rad/s]"),
+    ("max_commanded_acceleration_limit_violation_rad_s2", "acc. limit viol. [rad/s^2]"),
     ("median_step_us", "median us/step"),
     ("p99_step_us", "p99 us/step"),
     ("step_status_counts", "step statuses"),
@@ -94,8 +102,16 @@ def _write_reports(tmp: Path, sc: Any, scenario_path: Path, methods: list[str], 
           f"cores). Scenario digest {sc.digest()}.\n")
     (tmp / "comparison.md").write_text(md, encoding="utf-8")
     if runs:
-        plot_comparison(tmp / "comparison.png", {m: r.sim for m, r in runs.items()},
-                        title=f"{sc.name}: method comparison")
+        from uamqp.simulation.spatial_result import SpatialSimulationResult
+
+        sims = {m: r.sim for m, r in runs.items()}
+        title = f"{sc.name}: method comparison"
+        if any(isinstance(s, SpatialSimulationResult) for s in sims.values()):
+            from uamqp.reports.spatial_plots import plot_comparison_3d
+
+            plot_comparison_3d(tmp / "comparison.png", sims, title=title)
+        else:
+            plot_comparison(tmp / "comparison.png", sims, title=title)
 
 
 def markdown_table(rows: dict[str, dict[str, Any]]) -> str:

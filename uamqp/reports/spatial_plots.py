@@ -122,3 +122,41 @@ def plot_time_series_3d(path: str | Path, sim: SpatialSimulationResult, *, title
     fig.suptitle(title or "time series")
     fig.tight_layout()
     return _save(fig, p)
+
+
+def comparison_series(sim) -> dict[str, np.ndarray]:
+    """t, EE error, UAV displacement (dx, dy, dz), rotation angle and |tau| of a planar
+    (:class:`~uamqp.simulation.result.SimulationResult`) or a spatial record, so that runs of
+    both kinds overlay in one comparison."""
+    if isinstance(sim, SpatialSimulationResult):
+        d = sim.r_B - sim.r_B[0]
+        return {"t": sim.t, "err": sim.ee_error, "dx": d[:, 0], "dy": d[:, 1], "dz": d[:, 2],
+                "rot": sim.attitude_change()[2], "tau": sim.tau_norm}
+    b = sim.base - sim.base[0]
+    return {"t": sim.t, "err": sim.ee_error, "dx": b[:, 0], "dy": np.zeros_like(b[:, 0]),
+            "dz": b[:, 1], "rot": np.abs(b[:, 2]), "tau": np.abs(sim.tau_reaction)}
+
+
+def plot_comparison_3d(path: str | Path, sims: dict[str, object], *, title: str) -> Path:
+    """One colour per method: EE error (log), the UAV CoG's dx, dy, dz, its rotation angle
+    |log3(R_0^T R)| and the reaction torque's norm (log), over time."""
+    p = _out_path(path)
+    rows = (("err", "EE error [m]", "log"), ("dx", "UAV dx [m]", "linear"),
+            ("dy", "UAV dy [m]", "linear"), ("dz", "UAV dz [m]", "linear"),
+            ("rot", "UAV rotation [rad]", "linear"), ("tau", "|reaction torque| [N m]", "log"))
+    fig, axes = plt.subplots(len(rows), 1, sharex=True, figsize=(9.0, 14.0))
+    for name, sim in sims.items():
+        s = comparison_series(sim)
+        for ax, (key, _, scale) in zip(axes, rows):
+            y = _positive_or_nan(s[key]) if scale == "log" else s[key]
+            ax.plot(s["t"], y, lw=1, label=name)
+    for ax, (_, label, scale) in zip(axes, rows):
+        ax.set_ylabel(label)
+        ax.grid(True, lw=0.3)
+        if scale == "log":
+            ax.set_yscale("log")
+    axes[0].legend(fontsize=8, ncol=min(len(sims), 4))
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, p)
