@@ -83,6 +83,19 @@ class SimulationError(UamqpError):
     """The validation simulator was given an inconsistent joint trajectory or diverged."""
 
 
+class DivergenceError(SimulationError):
+    """The simulated base state stopped being finite (the commanded motion is not physical,
+    e.g. rates of thousands of rad/s near a singularity).
+
+    Attributes:
+        time_s: a time by which the state had diverged, s (the record before it is sound).
+    """
+
+    def __init__(self, time_s: float) -> None:
+        self.time_s = float(time_s)
+        super().__init__(f"the base state diverged by t = {self.time_s:.4f} s")
+
+
 class OutputError(UamqpError):
     """An output path cannot be written (an existing file, a path under a file, no write
     permission, a folder that is not a uamqp results folder).

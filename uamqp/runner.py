@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from uamqp.errors import DivergenceError
 from uamqp.ik.closed_loop import ClosedLoopController
 from uamqp.ik.methods import IkMethod
 from uamqp.ik.planner import IkPlan, plan_open_loop
@@ -182,6 +183,22 @@ def run_scenario(scenario: Scenario, *, method: str | None = None,
     return run
 
 
+def validate_samples(run: Callable[[np.ndarray, np.ndarray], Any], t: np.ndarray,
+                     samples: np.ndarray) -> tuple[Any, str]:
+    """``run(t, samples)`` of a validation simulator; if the base state diverges (the
+    commanded motion is not physical), the record up to 0.1 s before the divergence and the
+    reason, else (record, "")."""
+    try:
+        return run(t, samples), ""
+    except DivergenceError as e:
+        keep = max(2, int(np.searchsorted(t, e.time_s - 0.1)))
+        rates = np.abs(np.diff(samples, axis=0)).max() / max(float(t[1] - t[0]), 1e-12)
+        reason = (f"the validation simulator's base state diverged by t = {e.time_s:.3f} s: "
+                  f"the commanded motion is not physical (largest commanded rate "
+                  f"{rates:.3g} per s); the record stops at t = {float(t[keep - 1]):.3f} s")
+        return run(t[:keep], samples[:keep]), reason
+
+
 def _commanded_at(plan: IkPlan, K: int, t: np.ndarray) -> np.ndarray:
     """(N, n) commanded rates at the instants ``t``: dq_k of the sample interval holding each
     instant (forward convention), 0 where the arm holds still (no usable step)."""
@@ -204,9 +221,12 @@ def _run_open(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamModel,
     t0 = time.perf_counter()
     t, q = (plan.t[:K], plan.q_arm[:K]) if K >= 2 else (np.array([0.0, plan.t[1]]),
                                                          np.tile(q0, (2, 1)))
-    res = sim.run(t, q, desired=lambda ts: trajectory.sample_many(ts)[0],
-                  payload_z_grasp_m=None if payload is None else payload.z_grasp_m,
-                  progress=_report(progress, "validation") if K >= 2 else None)
+    res, diverged = validate_samples(
+        lambda tt, qq: sim.run(tt, qq, desired=lambda ts: trajectory.sample_many(ts)[0],
+                               payload_z_grasp_m=None if payload is None
+                               else payload.z_grasp_m,
+                               progress=_report(progress, "validation") if K >= 2 else None),
+        t, q)
     sim_time = time.perf_counter() - t0
     counts: dict[str, int] = {}
     for s in plan.status[: plan.steps_completed or 1]:
@@ -216,9 +236,10 @@ def _run_open(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamModel,
     step_us = (plan.build_time_s + plan.solve_time_s)[: plan.steps_completed] * 1e6
     return RunResult(scenario=scenario, method=name, uam=uam, q0_arm=q0, trajectory=trajectory,
                      plan=plan, sim=res, dq_commanded=_commanded_at(plan, K, res.t),
-                     status=run_status(plan.final_status, counts), step_status_counts=counts,
-                     step_times_us=step_us, ik_time_s=plan.ik_time_s, sim_time_s=sim_time,
-                     payload=payload)
+                     status="diverged" if diverged else run_status(plan.final_status, counts),
+                     step_status_counts=counts, step_times_us=step_us,
+                     ik_time_s=plan.ik_time_s, sim_time_s=sim_time, payload=payload,
+                     extra={"reason": diverged} if diverged else {})
 
 
 def _run_closed(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamModel,

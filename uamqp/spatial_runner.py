@@ -21,7 +21,7 @@ from uamqp.payload import Payload
 from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
 from uamqp.run_metrics import acceleration_figures, torque_chatter
-from uamqp.runner import DEGRADING, run_status
+from uamqp.runner import DEGRADING, run_status, validate_samples
 from uamqp.scenarios import Scenario
 from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
 from uamqp.simulation.spatial import SpatialValidationSimulator
@@ -207,9 +207,10 @@ def run_spatial(scenario: Scenario, *, method: str | None = None,
         th_cmd = np.tile(theta0, (2, 1))
         dth_cmd = np.zeros_like(th_cmd)
     t0 = time.perf_counter()
-    res = sim.run(t_cmd, th_cmd, desired=lambda ts: trajectory.sample_many(ts)[0],
-                  payload_z_grasp_m=None if payload is None else payload.z_grasp_m,
-                  progress=_report(progress, "validation"))
+    res, diverged = validate_samples(
+        lambda t, th: sim.run(t, th, desired=lambda ts: trajectory.sample_many(ts)[0],
+                              payload_z_grasp_m=None if payload is None else payload.z_grasp_m,
+                              progress=_report(progress, "validation")), t_cmd, th_cmd)
     sim_time = time.perf_counter() - t0
     counts: dict[str, int] = {}
     for s in plan.status[: max(K, 1)]:
@@ -217,9 +218,11 @@ def run_spatial(scenario: Scenario, *, method: str | None = None,
     if plan.final_status != "completed" and K:
         counts[plan.final_status] = counts.get(plan.final_status, 0) + 1  # the stopping step
     step_us = (plan.build_time_s + plan.solve_time_s)[:K] * 1e6
+    status, reason = run_status(plan.final_status, counts), plan.reason
+    if diverged:
+        status, reason = "diverged", diverged
     return SpatialRunResult(plan=plan, t_cmd=t_cmd, theta_cmd=th_cmd, dtheta_cmd=dth_cmd,
-                            sim=res, status=run_status(plan.final_status, counts),
-                            reason=plan.reason,
+                            sim=res, status=status, reason=reason,
                             step_status_counts=counts, step_times_us=step_us,
                             ik_time_s=plan.ik_time_s, sim_time_s=sim_time, **common)
 

@@ -45,7 +45,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
-from uamqp.errors import ModelError, ParameterError, SimulationError
+from uamqp.errors import DivergenceError, ModelError, ParameterError, SimulationError
 from uamqp.hover_pid import HoverPidParams, SpatialHover
 from uamqp.payload import Payload, PayloadParams
 from uamqp.robot.model import RobotModel
@@ -541,11 +541,11 @@ class SpatialValidationSimulator:
             self._rk4_rest(ws, qb, y, dt, (QA[h + 1], DTH[h + 1], DDTH[h + 1]),
                            (QA[h + 2], DTH[h + 2], DDTH[h + 2]))
             if i % 100 == 99 and not math.isfinite(float(y @ y + qb @ qb)):
-                raise SimulationError(f"the base state diverged by t = {ti + dt:.4f} s")
+                raise DivergenceError(ti + dt)
             if progress is not None and i % report == 0:
                 progress(i / n_steps)
         if not math.isfinite(float(y @ y + qb @ qb)):
-            raise SimulationError(f"the base state diverged by t = {float(t[-1]):.4f} s")
+            raise DivergenceError(float(t[-1]))
         if progress is not None:
             progress(1.0)
         return rec.result(desired, self.settings.mode, dt)
@@ -607,7 +607,7 @@ class SpatialValidationSimulator:
                 return
             self._rk4_rest(ws, qb, y, dt, (rows[1], dth, zeros), (rows[2], dth, zeros))
         if not math.isfinite(float(y @ y + qb @ qb)):
-            raise SimulationError(f"the base state diverged by t = {tk + sub * dt:.4f} s")
+            raise DivergenceError(tk + sub * dt)
 
     def run_closed_loop(self, controller: Controller, theta0: np.ndarray, *, duration_s: float,
                         control_dt_s: float, desired: Desired | None = None,

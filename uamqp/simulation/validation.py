@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
-from uamqp.errors import ParameterError, SimulationError
+from uamqp.errors import DivergenceError, ParameterError, SimulationError
 from uamqp.hover_pid import HoverPid, HoverPidParams
 from uamqp.model.builder import UamModel, build_uam_model
 from uamqp.model.params import UamParams
@@ -328,7 +328,7 @@ class ValidationSimulator:
             _rk4_rest(deriv, dyn, y, yt, k1, k2, k3, k4, dt,
                       (Q[h + 1], DQ[h + 1], DDQ[h + 1]), (Q[h + 2], DQ[h + 2], DDQ[h + 2]))
             if not np.isfinite(y).all():
-                raise SimulationError(f"the base state diverged at t = {ti:.4f} s")
+                raise DivergenceError(ti)
             if progress is not None and i % report == 0:
                 progress(i / n_steps)
         if progress is not None:
@@ -412,7 +412,7 @@ class ValidationSimulator:
                 break
             qm = qm + dqm * control_dt_s
             if not np.isfinite(y).all():
-                raise SimulationError(f"the base state diverged at t = {tk:.4f} s")
+                raise DivergenceError(tk)
             done = k + 1
             if progress is not None and k % report == 0:
                 progress(k / n_ctrl)

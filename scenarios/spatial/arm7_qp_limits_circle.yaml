@@ -1,0 +1,45 @@
+name: arm7_qp_limits_circle
+description: >-
+  A 7-DOF arm with mixed joint axes (z, y, z, y, z, y, x; full link inertias) below a
+  hexarotor-class UAV (4.5 kg) on a free flyer, started balanced, with realistic limits on
+  the elbow (joint 4, +-1.75 rad) and the wrist pitch (joint 6, +-1.5 rad, 1.5 rad/s) and an
+  acceleration limit of 20 rad/s^2. On the tilted circle of arm7_egj_circle_tilted the exact EGJ drives joint 6 to
+  1.84 rad and joint 4 to -1.89 rad, past both limits. The QP (EE position as the equality,
+  zero torque on all three axes as exact-penalty equalities, limits as viable bounds) keeps
+  every limit, holds zero torque while the redundant DOF allows it and pays the least torque
+  the limits force on the one-step rows where it does not.
+model:
+  base: free_flyer
+  uav_mass_kg: 4.5
+  uav_inertia_matrix_kgm2: [0.09, 0.09, 0.16]
+  mount: {xyz_m: [0.0, 0.0, -0.08]}
+  arm:
+    - {axis: [0, 0, 1], mass_kg: 0.35, com_xyz_m: [0, 0, -0.03], inertia_kgm2: [4.0e-4, 4.0e-4, 2.0e-4]}
+    - {axis: [0, 1, 0], offset_xyz_m: [0, 0, -0.06], mass_kg: 0.30, com_xyz_m: [0, 0, -0.06], inertia_kgm2: [4.0e-4, 4.0e-4, 1.0e-4]}
+    - {axis: [0, 0, 1], offset_xyz_m: [0, 0, -0.12], mass_kg: 0.25, com_xyz_m: [0, 0, -0.05], inertia_kgm2: [2.5e-4, 2.5e-4, 8.0e-5]}
+    - {axis: [0, 1, 0], offset_xyz_m: [0, 0, -0.10], mass_kg: 0.25, com_xyz_m: [0, 0, -0.06], inertia_kgm2: [3.0e-4, 3.0e-4, 8.0e-5], q_min: -1.75, q_max: 1.75, dq_max: 1.5}
+    - {axis: [0, 0, 1], offset_xyz_m: [0, 0, -0.12], mass_kg: 0.15, com_xyz_m: [0, 0, -0.04], inertia_kgm2: [1.0e-4, 1.0e-4, 4.0e-5]}
+    - {axis: [0, 1, 0], offset_xyz_m: [0, 0, -0.08], mass_kg: 0.12, com_xyz_m: [0, 0, -0.03], inertia_kgm2: [5.0e-5, 5.0e-5, 2.0e-5], q_min: -1.5, q_max: 1.5, dq_max: 1.5}
+    - {axis: [1, 0, 0], offset_xyz_m: [0, 0, -0.06], mass_kg: 0.08, com_xyz_m: [0, 0, -0.03], inertia_kgm2: [3.0e-5, 3.0e-5, 1.0e-5]}
+  ee_xyz_m: [0.0, 0.0, -0.06]
+initial:
+  q_rad: [0.2, 0.6, 0.3, -1.4, 0.2, 1.0, 0.1]
+  balance_joints: [2, 3]
+trajectory:
+  type: circle
+  diameter_m: 0.10
+  duration_s: 5.0
+  accel_time_s: 0.4
+  normal: [0.3, -1.0, 0.4]
+  direction: [-1.0, -0.2, 0.0]
+task:
+  position_axes: xyz
+  zero_torque_axes: [roll, pitch, yaw]
+method:
+  name: qp-daqp
+  options:
+    torque_mode: hard
+    ddq_max_rad_s2: 20.0
+validation:
+  mode: pid
+  dt_s: 1.0e-3
