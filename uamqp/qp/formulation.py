@@ -151,7 +151,6 @@ class StepQp:
         self._wdq = np.asarray(weights, float)
         self._w_col = self._wdq[:, None]
         self._w_unit = bool(np.all(self._wdq == 1.0))
-        self.x = np.zeros(N)
         self.shortcut = shortcut
         self._eps = eps
         kinds = [(r.mode == "soft", r.mode == "bounded" and r.beta > 0.0) for r in self.rows]
@@ -180,7 +179,6 @@ class StepQp:
             p.Ad[k, n + k] = -1.0
             p.Ad[k, n + m + k] = 1.0
         p.set_objective(np.diag(P).ravel().tolist(), c.tolist())
-        self.c_slack = c[n:].copy()
         p.lower[n:] = 0.0
         p.upper[n:] = INF
 
@@ -270,19 +268,7 @@ class StepQp:
         self.set_step(A, r, lower, upper, self._c_dq)
         reasons = []
         for be in self.backends:
-            x, why = be.solve()
-            if x is None:
-                reasons.append(f"{be.name}: {why}")
-                continue
-            x = np.asarray(x, dtype=float)
-            ans = self._check(x, A, r, lower, upper) if why == "solved" else why
-            if (isinstance(ans, str) and be.iterative and x.shape == (self.problem.n,)
-                    and np.isfinite(x).all()):
-                for tol in POLISH_TOLS:  # exact on the answer's active set, if it is one
-                    xp = self._polish(x, A, r, lower, upper, tol)
-                    if xp is not None:
-                        ans = (xp, A @ xp - r)
-                        break
+            ans = self._answer(be, A, r, lower, upper)
             if isinstance(ans, str):
                 reasons.append(f"{be.name}: {ans}")
                 continue
@@ -294,6 +280,23 @@ class StepQp:
         return QpAnswer(None, np.full(self.m, np.nan), StepStatus.FAILED,
                         "no backend gave a checked answer: " + "; ".join(reasons), "",
                         time.perf_counter() - t0)
+
+    def _answer(self, be: QpBackend, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
+                upper: np.ndarray) -> tuple[np.ndarray, np.ndarray] | str:
+        """(dq, residual) from backend ``be`` (checked; an iterative backend's inexact
+        answer polished on its active set), or why not."""
+        x, why = be.solve()
+        if x is None:
+            return why
+        x = np.asarray(x, dtype=float)
+        ans = self._check(x, A, r, lower, upper) if why == "solved" else why
+        if (isinstance(ans, str) and be.iterative and x.shape == (self.problem.n,)
+                and np.isfinite(x).all()):
+            for tol in POLISH_TOLS:  # exact on the answer's active set, if it is one
+                xp = self._polish(x, A, r, lower, upper, tol)
+                if xp is not None:
+                    return xp, A @ xp - r
+        return ans
 
     def _polish(self, x: np.ndarray, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
                 upper: np.ndarray, tol: float = 1e-7) -> np.ndarray | None:
@@ -309,37 +312,11 @@ class StepQp:
         at a bounded row's edge), bound multipliers of the right sign, relaxed rows on the
         side assumed, bounded rows inside their range.
         """
-        n, m, rows = self.n, self.m, self.rows
+        n, m = self.n, self.m
         dq = x[:n]
         sl = np.empty(m)
         sl[self.order] = x[n:n + m] - x[n + m:]
-        e = A @ dq - r
-        H = np.diag(self._wdq)
-        g = self._c_dq.copy()
-        held, t, kind = [], [], []  # kind: 0 equality, +1 bounded at +beta, -1 at -beta
-        relaxed, inactive = [], []  # (row, sign) assumed violated; bounded rows inside
-        for i, row in enumerate(rows):
-            a = A[i]
-            k2 = 2.0 * (row.quad + 0.5 * self._eps * row.l1)  # curvature of the slack cost
-            if row.mode == "soft":
-                H += k2 * np.outer(a, a)
-                g -= k2 * r[i] * a
-                continue
-            beta = row.beta
-            if beta > 0.0 and abs(e[i]) < beta - tol:
-                inactive.append(i)  # bounded row inside its range
-                continue
-            sig = 1.0 if e[i] > 0 else -1.0
-            if abs(sl[i]) <= tol:
-                held.append(i)
-                t.append(r[i] + sig * beta)
-                kind.append(0 if beta == 0.0 else int(sig))
-                continue
-            sig = 1.0 if sl[i] > 0 else -1.0
-            relaxed.append((i, sig))
-            ri = r[i] + sig * beta
-            H += k2 * np.outer(a, a)
-            g += (row.l1 * sig - k2 * ri) * a
+        H, g, held, t, kind, relaxed, inactive = self._active_rows(A @ dq - r, sl, A, r, tol)
         lo_fix = dq <= lower + tol
         hi_fix = dq >= upper - tol
         fixed = lo_fix | hi_fix
@@ -367,6 +344,37 @@ class StepQp:
         ok = self._is_kkt(out, lam, held, kind, relaxed, inactive, A, r, H, g, lower, upper,
                           lo_fix, hi_fix)
         return out if ok else None
+
+    def _active_rows(self, e: np.ndarray, sl: np.ndarray, A: np.ndarray, r: np.ndarray,
+                     tol: float):
+        """The rows' part of :meth:`_polish`: (H, g) of the reduced cost, the held rows with
+        their targets t and kinds (0 equality, +-1 bounded at +-beta), the relaxed rows with
+        their signs, the inactive bounded rows."""
+        H = np.diag(self._wdq)
+        g = self._c_dq.copy()
+        held, t, kind, relaxed, inactive = [], [], [], [], []
+        for i, row in enumerate(self.rows):
+            a = A[i]
+            k2 = 2.0 * (row.quad + 0.5 * self._eps * row.l1)  # curvature of the slack cost
+            if row.mode == "soft":
+                H += k2 * np.outer(a, a)
+                g -= k2 * r[i] * a
+                continue
+            beta = row.beta
+            if beta > 0.0 and abs(e[i]) < beta - tol:
+                inactive.append(i)  # bounded row inside its range
+                continue
+            sig = 1.0 if e[i] > 0 else -1.0
+            if abs(sl[i]) <= tol:
+                held.append(i)
+                t.append(r[i] + sig * beta)
+                kind.append(0 if beta == 0.0 else int(sig))
+                continue
+            sig = 1.0 if sl[i] > 0 else -1.0
+            relaxed.append((i, sig))
+            H += k2 * np.outer(a, a)  # w sig e + k2/2 e^2, e = a dq - r - sig beta
+            g += (row.l1 * sig - k2 * (r[i] + sig * beta)) * a
+        return H, g, held, t, kind, relaxed, inactive
 
     def _is_kkt(self, x, lam, held, kind, relaxed, inactive, A, r, H, g, lower, upper,
                 lo_fix, hi_fix) -> bool:
