@@ -135,3 +135,62 @@ def test_bad_limits_are_named(kw, field):
         ViabilityBounds([0.5], [0.4], [1.0], 1e-3)
     with pytest.raises(ParameterError, match="dq_max"):
         ViabilityBounds([0.0], [0.4], [0.0], 1e-3)
+
+
+# -- the one QP of a step (uamqp.qp.formulation) on random data --------------------------------
+
+
+def _step_qp(n, m_track, modes, backend, shortcut=False):
+    from uamqp.qp.backends import NATIVE_BACKENDS
+    from uamqp.qp.formulation import Row, StepQp, backend_chain
+
+    rows = [Row("track", "hard", 1e6)] * m_track
+    for mode in modes:
+        rows.append(Row("torque", mode, 0.0 if mode == "soft" else 1e4,
+                        quad=10.0 if mode == "soft" else 0.0,
+                        beta=0.01 if mode == "bounded" else 0.0))
+    return StepQp(n, rows, np.ones(n), backend_chain(NATIVE_BACKENDS[backend]),
+                  shortcut=shortcut)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31), n=st.integers(3, 7))
+def test_hard_rows_feasible_inside_the_box_give_the_min_norm_solution(seed, n):
+    """Exact penalty: where the hard rows can hold inside the box, the QP's answer is the
+    min-norm solution of the rows (no slack), from the backend and from the shortcut."""
+    pytest.importorskip("daqp")
+    rng = np.random.default_rng(seed)
+    m = int(rng.integers(1, n))
+    A = rng.normal(size=(m, n))
+    r = 0.1 * rng.normal(size=m)
+    x_ref = np.linalg.lstsq(A, r, rcond=None)[0]
+    lo, hi = np.full(n, -10.0), np.full(n, 10.0)
+    for shortcut in (False, True):
+        qp = _step_qp(n, m, (), "daqp", shortcut)
+        ans = qp.solve(A, r, lo, hi)
+        assert ans.status.value == "optimal"
+        np.testing.assert_allclose(ans.dq, x_ref, atol=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31))
+def test_backends_agree_on_random_relaxed_steps(seed):
+    """A tight box forces slacks: DAQP, quadprog and ProxQP (polished, or its checked
+    fallback when it hits its cap) give one answer and one status."""
+    for mod in ("daqp", "quadprog", "proxsuite"):
+        pytest.importorskip(mod)
+    rng = np.random.default_rng(seed)
+    n = 4
+    A = rng.normal(size=(4, n))
+    r = rng.normal(size=4)
+    lo, hi = -rng.uniform(0.05, 1.0, n), rng.uniform(0.05, 1.0, n)
+    answers = {}
+    for be in ("daqp", "quadprog", "proxqp"):
+        qp = _step_qp(n, 2, ("hard", "bounded"), be)
+        answers[be] = qp.solve(A, r, lo, hi)
+    ref = answers["daqp"]
+    assert ref.dq is not None
+    for be, ans in answers.items():
+        assert ans.status is ref.status, be
+        np.testing.assert_allclose(ans.dq, ref.dq, atol=1e-7)
+    assert np.all(ref.dq >= lo) and np.all(ref.dq <= hi)
