@@ -194,3 +194,38 @@ def test_backends_agree_on_random_relaxed_steps(seed):
         assert ans.status is ref.status, be
         np.testing.assert_allclose(ans.dq, ref.dq, atol=1e-7)
     assert np.all(ref.dq >= lo) and np.all(ref.dq <= hi)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31))
+def test_the_answer_moves_continuously_as_a_bound_closes_in(seed):
+    """Sweeping one joint's upper bound through the hard solution and beyond the point
+    where tracking must give: the answer is Lipschitz in the bound (no jump where the
+    status changes from optimal to torque_relaxed to tracking_relaxed)."""
+    pytest.importorskip("daqp")
+    rng = np.random.default_rng(seed)
+    n = 3
+    A = rng.normal(size=(3, n))
+    r = 0.1 * rng.normal(size=3)
+    x_star = np.linalg.solve(A, r)
+    j = int(np.argmax(np.abs(x_star)))
+    qp = _step_qp(n, 2, ("hard",), "daqp")
+    lo = np.full(n, -5.0)
+    us = np.linspace(abs(x_star[j]) + 0.05, -0.05, 801) * np.sign(x_star[j])
+    prev, jumps, statuses = None, 0.0, []
+    for u in us:
+        hi = np.full(n, 5.0)
+        lo_j = lo.copy()
+        if x_star[j] > 0:
+            hi[j] = u
+        else:
+            lo_j[j] = u
+        ans = qp.solve(A, r, lo_j, hi)
+        statuses.append(ans.status.value)
+        if prev is not None:
+            jumps = max(jumps, float(np.max(np.abs(ans.dq - prev))))
+        prev = ans.dq
+    step = abs(us[1] - us[0])
+    assert statuses[0] == "optimal" and "torque_relaxed" in statuses
+    # Lipschitz (constant of the order of cond(A)): no jump at any status change
+    assert jumps <= 10.0 * np.linalg.cond(A) * step
