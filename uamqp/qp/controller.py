@@ -54,6 +54,8 @@ class QpMethod(IkMethod):
             ddq_max=options.ddq_max_rad_s2,
             names=tuple(f"links[{i}]" for i in range(n)))
         self._smax = [lk.dq_max_rad_s for lk in links]
+        self._qmin = [lk.q_min_rad for lk in links]
+        self._qmax = [lk.q_max_rad for lk in links]
         self.W = np.diag(options.weight_vector(n))
         self.w = options.weight_vector(n)
         rows = step_rows(options, 2, ("pitch",) if self.uses_torque_row else (), self.dt)
@@ -113,10 +115,12 @@ class QpMethod(IkMethod):
         v0, v1 = v_des.tolist()
         f, b = zero_torque_row_list(cfg, gj, arm_momentum_target)
         A, r = self.A, self.r
-        A[0], A[1] = G0, G1
-        r[0], r[1] = v0 - d0, v1 - d1  # Eqs. 25-26
         if self.m == 3:
-            A[2], r[2] = f, b  # Eq. 34, corrected
+            A[:] = (G0, G1, f)
+            r[:] = (v0 - d0, v1 - d1, b)  # Eqs. 25-26; Eq. 34, corrected
+        else:
+            A[:] = (G0, G1)
+            r[:] = (v0 - d0, v1 - d1)
         viable, why = self.limits.box(q, self._dq_prev, self.lower, self.upper)
         c = self._posture(q)
         build = time.perf_counter() - t0
@@ -128,15 +132,17 @@ class QpMethod(IkMethod):
             return self._failed(ans.reason, build, ans.solve_time_s)
         dq = ans.dq
         xl = dq.tolist()
-        tau = sum(fj * xj for fj, xj in zip(f, xl)) - b  # kg m^2/s, recorded even when off
-        viol = 0.0
-        for qj, xj, lo, hi, sm in zip(q, xl, self.limits.q_min, self.limits.q_max, self._smax):
-            qn = qj + xj * self.dt
+        res = ans.residual.tolist()
+        # kg m^2/s, recorded even when the torque row is off
+        tau = res[2] if self.m == 3 else sum(fj * xj for fj, xj in zip(f, xl)) - b
+        viol, dt = 0.0, self.dt
+        for qj, xj, lo, hi, sm in zip(q, xl, self._qmin, self._qmax, self._smax):
+            qn = qj + xj * dt
             viol = max(viol, qn - hi, lo - qn, abs(xj) - sm)
         info = {"qp_fallback": float(ans.backend not in (self.qp.backends[0].name, "kkt")),
                 "qp_shortcut": float(ans.shortcut), "torque_pitch": tau}
         return StepResult(dq=dq, base_rate=gj.base_rate_list(xl), status=ans.status,
-                          tracking_residual=math.hypot(ans.residual[0], ans.residual[1]),
+                          tracking_residual=math.hypot(res[0], res[1]),
                           torque_residual=abs(tau), limit_violation=viol, build_time_s=build,
                           solve_time_s=ans.solve_time_s, info=info)
 
