@@ -15,15 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
-import uamqp.qp  # noqa: F401  (registers the core QP methods)
 from uamqp.core.methods import CORE_METHODS, make_core_method
 from uamqp.core.planner import plan_open_loop_core
 from uamqp.ik.planner import plan_open_loop
-from uamqp.methods import available_methods, known_method_names, make_method
+from uamqp.methods import available_methods, known_method_names, make_method, register_core_methods
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario
-from uamqp.scenarios.shipped import resolve_scenario
 from uamqp.spatial_runner import core_task, hover_for, prepare_spatial
+
+register_core_methods()  # the qp-<backend> names of the core registry
 
 ROOT = Path(__file__).resolve().parent.parent
 

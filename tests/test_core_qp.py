@@ -11,18 +11,19 @@ import numpy as np
 import pytest
 import yaml
 
-import uamqp.qp  # noqa: F401  (registers qp-<backend> with the core)
 from uamqp.core.methods import CORE_METHODS, make_core_method
 from uamqp.core.planner import PlanOptions, plan_open_loop_core
 from uamqp.core.qp import CoreQpMethod
 from uamqp.core.tasks import PLANAR_TASK
 from uamqp.errors import ParameterError
 from uamqp.ik.planner import plan_open_loop
-from uamqp.methods import known_method_names, make_method
+from uamqp.methods import known_method_names, make_method, register_core_methods
 from uamqp.robot.parametric import paper_robot
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario
 from uamqp.spatial_runner import core_task, hover_for, prepare_spatial
+
+register_core_methods()  # the qp-<backend> names of the core registry
 
 ROOT = Path(__file__).resolve().parents[1]
 ARM7 = ROOT / "scenarios" / "spatial" / "arm7_egj_line.yaml"

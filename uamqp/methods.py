@@ -135,7 +135,7 @@ def make_method(name: str, uam: UamModel, dt_s: float, options: ExactOptions | N
 _CORE_READY = False
 
 
-def _register_core() -> None:
+def register_core_methods() -> None:
     """Register the QP backends and the baselines with the core's registry (once)."""
     global _CORE_READY
     if _CORE_READY:
@@ -150,7 +150,7 @@ def _register_core() -> None:
 
 def core_option_keys(name: str) -> frozenset[str]:
     """The ``method.options`` keys core method ``name`` takes."""
-    _register_core()
+    register_core_methods()
     from uamqp.core.methods import CORE_METHODS
 
     return CORE_METHODS[name][1] if name in CORE_METHODS else frozenset()
@@ -166,7 +166,7 @@ def make_core_method(name: str, robot, task=None, dt_s: float = 1e-3,
         SolverNotFoundError: unknown or uninstalled name (with the install hint).
         ParameterError: ``method.options.<key>`` the method does not take.
     """
-    _register_core()
+    register_core_methods()
     from uamqp.core.methods import CORE_METHODS
     from uamqp.core.methods import make_core_method as _make
 

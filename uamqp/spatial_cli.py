@@ -19,7 +19,8 @@ def cmd_spatial(args: argparse.Namespace) -> int:
     out = check_output_folder(Path(args.out))
     doc = check_output_file(Path(args.doc)) if args.doc else None
     rows = spatial_report(shipped_dir() / "spatial", out_dir=out, doc_path=doc,
-                          plots=not args.no_plots, jobs=args.jobs, quiet=args.quiet)
+                          plots=not args.no_plots, jobs=args.jobs, quiet=args.quiet,
+                          compare_peers=not args.no_compare)
     bad = [r["scenario"] for r in rows if r.get("status") not in ("completed", "skipped")]
     print(f"{len(rows)} spatial scenarios -> {out}" + (f", {doc}" if doc else ""),
           file=sys.stderr)
@@ -38,5 +39,8 @@ def register(subparsers) -> None:
     s.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="worker processes, one scenario each (default: all cores)")
     s.add_argument("--no-plots", action="store_true", help="skip the figures")
+    s.add_argument("--no-compare", action="store_true",
+                   help="skip the side-by-side comparisons with fixed-base, pink, gj, egj and "
+                   "the QP")
     s.add_argument("--quiet", action="store_true", help="no progress on stderr")
     s.set_defaults(func=cmd_spatial)

@@ -5,8 +5,11 @@ description: >-
   the elbow (joint 4, +-1.75 rad) and the wrist pitch (joint 6, +-1.5 rad, 1.5 rad/s) and an
   acceleration limit of 20 rad/s^2. Sec. 7.2's load picking in 3-D: reach a grasp point 4 cm forward, 3 cm sideways and
   8 cm down, grasp a 0.2 kg load resting on a 200 N/m support at 1.6 s, lift it off and bring
-  it back, with the QP (hard zero torque on all three axes as exact-penalty rows, every limit
-  kept). The load's weight enters the zero-torque target (Eq. 33) as the IK's external force.
+  it back, with the QP: EE position as the equality, the reaction torque bounded per axis
+  (0.01 N m, exact-penalty rows that give where the limits leave no room), every limit kept.
+  The load's weight enters the zero-torque target (Eq. 33) as the IK's external force. The
+  exact EGJ runs into a singularity here (rates over 10^4 rad/s at t = 1.1 s: the validation
+  diverges, a named status).
 model:
   base: free_flyer
   uav_mass_kg: 4.5
@@ -42,7 +45,8 @@ task:
 method:
   name: qp-daqp
   options:
-    torque_mode: hard
+    torque_mode: bounded
+    tau_max_Nm: 0.01
     ddq_max_rad_s2: 20.0
 validation:
   mode: pid
