@@ -1,12 +1,16 @@
-"""uamqp: whole-body inverse-kinematic control of planar aerial manipulators.
+"""uamqp: whole-body inverse-kinematic control of aerial manipulators (planar and 3-D).
 
 Main entry points (see README.md):
 
-* :mod:`uamqp.model`: parameters, the Pinocchio model, per-state kinematics and momentum;
-* :func:`uamqp.methods.make_method`: every way of solving a step, by name
-  (``trolley``, ``gj``, ``egj``, ``qp-<backend>``);
-* :class:`uamqp.ik.closed_loop.ClosedLoopController`: measured state in, joint rates out;
-* :class:`uamqp.simulation.ValidationSimulator`: the independent dynamic validation;
+* :mod:`uamqp.robot`: any UAM as one Pinocchio model (``load_urdf``, ``load_urdf_pair``,
+  ``example_robot``, ``build_parametric``, ``paper_robot``) and its per-state momentum
+  (``RobotState``); :mod:`uamqp.model`: the paper's planar model (its fast path);
+* :func:`uamqp.methods.make_core_method` (any robot: ``gj``, ``egj``, ``qp-<backend>``,
+  ``fixed-base``, ``pink``) and :func:`uamqp.methods.make_method` (the planar path);
+* :class:`uamqp.core.closed_loop.CoreClosedLoopController` and
+  :class:`uamqp.ik.closed_loop.ClosedLoopController`: measured state in, joint rates out;
+* :class:`uamqp.simulation.SpatialValidationSimulator` and
+  :class:`uamqp.simulation.ValidationSimulator`: the independent dynamic validation;
 * :func:`uamqp.scenarios.load_scenario` and :func:`uamqp.runner.run_scenario`: YAML runs.
 """
 
@@ -14,6 +18,7 @@ from importlib import metadata as _metadata
 
 from uamqp.errors import (
     ConfigurationError,
+    DivergenceError,
     ModelError,
     ParameterError,
     ScenarioError,
@@ -29,6 +34,7 @@ except _metadata.PackageNotFoundError:  # running from a source tree without ins
 
 __all__ = [
     "ConfigurationError",
+    "DivergenceError",
     "ModelError",
     "ParameterError",
     "ScenarioError",
