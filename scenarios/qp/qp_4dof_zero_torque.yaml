@@ -5,11 +5,11 @@ description: >-
   generalized Jacobian (egj, min-norm for n = 4) drives joint 4 to -1.51 rad, 1.5 rad past
   its limit. The QP (torque_mode hard, preferred posture dq_0 = -2 (q - q_0) towards the
   initial posture, Eq. 7) uses the one redundant direction to stay inside every limit
-  (joint 4 stays in [0.29, 0.91] rad) and keeps zero reaction torque on every step (status
-  optimal on all 5001 steps; validation simulator peak 7.5e-4 N m, below egj's 1.4e-3 N m).
-  Compare qp_3dof_same_task.yaml: the same task and joint 3 limit on the 3-DOF arm, where
-  the limit can only be kept by paying torque. No acceleration limit here: with ddq_max
-  20 rad/s^2 the QP needs 88 torque_relaxed steps (joint 2 accelerates faster).
+  and keeps zero reaction torque on every step (status optimal on all 5001 steps; the
+  validated figures are in docs/qp_results/qp_4dof_zero_torque). Compare
+  qp_3dof_same_task.yaml: the same task and joint 3 limit on the 3-DOF arm, where the limit
+  can only be kept by paying torque. No acceleration limit here: with ddq_max 20 rad/s^2 the
+  zero-torque motion asks joint 2 to accelerate faster and some steps relax the torque row.
 model:
   n_joints: 4
   links:

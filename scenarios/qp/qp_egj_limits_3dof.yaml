@@ -4,9 +4,10 @@ description: >-
   wrist limit: joint 3 in +-2.0 rad (115 deg) instead of Table 1's +-2.9 rad. The exact
   extended generalized Jacobian (egj, Eqs. 29 and 34) drives joint 3 to 2.25 rad, past its
   limit. The QP (torque_mode hard) tracks the line with zero reaction torque while it can;
-  once joint 3 nears its limit (minus a 0.05 rad margin) it relaxes the torque row (status
-  torque_relaxed, penalty weight 1e6; ddq_max 20 rad/s^2 with a braking bound) and keeps
-  every limit, so the reaction torque is as small as the limits allow.
+  once joint 3 nears its limit (minus a 0.05 rad margin) the torque row, an exact-penalty
+  equality, gives continuously (status torque_relaxed; ddq_max 20 rad/s^2 with the viable
+  braking bound) and every limit is kept, so the reaction torque is as small as the limits
+  allow on each step, with no switching between fallback levels.
 model:
   n_joints: 3
   links:

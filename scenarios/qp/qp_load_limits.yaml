@@ -4,10 +4,10 @@ description: >-
   joint limit: joint 2 of the 3-DOF arm limited to [-0.5, 1.85] rad. The exact extended
   generalized Jacobian (egj, Eq. 34 with the load torque) drives joint 2 to 1.96 rad, past
   the limit by 0.11 rad. The QP (torque_mode hard, 0.02 rad margin, ddq_max 20 rad/s^2 with
-  the braking bound) completes the task and keeps every limit; while joint 2 sits at its
-  limit the 3-DOF arm has no freedom left for zero torque, so the QP relaxes the torque row
-  (torque_relaxed steps) and pays a peak reaction torque of about 0.8 N m (UAV dx about
-  0.04 m), against egj's 5e-4 N m with the limit broken.
+  the viable braking bound) completes the task and keeps every limit; while joint 2 sits at
+  its limit the 3-DOF arm has no freedom left for zero torque, so the torque row gives
+  (torque_relaxed steps) and the QP pays the least reaction torque the limit allows
+  (docs/qp_results/qp_load_limits), against egj's 5e-4 N m with the limit broken.
 model:
   n_joints: 3
   links:
