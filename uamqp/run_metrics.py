@@ -5,11 +5,30 @@ chatters (total variation, sign flips between values of some size)."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 FLIP_THRESHOLD_NM = 0.05
 """A sign flip counts when the torque changes sign between two values above this, N m."""
+
+
+def step_figures(step_times_us: np.ndarray, counts: dict[str, int],
+                 degrading: tuple[str, ...]) -> dict[str, Any]:
+    """Per-step IK time (median, p99, max, us, over the finite samples) and the step counts
+    (``degrading``: the statuses on which the EE task was not done as commanded)."""
+    st = np.asarray(step_times_us, dtype=float)
+    st = st[np.isfinite(st)]
+    nan = float("nan")
+    return {
+        "median_step_us": float(np.median(st)) if st.size else nan,
+        "p99_step_us": float(np.percentile(st, 99)) if st.size else nan,
+        "max_step_us": float(np.max(st)) if st.size else nan,
+        "steps": int(st.size),
+        "step_status_counts": counts,
+        "degraded_steps": int(sum(counts.get(s, 0) for s in degrading)),
+        "steps_attempted": int(sum(counts.values())),
+    }
 
 
 def commanded_acceleration(dq: np.ndarray, dt: float) -> np.ndarray:

@@ -24,7 +24,7 @@ from uamqp.methods import check_method_mode, is_core_only, make_method, options_
 from uamqp.model.builder import UamModel, build_uam_model
 from uamqp.model.configuration import UamConfiguration
 from uamqp.payload import Payload
-from uamqp.run_metrics import acceleration_figures, torque_chatter
+from uamqp.run_metrics import acceleration_figures, step_figures, torque_chatter
 from uamqp.scenarios import Scenario
 from uamqp.simulation import SimulationResult, ValidationSimulator
 from uamqp.trajectories.base import Trajectory
@@ -108,21 +108,12 @@ class RunResult:
         """The summary figures (validation simulator), plus IK timing and statuses."""
         m: dict[str, Any] = dict(self.sim.metrics())
         m.update(self.limit_violations())
-        st = self.step_times_us
-        st = st[np.isfinite(st)]
-        steps = int(sum(self.step_status_counts.values()))
         m.update({
             "status": self.status,
             "method": self.method,
             "ik_time_s": self.ik_time_s,
             "validation_time_s": self.sim_time_s,
-            "median_step_us": float(np.median(st)) if st.size else float("nan"),
-            "p99_step_us": float(np.percentile(st, 99)) if st.size else float("nan"),
-            "max_step_us": float(np.max(st)) if st.size else float("nan"),
-            "steps": int(st.size),
-            "step_status_counts": self.step_status_counts,
-            "degraded_steps": int(sum(self.step_status_counts.get(s, 0) for s in DEGRADING)),
-            "steps_attempted": steps,
+            **step_figures(self.step_times_us, self.step_status_counts, DEGRADING),
             "task_duration_s": float(self.trajectory.duration_s),
         })
         m.update(acceleration_figures(self.dq_commanded, self.scenario.ik.dt_s,

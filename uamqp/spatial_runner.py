@@ -20,7 +20,7 @@ from uamqp.methods import check_method_mode, make_core_method, options_for
 from uamqp.payload import Payload
 from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
-from uamqp.run_metrics import acceleration_figures, torque_chatter
+from uamqp.run_metrics import acceleration_figures, step_figures, torque_chatter
 from uamqp.runner import DEGRADING, run_status, validate_samples
 from uamqp.scenarios import Scenario
 from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
@@ -94,18 +94,12 @@ class SpatialRunResult:
         """The summary figures (validation simulator), plus IK timing, rows and statuses."""
         m: dict[str, Any] = dict(self.sim.metrics())
         m.update(self.limit_violations())
-        st = self.step_times_us[np.isfinite(self.step_times_us)]
         m.update({
             "status": self.status, "reason": self.reason, "method": self.method,
             "robot": self.robot.name, "base": self.robot.base, "arm_dof": self.robot.n,
             "task_rows": self.task.n_ee, "torque_rows": self.task.n_torque,
             "ik_time_s": self.ik_time_s, "validation_time_s": self.sim_time_s,
-            "median_step_us": float(np.median(st)) if st.size else float("nan"),
-            "p99_step_us": float(np.percentile(st, 99)) if st.size else float("nan"),
-            "max_step_us": float(np.max(st)) if st.size else float("nan"),
-            "steps": int(st.size), "step_status_counts": self.step_status_counts,
-            "degraded_steps": int(sum(self.step_status_counts.get(s, 0) for s in DEGRADING)),
-            "steps_attempted": int(sum(self.step_status_counts.values())),
+            **step_figures(self.step_times_us, self.step_status_counts, DEGRADING),
             "task_duration_s": float(self.trajectory.duration_s),
         })
         m.update(acceleration_figures(self.dtheta_cmd, self.scenario.ik.dt_s,
