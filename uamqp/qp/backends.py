@@ -183,7 +183,7 @@ class OsqpBackend(QpBackend):
         else:
             self.solver.update(Ax=self.Ax, q=p.c, l=self.l, u=self.u)
         self._p_version = p.P_version
-        res = self.solver.solve()
+        res = self.solver.solve(raise_error=False)  # statuses are checked, not raised
         if res.info.status_val != self._solved:  # the iterate, for the polish to try
             return (None if res.x is None else np.array(res.x)), str(res.info.status)
         return np.array(res.x), "solved"

@@ -252,6 +252,11 @@ def bench_validation(scenario: Scenario) -> dict[str, Any]:
         sim = ValidationSimulator(uam.params, settings, hover=scenario.hover_params(),
                                   payload=scenario.payload_params())
         samples = plan.q_arm[:K]
+    if plan.steps_completed < 2:  # nothing to replay: the method stopped at once
+        return {"scenario": scenario.name, "mode": settings.mode, "dt_s": settings.dt_s,
+                "simulated_s": 0.0, "wall_s": None, "wall_s_per_simulated_s": None,
+                "note": f"{scenario.method.name} stopped at step {plan.steps_completed} "
+                        f"({plan.final_status})"}
     t0 = time.perf_counter()
     sim.run(plan.t[:K], samples,
             payload_z_grasp_m=None if payload is None else payload.z_grasp_m)
@@ -372,7 +377,8 @@ def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -
         for s in report["validation"]:
             lines.append(f"| {s['scenario']} | {s['mode']} | {_f(s['dt_s'])} | "
                          f"{_f(s['simulated_s'])} | {_f(s['wall_s'])} | "
-                         f"{_f(s['wall_s_per_simulated_s'])} |")
+                         f"{_f(s['wall_s_per_simulated_s'])}"
+                         + (f" ({s['note']})" if s.get("note") else "") + " |")
     if plot:
         lines += ["", f"![per-step time distributions]({plot})"]
     lines += ["", "## How to read these numbers", "",
