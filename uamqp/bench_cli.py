@@ -54,8 +54,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     command = "uamqp " + " ".join(shlex.quote(a) for a in (args.argv or sys.argv[1:]))
     written = write_report(report, out, doc, command, plot_path=plot)
     for r in report["records"]:
-        print(f"  {r['scenario']:<18} {r['method']:<12} median {r['median_us']:.3g} us  "
-              f"total {r['total_s']:.3g} s"
+        med = "-" if r["median_us"] is None else f"{r['median_us']:.3g}"
+        print(f"  {r['scenario']:<18} {r['method']:<12} median {med} us  "
+              f"total {r['total_s']:.3g} s  {r['status']}"
               + (f"  x{r['ratio_to_paper']:.0f} vs paper" if r["ratio_to_paper"] else ""))
     print("wrote " + ", ".join(str(p) for p in written.values()))
     return 0

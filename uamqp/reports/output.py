@@ -99,6 +99,7 @@ def results_folder(path: Path | str, kind: str) -> Iterator[Path]:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.tmp-", dir=path.parent))
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it private; results are not
     except OSError as e:
         raise OutputError(str(path), e.strerror or str(e)) from e
     try:
@@ -125,6 +126,13 @@ def _replace(tmp: Path, path: Path) -> None:
     shutil.rmtree(old, ignore_errors=True)
 
 
+def _umask() -> int:
+    """The process's file-creation mask (read without changing it for longer than a call)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_text_file(path: Path | str, text: str) -> Path:
     """Write ``text`` to ``path`` through a temporary sibling (never a half-written file).
 
@@ -138,6 +146,7 @@ def write_text_file(path: Path | str, text: str) -> Path:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-", dir=path.parent)
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; a report is not
         os.replace(tmp, path)
     except OSError as e:
         if tmp is not None and os.path.exists(tmp):
