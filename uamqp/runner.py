@@ -22,9 +22,11 @@ from uamqp.ik.result import StepStatus
 from uamqp.methods import check_method_mode, is_core_only, make_method, options_for
 from uamqp.model.builder import UamModel, build_uam_model
 from uamqp.model.configuration import UamConfiguration
+from uamqp.model.params import UamParams
 from uamqp.payload import Payload
 from uamqp.run_metrics import acceleration_figures, torque_chatter
 from uamqp.scenarios import Scenario
+from uamqp.scenarios.mismatch import model_record, simulated_params
 from uamqp.simulation import SimulationResult, ValidationSimulator
 from uamqp.trajectories.base import Trajectory
 
@@ -65,6 +67,8 @@ class RunResult:
         ik_time_s: wall time of the IK phase; sim_time_s: of the validation phase.
         payload: the load model, if any.
         method_options: the ``method.options`` the method ran with.
+        simulated: the simulated robot's parameters (``validation.model``; the nominal
+            ``uam.params`` without mismatch).
     """
 
     scenario: Scenario
@@ -83,6 +87,11 @@ class RunResult:
     payload: Payload | None = None
     method_options: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
+    simulated: UamParams | None = None
+
+    def model_record(self) -> dict[str, Any]:
+        """The nominal (IK) and simulated models (:func:`uamqp.scenarios.mismatch.model_record`)."""
+        return model_record(self.scenario, self.uam.params, self.simulated or self.uam.params)
 
     def limit_violations(self) -> dict[str, float]:
         """Largest excess over the joint position limits (rad, recorded angles) and speed
@@ -179,7 +188,17 @@ def run_scenario(scenario: Scenario, *, method: str | None = None,
     else:
         run = _run_open(scenario, name, ik_method, uam, q0, trajectory, payload, progress)
     run.method_options = options
+    run.simulated = simulated_params(scenario)
     return run
+
+
+def _simulator(scenario: Scenario, uam: UamModel) -> ValidationSimulator:
+    """The validation simulator of the simulated robot (:func:`simulated_params`: the
+    nominal one without ``validation.model``); its hover PID's feed-forward keeps the
+    nominal mass (the controller knows the IK's model, not the true robot)."""
+    return ValidationSimulator(simulated_params(scenario), scenario.simulation_settings(),
+                               hover=scenario.hover_params(), payload=scenario.payload_params(),
+                               controller_mass_kg=uam.params.total_mass_kg)
 
 
 def _commanded_at(plan: IkPlan, K: int, t: np.ndarray) -> np.ndarray:
@@ -199,8 +218,7 @@ def _run_open(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamModel,
                           hover=scenario.hover_params(), payload=payload,
                           progress=_report(progress, "ik"))
     K = max(plan.steps_completed, 1)
-    sim = ValidationSimulator(uam.params, scenario.simulation_settings(),
-                              hover=scenario.hover_params(), payload=scenario.payload_params())
+    sim = _simulator(scenario, uam)
     t0 = time.perf_counter()
     t, q = (plan.t[:K], plan.q_arm[:K]) if K >= 2 else (np.array([0.0, plan.t[1]]),
                                                          np.tile(q0, (2, 1)))
@@ -245,8 +263,7 @@ def _run_closed(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamMode
             return None
         return res.dq
 
-    sim = ValidationSimulator(uam.params, scenario.simulation_settings(),
-                              hover=scenario.hover_params(), payload=scenario.payload_params())
+    sim = _simulator(scenario, uam)
     ctrl.reset()
     t0 = time.perf_counter()
     res, done = sim.run_closed_loop(

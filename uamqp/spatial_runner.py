@@ -23,6 +23,7 @@ from uamqp.robot.state import RobotState
 from uamqp.run_metrics import acceleration_figures, torque_chatter
 from uamqp.runner import DEGRADING, run_status
 from uamqp.scenarios import Scenario
+from uamqp.scenarios.mismatch import model_record, simulated_robot
 from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
 from uamqp.simulation.spatial import SpatialValidationSimulator
 from uamqp.simulation.spatial_result import SpatialSimulationResult
@@ -44,6 +45,8 @@ class SpatialRunResult:
         sim: the validation record; status: ``completed`` or the named status that stopped
         the run; reason: why (empty when completed).
         step_status_counts, step_times_us (per-step IK time, us), ik_time_s, sim_time_s.
+        simulated: the robot the simulator integrates (``validation.model``; ``robot``
+        itself without mismatch).
     """
 
     scenario: Scenario
@@ -66,6 +69,11 @@ class SpatialRunResult:
     payload: Payload | None = None
     method_options: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
+    simulated: RobotModel | None = None
+
+    def model_record(self) -> dict[str, Any]:
+        """The nominal (IK) and simulated robots (:func:`uamqp.scenarios.mismatch.model_record`)."""
+        return model_record(self.scenario, self.robot, self.simulated or self.robot)
 
     def limit_violations(self) -> dict[str, float]:
         """Largest excess over the joint position limits (rad or m; commanded and replayed
@@ -190,10 +198,13 @@ def run_spatial(scenario: Scenario, *, method: str | None = None,
     name = method or scenario.method.name
     ik, opts = make_method_for(scenario, name, robot, task)
     hover = hover_for(scenario, robot, theta0)
-    sim = SpatialValidationSimulator(robot, scenario.simulation_settings(), hover=hover,
-                                     payload=scenario.payload_params())
+    simulated = simulated_robot(scenario, robot)
+    sim = SpatialValidationSimulator(simulated, scenario.simulation_settings(), hover=hover,
+                                     payload=scenario.payload_params(),
+                                     controller_mass_kg=robot.total_mass_kg)
     common = dict(scenario=scenario, method=name, robot=robot, task=task, theta0=theta0,
                   trajectory=trajectory, payload=payload, method_options=opts,
+                  simulated=simulated,
                   extra={"hover_torque_trim_Nm": list(hover.torque_trim_Nm)})
     if scenario.ik.loop == "closed":
         return _run_closed(scenario, ik, sim, common, progress)

@@ -103,6 +103,7 @@ def summary(run: RunResult) -> dict[str, Any]:
         "ik": {"dt_s": sc.ik.dt_s, "integrator": sc.ik.integrator, "loop": sc.ik.loop,
                "ee_feedback_gain_per_s": sc.ik.ee_feedback_gain_per_s},
         "validation": {"mode": sc.validation.mode, "dt_s": sc.validation.dt_s},
+        "model": run.model_record(),
         "versions": package_versions(),
         "machine": machine(),
     })

@@ -22,8 +22,10 @@ def _path(base_dir: str | None, p: str) -> str:
     return str(path)
 
 
-def build_robot(scenario) -> RobotModel:
-    """The RobotModel of ``scenario.model`` (any source), with its joint-limit overrides.
+def build_robot(scenario, params=None) -> RobotModel:
+    """The RobotModel of ``scenario.model`` (any source), with its joint-limit overrides;
+    ``params`` (:class:`~uamqp.model.params.UamParams`) replaces the Table 1 model's own
+    (the simulated robot of a mismatch, :mod:`uamqp.scenarios.mismatch`).
 
     Raises:
         ModelError: a URDF or robot package problem; ParameterError: a bad value.
@@ -35,7 +37,7 @@ def build_robot(scenario) -> RobotModel:
     cw = None if m.counterweight is None else LinkSpec3D(**m.counterweight.model_dump(),
                                                           parent=-1)
     if src == "table1":
-        robot = build_parametric(paper_spec(scenario.uam_params(), cw), m.base_kind)
+        robot = build_parametric(paper_spec(params or scenario.uam_params(), cw), m.base_kind)
     elif src == "arm":
         inertia = (m.uav_inertia_matrix_kgm2 if m.uav_inertia_matrix_kgm2 is not None
                    else (m.uav_inertia_kgm2,) * 3)

@@ -452,16 +452,73 @@ class HoverPidSpec(_Spec):
     trim_initial_moment: bool = False
 
 
+Scale = Annotated[Finite, Field(gt=0.0, le=100.0)]  # dimensionless factor
+LinkIndex = Annotated[Int, Field(ge=0, lt=MAX_JOINTS)]  # 0-based, as model.links.<i>
+
+
+class LinkMismatchSpec(_Spec):
+    """One Table 1 link of the simulated robot: each given field replaces the nominal one
+    (kg, kg m^2, m, m, as :class:`LinkSpec`)."""
+
+    mass_kg: Mass | None = None
+    inertia_kgm2: Inertia | None = None
+    length_m: Length | None = None
+    com_m: Offset | None = None
+
+
+TABLE1_MISMATCH = ("uav_inertia_kgm2", "mount_x_m", "mount_z_m", "links")
+"""``validation.model`` fields that only the Table 1 model has (a URDF or 3-D arm takes a
+scale or an offset per link instead)."""
+
+
+class ModelMismatchSpec(_Spec):
+    """Model mismatch: how the *simulated* robot differs from the nominal model the IK uses
+    (every field left out is as nominal; all of them out is no mismatch).
+
+    Absolute values (Table 1 model): ``uav_mass_kg`` (any model: the UAV body's mass, its
+    rotational inertia scaled with it), ``uav_inertia_kgm2``, ``mount_x_m``, ``mount_z_m``
+    and per-link ``links: {<i>: {mass_kg, inertia_kgm2, length_m, com_m}}`` (0-based ``i``,
+    as ``model.links.<i>``). Relative (any model): ``arm_mass_scale`` multiplies the mass and
+    rotational inertia of every arm link, ``link_mass_scale: {<i>: factor}`` of link ``i``
+    (both apply, after ``links``); ``link_com_offset_m: {<i>: [dx, dy, dz]}`` moves link
+    ``i``'s CoM in its joint frame (spatial models; the Table 1 model on a planar base takes
+    ``links.<i>.com_m``); ``ee_payload_kg`` is a point mass at the EE the IK does not know.
+    """
+
+    uav_mass_kg: Mass | None = None
+    uav_inertia_kgm2: Inertia | None = None
+    mount_x_m: Offset | None = None
+    mount_z_m: Offset | None = None
+    links: dict[LinkIndex, LinkMismatchSpec] | None = None
+    arm_mass_scale: Scale | None = None
+    link_mass_scale: dict[LinkIndex, Scale] | None = None
+    link_com_offset_m: dict[LinkIndex, Vec3] | None = None
+    ee_payload_kg: Annotated[Finite, Field(ge=0.0, le=1000.0)] | None = None
+
+    @property
+    def is_nominal(self) -> bool:
+        """True when no field changes the simulated robot (scales 1, payload 0, offsets 0
+        and absolute values left out)."""
+        return (all(getattr(self, k) is None for k in ("uav_mass_kg", *TABLE1_MISMATCH))
+                and self.arm_mass_scale in (None, 1.0)
+                and all(v == 1.0 for v in (self.link_mass_scale or {}).values())
+                and all(tuple(v) == (0.0, 0.0, 0.0)
+                        for v in (self.link_com_offset_m or {}).values())
+                and self.ee_payload_kg in (None, 0.0))
+
+
 class ValidationSpec(_Spec):
     """Dynamic validation simulator (the paper's ADAMS run).
 
     ``mode`` is the UAV's controller, for the IK's momentum model and the simulator alike:
     ``pid`` the hover PID (Eq. 2), ``free`` none (U1 = U2 = 0: free floating, gravity 0 by
     default), ``ideal`` z and phi locked (the trolley model of Sec. 4, method ``trolley``).
+    ``model`` makes the simulated robot differ from the IK's (:class:`ModelMismatchSpec`).
     """
 
     mode: Literal["pid", "ideal", "free"] = "pid"
     dt_s: Annotated[Finite, Field(gt=0.0, le=0.01)] = 1e-3
+    model: ModelMismatchSpec | None = None
 
 
 class PaperSpec(_Spec):
@@ -565,7 +622,7 @@ class Scenario(_Spec):
     @model_validator(mode="after")
     def _cross_checks(self) -> Scenario:
         p = (self._controller_checks() + self._planar_only_problems()
-             + self._initial_problems() + self._step_counts())
+             + self._initial_problems() + self._step_counts() + self._mismatch_problems())
         picking = isinstance(self.trajectory, LoadPickingSpec)
         if self.payload is not None and not picking:
             p.append(("payload", f"a payload is only allowed with trajectory type "
@@ -607,6 +664,34 @@ class Scenario(_Spec):
             if getattr(self.hover_pid, axis) is not None:
                 p.append((f"hover_pid.{axis}", f"per-axis attitude gains {hint}; the planar "
                           "model uses hover_pid.phi"))
+        return p
+
+    def _mismatch_problems(self) -> list[tuple[str, str]]:
+        """``validation.model`` fields the model does not have, and link indices beyond the
+        arm (known here for the Table 1 model; a spatial arm's size is checked once built,
+        :func:`uamqp.scenarios.mismatch.simulated_robot`)."""
+        mm = self.validation.model
+        if mm is None:
+            return []
+        p: list[tuple[str, str]] = []
+        key = "validation.model"
+        src = self.model.source
+        if src != "table1":
+            for k in TABLE1_MISMATCH:
+                if getattr(mm, k) is not None:
+                    p.append((f"{key}.{k}", f"only for the Table 1 model; a model from {src!r} "
+                              "takes arm_mass_scale, link_mass_scale, link_com_offset_m, "
+                              "uav_mass_kg or ee_payload_kg"))
+        elif not self.model.is_spatial and mm.link_com_offset_m:
+            p.append((f"{key}.link_com_offset_m", "the planar Table 1 model moves a link's "
+                      "CoM along the link: use validation.model.links.<i>.com_m"))
+        n = self.model.n_joints
+        if n is not None:
+            for name in ("links", "link_mass_scale", "link_com_offset_m"):
+                for i in getattr(mm, name) or {}:
+                    if i >= n:
+                        p.append((f"{key}.{name}.{i}", f"link index {i} is outside the arm: "
+                                  f"0 .. {n - 1} for n_joints = {n}"))
         return p
 
     def _initial_problems(self) -> list[tuple[str, str]]:
@@ -750,6 +835,8 @@ class Scenario(_Spec):
                                     if getattr(self.hover_pid, a) is None}
         if self.task is None:
             exclude["task"] = True
+        if self.validation.model is None:
+            exclude["validation"] = {"model"}  # no mismatch: the digest of earlier files
         return self.model_dump(mode="json", exclude=exclude)
 
     def _unused_model_fields(self) -> set[str]:

@@ -334,14 +334,18 @@ class SpatialValidationSimulator:
         settings: mode and RK4 step (``SimulationSettings``).
         hover: hover-controller gains (``pid`` mode).
         payload: the load to grasp (Sec. 7), or None.
+        controller_mass_kg: the mass m_T of the hover controller's gravity feed-forward,
+            kg (its model of the UAM); None: the simulated robot's own mass. With model
+            mismatch it is the nominal mass, which the simulated robot need not have.
     """
 
     def __init__(self, robot: RobotModel, settings: SimulationSettings | None = None,
-                 hover: HoverPidParams | None = None, payload: PayloadParams | None = None
-                 ) -> None:
+                 hover: HoverPidParams | None = None, payload: PayloadParams | None = None,
+                 controller_mass_kg: float | None = None) -> None:
         if not isinstance(robot, RobotModel):
             raise ParameterError("robot", type(robot).__name__, "a RobotModel")
         self.robot = robot
+        self.controller_mass_kg = controller_mass_kg
         self.settings = settings or SimulationSettings()
         self.hover_params = hover or HoverPidParams()
         self.payload_params = payload
@@ -373,7 +377,8 @@ class SpatialValidationSimulator:
         R0, z0, _, _ = ws.uav_state()
         R0 = np.array(R0)
         self._z0 = z0
-        self._hover = SpatialHover(self.hover_params, rb.total_mass_kg, rb.gravity_mps2,
+        m_ctrl = rb.total_mass_kg if self.controller_mass_kg is None else self.controller_mass_kg
+        self._hover = SpatialHover(self.hover_params, m_ctrl, rb.gravity_mps2,
                                    z_ref_m=z0, R_ref=R0)
         mode = self.settings.mode
         self._pid = mode == "pid"

@@ -200,12 +200,16 @@ class ValidationSimulator:
         settings: mode and step.
         hover: hover-PID gains (``pid`` mode).
         payload: load parameters, or None for no load (Sec. 7).
+        controller_mass_kg: the mass m_T of the hover PID's gravity feed-forward m_T g, kg
+            (the controller's model of the UAM); None: the simulated UAM's own mass. With
+            model mismatch it is the nominal mass, which the simulated robot need not have.
     """
 
     def __init__(self, params: UamParams, settings: SimulationSettings | None = None,
-                 hover: HoverPidParams | None = None, payload: PayloadParams | None = None
-                 ) -> None:
+                 hover: HoverPidParams | None = None, payload: PayloadParams | None = None,
+                 controller_mass_kg: float | None = None) -> None:
         self.params = params
+        self.controller_mass_kg = controller_mass_kg
         self.settings = settings or SimulationSettings()
         self.hover_params = hover or HoverPidParams()
         self.payload_params = payload
@@ -227,7 +231,9 @@ class ValidationSimulator:
             self._payload = Payload(self.payload_params, self.params.gravity_mps2,
                                     payload_z_grasp_m)
             t_grasp = self.payload_params.grasp_time_s
-        self._pid = HoverPid(self.hover_params, self.params.total_mass_kg,
+        m_ctrl = self.controller_mass_kg
+        self._pid = HoverPid(self.hover_params, self.params.total_mass_kg if m_ctrl is None
+                             else m_ctrl,
                              self.params.gravity_mps2, z_ref_m=z_ref)
         return t_grasp
 
