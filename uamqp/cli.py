@@ -1,4 +1,4 @@
-"""Command line: ``uamqp run | reproduce | compare | bench | methods``."""
+"""Command line: ``uamqp run | reproduce | compare | bench | methods | sweep | ...``."""
 
 from __future__ import annotations
 
@@ -186,12 +186,13 @@ def build_parser() -> argparse.ArgumentParser:
     m = sub.add_parser("methods", help="list method names and whether they are installed")
     m.set_defaults(func=cmd_methods)
 
-    from uamqp import animate_cli, bench_cli, compare_cli, spatial_cli
+    from uamqp import animate_cli, bench_cli, compare_cli, spatial_cli, sweep_cli
 
     compare_cli.register(sub)
     bench_cli.register(sub)
     spatial_cli.register(sub)
     animate_cli.register(sub)
+    sweep_cli.register(sub)
     return p
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import sys
@@ -12,14 +13,20 @@ PACKAGES = ("uamqp", "numpy", "scipy", "pin", "qpsolvers", "osqp", "proxsuite", 
 
 
 def package_versions() -> dict[str, str]:
-    """Installed versions of uamqp's dependencies ("not installed" where absent)."""
-    out = {"python": sys.version.split()[0]}
+    """Installed versions of uamqp's dependencies ("not installed" where absent); read once
+    per process (a sweep writes one summary per case)."""
+    return dict(_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _versions() -> tuple[tuple[str, str], ...]:
+    out = [("python", sys.version.split()[0])]
     for name in PACKAGES:
         try:
-            out[name] = metadata.version(name)
+            out.append((name, metadata.version(name)))
         except metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    return out
+            out.append((name, "not installed"))
+    return tuple(out)
 
 
 def cpu_model() -> str:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from pathlib import Path
@@ -71,6 +72,17 @@ def _write_rows(path: Path, head: list[str], rows) -> None:
         w.writerows(rows)
 
 
+def _write_numbers(path: Path, head: list[str], data: np.ndarray) -> None:
+    """A CSV of a header and (N, C) numbers, each as ``%.10g`` (one format call per row:
+    about 3x faster than formatting every value, the same text)."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\r\n").writerow(head)
+    row = ",".join(["%.10g"] * data.shape[1]) + "\r\n"
+    buf.write("".join(row % tuple(r) for r in data.tolist()))
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        fh.write(buf.getvalue())
+
+
 def write_trajectory_csv(path: Path, run: RunResult) -> None:
     """trajectory.csv (and steps.csv, the per-step statuses, in open loop) of a planar or a
     spatial run (:func:`uamqp.reports.spatial_results.spatial_trajectory_columns`)."""
@@ -87,7 +99,7 @@ def write_trajectory_csv(path: Path, run: RunResult) -> None:
                      [[f"{run.plan.t[k]:.6f}", run.plan.status[k],
                        f"{run.plan.condition[k]:.4g}"]
                       for k in range(run.plan.steps_completed)])
-    _write_rows(path, names, ([f"{v:.10g}" for v in row] for row in data))
+    _write_numbers(path, names, data)
     if steps is not None:  # per-step statuses as text, beside the numbers
         _write_rows(path.with_name("steps.csv"), *steps)
 
@@ -128,12 +140,7 @@ def _write_files(run: RunResult, out: Path, plots: bool | None) -> dict[str, str
     write_trajectory_csv(out / "trajectory.csv", run)
     (out / "summary.json").write_text(json.dumps(summary(run), indent=2) + "\n",
                                       encoding="utf-8")
-    resolved = dict(run.scenario.resolved())
-    resolved["method"] = {**resolved.get("method", {}), "name": run.method,
-                          "options": _clean(run.method_options)}
-    resolved["model"] = _absolute_paths(run.scenario, resolved.get("model", {}))
-    (out / "scenario.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False),
-                                       encoding="utf-8")
+    (out / "scenario.yaml").write_text(scenario_yaml(run), encoding="utf-8")
     names = {"trajectory": "trajectory.csv", "summary": "summary.json",
              "scenario": "scenario.yaml"}
     if run.plan is not None:
@@ -142,6 +149,16 @@ def _write_files(run: RunResult, out: Path, plots: bool | None) -> dict[str, str
     if do_plots:
         names.update({role: p.name for role, p in write_plots(run, out).items()})
     return names
+
+
+def scenario_yaml(run: RunResult) -> str:
+    """scenario.yaml: the resolved scenario as run (the method used, its options, absolute
+    URDF paths), which reloads to the same run."""
+    resolved = dict(run.scenario.resolved())
+    resolved["method"] = {**resolved.get("method", {}), "name": run.method,
+                          "options": _clean(run.method_options)}
+    resolved["model"] = _absolute_paths(run.scenario, resolved.get("model", {}))
+    return yaml.safe_dump(resolved, sort_keys=False)
 
 
 def _absolute_paths(scenario: Any, model: dict[str, Any]) -> dict[str, Any]:

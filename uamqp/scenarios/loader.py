@@ -356,6 +356,7 @@ def _parameter_problem(err: ParameterError) -> tuple[str, str]:
 def _spatial_library_problems(s: Scenario) -> list[tuple[str, str]]:
     """The spatial core's objects: robot model, initial coordinates, 3-D path, options."""
     from uamqp.errors import ModelError
+    from uamqp.scenarios.mismatch import simulated_robot
     from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
 
     problems: list[tuple[str, str]] = []
@@ -367,6 +368,7 @@ def _spatial_library_problems(s: Scenario) -> list[tuple[str, str]]:
             problems.append(_parameter_problem(e))
     try:
         robot = build_robot(s)
+        simulated_robot(s, robot)
         theta = initial_theta(s, robot)
         make_spatial_trajectory(s, np.zeros(3))
     except ModelError as e:
@@ -400,12 +402,15 @@ def _library_problems(s: Scenario) -> list[tuple[str, str]]:
     """Build every library object once, so that what the library rejects is reported now."""
     if s.model.is_spatial:
         return _spatial_library_problems(s)
+    from uamqp.scenarios.mismatch import simulated_params
+
     problems: list[tuple[str, str]] = []
     uam_params = None
     builders = [
         ("uam", s.uam_params), ("hover", s.hover_params), ("payload", s.payload_params),
         ("plan", s.plan_options), ("sim", s.simulation_settings), ("exact", s.exact_options),
         ("trajectory", lambda: s.make_trajectory(np.zeros(2))),
+        ("simulated", lambda: simulated_params(s)),
     ]
     for what, build in builders:
         try:
@@ -512,21 +517,31 @@ def load_scenario(path_or_text: str | Path, *, methods: Collection[str] | None =
     if bad_keys:
         raise ScenarioError(name, [(ROOT_KEY, f"section names must be strings, got {bad_keys!r}")])
 
+    base_dir = str(Path(name).resolve().parent) if isinstance(path_or_text, Path) else None
+    scenario, problems = check_scenario_data(data, base_dir=base_dir, methods=methods)
+    if problems or scenario is None:
+        raise ScenarioError(name, problems)
+    return scenario
+
+
+def check_scenario_data(data: dict[str, Any], *, base_dir: str | None = None,
+                        methods: Collection[str] | None = None
+                        ) -> tuple[Scenario | None, list[tuple[str, str]]]:
+    """Validate one scenario given as its parsed mapping (what :func:`load_scenario` does
+    after reading the YAML): the scenario (None if the schema rejects it) and every problem
+    found, as ``(dotted key path, message)`` pairs; ``base_dir`` is the folder relative
+    paths (URDFs) are relative to."""
     problems: list[tuple[str, str]] = []
     if methods is not None:
         p = _method_problem(data, methods)
         if p is not None:
             problems.append(p)
-    base_dir = str(Path(name).resolve().parent) if isinstance(path_or_text, Path) else None
     try:
         scenario = Scenario.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as e:
-        problems.extend(_convert(e))
-        raise ScenarioError(name, problems) from None
+        return None, problems + _convert(e)
     problems.extend(_library_problems(scenario))
-    if problems:
-        raise ScenarioError(name, problems)
-    return scenario
+    return scenario, problems
 
 
-__all__ = ["Scenario", "load_scenario"]
+__all__ = ["Scenario", "check_scenario_data", "load_scenario"]

@@ -24,10 +24,17 @@ def shipped_dir() -> Path:
                         [("<file>", "the shipped scenario files are missing: reinstall uamqp")])
 
 
+SWEEPS = "sweeps"
+"""The folder of the shipped sweep files (``uamqp sweep``), which are not scenarios."""
+
+
 def shipped_files(group: str | None = None) -> list[Path]:
-    """Sorted shipped scenario files, of one group (``paper``, ``qp``) or of all."""
+    """Sorted shipped scenario files, of one group (``paper``, ``qp``) or of all (the sweep
+    files of ``sweeps/`` are not scenarios and not among them)."""
     root = shipped_dir()
-    return sorted(root.glob(f"{group}/*.yaml" if group else "*/*.yaml"))
+    if group:
+        return sorted(root.glob(f"{group}/*.yaml"))
+    return sorted(p for p in root.glob("*/*.yaml") if p.parent.name != SWEEPS)
 
 
 def shipped_names() -> list[str]:

@@ -1,0 +1,58 @@
+"""``uamqp sweep SWEEP.yaml --out DIR [--jobs N | --dask ADDRESS|local]``: a base scenario
+over a grid or Monte Carlo samples of its fields (docs/sweeps.md); resumable (the cases
+already under DIR are skipped)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from uamqp.cli import check_int
+    from uamqp.errors import ParameterError
+    from uamqp.sweeps import run_sweep
+    from uamqp.sweeps.execute import ERROR
+    from uamqp.sweeps.spec import shipped_sweep
+
+    check_int("--jobs", args.jobs, 1)
+    if args.dask is not None and not args.dask.strip():
+        raise ParameterError("--dask", args.dask, "a scheduler address (tcp://host:8786) or "
+                             "'local'")
+    path = shipped_sweep(args.sweep)
+    out = Path(args.out) if args.out else Path("results") / "sweeps" / path.stem
+    cmd = " ".join(["uamqp", "sweep", str(args.sweep), "--out", str(out)]
+                   + ([f"--jobs {args.jobs}"] if args.jobs != 1 else [])
+                   + ([f"--dask {args.dask}"] if args.dask else []))
+    sr = run_sweep(path, out, jobs=args.jobs, dask=args.dask, plots=not args.no_plots,
+                   case_plots=True if args.case_plots else None,
+                   trajectories=True if args.trajectories else None,
+                   retry_failed=args.retry_failed, progress=not args.quiet, command=cmd)
+    n_err = sum(s.get("status") == ERROR for s in sr.summaries)
+    stopped = sum(s.get("status") not in ("completed", "degraded", ERROR)
+                  for s in sr.summaries)
+    print(f"{sr.sweep.spec.name}: {len(sr.summaries)} cases ({sum(sr.skipped)} skipped, "
+          f"{n_err} failed, {stopped} stopped early) -> {out}/sweep.csv", file=sys.stdout)
+    return 3 if n_err else 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    s = sub.add_parser("sweep", help="run a scenario over a grid or Monte Carlo samples of "
+                       "its fields (model mismatch, payload, gains, method)")
+    s.add_argument("sweep", help="sweep YAML file, or a shipped sweep by name such as "
+                   "sweeps/paper_line_payload")
+    s.add_argument("--out", help="results folder (default results/sweeps/<file name>)")
+    s.add_argument("--jobs", type=int, default=1, help="local worker processes (default 1: "
+                   "this process); with --dask local the LocalCluster's workers")
+    s.add_argument("--dask", metavar="ADDRESS", help="run the cases on the Dask scheduler at "
+                   "ADDRESS (tcp://host:8786), or 'local' for a LocalCluster; needs "
+                   'pip install "uamqp[dask]"')
+    s.add_argument("--no-plots", action="store_true", help="skip the sweep's figures")
+    s.add_argument("--case-plots", action="store_true", help="also the figures of every case")
+    s.add_argument("--trajectories", action="store_true", help="also trajectory.csv and "
+                   "steps.csv of every case (about 10 %% more time per case)")
+    s.add_argument("--retry-failed", action="store_true",
+                   help="run again the cases recorded with status error")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_sweep)

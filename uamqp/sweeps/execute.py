@@ -1,0 +1,281 @@
+"""Run a sweep's cases: in this process, in local worker processes, or on a Dask cluster.
+
+Every case runs :func:`uamqp.runner.run_scenario` on a worker, which returns the files of
+its results folder (as bytes) with its summary; this process writes each case folder whole
+under ``DIR/cases/<digest>/`` as results arrive, so any executor (a remote Dask worker
+without the output disk included) gives the same folders. A case whose folder exists is
+skipped (resume); a case that raises is recorded (status ``error`` and its message) and
+the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import tempfile
+import time
+import traceback
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from uamqp.reports.output import MARKER, check_output_folder, results_folder
+from uamqp.scenarios.schema import Scenario
+from uamqp.sweeps.spec import Case, Sweep
+
+ERROR = "error"
+"""Status of a case that raised (its message is recorded)."""
+DASK_HINT = 'Dask is an optional extra: pip install "uamqp[dask]"'
+
+
+@dataclass
+class CaseOutput:
+    """What a worker returns for one case: the digest, summary.json's content, the results
+    folder's files by name, the run and write times (s, on the worker)."""
+
+    digest: str
+    summary: dict[str, Any]
+    files: dict[str, bytes] = field(default_factory=dict)
+    run_s: float = 0.0
+    write_s: float = 0.0
+
+
+def run_case(scenario: Scenario, plots: bool = False, trajectories: bool = False
+             ) -> CaseOutput:
+    """Run one case and render its results folder: summary.json and scenario.yaml, with
+    ``trajectories`` (or ``plots``) the whole usual folder (trajectory.csv, steps.csv, and
+    the figures if ``plots``). Never raises for the case itself: an exception becomes
+    status ``error`` with its message."""
+    from uamqp.reports.results import _clean, scenario_yaml, summary, write_results
+    from uamqp.runner import run_scenario
+
+    digest = scenario.digest()
+    t0 = time.perf_counter()
+    try:
+        run = run_scenario(scenario)
+    except Exception as e:  # noqa: BLE001 - any failure of one case is recorded, not fatal
+        return _error_output(scenario, e, time.perf_counter() - t0)
+    t1 = time.perf_counter()
+    summ = _clean(summary(run))
+    if not (trajectories or plots):
+        files = {"summary.json": (json.dumps(summ, indent=2) + "\n").encode(),
+                 "scenario.yaml": scenario_yaml(run).encode()}
+        return CaseOutput(digest, summ, files, t1 - t0, time.perf_counter() - t1)
+    tmp = Path(tempfile.mkdtemp(prefix="uamqp-case-"))
+    try:
+        write_results(run, tmp / "case", plots=plots)
+        files = {p.name: p.read_bytes() for p in (tmp / "case").iterdir()
+                 if p.is_file() and p.name != MARKER}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return CaseOutput(digest, summ, files, t1 - t0, time.perf_counter() - t1)
+
+
+def _error_output(scenario: Scenario, err: Exception, run_s: float) -> CaseOutput:
+    import yaml
+
+    summ = {"scenario": scenario.name, "scenario_digest": scenario.digest(), "status": ERROR,
+            "message": f"{type(err).__name__}: {err}", "method": scenario.method.name}
+    files = {"summary.json": (json.dumps(summ, indent=2) + "\n").encode(),
+             "scenario.yaml": yaml.safe_dump(scenario.resolved(), sort_keys=False).encode(),
+             "traceback.txt": traceback.format_exc().encode()}
+    return CaseOutput(scenario.digest(), summ, files, run_s, 0.0)
+
+
+def case_dir(out: Path, digest: str) -> Path:
+    return out / "cases" / digest
+
+
+def done_summary(out: Path, digest: str, retry_failed: bool = False) -> dict[str, Any] | None:
+    """The summary of a case already written under ``out`` (None if it must run: absent, or
+    an ``error`` case with ``retry_failed``)."""
+    d = case_dir(out, digest)
+    if not (d / MARKER).is_file() or not (d / "summary.json").is_file():
+        return None
+    summ = json.loads((d / "summary.json").read_text(encoding="utf-8"))
+    if retry_failed and summ.get("status") == ERROR:
+        return None
+    return summ
+
+
+def write_case(out: Path, res: CaseOutput) -> None:
+    """The case folder ``DIR/cases/<digest>/``, whole or not at all."""
+    with results_folder(case_dir(out, res.digest), "run") as tmp:
+        for name, data in res.files.items():
+            (tmp / name).write_bytes(data)
+
+
+def prepare_output(out: Path) -> Path:
+    """Check ``out`` (empty, absent or an earlier sweep's folder) and mark it as a sweep's.
+
+    Raises:
+        OutputError: it is a file or a folder uamqp did not write.
+    """
+    out = check_output_folder(out)
+    (out / "cases").mkdir(parents=True, exist_ok=True)
+    if not (out / MARKER).is_file():
+        (out / MARKER).write_text(json.dumps({"kind": "sweep"}) + "\n", encoding="utf-8")
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# executors: each yields CaseOutputs as they complete
+
+
+Executor = Callable[[list[Scenario], bool, bool], Iterator[CaseOutput]]
+"""(scenarios, plots, trajectories) -> the cases' outputs in the order they complete."""
+
+
+def run_in_process(scenarios: list[Scenario], plots: bool, trajectories: bool
+                   ) -> Iterator[CaseOutput]:
+    for sc in scenarios:
+        yield run_case(sc, plots, trajectories)
+
+
+def process_pool(jobs: int) -> Executor:
+    """``jobs`` local worker processes."""
+    def run(scenarios: list[Scenario], plots: bool, trajectories: bool
+            ) -> Iterator[CaseOutput]:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(run_case, sc, plots, trajectories) for sc in scenarios]
+            try:
+                for fut in as_completed(futures):
+                    yield fut.result()
+            finally:
+                for fut in futures:
+                    fut.cancel()
+    return run
+
+
+def dask_client(address: str, jobs: int, processes: bool = True) -> Any:
+    """A Dask client: of a new LocalCluster (``address == "local"``: ``jobs`` workers of one
+    thread each) or of the scheduler at ``address`` (``tcp://host:8786``).
+
+    Raises:
+        ConfigurationError: Dask is not installed, or the scheduler cannot be reached.
+    """
+    from uamqp.errors import ConfigurationError
+
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError as e:
+        raise ConfigurationError(f"--dask: {DASK_HINT} ({e})") from e
+    try:
+        if address == "local":
+            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=processes,
+                                   dashboard_address=None)
+            return Client(cluster)
+        return Client(address, timeout="20s")
+    except (OSError, TimeoutError) as e:
+        raise ConfigurationError(f"--dask {address}: cannot reach the Dask scheduler ({e}); "
+                                 "start one with 'dask scheduler' and workers with "
+                                 "'dask worker ADDRESS'") from e
+
+
+def dask_executor(client: Any) -> Executor:
+    """The cases as Dask tasks of ``client`` (each case one task, results as they finish)."""
+    def run(scenarios: list[Scenario], plots: bool, trajectories: bool
+            ) -> Iterator[CaseOutput]:
+        from dask.distributed import as_completed
+
+        futures = client.map(run_case, scenarios, plots=plots, trajectories=trajectories,
+                             pure=False)
+        try:
+            for fut in as_completed(futures):
+                yield fut.result()
+        finally:
+            client.cancel(futures)
+    return run
+
+
+# ---------------------------------------------------------------------------------------------
+# progress
+
+
+class ProgressBar:
+    """One line on stderr: cases done of all, failed, the rate (cases/min) and the time
+    left; redrawn in place on a terminal, a line per 10 % otherwise."""
+
+    def __init__(self, label: str, total: int, enabled: bool = True) -> None:
+        self.label, self.total, self.enabled = label, total, enabled
+        self.done = self.failed = self.skipped = 0
+        self.t0 = time.perf_counter()
+        self.tty = sys.stderr.isatty()
+        self._next = 0.1
+
+    def update(self, status: str, skipped: bool = False) -> None:
+        self.done += 1
+        self.skipped += skipped
+        self.failed += status == ERROR
+        if not self.enabled:
+            return
+        frac = self.done / max(self.total, 1)
+        if not self.tty and frac < self._next and self.done < self.total:
+            return
+        self._next = frac + 0.1
+        ran = self.done - self.skipped
+        el = time.perf_counter() - self.t0
+        rate = 60.0 * ran / el if el > 0 and ran else 0.0
+        left = (self.total - self.done) * 60.0 / rate if rate else float("nan")
+        bar = "#" * int(30 * frac)
+        line = (f"{self.label}: [{bar:<30}] {self.done}/{self.total} done"
+                f"{f' ({self.skipped} skipped)' if self.skipped else ''}, {self.failed} failed, "
+                f"{rate:.1f} cases/min, {left:.0f} s left")
+        sys.stderr.write(("\r" + line) if self.tty else line + "\n")
+        if self.tty and self.done >= self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+# ---------------------------------------------------------------------------------------------
+# the sweep
+
+
+@dataclass
+class SweepRun:
+    """The outcome: each case's summary (in case order), which were skipped, the per-case
+    worker times, and the wall times (s) of validation and execution."""
+
+    sweep: Sweep
+    summaries: list[dict[str, Any]]
+    skipped: list[bool]
+    run_s: dict[str, float]
+    write_s: dict[str, float]
+    parent_write_s: float
+    exec_wall_s: float
+    executor: str
+    workers: int
+
+
+def execute(sweep: Sweep, out: Path, executor: Executor, *, name: str, workers: int,
+            plots: bool = False, trajectories: bool = False, retry_failed: bool = False,
+            progress: bool = True) -> SweepRun:
+    """Run every case of ``sweep`` not already under ``out`` with ``executor``; write each
+    case folder as it completes."""
+    unique: dict[str, Case] = {}
+    for c in sweep.cases:
+        unique.setdefault(c.digest, c)
+    done = {d: done_summary(out, d, retry_failed) for d in unique}
+    todo = [c.scenario for d, c in unique.items() if done[d] is None]
+    bar = ProgressBar(sweep.spec.name, len(unique), progress)
+    for s in done.values():
+        if s is not None:
+            bar.update(s.get("status", ""), skipped=True)
+    run_s, write_s, parent_w = {}, {}, 0.0
+    t0 = time.perf_counter()
+    for res in (executor(todo, plots, trajectories) if todo else ()):
+        tw = time.perf_counter()
+        write_case(out, res)
+        parent_w += time.perf_counter() - tw
+        done[res.digest] = res.summary
+        run_s[res.digest], write_s[res.digest] = res.run_s, res.write_s
+        bar.update(res.summary.get("status", ""))
+    wall = time.perf_counter() - t0
+    summaries = [done[c.digest] for c in sweep.cases]
+    skipped = [c.digest not in run_s for c in sweep.cases]
+    return SweepRun(sweep, summaries, skipped, run_s, write_s, parent_w, wall, name, workers)
+

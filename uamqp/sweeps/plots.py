@@ -1,0 +1,144 @@
+"""The sweep's figures: each figure of interest against one axis (a line per method), heat
+maps over the first two numeric grid axes (one per line value), and histograms of the
+Monte Carlo samples (one per line value, overlaid)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uamqp.sweeps.execute import SweepRun
+from uamqp.sweeps.report import groups, line_axes
+
+
+def _safe(key: str) -> str:
+    return key.replace(".", "_")
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _numeric_axes(sr: SweepRun) -> list[str]:
+    return [a.key for a in sr.sweep.grid_axes
+            if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in a.values)
+            and len(a.values) > 1]
+
+
+def write_sweep_plots(sr: SweepRun, out: Path) -> dict[str, Path]:
+    """Every figure that the sweep's axes allow; returns the written files by name."""
+    x, lines = line_axes(sr)
+    paths: dict[str, Path] = {}
+    num = _numeric_axes(sr)
+    for fig in sr.sweep.spec.plot.figures:
+        if x is not None and not sr.sweep.random_axes:
+            p = _line_plot(sr, fig, x, lines, out / f"{_safe(fig)}_vs_{_safe(x)}.png")
+            paths[p.stem] = p
+        if len(num) >= 2:
+            for p in _heat_maps(sr, fig, num[0], num[1], lines, out):
+                paths[p.stem] = p
+        if sr.sweep.random_axes:
+            p = _distribution(sr, fig, lines, out / f"{_safe(fig)}_distribution.png")
+            paths[p.stem] = p
+    return paths
+
+
+def _line_plot(sr: SweepRun, fig: str, x: str, lines: str | None, path: Path) -> Path:
+    plt = _pyplot()
+    g = groups(sr, fig, x, lines)
+    f, ax = plt.subplots(figsize=(6.4, 4.2))
+    for lv, d in g.items():
+        xs = sorted(d)
+        ys = [np.nanmax(d[v]) if np.isfinite(d[v]).any() else math.nan for v in xs]
+        ax.plot(xs, ys, marker="o", label=str(lv) if lines else None)
+    _log(ax, sr, [v for d in g.values() for vals in d.values() for v in vals])
+    ax.set_xlabel(x)
+    ax.set_ylabel(fig)
+    ax.set_title(f"{sr.sweep.spec.name}: {fig}")
+    ax.grid(True, alpha=0.3)
+    if lines:
+        ax.legend(title=lines)
+    f.tight_layout()
+    f.savefig(path, dpi=110)
+    plt.close(f)
+    return path
+
+
+def _log(ax: Any, sr: SweepRun, values: list[float]) -> None:
+    v = np.array(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if sr.sweep.spec.plot.log_y and v.size and (v > 0).all():
+        ax.set_yscale("log")
+
+
+def _heat_maps(sr: SweepRun, fig: str, kx: str, ky: str, lines: str | None, out: Path
+               ) -> list[Path]:
+    plt = _pyplot()
+    sw = sr.sweep
+    xs = sorted({c.values[kx] for c in sw.cases})
+    ys = sorted({c.values[ky] for c in sw.cases})
+    by_line: dict[Any, np.ndarray] = {}
+    for c, s in zip(sw.cases, sr.summaries):
+        lv = c.values.get(lines) if lines and lines not in (kx, ky) else ""
+        grid = by_line.setdefault(lv, np.full((len(ys), len(xs)), np.nan))
+        v = s.get(fig)
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            i, j = ys.index(c.values[ky]), xs.index(c.values[kx])
+            grid[i, j] = v if np.isnan(grid[i, j]) else max(grid[i, j], v)
+    paths = []
+    for lv, grid in by_line.items():
+        f, ax = plt.subplots(figsize=(6.0, 4.6))
+        data = np.log10(grid) if sw.spec.plot.log_y and (grid[np.isfinite(grid)] > 0).all() \
+            else grid
+        im = ax.imshow(data, origin="lower", aspect="auto", cmap="viridis",
+                       extent=(-0.5, len(xs) - 0.5, -0.5, len(ys) - 0.5))
+        ax.set_xticks(range(len(xs)), [f"{v:.3g}" for v in xs])
+        ax.set_yticks(range(len(ys)), [f"{v:.3g}" for v in ys])
+        ax.set_xlabel(kx)
+        ax.set_ylabel(ky)
+        label = f"log10 {fig}" if data is not grid else fig
+        f.colorbar(im, ax=ax, label=label)
+        ax.set_title(f"{sw.spec.name}: {fig}" + (f" ({lv})" if lv != "" else ""))
+        f.tight_layout()
+        suffix = f"_{_safe(str(lv))}" if lv != "" else ""
+        path = out / f"{_safe(fig)}_heatmap{suffix}.png"
+        f.savefig(path, dpi=110)
+        plt.close(f)
+        paths.append(path)
+    return paths
+
+
+def _distribution(sr: SweepRun, fig: str, lines: str | None, path: Path) -> Path:
+    plt = _pyplot()
+    g = groups(sr, fig, None, lines)
+    f, ax = plt.subplots(figsize=(6.4, 4.2))
+    vals_all = [v for d in g.values() for vals in d.values() for v in vals]
+    v = np.array(vals_all, dtype=float)
+    v = v[np.isfinite(v)]
+    log = sr.sweep.spec.plot.log_y and v.size and (v > 0).all()
+    bins = (np.geomspace(v.min(), v.max() * 1.0001, 25) if log and v.min() < v.max()
+            else 25)
+    for lv, d in g.items():
+        x = np.array([y for vals in d.values() for y in vals], dtype=float)
+        x = x[np.isfinite(x)]
+        if x.size:
+            ax.hist(x, bins=bins, alpha=0.55, label=str(lv) if lines else None)
+    if log:
+        ax.set_xscale("log")
+    ax.set_xlabel(fig)
+    ax.set_ylabel("cases")
+    ax.set_title(f"{sr.sweep.spec.name}: {fig} over {sr.sweep.spec.samples} samples")
+    if lines:
+        ax.legend(title=lines)
+    f.tight_layout()
+    f.savefig(path, dpi=110)
+    plt.close(f)
+    return path
