@@ -11,11 +11,11 @@ from uamqp.sweeps.execute import (
     SweepRun,
     dask_client,
     dask_executor,
-    execute,
     prepare_output,
     process_pool,
     run_in_process,
 )
+from uamqp.sweeps.execute import execute as execute_cases
 from uamqp.sweeps.spec import Sweep, load_sweep
 
 
@@ -53,7 +53,7 @@ def run_sweep(path: str | Path, out: str | Path, *, jobs: int = 1, dask: str | N
             executor, name, workers = process_pool(jobs), "process", jobs
         else:
             executor, name, workers = run_in_process, "in-process", 1
-        sr = execute(sweep, out, executor, name=name, workers=workers,
+        sr = execute_cases(sweep, out, executor, name=name, workers=workers,
                      plots=sweep.spec.case_plots if case_plots is None else case_plots,
                      trajectories=(sweep.spec.case_trajectories if trajectories is None
                                    else trajectories),
