@@ -292,7 +292,7 @@ def test_cli_writes_table_json_and_plots(tmp_path, capsys):
     assert doc["axes"]["validation.model.ee_payload_kg"] == [0.0, 0.05]
     names = {p.name for p in out.iterdir()}
     assert "max_ee_error_m_vs_validation_model_arm_mass_scale.png" in names
-    assert "max_reaction_torque_Nm_heatmap_egj.png" in names
+    assert "max_reaction_torque_Nm_heatmap.png" in names
     assert "| 0.95 |" in (out / "sweep.md").read_text()
     # a second run skips every case and rewrites the same table
     before = (out / "sweep.csv").read_text()

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from uamqp.sweeps.execute import SweepRun
-from uamqp.sweeps.report import groups, line_axes
+from uamqp.sweeps.report import groups, line_axes, line_label
 
 
 def _safe(key: str) -> str:
@@ -51,21 +51,21 @@ def write_sweep_plots(sr: SweepRun, out: Path) -> dict[str, Path]:
     return paths
 
 
-def _line_plot(sr: SweepRun, fig: str, x: str, lines: str | None, path: Path) -> Path:
+def _line_plot(sr: SweepRun, fig: str, x: str, lines: list[str], path: Path) -> Path:
     plt = _pyplot()
     g = groups(sr, fig, x, lines)
     f, ax = plt.subplots(figsize=(6.4, 4.2))
     for lv, d in g.items():
         xs = sorted(d)
         ys = [np.nanmax(d[v]) if np.isfinite(d[v]).any() else math.nan for v in xs]
-        ax.plot(xs, ys, marker="o", label=str(lv) if lines else None)
+        ax.plot(xs, ys, marker="o", label=lv if lines else None)
     _log(ax, sr, [v for d in g.values() for vals in d.values() for v in vals])
     ax.set_xlabel(x)
     ax.set_ylabel(fig)
     ax.set_title(f"{sr.sweep.spec.name}: {fig}")
     ax.grid(True, alpha=0.3)
     if lines:
-        ax.legend(title=lines)
+        ax.legend(title=", ".join(k.rsplit(".", 1)[-1] for k in lines), fontsize=8)
     f.tight_layout()
     f.savefig(path, dpi=110)
     plt.close(f)
@@ -79,7 +79,7 @@ def _log(ax: Any, sr: SweepRun, values: list[float]) -> None:
         ax.set_yscale("log")
 
 
-def _heat_maps(sr: SweepRun, fig: str, kx: str, ky: str, lines: str | None, out: Path
+def _heat_maps(sr: SweepRun, fig: str, kx: str, ky: str, lines: list[str], out: Path
                ) -> list[Path]:
     plt = _pyplot()
     sw = sr.sweep
@@ -87,7 +87,7 @@ def _heat_maps(sr: SweepRun, fig: str, kx: str, ky: str, lines: str | None, out:
     ys = sorted({c.values[ky] for c in sw.cases})
     by_line: dict[Any, np.ndarray] = {}
     for c, s in zip(sw.cases, sr.summaries):
-        lv = c.values.get(lines) if lines and lines not in (kx, ky) else ""
+        lv = line_label(c.values, [k for k in lines if k not in (kx, ky)])
         grid = by_line.setdefault(lv, np.full((len(ys), len(xs)), np.nan))
         v = s.get(fig)
         if isinstance(v, (int, float)) and not isinstance(v, bool):
@@ -108,7 +108,7 @@ def _heat_maps(sr: SweepRun, fig: str, kx: str, ky: str, lines: str | None, out:
         f.colorbar(im, ax=ax, label=label)
         ax.set_title(f"{sw.spec.name}: {fig}" + (f" ({lv})" if lv != "" else ""))
         f.tight_layout()
-        suffix = f"_{_safe(str(lv))}" if lv != "" else ""
+        suffix = f"_{_safe(lv).replace(' = ', '_').replace(', ', '_')}" if lv else ""
         path = out / f"{_safe(fig)}_heatmap{suffix}.png"
         f.savefig(path, dpi=110)
         plt.close(f)
@@ -116,7 +116,7 @@ def _heat_maps(sr: SweepRun, fig: str, kx: str, ky: str, lines: str | None, out:
     return paths
 
 
-def _distribution(sr: SweepRun, fig: str, lines: str | None, path: Path) -> Path:
+def _distribution(sr: SweepRun, fig: str, lines: list[str], path: Path) -> Path:
     plt = _pyplot()
     g = groups(sr, fig, None, lines)
     f, ax = plt.subplots(figsize=(6.4, 4.2))
@@ -130,14 +130,14 @@ def _distribution(sr: SweepRun, fig: str, lines: str | None, path: Path) -> Path
         x = np.array([y for vals in d.values() for y in vals], dtype=float)
         x = x[np.isfinite(x)]
         if x.size:
-            ax.hist(x, bins=bins, alpha=0.55, label=str(lv) if lines else None)
+            ax.hist(x, bins=bins, alpha=0.55, label=lv if lines else None)
     if log:
         ax.set_xscale("log")
     ax.set_xlabel(fig)
     ax.set_ylabel("cases")
     ax.set_title(f"{sr.sweep.spec.name}: {fig} over {sr.sweep.spec.samples} samples")
     if lines:
-        ax.legend(title=lines)
+        ax.legend(fontsize=8)
     f.tight_layout()
     f.savefig(path, dpi=110)
     plt.close(f)

@@ -127,19 +127,23 @@ def write_reports(sr: SweepRun, out: Path, command: str, validate_s: float,
 # Markdown
 
 
-def line_axes(sr: SweepRun) -> tuple[str | None, str | None]:
-    """(x axis, line axis) of the line plots and tables: ``plot.x`` / ``plot.lines`` or the
-    first numeric grid axis and ``method.name`` when it is swept."""
+def line_axes(sr: SweepRun) -> tuple[str | None, list[str]]:
+    """(x axis, line axes) of the line plots and tables: ``plot.x`` or the first numeric
+    grid axis; one line per combination of the other grid axes (``method.name`` first)."""
     sw = sr.sweep
     num = [a.key for a in sw.grid_axes if all(isinstance(v, (int, float))
                                               and not isinstance(v, bool) for v in a.values)]
     x = sw.spec.plot.x or (num[0] if num else None)
-    keys = [a.key for a in sw.axes]
-    lines = sw.spec.plot.lines or ("method.name" if "method.name" in keys else None)
-    if lines is None:
-        rest = [a.key for a in sw.grid_axes if a.key != x]
-        lines = rest[0] if rest else None
-    return x, lines
+    rest = [a.key for a in sw.grid_axes if a.key != x and len(a.values) > 1]
+    rest.sort(key=lambda k: k != "method.name")
+    return x, rest
+
+
+def line_label(values: dict[str, Any], keys: list[str]) -> str:
+    """The label of one line: the method name bare, other axes as ``field = value``."""
+    parts = [str(values[k]) if k == "method.name" else f"{k.rsplit('.', 1)[-1]} = "
+             f"{_fmt(values[k])}" for k in keys]
+    return ", ".join(parts)
 
 
 def _fmt(v: Any) -> str:
@@ -182,29 +186,26 @@ def _status_counts(sr: SweepRun) -> str:
     return ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
 
 
-def groups(sr: SweepRun, fig: str, x: str | None, lines: str | None
-           ) -> dict[Any, dict[Any, list[float]]]:
-    """{line value: {x value: [figure of each case there]}} (NaN for missing or failed)."""
-    out: dict[Any, dict[Any, list[float]]] = {}
+def groups(sr: SweepRun, fig: str, x: str | None, lines: list[str]
+           ) -> dict[str, dict[Any, list[float]]]:
+    """{line label: {x value: [figure of each case there]}} (NaN for missing or failed)."""
+    out: dict[str, dict[Any, list[float]]] = {}
     for c, s in zip(sr.sweep.cases, sr.summaries):
-        lv = c.values.get(lines) if lines else ""
         xv = c.values.get(x) if x else ""
         v = s.get(fig)
         val = float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else math.nan
-        out.setdefault(lv, {}).setdefault(xv, []).append(val)
+        out.setdefault(line_label(c.values, lines), {}).setdefault(xv, []).append(val)
     return out
 
 
-def _figure_table(sr: SweepRun, fig: str, x: str | None, lines: str | None) -> list[str]:
+def _figure_table(sr: SweepRun, fig: str, x: str | None, lines: list[str]) -> list[str]:
     g = groups(sr, fig, x, lines)
     mc = bool(sr.sweep.random_axes)
     cols = list(g)
     xs = sorted({xv for d in g.values() for xv in d}, key=lambda v: (str(type(v)), v))
     what = "median (p95) over the samples" if mc else "value"
-    multi = any(len(v) > 1 for d in g.values() for v in d.values())
-    if multi and not mc:
-        what = "largest over the other axes"
-    out = [f"`{fig}` ({what}) by `{x or '-'}` (rows) and `{lines or '-'}` (columns):", "",
+    by = ", ".join(f"`{k}`" for k in lines) or "-"
+    out = [f"`{fig}` ({what}) by `{x or '-'}` (rows) and {by} (columns):", "",
            "| " + (x or "-") + " | " + " | ".join(str(c) for c in cols) + " |",
            "|---" * (len(cols) + 1) + "|"]
     for xv in xs:

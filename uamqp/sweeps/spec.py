@@ -38,13 +38,12 @@ DEFAULT_FIGURES = ("max_ee_error_m", "max_reaction_torque_Nm")
 
 class PlotSpec(_Spec):
     """What the sweep's figures show: ``figures`` (summary keys) against the axis ``x``
-    (default: the first numeric grid axis), one line per value of ``lines`` (default
-    ``method.name`` when it is an axis)."""
+    (default: the first numeric grid axis), one line per combination of the other grid
+    axes; ``log_y`` a log scale where every value is > 0."""
 
     figures: Annotated[tuple[Annotated[str, Field(min_length=1)], ...],
                        Field(min_length=1, max_length=10)] = DEFAULT_FIGURES
     x: Annotated[str, Field(min_length=1)] | None = None
-    lines: Annotated[str, Field(min_length=1)] | None = None
     log_y: bool = True
 
 
