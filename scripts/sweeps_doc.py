@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import tempfile
 import time
@@ -155,18 +156,75 @@ def _growth(sr, fig: str) -> list[str]:
     return out
 
 
+def _by(sr, **values) -> dict:
+    """The summary of the case whose swept values include ``values`` (dots as __)."""
+    want = {k.replace("__", "."): v for k, v in values.items()}
+    for c, s in zip(sr.sweep.cases, sr.summaries):
+        if all(c.values.get(k) == v for k, v in want.items()):
+            return s
+    raise KeyError(values)
+
+
+def _findings(runs: dict) -> list[str]:
+    """Sentences computed from the paper-line sweeps: the EE error against the UAV's
+    altitude sag under the hover PID (feed-forward with the nominal mass: a static sag
+    about dm g / k_Pz), and each method's reaction torque at the largest model error."""
+    out = ["## What the paper-line sweeps show (computed from the tables above)", ""]
+    lm = runs.get("paper_line_link_mass")
+    pl = runs.get("paper_line_payload")
+    if lm is not None:
+        sc = lm.sweep.base
+        kp, g = sc.hover_pid.z.kp, sc.model.gravity_mps2
+        m_arm = sum(lk.mass_kg for lk in sc.model.links)
+        hi = max(a for a in lm.sweep.axes if a.key.endswith("arm_mass_scale")).values[-1]
+        e = _by(lm, method__name="egj", validation__model__arm_mass_scale=hi)
+        dm = (hi - 1.0) * m_arm
+        out.append(
+            f"- Link-mass error: with every link {100 * (hi - 1):.0f} % heavier "
+            f"({dm:.2f} kg more arm), EGJ's EE error is {e['max_ee_error_m']:.3g} m and the "
+            f"UAV's largest altitude change {e['max_base_dz_m']:.3g} m, against the static "
+            f"sag dm g / k_Pz = {dm * g / kp:.3g} m of the hover PID (k_Pz = {kp:g} N/m): "
+            "the EE error is the UAV sinking until the PID's integrator has made up the "
+            "unmodelled weight, the same for every method (the IK cannot see it).")
+        for m in ("gj", "egj", "qp-proxqp"):
+            t0 = _by(lm, method__name=m, validation__model__arm_mass_scale=1.0)
+            t1 = _by(lm, method__name=m, validation__model__arm_mass_scale=hi)
+            out.append(f"  - {m}: reaction torque {t0['max_reaction_torque_Nm']:.3g} N m "
+                       f"nominal, {t1['max_reaction_torque_Nm']:.3g} N m at "
+                       f"{100 * (hi - 1):+.0f} %.")
+    if pl is not None:
+        hi = [a for a in pl.sweep.axes if a.key.endswith("ee_payload_kg")][0].values[-1]
+        rows = {m: _by(pl, method__name=m, validation__model__ee_payload_kg=hi)
+                for m in ("gj", "egj", "qp-proxqp")}
+        g_t, e_t = (rows[m]["max_reaction_torque_Nm"] for m in ("gj", "egj"))
+        g0, e0 = (_by(pl, method__name=m, validation__model__ee_payload_kg=0.0)
+                  ["max_reaction_torque_Nm"] for m in ("gj", "egj"))
+        out.append(
+            f"- Unmodelled EE payload of {hi:g} kg: EE error gj "
+            f"{rows['gj']['max_ee_error_m']:.3g} m, egj {rows['egj']['max_ee_error_m']:.3g} m, "
+            f"qp-proxqp {rows['qp-proxqp']['max_ee_error_m']:.3g} m; reaction torque gj "
+            f"{g_t:.3g} N m, egj {e_t:.3g} N m ({g_t / e_t:.0f}x smaller than gj's, against "
+            f"{g0 / e0:.0f}x "
+            "with the exact model): the zero-torque row holds for the model the IK has, so "
+            "EGJ's torque grows linearly with the mass it does not know, while GJ's was "
+            "large to begin with.")
+    return out + [""]
+
+
 def _bench(jobs_list: list[int]) -> list[dict]:
     path = shipped_dir() / "sweeps" / f"{BENCH}.yaml"
     rows = []
     for label, kw in ([("1 worker (this process)" if j == 1 else f"{j} worker processes",
                         {"jobs": j}) for j in jobs_list]
                       + [("Dask LocalCluster, 2 workers", {"dask": "local", "jobs": 2})]):
+        load = os.getloadavg()[0]
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
             sr = run_sweep(path, Path(tmp) / "o", plots=False, progress=False, **kw)
             total = time.perf_counter() - t0
             t = json.loads((Path(tmp) / "o" / "sweep.json").read_text())["timing"]
-        rows.append({**t, "executor": label, "total_s": total, "n": len(sr.summaries)})
+        rows.append({**t, "executor": label, "total_s": total, "n": len(sr.summaries),
+                     "load": load})
     return rows
 
 
@@ -187,22 +245,25 @@ def main() -> None:
               "Overhead is the workers' time not spent in the case's run_scenario (its "
               "summary and files, scheduling, pickling, process start) over the cases' run "
               "time: (wall x workers - sum of run times) / sum of run times.", "",
-              "| executor | cases/min | mean case run [s] | wall [s] | overhead per case |",
-              "|---|---|---|---|---|"]
+              "| executor | cases/min | mean case run [s] | wall [s] | overhead per case | "
+              "load average before |", "|---|---|---|---|---|---|"]
     for b in bench:
         parts.append(f"| {b['executor']} | {b['cases_per_min']:.0f} | "
                      f"{b['mean_case_run_s']:.3f} | {b['wall_s']:.1f} | "
-                     f"{100 * b['overhead_fraction']:.1f} % |")
+                     f"{100 * b['overhead_fraction']:.1f} % | {b['load']:.2f} |")
     parts += ["", "With 2 workers on these 2 shared cores each case runs slower than alone "
-              "(the mean case run time above), so the rate rises by less than 2x. The "
+              "(the mean case run time above: the other engineers' jobs share the cores; the "
+              "1-minute load average is given), so the rate rises by less than 2x. The "
               "overhead counts a worker idle at the end of the sweep while the other runs "
               "the last case, which is most of it in a sweep of a few tens of cases (the "
               "'Run:' line of each sweep below).", ""]
     parts += ["## Results of the ready-made sweeps", ""]
+    runs = {}
     for path in sorted((shipped_dir() / "sweeps").glob("*.yaml")):
         out = Path(args.out) / path.stem
-        sr = run_sweep(path, out, jobs=args.jobs, progress=False,
-                       command=f"uamqp sweep sweeps/{path.stem} --out {out} --jobs {args.jobs}")
+        sr = runs[path.stem] = run_sweep(
+            path, out, jobs=args.jobs, progress=False,
+            command=f"uamqp sweep sweeps/{path.stem} --out {out} --jobs {args.jobs}")
         parts.append((out / "sweep.md").read_text(encoding="utf-8"))
         for fig in sr.sweep.spec.plot.figures:
             rows = _growth(sr, fig)
@@ -210,6 +271,7 @@ def main() -> None:
                 parts += rows + [""]
         parts += [f"![{Path(f).stem}]({f})" for f in _copy_figures(out, fig_root, path.stem)]
         parts.append("")
+    parts += _findings(runs)
     ver = package_versions()
     parts += ["## Provenance", "", "```", json.dumps({"versions": ver, "machine": mach},
                                                        indent=2), "```", ""]
