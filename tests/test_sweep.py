@@ -110,6 +110,48 @@ def test_spatial_mismatch_scales_the_simulated_arm_only():
             > 10 * nominal.metrics()["max_reaction_torque_Nm"])
 
 
+URDF = Path(__file__).parent / "data" / "urdf" / "uam_fixture.urdf"
+
+
+def test_urdf_mismatch_scales_offsets_and_adds_the_payload_at_the_ee():
+    """On a URDF robot (fixed links merged into their joint's body): link 0's mass and
+    inertia x 1.2, the UAV body to 2 kg, link 2's CoM moved 1 cm along z, then 0.1 kg at
+    the EE frame: the body's mass grows by 0.1 kg and its first moment by 0.1 kg x p_EE."""
+    from uamqp.scenarios.mismatch import simulated_robot
+    from uamqp.scenarios.robots import build_robot
+
+    sc = load_scenario(yaml.safe_dump({
+        "name": "u", "model": {"urdf": str(URDF), "ee_frame": "tool"},
+        "initial": {"q_rad": [0.3, 0.0, 0.02]},
+        "trajectory": {"type": "line", "displacement_m": [0.01, 0.0, 0.01],
+                       "half_duration_s": 0.5, "accel_time_s": 0.1},
+        "method": {"name": "egj"},
+        "validation": {"model": {"link_mass_scale": {0: 1.2}, "uav_mass_kg": 2.0,
+                                 "ee_payload_kg": 0.1,
+                                 "link_com_offset_m": {2: [0.0, 0.0, 0.01]}}}}))
+    robot = build_robot(sc)
+    sim = simulated_robot(sc, robot)
+    nom, new = robot.model.inertias, sim.model.inertias
+    j0, j1, j2 = (a.joint_id for a in robot.arm)
+    assert new[j0].mass == pytest.approx(1.2 * nom[j0].mass)
+    assert np.allclose(new[j0].inertia, 1.2 * nom[j0].inertia)
+    assert new[robot.uav_joint].mass == pytest.approx(2.0)
+    assert new[j1] == nom[j1]
+    fr = robot.model.frames[robot.ee_frame]
+    assert fr.parentJoint == j2
+    first = nom[j2].mass * (nom[j2].lever + [0.0, 0.0, 0.01]) + 0.1 * fr.placement.translation
+    assert new[j2].mass == pytest.approx(nom[j2].mass + 0.1)
+    assert np.allclose(new[j2].mass * new[j2].lever, first, atol=1e-15)
+    assert sim.total_mass_kg == pytest.approx(robot.total_mass_kg + 0.2 + 0.2 * 0.2 + 0.1)
+    assert build_robot(sc).model.inertias[j0] == nom[j0]  # the IK's model is untouched
+
+
+def test_a_dotted_axis_reaches_a_mismatch_link_by_index(tmp_path):
+    sw = load_sweep(write_sweep(tmp_path, {"validation.model.links.1.mass_kg": [0.9, 1.1]}))
+    assert [c.scenario.validation.model.links[1].mass_kg for c in sw.cases] == [0.9, 1.1]
+    assert [c.scenario.model.links[1].mass_kg for c in sw.cases] == [1.0, 1.0]
+
+
 def test_mismatch_fields_the_model_does_not_have_are_rejected():
     with pytest.raises(ScenarioError) as e:
         short_scenario(ARM7, {"links": {0: {"mass_kg": 0.4}}, "link_mass_scale": {9: 1.1}})

@@ -50,8 +50,9 @@ def _with_tip_mass(link: LinkParams, m_p: float) -> LinkParams:
     return replace(link, mass_kg=M, com_m=a_new, inertia_kgm2=inertia)
 
 
-def simulated_params(scenario: Any) -> UamParams:
-    """The Table 1 parameters of the simulated robot (the nominal ones without mismatch).
+def simulated_params(scenario: Any, *, tip_payload: bool = True) -> UamParams:
+    """The Table 1 parameters of the simulated robot (the nominal ones without mismatch);
+    with ``tip_payload`` the unmodelled EE mass is merged into the last link.
 
     Raises:
         ParameterError: a changed value the model rejects (named by its library field).
@@ -61,7 +62,7 @@ def simulated_params(scenario: Any) -> UamParams:
     if mm is None:
         return nominal
     links = [_link_params(lk, i, mm) for i, lk in enumerate(nominal.links)]
-    if mm.ee_payload_kg:
+    if mm.ee_payload_kg and tip_payload:
         links[-1] = _with_tip_mass(links[-1], mm.ee_payload_kg)
     absolute = {k: getattr(mm, k) for k in ("uav_mass_kg", "uav_inertia_kgm2", "mount_x_m",
                                             "mount_z_m") if getattr(mm, k) is not None}
@@ -76,11 +77,12 @@ def _scaled(inertia: pin.Inertia, s: float) -> pin.Inertia:
 def simulated_robot(scenario: Any, robot: RobotModel) -> RobotModel:
     """The robot the validation simulator integrates: ``robot`` (the IK's nominal model)
     itself without mismatch; else a copy whose body inertias are changed. A Table 1 model
-    is rebuilt from :func:`simulated_params`; any other model's arm bodies (the rigid body of
-    each arm joint, fixed links merged) are scaled (``arm_mass_scale``, ``link_mass_scale``)
-    and their CoMs moved (``link_com_offset_m``, m, joint frame), the UAV body (the root
-    joint's) takes ``uav_mass_kg`` with its rotational inertia scaled by the same ratio, and
-    ``ee_payload_kg`` is a point mass at the EE frame.
+    is rebuilt from :func:`simulated_params` (link fields and scales, UAV and mount); any
+    other model's arm bodies (the rigid body of each arm joint, fixed links merged) are
+    scaled (``arm_mass_scale``, ``link_mass_scale``) and the UAV body (the root joint's)
+    takes ``uav_mass_kg`` with its rotational inertia scaled by the same ratio. Then, for
+    every model, the CoMs move (``link_com_offset_m``, m, joint frame) and
+    ``ee_payload_kg`` is added as a point mass at the EE frame.
 
     Raises:
         ParameterError: a link index beyond the arm.
@@ -92,37 +94,34 @@ def simulated_robot(scenario: Any, robot: RobotModel) -> RobotModel:
     if scenario.model.source == "table1":
         from uamqp.scenarios.robots import build_robot
 
-        sim = build_robot(scenario, params=simulated_params(scenario))
-        return _offset_coms(sim, mm) if mm.link_com_offset_m else sim
-    model = robot.model.copy()
-    for i, joint in enumerate(robot.arm):
-        s = (mm.arm_mass_scale or 1.0) * (mm.link_mass_scale or {}).get(i, 1.0)
-        if s != 1.0:
-            model.inertias[joint.joint_id] = _scaled(model.inertias[joint.joint_id], s)
-    if mm.uav_mass_kg is not None:
-        body = model.inertias[robot.uav_joint]
-        model.inertias[robot.uav_joint] = _scaled(body, mm.uav_mass_kg / body.mass)
+        robot = build_robot(scenario, params=simulated_params(scenario, tip_payload=False))
+        model = robot.model.copy()
+    else:
+        model = robot.model.copy()
+        for i, joint in enumerate(robot.arm):
+            s = (mm.arm_mass_scale or 1.0) * (mm.link_mass_scale or {}).get(i, 1.0)
+            if s != 1.0:
+                model.inertias[joint.joint_id] = _scaled(model.inertias[joint.joint_id], s)
+        if mm.uav_mass_kg is not None:
+            body = model.inertias[robot.uav_joint]
+            model.inertias[robot.uav_joint] = _scaled(body, mm.uav_mass_kg / body.mass)
+    _offset_coms(model, robot, mm)
     if mm.ee_payload_kg:
         fr = model.frames[robot.ee_frame]
         model.appendBodyToJoint(fr.parentJoint, pin.Inertia(
             mm.ee_payload_kg, fr.placement.translation.copy(), np.zeros((3, 3))),
             pin.SE3.Identity())
-    return _offset_coms(replace(robot, model=model), mm)
+    return replace(robot, model=model)
 
 
-def _offset_coms(robot: RobotModel, mm: Any) -> RobotModel:
-    """``robot`` with the CoM of each arm body in ``link_com_offset_m`` moved by its offset
-    (m, joint frame; the rotational inertia about the CoM kept)."""
-    offsets = mm.link_com_offset_m or {}
-    if not any(tuple(v) != (0.0, 0.0, 0.0) for v in offsets.values()):
-        return robot
-    model = robot.model.copy()
-    for i, d in offsets.items():
+def _offset_coms(model: pin.Model, robot: RobotModel, mm: Any) -> None:
+    """Move the CoM of each arm body in ``link_com_offset_m`` by its offset (m, joint frame;
+    the rotational inertia about the CoM kept), in ``model``."""
+    for i, d in (mm.link_com_offset_m or {}).items():
         jid = robot.arm[i].joint_id
         b = model.inertias[jid]
         model.inertias[jid] = pin.Inertia(b.mass, b.lever + np.asarray(d, float),
                                           b.inertia.copy())
-    return replace(robot, model=model)
 
 
 def _check_indices(mm: Any, n: int) -> None:
