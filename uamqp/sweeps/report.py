@@ -30,9 +30,15 @@ def _scalar(v: Any) -> bool:
 
 
 def figures_of(summary: dict[str, Any]) -> dict[str, Any]:
-    """The scalar summary figures of one case (no timings, no provenance)."""
-    return {k: v for k, v in summary.items()
-            if k not in _SKIP and k not in TIMING_KEYS and _scalar(v)}
+    """The scalar summary figures of one case (no timings, no provenance), with the total
+    masses of the IK's and the simulated model (kg)."""
+    out = {k: v for k, v in summary.items()
+           if k not in _SKIP and k not in TIMING_KEYS and _scalar(v)}
+    model = summary.get("model") or {}
+    for which in ("nominal", "simulated"):
+        if isinstance(model.get(which), dict):
+            out[f"{which}_total_mass_kg"] = model[which].get("total_mass_kg")
+    return out
 
 
 def _cell(v: Any) -> str:

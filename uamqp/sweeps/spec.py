@@ -3,7 +3,8 @@ into cases that are each validated like a scenario file before any case runs.
 
 An axis maps a dotted scenario field (``model.links.1.mass_kg``, ``method.name``,
 ``validation.model.ee_payload_kg``, ``hover_pid.phi.kp``) to its values: a list, a range
-``{start, stop, num}`` (``num`` evenly spaced values, both ends included) or a distribution
+``{start, stop, num}`` (``num`` evenly spaced values, both ends included, rounded to 12
+significant digits so that 0.15 is 0.15) or a distribution
 ``{distribution: uniform, low, high}`` / ``{distribution: normal, mean, std}``. The list and
 range axes form a grid (the first axis varies slowest); with distribution axes every grid
 point is run with the same ``samples`` random draws (numpy ``default_rng(seed)``, one
@@ -152,7 +153,8 @@ def parse_axis(key: str, value: Any) -> tuple[Axis | None, list[tuple[str, str]]
         return None, [(where, f"start = {start!r}, stop = {stop!r}: finite numbers")]
     if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_CASES:
         return None, [(f"{where}.num", f"{num!r}: an integer in 1 .. {MAX_CASES}")]
-    vals = (float(start),) if num == 1 else tuple(float(x) for x in np.linspace(start, stop, num))
+    vals = (float(start),) if num == 1 else tuple(
+        float(f"{x:.12g}") for x in np.linspace(start, stop, num))
     return Axis(key, "range", vals), []
 
 
