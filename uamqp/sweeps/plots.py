@@ -13,6 +13,10 @@ import numpy as np
 from uamqp.sweeps.execute import SweepRun
 from uamqp.sweeps.report import groups, line_axes, line_label
 
+_MARKERS = ("o", "s", "^", "D", "v", "P")
+_STYLES = ("-", "--", ":", "-.")
+"""Marker and line style per line, so that coinciding lines (egj and the QP) both show."""
+
 
 def _safe(key: str) -> str:
     return key.replace(".", "_")
@@ -55,10 +59,11 @@ def _line_plot(sr: SweepRun, fig: str, x: str, lines: list[str], path: Path) -> 
     plt = _pyplot()
     g = groups(sr, fig, x, lines)
     f, ax = plt.subplots(figsize=(6.4, 4.2))
-    for lv, d in g.items():
+    for k, (lv, d) in enumerate(g.items()):
         xs = sorted(d)
         ys = [np.nanmax(d[v]) if np.isfinite(d[v]).any() else math.nan for v in xs]
-        ax.plot(xs, ys, marker="o", label=lv if lines else None)
+        ax.plot(xs, ys, marker=_MARKERS[k % len(_MARKERS)], ls=_STYLES[k % len(_STYLES)],
+                label=lv if lines else None)
     _log(ax, sr, [v for d in g.values() for vals in d.values() for v in vals])
     ax.set_xlabel(x)
     ax.set_ylabel(fig)
@@ -126,11 +131,12 @@ def _distribution(sr: SweepRun, fig: str, lines: list[str], path: Path) -> Path:
     log = sr.sweep.spec.plot.log_y and v.size and (v > 0).all()
     bins = (np.geomspace(v.min(), v.max() * 1.0001, 25) if log and v.min() < v.max()
             else 25)
-    for lv, d in g.items():
+    for k, (lv, d) in enumerate(g.items()):
         x = np.array([y for vals in d.values() for y in vals], dtype=float)
         x = x[np.isfinite(x)]
         if x.size:
-            ax.hist(x, bins=bins, alpha=0.55, label=lv if lines else None)
+            ax.hist(x, bins=bins, histtype="step", lw=1.6, ls=_STYLES[k % len(_STYLES)],
+                    label=lv if lines else None)
     if log:
         ax.set_xscale("log")
     ax.set_xlabel(fig)
