@@ -22,7 +22,6 @@ from uamqp.ik.planner import plan_open_loop
 from uamqp.methods import available_methods, known_method_names, make_method
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario
-from uamqp.scenarios.shipped import resolve_scenario
 from uamqp.spatial_runner import core_task, hover_for, prepare_spatial
 
 ROOT = Path(__file__).resolve().parent.parent
