@@ -203,6 +203,9 @@ def main(argv: list[str] | None = None) -> int:
     except UamqpError as e:
         print(f"uamqp: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (`uamqp methods | head`): not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":
