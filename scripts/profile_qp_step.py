@@ -1,5 +1,5 @@
 """Profile the QP step: median / p99 of build and solve per backend, with the KKT shortcut
-(``square_fast_path``) on and off, on a planar scenario (QpMethod) and on the 7-DOF spatial
+(``kkt_shortcut``) on and off, on a planar scenario (QpMethod) and on the 7-DOF spatial
 line (CoreQpMethod.solve, excluding RobotState.update), plus the bare backend call on the
 last step's numbers (the floor) and how often the shortcut answered.
 
@@ -86,7 +86,7 @@ def main() -> None:
             if name not in names:
                 continue
             for fast in (True, False):
-                opts = {**base, "square_fast_path": fast}
+                opts = {**base, "kkt_shortcut": fast}
                 run(sc, name, opts)  # warm-up
                 m, plan, K = run(sc, name, opts)
                 _row(f"{name} shortcut={'on' if fast else 'off'}", m, plan, K)

@@ -113,4 +113,4 @@ def test_method_spec_overrides_and_bad_spec():
     assert parse_method_spec("qp-daqp:torque_mode=soft;max_iter=50") == (
         "qp-daqp", {"torque_mode": "soft", "max_iter": 50})
     with pytest.raises(ParameterError, match="--methods"):
-        parse_method_spec("qp-daqp:square_fast_path")
+        parse_method_spec("qp-daqp:kkt_shortcut")

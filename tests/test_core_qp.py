@@ -65,13 +65,13 @@ def _egj7():
 def test_hard_mode_equals_the_exact_egj_on_the_7dof_line(name):
     """6 rows (EE position + 3 torque axes), 7 DOF, no limit active: the exact-penalty QP's
     slacks are zero and its minimiser is the min-norm EGJ step, at every step, to 1e-8 rad/s,
-    both from the backend itself (``square_fast_path: false``) and from the KKT shortcut.
+    both from the backend itself (``kkt_shortcut: false``) and from the KKT shortcut.
     (qp-osqp does not converge on this QP within its cap; its steps come from the checked
     DAQP fallback, recorded as such, so they must match too.)"""
     _backend(name)
     ref = _egj7()
     for fast in (False, True):
-        plan, m, _, _ = _run7(name, {"torque_mode": "hard", "square_fast_path": fast})
+        plan, m, _, _ = _run7(name, {"torque_mode": "hard", "kkt_shortcut": fast})
         assert plan.final_status == ref.final_status == "completed"
         assert set(plan.status[:plan.steps_completed]) == {"optimal"}
         assert np.abs(plan.dtheta - ref.dtheta).max() < 1e-8

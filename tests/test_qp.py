@@ -99,10 +99,10 @@ def s6():
 def test_hard_mode_equals_egj_on_the_paper_line(s6, name):
     """No inequality is active on s6: hard mode (exact-penalty slacks) is the exact EGJ at
     every one of 5001 steps, which also makes every backend agree with every other to 1e-8
-    rad/s. ``square_fast_path: false``: the backend itself solves every step; with it (the
+    rad/s. ``kkt_shortcut: false``: the backend itself solves every step; with it (the
     default) the KKT shortcut takes the equality solution, which is the same."""
     _backend(name)
-    tee = _tee_run(s6, "egj", {name: (name, {"torque_mode": "hard", "square_fast_path": False}),
+    tee = _tee_run(s6, "egj", {name: (name, {"torque_mode": "hard", "kkt_shortcut": False}),
                                "fast": (name, {"torque_mode": "hard"})})
     for k in (name, "fast"):
         assert all(s is StepStatus.OPTIMAL for s in tee.status[k])
@@ -129,7 +129,7 @@ def test_backends_agree_in_soft_and_bounded_modes(name):
     sc = _scenario(S6, half_duration_s=1.0)
     for opts in ({"torque_mode": "soft", "torque_weight": 10.0},
                  {"torque_mode": "bounded", "tau_max_Nm": 0.05}):
-        tee = _tee_run(sc, "qp-daqp", {name: (name, {**opts, "square_fast_path": False})},
+        tee = _tee_run(sc, "qp-daqp", {name: (name, {**opts, "kkt_shortcut": False})},
                        lead_options=opts)
         diff = np.max(np.abs(np.array(tee.dq[name]) - np.array(tee.lead_dq)))
         assert diff < 1e-6, f"{name} {opts}: {diff:.3e}"
@@ -263,7 +263,7 @@ def test_garbage_answer_is_never_a_step():
     answers (recorded), without it the step fails with the reason."""
     _backend("qp-daqp")
     m, cfg, h, v, target = _state()
-    opts = QpOptions(square_fast_path=False)  # the backend answers every step
+    opts = QpOptions(kkt_shortcut=False)  # the backend answers every step
     ok = QpMethod(3, 1e-3, (LinkParams(),) * 3, opts, _Garbage, "qp-garbage")
     ok.reset()
     r = ok.solve(cfg, h, v, target)
@@ -331,7 +331,7 @@ def test_no_chatter_and_acceleration_within_its_limit(scenario):
     ({"max_iter": 0}, "max_iter"),
     ({"tracking_weight": 1.0}, "tracking_weight"),
     ({"use_velocity_limits": 1}, "use_velocity_limits"),
-    ({"square_fast_path": "yes"}, "square_fast_path"),
+    ({"kkt_shortcut": "yes"}, "kkt_shortcut"),
     ({"torque_mode": {"pitch": "firm"}}, "torque_mode.pitch"),
     ({"tracking_penalty": 0.0}, "tracking_penalty"),
 ])
@@ -449,9 +449,9 @@ def test_polish_recovers_the_exact_answer_from_an_inexact_iterate(links, options
     """An iterative backend's inexact iterate is polished on its active set into the exact
     optimum (the KKT conditions checked), without the fallback backend."""
     _backend("qp-daqp")
-    opts = QpOptions.from_mapping({**options, "square_fast_path": False}, 3)
+    opts = QpOptions.from_mapping({**options, "kkt_shortcut": False}, 3)
     exact, cfg, h, v, target = _state(links=links, options={**options,
-                                                            "square_fast_path": False})
+                                                            "kkt_shortcut": False})
     ref = exact.solve(cfg, h, v, target)
     m = QpMethod(3, 1e-3, links, opts, _Noisy, "qp-noisy")
     m.reset()

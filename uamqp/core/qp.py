@@ -62,7 +62,7 @@ class CoreQpMethod(CoreMethod):
         self.w = options.weight_vector(n)
         rows = step_rows(options, task.n_ee, axes, self.dt_s)
         self.qp = StepQp(n, rows, self.w, backend_chain(backend, fallback), options.max_iter,
-                         options.slack_regularization, options.square_fast_path)
+                         options.slack_regularization, options.kkt_shortcut)
         self.lower, self.upper, self.c = np.zeros(n), np.zeros(n), np.zeros(n)
         self.dq_prev = np.zeros(n)
         self._dq_prev = [0.0] * n

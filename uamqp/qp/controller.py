@@ -60,7 +60,7 @@ class QpMethod(IkMethod):
         self.w = options.weight_vector(n)
         rows = step_rows(options, 2, ("pitch",) if self.uses_torque_row else (), self.dt)
         self.qp = StepQp(n, rows, self.w, backend_chain(backend, fallback), options.max_iter,
-                         options.slack_regularization, options.square_fast_path)
+                         options.slack_regularization, options.kkt_shortcut)
         self.m = len(rows)
         self.A = np.zeros((self.m, n))
         self.r = np.zeros(self.m)

@@ -26,7 +26,7 @@ torque_penalty             1e4        exact-penalty (L1) weight w_tau of hard/bo
 slack_regularization       1e-4       eps: slack terms w (|s| + eps s^2 / 2) (strict convexity),
                                       per row unit
 max_iter                   200        iteration cap of the iterative backends
-square_fast_path           true       KKT shortcut: take the equality-constrained solution when
+kkt_shortcut               true       KKT shortcut: take the equality-constrained solution when
                                       it is in the box with multipliers below the penalties
                                       (then it is the QP's optimum, no backend call); false:
                                       the backend solves every step
@@ -71,7 +71,7 @@ class QpOptions:
     torque_penalty: float = 1e4
     slack_regularization: float = 1e-4
     max_iter: int = 200
-    square_fast_path: bool = True
+    kkt_shortcut: bool = True
 
     @classmethod
     def from_mapping(cls, options: Mapping[str, Any] | None, n_joints: int) -> QpOptions:
@@ -175,7 +175,7 @@ def _check_one(key: str, value: Any, n: int, name: str | None = None) -> Any:
             return None
         return _number(key, value, lo_open=True, hi=1e6,
                        allowed="null (off) or a number in (0, 1e6] rad/s^2")
-    if key in ("use_velocity_limits", "square_fast_path"):
+    if key in ("use_velocity_limits", "kkt_shortcut"):
         if not isinstance(value, bool):
             raise ParameterError(_field(key), value, "true or false")
         return value
