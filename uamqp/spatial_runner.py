@@ -256,7 +256,7 @@ def _run_closed(scenario: Scenario, ik: CoreMethod, sim: SpatialValidationSimula
         statuses[res.status.value] = statuses.get(res.status.value, 0) + 1
         if not res.status.usable:
             final["status"] = res.status.value
-            final["reason"] = str(res.info.get("reason", "")) if res.info else ""
+            final["reason"] = res.reason
             return None
         cmd[k] = res.dq
         return res.dq
