@@ -55,6 +55,7 @@ from uamqp.core.methods import (
     CORE_METHODS,
     CoreMethod,
     CoreStepResult,
+    exact_options,
     min_norm_solve,
     register_core_method,
 )
@@ -133,12 +134,7 @@ class FixedBaseIK(CoreMethod):
 
 def _fixed_base_factory(robot: RobotModel, task: TaskSpec, dt_s: float,
                         opts: Mapping[str, Any]) -> FixedBaseIK:
-    try:
-        options = ExactOptions(**opts)
-    except ParameterError as e:  # name the scenario's key path
-        key = e.field.rsplit(".", 1)[-1]
-        raise ParameterError(f"method.options.{key}", e.value, e.allowed) from e
-    return FixedBaseIK(robot, task, dt_s, options)
+    return FixedBaseIK(robot, task, dt_s, exact_options(opts))
 
 
 # -- pink -----------------------------------------------------------------------------------

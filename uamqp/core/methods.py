@@ -149,15 +149,12 @@ class ExactCoreMethod(CoreMethod):
                 status: StepStatus, cond: float, t0: float, t1: float, reason: str
                 ) -> CoreStepResult:
         t2 = time.perf_counter()
-        r = (rows.A @ dq - rhs_all).tolist()  # row residuals, EE rows then torque rows
-        r_ee, r_tau = r[: rows.n_ee], r[rows.n_ee:]
-        info = dict(zip(self._info_keys, r))
+        track, torque, info = row_residuals((rows.A @ dq - rhs_all).tolist(), rows.n_ee,
+                                            self._info_keys)
         return CoreStepResult(
             dq=dq, base_rate=rows.base_rate(dq), status=status,
-            tracking_residual=math.sqrt(sum(x * x for x in r_ee)),
-            torque_residual=math.sqrt(sum(x * x for x in r_tau)) if r_tau else math.nan,
-            build_time_s=t1 - t0, solve_time_s=t2 - t1, condition=cond, info=info,
-            reason=reason)
+            tracking_residual=track, torque_residual=torque, build_time_s=t1 - t0,
+            solve_time_s=t2 - t1, condition=cond, info=info, reason=reason)
 
 
 class CoreGeneralizedJacobian(ExactCoreMethod):
@@ -185,14 +182,29 @@ class CoreExtendedGeneralizedJacobian(ExactCoreMethod):
 CoreMethodFactory = Callable[[RobotModel, TaskSpec, float, Mapping[str, Any]], CoreMethod]
 
 
+def exact_options(opts: Mapping[str, Any]) -> ExactOptions:
+    """:class:`ExactOptions` of a scenario's ``method.options``; errors name
+    ``method.options.<key>``."""
+    try:
+        return ExactOptions(**opts)
+    except ParameterError as e:  # name the scenario's key path
+        key = e.field.rsplit(".", 1)[-1]
+        raise ParameterError(f"method.options.{key}", e.value, e.allowed) from e
+
+
+def row_residuals(residual: list[float], n_ee: int, keys: tuple[str, ...]
+                  ) -> tuple[float, float, dict[str, float]]:
+    """(EE-row residual norm, torque-row residual norm or NaN, per-row ``info``) of the row
+    residuals ``A dq - rhs`` (EE rows first)."""
+    r_ee, r_tau = residual[:n_ee], residual[n_ee:]
+    return (math.sqrt(sum(x * x for x in r_ee)),
+            math.sqrt(sum(x * x for x in r_tau)) if r_tau else math.nan,
+            dict(zip(keys, residual)))
+
+
 def _exact_factory(cls: type[ExactCoreMethod]) -> CoreMethodFactory:
     def make(robot, task, dt_s, opts):
-        try:
-            options = ExactOptions(**opts)
-        except ParameterError as e:  # name the scenario's key path
-            key = e.field.rsplit(".", 1)[-1]
-            raise ParameterError(f"method.options.{key}", e.value, e.allowed) from e
-        return cls(robot, task, dt_s, options)
+        return cls(robot, task, dt_s, exact_options(opts))
     return make
 
 

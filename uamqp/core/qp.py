@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from uamqp.core.methods import CoreMethod, CoreStepResult, register_core_method
+from uamqp.core.methods import CoreMethod, CoreStepResult, register_core_method, row_residuals
 from uamqp.core.rows import CoreRows, RowBuilder
 from uamqp.core.tasks import TaskSpec
 from uamqp.ik.result import StepStatus
@@ -131,13 +131,11 @@ class CoreQpMethod(CoreMethod):
             status = StepStatus.FAILED
         if residual is None:
             residual = rows.A @ dq - rhs
-        res = residual.tolist()  # every task row, used or not
-        r_ee, r_tau = res[: rows.n_ee], res[rows.n_ee:]
-        info = dict(zip(self._info_keys, res))
+        # every task row, used or not
+        track, torque, info = row_residuals(residual.tolist(), rows.n_ee, self._info_keys)
         return CoreStepResult(
             dq=dq, base_rate=rows.base_rate(dq), status=status,
-            tracking_residual=math.sqrt(sum(x * x for x in r_ee)),
-            torque_residual=math.sqrt(sum(x * x for x in r_tau)) if r_tau else math.nan,
+            tracking_residual=track, torque_residual=torque,
             limit_violation=(self.limits.step_violation(self._theta, dq.tolist(),
                                                         self._dq_prev) if status.usable else 0.0),
             build_time_s=t1 - t0, solve_time_s=solve, info=info, reason=reason)
