@@ -18,12 +18,12 @@ import argparse
 
 import numpy as np
 
-from uamqp.core.closed_loop import CoreClosedLoopController
+from uamqp.core.closed_loop import ClosedLoopController
 from uamqp.core.tasks import TaskSpec
 from uamqp.hover_pid import HoverPidParams, PidGains
-from uamqp.methods import make_core_method
+from uamqp.methods import make_method
 from uamqp.robot import RobotState, example_robot, load_urdf
-from uamqp.simulation import SimulationSettings, SpatialValidationSimulator
+from uamqp.simulation import SimulationSettings, ValidationSimulator
 from uamqp.trajectories.spatial import line_3d
 
 
@@ -47,15 +47,15 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     dt = 1e-3
     options = ({"torque_mode": "bounded", "tau_max_Nm": 0.02, "ddq_max_rad_s2": 20.0}
                if args.method.startswith("qp-") else {})
-    method = make_core_method(args.method, robot, task, dt, options)
-    ctrl = CoreClosedLoopController(robot, method, path, task=task, dt_s=dt,
+    method = make_method(args.method, robot, task, dt, options)
+    ctrl = ClosedLoopController(robot, method, path, task=task, dt_s=dt,
                                     ee_feedback_gain_per_s=20.0)
     # a stiff hover controller for a light UAV, with the start's static moment trimmed
     trim = tuple(float(x) for x in -(start.R_B.T @ start.com_gravity_moment))
     att = PidGains(kp=4.0, kd=0.15, ki=2.0)
     hover = HoverPidParams(z=PidGains(kp=40.0, kd=13.0, ki=10.0), roll=att, pitch=att,
                            yaw=att, torque_trim_Nm=trim)
-    uam = SpatialValidationSimulator(robot, SimulationSettings(mode="pid", dt_s=dt),
+    uam = ValidationSimulator(robot, SimulationSettings(mode="pid", dt_s=dt),
                                      hover=hover)
     statuses: dict[str, int] = {}
 

@@ -6,7 +6,7 @@ exact EGJ step <= 20 us median, whole IK loop <= 40 us per step).
 Times (median and p90 over N calls, us) of: RobotState.update, the rows (RowBuilder.build:
 Eqs. 23-25, 34), the solve alone (SVD min-norm), the method's whole solve (rows + solve +
 residuals), the momentum model rates (Eqs. 27-28, 31), the Lie-group integration, and the
-whole open-loop IK step (plan_open_loop_core's wall time / steps, Euler). Results go to
+whole open-loop IK step (plan_open_loop's wall time / steps, Euler). Results go to
 stdout; nothing is asserted.
 """
 
@@ -20,9 +20,9 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from uamqp.core.methods import make_core_method, min_norm_solve
-from uamqp.core.momentum_model import CoreMomentumModel
-from uamqp.core.planner import PlanOptions, integrate_configuration, plan_open_loop_core
+from uamqp.core.methods import make_method, min_norm_solve
+from uamqp.core.momentum_model import MomentumModel
+from uamqp.core.planner import PlanOptions, integrate_configuration, plan_open_loop
 from uamqp.core.rows import RowBuilder, full_velocity
 from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.hover_pid import HoverPidParams
@@ -89,12 +89,12 @@ def profile(robot, task, theta0, repeats: int, disp) -> None:
     v0 = rng.normal(size=robot.nv) * 0.1
     h = state.A_B @ v0
     builder = RowBuilder(state, task)
-    method = make_core_method("egj", robot, task, 1e-3)
+    method = make_method("egj", robot, task, 1e-3)
     rows = builder.build(state, h)
     A = np.vstack((rows.J, rows.F))
     b = rng.normal(size=A.shape[0])
     v_task, target = np.zeros(task.n_ee), state.arm_gravity_moment * 1e-3
-    model = CoreMomentumModel(robot, HoverPidParams(), None, float(state.r_B[2]), state.R_B)
+    model = MomentumModel(robot, HoverPidParams(), None, float(state.r_B[2]), state.R_B)
     res = method.solve(state, h, v_task, target)
     v = full_velocity(state, res.base_rate, res.dq)
     items = [
@@ -114,7 +114,7 @@ def profile(robot, task, theta0, repeats: int, disp) -> None:
         print(f"  {label:42s} median {med:7.1f} us   p90 {p90:7.1f} us")
     traj = Line3(state.ee, disp, 2.0)
     for integ in ("euler", "heun"):
-        plan = plan_open_loop_core(method, robot, traj, theta0,
+        plan = plan_open_loop(method, robot, traj, theta0,
                                    options=PlanOptions(integrator=integ))
         steps = max(plan.steps_completed, 1)
         step = np.median((plan.build_time_s + plan.solve_time_s)[:steps]) * 1e6

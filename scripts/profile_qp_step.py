@@ -1,6 +1,6 @@
 """Profile the QP step: median / p99 of build and solve per backend, with the KKT shortcut
 (``kkt_shortcut``) on and off, on a planar scenario (QpMethod) and on the 7-DOF spatial
-line (CoreQpMethod.solve, excluding RobotState.update), plus the bare backend call on the
+line (QpMethod.solve, excluding RobotState.update), plus the bare backend call on the
 last step's numbers (the floor) and how often the shortcut answered.
 
     python scripts/profile_qp_step.py [--planar S.yaml] [--spatial S.yaml] [--methods ...]
@@ -15,13 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-from uamqp.core.methods import CORE_METHODS, make_core_method
-from uamqp.core.planner import plan_open_loop_core
+from uamqp.core.methods import CORE_METHODS, make_method
+from uamqp.core.planner import plan_open_loop
 from uamqp.ik.planner import plan_open_loop
 from uamqp.methods import available_methods, known_method_names, make_method, register_core_methods
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario
-from uamqp.spatial_runner import core_task, hover_for, prepare_spatial
+from uamqp.runner import core_task, hover_for, prepare
 
 register_core_methods()  # the qp-<backend> names of the core registry
 
@@ -37,9 +37,9 @@ def _planar(sc, name, opts):
 
 
 def _spatial(sc, name, opts):
-    robot, th0, traj, payload = prepare_spatial(sc)
-    m = make_core_method(name, robot, core_task(sc), sc.ik.dt_s, opts)
-    plan = plan_open_loop_core(m, robot, traj, th0, options=sc.plan_options(),
+    robot, th0, traj, payload = prepare(sc)
+    m = make_method(name, robot, core_task(sc), sc.ik.dt_s, opts)
+    plan = plan_open_loop(m, robot, traj, th0, options=sc.plan_options(),
                                hover=hover_for(sc, robot, th0), payload=payload)
     return m, plan, plan.steps_completed
 

@@ -3,7 +3,7 @@
 For every paper scenario the planar IK plan is replayed by
 
 * the planar ``ValidationSimulator`` at 1e-4 s RK4 (today's reference),
-* ``SpatialValidationSimulator`` on the same robot built by ``paper_robot``, planar base and
+* ``ValidationSimulator`` on the same robot built by ``paper_robot``, planar base and
   free flyer, at 1e-4 s and at a step equal to the IK sample interval (1 ms: the imposed spline
   is one cubic per step, so the step integrates smooth data);
 
@@ -32,7 +32,7 @@ from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, 
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario
 from uamqp.simulation import SimulationSettings, ValidationSimulator
-from uamqp.simulation.spatial import SpatialValidationSimulator
+from uamqp.simulation.validation import ValidationSimulator
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ["s4_trolley_ideal", "s4_trolley_pid", "s5_gj2_line", "s5_gj3_line", "s5_gj3_circle",
@@ -86,7 +86,7 @@ def paper_case(name: str, repeats: int) -> dict:
     for base in ("planar", "free_flyer"):
         robot = paper_robot(uam.params, base)
         for dt in (1e-4, sample_dt):
-            sim = SpatialValidationSimulator(robot, SimulationSettings(mode=mode, dt_s=dt),
+            sim = ValidationSimulator(robot, SimulationSettings(mode=mode, dt_s=dt),
                                              hover=hover, payload=pp)
             wall, res = _timed(lambda sim=sim: sim.run(t, th, **kw), repeats)
             m = res.metrics()
@@ -109,7 +109,7 @@ def seven_dof_case(repeats: int, duration_s: float = 5.0) -> dict:
     th = 0.5 * (1.0 - np.cos(np.outer(t, w)))
     out, ref = [], None
     for dt in (1e-4, 1e-3):
-        sim = SpatialValidationSimulator(robot, SimulationSettings(dt_s=dt))
+        sim = ValidationSimulator(robot, SimulationSettings(dt_s=dt))
         wall, res = _timed(lambda sim=sim: sim.run(t, th), repeats)
         m = res.metrics()
         row = {"dt_s": dt, "wall_s_per_sim_s": wall / duration_s,

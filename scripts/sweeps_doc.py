@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uamqp.reports.provenance import machine, package_versions
+from uamqp.provenance import machine, package_versions
 from uamqp.scenarios.shipped import shipped_dir
 from uamqp.sweeps import run_sweep
 from uamqp.sweeps.report import groups, line_axes

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from hypothesis import settings
 
-from uamqp.model import UamParams, build_uam_model
+from uamqp.robot import paper_robot
+from uamqp.robot.table1 import UamParams
 
 # Property tests draw the same examples on every run (CI must not pass or fail by chance);
 # widen the search offline with HYPOTHESIS_PROFILE=explore.
@@ -14,8 +15,9 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
 
 
 @pytest.fixture(params=[2, 3, 4], ids=lambda n: f"n{n}")
-def uam_n(request):
-    return build_uam_model(UamParams.table1(request.param))
+def paper_n(request):
+    """The Table 1 robot with n = 2, 3, 4 links on the planar base."""
+    return paper_robot(UamParams.table1(request.param), "planar")
 
 
 @pytest.fixture

@@ -53,13 +53,13 @@ def _write_folder(out: Path, scenario, names: list[str], data: np.ndarray) -> Pa
 
 @pytest.fixture(scope="module")
 def spatial_dir(tmp_path_factory) -> Path:
-    from uamqp.reports.spatial_results import spatial_trajectory_columns
-    from uamqp.spatial_runner import run_spatial
+    from uamqp.reports.results import trajectory_columns
+    from uamqp.runner import run_scenario
 
     sc = _short(ROOT / "scenarios/spatial/paper_egj_line_free_flyer.yaml")
-    run = run_spatial(sc)
+    run = run_scenario(sc)
     assert run.status == "completed"
-    return _write_folder(tmp_path_factory.mktemp("ff"), sc, *spatial_trajectory_columns(run))
+    return _write_folder(tmp_path_factory.mktemp("ff"), sc, *trajectory_columns(run))
 
 
 @pytest.fixture(scope="module")
@@ -373,16 +373,16 @@ def test_free_flyer_with_cog_off_the_root_origin(tmp_path):
 
     if not robots_available():
         pytest.skip("needs the robots extra: pip install 'uamqp[robots]'")
-    from uamqp.reports.spatial_results import spatial_trajectory_columns
-    from uamqp.spatial_runner import run_spatial
+    from uamqp.reports.results import trajectory_columns
+    from uamqp.runner import run_scenario
 
     data = yaml.safe_load((ROOT / "scenarios/spatial/hextilt_gj_line.yaml").read_text())
     data["trajectory"].update(half_duration_s=0.25, accel_time_s=0.05)
     sc = load_scenario(yaml.safe_dump(data))
-    run = run_spatial(sc)
+    run = run_scenario(sc)
     off = run.robot.model.frames[run.robot.uav_frame].placement.translation
     assert np.linalg.norm(off) > 0.01
-    d = _write_folder(tmp_path / "hextilt", sc, *spatial_trajectory_columns(run))
+    d = _write_folder(tmp_path / "hextilt", sc, *trajectory_columns(run))
     (d / "scenario.yaml").write_text(yaml.safe_dump(data))  # the file as given (see report)
     fr = animate_results(d, tmp_path / "h.html")
     assert fr.ee_check_m < 1e-8

@@ -14,14 +14,14 @@ import test_core_rows as rows_tests
 from test_core_planner import Line3, _balanced, _scenario
 
 from uamqp.core.baselines import PEERS_HINT, FixedBaseIK, PinkIK, pink_model, register_baselines
-from uamqp.core.methods import CORE_METHODS, make_core_method
-from uamqp.core.planner import PlanOptions, plan_open_loop_core
+from uamqp.core.methods import CORE_METHODS, make_method
+from uamqp.core.planner import PlanOptions, plan_open_loop
 from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.errors import ParameterError, SolverNotFoundError
-from uamqp.ik.result import StepStatus
+from uamqp.core.result import StepStatus
 from uamqp.robot.parametric import build_parametric, paper_robot
 from uamqp.robot.state import RobotState
-from uamqp.simulation.spatial import SpatialValidationSimulator
+from uamqp.simulation.validation import ValidationSimulator
 
 register_baselines()
 HAS_PINK = "pink" in sys.modules or __import__("importlib").util.find_spec("pink") is not None
@@ -53,7 +53,7 @@ def random_state(robot, rng, state):
 def test_registry_names():
     register_baselines()  # idempotent
     assert {"fixed-base", "pink"} <= set(CORE_METHODS)
-    assert isinstance(make_core_method("fixed-base", seven_dof(), NO_TORQUE), FixedBaseIK)
+    assert isinstance(make_method("fixed-base", seven_dof(), NO_TORQUE), FixedBaseIK)
 
 
 # -- fixed-base -----------------------------------------------------------------------------
@@ -69,7 +69,7 @@ def test_fixed_base_is_the_arm_pseudo_inverse(name, task, rng):
     """dq = (S J_em)^+ v_task at random states (any base pose, momentum ignored); base rate 0;
     residual in its own model ~0; no torque model (NaN); condition = cond_2(S J_em)."""
     robot = ROBOTS[name]()
-    method = make_core_method("fixed-base", robot, task)
+    method = make_method("fixed-base", robot, task)
     state = RobotState(robot)
     for _ in range(5):
         random_state(robot, rng, state)
@@ -90,23 +90,23 @@ def test_fixed_base_statuses():
     arm (dq = 0) and says why."""
     robot = paper_robot(base="planar")
     state = RobotState(robot).update(robot.configuration(np.zeros(3)))  # arm straight down
-    res = make_core_method("fixed-base", robot, PLANAR_TASK).solve(
+    res = make_method("fixed-base", robot, PLANAR_TASK).solve(
         state, np.zeros(6), np.array([0.1, 0.0]), np.zeros(3))
     assert res.status is StepStatus.SINGULAR and not res.dq.any()
     assert "method.singular_condition" in res.reason
-    strict = make_core_method("fixed-base", robot, PLANAR_TASK,
+    strict = make_method("fixed-base", robot, PLANAR_TASK,
                               options={"singular_condition": 1.01})
     state.update(robot.configuration(np.array([0.6, -1.7, 1.0])))
     res = strict.solve(state, np.zeros(6), np.array([0.1, 0.0]), np.zeros(3))
     assert res.status is StepStatus.SINGULAR and res.condition > 1.01
     ff = paper_robot(base="free_flyer")
-    res = make_core_method("fixed-base", ff, TaskSpec()).solve(
+    res = make_method("fixed-base", ff, TaskSpec()).solve(
         RobotState(ff).update(ff.configuration(np.array([0.6, -1.7, 1.0]))), np.zeros(6),
         np.array([0.1, 0.1, 0.0]), np.zeros(3))
     assert res.status is StepStatus.SINGULAR and not res.dq.any()
     five = build_parametric(rows_tests.seven_dof_spec(n=5), "free_flyer")
     pose = TaskSpec(orientation=True)
-    res = make_core_method("fixed-base", five, pose).solve(
+    res = make_method("fixed-base", five, pose).solve(
         RobotState(five).update(five.configuration(np.full(5, 0.3))), np.zeros(6),
         np.ones(6) * 0.01, np.zeros(3))
     assert res.status is StepStatus.INSUFFICIENT_DOF and "6 EE rows" in res.reason
@@ -126,7 +126,7 @@ def test_fixed_base_plan_tracks_in_its_own_model_with_the_base_fixed():
     drift, O(dt^3))."""
     robot = seven_dof()
     traj = _line7(robot, THETA7)
-    plan = plan_open_loop_core(make_core_method("fixed-base", robot, NO_TORQUE), robot, traj,
+    plan = plan_open_loop(make_method("fixed-base", robot, NO_TORQUE), robot, traj,
                                THETA7, options=PlanOptions(integrator="heun"))
     assert plan.final_status == "completed"
     np.testing.assert_array_equal(plan.q[:, :7], np.tile(plan.q[0, :7], (len(plan.t), 1)))
@@ -147,10 +147,10 @@ def test_fixed_base_misses_the_path_by_the_base_motion():
     def desired(ts):
         return np.array([traj.sample(t).p for t in ts])
 
-    sim = SpatialValidationSimulator(robot)
+    sim = ValidationSimulator(robot)
     errs = {}
     for name in ("fixed-base", "gj"):
-        plan = plan_open_loop_core(make_core_method(name, robot, NO_TORQUE), robot, traj,
+        plan = plan_open_loop(make_method(name, robot, NO_TORQUE), robot, traj,
                                    theta0)
         res = sim.run(plan.t, plan.theta, desired=desired)
         errs[name] = res.ee_error.max()
@@ -190,9 +190,9 @@ def test_pink_tracks_in_its_own_model(name):
     integration drift plus the integral of its per-step residual; its base belief barely
     moves (< 0.1 % of the EE path: the UAV task penalises the base twist)."""
     robot, theta0, traj, task = PINK_CASES[name]()
-    fb = plan_open_loop_core(make_core_method("fixed-base", robot, task), robot, traj, theta0)
-    method = make_core_method("pink", robot, task)
-    plan = plan_open_loop_core(method, robot, traj, theta0)
+    fb = plan_open_loop(make_method("fixed-base", robot, task), robot, traj, theta0)
+    method = make_method("pink", robot, task)
+    plan = plan_open_loop(method, robot, traj, theta0)
     assert plan.final_status == "completed"
     assert set(plan.status) == {StepStatus.OPTIMAL.value}
     assert np.isfinite(plan.dtheta).all() and np.abs(plan.dtheta).max() < 4.0
@@ -216,10 +216,10 @@ def test_pink_commands_only_the_arm_and_returns_its_base_belief(rng):
     robot = seven_dof()
     state = RobotState(robot).update(robot.configuration(THETA7))
     v = np.array([0.05, -0.03, 0.04])
-    fb = make_core_method("fixed-base", robot, NO_TORQUE).solve(state, np.zeros(6), v,
+    fb = make_method("fixed-base", robot, NO_TORQUE).solve(state, np.zeros(6), v,
                                                                 np.zeros(3))
     for opts in ({}, {"base_cost": 0.0}):
-        method = make_core_method("pink", robot, NO_TORQUE, options=opts)
+        method = make_method("pink", robot, NO_TORQUE, options=opts)
         conf = method.configuration
         res = method.solve(state, np.zeros(6), v, np.zeros(3))
         assert method.configuration is conf  # built once, updated per step
@@ -244,9 +244,9 @@ def test_heavy_uav_pink_fixed_base_and_gj_agree(rng):
             by -1/2 [v dt]x J_w, the EE angular rows J_w)."""
     robot = seven_dof(uav_scale=1e6)
     dt = 1e-3
-    fb = make_core_method("fixed-base", robot, NO_TORQUE)
-    gj = make_core_method("gj", robot, NO_TORQUE)
-    pk = make_core_method("pink", robot, NO_TORQUE, dt)
+    fb = make_method("fixed-base", robot, NO_TORQUE)
+    gj = make_method("gj", robot, NO_TORQUE)
+    pk = make_method("pink", robot, NO_TORQUE, dt)
     state = RobotState(robot)
     for _ in range(5):
         random_state(robot, rng, state)
@@ -278,27 +278,27 @@ def test_pink_keeps_the_arm_limits_including_overrides():
     assert m.upperPositionLimit[0] > 1e20  # the base is unbounded
     state = RobotState(robot).update(robot.configuration(THETA7))
     v = np.array([0.3, -0.2, 0.25])
-    free = make_core_method("fixed-base", robot, NO_TORQUE).solve(state, np.zeros(6), v,
+    free = make_method("fixed-base", robot, NO_TORQUE).solve(state, np.zeros(6), v,
                                                                   np.zeros(3))
     assert abs(free.dq[0]) > 0.05
-    res = make_core_method("pink", robot, NO_TORQUE).solve(state, np.zeros(6), v, np.zeros(3))
+    res = make_method("pink", robot, NO_TORQUE).solve(state, np.zeros(6), v, np.zeros(3))
     assert res.status is StepStatus.OPTIMAL
     assert abs(res.dq[0]) <= 0.05 + 1e-9
     assert np.abs(res.dq).max() <= 4.0 + 1e-9
 
 
 def test_pink_missing_gives_the_install_hint(monkeypatch):
-    """Without pink, ``make_core_method("pink")`` raises SolverNotFoundError with the pip hint,
+    """Without pink, ``make_method("pink")`` raises SolverNotFoundError with the pip hint,
     not an ImportError traceback; fixed-base is unaffected."""
     monkeypatch.setitem(sys.modules, "pink", None)  # import pink -> ImportError
     robot = seven_dof()
     with pytest.raises(SolverNotFoundError) as info:
-        make_core_method("pink", robot, NO_TORQUE)
+        make_method("pink", robot, NO_TORQUE)
     e = info.value
     assert 'pip install "uamqp[peers]"' in str(e) and PEERS_HINT in e.hint
     assert e.name == "pink" and "fixed-base" in e.available and "pink" not in e.available
     assert e.__cause__ is None and e.__suppress_context__
-    assert isinstance(make_core_method("fixed-base", robot, NO_TORQUE), FixedBaseIK)
+    assert isinstance(make_method("fixed-base", robot, NO_TORQUE), FixedBaseIK)
 
 
 @pytest.mark.parametrize("name,opts,field", [
@@ -317,7 +317,7 @@ def test_options_are_validated(name, opts, field):
     if name == "pink" and not HAS_PINK and set(opts) <= PinkIK.option_keys:
         pytest.skip('pink missing: pip install "uamqp[peers]"')
     with pytest.raises(ParameterError) as info:
-        make_core_method(name, seven_dof(), NO_TORQUE, options=opts)
+        make_method(name, seven_dof(), NO_TORQUE, options=opts)
     assert info.value.field == field
     assert repr(next(iter(opts.values()))) in str(info.value)
 
@@ -330,7 +330,7 @@ def test_pink_step_solves_the_qp_pink_builds():
 
     robot = seven_dof()
     state = RobotState(robot).update(robot.configuration(THETA7))
-    method = make_core_method("pink", robot, NO_TORQUE, options={"joint_limits": False})
+    method = make_method("pink", robot, NO_TORQUE, options={"joint_limits": False})
     res = method.solve(state, np.zeros(6), np.array([0.05, -0.03, 0.04]), np.zeros(3))
     prob = pink.build_ik(method.configuration, method.tasks, 1e-3,
                          damping=method.options.damping, limits=[])
@@ -340,9 +340,9 @@ def test_pink_step_solves_the_qp_pink_builds():
 
 
 def _closed_loop_error(robot, name, theta0, traj, gain):
-    from uamqp.core.closed_loop import CoreClosedLoopController
+    from uamqp.core.closed_loop import ClosedLoopController
 
-    ctrl = CoreClosedLoopController(robot, make_core_method(name, robot, NO_TORQUE), traj,
+    ctrl = ClosedLoopController(robot, make_method(name, robot, NO_TORQUE), traj,
                                     dt_s=1e-3, ee_feedback_gain_per_s=gain)
     ctrl.reset()
 
@@ -350,7 +350,7 @@ def _closed_loop_error(robot, name, theta0, traj, gain):
         res = ctrl.step(t, q, v, dq_prev)
         return res.dq if res.status.usable else None
 
-    res, done = SpatialValidationSimulator(robot).run_closed_loop(
+    res, done = ValidationSimulator(robot).run_closed_loop(
         command, theta0, duration_s=traj.duration_s, control_dt_s=1e-3,
         desired=lambda ts: np.array([traj.sample(t).p for t in ts]))
     assert done == int(round(traj.duration_s / 1e-3))

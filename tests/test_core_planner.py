@@ -13,16 +13,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from uamqp.core.closed_loop import CoreClosedLoopController
-from uamqp.core.methods import make_core_method
-from uamqp.core.momentum_model import CoreMomentumModel
-from uamqp.core.planner import PlanOptions, plan_open_loop_core
+from uamqp.core.closed_loop import ClosedLoopController
+from uamqp.core.methods import make_method
+from uamqp.core.momentum_model import MomentumModel
+from uamqp.core.planner import PlanOptions, plan_open_loop
 from uamqp.core.rows import full_velocity
 from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.hover_pid import HoverPid, HoverPidParams, PidGains
 from uamqp.ik.closed_loop import ClosedLoopController
 from uamqp.ik.planner import MomentumModel, plan_open_loop
-from uamqp.ik.result import StepResult, StepStatus
+from uamqp.core.result import StepResult, StepStatus
 from uamqp.methods import make_method
 from uamqp.robot.parametric import build_parametric, paper_robot
 from uamqp.robot.state import RobotState
@@ -99,8 +99,8 @@ def test_planar_equivalence(name, integrator, base):
     sc, uam, q0, traj, payload = _scenario(name)
     ref = _reference(name, integrator)
     robot = paper_robot(sc.uam_params(), base)
-    method = make_core_method(sc.method.name, robot, PLANAR_TASK, sc.ik.dt_s)
-    plan = plan_open_loop_core(method, robot, XZTrajectory(traj), q0, task=PLANAR_TASK,
+    method = make_method(sc.method.name, robot, PLANAR_TASK, sc.ik.dt_s)
+    plan = plan_open_loop(method, robot, XZTrajectory(traj), q0, task=PLANAR_TASK,
                                options=PlanOptions(dt_s=sc.ik.dt_s, integrator=integrator),
                                hover=sc.hover_params(), payload=payload)
     assert plan.final_status == ref.final_status == "completed"
@@ -156,7 +156,7 @@ def test_hover_planar_case_is_eq2(base, rng):
     state = RobotState(robot)
     planar = MomentumModel(uam, hover, payload, z_ref_m=0.02)
     pid = HoverPid(hover, uam.params.total_mass_kg, uam.params.gravity_mps2, z_ref_m=0.02)
-    core = CoreMomentumModel(robot, hover, payload, z_ref_m=0.02, R_ref=np.eye(3))
+    core = MomentumModel(robot, hover, payload, z_ref_m=0.02, R_ref=np.eye(3))
     for t in (0.5, 2.5):  # before and after the grasp
         q3 = np.concatenate((rng.normal(size=3) * 0.1, q0 + rng.normal(size=3) * 0.2))
         v3 = rng.normal(size=6) * 0.3
@@ -191,7 +191,7 @@ def test_free_floating_gj_keeps_momentum():
     zero = PidGains(0.0, 0.0, 0.0)
     hover = HoverPidParams(z=zero, phi=zero, gravity_feedforward=False)
     task = TaskSpec(zero_torque_axes=())
-    plan = plan_open_loop_core(make_core_method("gj", robot, task), robot, traj, theta0,
+    plan = plan_open_loop(make_method("gj", robot, task), robot, traj, theta0,
                                task=task, options=PlanOptions(integrator="heun"), hover=hover)
     assert plan.final_status == "completed"
     assert np.abs(plan.h).max() < 1e-12
@@ -237,7 +237,7 @@ def test_seven_dof_pose_and_zero_torque_in_3d():
     traj = Line3(state.ee, [0.06, -0.04, 0.05], 1.0)
     pose = TaskSpec(orientation=True, zero_torque_axes=())
     opts = PlanOptions(integrator="heun", ee_feedback_gain_per_s=10.0)
-    plan = plan_open_loop_core(make_core_method("gj", robot, pose), robot, traj, theta0,
+    plan = plan_open_loop(make_method("gj", robot, pose), robot, traj, theta0,
                                options=opts)
     assert plan.final_status == "completed"
     assert np.abs(plan.ee_model - plan.ee_des).max() < 1e-5
@@ -245,13 +245,13 @@ def test_seven_dof_pose_and_zero_torque_in_3d():
     theta_b = _balanced(robot, theta0, joints=[1, 2])  # the 3-D form of Sec. 3's start
     traj = Line3(state.update(robot.configuration(theta_b)).ee, [0.06, -0.04, 0.05], 1.0)
     task = TaskSpec()
-    plan = plan_open_loop_core(make_core_method("egj", robot, task), robot, traj, theta_b,
+    plan = plan_open_loop(make_method("egj", robot, task), robot, traj, theta_b,
                                options=opts)
     assert plan.final_status == "completed"
     assert np.nanmax(plan.torque_residual) < 1e-10
     assert np.abs(plan.ee_model - plan.ee_des).max() < 1e-5
     full = TaskSpec(orientation=True)
-    plan = plan_open_loop_core(make_core_method("egj", robot, full), robot, traj, theta0)
+    plan = plan_open_loop(make_method("egj", robot, full), robot, traj, theta0)
     assert plan.final_status == "insufficient_dof" and "9 equality rows" in plan.reason
 
 
@@ -261,8 +261,8 @@ def test_plan_stops_on_insufficient_dof():
     robot = build_parametric(rows_tests.seven_dof_spec(n=5), "free_flyer")
     theta0 = np.full(5, 0.3)
     state = RobotState(robot).update(robot.configuration(theta0))
-    method = make_core_method("egj", robot, TaskSpec())
-    plan = plan_open_loop_core(method, robot, Line3(state.ee, [0.05, 0, 0], 0.5), theta0)
+    method = make_method("egj", robot, TaskSpec())
+    plan = plan_open_loop(method, robot, Line3(state.ee, [0.05, 0, 0], 0.5), theta0)
     assert plan.final_status == StepStatus.INSUFFICIENT_DOF.value
     assert plan.steps_completed == 0 and "QP" in plan.reason
     assert plan.status[0] == "insufficient_dof"
@@ -278,7 +278,7 @@ def test_closed_loop_equals_planar_controller(base):
     planar = ClosedLoopController(uam, make_method("egj", uam, dt), traj, dt_s=dt,
                                   ee_feedback_gain_per_s=5.0, payload=payload)
     robot = paper_robot(sc.uam_params(), base)
-    core = CoreClosedLoopController(robot, make_core_method("egj", robot, PLANAR_TASK, dt),
+    core = ClosedLoopController(robot, make_method("egj", robot, PLANAR_TASK, dt),
                                     XZTrajectory(traj), dt_s=dt, ee_feedback_gain_per_s=5.0,
                                     payload=payload)
     planar.reset()
@@ -308,22 +308,22 @@ def test_simulator_reaction_torque_is_the_rows_prediction():
     step's mean, compared at mid-step) to 0.5 % of its peak, and EGJ (3 + 3 rows) removes it."""
     import test_core_rows as rows_tests
 
-    from uamqp.simulation.spatial import SpatialValidationSimulator
+    from uamqp.simulation.validation import ValidationSimulator
 
     robot = build_parametric(rows_tests.seven_dof_spec(), "free_flyer")
     theta0 = _balanced(robot, np.array([0.3, -0.5, 0.2, 0.8, -0.3, 0.6, 0.1]), [1, 2])
     state = RobotState(robot).update(robot.configuration(theta0))
     traj = Line3(state.ee, [0.06, -0.04, 0.05], 1.0)
-    sim = SpatialValidationSimulator(robot)
+    sim = ValidationSimulator(robot)
     dt = 1e-3
-    gj = plan_open_loop_core(make_core_method("gj", robot, TaskSpec()), robot, traj, theta0)
+    gj = plan_open_loop(make_method("gj", robot, TaskSpec()), robot, traj, theta0)
     res = sim.run(gj.t, gj.theta)
     predicted = gj.torque_residual / dt
     simulated = np.interp(gj.t - 0.5 * dt, res.t, res.tau_norm)
     peak = res.tau_norm.max()
     assert peak > 0.5
     assert np.abs(predicted - simulated)[1:].max() < 5e-3 * peak
-    egj = plan_open_loop_core(make_core_method("egj", robot, TaskSpec()), robot, traj, theta0,
+    egj = plan_open_loop(make_method("egj", robot, TaskSpec()), robot, traj, theta0,
                               options=PlanOptions(integrator="heun"))
     res = sim.run(egj.t, egj.theta)
     assert res.tau_norm.max() < 1e-5  # N m, ~1e-7 against GJ's ~0.85

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import yaml
 
-from uamqp.core.methods import CORE_METHODS, make_core_method
-from uamqp.core.planner import PlanOptions, plan_open_loop_core
-from uamqp.core.qp import CoreQpMethod
+from uamqp.core.methods import CORE_METHODS, make_method
+from uamqp.core.planner import PlanOptions, plan_open_loop
+from uamqp.core.qp import QpMethod
 from uamqp.core.tasks import PLANAR_TASK
 from uamqp.errors import ParameterError
 from uamqp.ik.planner import plan_open_loop
@@ -21,7 +21,7 @@ from uamqp.methods import known_method_names, make_method, register_core_methods
 from uamqp.robot.parametric import paper_robot
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario
-from uamqp.spatial_runner import core_task, hover_for, prepare_spatial
+from uamqp.runner import core_task, hover_for, prepare
 
 register_core_methods()  # the qp-<backend> names of the core registry
 
@@ -42,7 +42,7 @@ def _arm7(half_duration_s: float = 1.0, limits: tuple = ()):
     data = yaml.safe_load(ARM7.read_text())
     data["trajectory"]["half_duration_s"] = half_duration_s
     sc = load_scenario(yaml.safe_dump(data), methods=known_method_names())
-    robot, th0, traj, payload = prepare_spatial(sc)
+    robot, th0, traj, payload = prepare(sc)
     if limits:
         robot = robot.with_limits({k: dict(v) for k, v in limits})
     return sc, robot, th0, traj, payload
@@ -50,8 +50,8 @@ def _arm7(half_duration_s: float = 1.0, limits: tuple = ()):
 
 def _run7(name: str, options: dict | None = None, limits: tuple = (), half: float = 1.0):
     sc, robot, th0, traj, payload = _arm7(half, limits)
-    m = make_core_method(name, robot, core_task(sc), sc.ik.dt_s, options or {})
-    plan = plan_open_loop_core(m, robot, traj, th0, options=sc.plan_options(),
+    m = make_method(name, robot, core_task(sc), sc.ik.dt_s, options or {})
+    plan = plan_open_loop(m, robot, traj, th0, options=sc.plan_options(),
                                hover=hover_for(sc, robot, th0), payload=payload)
     return plan, m, robot, sc
 
@@ -90,8 +90,8 @@ def test_core_qp_equals_the_planar_qp_on_the_paper_line():
     ref = plan_open_loop(make_method("qp-daqp", uam, sc.ik.dt_s, None, opts), uam, traj, q0,
                          options=sc.plan_options(), hover=sc.hover_params(), payload=payload)
     robot = paper_robot(sc.uam_params(), "planar")
-    m = make_core_method("qp-daqp", robot, PLANAR_TASK, sc.ik.dt_s, opts)
-    plan = plan_open_loop_core(m, robot, XZTrajectory(traj), q0, task=PLANAR_TASK,
+    m = make_method("qp-daqp", robot, PLANAR_TASK, sc.ik.dt_s, opts)
+    plan = plan_open_loop(m, robot, XZTrajectory(traj), q0, task=PLANAR_TASK,
                                options=PlanOptions(dt_s=sc.ik.dt_s), hover=sc.hover_params(),
                                payload=payload)
     assert plan.final_status == ref.final_status == "completed"
@@ -127,7 +127,7 @@ def test_limits_hold_after_every_step_on_the_7dof_arm(mode):
     assert pos_e > 1e-3 or plan_e.final_status != "completed"
     opts = {"torque_mode": mode, "ddq_max_rad_s2": 5.0, "tau_max_Nm": 0.05}
     _, robot, th0, traj, payload = _arm7(1.0, limits)
-    m = make_core_method(_backend("qp-daqp"), robot, core_task(sc), sc.ik.dt_s, opts)
+    m = make_method(_backend("qp-daqp"), robot, core_task(sc), sc.ik.dt_s, opts)
     per_axis: list[tuple[str, list[float]]] = []
     solve = m.solve
 
@@ -138,7 +138,7 @@ def test_limits_hold_after_every_step_on_the_7dof_arm(mode):
         return res
 
     m.solve = record
-    plan = plan_open_loop_core(m, robot, traj, th0, options=sc.plan_options(),
+    plan = plan_open_loop(m, robot, traj, th0, options=sc.plan_options(),
                                hover=hover_for(sc, robot, th0), payload=payload)
     assert plan.final_status == "completed"
     pos, vel, acc = _commanded_excess(plan, robot, sc.ik.dt_s, 5.0)
@@ -158,10 +158,10 @@ def _freeze(limits):
 def test_per_axis_options_and_named_errors():
     sc, robot, *_ = _arm7(1.0)
     task = core_task(sc)
-    m = make_core_method(_backend("qp-daqp"), robot, task, sc.ik.dt_s,
+    m = make_method(_backend("qp-daqp"), robot, task, sc.ik.dt_s,
                          {"torque_mode": {"roll": "bounded", "pitch": "soft", "yaw": "off"},
                           "tau_max_Nm": {"roll": 0.2}, "torque_weight": {"pitch": 10.0}})
-    assert isinstance(m, CoreQpMethod)
+    assert isinstance(m, QpMethod)
     assert [r.mode for r in m.qp.rows] == ["hard"] * 3 + ["bounded", "soft"]
     assert m.qp.rows[3].beta == pytest.approx(0.2 * sc.ik.dt_s)
     assert m.qp.rows[4].quad == 10.0
@@ -170,7 +170,7 @@ def test_per_axis_options_and_named_errors():
                         ({"tau_max_Nm": {"roll": -1.0}}, "method.options.tau_max_Nm.roll"),
                         ({"torque_mode": "medium"}, "method.options.torque_mode")):
         with pytest.raises(ParameterError) as e:
-            make_core_method("qp-daqp", robot, task, sc.ik.dt_s, opts)
+            make_method("qp-daqp", robot, task, sc.ik.dt_s, opts)
         assert e.value.field == field
 
 
@@ -195,14 +195,14 @@ def test_hextilt_three_torque_rows_where_the_exact_egj_has_no_answer():
     data["task"]["zero_torque_axes"] = ["roll", "pitch", "yaw"]
     data["trajectory"]["half_duration_s"] = 1.0
     sc = load_scenario(yaml.safe_dump(data), methods=known_method_names())
-    robot, th0, traj, payload = prepare_spatial(sc)
+    robot, th0, traj, payload = prepare(sc)
     task = core_task(sc)
-    plan_e = plan_open_loop_core(make_core_method("egj", robot, task, sc.ik.dt_s), robot,
+    plan_e = plan_open_loop(make_method("egj", robot, task, sc.ik.dt_s), robot,
                                  traj, th0, hover=hover_for(sc, robot, th0))
     assert plan_e.final_status == "insufficient_dof"
     opts = {"torque_mode": "bounded", "tau_max_Nm": 0.005, "ddq_max_rad_s2": 50.0}
-    m = make_core_method(_backend("qp-daqp"), robot, task, sc.ik.dt_s, opts)
-    plan = plan_open_loop_core(m, robot, traj, th0, options=sc.plan_options(),
+    m = make_method(_backend("qp-daqp"), robot, task, sc.ik.dt_s, opts)
+    plan = plan_open_loop(m, robot, traj, th0, options=sc.plan_options(),
                                hover=hover_for(sc, robot, th0))
     assert plan.final_status == "completed"
     pos, vel, acc = _commanded_excess(plan, robot, sc.ik.dt_s, 50.0)

@@ -13,13 +13,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from uamqp.core.methods import CoreStepResult, make_core_method, min_norm_solve
+from uamqp.core.methods import StepResult, make_method, min_norm_solve
 from uamqp.core.planner import integrate_configuration
 from uamqp.core.rows import RowBuilder, base_momentum, full_velocity
 from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.errors import ParameterError, SolverNotFoundError
 from uamqp.ik.generalized_jacobian import GeneralizedJacobian, zero_torque_row
-from uamqp.ik.result import StepStatus
+from uamqp.core.result import StepStatus
 from uamqp.model import UamParams, build_uam_model
 from uamqp.model.configuration import UamConfiguration
 from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
@@ -98,24 +98,24 @@ def test_task_spec_validates_and_normalises():
 
 def test_registry_errors(robot7):
     with pytest.raises(SolverNotFoundError) as e:
-        make_core_method("egjx", robot7, TaskSpec())
+        make_method("egjx", robot7, TaskSpec())
     assert "egj" in str(e.value)
     with pytest.raises(ParameterError) as e:
-        make_core_method("gj", robot7, TaskSpec(), 1e-3, {"weight": 2.0})
+        make_method("gj", robot7, TaskSpec(), 1e-3, {"weight": 2.0})
     assert e.value.field == "method.options.weight" and "singular_condition" in str(e.value)
     with pytest.raises(ParameterError) as e:
-        make_core_method("gj", paper_robot(), TaskSpec(position_axes="xyz"))
+        make_method("gj", paper_robot(), TaskSpec(position_axes="xyz"))
     assert e.value.field == "task.position_axes"
     with pytest.raises(ParameterError) as e:
-        make_core_method("egj", robot7, TaskSpec(zero_torque_axes=()))
+        make_method("egj", robot7, TaskSpec(zero_torque_axes=()))
     assert e.value.field == "task.zero_torque_axes"
     with pytest.raises(ParameterError) as e:
-        make_core_method("gj", robot7, TaskSpec(), -1.0)
+        make_method("gj", robot7, TaskSpec(), -1.0)
     assert e.value.field == "ik.dt_s"
     with pytest.raises(ParameterError) as e:
-        make_core_method("egj", robot7, TaskSpec(), 1e-3, {"singular_condition": 0.5})
+        make_method("egj", robot7, TaskSpec(), 1e-3, {"singular_condition": 0.5})
     assert e.value.field == "method.options.singular_condition"
-    m = make_core_method("egj", robot7, TaskSpec(), 1e-3, {"singular_condition": 1e6})
+    m = make_method("egj", robot7, TaskSpec(), 1e-3, {"singular_condition": 1e6})
     assert m.options.singular_condition == 1e6
 
 
@@ -247,7 +247,7 @@ def test_egj_holds_arm_momentum_at_target(robot7, rng):
     momentum about B reaches its target on all three axes (row residual < 1e-10), and the
     system momentum is the one given."""
     task = TaskSpec()
-    method = make_core_method("egj", robot7, task, 1e-3)
+    method = make_method("egj", robot7, task, 1e-3)
     state = RobotState(robot7)
     for _ in range(5):
         q, v0 = random_state(robot7, rng, base_scale=0.2)
@@ -256,7 +256,7 @@ def test_egj_holds_arm_momentum_at_target(robot7, rng):
         v_task = rng.normal(size=3) * 0.1
         target = rng.normal(size=3) * 0.05
         res = method.solve(state, h, v_task, target)
-        assert isinstance(res, CoreStepResult) and res.status is StepStatus.SOLVED
+        assert isinstance(res, StepResult) and res.status is StepStatus.SOLVED
         assert res.dq.shape == (7,) and res.base_rate.shape == (6,)
         v = full_velocity(state, res.base_rate, res.dq)
         np.testing.assert_allclose(state.H_arm[3:] @ v, target, atol=1e-10)
@@ -270,7 +270,7 @@ def test_egj_holds_arm_momentum_at_target(robot7, rng):
 def test_gj_is_min_norm_and_reports_the_torque_row(robot7, rng):
     """gj: J* dq = v_task - drift with dq in the row space of J* (min norm, Eq. 8); its
     torque residual is the arm-momentum mismatch the UAV must absorb."""
-    method = make_core_method("gj", robot7, TaskSpec(), 1e-3)
+    method = make_method("gj", robot7, TaskSpec(), 1e-3)
     state = RobotState(robot7)
     q, v0 = random_state(robot7, rng)
     state.update(q)
@@ -286,7 +286,7 @@ def test_gj_is_min_norm_and_reports_the_torque_row(robot7, rng):
 
 def test_egj_on_five_dof_is_insufficient_dof(rng):
     robot5 = build_parametric(seven_dof_spec(n=5), "free_flyer")
-    method = make_core_method("egj", robot5, TaskSpec(), 1e-3)
+    method = make_method("egj", robot5, TaskSpec(), 1e-3)
     state = RobotState(robot5)
     q, v = random_state(robot5, rng)
     state.update(q)
@@ -298,12 +298,12 @@ def test_egj_on_five_dof_is_insufficient_dof(rng):
         assert "6 equality rows" in res.reason and "5 DOF" in res.reason
         assert "QP" in res.reason and "soft" in res.reason
     # 3 + 2 rows fit the 5 DOF
-    ok = make_core_method("egj", robot5, TaskSpec(zero_torque_axes=("roll", "pitch")))
+    ok = make_method("egj", robot5, TaskSpec(zero_torque_axes=("roll", "pitch")))
     assert ok.solve(state, h, np.zeros(3), np.zeros(3)).status is StepStatus.SOLVED
 
 
 def test_non_finite_input_fails_by_name(robot7):
-    method = make_core_method("gj", robot7, TaskSpec())
+    method = make_method("gj", robot7, TaskSpec())
     state = RobotState(robot7).update(robot7.configuration(np.full(7, 0.3)))
     res = method.solve(state, np.full(6, np.nan), np.zeros(3), np.zeros(3))
     assert res.status is StepStatus.FAILED and "non-finite" in res.reason
@@ -315,7 +315,7 @@ def test_folded_arm_is_singular(base):
     """Links 1 and 2 folded onto one line, link 3 along it: every joint moves the EE
     across the line only, so the x-z rows lose rank."""
     robot = paper_robot(UamParams.table1(3), base)
-    method = make_core_method("egj", robot, PLANAR_TASK, 1e-3)
+    method = make_method("egj", robot, PLANAR_TASK, 1e-3)
     state = RobotState(robot).update(robot.configuration(np.array([0.0, math.pi, 0.0])))
     res = method.solve(state, np.zeros(6), np.array([0.01, 0.01]), np.zeros(3))
     assert res.status is StepStatus.SINGULAR and not res.status.usable

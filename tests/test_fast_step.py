@@ -13,7 +13,7 @@ from uamqp.ik.methods import (
     _min_norm_solve,
 )
 from uamqp.ik.planner import plan_open_loop
-from uamqp.ik.result import StepResult, StepStatus
+from uamqp.core.result import StepResult, StepStatus
 from uamqp.methods import known_method_names, make_method
 from uamqp.model import UamConfiguration, UamParams, build_uam_model
 from uamqp.runner import prepare

@@ -13,9 +13,9 @@ import yaml
 from uamqp.errors import ParameterError, SolverNotFoundError
 from uamqp.ik.methods import IkMethod
 from uamqp.ik.planner import plan_open_loop
-from uamqp.ik.result import StepStatus
+from uamqp.core.result import StepStatus
 from uamqp.methods import available_methods, known_method_names, make_method
-from uamqp.model.params import LinkParams
+from uamqp.robot.table1 import LinkParams
 from uamqp.qp.backends import QpBackend
 from uamqp.qp.controller import QpMethod
 from uamqp.qp.limits import PositionLimit
@@ -194,7 +194,7 @@ def _state(n=3, links=None, options=None, backend="qp-daqp"):
     """A QP method and a (cfg, momentum, v, target) of the s6 start state, moving."""
     from uamqp.model.builder import build_uam_model
     from uamqp.model.configuration import UamConfiguration
-    from uamqp.model.params import UamParams
+    from uamqp.robot.table1 import UamParams
 
     params = UamParams(links=tuple(links or (LinkParams(),) * n))
     uam = build_uam_model(params)
@@ -358,7 +358,7 @@ def test_names_are_explicit_and_uninstalled_ones_give_a_hint():
     missing = [n for n in names if n not in available_methods()]
     if missing:
         from uamqp.model.builder import build_uam_model
-        from uamqp.model.params import UamParams
+        from uamqp.robot.table1 import UamParams
 
         with pytest.raises(SolverNotFoundError, match="pip install"):
             make_method(missing[0], build_uam_model(UamParams()), 1e-3)

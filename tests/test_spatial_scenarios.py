@@ -10,17 +10,17 @@ import pytest
 import yaml
 
 from uamqp.cli import main
-from uamqp.core.planner import plan_open_loop_core
+from uamqp.core.planner import plan_open_loop
 from uamqp.robot.library import INSTALL_HINT, robots_available
 from uamqp.runner import run_scenario
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import shipped_dir, shipped_files
-from uamqp.spatial_runner import (
-    SpatialRunResult,
+from uamqp.runner import (
+    RunResult,
     core_task,
     hover_for,
     make_method_for,
-    prepare_spatial,
+    prepare,
 )
 
 SPATIAL = shipped_files("spatial")
@@ -52,7 +52,7 @@ def test_paper_robot_on_a_free_flyer_equals_the_planar_run(spatial, planar):
     y, roll and yaw staying 0 (issue 8's planar-equivalence test, end to end)."""
     ff = run_scenario(_load(spatial))
     pl = run_scenario(_load(planar))
-    assert isinstance(ff, SpatialRunResult)
+    assert isinstance(ff, RunResult)
     assert ff.status == pl.status == "completed"
     K = pl.plan.steps_completed
     np.testing.assert_allclose(ff.plan.theta[:K], pl.plan.q_arm[:K], atol=1e-9, rtol=0)
@@ -72,10 +72,10 @@ def test_paper_robot_on_a_free_flyer_equals_the_planar_run(spatial, planar):
 
 def _plan(name: str):
     sc = _load(name)
-    robot, th0, traj, payload = prepare_spatial(sc)
+    robot, th0, traj, payload = prepare(sc)
     task = core_task(sc)
     method, _ = make_method_for(sc, sc.method.name, robot, task)
-    return robot, plan_open_loop_core(method, robot, traj, th0, task=task,
+    return robot, plan_open_loop(method, robot, traj, th0, task=task,
                                       options=sc.plan_options(),
                                       hover=hover_for(sc, robot, th0), payload=payload)
 

@@ -1,4 +1,4 @@
-"""Physics and contracts of the 3-D validation simulator (uamqp.simulation.spatial):
+"""Physics and contracts of the 3-D validation simulator (uamqp.simulation.validation):
 equivalence with the planar simulator, momentum conservation, statics, the UAV's own
 Newton-Euler equation, Lie-group convergence order, payload, named errors."""
 
@@ -12,7 +12,7 @@ from uamqp.model import UamParams, balanced_last_joint, build_uam_model
 from uamqp.payload import PayloadParams
 from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
 from uamqp.simulation import SimulationSettings, ValidationSimulator
-from uamqp.simulation.spatial import SpatialValidationSimulator, arm_configuration, dexpinv_se3
+from uamqp.simulation.validation import ValidationSimulator, arm_configuration, dexpinv_se3
 
 PARAMS = UamParams.table1(3)
 Q0 = balanced_last_joint(build_uam_model(PARAMS), [0.6, -1.7333])
@@ -145,7 +145,7 @@ def _assert_planar_equal(res, ref):
 def test_planar_equivalence_open_loop(planar_reference, base, mode):
     t, th, refs = planar_reference
     ref = refs[mode]
-    res = SpatialValidationSimulator(paper_robot(PARAMS, base), SimulationSettings(mode=mode)
+    res = ValidationSimulator(paper_robot(PARAMS, base), SimulationSettings(mode=mode)
                                      ).run(t, th, desired=lambda ts: np.tile(
                                          [0.15, 0.0, -0.35], (ts.size, 1)))
     assert res.t.shape == ref.t.shape
@@ -166,7 +166,7 @@ def test_planar_equivalence_closed_loop(base):
 
     ref, n_ref = ValidationSimulator(PARAMS).run_closed_loop(
         lambda k, t, y, qm, dq: rates(t), Q0, duration_s=0.4, control_dt_s=2e-3)
-    res, n = SpatialValidationSimulator(paper_robot(PARAMS, base)).run_closed_loop(
+    res, n = ValidationSimulator(paper_robot(PARAMS, base)).run_closed_loop(
         lambda k, t, q, v, dq: rates(t), Q0, duration_s=0.4, control_dt_s=2e-3)
     assert n == n_ref == 200
     _assert_planar_equal(res, ref)
@@ -180,7 +180,7 @@ def test_planar_equivalence_with_payload(base):
     pp = PayloadParams(mass_kg=0.2, spring_stiffness_N_per_m=200.0, grasp_time_s=0.3)
     z_grasp = -0.30
     ref = ValidationSimulator(PARAMS, payload=pp).run(t, th, payload_z_grasp_m=z_grasp)
-    res = SpatialValidationSimulator(paper_robot(PARAMS, base), payload=pp).run(
+    res = ValidationSimulator(paper_robot(PARAMS, base), payload=pp).run(
         t, th, payload_z_grasp_m=z_grasp)
     _assert_planar_equal(res, ref)
     np.testing.assert_allclose(res.contact_force, ref.contact_force, rtol=0, atol=1e-9)
@@ -194,7 +194,7 @@ def test_free_floating_conserves_momentum_3d(name):
     while the arm (7-DOF mixed axes; the URDF hextilt's 5-DOF) turns the base about 3 axes."""
     robot = robot_named(name, gravity=0.0)
     t, th = swing(robot.n, 1.0, 1e-3, amp=1.2)
-    res = SpatialValidationSimulator(robot, SimulationSettings(mode="free")).run(t, th)
+    res = ValidationSimulator(robot, SimulationSettings(mode="free")).run(t, th)
     h = world_momentum(robot, res)
     np.testing.assert_allclose(h[:, :6] - h[0, :6], 0.0, rtol=0, atol=1e-10)
     v_com = h[0, :3] / robot.total_mass_kg
@@ -216,7 +216,7 @@ def test_closed_loop_rate_jumps_conserve_momentum_3d():
         np.testing.assert_allclose(v[robot.nb:], dq_prev)
         return steps[k // 10]  # a new rate every 10 ms
 
-    res, done = SpatialValidationSimulator(robot, SimulationSettings(mode="free")
+    res, done = ValidationSimulator(robot, SimulationSettings(mode="free")
                                            ).run_closed_loop(controller, np.zeros(robot.n),
                                                              duration_s=0.3, control_dt_s=1e-3)
     assert done == 300
@@ -232,7 +232,7 @@ def test_static_equilibrium_under_pid(base):
     robot = paper_robot(PARAMS, base)
     base0 = yawed_base(0.6) if base == "free_flyer" else np.array([0.4, 1.5, 0.0])
     t = np.linspace(0.0, 1.0, 101)
-    res = SpatialValidationSimulator(robot).run(t, np.zeros((t.size, 3)), base0=base0)
+    res = ValidationSimulator(robot).run(t, np.zeros((t.size, 3)), base0=base0)
     m = res.metrics()
     assert {"max_ee_error_m", "max_base_dx_m", "max_base_dy_m", "max_base_dz_m",
             "max_base_tilt_rad", "max_base_yaw_rad", "max_base_phi_rad",
@@ -253,7 +253,7 @@ def test_ideal_mode_locks_attitude_and_height_3d():
     slope at t = 0 is not exactly zero)."""
     robot = seven_dof()
     t, th = swing(robot.n, 0.5, 1e-3)
-    res = SpatialValidationSimulator(robot, SimulationSettings(mode="ideal")).run(
+    res = ValidationSimulator(robot, SimulationSettings(mode="ideal")).run(
         t, th, base0=yawed_base(0.8))
     m = res.metrics()
     assert m["max_base_phi_rad"] < 1e-12 and m["max_base_dz_m"] < 1e-12
@@ -268,7 +268,7 @@ def test_hover_controller_is_eq2_in_the_planar_case():
     -U3 equal Eq. 2 (HoverPid) evaluated on the recorded state, sample by sample."""
     t, th = paper_swing(1.0)
     robot = paper_robot(PARAMS, "free_flyer")
-    res = SpatialValidationSimulator(robot).run(t, th, base0=np.array([0.0, 0.0, 2.0]))
+    res = ValidationSimulator(robot).run(t, th, base0=np.array([0.0, 0.0, 2.0]))
     pid = HoverPid(HoverPidParams(), robot.total_mass_kg, G, z_ref_m=2.0)
     phi, dphi, iphi = -res.rpy[:, 1], -res.w_B[:, 1], -res.pid_integral[:, 2]
     U1 = [pid.thrust(z, dz, iz) for z, dz, iz in zip(res.r_B[:, 2], res.v_B[:, 2],
@@ -282,7 +282,7 @@ def test_hover_controller_is_eq2_in_the_planar_case():
 def test_hover_torque_is_spatial_hover_with_axis_gains_and_trim(monkeypatch):
     """The simulator's body torque is SpatialHover.torque on the recorded state (per-axis
     gains, a trim); were SpatialHover's law to change, the plain-float copy steps aside."""
-    import uamqp.simulation.spatial as spatial
+    import uamqp.simulation.validation as spatial
 
     robot = seven_dof()
     hp = HoverPidParams(roll=PidGains(30.0, 2.0, 10.0), pitch=PidGains(45.0, 4.0, 20.0),
@@ -290,7 +290,7 @@ def test_hover_torque_is_spatial_hover_with_axis_gains_and_trim(monkeypatch):
     t, th = swing(robot.n, 0.2, 1e-3)
 
     def check(hover_cls):
-        sim = SpatialValidationSimulator(robot, hover=hp)
+        sim = ValidationSimulator(robot, hover=hp)
         res = sim.run(t, th, base0=yawed_base(0.4))
         R = res.rotations()
         hover = hover_cls(hp, robot.total_mass_kg, G, res.r_B[0, 2], R[0])
@@ -322,7 +322,7 @@ def test_reaction_torque_satisfies_uav_newton_euler(name):
     robot = robot_named(name)
     t, th = swing(robot.n, 0.3, 1e-3, amp=1.2)
     dt = 1e-4
-    res = SpatialValidationSimulator(robot, SimulationSettings(dt_s=dt)).run(
+    res = ValidationSimulator(robot, SimulationSettings(dt_s=dt)).run(
         t, th, base0=yawed_base(0.5), record_every=1)
     model = robot.model
     # The root body (Pinocchio merges fixed links into it), expressed in the frame at B.
@@ -360,7 +360,7 @@ def test_payload_held_at_rest_in_3d():
     pp = PayloadParams(mass_kg=0.3, spring_stiffness_N_per_m=500.0, grasp_time_s=0.2)
     base0 = yawed_base(-0.4)
     t = np.linspace(0.0, 0.6, 61)
-    sim = SpatialValidationSimulator(robot, payload=pp)
+    sim = ValidationSimulator(robot, payload=pp)
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, robot.configuration(np.zeros(3), base0))
     z_ee = float(data.oMf[robot.ee_frame].translation[2])
@@ -381,7 +381,7 @@ def test_base_accelerations_satisfy_the_base_rows(mode, rng):
     W the world wrench at B (thrust U1 R_B e_z, torque R_B tau_body) from B's Jacobian,
     for a root body whose CoG is not B, before and after the grasp."""
     robot = off_centre(seven_dof())
-    sim = SpatialValidationSimulator(robot, SimulationSettings(mode=mode),
+    sim = ValidationSimulator(robot, SimulationSettings(mode=mode),
                                      payload=PayloadParams(grasp_time_s=0.1))
     sim._prepare(yawed_base(0.2), np.zeros(robot.n), payload_z_grasp_m=10.0)
     nb, lwa = robot.nb, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -430,7 +430,7 @@ def test_rkmk4_is_fourth_order_on_a_tumbling_free_flyer():
     t, th = swing(robot.n, 1.0, 8e-3, amp=1.5)  # knots on every step of every dt below
     finals = {}
     for dt in (8e-3, 4e-3, 2e-3, 5e-4):
-        res = SpatialValidationSimulator(robot, SimulationSettings(mode="free", dt_s=dt)).run(t, th)
+        res = ValidationSimulator(robot, SimulationSettings(mode="free", dt_s=dt)).run(t, th)
         finals[dt] = pin.XYZQUATToSE3(res.q_base[-1])
         if dt == 5e-4:
             assert res.metrics()["max_base_phi_rad"] > 1.0  # really tumbling
@@ -443,7 +443,7 @@ def test_rkmk4_is_fourth_order_on_a_tumbling_free_flyer():
 # -- contracts ------------------------------------------------------------------------------
 def test_bad_input_raises_named_errors():
     robot = paper_robot(PARAMS, "free_flyer")
-    sim = SpatialValidationSimulator(robot)
+    sim = ValidationSimulator(robot)
     t = np.linspace(0.0, 0.01, 11)
     th = np.zeros((11, 3))
     with pytest.raises(SimulationError, match=r"theta has shape \(11, 2\), expected \(11, 3\)"):
@@ -471,18 +471,18 @@ def test_bad_input_raises_named_errors():
         sim.run_closed_loop(lambda *a: np.zeros(2), np.zeros(3), duration_s=0.01,
                             control_dt_s=1e-3)
     with pytest.raises(ParameterError, match="payload_z_grasp_m"):
-        SpatialValidationSimulator(robot, payload=PayloadParams()).run(t, th)
+        ValidationSimulator(robot, payload=PayloadParams()).run(t, th)
     with pytest.raises(ParameterError, match="robot"):
-        SpatialValidationSimulator(PARAMS)
+        ValidationSimulator(PARAMS)
     wild = np.zeros((11, 3))
     wild[:, 0] = 1e3 * np.linspace(0.0, 1.0, 11) ** 3  # absurd rates on a coarse step
     with pytest.raises(SimulationError, match="diverged"):
-        SpatialValidationSimulator(robot, SimulationSettings(mode="free", dt_s=0.01)).run(
+        ValidationSimulator(robot, SimulationSettings(mode="free", dt_s=0.01)).run(
             np.linspace(0.0, 1.0, 11), wild)
 
 
 def test_controller_can_stop_the_run():
-    sim = SpatialValidationSimulator(paper_robot(PARAMS, "free_flyer"))
+    sim = ValidationSimulator(paper_robot(PARAMS, "free_flyer"))
     seen: list[float] = []
     res, done = sim.run_closed_loop(lambda k, *a: None if k == 5 else np.full(3, 0.1), Q0,
                                     duration_s=0.02, control_dt_s=1e-3, progress=seen.append)
@@ -527,7 +527,7 @@ def test_continuous_joint_matches_its_bounded_twin():
     th[:, 1] += 3.0  # through +-pi: the angle wraps in (cos, sin) but not in theta
     q = cont.configuration(th[123])
     np.testing.assert_allclose(arm_configuration(cont, th[123][None])[0], q[7:], atol=1e-15)
-    res = [SpatialValidationSimulator(r).run(t, th, base0=yawed_base(0.3)) for r in
+    res = [ValidationSimulator(r).run(t, th, base0=yawed_base(0.3)) for r in
            (cont, bounded)]
     for name in ("q_base", "r_B", "quat", "ee", "tau", "reaction_force", "U"):
         np.testing.assert_allclose(getattr(res[0], name), getattr(res[1], name), rtol=0,

@@ -5,15 +5,15 @@ figure reported (issue 8's speed target, "without loosening its accuracy")."""
 import numpy as np
 import pytest
 
-from uamqp.core.planner import plan_open_loop_core
+from uamqp.core.planner import plan_open_loop
 from uamqp.ik.planner import plan_open_loop
 from uamqp.methods import make_method
 from uamqp.runner import prepare
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import resolve_scenario
 from uamqp.simulation import SimulationSettings, ValidationSimulator
-from uamqp.simulation.spatial import SpatialValidationSimulator
-from uamqp.spatial_runner import core_task, hover_for, make_method_for, prepare_spatial
+from uamqp.simulation.validation import ValidationSimulator
+from uamqp.runner import core_task, hover_for, make_method_for, prepare
 
 
 @pytest.mark.slow
@@ -42,14 +42,14 @@ def test_spatial_one_millisecond_step_equals_the_fine_step():
     sc = load_scenario(resolve_scenario("spatial/arm7_gj_line"))
     sc = sc.model_copy(update={"trajectory": sc.trajectory.model_copy(
         update={"half_duration_s": 0.5, "accel_time_s": 0.2})})
-    robot, th0, traj, payload = prepare_spatial(sc)
+    robot, th0, traj, payload = prepare(sc)
     task = core_task(sc)
     method, _ = make_method_for(sc, "gj", robot, task)
     hover = hover_for(sc, robot, th0)
-    plan = plan_open_loop_core(method, robot, traj, th0, task=task, options=sc.plan_options(),
+    plan = plan_open_loop(method, robot, traj, th0, task=task, options=sc.plan_options(),
                                hover=hover)
     K = plan.steps_completed
-    out = {dt: SpatialValidationSimulator(robot, SimulationSettings(mode="pid", dt_s=dt),
+    out = {dt: ValidationSimulator(robot, SimulationSettings(mode="pid", dt_s=dt),
                                           hover=hover).run(plan.t[:K], plan.theta[:K])
            for dt in (1e-3, 1e-4)}
     a, b = out[1e-3], out[1e-4]

@@ -1,21 +1,28 @@
-"""uamqp: whole-body inverse-kinematic control of aerial manipulators (planar and 3-D).
+"""uamqp: whole-body inverse-kinematic control of aerial manipulators (a multicopter UAV
+carrying a serial arm), on Pinocchio.
 
-Main entry points (see README.md):
+One core serves every robot; the paper's planar robot is ``paper_robot(base="planar")``.
+The whole API a script needs (README.md, examples/):
 
-* :mod:`uamqp.robot`: any UAM as one Pinocchio model (``load_urdf``, ``load_urdf_pair``,
-  ``example_robot``, ``build_parametric``, ``paper_robot``) and its per-state momentum
-  (``RobotState``); :mod:`uamqp.model`: the paper's planar model (its fast path);
-* :func:`uamqp.methods.make_core_method` (any robot: ``gj``, ``egj``, ``qp-<backend>``,
-  ``fixed-base``, ``pink``) and :func:`uamqp.methods.make_method` (the planar path);
-* :class:`uamqp.core.closed_loop.CoreClosedLoopController` and
-  :class:`uamqp.ik.closed_loop.ClosedLoopController`: measured state in, joint rates out;
-* :class:`uamqp.simulation.SpatialValidationSimulator` and
-  :class:`uamqp.simulation.ValidationSimulator`: the independent dynamic validation;
-* :func:`uamqp.scenarios.load_scenario` and :func:`uamqp.runner.run_scenario`: YAML runs.
+* scenarios: :func:`load_scenario` (a file, YAML text or a shipped name such as
+  ``"paper/s6_egj_line"``) and :func:`run_scenario` (IK + validation, a :class:`RunResult`);
+* robots: :class:`RobotModel` from :func:`load_urdf`, :func:`paper_robot`,
+  :func:`build_parametric` or :func:`example_robot`; :class:`RobotState` per configuration;
+* the step: :class:`TaskSpec` (which rows), :func:`make_method` (``trolley``, ``gj``,
+  ``egj``, ``qp-<backend>``, ``fixed-base``, ``pink``), :class:`StepResult` /
+  :class:`StepStatus`;
+* loops: :class:`ClosedLoopController` (your state estimate in, joint rates out) and
+  :func:`plan_open_loop` (the paper's open loop); :class:`ValidationSimulator`, the
+  independent dynamic check;
+* errors: :class:`UamqpError` and its subclasses.
 """
 
 from importlib import metadata as _metadata
 
+from uamqp.core.closed_loop import ClosedLoopController
+from uamqp.core.planner import PlanOptions, plan_open_loop
+from uamqp.core.result import StepResult, StepStatus
+from uamqp.core.tasks import TaskSpec
 from uamqp.errors import (
     ConfigurationError,
     DivergenceError,
@@ -26,6 +33,19 @@ from uamqp.errors import (
     SolverNotFoundError,
     UamqpError,
 )
+from uamqp.methods import available_methods, make_method
+from uamqp.robot import (
+    RobotModel,
+    RobotState,
+    build_parametric,
+    example_robot,
+    load_urdf,
+    load_urdf_pair,
+    paper_robot,
+)
+from uamqp.runner import RunResult, run_scenario
+from uamqp.scenarios import Scenario, load_scenario
+from uamqp.simulation import SimulationSettings, ValidationSimulator
 
 try:
     __version__ = _metadata.version("uamqp")
@@ -33,13 +53,34 @@ except _metadata.PackageNotFoundError:  # running from a source tree without ins
     __version__ = "0.0.0+unknown"
 
 __all__ = [
+    "ClosedLoopController",
     "ConfigurationError",
     "DivergenceError",
     "ModelError",
     "ParameterError",
+    "PlanOptions",
+    "RobotModel",
+    "RobotState",
+    "RunResult",
+    "Scenario",
     "ScenarioError",
     "SimulationError",
+    "SimulationSettings",
     "SolverNotFoundError",
+    "StepResult",
+    "StepStatus",
+    "TaskSpec",
     "UamqpError",
+    "ValidationSimulator",
     "__version__",
+    "available_methods",
+    "build_parametric",
+    "example_robot",
+    "load_scenario",
+    "load_urdf",
+    "load_urdf_pair",
+    "make_method",
+    "paper_robot",
+    "plan_open_loop",
+    "run_scenario",
 ]

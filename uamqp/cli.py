@@ -115,7 +115,7 @@ def check_int(flag: str, value: int, minimum: int) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from uamqp.methods import known_method_names
     from uamqp.reports.output import check_output_folder
-    from uamqp.reports.results import summary, write_results
+    from uamqp.reports.results import write_results
     from uamqp.runner import run_scenario
     from uamqp.scenarios import load_scenario
     from uamqp.scenarios.shipped import resolve_scenario
@@ -129,7 +129,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     run = run_scenario(sc, method=args.method, progress=_Progress(sc.name, not args.quiet))
     write_results(run, out, plots=False if args.no_plots else None)
     print(f"{sc.name} ({run.method}) -> {out}")
-    print_summary(summary(run))
+    print_summary(run.summary)
     return exit_code([run.status])
 
 

@@ -80,8 +80,8 @@ def _write_reports(tmp: Path, sc: Any, scenario_path: Path, methods: list[str], 
                    rows: dict[str, dict[str, Any]], runs: dict[str, Any],
                    summary_only: bool) -> None:
     """comparison.json, .md, .png (and the per-method folders) into ``tmp``."""
+    from uamqp.provenance import machine, package_versions
     from uamqp.reports.plots import plot_comparison
-    from uamqp.reports.provenance import machine, package_versions
     from uamqp.reports.results import write_results
 
     if not summary_only:
@@ -102,16 +102,8 @@ def _write_reports(tmp: Path, sc: Any, scenario_path: Path, methods: list[str], 
           f"cores). Scenario digest {sc.digest()}.\n")
     (tmp / "comparison.md").write_text(md, encoding="utf-8")
     if runs:
-        from uamqp.simulation.spatial_result import SpatialSimulationResult
-
-        sims = {m: r.sim for m, r in runs.items()}
-        title = f"{sc.name}: method comparison"
-        if any(isinstance(s, SpatialSimulationResult) for s in sims.values()):
-            from uamqp.reports.spatial_plots import plot_comparison_3d
-
-            plot_comparison_3d(tmp / "comparison.png", sims, title=title)
-        else:
-            plot_comparison(tmp / "comparison.png", sims, title=title)
+        plot_comparison(tmp / "comparison.png", {m: r.sim for m, r in runs.items()},
+                        title=f"{sc.name}: method comparison")
 
 
 def markdown_table(rows: dict[str, dict[str, Any]]) -> str:

@@ -1,112 +1,189 @@
-"""One registry of every way of solving a step, by the name a scenario file or the CLI uses.
+"""The one registry of every way of solving a step, by the name a scenario file or the CLI
+uses, built once at import (nothing is added later).
 
-It sits above the packages that implement the methods (``uamqp.ik``: trolley, gj, egj on the
-planar model; ``uamqp.qp``: the planar QP; ``uamqp.core``: gj, egj, the QP and the baselines
-``fixed-base`` and ``pink`` over any :class:`~uamqp.robot.model.RobotModel`), so that none of
-them imports another's registry. The planar paper scenarios run on the planar path (its
-float fast path); every spatial scenario, and any scenario with a core-only method, runs on
-the core.
+Every method works on any :class:`~uamqp.robot.model.RobotModel` (the paper's planar robot
+is one of them) and returns a :class:`~uamqp.core.result.StepResult`:
+
+* exact inverses (:mod:`uamqp.core.methods`): ``trolley`` (Sec. 4), ``gj`` (Sec. 5),
+  ``egj`` (Sec. 6);
+* the QP of a step (:mod:`uamqp.core.qp`, docs/qp.md): ``qp-<backend>`` for the native
+  backends (proxqp, osqp, daqp, quadprog) and for every other solver qpsolvers knows;
+* baselines (:mod:`uamqp.core.baselines`): ``fixed-base`` (arm-only IK) and ``pink``.
+
+A method whose package is not installed is known (scenario validation accepts its name) but
+not available: :func:`make_method` raises :class:`~uamqp.errors.SolverNotFoundError` with
+the pip command that adds it.
 """
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
-from uamqp.errors import ParameterError, SolverNotFoundError
-from uamqp.ik.methods import (
-    ExactOptions,
-    ExtendedGeneralizedJacobianMethod,
-    GeneralizedJacobianMethod,
-    IkMethod,
-    TrolleyMethod,
+from uamqp.core.baselines import (
+    FixedBaseIK,
+    PinkIK,
+    PinkOptions,
+    fixed_base_factory,
+    pink_factory,
 )
-from uamqp.model.builder import UamModel
+from uamqp.core.methods import (
+    ExactMethod,
+    ExtendedGeneralizedJacobian,
+    GeneralizedJacobian,
+    IkMethod,
+    Trolley,
+    exact_factory,
+    exact_options,
+)
+from uamqp.core.qp import QpMethod, qp_factory
+from uamqp.core.tasks import TaskSpec
+from uamqp.errors import ParameterError, SolverNotFoundError
+from uamqp.qp.backends import NATIVE_BACKENDS, QpsolversBackend
 from uamqp.qp.options import QpOptions
-from uamqp.qp.registry import all_qp_method_names, install_hint, qp_method_factories
+from uamqp.robot.model import RobotModel
 
-# factory(uam, dt_s, exact_options, method_options) -> IkMethod
-MethodFactory = Callable[[UamModel, float, ExactOptions, Mapping[str, Any]], IkMethod]
+MethodFactory = Callable[[RobotModel, TaskSpec, float, Mapping[str, Any]], IkMethod]
+DIST = "uamqp"  # the distribution name in install hints
 
-EXACT_METHODS: dict[str, MethodFactory] = {
-    "trolley": lambda uam, dt, opts, _: TrolleyMethod(uam.n_joints, opts),
-    "gj": lambda uam, dt, opts, _: GeneralizedJacobianMethod(uam.n_joints, opts),
-    "egj": lambda uam, dt, opts, _: ExtendedGeneralizedJacobianMethod(uam.n_joints, opts),
+
+@dataclass(frozen=True)
+class MethodEntry:
+    """One registered method.
+
+    Attributes:
+        factory: ``(robot, task, dt_s, options) -> IkMethod``.
+        option_keys: the ``method.options`` keys it takes.
+        module: the importable module it needs ("" for none).
+        hint: how to install that module.
+        kind: ``exact``, ``qp`` or ``baseline``.
+        check: ``(options, n_joints) -> None``, raises ParameterError on a bad value.
+    """
+
+    factory: MethodFactory
+    option_keys: frozenset[str]
+    module: str
+    hint: str
+    kind: str
+    check: Callable[[Mapping[str, Any], int], Any]
+
+    @property
+    def installed(self) -> bool:
+        return not self.module or importlib.util.find_spec(self.module) is not None
+
+
+_NATIVE_QP = {"proxqp": ("proxsuite", "pip install proxsuite"),
+              "osqp": ("osqp", "pip install osqp"),
+              "daqp": ("daqp", f"pip install \"{DIST}[dense]\" (or pip install daqp)"),
+              "quadprog": ("quadprog", f"pip install \"{DIST}[dense]\" (or pip install quadprog)")}
+# solvers reachable through qpsolvers -> (module, pip package)
+_QPSOLVERS = {
+    "clarabel": ("clarabel", "clarabel"), "cvxopt": ("cvxopt", "cvxopt"),
+    "ecos": ("ecos", "ecos"), "gurobi": ("gurobipy", "gurobipy"),
+    "highs": ("highspy", "highspy"), "hpipm": ("hpipm_python", "hpipm_python"),
+    "kvxopt": ("kvxopt", "kvxopt"), "mosek": ("mosek", "mosek"), "piqp": ("piqp", "piqp"),
+    "qpalm": ("qpalm", "qpalm"), "qpoases": ("qpoases", "qpoases"),
+    "qpswift": ("qpSWIFT", "qpSWIFT"), "scs": ("scs", "scs"), "sip": ("sip", "sip-python"),
 }
 
 
-CORE_ONLY = ("fixed-base", "pink")
-"""Methods that exist on the spatial core only (baselines: arm-only IK, pink's QP IK)."""
-PEERS_HINT = 'pink: pip install "uamqp[peers]"'
+def _qpsolvers_backend(solver: str):
+    def make(problem, max_iter):
+        return QpsolversBackend(problem, solver, max_iter)
+    return make
 
 
-def _pink_installed() -> bool:
-    import importlib.util
+def _exact_check(options: Mapping[str, Any], n_joints: int) -> None:
+    exact_options(options)
 
-    return importlib.util.find_spec("pink") is not None
+
+def _build_registry() -> dict[str, MethodEntry]:
+    exact = ExactMethod.option_keys
+    reg: dict[str, MethodEntry] = {
+        cls.name: MethodEntry(exact_factory(cls), exact, "", "", "exact", _exact_check)
+        for cls in (Trolley, GeneralizedJacobian, ExtendedGeneralizedJacobian)}
+    qp_keys = QpMethod.option_keys
+    for s, (mod, hint) in _NATIVE_QP.items():
+        reg[f"qp-{s}"] = MethodEntry(qp_factory(NATIVE_BACKENDS[s], f"qp-{s}"), qp_keys, mod,
+                                     f"qp backend {s!r}: {hint}", "qp", QpOptions.from_mapping)
+    for s, (mod, pkg) in _QPSOLVERS.items():
+        reg[f"qp-{s}"] = MethodEntry(qp_factory(_qpsolvers_backend(s), f"qp-{s}"), qp_keys,
+                                     mod, f"qp backend {s!r} via qpsolvers: pip install {pkg}",
+                                     "qp", QpOptions.from_mapping)
+    reg[FixedBaseIK.name] = MethodEntry(fixed_base_factory, FixedBaseIK.option_keys, "", "",
+                                        "baseline", _exact_check)
+    reg[PinkIK.name] = MethodEntry(pink_factory, PinkIK.option_keys, "pink",
+                                   f"pink (pin-pink): pip install \"{DIST}[peers]\"",
+                                   "baseline", lambda opts, n: PinkOptions(**opts))
+    return reg
+
+
+METHODS: Mapping[str, MethodEntry] = _build_registry()
+"""Every method name uamqp knows, installed or not."""
 
 
 def available_methods() -> list[str]:
-    """Names usable in ``method.name`` and ``--methods``: exact ones, installed QPs, then the
-    installed core-only baselines."""
-    core = [m for m in CORE_ONLY if m != "pink" or _pink_installed()]
-    return list(EXACT_METHODS) + sorted(qp_method_factories()) + core
+    """Names usable now in ``method.name`` and ``--methods``: exact methods, installed QP
+    backends, installed baselines."""
+    order = {"exact": 0, "qp": 1, "baseline": 2}
+    names = [k for k, e in METHODS.items() if e.installed]
+    return sorted(names, key=lambda k: (order[METHODS[k].kind],
+                                        k if METHODS[k].kind == "qp" else ""))
 
 
 def known_method_names() -> list[str]:
     """Every name uamqp knows, installed or not (for scenario validation)."""
-    return list(EXACT_METHODS) + sorted(all_qp_method_names()) + list(CORE_ONLY)
+    return list(METHODS)
 
 
-def is_core_only(name: str) -> bool:
-    """Whether ``name`` runs on the spatial core only (``fixed-base``, ``pink``)."""
-    return name in CORE_ONLY
+def install_hint(name: str) -> str:
+    """How to install what method ``name`` needs ("" when nothing is missing or unknown)."""
+    e = METHODS.get(name)
+    return e.hint if e is not None else ""
 
 
 def is_qp(name: str) -> bool:
-    """Whether ``name`` is a known QP method (it takes the QP options of docs/qp.md)."""
-    return name in all_qp_method_names()
+    """Whether ``name`` is a QP method (it takes the QP options of docs/qp.md)."""
+    e = METHODS.get(name)
+    return e is not None and e.kind == "qp"
 
 
 def check_method_options(name: str, options: Mapping[str, Any], n_joints: int) -> None:
-    """Check ``options`` (a scenario's ``method.options``) against method ``name``.
-
-    The exact methods (trolley, gj, egj) take no options; the QP methods take those of
-    :class:`~uamqp.qp.options.QpOptions`. Unknown names are left to the caller.
+    """Check ``options`` (a scenario's ``method.options``) against method ``name`` for an
+    ``n_joints``-DOF arm: only the keys it takes, each with a valid value (unknown names are
+    left to the caller).
 
     Raises:
         ParameterError: ``field`` is ``method.options.<key>``.
     """
-    if name in CORE_ONLY:
-        keys = core_option_keys(name)
-        for key, value in options.items():
-            if key not in keys:
-                raise ParameterError(f"method.options.{key}", value,
-                                     f"an option of {name!r}: {', '.join(sorted(keys)) or 'none'}")
-    elif name in EXACT_METHODS:
-        for key, value in options.items():
-            raise ParameterError(f"method.options.{key}", value,
-                                 f"no option at all: method {name!r} takes none (the qp-* "
-                                 f"methods take options, docs/qp.md)")
-    elif is_qp(name):
-        QpOptions.from_mapping(options, n_joints)
+    e = METHODS.get(name)
+    if e is None:
+        return
+    for key, value in options.items():
+        if key not in e.option_keys:
+            allowed = (f"an option of {name!r}: {', '.join(sorted(e.option_keys))}"
+                       if e.option_keys else f"no option: method {name!r} takes none")
+            raise ParameterError(f"method.options.{key}", value, allowed)
+    e.check(options, n_joints)
 
 
 def check_method_mode(name: str, mode: str) -> None:
     """Check that method ``name`` models the UAV controller of ``validation.mode``.
 
     gj, egj and the QP methods integrate a momentum model of the UAV under the hover PID
-    (``pid``) or under no controller (``free``); only the trolley models ``ideal`` (z and phi
-    locked). The trolley ignores the momentum, so any mode validates it (Sec. 4.3 runs it
-    under the PID on purpose).
+    (``pid``) or under no controller (``free``); only the trolley models ``ideal`` (z and
+    attitude locked). The trolley ignores the momentum, so any mode validates it (Sec. 4.3
+    runs it under the PID on purpose).
 
     Raises:
         ParameterError: ``field`` is ``validation.mode``.
     """
-    if mode == "ideal" and name != "trolley":
+    if mode == "ideal" and name != Trolley.name:
         raise ParameterError("validation.mode", mode,
                              f"'pid' or 'free' for method {name!r}: 'ideal' locks the UAV's "
-                             f"z and phi, which only method 'trolley' models")
+                             f"height and attitude, which only method 'trolley' models")
 
 
 def options_for(name: str, own_name: str, own_options: Mapping[str, Any]) -> dict[str, Any]:
@@ -118,59 +195,31 @@ def options_for(name: str, own_name: str, own_options: Mapping[str, Any]) -> dic
     return {}
 
 
-def make_method(name: str, uam: UamModel, dt_s: float, options: ExactOptions | None = None,
-                extra: Mapping[str, Any] | None = None) -> IkMethod:
-    """Instantiate a method by name for ``uam`` at control step ``dt_s`` (s).
+def make_method(name: str, robot: RobotModel, task: TaskSpec | None = None,
+                dt_s: float = 1e-3, options: Mapping[str, Any] | None = None) -> IkMethod:
+    """A method by name for ``robot`` and ``task`` at control step ``dt_s``.
 
-    ``extra`` is the scenario's ``method.options`` (checked by :func:`check_method_options`);
-    unknown or uninstalled names raise :class:`SolverNotFoundError` listing what is
-    available."""
-    factories = {**EXACT_METHODS, **qp_method_factories()}
-    if name not in factories:
-        raise SolverNotFoundError(name, available_methods(), install_hint(name))
-    check_method_options(name, extra or {}, uam.n_joints)
-    return factories[name](uam, dt_s, options or ExactOptions(), extra or {})
-
-
-_CORE_READY = False
-
-
-def register_core_methods() -> None:
-    """Register the QP backends and the baselines with the core's registry (once)."""
-    global _CORE_READY
-    if _CORE_READY:
-        return
-    from uamqp.core.baselines import register_baselines
-    from uamqp.core.qp import register_qp_methods
-
-    register_qp_methods()
-    register_baselines()
-    _CORE_READY = True
-
-
-def core_option_keys(name: str) -> frozenset[str]:
-    """The ``method.options`` keys core method ``name`` takes."""
-    register_core_methods()
-    from uamqp.core.methods import CORE_METHODS
-
-    return CORE_METHODS[name][1] if name in CORE_METHODS else frozenset()
-
-
-def make_core_method(name: str, robot, task=None, dt_s: float = 1e-3,
-                     options: Mapping[str, Any] | None = None):
-    """A method of the spatial core by name (``gj``, ``egj``, ``qp-<backend>``,
-    ``fixed-base``, ``pink``) for ``robot`` (:class:`~uamqp.robot.model.RobotModel`) and
-    ``task`` (:class:`~uamqp.core.tasks.TaskSpec`) at control step ``dt_s`` (s).
+    Args:
+        name: a key of :data:`METHODS` (``trolley``, ``gj``, ``egj``, ``qp-<backend>``,
+            ``fixed-base``, ``pink``).
+        robot: any :class:`~uamqp.robot.model.RobotModel`.
+        task: the EE and zero-torque rows (default: every position axis and every torque
+            axis the base has).
+        dt_s: control step, s.
+        options: the scenario's ``method.options`` (docs/qp.md for the QP's).
 
     Raises:
         SolverNotFoundError: unknown or uninstalled name (with the install hint).
-        ParameterError: ``method.options.<key>`` the method does not take.
+        ParameterError: ``method.options.<key>`` the method does not take, ``ik.dt_s``,
+            or a task the robot's base cannot act on.
     """
-    register_core_methods()
-    from uamqp.core.methods import CORE_METHODS
-    from uamqp.core.methods import make_core_method as _make
-
-    if name not in CORE_METHODS:
-        hint = PEERS_HINT if name == "pink" else install_hint(name)
-        raise SolverNotFoundError(name, sorted(CORE_METHODS), hint)
-    return _make(name, robot, task, dt_s, options)
+    e = METHODS.get(name)
+    if e is None or not e.installed:
+        raise SolverNotFoundError(name, available_methods(), install_hint(name))
+    if not (isinstance(dt_s, (int, float)) and dt_s == dt_s and 0 < dt_s < float("inf")):
+        raise ParameterError("ik.dt_s", dt_s, "a finite number > 0 (s)")
+    opts = dict(options or {})
+    for key, value in opts.items():
+        if key not in e.option_keys:
+            check_method_options(name, {key: value}, robot.n)
+    return e.factory(robot, task or TaskSpec.default_for(robot.base), float(dt_s), opts)

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from uamqp.errors import ParameterError
-from uamqp.model.params import GRAVITY_MPS2
+from uamqp.robot.table1 import GRAVITY_MPS2
 
 
 def _real(name: str, value: Any) -> float:

@@ -1,9 +1,11 @@
-"""Run a scenario: the IK phase and the independent validation phase (paper Sec. 3).
+"""Run a scenario: the IK phase and the independent validation phase (paper Sec. 3), for any
+robot (:class:`~uamqp.robot.model.RobotModel`; the paper's planar robot is one of them).
 
 ``open`` loop (the paper's): the IK integrates its own momentum model over the whole task,
 then the validation simulator replays the joint samples. ``closed`` loop (beyond the paper):
-the controller reads the simulated state every control step, as on a robot with state
-estimation. Every reported figure comes from the validation simulator.
+a :class:`~uamqp.core.closed_loop.ClosedLoopController` reads the simulated state every
+control step, as on a robot with state estimation. Every reported figure comes from the
+validation simulator.
 """
 
 from __future__ import annotations
@@ -15,24 +17,25 @@ from typing import Any
 
 import numpy as np
 
+from uamqp.core.methods import IkMethod
+from uamqp.core.planner import Plan, plan_open_loop
+from uamqp.core.result import StepStatus
+from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.errors import DivergenceError
-from uamqp.ik.closed_loop import ClosedLoopController
-from uamqp.ik.methods import IkMethod
-from uamqp.ik.planner import IkPlan, plan_open_loop
-from uamqp.ik.result import StepStatus
-from uamqp.methods import check_method_mode, is_core_only, make_method, options_for
-from uamqp.model.builder import UamModel, build_uam_model
-from uamqp.model.configuration import UamConfiguration
-from uamqp.model.params import UamParams
+from uamqp.methods import METHODS, check_method_mode, make_method, options_for
 from uamqp.payload import Payload
+from uamqp.provenance import json_safe, machine, package_versions
+from uamqp.robot.model import RobotModel
+from uamqp.robot.state import RobotState
 from uamqp.run_metrics import acceleration_figures, step_figures, torque_chatter
 from uamqp.scenarios import Scenario
-from uamqp.scenarios.mismatch import model_record, simulated_params
-from uamqp.simulation import SimulationResult, ValidationSimulator
-from uamqp.trajectories.base import Trajectory
+from uamqp.scenarios.mismatch import model_record, simulated_robot
+from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
+from uamqp.simulation.result import SimulationResult
+from uamqp.simulation.validation import ValidationSimulator
+from uamqp.trajectories.spatial import SpatialTrajectory
 
 Progress = Callable[[str, float], None]
-
 
 DEGRADING = (StepStatus.TRACKING_RELAXED.value,)
 """Step statuses on which the EE task was not done as commanded: a run that completes with
@@ -45,143 +48,6 @@ def run_status(final: str, counts: dict[str, int]) -> str:
     if final != "completed":
         return final
     return "degraded" if any(counts.get(s, 0) for s in DEGRADING) else "completed"
-
-
-@dataclass
-class RunResult:
-    """Everything one scenario run produced.
-
-    Attributes:
-        scenario: the validated scenario.
-        method: name of the method used (may differ from the file's with ``compare``).
-        uam: the model; q0_arm: initial arm configuration (rad); trajectory: desired path.
-        plan: the IK record (open loop), or None (closed loop).
-        sim: the validation simulator's record.
-        dq_commanded: (N, n) joint rates the controller commanded at the instants ``sim.t``,
-            rad/s, forward convention: q(t_k+1) = q(t_k) + dq_k dt (0 while the arm holds
-            after a stop). In open loop ``sim.dq`` are instead the slopes of the simulator's
-            spline through the samples.
-        status: ``completed``, ``degraded`` (completed with relaxed tracking) or the named
-            step status that stopped the run (:func:`run_status`).
-        step_status_counts: how many steps ended with each status.
-        step_times_us: (K,) per-step IK time (build + solve), us.
-        ik_time_s: wall time of the IK phase; sim_time_s: of the validation phase.
-        payload: the load model, if any.
-        method_options: the ``method.options`` the method ran with.
-        simulated: the simulated robot's parameters (``validation.model``; the nominal
-            ``uam.params`` without mismatch).
-    """
-
-    scenario: Scenario
-    method: str
-    uam: UamModel
-    q0_arm: np.ndarray
-    trajectory: Trajectory
-    plan: IkPlan | None
-    sim: SimulationResult
-    dq_commanded: np.ndarray
-    status: str
-    step_status_counts: dict[str, int]
-    step_times_us: np.ndarray
-    ik_time_s: float
-    sim_time_s: float
-    payload: Payload | None = None
-    method_options: dict[str, Any] = field(default_factory=dict)
-    extra: dict[str, Any] = field(default_factory=dict)
-    simulated: UamParams | None = None
-
-    def model_record(self) -> dict[str, Any]:
-        """The nominal (IK) and simulated models (:func:`uamqp.scenarios.mismatch.model_record`)."""
-        return model_record(self.scenario, self.uam.params, self.simulated or self.uam.params)
-
-    def limit_violations(self) -> dict[str, float]:
-        """Largest excess over the joint position limits (rad, recorded angles) and speed
-        limits (rad/s, commanded rates), and in open loop over the speed limits by the
-        simulator's spline slopes (0 when every limit holds)."""
-        links = self.uam.params.links
-        qmin = np.array([lk.q_min_rad for lk in links])
-        qmax = np.array([lk.q_max_rad for lk in links])
-        dqmax = np.array([lk.dq_max_rad_s for lk in links])
-
-        def excess(a: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
-            a = a[np.isfinite(a).all(axis=1)]
-            return float(max(0.0, np.max(a - hi), np.max(lo - a))) if a.size else 0.0
-
-        out = {"max_position_limit_violation_rad": excess(self.sim.q, qmin, qmax),
-               "max_velocity_limit_violation_rad_s": excess(self.dq_commanded, -dqmax, dqmax)}
-        if self.plan is not None:  # the C2 replay spline's slope can overshoot a commanded rate
-            out["max_replay_velocity_limit_violation_rad_s"] = excess(self.sim.dq, -dqmax, dqmax)
-        return out
-
-    def metrics(self) -> dict[str, Any]:
-        """The summary figures (validation simulator), plus IK timing and statuses."""
-        m: dict[str, Any] = dict(self.sim.metrics())
-        m.update(self.limit_violations())
-        m.update({
-            "status": self.status,
-            "method": self.method,
-            "ik_time_s": self.ik_time_s,
-            "validation_time_s": self.sim_time_s,
-            **step_figures(self.step_times_us, self.step_status_counts, DEGRADING),
-            "task_duration_s": float(self.trajectory.duration_s),
-        })
-        m.update(acceleration_figures(self.dq_commanded, self.scenario.ik.dt_s,
-                                      self.method_options.get("ddq_max_rad_s2")))
-        m.update(torque_chatter(self.sim.tau_reaction))
-        if self.plan is not None:
-            tr = self.plan.torque_residual
-            m["max_torque_row_residual"] = (float(np.nanmax(tr)) if np.isfinite(tr).any()
-                                            else float("nan"))
-            m["max_tracking_row_residual"] = float(np.nanmax(self.plan.tracking_residual))
-        m.update(self.extra)
-        return m
-
-
-def _report(progress: Progress | None, phase: str) -> Callable[[float], None] | None:
-    if progress is None:
-        return None
-    return lambda f: progress(phase, f)
-
-
-def prepare(scenario: Scenario) -> tuple[UamModel, np.ndarray, Trajectory, Payload | None]:
-    """Model, initial arm configuration, trajectory (from the initial EE) and payload."""
-    params = scenario.uam_params()
-    uam = build_uam_model(params)
-    q0 = scenario.initial_arm_q(uam)
-    cfg = UamConfiguration(uam).update(uam.neutral(q0))
-    trajectory = scenario.make_trajectory(cfg.ee.copy())
-    payload = None
-    pp = scenario.payload_params()
-    if pp is not None:
-        z_grasp = float(trajectory.sample(pp.grasp_time_s).p[1])
-        payload = Payload(pp, params.gravity_mps2, z_grasp)
-    return uam, q0, trajectory, payload
-
-
-def run_scenario(scenario: Scenario, *, method: str | None = None,
-                 progress: Progress | None = None) -> RunResult:
-    """Run ``scenario`` (optionally with another method) end to end; never raises on a
-    singular or failed step: the run stops and ``status`` names why.
-
-    A spatial scenario, or a method that exists on the spatial core only (``fixed-base``,
-    ``pink``), runs on the core (:func:`uamqp.spatial_runner.run_spatial`, which returns a
-    :class:`~uamqp.spatial_runner.SpatialRunResult`)."""
-    name = method or scenario.method.name
-    if scenario.model.is_spatial or is_core_only(name):
-        from uamqp.spatial_runner import run_spatial
-
-        return run_spatial(scenario, method=name, progress=progress)
-    uam, q0, trajectory, payload = prepare(scenario)
-    check_method_mode(name, scenario.validation.mode)
-    options = options_for(name, scenario.method.name, scenario.method.options)
-    ik_method = make_method(name, uam, scenario.ik.dt_s, scenario.exact_options(), options)
-    if scenario.ik.loop == "closed":
-        run = _run_closed(scenario, name, ik_method, uam, q0, trajectory, payload, progress)
-    else:
-        run = _run_open(scenario, name, ik_method, uam, q0, trajectory, payload, progress)
-    run.method_options = options
-    run.simulated = simulated_params(scenario)
-    return run
 
 
 def validate_samples(run: Callable[[np.ndarray, np.ndarray], Any], t: np.ndarray,
@@ -200,95 +66,283 @@ def validate_samples(run: Callable[[np.ndarray, np.ndarray], Any], t: np.ndarray
         return run(t[:keep], samples[:keep]), reason
 
 
-def _simulator(scenario: Scenario, uam: UamModel) -> ValidationSimulator:
-    """The validation simulator of the simulated robot (:func:`simulated_params`: the
-    nominal one without ``validation.model``); its hover PID's feed-forward keeps the
-    nominal mass (the controller knows the IK's model, not the true robot)."""
-    return ValidationSimulator(simulated_params(scenario), scenario.simulation_settings(),
-                               hover=scenario.hover_params(), payload=scenario.payload_params(),
-                               controller_mass_kg=uam.params.total_mass_kg)
+@dataclass
+class RunResult:
+    """Everything one run produced.
+
+    Attributes:
+        scenario, method: the scenario and the method name used; robot: the model;
+        task: the EE and torque rows; theta0: initial arm coordinates; trajectory: the path.
+        plan: the open-loop IK record, or None (closed loop).
+        t_cmd (K,), theta_cmd (K, n), dtheta_cmd (K, n): the commanded samples, forward
+            convention theta_{k+1} = theta_k + dtheta_k dt.
+        sim: the validation record; status: ``completed`` or the named status that stopped
+        the run; reason: why (empty when completed).
+        step_status_counts, step_times_us (per-step IK time, us), ik_time_s, sim_time_s.
+        simulated: the robot the simulator integrates (``validation.model``; ``robot``
+        itself without mismatch).
+    """
+
+    scenario: Scenario
+    method: str
+    robot: RobotModel
+    task: TaskSpec
+    theta0: np.ndarray
+    trajectory: SpatialTrajectory
+    plan: Plan | None
+    t_cmd: np.ndarray
+    theta_cmd: np.ndarray
+    dtheta_cmd: np.ndarray
+    sim: SimulationResult
+    status: str
+    reason: str
+    step_status_counts: dict[str, int]
+    step_times_us: np.ndarray
+    ik_time_s: float
+    sim_time_s: float
+    payload: Payload | None = None
+    method_options: dict[str, Any] = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
+    simulated: RobotModel | None = None
+
+    def model_record(self) -> dict[str, Any]:
+        """The nominal (IK) and simulated robots (:func:`uamqp.scenarios.mismatch.model_record`)."""
+        return model_record(self.scenario, self.robot, self.simulated or self.robot)
+
+    def limit_violations(self) -> dict[str, float]:
+        """Largest excess over the joint position limits (rad or m; commanded and replayed
+        coordinates) and speed limits (rad/s or m/s; commanded rates), and in open loop of
+        the replay's spline slopes (0 when every limit holds)."""
+        lo, hi, vmax = self.robot.q_min, self.robot.q_max, self.robot.dq_max
+        ok = np.isfinite(self.dtheta_cmd).all(axis=1)
+        th, dth = self.theta_cmd[ok], self.dtheta_cmd[ok]
+
+        def over(x: np.ndarray, bound: np.ndarray) -> float:
+            return float(max(0.0, np.max(x - bound))) if x.size else 0.0
+
+        out = {
+            "max_position_limit_violation_rad": max(over(th, hi), over(-th, -lo),
+                                                    over(self.sim.theta, hi),
+                                                    over(-self.sim.theta, -lo)),
+            "max_velocity_limit_violation_rad_s": over(np.abs(dth), vmax),
+        }
+        if self.plan is not None:  # the C2 replay spline's slope can overshoot a commanded rate
+            out["max_replay_velocity_limit_violation_rad_s"] = over(
+                np.abs(self.sim.dtheta_replay), vmax)
+        return out
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        """The summary.json mapping: :meth:`metrics` plus the scenario, its digest, the
+        options, the IK and validation settings, the models and the provenance (package
+        versions, machine), JSON-safe (NaN and inf as None)."""
+        sc = self.scenario
+        return json_safe({
+            "scenario": sc.name,
+            "scenario_digest": sc.digest(),
+            **self.metrics(),
+            "method_options": self.method_options,
+            "ik": {"dt_s": sc.ik.dt_s, "integrator": sc.ik.integrator, "loop": sc.ik.loop,
+                   "ee_feedback_gain_per_s": sc.ik.ee_feedback_gain_per_s},
+            "validation": {"mode": sc.validation.mode, "dt_s": sc.validation.dt_s},
+            "model": self.model_record(),
+            "versions": package_versions(),
+            "machine": machine(),
+        })
+
+    def metrics(self) -> dict[str, Any]:
+        """The summary figures (validation simulator), plus IK timing, rows and statuses."""
+        m: dict[str, Any] = dict(self.sim.metrics())
+        m.update(self.limit_violations())
+        m.update({
+            "status": self.status, "reason": self.reason, "method": self.method,
+            "robot": self.robot.name, "base": self.robot.base, "arm_dof": self.robot.n,
+            "task_rows": self.task.n_ee, "torque_rows": self.task.n_torque,
+            "ik_time_s": self.ik_time_s, "validation_time_s": self.sim_time_s,
+            **step_figures(self.step_times_us, self.step_status_counts, DEGRADING),
+            "task_duration_s": float(self.trajectory.duration_s),
+        })
+        m.update(acceleration_figures(self.dtheta_cmd, self.scenario.ik.dt_s,
+                                      self.method_options.get("ddq_max_rad_s2")))
+        m.update(torque_chatter(self.sim.tau))
+        if self.plan is not None:
+            K = max(self.plan.steps_completed, 1)
+            tr, tk = self.plan.torque_residual[:K], self.plan.tracking_residual[:K]
+            m["max_torque_row_residual"] = (float(np.nanmax(tr)) if np.isfinite(tr).any()
+                                            else float("nan"))
+            m["max_tracking_row_residual"] = (float(np.nanmax(tk)) if np.isfinite(tk).any()
+                                              else float("nan"))
+            cond = self.plan.condition[:K]
+            m["max_condition"] = (float(np.nanmax(cond)) if np.isfinite(cond).any()
+                                  else float("nan"))
+            m["max_commanded_rate_rad_s"] = float(np.nanmax(np.abs(self.dtheta_cmd)))
+        m.update(self.extra)
+        return m
 
 
-def _commanded_at(plan: IkPlan, K: int, t: np.ndarray) -> np.ndarray:
-    """(N, n) commanded rates at the instants ``t``: dq_k of the sample interval holding each
-    instant (forward convention), 0 where the arm holds still (no usable step)."""
-    if K < 2:
-        return np.zeros((t.size, plan.dq.shape[1]))
-    k = np.clip(np.searchsorted(plan.t[:K], t + 1e-9 * plan.t[1], side="right") - 1, 0, K - 1)
-    return np.nan_to_num(plan.dq[k], nan=0.0)
+def core_task(scenario: Scenario) -> TaskSpec:
+    """The core's :class:`TaskSpec` of the scenario's ``task``; when absent, every position
+    axis and torque axis, or on a planar base the paper's rows (x, z and pitch)."""
+    t = scenario.task
+    if t is None:
+        return PLANAR_TASK if scenario.model.base_kind == "planar" else TaskSpec()
+    return TaskSpec(position_axes=t.position_axes, orientation=t.orientation,
+                    zero_torque_axes=tuple(t.zero_torque_axes))
 
 
-def _run_open(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamModel,
-              q0: np.ndarray, trajectory: Trajectory, payload: Payload | None,
-              progress: Progress | None) -> RunResult:
-    """Open loop (the paper's): plan on the momentum model, then replay in the simulator."""
-    plan = plan_open_loop(ik_method, uam, trajectory, q0, options=scenario.plan_options(),
-                          hover=scenario.hover_params(), payload=payload,
-                          progress=_report(progress, "ik"))
-    K = max(plan.steps_completed, 1)
-    sim = _simulator(scenario, uam)
+def prepare(scenario: Scenario) -> tuple[RobotModel, np.ndarray, SpatialTrajectory,
+                                                 Payload | None]:
+    """Robot, initial arm coordinates, 3-D path from the initial EE and the payload."""
+    robot = build_robot(scenario)
+    theta0 = initial_theta(scenario, robot)
+    st = RobotState(robot).update(robot.configuration(theta0))
+    trajectory = make_spatial_trajectory(scenario, st.ee.copy())
+    payload = None
+    pp = scenario.payload_params()
+    if pp is not None:
+        z_grasp = float(trajectory.sample(pp.grasp_time_s).p[2])
+        payload = Payload(pp, robot.gravity_mps2, z_grasp)
+    return robot, theta0, trajectory, payload
+
+
+def hover_for(scenario: Scenario, robot: RobotModel, theta0: np.ndarray):
+    """The scenario's hover gains; with ``hover_pid.trim_initial_moment`` the body torque gets
+    the constant feed-forward that cancels the start's gravity moment about the UAV CoG,
+    tau_trim = -R_B^T ((r_G - r_B) x (-m_T g e_z)), so that any start is an equilibrium."""
+    from dataclasses import replace
+
+    hover = scenario.hover_params()
+    if not scenario.hover_pid.trim_initial_moment:
+        return hover
+    st = RobotState(robot).update(robot.configuration(theta0))
+    trim = -(st.R_B.T @ st.com_gravity_moment)
+    return replace(hover, torque_trim_Nm=tuple(float(x) for x in trim))
+
+
+def make_method_for(scenario: Scenario, name: str, robot: RobotModel, task: TaskSpec
+                    ) -> tuple[IkMethod, dict[str, Any]]:
+    """The core method ``name`` with the options it runs with on this scenario
+    (:func:`uamqp.methods.options_for`; exact methods get ``method.singular_condition``)."""
+    check_method_mode(name, scenario.validation.mode)
+    opts = options_for(name, scenario.method.name, scenario.method.options)
+    run_opts = dict(opts)
+    entry = METHODS.get(name)
+    if entry is not None and "singular_condition" in entry.option_keys:
+        run_opts.setdefault("singular_condition", scenario.method.singular_condition)
+    return make_method(name, robot, task, scenario.ik.dt_s, run_opts), opts
+
+
+def _report(progress: Progress | None, phase: str) -> Callable[[float], None] | None:
+    return None if progress is None else (lambda f: progress(phase, f))
+
+
+def run_scenario(scenario: Scenario, *, method: str | None = None,
+                progress: Progress | None = None) -> RunResult:
+    """Run ``scenario`` end to end (optionally with another ``method``); a singular,
+    insufficient or failed step stops the run with its named status (never raises for it).
+
+    Args:
+        scenario: a validated scenario (:func:`uamqp.scenarios.load_scenario`).
+        method: a method name of :data:`uamqp.methods.METHODS` (default the scenario's own).
+        progress: called with (phase, fraction done) during the IK and validation phases.
+
+    Returns:
+        The :class:`RunResult`; ``.summary`` is the summary.json mapping.
+
+    Raises:
+        SolverNotFoundError: the method is unknown or not installed.
+        ParameterError, ConfigurationError, ModelError: the scenario cannot be built.
+    """
+    robot, theta0, trajectory, payload = prepare(scenario)
+    task = core_task(scenario)
+    name = method or scenario.method.name
+    ik, opts = make_method_for(scenario, name, robot, task)
+    hover = hover_for(scenario, robot, theta0)
+    simulated = simulated_robot(scenario, robot)
+    sim = ValidationSimulator(simulated, scenario.simulation_settings(), hover=hover,
+                              payload=scenario.payload_params(),
+                              controller_mass_kg=robot.total_mass_kg)
+    common = dict(scenario=scenario, method=name, robot=robot, task=task, theta0=theta0,
+                  trajectory=trajectory, payload=payload, method_options=opts,
+                  simulated=simulated,
+                  extra={"hover_torque_trim_Nm": list(hover.torque_trim_Nm)})
+    if scenario.ik.loop == "closed":
+        return _run_closed(scenario, ik, sim, common, progress)
+    plan = plan_open_loop(ik, robot, trajectory, theta0, task=task,
+                               options=scenario.plan_options(), hover=hover,
+                               payload=payload, progress=_report(progress, "ik"))
+    K = plan.steps_completed
+    t_cmd, th_cmd, dth_cmd = plan.t[:max(K, 1)], plan.theta[:max(K, 1)], plan.dtheta[:max(K, 1)]
+    if K < 2:  # stopped at once: replay the start held for one step
+        t_cmd = np.array([0.0, scenario.ik.dt_s])
+        th_cmd = np.tile(theta0, (2, 1))
+        dth_cmd = np.zeros_like(th_cmd)
     t0 = time.perf_counter()
-    t, q = (plan.t[:K], plan.q_arm[:K]) if K >= 2 else (np.array([0.0, plan.t[1]]),
-                                                         np.tile(q0, (2, 1)))
     res, diverged = validate_samples(
-        lambda tt, qq: sim.run(tt, qq, desired=lambda ts: trajectory.sample_many(ts)[0],
-                               payload_z_grasp_m=None if payload is None
-                               else payload.z_grasp_m,
-                               progress=_report(progress, "validation") if K >= 2 else None),
-        t, q)
+        lambda t, th: sim.run(t, th, desired=lambda ts: trajectory.sample_many(ts)[0],
+                              payload_z_grasp_m=None if payload is None else payload.z_grasp_m,
+                              progress=_report(progress, "validation")), t_cmd, th_cmd)
     sim_time = time.perf_counter() - t0
     counts: dict[str, int] = {}
-    for s in plan.status[: plan.steps_completed or 1]:
-        counts[s] = counts.get(s, 0) + 1
-    if plan.final_status != "completed" and plan.steps_completed:
+    for s in plan.status[: max(K, 1)]:
+        counts[str(s)] = counts.get(str(s), 0) + 1
+    if plan.final_status != "completed" and K:
         counts[plan.final_status] = counts.get(plan.final_status, 0) + 1  # the stopping step
-    step_us = (plan.build_time_s + plan.solve_time_s)[: plan.steps_completed] * 1e6
-    return RunResult(scenario=scenario, method=name, uam=uam, q0_arm=q0, trajectory=trajectory,
-                     plan=plan, sim=res, dq_commanded=_commanded_at(plan, K, res.t),
-                     status="diverged" if diverged else run_status(plan.final_status, counts),
-                     step_status_counts=counts, step_times_us=step_us,
-                     ik_time_s=plan.ik_time_s, sim_time_s=sim_time, payload=payload,
-                     extra={"reason": diverged} if diverged else {})
+    step_us = (plan.build_time_s + plan.solve_time_s)[:K] * 1e6
+    status, reason = run_status(plan.final_status, counts), plan.reason
+    if diverged:
+        status, reason = "diverged", diverged
+    return RunResult(plan=plan, t_cmd=t_cmd, theta_cmd=th_cmd, dtheta_cmd=dth_cmd,
+                            sim=res, status=status, reason=reason,
+                            step_status_counts=counts, step_times_us=step_us,
+                            ik_time_s=plan.ik_time_s, sim_time_s=sim_time, **common)
 
 
-def _run_closed(scenario: Scenario, name: str, ik_method: IkMethod, uam: UamModel,
-                q0: np.ndarray, trajectory: Trajectory, payload: Payload | None,
-                progress: Progress | None) -> RunResult:
-    """Closed loop: the simulator feeds a :class:`ClosedLoopController` its state each step."""
+def _run_closed(scenario: Scenario, ik: IkMethod, sim: ValidationSimulator,
+                common: dict[str, Any], progress: Progress | None) -> RunResult:
+    """Closed loop: the simulator feeds a ClosedLoopController its state each step."""
+    from uamqp.core.closed_loop import ClosedLoopController
+
+    robot, trajectory, payload = common["robot"], common["trajectory"], common["payload"]
     opts = scenario.plan_options()
     dt = opts.dt_s
-    ctrl = ClosedLoopController(uam, ik_method, trajectory, dt_s=dt,
-                                ee_feedback_gain_per_s=opts.ee_feedback_gain_per_s,
-                                payload=payload)
+    ctrl = ClosedLoopController(robot, ik, trajectory, task=common["task"], dt_s=dt,
+                                    ee_feedback_gain_per_s=opts.ee_feedback_gain_per_s,
+                                    payload=payload)
     n_steps = int(round(trajectory.duration_s / dt))
     step_us = np.full(n_steps + 1, np.nan)
+    cmd = np.full((n_steps + 1, robot.n), np.nan)
     statuses: dict[str, int] = {}
-    final = {"status": "completed"}
+    final = {"status": "completed", "reason": ""}
 
-    def controller(k, t, y, qm, dqm_prev):
+    def controller(k, t, q, v, dtheta_prev):
         t0 = time.perf_counter()
-        res = ctrl.step(t, y[:3], y[3:6], qm, dqm_prev)
+        res = ctrl.step(t, q, v, dtheta_prev)
         step_us[k] = (time.perf_counter() - t0) * 1e6
         statuses[res.status.value] = statuses.get(res.status.value, 0) + 1
         if not res.status.usable:
             final["status"] = res.status.value
+            final["reason"] = res.reason
             return None
+        cmd[k] = res.dq
         return res.dq
 
-    sim = _simulator(scenario, uam)
     ctrl.reset()
     t0 = time.perf_counter()
     res, done = sim.run_closed_loop(
-        controller, q0, duration_s=trajectory.duration_s, control_dt_s=dt,
+        controller, common["theta0"], duration_s=trajectory.duration_s, control_dt_s=dt,
         desired=lambda ts: trajectory.sample_many(ts)[0],
         payload_z_grasp_m=None if payload is None else payload.z_grasp_m,
         progress=_report(progress, "closed loop"))
     wall = time.perf_counter() - t0
-    ik_time = float(np.nansum(step_us)) * 1e-6
     if final["status"] == "completed" and done < n_steps:
         final["status"] = StepStatus.FAILED.value
-    return RunResult(scenario=scenario, method=name, uam=uam, q0_arm=q0, trajectory=trajectory,
-                     plan=None, sim=res, dq_commanded=res.dq.copy(),
-                     status=run_status(final["status"], statuses), step_status_counts=statuses,
-                     step_times_us=step_us[np.isfinite(step_us)], ik_time_s=ik_time,
-                     sim_time_s=wall - ik_time, payload=payload)
+    K = max(done, 1)
+    ik_time = float(np.nansum(step_us)) * 1e-6
+    theta = res.theta[:K] if res.theta.shape[0] >= K else res.theta
+    return RunResult(plan=None, t_cmd=dt * np.arange(theta.shape[0]), theta_cmd=theta,
+                            dtheta_cmd=np.nan_to_num(cmd[: theta.shape[0]]), sim=res,
+                            status=run_status(final["status"], statuses),
+                            reason=final["reason"], step_status_counts=statuses,
+                            step_times_us=step_us[np.isfinite(step_us)], ik_time_s=ik_time,
+                            sim_time_s=wall - ik_time, **common)

@@ -52,17 +52,14 @@ import numpy as np
 import pinocchio as pin
 
 from uamqp.core.methods import (
-    CORE_METHODS,
-    CoreMethod,
-    CoreStepResult,
+    ExactOptions,
+    IkMethod,
     exact_options,
     min_norm_solve,
-    register_core_method,
 )
+from uamqp.core.result import StepResult, StepStatus
 from uamqp.core.tasks import TaskSpec
 from uamqp.errors import ModelError, ParameterError, SolverNotFoundError
-from uamqp.ik.methods import ExactOptions
-from uamqp.ik.result import StepStatus
 from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
 
@@ -72,10 +69,10 @@ _UNBOUNDED = float(np.finfo(float).max)  # Pinocchio's "no limit"; pink skips >=
 
 def _result(dq: np.ndarray, base_rate: np.ndarray, status: StepStatus,
             residual: np.ndarray, keys: list[str], cond: float, t0: float, t1: float,
-            reason: str) -> CoreStepResult:
-    """A :class:`CoreStepResult` without torque rows (torque_residual NaN)."""
+            reason: str) -> StepResult:
+    """A :class:`StepResult` without torque rows (torque_residual NaN)."""
     r = residual.tolist()
-    return CoreStepResult(
+    return StepResult(
         dq=dq, base_rate=base_rate, status=status,
         tracking_residual=math.sqrt(sum(x * x for x in r)), torque_residual=math.nan,
         build_time_s=t1 - t0, solve_time_s=time.perf_counter() - t1, condition=cond,
@@ -83,7 +80,7 @@ def _result(dq: np.ndarray, base_rate: np.ndarray, status: StepStatus,
 
 
 # -- fixed-base -----------------------------------------------------------------------------
-class FixedBaseIK(CoreMethod):
+class FixedBaseIK(IkMethod):
     """Arm-only differential IK, the UAV assumed fixed: dq = (S J_em)^+ v_task (module
     docstring). ``tracking_residual`` is |S J_em dq - v_task| in this fixed-base model
     (m/s, rad/s); ``condition`` is cond_2(S J_em); status ``singular`` above
@@ -100,7 +97,7 @@ class FixedBaseIK(CoreMethod):
         self._keys = [f"track_{k}" for k in task.ee_row_names]
 
     def solve(self, state: RobotState, h: np.ndarray, v_task: np.ndarray,
-              k_arm_target: np.ndarray) -> CoreStepResult:
+              k_arm_target: np.ndarray) -> StepResult:
         """Arm rates (n,) for the task rows ``v_task`` (n_ee,); ``h`` and ``k_arm_target``
         are ignored (no momentum model)."""
         t0 = time.perf_counter()
@@ -127,12 +124,12 @@ class FixedBaseIK(CoreMethod):
         return self._out(dq, J, v, StepStatus.SOLVED, cond, t0, t1, "")
 
     def _out(self, dq: np.ndarray, J: np.ndarray, v: np.ndarray, status: StepStatus,
-             cond: float, t0: float, t1: float, reason: str) -> CoreStepResult:
+             cond: float, t0: float, t1: float, reason: str) -> StepResult:
         return _result(dq, np.zeros(self.nb), status, J @ dq - v,
                        self._keys, cond, t0, t1, reason)
 
 
-def _fixed_base_factory(robot: RobotModel, task: TaskSpec, dt_s: float,
+def fixed_base_factory(robot: RobotModel, task: TaskSpec, dt_s: float,
                         opts: Mapping[str, Any]) -> FixedBaseIK:
     return FixedBaseIK(robot, task, dt_s, exact_options(opts))
 
@@ -226,7 +223,7 @@ def _frame_name(model: pin.Model, index: int, field: str) -> str:
     return name
 
 
-class PinkIK(CoreMethod):
+class PinkIK(IkMethod):
     """pin-pink's QP IK on the full model (module docstring), built once: one
     ``pink.Configuration`` on a copy of the model, the EE ``FrameTask``, the ``PostureTask``
     and the UAV ``FrameTask``; each step updates the configuration and the EE and UAV
@@ -277,7 +274,7 @@ class PinkIK(CoreMethod):
         return pin.SE3(R, p)
 
     def solve(self, state: RobotState, h: np.ndarray, v_task: np.ndarray,
-              k_arm_target: np.ndarray) -> CoreStepResult:
+              k_arm_target: np.ndarray) -> StepResult:
         """Arm rates (n,) and pink's base rate (nb,) for the task rows ``v_task``; ``h`` and
         ``k_arm_target`` are ignored (pink has no momentum model)."""
         t0 = time.perf_counter()
@@ -308,7 +305,7 @@ class PinkIK(CoreMethod):
         return self._out(state, v, v_task, StepStatus.OPTIMAL, t0, t1, "")
 
     def _out(self, state: RobotState, v: np.ndarray, v_task: np.ndarray, status: StepStatus,
-             t0: float, t1: float, reason: str) -> CoreStepResult:
+             t0: float, t1: float, reason: str) -> StepResult:
         usable = status is StepStatus.OPTIMAL
         dq = v[self._arm].copy() if usable else np.zeros(self.n)
         base = v[: self.nb].copy() if usable else np.zeros(self.nb)
@@ -323,25 +320,15 @@ def _import_pink() -> ModuleType:
     try:
         import pink
     except ImportError as e:  # the optional 'peers' extra is absent
-        available = sorted(k for k in CORE_METHODS if k != PinkIK.name)
-        raise SolverNotFoundError(PinkIK.name, available, f"{PEERS_HINT} ({e})") from None
+        raise SolverNotFoundError(PinkIK.name, [], f"{PEERS_HINT} ({e})") from None
     return pink
 
 
-def _pink_factory(robot: RobotModel, task: TaskSpec, dt_s: float,
+def pink_factory(robot: RobotModel, task: TaskSpec, dt_s: float,
                   opts: Mapping[str, Any]) -> PinkIK:
     pink = _import_pink()
     return PinkIK(robot, task, dt_s, PinkOptions(**opts), pink)
 
 
-def register_baselines() -> None:
-    """Add ``fixed-base`` and ``pink`` to the core registry (idempotent). pink is imported
-    only by ``make_core_method("pink", ...)``, which raises
-    :class:`~uamqp.errors.SolverNotFoundError` with ``pip install "uamqp[peers]"`` when it
-    is missing."""
-    register_core_method(FixedBaseIK.name, _fixed_base_factory, FixedBaseIK.option_keys)
-    register_core_method(PinkIK.name, _pink_factory, PinkIK.option_keys)
-
-
 __all__ = ["PEERS_HINT", "FixedBaseIK", "PinkIK", "PinkOptions", "default_pink_solver",
-           "pink_model", "register_baselines"]
+           "fixed_base_factory", "pink_factory", "pink_model"]

@@ -1,6 +1,6 @@
 """A velocity-level whole-body controller over any :class:`RobotModel`, fed the measured state.
 
-    ctrl = CoreClosedLoopController(robot, make_core_method("egj", robot, task), traj,
+    ctrl = ClosedLoopController(robot, make_method("egj", robot, task), traj,
                                     task=task, dt_s=1e-3)
     ctrl.reset()
     for k ...:
@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from uamqp.core.methods import CoreMethod, CoreStepResult
+from uamqp.core.methods import IkMethod, StepResult
 from uamqp.core.momentum_model import arm_momentum_rate
 from uamqp.core.planner import TaskCommand, Trajectory3
 from uamqp.core.tasks import TaskSpec
@@ -33,7 +33,7 @@ from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
 
 
-class CoreClosedLoopController:
+class ClosedLoopController:
     """Measured state in, arm rates out, one control step at a time.
 
     Args:
@@ -45,7 +45,7 @@ class CoreClosedLoopController:
         payload: the load to pick, modelled as held at the EE after its grasp time.
     """
 
-    def __init__(self, robot: RobotModel, method: CoreMethod, trajectory: Trajectory3, *,
+    def __init__(self, robot: RobotModel, method: IkMethod, trajectory: Trajectory3, *,
                  task: TaskSpec | None = None, dt_s: float,
                  ee_feedback_gain_per_s: float = 0.0, payload: Payload | None = None) -> None:
         if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0):
@@ -85,7 +85,7 @@ class CoreClosedLoopController:
         return state, vv, held
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray,
-             dtheta_applied: np.ndarray | None = None) -> CoreStepResult:
+             dtheta_applied: np.ndarray | None = None) -> StepResult:
         """One control step.
 
         Args:

@@ -1,6 +1,6 @@
-"""The exact methods of the spatial core behind one interface and one registry by name.
+"""The exact methods of the core behind one interface (the registry: :mod:`uamqp.methods`).
 
-    solve(state, h, v_task, k_arm_target) -> CoreStepResult
+    solve(state, h, v_task, k_arm_target) -> StepResult
 
 ``state`` is the :class:`~uamqp.robot.state.RobotState` at q_k, ``h`` (6,) the system
 momentum [L; K_B] (world, about the UAV CoG), ``v_task`` (n_ee,) the commanded EE task rows
@@ -8,6 +8,8 @@ momentum [L; K_B] (world, about the UAV CoG), ``v_task`` (n_ee,) the commanded E
 angular momentum about B that zero reaction torque requires at the end of the step (Eq. 33,
 world, kg m^2/s).
 
+* ``trolley``: the ideal trolley's generalized Jacobian (Sec. 4, Eqs. 14-18): the base only
+  translates along world x with L_x = 0; z, attitude, gravity and the hover PID are ignored.
 * ``gj``: dq = J*^+ (v_task - drift) (Eq. 26; Moore-Penrose min-norm when redundant, Eq. 8).
 * ``egj``: the zero-torque rows stacked under J* (Eq. 29) and solved the same way.
 
@@ -28,11 +30,10 @@ from typing import Any
 import numpy as np
 from scipy.linalg import lapack
 
+from uamqp.core.result import StepResult, StepStatus
 from uamqp.core.rows import CoreRows, RowBuilder
 from uamqp.core.tasks import TaskSpec
-from uamqp.errors import ParameterError, SolverNotFoundError
-from uamqp.ik.methods import ExactOptions
-from uamqp.ik.result import StepResult, StepStatus
+from uamqp.errors import ParameterError
 from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
 
@@ -40,12 +41,21 @@ QP_HINT = ("use a QP method whose zero-torque rows are soft (weighted) or bounde
            "task.position_axes / task.zero_torque_axes")
 
 
-@dataclass
-class CoreStepResult(StepResult):
-    """A :class:`~uamqp.ik.result.StepResult` of the core: ``base_rate`` is (nb,);
-    ``torque_residual`` is |f dq - b| over the selected zero-torque rows, kg m^2/s (= N m s;
-    divide by dt for the mean torque, N m); ``info`` holds per-row residuals ``track_<row>``
-    and ``torque_<axis>``; ``reason`` says why a step is not usable."""
+@dataclass(frozen=True)
+class ExactOptions:
+    """Options of the exact-inverse methods (``trolley``, ``gj``, ``egj``).
+
+    Attributes:
+        singular_condition: a row matrix whose 2-norm condition number exceeds this is
+            treated as singular and the step gets status ``singular``.
+    """
+
+    singular_condition: float = 1e8
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.singular_condition) or self.singular_condition <= 1:
+            raise ParameterError("method.singular_condition", self.singular_condition,
+                                 "a finite number > 1")
 
 
 def min_norm_solve(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
@@ -65,7 +75,7 @@ def min_norm_solve(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     return Vt.T @ ((U.T @ b) / s), cond
 
 
-class CoreMethod(ABC):
+class IkMethod(ABC):
     """One way of computing the arm rates of a step over any :class:`RobotModel`."""
 
     name: str = ""
@@ -85,11 +95,11 @@ class CoreMethod(ABC):
 
     @abstractmethod
     def solve(self, state: RobotState, h: np.ndarray, v_task: np.ndarray,
-              k_arm_target: np.ndarray) -> CoreStepResult:
+              k_arm_target: np.ndarray) -> StepResult:
         """Arm rates for one step (module docstring)."""
 
 
-class ExactCoreMethod(CoreMethod):
+class ExactMethod(IkMethod):
     """Shared solve of ``gj`` and ``egj``: stack the rows, check their count and rank, solve
     min-norm, report residuals."""
 
@@ -147,17 +157,17 @@ class ExactCoreMethod(CoreMethod):
 
     def _result(self, rows: CoreRows, dq: np.ndarray, rhs_all: np.ndarray,
                 status: StepStatus, cond: float, t0: float, t1: float, reason: str
-                ) -> CoreStepResult:
+                ) -> StepResult:
         t2 = time.perf_counter()
         track, torque, info = row_residuals((rows.A @ dq - rhs_all).tolist(), rows.n_ee,
                                             self._info_keys)
-        return CoreStepResult(
+        return StepResult(
             dq=dq, base_rate=rows.base_rate(dq), status=status,
             tracking_residual=track, torque_residual=torque, build_time_s=t1 - t0,
             solve_time_s=t2 - t1, condition=cond, info=info, reason=reason)
 
 
-class CoreGeneralizedJacobian(ExactCoreMethod):
+class GeneralizedJacobian(ExactMethod):
     """Generalized Jacobian with external forces (Sec. 5, Eq. 26) over any base: the EE
     rows only; the zero-torque rows are evaluated, not imposed (``torque_residual`` is the
     arm momentum the UAV will have to absorb over the step)."""
@@ -165,7 +175,7 @@ class CoreGeneralizedJacobian(ExactCoreMethod):
     name = "gj"
 
 
-class CoreExtendedGeneralizedJacobian(ExactCoreMethod):
+class ExtendedGeneralizedJacobian(ExactMethod):
     """Extended generalized Jacobian (Sec. 6, Eqs. 29, 34): EE rows plus zero-torque rows."""
 
     name = "egj"
@@ -179,7 +189,68 @@ class CoreExtendedGeneralizedJacobian(ExactCoreMethod):
         super().__init__(robot, task, dt_s, options)
 
 
-CoreMethodFactory = Callable[[RobotModel, TaskSpec, float, Mapping[str, Any]], CoreMethod]
+class Trolley(ExactMethod):
+    """Generalized Jacobian of the ideal trolley (Sec. 4, Eqs. 14-18) over any base.
+
+    The rails hold the base to a translation along world x: v_b = s x' with s (nb,) the base
+    velocity of a unit world-x translation (planar base (1, 0, 0); free flyer (R_B^T e_x, 0)).
+    No external force acts along x, so the x-momentum stays at its initial zero (Eq. 15):
+
+        s^T (M_bb s x' + M_bm dq) = 0   =>   x' = a dq,  a = -s^T M_bm / (s^T M_bb s)  (Eq. 17)
+        J_G = S (J_em + J_eb s a)                                                  (Eq. 16)
+        dq  = J_G^+ v_task                                                          (Eq. 18)
+
+    The momentum ``h`` and the torque target are not used (the trolley ignores z, attitude,
+    gravity and the hover PID, Sec. 4); ``torque_residual`` is NaN.
+    """
+
+    name = "trolley"
+
+    def __init__(self, robot: RobotModel, task: TaskSpec, dt_s: float,
+                 options: ExactOptions | None = None) -> None:
+        super().__init__(robot, task, dt_s, options)
+        self._ee_rows = task.ee_rows
+        self._s = np.zeros(self.nb)
+
+    def _direction(self, state: RobotState) -> np.ndarray:
+        s = self._s
+        if self.robot.base == "free_flyer":
+            s[:3] = state.R_B[0]  # root-frame components of world x (R_B^T e_x)
+        else:
+            s[0] = 1.0
+        return s
+
+    def solve(self, state, h, v_task, k_arm_target):
+        t0 = time.perf_counter()
+        s = self._direction(state)
+        a = -(s @ state.M_bm) / float(s @ state.M_bb @ s)  # Eq. 17
+        J_e = state.J_e[self._ee_rows]
+        J_G = J_e[:, state.iv_arm] + np.outer(J_e[:, : self.nb] @ s, a)  # Eq. 16
+        rhs = np.asarray(v_task, dtype=float)
+        t1 = time.perf_counter()
+        if not math.isfinite(float(J_G.sum()) + float(rhs.sum())):
+            return self._trolley_result(np.zeros(self.n), s, a, J_G, rhs, StepStatus.FAILED,
+                                        math.nan, t0, t1, "trolley: non-finite rows")
+        dq, cond = min_norm_solve(J_G, rhs)  # Eq. 18 (Eq. 8 when redundant)
+        if not cond <= self.options.singular_condition:
+            reason = (f"trolley: the {J_G.shape[0]} x {self.n} generalized Jacobian is "
+                      f"singular (condition {cond:.3g} > method.singular_condition = "
+                      f"{self.options.singular_condition:g}); change the posture")
+            return self._trolley_result(np.zeros(self.n), s, a, J_G, rhs,
+                                        StepStatus.SINGULAR, cond, t0, t1, reason)
+        return self._trolley_result(dq, s, a, J_G, rhs, StepStatus.SOLVED, cond, t0, t1, "")
+
+    def _trolley_result(self, dq, s, a, J_G, rhs, status, cond, t0, t1, reason):
+        t2 = time.perf_counter()
+        r = (J_G @ dq - rhs).tolist()
+        track, _, info = row_residuals(r, len(r), tuple(self._info_keys[: len(r)]))
+        return StepResult(dq=dq, base_rate=s * float(a @ dq), status=status,
+                              tracking_residual=track, torque_residual=math.nan,
+                              build_time_s=t1 - t0, solve_time_s=t2 - t1, condition=cond,
+                              info=info, reason=reason)
+
+
+MethodFactory = Callable[[RobotModel, TaskSpec, float, Mapping[str, Any]], IkMethod]
 
 
 def exact_options(opts: Mapping[str, Any]) -> ExactOptions:
@@ -202,50 +273,8 @@ def row_residuals(residual: list[float], n_ee: int, keys: tuple[str, ...]
             dict(zip(keys, residual)))
 
 
-def _exact_factory(cls: type[ExactCoreMethod]) -> CoreMethodFactory:
+def exact_factory(cls: type[ExactMethod]) -> MethodFactory:
+    """The registry factory of exact method class ``cls`` (options: :class:`ExactOptions`)."""
     def make(robot, task, dt_s, opts):
         return cls(robot, task, dt_s, exact_options(opts))
     return make
-
-
-CORE_METHODS: dict[str, tuple[CoreMethodFactory, frozenset[str]]] = {
-    "gj": (_exact_factory(CoreGeneralizedJacobian), ExactCoreMethod.option_keys),
-    "egj": (_exact_factory(CoreExtendedGeneralizedJacobian), ExactCoreMethod.option_keys),
-}
-
-
-def register_core_method(name: str, factory: CoreMethodFactory, option_keys: frozenset[str]
-                         ) -> None:
-    """Add a method (e.g. a QP) to the core registry under ``name``."""
-    CORE_METHODS[name] = (factory, frozenset(option_keys))
-
-
-def make_core_method(name: str, robot: RobotModel, task: TaskSpec | None = None,
-                     dt_s: float = 1e-3, options: ExactOptions | Mapping[str, Any] | None = None
-                     ) -> CoreMethod:
-    """Instantiate a core method by name.
-
-    Args:
-        name: ``gj``, ``egj`` or a registered name; task: the rows (default all position
-        axes and all three torque axes); dt_s: control step, s; options: ``ExactOptions`` or
-        the scenario's ``method.options`` mapping.
-
-    Raises:
-        SolverNotFoundError: unknown name (lists the known ones).
-        ParameterError: ``method.options.<key>`` the method does not take, ``ik.dt_s``,
-            or a task the robot's base cannot act on.
-    """
-    if name not in CORE_METHODS:
-        raise SolverNotFoundError(name, sorted(CORE_METHODS))
-    if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0):
-        raise ParameterError("ik.dt_s", dt_s, "a finite number > 0 (s)")
-    factory, keys = CORE_METHODS[name]
-    if isinstance(options, ExactOptions):
-        opts: dict[str, Any] = {f.name: getattr(options, f.name) for f in fields(options)}
-    else:
-        opts = dict(options or {})
-    for key, value in opts.items():
-        if key not in keys:
-            raise ParameterError(f"method.options.{key}", value,
-                                 f"an option of {name!r}: {', '.join(sorted(keys)) or 'none'}")
-    return factory(robot, task or TaskSpec(), float(dt_s), opts)

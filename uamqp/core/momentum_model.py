@@ -54,7 +54,7 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
-class CoreMomentumModel:
+class MomentumModel:
     """External forces and momentum rates of the IK's own model (module docstring).
 
     Args:

@@ -22,25 +22,53 @@ arm at rest, K_arm,-1 = 0, Eq. 33), exactly as the planar planner (``uamqp.ik.pl
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Literal, Protocol
 
 import numpy as np
 import pinocchio as pin
 
-from uamqp.core.methods import CoreMethod, CoreStepResult
-from uamqp.core.momentum_model import CoreMomentumModel, ModelRates
+from uamqp.core.methods import IkMethod, StepResult
+from uamqp.core.momentum_model import ModelRates, MomentumModel
+from uamqp.core.result import StepStatus
 from uamqp.core.rows import full_velocity
 from uamqp.core.tasks import TaskSpec
 from uamqp.errors import ParameterError
 from uamqp.hover_pid import HoverPidParams
-from uamqp.ik.planner import PlanOptions
-from uamqp.ik.result import StepStatus
 from uamqp.payload import Payload
 from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
+
+Integrator = Literal["euler", "heun"]
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """How the open-loop IK integrates its internal model.
+
+    Attributes:
+        dt_s: control step, s (paper: 1e-3 s).
+        integrator: ``euler`` (paper) or ``heun`` (second order, two solves per step).
+        ee_feedback_gain_per_s: K in v_task = v_d + K (p_d - p_model), 1/s (0 = paper).
+    """
+
+    dt_s: float = 1e-3
+    integrator: Integrator = "euler"
+    ee_feedback_gain_per_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.dt_s, (int, float)) and math.isfinite(self.dt_s)
+                and 0 < self.dt_s <= 0.1):
+            raise ParameterError("ik.dt_s", self.dt_s, "a number in (0, 0.1] s")
+        if self.integrator not in ("euler", "heun"):
+            raise ParameterError("ik.integrator", self.integrator, "'euler' or 'heun'")
+        g = self.ee_feedback_gain_per_s
+        if not (isinstance(g, (int, float)) and math.isfinite(g) and 0 <= g <= 0.5 / self.dt_s):
+            raise ParameterError("ik.ee_feedback_gain_per_s", g,
+                                 f"a number in [0, {0.5 / self.dt_s:g}] 1/s (0.5/dt)")
 
 
 class Sample3(Protocol):
@@ -58,7 +86,7 @@ class Trajectory3(Protocol):
 
 
 @dataclass(frozen=True)
-class CorePlan:
+class Plan:
     """Record of an open-loop core IK run (K = steps + 1 samples).
 
     Attributes:
@@ -121,7 +149,7 @@ def transport_velocity(robot: RobotModel, q_to: np.ndarray, q_from: np.ndarray,
 
 
 class _Record:
-    """Preallocated per-step arrays of a :class:`CorePlan`."""
+    """Preallocated per-step arrays of a :class:`Plan`."""
 
     def __init__(self, K: int, nq: int, n: int) -> None:
         nan = np.nan
@@ -136,7 +164,7 @@ class _Record:
         self.build, self.solve = np.full(K, nan), np.full(K, nan)
 
     def store(self, k: int, state: RobotState, h: np.ndarray,
-              p_des: np.ndarray, res: CoreStepResult) -> None:
+              p_des: np.ndarray, res: StepResult) -> None:
         self.q[k] = state.q
         self.h[k] = h
         self.ee[k] = state.ee
@@ -170,7 +198,7 @@ class TaskCommand:
         return p_d, np.concatenate(parts), a_d
 
 
-def _check_inputs(method: CoreMethod, robot: RobotModel, task: TaskSpec | None,
+def _check_inputs(method: IkMethod, robot: RobotModel, task: TaskSpec | None,
                   theta0: np.ndarray) -> tuple[TaskSpec, np.ndarray]:
     task = task or method.task
     if task != method.task:
@@ -184,12 +212,12 @@ def _check_inputs(method: CoreMethod, robot: RobotModel, task: TaskSpec | None,
     return task, th
 
 
-def plan_open_loop_core(method: CoreMethod, robot: RobotModel, trajectory: Trajectory3,
+def plan_open_loop(method: IkMethod, robot: RobotModel, trajectory: Trajectory3,
                         theta0: np.ndarray, *, task: TaskSpec | None = None,
                         options: PlanOptions | None = None,
                         hover: HoverPidParams | None = None, payload: Payload | None = None,
                         base0: np.ndarray | None = None,
-                        progress: Callable[[float], None] | None = None) -> CorePlan:
+                        progress: Callable[[float], None] | None = None) -> Plan:
     """Run ``method`` over ``trajectory`` on its internal momentum model (module docstring).
 
     Args:
@@ -207,7 +235,7 @@ def plan_open_loop_core(method: CoreMethod, robot: RobotModel, trajectory: Traje
     state = RobotState(robot)
     q = robot.configuration(th0, base0)
     state.update(q)
-    model = CoreMomentumModel(robot, hover or HoverPidParams(), payload,
+    model = MomentumModel(robot, hover or HoverPidParams(), payload,
                               z_ref_m=float(state.r_B[2]), R_ref=state.R_B)
     command = TaskCommand(task, trajectory, opts.ee_feedback_gain_per_s, state.R_e)
     loop = _Loop(method, robot, state, model, command, dt, opts.integrator == "heun")
@@ -236,7 +264,7 @@ def plan_open_loop_core(method: CoreMethod, robot: RobotModel, trajectory: Traje
         progress(1.0)
     for k in range(completed if completed == K else completed + 1):
         rec.theta[k] = robot.arm_coordinates(rec.q[k])
-    return CorePlan(t=dt * np.arange(K), q=rec.q, theta=rec.theta, dtheta=rec.dtheta, h=rec.h,
+    return Plan(t=dt * np.arange(K), q=rec.q, theta=rec.theta, dtheta=rec.dtheta, h=rec.h,
                     ee_model=rec.ee, ee_des=rec.des, status=rec.status,
                     tracking_residual=rec.track, torque_residual=rec.torque,
                     condition=rec.cond, build_time_s=rec.build, solve_time_s=rec.solve,
@@ -247,14 +275,14 @@ def plan_open_loop_core(method: CoreMethod, robot: RobotModel, trajectory: Traje
 class _Loop:
     """One step of the open-loop IK (Euler or Heun); workspaces built once."""
 
-    def __init__(self, method: CoreMethod, robot: RobotModel, state: RobotState,
-                 model: CoreMomentumModel, command: TaskCommand, dt: float, heun: bool) -> None:
+    def __init__(self, method: IkMethod, robot: RobotModel, state: RobotState,
+                 model: MomentumModel, command: TaskCommand, dt: float, heun: bool) -> None:
         self.method, self.robot, self.state, self.model = method, robot, state, model
         self.command, self.dt, self.heun = command, dt, heun
         self.reason = ""
 
     def _stage(self, t: float, q: np.ndarray, h: np.ndarray, integ: np.ndarray,
-               k_target: np.ndarray) -> tuple[CoreStepResult, np.ndarray, ModelRates | None,
+               k_target: np.ndarray) -> tuple[StepResult, np.ndarray, ModelRates | None,
                                               np.ndarray]:
         state = self.state
         state.update(q)

@@ -7,9 +7,9 @@ Per step, from :class:`~uamqp.core.rows.CoreRows` at the state:
     limits     the viable box of uamqp.qp.viability (position, velocity, acceleration)
     objective  1/2 (dq - dq_0)^T W (dq - dq_0),  dq_0 = -k (q - q_rest)             (Eqs. 5, 7)
 
-solved by :class:`~uamqp.qp.formulation.StepQp` (the same QP as the planar ``QpMethod``).
+solved by :class:`~uamqp.qp.formulation.StepQp`.
 The base rate follows from ``rows.base_rate(dq)`` (Eqs. 23-24). Every installed backend is
-registered in the core registry as ``qp-<backend>``.
+registered as ``qp-<backend>`` in :mod:`uamqp.methods`.
 """
 
 from __future__ import annotations
@@ -22,10 +22,10 @@ from typing import Any
 
 import numpy as np
 
-from uamqp.core.methods import CoreMethod, CoreStepResult, register_core_method, row_residuals
+from uamqp.core.methods import IkMethod, row_residuals
+from uamqp.core.result import StepResult, StepStatus
 from uamqp.core.rows import CoreRows, RowBuilder
 from uamqp.core.tasks import TaskSpec
-from uamqp.ik.result import StepStatus
 from uamqp.qp.formulation import StepQp, backend_chain, step_rows, torque_axes_on
 from uamqp.qp.options import QpOptions
 from uamqp.qp.viability import ViabilityBounds
@@ -33,7 +33,7 @@ from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
 
 
-class CoreQpMethod(CoreMethod):
+class QpMethod(IkMethod):
     """Arm rates from one QP per step (module docstring).
 
     Args:
@@ -125,7 +125,7 @@ class CoreQpMethod(CoreMethod):
 
     def _result(self, rows: CoreRows, dq: np.ndarray | None, rhs: np.ndarray,
                 status: StepStatus, reason: str, t0: float, t1: float, solve: float,
-                residual: np.ndarray | None = None) -> CoreStepResult:
+                residual: np.ndarray | None = None) -> StepResult:
         if dq is None:
             dq = np.zeros(self.n)
             status = StepStatus.FAILED
@@ -133,7 +133,7 @@ class CoreQpMethod(CoreMethod):
             residual = rows.A @ dq - rhs
         # every task row, used or not
         track, torque, info = row_residuals(residual.tolist(), rows.n_ee, self._info_keys)
-        return CoreStepResult(
+        return StepResult(
             dq=dq, base_rate=rows.base_rate(dq), status=status,
             tracking_residual=track, torque_residual=torque,
             limit_violation=(self.limits.step_violation(self._theta, dq.tolist(),
@@ -141,26 +141,11 @@ class CoreQpMethod(CoreMethod):
             build_time_s=t1 - t0, solve_time_s=solve, info=info, reason=reason)
 
 
-def _factory(backend, name: str):
+def qp_factory(backend, name: str):
+    """The registry factory of ``qp-<backend>``: ``backend`` is ``(problem, max_iter) ->
+    QpBackend``."""
     def make(robot: RobotModel, task: TaskSpec, dt_s: float, opts: Mapping[str, Any]
-             ) -> CoreQpMethod:
-        return CoreQpMethod(robot, task, dt_s, QpOptions.from_mapping(opts, robot.n),
+             ) -> QpMethod:
+        return QpMethod(robot, task, dt_s, QpOptions.from_mapping(opts, robot.n),
                             backend, name)
     return make
-
-
-def register_qp_methods() -> list[str]:
-    """Register ``qp-<backend>`` for every installed native backend (core registry)."""
-    from uamqp.qp.backends import NATIVE_BACKENDS
-    from uamqp.qp.registry import _NATIVE_MODULES, _installed
-
-    names = []
-    for s, mod in _NATIVE_MODULES.items():
-        if _installed(mod):
-            register_core_method(f"qp-{s}", _factory(NATIVE_BACKENDS[s], f"qp-{s}"),
-                                 CoreQpMethod.option_keys)
-            names.append(f"qp-{s}")
-    return names
-
-
-register_qp_methods()

@@ -114,6 +114,12 @@ class TaskSpec:
         """(n_torque, 3) S_tau with S_tau @ (body-frame moment) = the zero-torque rows."""
         return np.eye(3)[self.torque_rows]
 
+    @staticmethod
+    def default_for(base: str) -> TaskSpec:
+        """Every row the base can act on: on a ``planar`` base the paper's (EE x and z,
+        zero torque about pitch), else every position axis and every torque axis."""
+        return PLANAR_TASK if base == "planar" else TaskSpec()
+
     def check_for(self, base: str) -> None:
         """Reject rows a base cannot act on: on a ``planar`` base only x, z and pitch exist
         (the y, roll and yaw rows of the Jacobians are identically zero).

@@ -1,5 +1,5 @@
 """The one QP of a step, backend-agnostic (docs/qp.md), shared by the planar ``QpMethod``
-and the core ``CoreQpMethod``.
+and the core ``QpMethod``.
 
 Unknowns x = [dq (n, rad/s); s+ (m); s- (m)], one pair of non-negative slacks per row:
 
@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import lapack
 
-from uamqp.ik.result import StepStatus
+from uamqp.core.result import StepStatus
 from uamqp.qp.backends import QpBackend
 from uamqp.qp.problem import QpProblem
 

@@ -1,5 +1,1 @@
-"""Report figures (matplotlib, Agg backend): strobe snapshots, time series, comparisons."""
-
-from uamqp.reports.plots import plot_comparison, plot_step_times, plot_strobe, plot_time_series
-
-__all__ = ["plot_comparison", "plot_step_times", "plot_strobe", "plot_time_series"]
+"""Results folders, reports and figures of runs (matplotlib, Agg backend)."""

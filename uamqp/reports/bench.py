@@ -1,6 +1,6 @@
 """Benchmark of the IK step and of the validation simulator (``uamqp bench``).
 
-Only the IK phase is timed for a method: :func:`uamqp.ik.planner.plan_open_loop` on the
+Only the IK phase is timed for a method: :func:`uamqp.core.planner.plan_open_loop` on the
 objects of :func:`uamqp.runner.prepare`, after ``warmup`` untimed runs, ``repeats`` times.
 Per-step figures pool the steps of every timed repeat; totals are the median (and min/max)
 of the per-repeat IK wall times. Nothing here asserts a speed: the numbers are reported.
@@ -19,17 +19,11 @@ from typing import Any
 
 import numpy as np
 
-from uamqp.ik.planner import plan_open_loop
-from uamqp.methods import (
-    available_methods,
-    is_core_only,
-    make_core_method,
-    make_method,
-    options_for,
-)
+from uamqp.core.planner import plan_open_loop
+from uamqp.methods import available_methods, options_for
+from uamqp.provenance import machine, package_versions
 from uamqp.reports.output import results_folder, write_text_file
-from uamqp.reports.provenance import machine, package_versions
-from uamqp.runner import prepare
+from uamqp.runner import core_task, hover_for, make_method_for, prepare
 from uamqp.scenarios import Scenario
 from uamqp.simulation import ValidationSimulator
 
@@ -76,8 +70,8 @@ the other ways people solve it (the QP on two backends, arm-only IK, pink)."""
 
 
 def methods_for(scenario: Scenario, available: Sequence[str] | None = None) -> list[str]:
-    """The scenario's own method, then the others that apply: on the planar model for
-    n >= 3 every available ``egj``, ``gj`` and ``qp-*``; on a spatial scenario whose own
+    """The scenario's own method, then the others that apply: on the paper's planar model
+    for n >= 3 every available ``egj``, ``gj`` and ``qp-*``; on a spatial scenario whose own
     method is ``egj``, :data:`SPATIAL_PEERS`; the trolley only for its own scenarios."""
     avail = list(available if available is not None else available_methods())
     own = scenario.method.name
@@ -125,36 +119,20 @@ def _finite(x: float) -> float | None:
 
 
 def _planner(scenario: Scenario, name: str, method_options: dict[str, Any]):
-    """(make a fresh method, run the IK phase with it, the trajectory, n): the planar path
-    (``plan_open_loop``) or the spatial core's (``plan_open_loop_core``)."""
-    if scenario.model.is_spatial or is_core_only(name):
-        from uamqp.core.planner import plan_open_loop_core
-        from uamqp.spatial_runner import core_task, hover_for, prepare_spatial
+    """(make a fresh method, run the IK phase with it, the trajectory, n) of ``name`` with
+    ``method_options`` on the scenario's robot, task and path."""
+    robot, th0, trajectory, payload = prepare(scenario)
+    task, hover = core_task(scenario), hover_for(scenario, robot, th0)
+    own = scenario.method.model_copy(update={"name": name, "options": method_options})
+    sc = scenario.model_copy(update={"method": own})
 
-        robot, th0, trajectory, payload = prepare_spatial(scenario)
-        task, hover = core_task(scenario), hover_for(scenario, robot, th0)
-        opts = dict(method_options)
-        if name in ("gj", "egj", "fixed-base"):
-            opts.setdefault("singular_condition", scenario.method.singular_condition)
+    def make():
+        return make_method_for(sc, name, robot, task)[0]
 
-        def make():
-            return make_core_method(name, robot, task, scenario.ik.dt_s, opts)
-
-        def plan(method):
-            return plan_open_loop_core(method, robot, trajectory, th0, task=task,
-                                       options=scenario.plan_options(), hover=hover,
-                                       payload=payload)
-        return make, plan, trajectory, robot.n
-    uam, q0, trajectory, payload = prepare(scenario)
-
-    def make_planar():
-        return make_method(name, uam, scenario.ik.dt_s, scenario.exact_options(),
-                           method_options)
-
-    def plan_planar(method):
-        return plan_open_loop(method, uam, trajectory, q0, options=scenario.plan_options(),
-                              hover=scenario.hover_params(), payload=payload)
-    return make_planar, plan_planar, trajectory, uam.n_joints
+    def plan(method):
+        return plan_open_loop(method, robot, trajectory, th0, task=task,
+                              options=scenario.plan_options(), hover=hover, payload=payload)
+    return make, plan, trajectory, robot.n
 
 
 def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup: int = 1
@@ -230,28 +208,14 @@ def bench_validation(scenario: Scenario) -> dict[str, Any]:
     """Wall time of the validation simulator per simulated second, on the plan of the
     scenario's own method (default simulator step)."""
     settings = scenario.simulation_settings()
-    if scenario.model.is_spatial:
-        from uamqp.simulation.spatial import SpatialValidationSimulator
-        from uamqp.spatial_runner import hover_for, prepare_spatial
-
-        robot, th0, trajectory, payload = prepare_spatial(scenario)
-        make, run_plan, _, _ = _planner(scenario, scenario.method.name,
-                                        dict(scenario.method.options))
-        plan = run_plan(make())
-        K = max(plan.steps_completed, 2)
-        sim = SpatialValidationSimulator(robot, settings, hover=hover_for(scenario, robot, th0),
-                                         payload=scenario.payload_params())
-        samples = plan.theta[:K]
-    else:
-        uam, q0, trajectory, payload = prepare(scenario)
-        method = make_method(scenario.method.name, uam, scenario.ik.dt_s,
-                             scenario.exact_options(), scenario.method.options)
-        plan = plan_open_loop(method, uam, trajectory, q0, options=scenario.plan_options(),
-                              hover=scenario.hover_params(), payload=payload)
-        K = max(plan.steps_completed, 2)
-        sim = ValidationSimulator(uam.params, settings, hover=scenario.hover_params(),
-                                  payload=scenario.payload_params())
-        samples = plan.q_arm[:K]
+    robot, th0, trajectory, payload = prepare(scenario)
+    make, run_plan, _, _ = _planner(scenario, scenario.method.name,
+                                    dict(scenario.method.options))
+    plan = run_plan(make())
+    K = max(plan.steps_completed, 2)
+    sim = ValidationSimulator(robot, settings, hover=hover_for(scenario, robot, th0),
+                              payload=scenario.payload_params())
+    samples = plan.theta[:K]
     if plan.steps_completed < 2:  # nothing to replay: the method stopped at once
         return {"scenario": scenario.name, "mode": settings.mode, "dt_s": settings.dt_s,
                 "simulated_s": 0.0, "wall_s": None, "wall_s_per_simulated_s": None,
@@ -279,7 +243,7 @@ def run_bench(scenarios: Sequence[Scenario], *, methods: Sequence[str] | None = 
         names = list(methods) if methods else methods_for(sc, avail)
         for name in names:
             base = parse_method_spec(name)[0]
-            if base == "egj" and not sc.model.is_spatial and sc.n_joints < 3:
+            if base == "egj" and not sc.model.is_spatial and sc.n_joints < 3:  # 3 rows, 2 DOF
                 continue
             if base == "trolley" and sc.method.name != "trolley":
                 continue

@@ -1,6 +1,9 @@
-"""Report figures: stroboscopic snapshots, time series, method comparisons, step timings.
+"""Report figures of any run: stroboscopic snapshots, time series, method comparisons, step
+timings.
 
-Conventions as everywhere in uamqp: the x-z plane with z up, SI units, angles in rad. Every
+A robot on a planar base is drawn in its plane of motion (x-z, z up, the paper's figures),
+any other in side (x-z) and top (x-y) views, both from the same 3-D record
+(:class:`~uamqp.simulation.result.SimulationResult`). SI units, angles in rad. Every
 function renders off-screen (Agg backend), creates the output directory if needed, writes a
 PNG, closes its figure and returns the path of the file it wrote. A path without a suffix
 gets ``.png`` appended; the file is always PNG-encoded.
@@ -18,20 +21,20 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pinocchio as pin  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import NullLocator  # noqa: E402
 
 from uamqp.errors import ParameterError  # noqa: E402
-from uamqp.model.builder import build_uam_model  # noqa: E402
-from uamqp.model.configuration import UamConfiguration  # noqa: E402
-from uamqp.model.params import UamParams  # noqa: E402
+from uamqp.robot.model import RobotModel  # noqa: E402
 from uamqp.simulation.result import SimulationResult  # noqa: E402
 
 __all__ = ["plot_comparison", "plot_step_times", "plot_strobe", "plot_time_series"]
 
 DPI = 120
 UAV_HALF_WIDTH_M = 0.15
+VIEWS = (("side (x-z)", 0, 2), ("top (x-y)", 0, 1))
 _MARK_STYLE = {"color": "0.35", "linestyle": "--", "linewidth": 1.0}
 
 
@@ -56,15 +59,6 @@ def _positive_or_nan(values: np.ndarray) -> np.ndarray:
     v = np.array(values, dtype=float, copy=True)
     v[~np.isfinite(v) | (v <= 0.0)] = np.nan
     return v
-
-
-def _ee_error(sim: SimulationResult) -> np.ndarray | None:
-    """EE error with NaN where there is no desired point; None if there is none at all."""
-    des = np.asarray(sim.ee_des, dtype=float)
-    if des.size == 0 or not np.isfinite(des).all(axis=1).any():
-        return None
-    err = np.linalg.norm(np.asarray(sim.ee, dtype=float) - des, axis=1)
-    return _positive_or_nan(err)
 
 
 def _symlog_axis(ax: plt.Axes, series: Sequence[np.ndarray]) -> None:
@@ -129,7 +123,7 @@ _STROBE_LEGEND = {
 
 def plot_strobe(
     path: str | os.PathLike[str],
-    params: UamParams,
+    robot: RobotModel,
     sim: SimulationResult,
     *,
     title: str,
@@ -137,7 +131,9 @@ def plot_strobe(
     spring_z_m: float | None = None,
     splits: list[float] | None = None,
 ) -> Path:
-    """Stroboscopic snapshots of the UAM in the x-z plane, one panel per time window.
+    """Stroboscopic snapshots of the run: a robot on a planar base in its x-z plane, one
+    panel per time window (below); any other base in side and top views
+    (:func:`plot_strobe_views`).
 
     Each panel shows ``frames`` evenly spaced snapshots (UAV body as a thick segment
     +-0.15 m wide rotated by phi with a large green marker at its CoG, joints as black
@@ -146,8 +142,8 @@ def plot_strobe(
 
     Args:
         path: output PNG file.
-        params: the UAM parameters ``sim`` was run with (arm geometry for the snapshots).
-        sim: the run to draw; ``sim.q`` must have ``params.n_joints`` columns.
+        robot: the robot ``sim`` was run with (arm geometry for the snapshots).
+        sim: the run to draw; ``sim.theta`` must have ``robot.n`` columns.
         title: figure title.
         frames: snapshots per panel, >= 1.
         spring_z_m: if given, height of the undeformed contact spring, drawn as a black
@@ -158,35 +154,32 @@ def plot_strobe(
     if not isinstance(frames, (int, np.integer)) or frames < 1:
         raise ParameterError("frames", frames, "an integer >= 1")
     t = np.asarray(sim.t, dtype=float)
-    q = np.asarray(sim.q, dtype=float)
-    base = np.asarray(sim.base, dtype=float)
     if t.size == 0:
         raise ParameterError("sim.t", t.shape, "at least one sample")
-    if q.ndim != 2 or q.shape[1] != params.n_joints:
-        raise ParameterError("sim.q", q.shape, f"(N, {params.n_joints}) joint angles")
+    if sim.theta.ndim != 2 or sim.theta.shape[1] != robot.n:
+        raise ParameterError("sim.theta", sim.theta.shape, f"(N, {robot.n}) arm coordinates")
+    if robot.base != "planar":
+        return plot_strobe_views(path, robot, sim, title=title, frames=frames)
     bounds = _panel_bounds(t, splits)
     out = _out_path(path)
-
-    cfg = UamConfiguration(build_uam_model(params))  # built once, reused for every frame
-    q_full = np.zeros(cfg.nv)
+    data = robot.model.createData()  # built once, reused for every frame
+    xz = [0, 2]
 
     def snapshot(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        q_full[:3] = base[k]
-        q_full[3:] = q[k]
-        cfg.update(q_full)
-        phi = base[k, 2]
-        axis = UAV_HALF_WIDTH_M * np.array([np.cos(phi), np.sin(phi)])
-        body = np.vstack([cfg.r_uav - axis, cfg.r_uav + axis])
-        return cfg.r_uav.copy(), body, cfg.joint_positions()
+        pts3 = chain_points(robot, robot.configuration(sim.theta[k], sim.q_base[k]), data)
+        axis = UAV_HALF_WIDTH_M * data.oMf[robot.uav_frame].rotation[xz, 0]
+        r = pts3[0, xz]
+        return r, np.vstack([r - axis, r + axis]), pts3[1:, :][:, xz]
 
     panels = []
-    pts = [np.asarray(sim.ee, dtype=float)]
+    pts = [np.asarray(sim.ee, dtype=float)[:, xz]]
     for a, b in bounds:
         shots = [snapshot(int(k)) for k in _frame_indices(t, a, b, int(frames))]
         panels.append(shots)
         for r, body, joints in shots:
             pts.extend([r[None, :], body, joints])
-    des = np.asarray(sim.ee_des, dtype=float)
+    des = np.asarray(sim.ee_des, dtype=float)[:, xz]
+    ee = np.asarray(sim.ee, dtype=float)[:, xz]
     if np.isfinite(des).any():
         pts.append(des)
     allp = np.vstack(pts)
@@ -210,7 +203,7 @@ def plot_strobe(
         if np.isfinite(des[win]).any():
             ax.plot(des[win, 0], des[win, 1], color="0.55", linestyle="--", linewidth=1.6,
                     label="desired EE path", zorder=1)
-        ax.plot(sim.ee[win, 0], sim.ee[win, 1], color="red", linewidth=1.2,
+        ax.plot(ee[win, 0], ee[win, 1], color="red", linewidth=1.2,
                 label="simulated EE path", zorder=2)
         n_s = len(shots)
         for j, (r, body, joints) in enumerate(shots):
@@ -254,7 +247,7 @@ def plot_strobe(
 
 
 # --------------------------------------------------------------------------------------------
-# Time series of one run
+# Views of a 3-D robot, time series, comparisons
 # --------------------------------------------------------------------------------------------
 
 
@@ -264,152 +257,143 @@ def _draw_marks(axes: Sequence[plt.Axes], marks: Sequence[float] | None) -> None
     for ax in axes:
         for m in marks:
             ax.axvline(float(m), **_MARK_STYLE)
-    top = axes[0]
-    for m in marks:
-        top.annotate(f"{float(m):.2f} s", xy=(float(m), 1.0), xycoords=("data", "axes fraction"),
-                     xytext=(3, -3), textcoords="offset points", fontsize=8, color="0.35",
-                     ha="left", va="top")
 
 
-def plot_time_series(
-    path: str | os.PathLike[str],
-    sim: SimulationResult,
-    *,
-    title: str,
-    marks: list[float] | None = None,
-) -> Path:
-    """Stacked time series of one run, sharing t.
+def chain_points(robot: RobotModel, q: np.ndarray, data: pin.Data) -> np.ndarray:
+    """(n + 2, 3) world points B, arm joints in Pinocchio order, EE at configuration q."""
+    pin.forwardKinematics(robot.model, data, q)
+    pin.updateFramePlacements(robot.model, data)
+    pts = [data.oMf[robot.uav_frame].translation]
+    pts += [data.oMi[j.joint_id].translation for j in robot.arm]
+    pts.append(data.oMf[robot.ee_frame].translation)
+    return np.array(pts)
 
-    Rows: joint angles q_i [rad]; UAV translations x - x0 and z - z0 [m]; UAV rotation
-    phi [rad]; reaction torque on the UAV [N m]; and, if ``sim.ee_des`` has any finite
-    sample, the EE position error [m] on a log scale (NaN/zero samples are left out).
-    ``marks`` are instants (s) drawn as vertical dashed lines on every row, e.g. the grasp.
-    """
-    t = np.asarray(sim.t, dtype=float)
-    q = np.asarray(sim.q, dtype=float)
-    base = np.asarray(sim.base, dtype=float)
-    err = _ee_error(sim)
-    out = _out_path(path)
 
-    n_rows = 4 if err is None else 5
-    fig, axes = plt.subplots(n_rows, 1, sharex=True, figsize=(9.0, 2.0 * n_rows + 0.8))
-    ax_q, ax_xz, ax_phi, ax_tau = axes[:4]
+def _snapshots(robot: RobotModel, sim: SimulationResult, frames: int
+               ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(chain points, B, UAV body x axis) at ``frames`` instants evenly spread in time."""
+    data = robot.model.createData()
+    idx = np.unique(np.linspace(0, len(sim.t) - 1, max(frames, 2)).round().astype(int))
+    out = []
+    for k in idx:
+        q = robot.configuration(sim.theta[k], sim.q_base[k])
+        pts = chain_points(robot, q, data)
+        R = data.oMf[robot.uav_frame].rotation
+        out.append((pts, pts[0], R[:, 0]))
+    return out
 
-    for i in range(q.shape[1]):
-        ax_q.plot(t, q[:, i], label=f"$q_{{{i + 1}}}$")
-    ax_q.set_ylabel("joint angle [rad]")
-    ax_q.set_title("manipulator joint angles", fontsize=10)
 
-    b0 = base[0]
-    ax_xz.plot(t, base[:, 0] - b0[0], label="$x - x_0$")
-    ax_xz.plot(t, base[:, 1] - b0[1], label="$z - z_0$")
-    ax_xz.set_ylabel("translation [m]")
-    ax_xz.set_title("UAV translations", fontsize=10)
+def plot_strobe_views(path: str | Path, robot: RobotModel, sim: SimulationResult, *,
+                      title: str = "", frames: int = 10) -> Path:
+    """Side and top projections of the UAV (a bar along its body x axis through B), the arm
+    and the EE paths, at ``frames`` instants (light to dark in time)."""
+    p = _out_path(path)
+    snaps = _snapshots(robot, sim, frames)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    shades = np.linspace(0.25, 1.0, len(snaps))
+    for ax, (label, i, j) in zip(axes, VIEWS):
+        for (pts, B, bx), s in zip(snaps, shades):
+            col = plt.cm.viridis(s)
+            ends = np.array([B - UAV_HALF_WIDTH_M * bx, B + UAV_HALF_WIDTH_M * bx])
+            ax.plot(ends[:, i], ends[:, j], color=col, lw=3, solid_capstyle="round")
+            ax.plot(pts[:, i], pts[:, j], "-o", color=col, lw=1.2, ms=2.5)
+        if np.isfinite(sim.ee_des).all():
+            ax.plot(sim.ee_des[:, i], sim.ee_des[:, j], "--", color="tab:red", lw=1.0,
+                    label="desired EE")
+        ax.plot(sim.ee[:, i], sim.ee[:, j], "-", color="k", lw=0.8, label="simulated EE")
+        ax.set_xlabel("xyz"[i] + " [m]")
+        ax.set_ylabel("xyz"[j] + " [m]")
+        ax.set_title(label)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, lw=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    fig.suptitle(title or "strobe")
+    return _save(fig, p)
 
-    ax_phi.plot(t, base[:, 2], color="tab:purple", label=r"$\phi$")
-    ax_phi.set_ylabel(r"$\phi$ [rad]")
-    ax_phi.set_title("UAV rotation", fontsize=10)
 
-    ax_tau.plot(t, np.asarray(sim.tau_reaction, dtype=float), color="tab:red",
-                label=r"$\tau_m$")
-    ax_tau.set_ylabel("torque [N m]")
-    ax_tau.set_title("reaction torque on the UAV (about its CoG)", fontsize=10)
+def plot_time_series(path: str | Path, sim: SimulationResult, *, title: str = "",
+                     joint_names: tuple[str, ...] = (), marks: Sequence[float] | None = None
+                     ) -> Path:
+    """Six panels over time: arm coordinates, base translation of B, attitude change (roll,
+    pitch, yaw), reaction torque per body axis and its norm (symlog), EE error (log).
+    ``marks`` are instants (s) drawn as vertical dashed lines on every panel (the grasp)."""
+    p = _out_path(path)
+    t = sim.t
+    fig, ax = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
+    for k in range(sim.theta.shape[1]):
+        ax[0, 0].plot(t, sim.theta[:, k], lw=1, label=joint_names[k] if joint_names else
+                      f"q{k + 1}")
+    ax[0, 0].set_ylabel("arm coordinates [rad | m]")
+    ax[0, 0].legend(fontsize=6, ncol=2)
+    d = sim.r_B - sim.r_B[0]
+    for k, c in enumerate("xyz"):
+        ax[0, 1].plot(t, d[:, k], lw=1, label=f"d{c}")
+    ax[0, 1].set_ylabel("UAV CoG motion [m]")
+    ax[0, 1].legend(fontsize=7)
+    drpy = sim.rpy - sim.rpy[0]
+    for k, c in enumerate(("roll", "pitch", "yaw")):
+        ax[1, 0].plot(t, drpy[:, k], lw=1, label=c)
+    ax[1, 0].set_ylabel("attitude change [rad]")
+    ax[1, 0].legend(fontsize=7)
+    for k, c in enumerate("xyz"):
+        ax[1, 1].plot(t, sim.tau[:, k], lw=1, label=f"tau_{c}")
+    ax[1, 1].plot(t, sim.tau_norm, "k", lw=0.8, label="|tau|")
+    _symlog_axis(ax[1, 1], [sim.tau[:, k] for k in range(3)] + [sim.tau_norm])
+    ax[1, 1].set_ylabel("reaction torque, body [N m]")
+    ax[1, 1].legend(fontsize=7)
+    for k, lab in enumerate(("U1 [N]",)):
+        ax[2, 0].plot(t, sim.U[:, k], lw=1, label=lab)
+    ax2 = ax[2, 0].twinx()
+    for k, c in enumerate(("U2", "U3", "U4"), start=1):
+        ax2.plot(t, sim.U[:, k], lw=0.8, ls="--", label=f"{c} [N m]")
+    ax[2, 0].set_ylabel("thrust U1 [N]")
+    ax2.set_ylabel("body torques [N m]")
+    ax2.legend(fontsize=7, loc="upper right")
+    err = _positive_or_nan(sim.ee_error) if np.isfinite(sim.ee_des).all() else None
+    if err is not None and np.isfinite(err).any():
+        ax[2, 1].semilogy(t, err, lw=1)
+    ax[2, 1].set_ylabel("EE error [m]")
+    for a in ax[2]:
+        a.set_xlabel("t [s]")
+    for a in ax.flat:
+        a.grid(True, lw=0.3)
+    _draw_marks(list(ax.flat), marks)
+    fig.suptitle(title or "time series")
+    fig.tight_layout()
+    return _save(fig, p)
 
-    if err is not None:
-        ax_e = axes[4]
-        ax_e.plot(t, err, color="black", label=r"$\|e\|$")
-        if np.isfinite(err).any():
-            ax_e.set_yscale("log")
-        ax_e.set_ylabel("EE error [m]")
-        ax_e.set_title("end-effector position error", fontsize=10)
 
-    for ax in axes:
-        ax.grid(True, which="major", alpha=0.4)
-        if ax.get_yscale() == "linear":
-            ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3), useOffset=False)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc="best", fontsize=8, ncol=4)
+def comparison_series(sim: SimulationResult) -> dict[str, np.ndarray]:
+    """t, EE error, UAV displacement (dx, dy, dz), rotation angle and |tau| of a record."""
+    d = sim.r_B - sim.r_B[0]
+    return {"t": sim.t, "err": sim.ee_error, "dx": d[:, 0], "dy": d[:, 1], "dz": d[:, 2],
+            "rot": sim.attitude_change()[2], "tau": sim.tau_norm}
+
+
+def plot_comparison(path: str | Path, sims: Mapping[str, SimulationResult], *, title: str
+                    ) -> Path:
+    """One colour per method: EE error (log), the UAV CoG's dx, dy, dz, its rotation angle
+    |log3(R_0^T R)| and the reaction torque's norm (log), over time."""
+    p = _out_path(path)
+    rows = (("err", "EE error [m]", "log"), ("dx", "UAV dx [m]", "linear"),
+            ("dy", "UAV dy [m]", "linear"), ("dz", "UAV dz [m]", "linear"),
+            ("rot", "UAV rotation [rad]", "linear"), ("tau", "|reaction torque| [N m]", "log"))
+    fig, axes = plt.subplots(len(rows), 1, sharex=True, figsize=(9.0, 14.0))
+    for name, sim in sims.items():
+        s = comparison_series(sim)
+        for ax, (key, _, scale) in zip(axes, rows):
+            y = _positive_or_nan(s[key]) if scale == "log" else s[key]
+            ax.plot(s["t"], y, lw=1, label=name)
+    for ax, (_, label, scale) in zip(axes, rows):
+        ax.set_ylabel(label)
+        ax.grid(True, lw=0.3)
+        if scale == "log":
+            ax.set_yscale("log")
+    axes[0].legend(fontsize=8, ncol=min(len(sims), 4))
     axes[-1].set_xlabel("t [s]")
-    if t.size > 1:
-        axes[-1].set_xlim(t[0], t[-1])
-    _draw_marks(axes, marks)
     fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, out)
-
-
-# --------------------------------------------------------------------------------------------
-# Several methods on one scenario
-# --------------------------------------------------------------------------------------------
-
-
-def plot_comparison(
-    path: str | os.PathLike[str],
-    runs: Mapping[str, SimulationResult],
-    *,
-    title: str,
-) -> Path:
-    """Overlay several methods' runs of the same scenario, one colour per method.
-
-    Rows: EE error [m] (log; runs without a desired path are skipped), base x - x0 [m],
-    base z - z0 [m], phi [rad], reaction torque [N m] on a symlog axis so that torques of
-    very different magnitude (GJ vs. EGJ) stay readable.
-    """
-    if not runs:
-        raise ParameterError("runs", runs, "at least one named SimulationResult")
-    out = _out_path(path)
-    fig, axes = plt.subplots(5, 1, sharex=True, figsize=(9.0, 12.5),
-                             gridspec_kw={"height_ratios": [1, 1, 1, 1, 1.6]})
-    ax_e, ax_x, ax_z, ax_phi, ax_tau = axes
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    any_err = False
-    taus = []
-    t_lo, t_hi = np.inf, -np.inf
-    for k, (name, sim) in enumerate(runs.items()):
-        c = colors[k % len(colors)]
-        t = np.asarray(sim.t, dtype=float)
-        if t.size:
-            t_lo, t_hi = min(t_lo, t[0]), max(t_hi, t[-1])
-        base = np.asarray(sim.base, dtype=float)
-        b0 = base[0]
-        err = _ee_error(sim)
-        if err is not None and np.isfinite(err).any():
-            ax_e.plot(t, err, color=c, label=name)
-            any_err = True
-        ax_x.plot(t, base[:, 0] - b0[0], color=c, label=name)
-        ax_z.plot(t, base[:, 1] - b0[1], color=c, label=name)
-        ax_phi.plot(t, base[:, 2], color=c, label=name)
-        tau = np.asarray(sim.tau_reaction, dtype=float)
-        taus.append(tau)
-        ax_tau.plot(t, tau, color=c, label=name)
-    if any_err:
-        ax_e.set_yscale("log")
-    else:
-        ax_e.text(0.5, 0.5, "no desired EE path", transform=ax_e.transAxes, ha="center",
-                  va="center", color="0.4")
-    _symlog_axis(ax_tau, taus)
-    ax_e.set_ylabel("EE error [m]")
-    ax_x.set_ylabel("$x - x_0$ [m]")
-    ax_z.set_ylabel("$z - z_0$ [m]")
-    ax_phi.set_ylabel(r"$\phi$ [rad]")
-    ax_tau.set_ylabel("reaction torque [N m]")
-    ax_e.set_title("end-effector position error", fontsize=10)
-    ax_x.set_title("UAV horizontal translation", fontsize=10)
-    ax_z.set_title("UAV vertical translation", fontsize=10)
-    ax_phi.set_title("UAV rotation", fontsize=10)
-    ax_tau.set_title("reaction torque on the UAV (symlog)", fontsize=10)
-    for ax in (ax_x, ax_z, ax_phi):
-        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3), useOffset=False)
-    for ax in axes:
-        ax.grid(True, alpha=0.4)
-    handles, labels = ax_x.get_legend_handles_labels()
-    ax_e.legend(handles, labels, loc="best", fontsize=9, ncol=min(len(labels), 4))
-    ax_tau.set_xlabel("t [s]")
-    if np.isfinite(t_lo) and t_hi > t_lo:
-        ax_tau.set_xlim(t_lo, t_hi)
-    fig.suptitle(title)
-    fig.tight_layout()
-    return _save(fig, out)
+    return _save(fig, p)
 
 
 # --------------------------------------------------------------------------------------------

@@ -20,9 +20,9 @@ from typing import Any
 
 from uamqp.errors import ScenarioError
 from uamqp.methods import known_method_names
+from uamqp.provenance import machine, package_versions
 from uamqp.reports.output import results_folder, write_text_file
-from uamqp.reports.provenance import machine, package_versions
-from uamqp.reports.results import summary, write_results
+from uamqp.reports.results import write_results
 from uamqp.runner import run_scenario
 from uamqp.scenarios import Scenario, load_scenario
 
@@ -253,12 +253,12 @@ def _run_case(path: Path, out_dir: Path, fig_dir: Path, plots: bool, beyond: boo
             shutil.copyfile(paths[role], fig_dir / f"{sc.name}_{role}.png")
     heun = closed = None
     if beyond:
-        heun = summary(run_scenario(_variant(sc, integrator="heun"),
-                                    progress=_Progress(label + " heun", progress_enabled)))
-        closed = summary(run_scenario(
+        heun = run_scenario(_variant(sc, integrator="heun"),
+                            progress=_Progress(label + " heun", progress_enabled)).summary
+        closed = run_scenario(
             _variant(sc, loop="closed", ee_feedback_gain_per_s=CLOSED_GAIN),
-            progress=_Progress(label + " closed", progress_enabled)))
-    return CaseResult(sc, summary(run), heun, closed)
+            progress=_Progress(label + " closed", progress_enabled)).summary
+    return CaseResult(sc, run.summary, heun, closed)
 
 
 def reproduce(paper_dir: Path, *, out_dir: Path, doc_path: Path, plots: bool = True,

@@ -1,68 +1,57 @@
-"""The results folder of one run: trajectory.csv, summary.json, scenario.yaml, plots."""
+"""The results folder of one run: trajectory.csv, steps.csv (open loop), summary.json,
+scenario.yaml and the figures."""
 
 from __future__ import annotations
 
 import csv
 import io
 import json
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
+from uamqp.provenance import json_safe
 from uamqp.reports.output import results_folder
-from uamqp.reports.provenance import machine, package_versions
 from uamqp.runner import RunResult
 
 
-def _clean(obj: Any) -> Any:
-    """JSON-safe copy: NaN/inf become None, numpy scalars become Python numbers."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
-
-
 def trajectory_columns(run: RunResult) -> tuple[list[str], np.ndarray]:
-    """Column names and (N, C) data of trajectory.csv (SI units, rad).
+    """Column names and (N, C) data of trajectory.csv (SI units, rad; issue 8 item 7).
 
-    ``dq<i>`` are the commanded rates (forward convention, q_k+1 = q_k + dq_k dt); in open
-    loop ``dq<i>_replay`` are the slopes of the simulator's spline through the samples."""
+    t, q1..qn (arm coordinates), dq1..dqn (the commanded rates, forward convention
+    q_{k+1} = q_k + dq_k dt), base x, y, z (UAV CoG), qx, qy, qz, qw, roll, pitch, yaw, EE and
+    desired EE, ee_error, tau_x, tau_y, tau_z (body frame), tau_reaction (norm), U1..U4,
+    contact_force, then the replay's spline slopes dq1_replay..dqn_replay."""
     s = run.sim
-    n = s.q.shape[1]
-    idx = range(1, n + 1)
-    names = (["t"] + [f"q{i}" for i in idx] + [f"dq{i}" for i in idx]
-             + ["x", "z", "phi", "ee_x", "ee_z", "ee_theta", "ee_des_x", "ee_des_z", "ee_error",
-                "tau_reaction", "U1", "U2", "R_x", "R_z", "contact_force"])
-    cols = [s.t[:, None], s.q, run.dq_commanded, s.base, s.ee, s.ee_angle[:, None], s.ee_des,
-            s.ee_error[:, None],
-            s.tau_reaction[:, None], s.U1[:, None], s.U2[:, None], s.reaction_force,
-            s.contact_force[:, None]]
-    if run.plan is not None:
-        names += [f"dq{i}_replay" for i in idx]
-        cols.append(s.dq)
-    data = np.hstack(cols)
-    if run.plan is not None and run.plan.t.size >= s.t.size:
-        N = s.t.size
-        names += ["ik_torque_row_residual", "ik_tracking_row_residual", "ik_step_us"]
-        extra = np.column_stack([run.plan.torque_residual[:N], run.plan.tracking_residual[:N],
-                                 (run.plan.build_time_s[:N] + run.plan.solve_time_s[:N]) * 1e6])
-        data = np.hstack([data, extra])
+    N, n = s.t.size, s.theta.shape[1]
+    cmd = np.full((N, n), np.nan)
+    m = min(N, run.dtheta_cmd.shape[0])
+    cmd[:m] = run.dtheta_cmd[:m]
+    names = (["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"dq{i}" for i in range(1, n + 1)]
+             + ["x", "y", "z", "qx", "qy", "qz", "qw", "roll", "pitch", "yaw",
+                "ee_x", "ee_y", "ee_z", "ee_des_x", "ee_des_y", "ee_des_z", "ee_error",
+                "tau_x", "tau_y", "tau_z", "tau_reaction", "U1", "U2", "U3", "U4",
+                "contact_force"]
+             + [f"dq{i}_replay" for i in range(1, n + 1)])
+    data = np.hstack([s.t[:, None], s.theta, cmd, s.r_B, s.quat, s.rpy, s.ee, s.ee_des,
+                      s.ee_error[:, None], s.tau, s.tau_norm[:, None], s.U,
+                      s.contact_force[:, None], s.dtheta_replay])
     return names, data
 
 
-def _is_spatial(run: Any) -> bool:
-    from uamqp.spatial_runner import SpatialRunResult
-
-    return isinstance(run, SpatialRunResult)
+def steps_csv_rows(run: RunResult) -> tuple[list[str], list[list[Any]]]:
+    """steps.csv: t, status, condition, tracking and torque row residuals per IK step."""
+    head = ["t", "status", "condition", "tracking_residual", "torque_residual"]
+    plan = run.plan
+    if plan is None:
+        return head, []
+    rows = []
+    for k in range(max(plan.steps_completed, 1)):
+        rows.append([f"{plan.t[k]:.6f}", plan.status[k], f"{plan.condition[k]:.4g}",
+                     f"{plan.tracking_residual[k]:.4g}", f"{plan.torque_residual[k]:.4g}"])
+    return head, rows
 
 
 def _write_rows(path: Path, head: list[str], rows) -> None:
@@ -84,41 +73,13 @@ def _write_numbers(path: Path, head: list[str], data: np.ndarray) -> None:
 
 
 def write_trajectory_csv(path: Path, run: RunResult) -> None:
-    """trajectory.csv (and steps.csv, the per-step statuses, in open loop) of a planar or a
-    spatial run (:func:`uamqp.reports.spatial_results.spatial_trajectory_columns`)."""
-    if _is_spatial(run):
-        from uamqp.reports.spatial_results import spatial_step_rows, spatial_trajectory_columns
-
-        names, data = spatial_trajectory_columns(run)
-        steps = spatial_step_rows(run) if run.plan is not None else None
-    else:
-        names, data = trajectory_columns(run)
-        steps = None
-        if run.plan is not None:
-            steps = (["t", "status", "condition"],
-                     [[f"{run.plan.t[k]:.6f}", run.plan.status[k],
-                       f"{run.plan.condition[k]:.4g}"]
-                      for k in range(run.plan.steps_completed)])
+    """trajectory.csv (:func:`trajectory_columns`) and, in open loop, steps.csv (the per-step
+    statuses, :func:`steps_csv_rows`) beside it."""
+    names, data = trajectory_columns(run)
+    steps = steps_csv_rows(run) if run.plan is not None else None
     _write_numbers(path, names, data)
     if steps is not None:  # per-step statuses as text, beside the numbers
         _write_rows(path.with_name("steps.csv"), *steps)
-
-
-def summary(run: RunResult) -> dict[str, Any]:
-    """summary.json content: the metrics plus provenance."""
-    sc = run.scenario
-    return _clean({
-        "scenario": sc.name,
-        "scenario_digest": sc.digest(),
-        **run.metrics(),
-        "method_options": run.method_options,
-        "ik": {"dt_s": sc.ik.dt_s, "integrator": sc.ik.integrator, "loop": sc.ik.loop,
-               "ee_feedback_gain_per_s": sc.ik.ee_feedback_gain_per_s},
-        "validation": {"mode": sc.validation.mode, "dt_s": sc.validation.dt_s},
-        "model": run.model_record(),
-        "versions": package_versions(),
-        "machine": machine(),
-    })
 
 
 def write_results(run: RunResult, out_dir: Path | str, *, plots: bool | None = None
@@ -138,7 +99,7 @@ def write_results(run: RunResult, out_dir: Path | str, *, plots: bool | None = N
 def _write_files(run: RunResult, out: Path, plots: bool | None) -> dict[str, str]:
     """The files of a results folder into ``out``; returns their names by role."""
     write_trajectory_csv(out / "trajectory.csv", run)
-    (out / "summary.json").write_text(json.dumps(summary(run), indent=2) + "\n",
+    (out / "summary.json").write_text(json.dumps(run.summary, indent=2) + "\n",
                                       encoding="utf-8")
     (out / "scenario.yaml").write_text(scenario_yaml(run), encoding="utf-8")
     names = {"trajectory": "trajectory.csv", "summary": "summary.json",
@@ -156,7 +117,7 @@ def scenario_yaml(run: RunResult) -> str:
     URDF paths), which reloads to the same run."""
     resolved = dict(run.scenario.resolved())
     resolved["method"] = {**resolved.get("method", {}), "name": run.method,
-                          "options": _clean(run.method_options)}
+                          "options": json_safe(run.method_options)}
     resolved["model"] = _absolute_paths(run.scenario, resolved.get("model", {}))
     return yaml.safe_dump(resolved, sort_keys=False)
 
@@ -173,23 +134,22 @@ def _absolute_paths(scenario: Any, model: dict[str, Any]) -> dict[str, Any]:
 
 
 def write_plots(run: RunResult, out: Path) -> dict[str, Path]:
-    if _is_spatial(run):
-        from uamqp.reports.spatial_results import write_spatial_plots
-
-        return write_spatial_plots(run, out)
+    """strobe.png and time_series.png of the run (:mod:`uamqp.reports.plots`); a load
+    picking's strobe is split at the grasp and the contact release, its spring drawn."""
     from uamqp.reports.plots import plot_strobe, plot_time_series
 
     sc = run.scenario
     title = f"{sc.name} - {run.method}"
-    spring = None if run.payload is None else run.payload.z_spring_m
-    marks = None if run.payload is None else [run.payload.params.grasp_time_s]
-    splits = None
-    if run.payload is not None and sc.trajectory.type == "load_picking":
-        splits = [0.0, run.payload.params.grasp_time_s, sc.trajectory.contact_free_s,
-                  run.sim.t[-1]]
+    spring = marks = splits = None
+    if run.payload is not None:
+        spring, marks = run.payload.z_spring_m, [run.payload.params.grasp_time_s]
+        if sc.trajectory.type == "load_picking":
+            splits = [0.0, run.payload.params.grasp_time_s, sc.trajectory.contact_free_s,
+                      float(run.sim.t[-1])]
     return {
-        "strobe": plot_strobe(out / "strobe.png", run.uam.params, run.sim, title=title,
-                              frames=sc.output.strobe_frames, spring_z_m=spring, splits=splits),
+        "strobe": plot_strobe(out / "strobe.png", run.robot, run.sim, title=title,
+                              frames=sc.output.strobe_frames, spring_z_m=spring,
+                              splits=splits),
         "time_series": plot_time_series(out / "time_series.png", run.sim, title=title,
-                                        marks=marks),
+                                        joint_names=run.robot.arm_names, marks=marks),
     }

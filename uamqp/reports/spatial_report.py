@@ -16,9 +16,9 @@ from typing import Any
 
 from uamqp.errors import ModelError, ScenarioError
 from uamqp.methods import known_method_names
+from uamqp.provenance import machine, package_versions
 from uamqp.reports.output import results_folder, write_text_file
-from uamqp.reports.provenance import machine, package_versions
-from uamqp.reports.results import summary, write_results
+from uamqp.reports.results import write_results
 from uamqp.runner import run_scenario
 from uamqp.scenarios import load_scenario
 
@@ -66,7 +66,7 @@ def _run_one(path: Path, out_dir: Path, fig_dir: Path, plots: bool) -> dict[str,
     if plots:
         fig_dir.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(paths["strobe"], fig_dir / f"{sc.name}_strobe.png")
-    s = summary(run)
+    s = run.summary
     s["rows"] = f"{s.get('task_rows')}+{s.get('torque_rows') if s.get('method') == 'egj' else 0}"\
                 f" / {s.get('arm_dof')}"
     s["description"] = sc.description

@@ -13,8 +13,8 @@ import numpy as np
 import pinocchio as pin
 
 from uamqp.errors import ParameterError
-from uamqp.model.params import UamParams
 from uamqp.robot.model import UAV_COG_FRAME, BaseKind, RobotModel, arm_joints_of
+from uamqp.robot.table1 import UamParams
 
 AXIS_PHI = (0.0, -1.0, 0.0)  # the planar pitch axis: +phi turns +x toward +z (conventions.md)
 
@@ -202,7 +202,7 @@ def build_parametric(spec: ParametricUam, base: BaseKind = "free_flyer") -> Robo
 
 
 def paper_spec(params: UamParams, counterweight: LinkSpec3D | None = None) -> ParametricUam:
-    """The planar robot of :class:`~uamqp.model.params.UamParams` as a :class:`ParametricUam`:
+    """The planar robot of :class:`~uamqp.robot.table1.UamParams` as a :class:`ParametricUam`:
     links along -z, joint axes (0, -1, 0), isotropic inertias (as the planar builder).
 
     ``counterweight`` (Sec. 8): an extra joint, usually prismatic and hung from the UAV

@@ -353,8 +353,9 @@ def _parameter_problem(err: ParameterError) -> tuple[str, str]:
     return key, msg
 
 
-def _spatial_library_problems(s: Scenario) -> list[tuple[str, str]]:
-    """The spatial core's objects: robot model, initial coordinates, 3-D path, options."""
+def _library_problems(s: Scenario) -> list[tuple[str, str]]:
+    """Build every library object once (robot model, simulated robot, initial coordinates,
+    path, options), so that what the library rejects is reported now."""
     from uamqp.errors import ModelError
     from uamqp.scenarios.mismatch import simulated_robot
     from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
@@ -369,27 +370,28 @@ def _spatial_library_problems(s: Scenario) -> list[tuple[str, str]]:
     try:
         robot = build_robot(s)
         simulated_robot(s, robot)
-        theta = initial_theta(s, robot)
+        initial_theta(s, robot)
         make_spatial_trajectory(s, np.zeros(3))
     except ModelError as e:
         problems.append((e.field, e.detail))
+        return problems
     except ParameterError as e:
         problems.append(_parameter_problem(e))
+        return problems
     except ConfigurationError as e:
         key, _, msg = str(e).partition(": ")
         problems.append((key if key.startswith("initial") else "initial", msg or str(e)))
-    else:
-        del theta
-    return problems
+        return problems
+    return problems + _method_problems(s, robot.n)
 
 
-def _method_problems(s: Scenario) -> list[tuple[str, str]]:
-    """``method.options`` the method does not take, and a ``validation.mode`` it does not
-    model, checked for every method."""
+def _method_problems(s: Scenario, n: int) -> list[tuple[str, str]]:
+    """``method.options`` the method does not take or whose values are invalid for an
+    ``n``-DOF arm, and a ``validation.mode`` it does not model."""
     from uamqp.methods import check_method_mode, check_method_options
 
     problems: list[tuple[str, str]] = []
-    for check in (lambda: check_method_options(s.method.name, s.method.options, s.n_joints),
+    for check in (lambda: check_method_options(s.method.name, s.method.options, n),
                   lambda: check_method_mode(s.method.name, s.validation.mode)):
         try:
             check()
@@ -398,66 +400,15 @@ def _method_problems(s: Scenario) -> list[tuple[str, str]]:
     return problems
 
 
-def _library_problems(s: Scenario) -> list[tuple[str, str]]:
-    """Build every library object once, so that what the library rejects is reported now."""
-    if s.model.is_spatial:
-        return _spatial_library_problems(s)
-    from uamqp.scenarios.mismatch import simulated_params
-
-    problems: list[tuple[str, str]] = []
-    uam_params = None
-    builders = [
-        ("uam", s.uam_params), ("hover", s.hover_params), ("payload", s.payload_params),
-        ("plan", s.plan_options), ("sim", s.simulation_settings), ("exact", s.exact_options),
-        ("trajectory", lambda: s.make_trajectory(np.zeros(2))),
-        ("simulated", lambda: simulated_params(s)),
-    ]
-    for what, build in builders:
-        try:
-            obj = build()
-        except ParameterError as e:
-            problems.append(_parameter_problem(e))
-            continue
-        if what == "uam":
-            uam_params = obj
-    problems += _method_problems(s)
-    if uam_params is None:
-        return problems
-    from uamqp.model.builder import build_uam_model
-
-    try:
-        uam = build_uam_model(uam_params)
-        q = s.initial_arm_q(uam)
-    except ParameterError as e:
-        problems.append(_parameter_problem(e))
-        return problems
-    except ConfigurationError as e:
-        detail = re.search(r"\(needs [^)]*\)", str(e))
-        problems.append((
-            "initial.q_rad",
-            f"no last joint angle balances the arm for the first angles "
-            f"{list(s.initial.q_rad)} (the arm CoG cannot be put below the UAV CoG"
-            f"{'; ' + detail.group(0)[1:-1] if detail else ''}); choose other angles or set "
-            f"solve_last_for_balance: false",
-        ))
-        return problems
-    if s.initial.solve_last_for_balance:
-        link = uam_params.links[-1]
-        qn = float(q[-1])
-        if not link.q_min_rad <= qn <= link.q_max_rad:
-            problems.append((
-                "initial.q_rad",
-                f"the balancing last joint angle {qn:.6g} rad for {list(s.initial.q_rad)} is "
-                f"outside its limits [{link.q_min_rad!r}, {link.q_max_rad!r}]",
-            ))
-    return problems
-
-
 # ---------------------------------------------------------------------------------------------
 # entry point
 
 
 def _read(path_or_text: str | Path, source: str | None) -> tuple[str, str]:
+    if isinstance(path_or_text, str) and "\n" not in path_or_text and ":" not in path_or_text:
+        from uamqp.scenarios.shipped import resolve_scenario  # a path or a shipped name
+
+        path_or_text = resolve_scenario(path_or_text)
     if isinstance(path_or_text, Path):
         name = source or str(path_or_text)
         try:
@@ -492,8 +443,9 @@ def load_scenario(path_or_text: str | Path, *, methods: Collection[str] | None =
     """Read and validate one scenario.
 
     Args:
-        path_or_text: a :class:`pathlib.Path` to a YAML file, or the YAML text itself (a plain
-            ``str`` is always treated as text).
+        path_or_text: a :class:`pathlib.Path` to a YAML file; a one-line ``str`` without
+            ``:`` is a file path or a shipped scenario's name (``"paper/s6_egj_line"``,
+            :func:`uamqp.scenarios.shipped.shipped_names`); any other ``str`` is YAML text.
         methods: the registered IK method names; if given, ``method.name`` must be one of them.
         source: name used in error messages (default: the path, or ``"<string>"``).
 

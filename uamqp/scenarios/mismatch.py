@@ -18,8 +18,8 @@ import numpy as np
 import pinocchio as pin
 
 from uamqp.errors import ParameterError
-from uamqp.model.params import LinkParams, UamParams
 from uamqp.robot.model import RobotModel
+from uamqp.robot.table1 import LinkParams, UamParams
 
 
 def _mismatch(scenario: Any):

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from uamqp.errors import ConfigurationError, ParameterError
+from uamqp.errors import ParameterError
+from uamqp.robot.initial import balance_joints, balanced_last_joint
 from uamqp.robot.model import RobotModel
-from uamqp.robot.state import RobotState
 from uamqp.trajectories.spatial import SpatialTrajectory, circle_3d, line_3d, load_picking_3d
 
 
@@ -24,7 +24,7 @@ def _path(base_dir: str | None, p: str) -> str:
 
 def build_robot(scenario, params=None) -> RobotModel:
     """The RobotModel of ``scenario.model`` (any source), with its joint-limit overrides;
-    ``params`` (:class:`~uamqp.model.params.UamParams`) replaces the Table 1 model's own
+    ``params`` (:class:`~uamqp.robot.table1.UamParams`) replaces the Table 1 model's own
     (the simulated robot of a mismatch, :mod:`uamqp.scenarios.mismatch`).
 
     Raises:
@@ -76,63 +76,32 @@ def _with_gravity(robot: RobotModel, g: float) -> RobotModel:
 
 
 def initial_theta(scenario, robot: RobotModel) -> np.ndarray:
-    """(n,) initial arm coordinates: as given, or with the Table 1 one-angle balance (planar
-    maths, Sec. 3), or with ``balance_joints`` solved for the 3-D balanced start.
+    """(n,) initial arm coordinates: as given, or with the Table 1 one-angle balance (Sec. 3,
+    :func:`~uamqp.robot.initial.balanced_last_joint`), or with ``balance_joints`` solved for
+    the 3-D balanced start (:func:`~uamqp.robot.initial.balance_joints`); a counterweight
+    starts centred.
 
     Raises:
         ParameterError: wrong count or outside the limits; ConfigurationError: no balance.
     """
     ini = scenario.initial
-    if scenario.model.source == "table1" and ini.solve_last_for_balance:
-        from uamqp.model.builder import build_uam_model
-
-        q = scenario.initial_arm_q(build_uam_model(scenario.uam_params()))
-        return np.append(q, 0.0) if scenario.model.counterweight is not None else q
     q = np.asarray(ini.q_rad, dtype=float)
-    if scenario.model.counterweight is not None:
-        q = np.append(q, 0.0)  # the counterweight starts centred
+    cw = (0.0,) if scenario.model.counterweight is not None else ()
+    if scenario.model.source == "table1" and ini.solve_last_for_balance:
+        return balanced_last_joint(robot, q, cw)
+    q = np.append(q, cw)
     if q.size != robot.n:
         raise ParameterError("initial.q_rad", list(ini.q_rad),
                              f"{robot.n} coordinates for the arm joints "
                              f"{', '.join(robot.arm_names)}")
     if ini.balance_joints:
-        q = balance_3d(robot, q, [j - 1 for j in ini.balance_joints])
+        q = balance_joints(robot, q, [j - 1 for j in ini.balance_joints])
     lo, hi = robot.q_min, robot.q_max
     for i, (qi, a, b) in enumerate(zip(q, lo, hi)):
         if not a <= qi <= b:
             raise ParameterError(f"initial.q_rad.{i}", float(qi),
                                  f"within the limits [{a:g}, {b:g}] of {robot.arm[i].name}")
     return q
-
-
-def balance_3d(robot: RobotModel, theta: np.ndarray, joints: list[int]) -> np.ndarray:
-    """Solve the arm coordinates ``joints`` (0-based, from their given values) so that the arm
-    CoG lies on the vertical through the UAV CoG B (two conditions: equal x and y; the 3-D
-    form of Sec. 3's balanced start), within the joint limits."""
-    from scipy.optimize import least_squares
-
-    for j in joints:
-        if not 0 <= j < robot.n:
-            raise ParameterError("initial.balance_joints", j + 1, f"in 1..{robot.n}")
-    st = RobotState(robot)
-    th = np.array(theta, dtype=float)
-
-    def resid(x: np.ndarray) -> np.ndarray:
-        th[joints] = x
-        st.update(robot.configuration(th))
-        return (st.arm_com - st.r_B)[:2]
-
-    lo, hi = robot.q_min[joints], robot.q_max[joints]
-    x0 = np.clip(th[joints], lo, hi)
-    sol = least_squares(resid, x0, bounds=(lo, hi), xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    if np.max(np.abs(resid(sol.x))) > 1e-9:
-        raise ConfigurationError(
-            f"initial.balance_joints: no values of joints {[j + 1 for j in joints]} within "
-            f"their limits put the arm CoG on the vertical through the UAV CoG (horizontal "
-            f"offset left {np.linalg.norm(resid(sol.x)):.3g} m); choose other joints or "
-            f"initial values")
-    th[joints] = sol.x
-    return th
 
 
 def make_spatial_trajectory(scenario, start: np.ndarray) -> SpatialTrajectory:

@@ -5,7 +5,7 @@ defaults are the paper's Table 1 (UAM) and Table 2 (hover PID) values, the Sec. 
 circle tasks and the Sec. 7.2 load-picking task. Unknown keys are rejected at every level.
 
 The schema only describes and range-checks the file; the ``Scenario`` methods build the
-library objects (:class:`~uamqp.model.params.UamParams`, trajectories, options) from it.
+library objects (:class:`~uamqp.robot.table1.UamParams`, trajectories, options) from it.
 Use :func:`uamqp.scenarios.load_scenario` to read a file: it turns every validation problem
 into one :class:`~uamqp.errors.ScenarioError` with dotted key paths.
 """
@@ -17,7 +17,6 @@ import json
 import math
 from typing import Annotated, Any, Literal, Union
 
-import numpy as np
 from pydantic import (
     Field,
     JsonValue,
@@ -27,14 +26,11 @@ from pydantic import (
     model_validator,
 )
 
-from uamqp.errors import ParameterError
+from uamqp.core.methods import ExactOptions
+from uamqp.core.planner import PlanOptions
 from uamqp.hover_pid import HoverPidParams, PidGains
-from uamqp.ik.methods import ExactOptions
-from uamqp.ik.planner import PlanOptions
-from uamqp.model.builder import UamModel
-from uamqp.model.initial import balanced_last_joint
-from uamqp.model.params import LinkParams, UamParams
 from uamqp.payload import PayloadParams
+from uamqp.robot.table1 import LinkParams, UamParams
 from uamqp.scenarios.spatial_schema import (
     ArmLinkSpec,
     CounterweightSpec,
@@ -66,14 +62,8 @@ from uamqp.scenarios.values import (
 )
 from uamqp.scenarios.values import Spec as _Spec
 from uamqp.simulation.validation import SimulationSettings
-from uamqp.trajectories import (
-    CircleTrajectory,
-    LineTrajectory,
-    LoadPickingTrajectory,
-    Trajectory,
-)
 
-# Table 1 defaults live in uamqp.model.params only; the schema reads them from there.
+# Table 1 defaults live in uamqp.robot.table1 only; the schema reads them from there.
 _LINK = LinkParams()
 _UAM = UamParams()
 
@@ -83,7 +73,7 @@ _UAM = UamParams()
 
 
 class LinkSpec(_Spec):
-    """One arm link (Table 1 defaults), see :class:`~uamqp.model.params.LinkParams`."""
+    """One arm link (Table 1 defaults), see :class:`~uamqp.robot.table1.LinkParams`."""
 
     mass_kg: Mass = _LINK.mass_kg
     inertia_kgm2: Inertia = _LINK.inertia_kgm2
@@ -784,40 +774,6 @@ class Scenario(_Spec):
 
     def exact_options(self) -> ExactOptions:
         return ExactOptions(singular_condition=self.method.singular_condition)
-
-    def make_trajectory(self, start: np.ndarray) -> Trajectory:
-        """The EE reference starting at ``start`` ((2,) initial EE position, m)."""
-        tr = self.trajectory
-        if isinstance(tr, LineSpec):
-            return LineTrajectory(start=start, displacement=tr.displacement_m,
-                                  T_half=tr.half_duration_s, t_a=tr.accel_time_s)
-        if isinstance(tr, CircleSpec):
-            return CircleTrajectory(start=start, diameter=tr.diameter_m, T=tr.duration_s,
-                                    t_a=tr.accel_time_s)
-        payload = self.payload_params()
-        if payload is None:  # excluded by validation
-            raise ParameterError("payload", None, "a payload for trajectory 'load_picking'")
-        return LoadPickingTrajectory(
-            start=start,
-            displacement=tr.displacement_m,
-            T_forward=tr.forward_duration_s,
-            t_rest_end=tr.rest_until_s,
-            t_grasp=payload.grasp_time_s,
-            t_contact_free=tr.contact_free_s,
-            t_fast_end=tr.end_s,
-            t_a=tr.accel_time_s,
-            lift_m=payload.spring_deflection_m(self.model.gravity_mps2),
-        )
-
-    def initial_arm_q(self, uam: UamModel) -> np.ndarray:
-        """(n,) initial arm angles, rad, with the last one solved for balance if requested."""
-        if uam.n_joints != self.model.n_joints:
-            raise ParameterError("uam.n_joints", uam.n_joints,
-                                 f"the scenario's n_joints = {self.model.n_joints}")
-        q = np.asarray(self.initial.q_rad, dtype=float)
-        if self.initial.solve_last_for_balance:
-            return balanced_last_joint(uam, q)
-        return q.copy()
 
     # ------------------------------------------------------------------ identity
 

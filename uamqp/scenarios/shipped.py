@@ -48,7 +48,7 @@ def resolve_scenario(arg: str | Path) -> Path:
     ``.yaml`` (``paper/s6_egj_line``), from any directory.
 
     Raises:
-        ScenarioError: neither exists; the message lists the shipped names.
+        ScenarioError: neither exists; the message names the nearest shipped names.
     """
     path = Path(arg)
     if path.is_file():
@@ -57,5 +57,11 @@ def resolve_scenario(arg: str | Path) -> Path:
     for candidate in (root / path, root / path.with_name(path.name + ".yaml")):
         if candidate.is_file():
             return candidate
+    import difflib
+
+    names = shipped_names()
+    near = difflib.get_close_matches(path.with_suffix("").as_posix(), names, n=3, cutoff=0.5)
+    hint = (f"did you mean {' or '.join(near)}?" if near
+            else "uamqp.scenarios.shipped.shipped_names() lists the shipped ones")
     raise ScenarioError(str(arg), [("<file>", f"no such file, and no shipped scenario of that "
-                                    f"name; shipped: {', '.join(shipped_names())}")])
+                                    f"name; {hint}")])

@@ -1,10 +1,7 @@
-"""Independent dynamic validation of joint trajectories (the role ADAMS plays in the paper):
-the planar simulator and the 3-D one (any RobotModel, free flyer or planar base)."""
+"""Independent dynamic validation of joint trajectories (the role ADAMS plays in the paper),
+for any robot model, free flyer or planar base (:mod:`uamqp.simulation.validation`)."""
 
 from uamqp.simulation.result import SimulationResult
-from uamqp.simulation.spatial import SpatialValidationSimulator
-from uamqp.simulation.spatial_result import SpatialSimulationResult
 from uamqp.simulation.validation import SimulationSettings, ValidationSimulator
 
-__all__ = ["SimulationResult", "SimulationSettings", "SpatialSimulationResult",
-           "SpatialValidationSimulator", "ValidationSimulator"]
+__all__ = ["SimulationResult", "SimulationSettings", "ValidationSimulator"]

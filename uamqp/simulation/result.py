@@ -1,67 +1,117 @@
-"""The record of one validation-simulator run."""
+"""The record of one 3-D validation-simulator run (:class:`ValidationSimulator`)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """Time series recorded by :class:`~uamqp.simulation.ValidationSimulator` (SI units).
+    """Time series of :class:`~uamqp.simulation.validation.ValidationSimulator` (SI units).
 
-    Shapes: N recorded instants, n arm joints.
+    Shapes: N recorded instants, n arm DOF, nq_b base configuration size (3 planar, 7 free
+    flyer). World frame z up; "body" is the UAV frame at its CoG B (root-frame axes).
 
     Attributes:
         t: (N,) s.
-        q, dq: (N, n) imposed joint angles (rad) and rates (rad/s).
-        base: (N, 3) UAV pose (x m, z m, phi rad); base_rate: (N, 3) its rates.
-        ee: (N, 2) simulated end-effector position, m; ee_des: (N, 2) desired, m (NaN if
-            no desired path was given).
-        U1: (N,) thrust, N; U2: (N,) roll torque, N m.
-        tau_reaction: (N,) moment about the UAV CoG of the wrench the arm applies to the
-            UAV, N m, phi sense (docs/conventions.md).
-        reaction_force: (N, 2) force the arm applies to the UAV, N.
-        contact_force: (N,) spring support force on the load, N (0 if no payload).
-        mode: "pid", "ideal" or "free".
-        dt_s: integration step, s.
+        theta: (N, n) imposed arm coordinates (rad or m).
+        dtheta_replay: (N, n) their rates as replayed (the spline's slopes, or the held
+            command in closed loop), rad/s or m/s.
+        q_base: (N, nq_b) base configuration (planar (x, z, phi); free flyer root position
+            and quaternion xyzw); v_base: (N, nb) base velocity in Pinocchio's coordinates
+            (free flyer: root-frame linear and angular velocity), so that (q, v) rebuild.
+        r_B: (N, 3) UAV CoG position, m; quat: (N, 4) UAV orientation, xyzw (sign kept
+            continuous); rpy: (N, 3) roll, pitch, yaw (``pin.rpy.matrixToRpy``), rad.
+        v_B: (N, 3) velocity of B, world, m/s; w_B: (N, 3) UAV angular velocity, body, rad/s.
+        ee, ee_des: (N, 3) simulated and desired EE position, m (ee_des NaN if none given).
+        U: (N, 4) U1 thrust (N) along body z; U2, U3, U4 body torques about x, y, z (N m).
+        tau: (N, 3) moment about B of the wrench the arm applies to the UAV, body frame, N m.
+        reaction_force: (N, 3) force the arm applies to the UAV, world, N.
+        contact_force: (N,) support spring force on the load (Eq. 36), N, along world +z.
+        pid_integral: (N, 4) the hover controller's integrator states, int (z_B - z_0) dt
+            (m s) and int e_R dt (rad s, body); zero outside ``pid`` mode.
+        mode: ``pid``, ``ideal`` or ``free``; dt_s: integration step, s.
     """
 
     t: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray
-    base: np.ndarray
-    base_rate: np.ndarray
+    theta: np.ndarray
+    dtheta_replay: np.ndarray
+    q_base: np.ndarray
+    v_base: np.ndarray
+    r_B: np.ndarray
+    quat: np.ndarray
+    rpy: np.ndarray
+    v_B: np.ndarray
+    w_B: np.ndarray
     ee: np.ndarray
     ee_des: np.ndarray
-    U1: np.ndarray
-    U2: np.ndarray
-    tau_reaction: np.ndarray
+    U: np.ndarray
+    tau: np.ndarray
     reaction_force: np.ndarray
     contact_force: np.ndarray
+    pid_integral: np.ndarray
     mode: str
     dt_s: float
 
     @property
-    def ee_angle(self) -> np.ndarray:
-        """(N,) absolute angle of the last link, phi + q_1 + ... + q_n, rad (EE orientation)."""
-        return self.base[:, 2] + self.q.sum(axis=1)
-
-    @property
     def ee_error(self) -> np.ndarray:
-        """(N,) 2-norm of simulated minus desired EE position, m (the paper's error, Sec. 3)."""
+        """(N,) 2-norm of simulated minus desired EE position, m (NaN without a desired path)."""
         return np.linalg.norm(self.ee - self.ee_des, axis=1)
 
+    @property
+    def tau_norm(self) -> np.ndarray:
+        """(N,) norm of the reaction torque, N m."""
+        return np.linalg.norm(self.tau, axis=1)
+
+    def rotations(self) -> np.ndarray:
+        """(N, 3, 3) UAV orientations R_B (body to world) from ``quat``."""
+        return np.array([pin.Quaternion(np.asarray(c, dtype=float)).normalized().matrix()
+                         for c in self.quat])
+
+    def attitude_change(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(tilt, yaw, angle), each (N,) rad, relative to the first instant.
+
+        tilt: angle between the body z axis and its initial direction; yaw: wrapped change of
+        the rpy yaw; angle: rotation angle |log3(R_0^T R)|.
+        """
+        R = self.rotations()
+        R0 = R[0]
+        z0 = R0[:, 2]
+        tilt = np.empty(len(R))
+        angle = np.empty(len(R))
+        for k, Rk in enumerate(R):
+            zk = Rk[:, 2]
+            tilt[k] = math.atan2(float(np.linalg.norm(np.cross(z0, zk))), float(z0 @ zk))
+            angle[k] = float(np.linalg.norm(pin.log3(R0.T @ Rk)))
+        dyaw = self.rpy[:, 2] - self.rpy[0, 2]
+        yaw = np.abs((dyaw + np.pi) % (2 * np.pi) - np.pi)
+        return tilt, yaw, angle
+
     def metrics(self) -> dict[str, float]:
-        """The maxima the paper reports, over the whole run."""
-        b0 = self.base[0]
+        """The maxima the paper reports (over the whole run), in 3-D; B's motion from its
+        start, the largest reaction-torque norm and its largest components."""
+        d = self.r_B - self.r_B[0]
+        tilt, yaw, angle = self.attitude_change()
+        err = (float(np.nanmax(self.ee_error)) if np.isfinite(self.ee_des).all()
+               else float("nan"))
+        absd = np.abs(d)
+        abst = np.abs(self.tau)
         return {
-            "max_ee_error_m": float(np.nanmax(self.ee_error)) if np.isfinite(
-                self.ee_des).all() else float("nan"),
-            "max_base_dx_m": float(np.max(np.abs(self.base[:, 0] - b0[0]))),
-            "max_base_dz_m": float(np.max(np.abs(self.base[:, 1] - b0[1]))),
-            "max_base_phi_rad": float(np.max(np.abs(self.base[:, 2] - b0[2]))),
-            "max_reaction_torque_Nm": float(np.max(np.abs(self.tau_reaction))),
-            "final_base_dx_m": float(self.base[-1, 0] - b0[0]),
+            "max_ee_error_m": err,
+            "max_base_dx_m": float(absd[:, 0].max()),
+            "max_base_dy_m": float(absd[:, 1].max()),
+            "max_base_dz_m": float(absd[:, 2].max()),
+            "max_base_tilt_rad": float(tilt.max()),
+            "max_base_yaw_rad": float(yaw.max()),
+            "max_base_phi_rad": float(angle.max()),
+            "max_reaction_torque_Nm": float(self.tau_norm.max()),
+            "max_reaction_torque_x_Nm": float(abst[:, 0].max()),
+            "max_reaction_torque_y_Nm": float(abst[:, 1].max()),
+            "max_reaction_torque_z_Nm": float(abst[:, 2].max()),
+            "final_base_dx_m": float(d[-1, 0]),
+            "final_base_dy_m": float(d[-1, 1]),
         }

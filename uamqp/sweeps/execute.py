@@ -48,7 +48,7 @@ def run_case(scenario: Scenario, plots: bool = False, trajectories: bool = False
     ``trajectories`` (or ``plots``) the whole usual folder (trajectory.csv, steps.csv, and
     the figures if ``plots``). Never raises for the case itself: an exception becomes
     status ``error`` with its message."""
-    from uamqp.reports.results import _clean, scenario_yaml, summary, write_results
+    from uamqp.reports.results import scenario_yaml, write_results
     from uamqp.runner import run_scenario
 
     digest = scenario.digest()
@@ -58,7 +58,7 @@ def run_case(scenario: Scenario, plots: bool = False, trajectories: bool = False
     except Exception as e:  # noqa: BLE001 - any failure of one case is recorded, not fatal
         return _error_output(scenario, e, time.perf_counter() - t0)
     t1 = time.perf_counter()
-    summ = _clean(summary(run))
+    summ = run.summary
     if not (trajectories or plots):
         files = {"summary.json": (json.dumps(summ, indent=2) + "\n").encode(),
                  "scenario.yaml": scenario_yaml(run).encode()}

@@ -96,8 +96,8 @@ def timing(sr: SweepRun) -> dict[str, Any]:
 
 
 def provenance(sr: SweepRun, command: str, validate_s: float) -> dict[str, Any]:
-    from uamqp.reports.provenance import machine, package_versions
-    from uamqp.reports.results import _clean
+    from uamqp.provenance import machine, package_versions
+    from uamqp.provenance import json_safe
 
     sw = sr.sweep
     cases = []
@@ -106,7 +106,7 @@ def provenance(sr: SweepRun, command: str, validate_s: float) -> dict[str, Any]:
                       "sample": c.sample, "status": s.get("status"), "skipped": sk,
                       "run_s": sr.run_s.get(c.digest), "render_s": sr.write_s.get(c.digest),
                       "timings": {k: s.get(k) for k in sorted(TIMING_KEYS) if k in s}})
-    return _clean({
+    return json_safe({
         "sweep": sw.spec.name, "description": sw.spec.description, "file": str(sw.path),
         "command": command, "base": str(sw.base_path), "base_digest": sw.base.digest(),
         "set": sw.spec.set, "axes": {a.key: a.describe() for a in sw.axes},

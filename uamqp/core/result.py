@@ -41,12 +41,13 @@ class StepResult:
         base_rate: (nb,) base velocity implied by the momentum model (planar (x', z', phi'),
             m/s, rad/s; free flyer: root-frame linear and angular velocity).
         status: see :class:`StepStatus`.
-        tracking_residual: |J_G dq - (v_e - p)|, m/s (Eq. 26).
-        torque_residual: |f dq - b| of the zero-torque row (Eq. 34), kg m^2/s; NaN if the
-            method has no torque row.
+        tracking_residual: |J* dq - (v_task - drift)| over the EE rows, m/s (Eq. 26).
+        torque_residual: |f dq - b| over the selected zero-torque rows (Eq. 34), kg m^2/s
+            (= N m s; divide by dt for the mean torque, N m); NaN if the method has none.
         limit_violation: largest joint-limit violation after the step (rad or rad/s), 0 if none.
         build_time_s, solve_time_s: time to assemble the problem and to solve it, s.
         condition: condition estimate of the matrix inverted (exact methods), or NaN.
+        info: per-row residuals ``track_<row>`` and ``torque_<axis>`` (and a QP's extras).
         reason: why the step is not usable (empty when it is), one line for the user.
     """
 

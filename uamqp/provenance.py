@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import functools
+import math
 import os
 import platform
 import sys
 from importlib import metadata
+from typing import Any
+
+import numpy as np
 
 PACKAGES = ("uamqp", "numpy", "scipy", "pin", "qpsolvers", "osqp", "proxsuite", "daqp",
             "quadprog", "pydantic", "matplotlib")
@@ -45,3 +49,17 @@ def machine() -> dict[str, str | int]:
     return {"cpu": cpu_model(), "cores": os.cpu_count() or 0,
             "platform": platform.platform(), "python": sys.version.split()[0],
             "machine": platform.machine()}
+
+
+def json_safe(obj: Any) -> Any:
+    """JSON-safe copy: NaN/inf become None, numpy scalars become Python numbers."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
