@@ -1,51 +1,84 @@
-"""Report figures render to non-trivial PNG files from a small synthetic run."""
+"""Report figures render to non-trivial PNG files from a small synthetic 3-D record, and
+draw what they claim: the strobe of a planar-base robot in its x-z plane from the 3-D
+record (UAV CoG, EE, paths, spring), the others in side and top views; the time series and
+comparison panels carry the record's series."""
 
 import dataclasses
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
+import uamqp.reports.plots as plots
 from uamqp.errors import ParameterError
-from uamqp.model import UamConfiguration, UamParams, build_uam_model
-from uamqp.reports import plot_comparison, plot_step_times, plot_strobe, plot_time_series
+from uamqp.reports.plots import plot_comparison, plot_step_times, plot_strobe, plot_time_series
+from uamqp.robot import RobotState, paper_robot
+from uamqp.robot.table1 import UamParams
 from uamqp.simulation import SimulationResult
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+XZ = [0, 2]
 
 
-def synthetic_run(params: UamParams, n_samples: int = 200, duration_s: float = 5.0,
+def synthetic_run(robot, n_samples: int = 200, duration_s: float = 5.0,
                   torque_scale: float = 1.0) -> SimulationResult:
-    """A smooth 3-joint arm motion with a small base drift; EE from the real kinematics."""
+    """A smooth arm motion with a small base drift and pitch; EE and B from the real
+    kinematics (RobotState), so the strobe's snapshots must land on the recorded points."""
     t = np.linspace(0.0, duration_s, n_samples)
     s = t / duration_s
-    n = params.n_joints
-    q = np.column_stack([0.6 * np.sin(np.pi * s + k) * (1 + 0.2 * k) for k in range(n)])
-    dq = np.gradient(q, t, axis=0)
-    base = np.column_stack([0.02 * s**2, 1.0 - 0.01 * np.sin(np.pi * s),
-                            0.03 * np.sin(2 * np.pi * s)])
-    cfg = UamConfiguration(build_uam_model(params))
-    ee = np.empty((n_samples, 2))
+    n = robot.n
+    theta = np.column_stack([0.6 * np.sin(np.pi * s + k) * (1 + 0.2 * k) for k in range(n)])
+    dtheta = np.gradient(theta, t, axis=0)
+    x, z, phi = 0.02 * s**2, 1.0 - 0.01 * np.sin(np.pi * s), 0.03 * np.sin(2 * np.pi * s)
+    if robot.base == "planar":
+        q_base = np.column_stack([x, z, phi])
+    else:  # the same motion as a free flyer: phi about -y
+        quats = [pin.Quaternion(pin.exp3(np.array([0.0, -p, 0.0]))).coeffs() for p in phi]
+        q_base = np.column_stack([x, np.zeros(n_samples), z, np.array(quats)])
+    st = RobotState(robot)
+    ee, r_B, quat, rpy = (np.empty((n_samples, 3)), np.empty((n_samples, 3)),
+                          np.empty((n_samples, 4)), np.empty((n_samples, 3)))
     for k in range(n_samples):
-        cfg.update(np.concatenate([base[k], q[k]]))
-        ee[k] = cfg.ee
-    ee_des = ee + 1e-5 * np.column_stack([np.sin(7 * t), np.cos(5 * t)])
-    tau = torque_scale * 0.5 * np.sin(2 * np.pi * s)
-    zeros = np.zeros(n_samples)
+        st.update(robot.configuration(theta[k], q_base[k]))
+        ee[k], r_B[k] = st.ee, st.r_B
+        quat[k] = pin.Quaternion(st.R_B).coeffs()
+        rpy[k] = pin.rpy.matrixToRpy(st.R_B)
+    ee_des = ee + 1e-5 * np.column_stack([np.sin(7 * t), np.zeros(n_samples), np.cos(5 * t)])
+    tau = np.zeros((n_samples, 3))
+    tau[:, 1] = torque_scale * 0.5 * np.sin(2 * np.pi * s)
+    U = np.zeros((n_samples, 4))
+    U[:, 0] = robot.total_mass_kg * robot.gravity_mps2
+    z3 = np.zeros((n_samples, 3))
     return SimulationResult(
-        t=t, q=q, dq=dq, base=base, base_rate=np.gradient(base, t, axis=0), ee=ee,
-        ee_des=ee_des, U1=np.full(n_samples, params.total_mass_kg * params.gravity_mps2),
-        U2=zeros.copy(), tau_reaction=tau, reaction_force=np.zeros((n_samples, 2)),
-        contact_force=zeros.copy(), mode="pid", dt_s=float(t[1] - t[0]))
+        t=t, theta=theta, dtheta_replay=dtheta, q_base=q_base,
+        v_base=np.zeros((n_samples, robot.nb)), r_B=r_B, quat=quat, rpy=rpy,
+        v_B=np.gradient(r_B, t, axis=0), w_B=z3.copy(), ee=ee, ee_des=ee_des, U=U, tau=tau,
+        reaction_force=z3.copy(), contact_force=np.zeros(n_samples),
+        pid_integral=np.zeros((n_samples, 4)), mode="pid", dt_s=float(t[1] - t[0]))
 
 
 @pytest.fixture(scope="module")
-def params():
-    return UamParams.table1(3)
+def robot():
+    return paper_robot(UamParams.table1(3), "planar")
 
 
 @pytest.fixture(scope="module")
-def sim(params):
-    return synthetic_run(params)
+def sim(robot):
+    return synthetic_run(robot)
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """Every figure the plot functions save, in order (inspected after they are closed)."""
+    saved = []
+    save = plots._save
+
+    def keep(fig, path):
+        saved.append(fig)
+        return save(fig, path)
+
+    monkeypatch.setattr(plots, "_save", keep)
+    return saved
 
 
 def assert_png(path, min_bytes: int = 5_000):
@@ -54,52 +87,163 @@ def assert_png(path, min_bytes: int = 5_000):
     assert path.read_bytes()[:8] == PNG_SIGNATURE
 
 
-def test_strobe_two_panels(tmp_path, params, sim):
-    out = plot_strobe(tmp_path / "sub" / "strobe.png", params, sim, title="synthetic strobe")
+def _lines(ax, **props):
+    """The Line2D artists of ``ax`` whose properties match ``props``."""
+    out = []
+    for ln in ax.get_lines():
+        if all((ln.get_marker() if k == "marker" else ln.get_label() if k == "label"
+                else ln.get_linewidth() if k == "linewidth" else None) == v
+               for k, v in props.items()):
+            out.append(ln)
+    return out
+
+
+def _has_vline(ax, x: float) -> bool:
+    """Whether ``ax`` has a vertical line at x (axvline: two points at x)."""
+    return any(np.shape(ln.get_xdata()) == (2,) and np.allclose(ln.get_xdata(), [x, x])
+               for ln in ax.get_lines())
+
+
+def _frames(sim, a, b, frames):
+    return plots._frame_indices(sim.t, a, b, frames)
+
+
+def test_strobe_two_panels(tmp_path, robot, sim, figures):
+    out = plot_strobe(tmp_path / "sub" / "strobe.png", robot, sim, title="synthetic strobe")
     assert out == tmp_path / "sub" / "strobe.png"
     assert_png(out)
+    fig = figures[-1]
+    axes = fig.axes
+    assert len(axes) == 2
+    assert fig._suptitle.get_text() == "synthetic strobe"
+    tm = 0.5 * (sim.t[0] + sim.t[-1])
+    for ax, (a, b) in zip(axes, [(sim.t[0], tm), (tm, sim.t[-1])]):
+        idx = _frames(sim, a, b, 10)
+        assert ax.get_title() == f"t = {a:.2f} \u2013 {b:.2f} s"
+        # the UAV CoG markers (large o) and EE crosses (x): the record's B and EE in x-z
+        cogs = np.array([ln.get_xydata()[0] for ln in _lines(ax, marker="o")
+                         if ln.get_markersize() == 13])
+        ees = np.array([ln.get_xydata()[0] for ln in _lines(ax, marker="x")])
+        assert len(cogs) == len(ees) == len(idx) >= 5
+        np.testing.assert_allclose(cogs, sim.r_B[idx][:, XZ], atol=1e-12)
+        np.testing.assert_allclose(ees, sim.ee[idx][:, XZ], atol=1e-12)
+        win = (sim.t >= a) & (sim.t <= b)
+        (path,) = _lines(ax, label="simulated EE path")
+        np.testing.assert_allclose(path.get_xydata(), sim.ee[win][:, XZ], atol=0)
+        (des,) = _lines(ax, label="desired EE path")
+        np.testing.assert_allclose(des.get_xydata(), sim.ee_des[win][:, XZ], atol=0)
+        assert ax.get_xlabel() == "x [m]"
+    assert axes[0].get_ylabel() == "z [m]"
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert {"desired EE path", "simulated EE path", "links", "joints", "end-effector",
+            "UAV CoG"} <= set(labels)
 
 
-def test_strobe_three_panels_with_spring(tmp_path, params, sim):
-    out = plot_strobe(tmp_path / "strobe3.png", params, sim, title="load", frames=6,
+def test_strobe_three_panels_with_spring(tmp_path, robot, sim, figures):
+    out = plot_strobe(tmp_path / "strobe3.png", robot, sim, title="load", frames=6,
                       spring_z_m=0.7, splits=[0.0, 1.6, 3.0, 5.0])
     assert_png(out)
+    axes = figures[-1].axes
+    assert len(axes) == 3
+    for ax, (a, b) in zip(axes, [(0.0, 1.6), (1.6, 3.0), (3.0, 5.0)]):
+        assert len(_lines(ax, marker="x")) == len(_frames(sim, a, b, 6)) <= 6
+        (spring,) = _lines(ax, label=r"undeformed spring $z_S$")
+        np.testing.assert_allclose(spring.get_ydata(), [0.7, 0.7])
+        assert ax.get_ylim()[0] <= 0.7 <= ax.get_ylim()[1]
 
 
-def test_strobe_rejects_bad_splits(tmp_path, params, sim):
+def test_strobe_rejects_bad_input(tmp_path, robot, sim):
     with pytest.raises(ParameterError):
-        plot_strobe(tmp_path / "bad.png", params, sim, title="x", splits=[0.0, 3.0, 2.0])
+        plot_strobe(tmp_path / "bad.png", robot, sim, title="x", splits=[0.0, 3.0, 2.0])
     with pytest.raises(ParameterError):
-        plot_strobe(tmp_path / "bad.png", params, sim, title="x", frames=0)
+        plot_strobe(tmp_path / "bad.png", robot, sim, title="x", frames=0)
+    with pytest.raises(ParameterError, match="sim.theta"):  # a record of another robot
+        plot_strobe(tmp_path / "bad.png", paper_robot(UamParams.table1(2), "planar"), sim,
+                    title="x")
+    assert not (tmp_path / "bad.png").exists()
 
 
-def test_time_series(tmp_path, sim):
+def test_strobe_of_a_free_flyer_has_side_and_top_views(tmp_path, figures):
+    ff = paper_robot(UamParams.table1(3), "free_flyer")
+    rec = synthetic_run(ff)
+    out = plot_strobe(tmp_path / "ff.png", ff, rec, title="free flyer", frames=5)
+    assert_png(out)
+    axes = figures[-1].axes
+    assert [ax.get_title() for ax in axes] == ["side (x-z)", "top (x-y)"]
+    for ax, (i, j) in zip(axes, [(0, 2), (0, 1)]):
+        (ee,) = _lines(ax, label="simulated EE")
+        np.testing.assert_allclose(ee.get_xydata(), rec.ee[:, [i, j]], atol=0)
+        # the arm chains end on the recorded EE at the snapshot instants
+        chains = [ln for ln in _lines(ax, marker="o")]
+        assert len(chains) == 5
+        idx = np.unique(np.linspace(0, len(rec.t) - 1, 5).round().astype(int))
+        tips = np.array([ln.get_xydata()[-1] for ln in chains])
+        np.testing.assert_allclose(tips, rec.ee[idx][:, [i, j]], atol=1e-12)
+
+
+def test_time_series(tmp_path, sim, figures):
     out = plot_time_series(tmp_path / "ts.png", sim, title="synthetic series", marks=[1.6])
     assert_png(out)
+    fig = figures[-1]
+    assert len(fig.axes) == 7  # 3 x 2 panels and the body-torque twin axis
+    arm = fig.axes[0]
+    theta_lines = [ln for ln in arm.get_lines() if ln.get_label().startswith("q")]
+    assert len(theta_lines) == sim.theta.shape[1]
+    for k, ln in enumerate(theta_lines):
+        np.testing.assert_allclose(ln.get_ydata(), sim.theta[:, k], atol=0)
+    tau_ax = next(ax for ax in fig.axes if ax.get_ylabel().startswith("reaction torque"))
+    (ty,) = _lines(tau_ax, label="tau_y")
+    np.testing.assert_allclose(ty.get_ydata(), sim.tau[:, 1], atol=0)
+    assert tau_ax.get_yscale() == "symlog"
+    err_ax = next(ax for ax in fig.axes if ax.get_ylabel() == "EE error [m]")
+    assert err_ax.get_yscale() == "log"
+    np.testing.assert_allclose(err_ax.get_lines()[0].get_ydata(), sim.ee_error, rtol=1e-12)
+    for ax in fig.axes[:6]:  # the mark on every panel
+        assert _has_vline(ax, 1.6)
 
 
-def test_comparison(tmp_path, params, sim):
-    egj = synthetic_run(params, torque_scale=1e-4)
+def test_comparison(tmp_path, robot, sim, figures):
+    egj = synthetic_run(robot, torque_scale=1e-4)
     out = plot_comparison(tmp_path / "cmp.png", {"gj": sim, "egj": egj}, title="comparison")
     assert_png(out)
+    axes = figures[-1].axes
+    assert len(axes) == 6
+    for ax in axes:
+        assert [ln.get_label() for ln in ax.get_lines()] == ["gj", "egj"]
+    assert axes[0].get_yscale() == "log" and axes[-1].get_yscale() == "log"
+    tau_gj, tau_egj = (ln.get_ydata() for ln in axes[-1].get_lines())
+    np.testing.assert_allclose(np.nanmax(tau_gj), sim.tau_norm.max())
+    assert np.nanmax(tau_egj) == pytest.approx(1e-4 * np.nanmax(tau_gj))
+    dx = axes[1].get_lines()[0].get_ydata()
+    np.testing.assert_allclose(dx, sim.r_B[:, 0] - sim.r_B[0, 0], atol=0)
 
 
-def test_step_times(tmp_path):
+def test_step_times(tmp_path, figures):
     rng = np.random.default_rng(0)
     samples = {"gj": rng.lognormal(np.log(30.0), 0.3, 2000),
                "qp-osqp": rng.lognormal(np.log(400.0), 0.5, 2000),
                "empty": np.array([])}
-    out = plot_step_times(tmp_path / "steps.png", samples, title="step times")
+    out = plot_step_times(tmp_path / "steps.png", samples, title="step times", budget_us=1000)
     assert_png(out)
+    (ax,) = figures[-1].axes
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["gj", "qp-osqp", "empty"]
+    assert ax.get_xscale() == "log"
+    texts = [t.get_text() for t in ax.texts]
+    assert any(f"median {np.median(samples['gj']):.3g}" in t for t in texts)
+    assert _has_vline(ax, 1000.0)
+    with pytest.raises(ParameterError):
+        plot_step_times(tmp_path / "none.png", {"a": np.array([np.nan, -1.0])}, title="x")
 
 
-def test_nan_ee_des(tmp_path, params, sim):
+def test_nan_ee_des(tmp_path, robot, sim, figures):
     free = dataclasses.replace(sim, ee_des=np.full_like(sim.ee_des, np.nan))
     partial_des = sim.ee_des.copy()
     partial_des[:50] = np.nan
     partial = dataclasses.replace(sim, ee_des=partial_des)
     for name, run in (("free", free), ("partial", partial)):
-        assert_png(plot_strobe(tmp_path / f"strobe_{name}.png", params, run, title=name))
+        assert_png(plot_strobe(tmp_path / f"strobe_{name}.png", robot, run, title=name))
+        has_des = [bool(_lines(ax, label="desired EE path")) for ax in figures[-1].axes]
+        assert has_des == ([False, False] if name == "free" else [True, True])
         assert_png(plot_time_series(tmp_path / f"ts_{name}.png", run, title=name))
     assert_png(plot_comparison(tmp_path / "cmp_nan.png", {"free": free, "partial": partial},
                                title="nan"))
