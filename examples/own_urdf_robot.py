@@ -18,13 +18,19 @@ import argparse
 
 import numpy as np
 
-from uamqp.core.closed_loop import ClosedLoopController
-from uamqp.core.tasks import TaskSpec
-from uamqp.hover_pid import HoverPidParams, PidGains
-from uamqp.methods import make_method
-from uamqp.robot import RobotState, example_robot, load_urdf
-from uamqp.simulation import SimulationSettings, ValidationSimulator
-from uamqp.trajectories.spatial import line_3d
+from uamqp import (
+    ClosedLoopController,
+    HoverPidParams,
+    PidGains,
+    RobotState,
+    SimulationSettings,
+    TaskSpec,
+    ValidationSimulator,
+    example_robot,
+    line_3d,
+    load_urdf,
+    make_method,
+)
 
 
 def main(argv: list[str] | None = None) -> dict[str, float]:
@@ -49,14 +55,13 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
                if args.method.startswith("qp-") else {})
     method = make_method(args.method, robot, task, dt, options)
     ctrl = ClosedLoopController(robot, method, path, task=task, dt_s=dt,
-                                    ee_feedback_gain_per_s=20.0)
+                                ee_feedback_gain_per_s=20.0)
     # a stiff hover controller for a light UAV, with the start's static moment trimmed
     trim = tuple(float(x) for x in -(start.R_B.T @ start.com_gravity_moment))
     att = PidGains(kp=4.0, kd=0.15, ki=2.0)
     hover = HoverPidParams(z=PidGains(kp=40.0, kd=13.0, ki=10.0), roll=att, pitch=att,
                            yaw=att, torque_trim_Nm=trim)
-    uam = ValidationSimulator(robot, SimulationSettings(mode="pid", dt_s=dt),
-                                     hover=hover)
+    uam = ValidationSimulator(robot, SimulationSettings(mode="pid", dt_s=dt), hover=hover)
     statuses: dict[str, int] = {}
 
     def control_step(k, t, q, v, dq_applied):

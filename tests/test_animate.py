@@ -340,20 +340,19 @@ def test_cli_main_one_line_error(tmp_path, capsys):
 
 
 # -- base reconstruction ---------------------------------------------------------------------
-def test_planar_base_with_spatial_columns(planar_dir, tmp_path):
-    """A planar-base robot whose results carry the spatial columns (B, quaternion of a
-    rotation phi about (0, -1, 0)) draws exactly what its planar columns draw."""
+def test_planar_base_with_legacy_planar_columns(planar_dir, tmp_path):
+    """A planar-base results folder of an earlier uamqp (planar columns x, z, phi of B, EE in
+    x-z) draws exactly what the same run's spatial columns (B, quaternion of a rotation phi
+    about (0, -1, 0)) draw."""
     tab = read_table(planar_dir / "trajectory.csv")
-    d = tmp_path / "planar_spatial_columns"
+    d = tmp_path / "planar_legacy_columns"
     d.mkdir()
     (d / "scenario.yaml").write_text((planar_dir / "scenario.yaml").read_text())
-    names = ["t", "q1", "q2", "q3", "x", "y", "z", "qx", "qy", "qz", "qw", "ee_x", "ee_y", "ee_z",
-             "ee_des_x", "ee_des_y", "ee_des_z"]
-    zero = np.zeros(tab["t"].size)
-    quat = np.array([pin.Quaternion(pin.AngleAxis(p, np.array([0.0, -1.0, 0.0])).matrix())
-                     .coeffs() for p in tab["phi"]])
-    cols = [tab["t"], tab["q1"], tab["q2"], tab["q3"], tab["x"], zero, tab["z"], *quat.T,
-            tab["ee_x"], zero, tab["ee_z"], tab["ee_des_x"], zero, tab["ee_des_z"]]
+    names = ["t", "q1", "q2", "q3", "x", "z", "phi", "ee_x", "ee_z", "ee_des_x", "ee_des_z"]
+    phi = -tab["pitch"]
+    assert np.abs(phi).max() > 1e-7  # the base really rotates: not vacuous
+    cols = [tab["t"], tab["q1"], tab["q2"], tab["q3"], tab["x"], tab["z"], phi,
+            tab["ee_x"], tab["ee_z"], tab["ee_des_x"], tab["ee_des_z"]]
     with open(d / "trajectory.csv", "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(names)
@@ -361,8 +360,8 @@ def test_planar_base_with_spatial_columns(planar_dir, tmp_path):
             w.writerow([f"{v:.17g}" for v in row])
     a = animate_results(planar_dir, tmp_path / "a.html")
     b = animate_results(d, tmp_path / "b.html")
-    np.testing.assert_allclose(b.joints, a.joints, atol=1e-12)
-    np.testing.assert_allclose(b.uav, a.uav, atol=1e-12)
+    np.testing.assert_allclose(b.joints, a.joints, atol=1e-9)
+    np.testing.assert_allclose(b.uav, a.uav, atol=1e-9)
 
 
 def test_free_flyer_with_cog_off_the_root_origin(tmp_path):

@@ -13,17 +13,16 @@ import pytest
 import test_core_rows as rows_tests
 from test_core_planner import Line3, _balanced, _scenario
 
-from uamqp.core.baselines import PEERS_HINT, FixedBaseIK, PinkIK, pink_model, register_baselines
-from uamqp.core.methods import CORE_METHODS, make_method
+from uamqp.core.baselines import PEERS_HINT, FixedBaseIK, PinkIK, pink_model
 from uamqp.core.planner import PlanOptions, plan_open_loop
+from uamqp.core.result import StepStatus
 from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.errors import ParameterError, SolverNotFoundError
-from uamqp.core.result import StepStatus
+from uamqp.methods import METHODS, make_method
 from uamqp.robot.parametric import build_parametric, paper_robot
 from uamqp.robot.state import RobotState
 from uamqp.simulation.validation import ValidationSimulator
 
-register_baselines()
 HAS_PINK = "pink" in sys.modules or __import__("importlib").util.find_spec("pink") is not None
 needs_pink = pytest.mark.skipif(not HAS_PINK, reason='pink missing: pip install "uamqp[peers]"')
 THETA7 = np.array([0.3, -0.5, 0.2, 0.8, -0.3, 0.6, 0.1])
@@ -51,8 +50,7 @@ def random_state(robot, rng, state):
 
 
 def test_registry_names():
-    register_baselines()  # idempotent
-    assert {"fixed-base", "pink"} <= set(CORE_METHODS)
+    assert {"fixed-base", "pink"} <= set(METHODS)
     assert isinstance(make_method("fixed-base", seven_dof(), NO_TORQUE), FixedBaseIK)
 
 
@@ -297,7 +295,7 @@ def test_pink_missing_gives_the_install_hint(monkeypatch):
     e = info.value
     assert 'pip install "uamqp[peers]"' in str(e) and PEERS_HINT in e.hint
     assert e.name == "pink" and "fixed-base" in e.available and "pink" not in e.available
-    assert e.__cause__ is None and e.__suppress_context__
+    assert e.__cause__ is None and (e.__context__ is None or e.__suppress_context__)
     assert isinstance(make_method("fixed-base", robot, NO_TORQUE), FixedBaseIK)
 
 

@@ -37,8 +37,8 @@ def test_run_writes_the_results_folder(short_file, tmp_path, capsys):
     with open(out / "trajectory.csv") as fh:
         header = next(csv.reader(fh))
     assert header[:7] == ["t", "q1", "q2", "q3", "dq1", "dq2", "dq3"]
-    for col in ("x", "z", "phi", "ee_x", "ee_z", "ee_des_x", "ee_des_z", "tau_reaction",
-                "U1", "U2"):
+    for col in ("x", "y", "z", "qw", "pitch", "ee_x", "ee_z", "ee_des_x", "ee_des_z",
+                "tau_y", "tau_reaction", "U1", "U2", "U3", "U4"):
         assert col in header
     s = json.loads((out / "summary.json").read_text())
     for key in ("max_ee_error_m", "max_base_dx_m", "max_base_dz_m", "max_base_phi_rad",

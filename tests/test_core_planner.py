@@ -1,7 +1,8 @@
 """The spatial core's open-loop planner, momentum model and closed-loop controller.
 
-The paper's 3-DOF robot on a planar base and on a free flyer must reproduce the planar
-reference (``uamqp.ik``) to 1e-9; a free-floating 7-DOF robot keeps its momentum.
+The paper's 3-DOF robot on a free flyer must reproduce its planar-base run to 1e-9 (the
+planar-base runs are pinned to the deleted planar wing's outputs by tests/test_one_core.py);
+a free-floating 7-DOF robot keeps its momentum.
 """
 
 from __future__ import annotations
@@ -14,15 +15,12 @@ import pinocchio as pin
 import pytest
 
 from uamqp.core.closed_loop import ClosedLoopController
-from uamqp.core.methods import make_method
 from uamqp.core.momentum_model import MomentumModel
 from uamqp.core.planner import PlanOptions, plan_open_loop
+from uamqp.core.result import StepStatus
 from uamqp.core.rows import full_velocity
 from uamqp.core.tasks import PLANAR_TASK, TaskSpec
-from uamqp.hover_pid import HoverPid, HoverPidParams, PidGains
-from uamqp.ik.closed_loop import ClosedLoopController
-from uamqp.ik.planner import MomentumModel, plan_open_loop
-from uamqp.core.result import StepResult, StepStatus
+from uamqp.hover_pid import HoverPidParams, PidGains
 from uamqp.methods import make_method
 from uamqp.robot.parametric import build_parametric, paper_robot
 from uamqp.robot.state import RobotState
@@ -35,19 +33,6 @@ SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "paper"
 class _Sample3:
     def __init__(self, p, v, a):
         self.p, self.v, self.a = p, v, a
-
-
-class XZTrajectory:
-    """A 2-D (x-z) trajectory as 3-vectors with y held at ``y``."""
-
-    def __init__(self, traj, y: float = 0.0) -> None:
-        self.traj, self.y = traj, y
-        self.duration_s = traj.duration_s
-
-    def sample(self, t):
-        s = self.traj.sample(t)
-        return _Sample3(np.array([s.p[0], self.y, s.p[1]]), np.array([s.v[0], 0.0, s.v[1]]),
-                        np.array([s.a[0], 0.0, s.a[1]]))
 
 
 class Line3:
@@ -76,52 +61,51 @@ def _pitch(quat: np.ndarray) -> float:
 
 @cache
 def _scenario(name: str):
+    """(scenario, planar-base robot, theta0, 3-D path, payload) of a paper case."""
     sc = load_scenario(SCENARIOS / f"{name}.yaml")
     return (sc, *prepare(sc))
 
 
 @cache
-def _reference(name: str, integrator: str):
-    sc, uam, q0, traj, payload = _scenario(name)
-    opts = PlanOptions(dt_s=sc.ik.dt_s, integrator=integrator)
-    return plan_open_loop(make_method(sc.method.name, uam, sc.ik.dt_s), uam, traj, q0,
-                          options=opts, hover=sc.hover_params(), payload=payload)
-
-
-CASES = [(s, i, b) for s in ("s6_egj_line", "s5_gj3_line") for i in ("euler", "heun")
-         for b in ("planar", "free_flyer")] + [("s7_egj_load", "euler", "free_flyer")]
-
-
-@pytest.mark.parametrize("name,integrator,base", CASES)
-def test_planar_equivalence(name, integrator, base):
-    """Joint angles, base x, z and pitch equal the planar run to 1e-9 at every step; on the
-    free flyer y, roll and yaw stay 0 (1e-12)."""
-    sc, uam, q0, traj, payload = _scenario(name)
-    ref = _reference(name, integrator)
-    robot = paper_robot(sc.uam_params(), base)
+def _planar_plan(name: str, integrator: str):
+    sc, robot, q0, traj, payload = _scenario(name)
     method = make_method(sc.method.name, robot, PLANAR_TASK, sc.ik.dt_s)
-    plan = plan_open_loop(method, robot, XZTrajectory(traj), q0, task=PLANAR_TASK,
-                               options=PlanOptions(dt_s=sc.ik.dt_s, integrator=integrator),
-                               hover=sc.hover_params(), payload=payload)
+    return plan_open_loop(method, robot, traj, q0, task=PLANAR_TASK,
+                          options=PlanOptions(dt_s=sc.ik.dt_s, integrator=integrator),
+                          hover=sc.hover_params(), payload=payload)
+
+
+CASES = [(s, i) for s in ("s6_egj_line", "s5_gj3_line") for i in ("euler", "heun")] + [
+    ("s7_egj_load", "euler")]
+
+
+@pytest.mark.parametrize("name,integrator", CASES)
+def test_free_flyer_equals_the_planar_base(name, integrator):
+    """The paper robot on a free flyer, started in the x-z plane: joint angles and rates,
+    base x, z and pitch, the momentum and the model EE equal the planar base's run to 1e-9
+    at every step; y, roll and yaw stay 0 (1e-12)."""
+    sc, planar, q0, traj, payload = _scenario(name)
+    ref = _planar_plan(name, integrator)
+    robot = paper_robot(sc.uam_params(), "free_flyer")
+    method = make_method(sc.method.name, robot, PLANAR_TASK, sc.ik.dt_s)
+    plan = plan_open_loop(method, robot, traj, q0, task=PLANAR_TASK,
+                          options=PlanOptions(dt_s=sc.ik.dt_s, integrator=integrator),
+                          hover=sc.hover_params(), payload=payload)
     assert plan.final_status == ref.final_status == "completed"
     K = plan.steps_completed
     assert K == ref.steps_completed == len(ref.t)
-    assert np.abs(plan.theta - ref.q[:, 3:]).max() < 1e-9
-    assert np.abs(plan.dtheta - ref.dq).max() < 1e-9
+    assert np.abs(plan.theta - ref.theta).max() < 1e-9
+    assert np.abs(plan.dtheta - ref.dtheta).max() < 1e-9
     np.testing.assert_allclose(plan.theta[1:], plan.theta[:-1] + plan.dtheta[:-1] * sc.ik.dt_s,
                                atol=1e-12)  # forward convention
-    if base == "planar":
-        assert np.abs(plan.q[:, :3] - ref.q[:, :3]).max() < 1e-9
-    else:
-        assert np.abs(plan.q[:, 0] - ref.q[:, 0]).max() < 1e-9
-        assert np.abs(plan.q[:, 2] - ref.q[:, 1]).max() < 1e-9
-        pitch = np.array([_pitch(qq[3:7]) for qq in plan.q])
-        assert np.abs(pitch - ref.q[:, 2]).max() < 1e-9
-        assert np.abs(plan.q[:, 1]).max() < 1e-12
-        assert np.abs(plan.q[:, 3]).max() < 1e-12 and np.abs(plan.q[:, 5]).max() < 1e-12
-    assert np.abs(plan.h[:, [0, 2]] - ref.momentum[:, :2]).max() < 1e-9
-    assert np.abs(-plan.h[:, 4] - ref.momentum[:, 2]).max() < 1e-9
-    np.testing.assert_allclose(plan.ee_model[:, [0, 2]], ref.ee_model, atol=1e-9)
+    assert np.abs(plan.q[:, 0] - ref.q[:, 0]).max() < 1e-9
+    assert np.abs(plan.q[:, 2] - ref.q[:, 1]).max() < 1e-9
+    pitch = np.array([_pitch(qq[3:7]) for qq in plan.q])
+    assert np.abs(pitch - ref.q[:, 2]).max() < 1e-9
+    assert np.abs(plan.q[:, 1]).max() < 1e-12
+    assert np.abs(plan.q[:, 3]).max() < 1e-12 and np.abs(plan.q[:, 5]).max() < 1e-12
+    assert np.abs(plan.h - ref.h).max() < 1e-9
+    np.testing.assert_allclose(plan.ee_model, ref.ee_model, atol=1e-9)
 
 
 def _planar_to_core(robot, q3, v3):
@@ -136,47 +120,34 @@ def _planar_to_core(robot, q3, v3):
     return q, v
 
 
-class _Fixed:
-    """A stand-in planar method returning given rates (to drive MomentumModel.rate)."""
-
-    def __init__(self, dq, base_rate):
-        self.dq, self.base_rate = dq, base_rate
-
-    def solve(self, cfg, momentum, v_des, target):
-        return StepResult(dq=self.dq, base_rate=self.base_rate, status=StepStatus.SOLVED)
-
-
 @pytest.mark.parametrize("base", ["planar", "free_flyer"])
 def test_hover_planar_case_is_eq2(base, rng):
-    """Inside the momentum model, U1 and the phi-sense torque are Eq. 2 (HoverPid), and the
-    momentum, integrator and arm-momentum rates equal the planar model's, load included."""
-    sc, uam, q0, traj, payload = _scenario("s7_egj_load")
+    """Inside the momentum model, U1 and the phi-sense torque are Eq. 2 written out (Table 2
+    gains, gravity feed-forward), and y, roll, yaw receive nothing, load included."""
+    sc, _, q0, traj, payload = _scenario("s7_egj_load")
     hover = HoverPidParams()
     robot = paper_robot(sc.uam_params(), base)
     state = RobotState(robot)
-    planar = MomentumModel(uam, hover, payload, z_ref_m=0.02)
-    pid = HoverPid(hover, uam.params.total_mass_kg, uam.params.gravity_mps2, z_ref_m=0.02)
+    m_T, g = robot.total_mass_kg, robot.gravity_mps2
     core = MomentumModel(robot, hover, payload, z_ref_m=0.02, R_ref=np.eye(3))
     for t in (0.5, 2.5):  # before and after the grasp
         q3 = np.concatenate((rng.normal(size=3) * 0.1, q0 + rng.normal(size=3) * 0.2))
         v3 = rng.normal(size=6) * 0.3
         h3, integ2, a = rng.normal(size=3), rng.normal(size=2) * 0.1, rng.normal(size=2)
-        planar.cfg.update(q3)
-        res, _, dh3, di2, k3 = planar.rate(_Fixed(v3[3:], v3[:3]), q3, h3, integ2, 0.0, t,
-                                           np.zeros(2), a)
         q, v = _planar_to_core(robot, q3, v3)
         state.update(q)
+        z_B, dz_B = float(state.r_B[2]), float((state.J_B @ v)[2])
+        phi = q3[2]
         h6 = np.array([h3[0], 0.0, h3[1], 0.0, -h3[2], 0.0])
         integ4 = np.array([integ2[0], 0.0, -integ2[1], 0.0])
         r = core.rates(state, v, h6, integ4, t, np.array([a[0], 0.0, a[1]]))
-        assert r.U1 == pytest.approx(pid.thrust(q3[1], v3[1], integ2[0]), abs=1e-12)
-        assert -r.tau_body[1] == pytest.approx(pid.torque(q3[2], v3[2], integ2[1]), abs=1e-12)
-        assert r.U1 == pytest.approx(res.info["U1"], abs=1e-12)
+        U1 = m_T * g - 37.0 * (z_B - 0.02) - 18.0 * dz_B - 8.0 * integ2[0]  # Eq. 2
+        U2 = -40.0 * phi - 3.0 * v3[2] - 35.0 * integ2[1]  # Eq. 2, phi sense
+        assert r.U1 == pytest.approx(U1, abs=1e-10)
+        assert -r.tau_body[1] == pytest.approx(U2, abs=1e-10)
         assert abs(r.tau_body[0]) < 1e-12 and abs(r.tau_body[2]) < 1e-12
-        np.testing.assert_allclose([r.dh[0], r.dh[2], -r.dh[4]], dh3, atol=1e-11)
         np.testing.assert_allclose(r.dh[[1, 3, 5]], 0.0, atol=1e-12)
-        np.testing.assert_allclose([r.dinteg[0], -r.dinteg[2]], di2, atol=1e-12)
-        assert -r.k_arm_rate[1] == pytest.approx(k3, abs=1e-11)
+        np.testing.assert_allclose([r.dinteg[0], -r.dinteg[2]], [z_B - 0.02, phi], atol=1e-12)
 
 
 def test_free_floating_gj_keeps_momentum():
@@ -268,31 +239,30 @@ def test_plan_stops_on_insufficient_dof():
     assert plan.status[0] == "insufficient_dof"
 
 
-@pytest.mark.parametrize("base", ["planar", "free_flyer"])
-def test_closed_loop_equals_planar_controller(base):
+def test_closed_loop_free_flyer_equals_the_planar_base():
     """Fed the same measured states (the planar plan around the grasp of the load task, base
-    rates from its differences), the core controller commands the planar controller's rates."""
-    sc, uam, q0, traj, payload = _scenario("s7_egj_load")
-    ref = _reference("s7_egj_load", "euler")
+    rates from its differences), the controller on a free flyer commands the planar base's
+    rates (the planar controller itself is pinned to the deleted wing by test_one_core)."""
+    sc, planar, q0, traj, payload = _scenario("s7_egj_load")
+    ref = _planar_plan("s7_egj_load", "euler")
     dt = sc.ik.dt_s
-    planar = ClosedLoopController(uam, make_method("egj", uam, dt), traj, dt_s=dt,
-                                  ee_feedback_gain_per_s=5.0, payload=payload)
-    robot = paper_robot(sc.uam_params(), base)
-    core = ClosedLoopController(robot, make_method("egj", robot, PLANAR_TASK, dt),
-                                    XZTrajectory(traj), dt_s=dt, ee_feedback_gain_per_s=5.0,
-                                    payload=payload)
-    planar.reset()
-    core.reset()
+    flyer = paper_robot(sc.uam_params(), "free_flyer")
+    ctrls = [ClosedLoopController(r, make_method("egj", r, PLANAR_TASK, dt), traj,
+                                  task=PLANAR_TASK, dt_s=dt, ee_feedback_gain_per_s=5.0,
+                                  payload=payload) for r in (planar, flyer)]
+    for c in ctrls:
+        c.reset()
     k0 = int(round(payload.params.grasp_time_s / dt)) - 20
     for k in range(k0, k0 + 40):
         t = k * dt
         base_rate = (ref.q[k + 1, :3] - ref.q[k, :3]) / dt
-        dq_prev = ref.dq[k - 1]
-        a = planar.step(t, ref.q[k, :3], base_rate, ref.q[k, 3:], dq_prev)
-        q, v = _planar_to_core(robot, ref.q[k], np.concatenate((base_rate, dq_prev)))
-        b = core.step(t, q, v, dq_prev)
-        assert a.status.usable and b.status.usable
-        np.testing.assert_allclose(b.dq, a.dq, atol=1e-10)
+        dq_prev = ref.dtheta[k - 1]
+        out = []
+        for robot, c in zip((planar, flyer), ctrls):
+            q, v = _planar_to_core(robot, ref.q[k], np.concatenate((base_rate, dq_prev)))
+            out.append(c.step(t, q, v, dq_prev))
+        assert out[0].status.usable and out[1].status.usable
+        np.testing.assert_allclose(out[1].dq, out[0].dq, atol=1e-10)
 
 
 def test_full_velocity_layout():

@@ -11,19 +11,12 @@ import numpy as np
 import pytest
 import yaml
 
-from uamqp.core.methods import CORE_METHODS, make_method
-from uamqp.core.planner import PlanOptions, plan_open_loop
+from uamqp.core.planner import plan_open_loop
 from uamqp.core.qp import QpMethod
-from uamqp.core.tasks import PLANAR_TASK
 from uamqp.errors import ParameterError
-from uamqp.ik.planner import plan_open_loop
-from uamqp.methods import known_method_names, make_method, register_core_methods
-from uamqp.robot.parametric import paper_robot
-from uamqp.runner import prepare
-from uamqp.scenarios import load_scenario
+from uamqp.methods import METHODS, known_method_names, make_method
 from uamqp.runner import core_task, hover_for, prepare
-
-register_core_methods()  # the qp-<backend> names of the core registry
+from uamqp.scenarios import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 ARM7 = ROOT / "scenarios" / "spatial" / "arm7_egj_line.yaml"
@@ -32,7 +25,7 @@ NATIVE = ["qp-daqp", "qp-quadprog", "qp-proxqp", "qp-osqp"]
 
 
 def _backend(name: str) -> str:
-    if name not in CORE_METHODS:
+    if not METHODS[name].installed:
         pytest.skip(f"{name} not installed")
     return name
 
@@ -76,28 +69,6 @@ def test_hard_mode_equals_the_exact_egj_on_the_7dof_line(name):
         assert set(plan.status[:plan.steps_completed]) == {"optimal"}
         assert np.abs(plan.dtheta - ref.dtheta).max() < 1e-8
         assert np.nanmax(plan.torque_residual) < 1e-9
-
-
-def test_core_qp_equals_the_planar_qp_on_the_paper_line():
-    """paper_robot on the planar base with the planar rows: the core QP reproduces the planar
-    QpMethod (same QP, other row builder) to 1e-9 at every step."""
-    from tests.test_core_planner import XZTrajectory
-
-    _backend("qp-daqp")
-    sc = load_scenario(S6, methods=known_method_names())
-    uam, q0, traj, payload = prepare(sc)
-    opts = {"torque_mode": "hard", "ddq_max_rad_s2": 20.0, "posture_gain_per_s": 0.5}
-    ref = plan_open_loop(make_method("qp-daqp", uam, sc.ik.dt_s, None, opts), uam, traj, q0,
-                         options=sc.plan_options(), hover=sc.hover_params(), payload=payload)
-    robot = paper_robot(sc.uam_params(), "planar")
-    m = make_method("qp-daqp", robot, PLANAR_TASK, sc.ik.dt_s, opts)
-    plan = plan_open_loop(m, robot, XZTrajectory(traj), q0, task=PLANAR_TASK,
-                               options=PlanOptions(dt_s=sc.ik.dt_s), hover=sc.hover_params(),
-                               payload=payload)
-    assert plan.final_status == ref.final_status == "completed"
-    assert np.abs(plan.dtheta - ref.dq).max() < 1e-9
-    assert np.abs(plan.theta - ref.q[:, 3:]).max() < 1e-9
-    assert list(plan.status) == list(ref.status)
 
 
 def _tight_limits(robot):

@@ -13,17 +13,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from uamqp.core.methods import StepResult, make_method, min_norm_solve
+from uamqp.core.methods import min_norm_solve
 from uamqp.core.planner import integrate_configuration
+from uamqp.core.result import StepResult, StepStatus
 from uamqp.core.rows import RowBuilder, base_momentum, full_velocity
 from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.errors import ParameterError, SolverNotFoundError
-from uamqp.ik.generalized_jacobian import GeneralizedJacobian, zero_torque_row
-from uamqp.core.result import StepStatus
-from uamqp.model import UamParams, build_uam_model
-from uamqp.model.configuration import UamConfiguration
+from uamqp.methods import make_method
 from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
 from uamqp.robot.state import RobotState
+from uamqp.robot.table1 import UamParams
 
 AXES = [(0, 0, 1), (0, 1, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 1, 0), (1, 0, 0)]
 
@@ -202,35 +201,30 @@ def test_generalized_jacobian_against_finite_differences(rng, offset):
         assert errs[1] < 1e-3 * (np.linalg.norm(pred) + 1e-3)
 
 
-def test_planar_pitch_row_is_the_planar_zero_torque_row(rng):
-    """On the paper's robot (planar base and free flyer) J*, drift equal the planar
-    GeneralizedJacobian and the pitch row is minus the planar phi-sense row (Eq. 34)."""
+def test_planar_base_rows_equal_the_free_flyer_rows_in_the_plane(rng):
+    """On the paper's robot the planar base and the free flyer (posed in the x-z plane, the
+    planar attitude phi about -y) give the same J*, drift, pitch row and its right-hand side
+    (Eq. 34): the planar base is the free flyer restricted to x, z and pitch. The planar
+    rows themselves are pinned to the deleted planar wing by tests/test_one_core.py."""
     params = UamParams.table1(3)
-    uam = build_uam_model(params)
-    cfg = UamConfiguration(uam)
-    gj = GeneralizedJacobian(3)
-    for base in ("planar", "free_flyer"):
-        robot = paper_robot(params, base)
-        state = RobotState(robot)
-        builder = RowBuilder(state, PLANAR_TASK)
-        for _ in range(4):
-            x, z, phi = rng.normal(size=3)
-            theta = rng.uniform(-1.5, 1.5, 3)
-            h3 = rng.normal(size=3)
-            k_t = float(rng.normal())
-            cfg.update(uam.neutral(theta, base=(x, z, phi)))
-            gj.update(cfg, h3)
-            f_ref, b_ref = zero_torque_row(cfg, gj, k_t)
-            pose = (x, z, phi) if base == "planar" else np.concatenate(
-                ((x, 0.0, z), pin.Quaternion(pin.exp3(np.array([0.0, -phi, 0.0]))).coeffs()))
-            state.update(robot.configuration(theta, pose))
-            h6 = np.array([h3[0], 0.0, h3[1], 0.0, -h3[2], 0.0])  # K_phi = -K_y
-            rows = builder.build(state, h6)
-            np.testing.assert_allclose(rows.J, gj.J_G, atol=1e-12)
-            np.testing.assert_allclose(rows.drift, gj.drift, atol=1e-12)
-            np.testing.assert_allclose(rows.F[0], -f_ref, atol=1e-12)
-            assert rows.torque_rhs(np.array([0.0, -k_t, 0.0]))[0] == pytest.approx(
-                -b_ref, abs=1e-12)
+    planar, flyer = paper_robot(params, "planar"), paper_robot(params, "free_flyer")
+    s_p, s_f = RobotState(planar), RobotState(flyer)
+    b_p, b_f = RowBuilder(s_p, PLANAR_TASK), RowBuilder(s_f, PLANAR_TASK)
+    for _ in range(4):
+        x, z, phi = rng.normal(size=3)
+        theta = rng.uniform(-1.5, 1.5, 3)
+        L_x, L_z, K_phi = rng.normal(size=3)
+        k_t = float(rng.normal())
+        s_p.update(planar.configuration(theta, (x, z, phi)))
+        quat = pin.Quaternion(pin.exp3(np.array([0.0, -phi, 0.0]))).coeffs()
+        s_f.update(flyer.configuration(theta, np.concatenate(((x, 0.0, z), quat))))
+        h6 = np.array([L_x, 0.0, L_z, 0.0, -K_phi, 0.0])  # K_phi = -K_y
+        rp, rf = b_p.build(s_p, h6), b_f.build(s_f, h6)
+        np.testing.assert_allclose(rp.J, rf.J, atol=1e-12)
+        np.testing.assert_allclose(rp.drift, rf.drift, atol=1e-12)
+        np.testing.assert_allclose(rp.F, rf.F, atol=1e-12)
+        target = np.array([0.0, -k_t, 0.0])
+        np.testing.assert_allclose(rp.torque_rhs(target), rf.torque_rhs(target), atol=1e-12)
 
 
 # -- methods --------------------------------------------------------------------------------

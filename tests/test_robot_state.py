@@ -1,11 +1,10 @@
-"""RobotState: the per-state momentum and kinematics of the spatial core, against Pinocchio's
-own algorithms and against the planar UamConfiguration."""
+"""RobotState: the per-state momentum and kinematics of the core, against Pinocchio's own
+algorithms (the paper robot's hand formulas are in tests/test_model.py)."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from uamqp.model import UamConfiguration, UamParams, build_uam_model
 from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
 from uamqp.robot.state import RobotState, skew
 
@@ -95,21 +94,3 @@ def test_weight_moments_and_arm_com():
                                np.cross(st.arm_com - st.r_B, (m - mu) * g), atol=1e-12)
     np.testing.assert_allclose(st.com_gravity_moment, skew(st.com - st.r_B) @ (m * g),
                                atol=1e-12)
-
-
-def test_planar_robot_equals_the_planar_configuration():
-    p = UamParams()
-    old = UamConfiguration(build_uam_model(p))
-    st = RobotState(paper_robot(p, base="planar"))
-    rng = np.random.default_rng(4)
-    for _ in range(5):
-        q = np.concatenate([rng.normal(size=3) * 0.2, rng.uniform(-2, 2, size=3)])
-        v = rng.normal(size=6)
-        old.update(q, v)
-        st.update(q, v)
-        np.testing.assert_allclose(st.ee[[0, 2]], old.ee, atol=1e-15)
-        np.testing.assert_allclose(st.J_e[[0, 2]], old.J_ee, atol=1e-14)
-        # phi is about (0, -1, 0): the planar [L_x, L_z, K] is J_Bb^T [L; K_B]
-        np.testing.assert_allclose(st.J_Bb.T @ st.A_B, old.H, atol=1e-14)
-        np.testing.assert_allclose((st.J_Bb.T @ st.H_arm)[2], old.H_arm[2], atol=1e-14)
-        assert st.arm_gravity_moment[1] == pytest.approx(-old.arm_gravity_moment, abs=1e-14)

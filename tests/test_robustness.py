@@ -299,7 +299,7 @@ def test_6_a_crash_leaves_the_earlier_folder_untouched(tmp_path, monkeypatch):
     out = tmp_path / "out"
     assert main(["run", str(sc), "--out", str(out), "--quiet"]) == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    monkeypatch.setattr(results, "summary", lambda *a: 1 / 0)  # after trajectory.csv
+    monkeypatch.setattr(results, "scenario_yaml", lambda *a: 1 / 0)  # after trajectory.csv
     with pytest.raises(ZeroDivisionError):
         main(["run", str(sc), "--out", str(out), "--quiet"])
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before

@@ -3,13 +3,14 @@ import numpy as np
 import pytest
 import yaml
 
+from uamqp.core.methods import ExactOptions
+from uamqp.core.planner import PlanOptions
 from uamqp.errors import ScenarioError
 from uamqp.hover_pid import HoverPidParams
-from uamqp.ik.methods import ExactOptions
-from uamqp.ik.planner import PlanOptions
-from uamqp.model import UamParams, build_uam_model
 from uamqp.payload import PayloadParams
+from uamqp.robot.table1 import UamParams
 from uamqp.scenarios import Scenario, load_scenario
+from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
 from uamqp.scenarios.shipped import shipped_dir
 from uamqp.simulation.validation import SimulationSettings
 from uamqp.trajectories import CircleTrajectory, LineTrajectory, LoadPickingTrajectory
@@ -75,21 +76,21 @@ def test_paper_scenario_loads_and_builds(path):
     assert s.simulation_settings() == SimulationSettings(mode=mode)
     assert s.exact_options() == ExactOptions()
 
-    start = np.array([0.2, -0.3])
-    tr = s.make_trajectory(start)
+    start = np.array([0.2, 0.0, -0.3])
+    tr = make_spatial_trajectory(s, start)
     np.testing.assert_allclose(tr.sample(0.0).p, start)
     if traj == "load_picking":
-        assert isinstance(tr, LoadPickingTrajectory)
+        assert isinstance(tr.planar, LoadPickingTrajectory)
         assert s.payload_params() == PayloadParams()
         assert tr.grasp_time_s == 1.6
-        assert tr.lift_m == pytest.approx(0.2 * 9.81 / 200.0)
+        assert tr.planar.lift_m == pytest.approx(0.2 * 9.81 / 200.0)
         assert tr.duration_s == 12.0
     else:
         assert s.payload_params() is None
-        assert isinstance(tr, LineTrajectory if traj == "line" else CircleTrajectory)
+        assert isinstance(tr.planar, LineTrajectory if traj == "line" else CircleTrajectory)
         assert tr.duration_s == 5.0
 
-    q = s.initial_arm_q(build_uam_model(params))
+    q = initial_theta(s, build_robot(s))
     assert q.shape == (n,)
     np.testing.assert_allclose(q[:-1], s.initial.q_rad)
     assert q[-1] == pytest.approx(last, abs=1e-4)
@@ -166,10 +167,10 @@ ik: {dt_s: 2.0e-3, integrator: heun}
     p = s.uam_params()
     assert p.links[0].mass_kg == 0.5 and p.links[0].length_m == 0.2
     assert p.links[1].mass_kg == 1.0
-    np.testing.assert_allclose(s.initial_arm_q(build_uam_model(p)), [0.1, -0.2])
+    np.testing.assert_allclose(initial_theta(s, build_robot(s)), [0.1, -0.2])
     assert s.method.options == {"w_torque": 10.0, "backend": "osqp"}
     assert s.plan_options() == PlanOptions(dt_s=2e-3, integrator="heun")
-    assert s.make_trajectory(np.zeros(2)).diameter == 0.05
+    assert make_spatial_trajectory(s, np.zeros(3)).planar.diameter == 0.05
 
 
 def test_path_and_text_give_the_same_scenario():

@@ -7,15 +7,16 @@ import pinocchio as pin
 import pytest
 
 from uamqp.errors import ParameterError, SimulationError
-from uamqp.hover_pid import HoverPid, HoverPidParams, PidGains, SpatialHover
-from uamqp.model import UamParams, balanced_last_joint, build_uam_model
+from uamqp.hover_pid import HoverPidParams, PidGains, SpatialHover
 from uamqp.payload import PayloadParams
+from uamqp.robot.initial import balanced_last_joint
 from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
-from uamqp.simulation import SimulationSettings, ValidationSimulator
+from uamqp.robot.table1 import UamParams
+from uamqp.simulation import SimulationSettings
 from uamqp.simulation.validation import ValidationSimulator, arm_configuration, dexpinv_se3
 
 PARAMS = UamParams.table1(3)
-Q0 = balanced_last_joint(build_uam_model(PARAMS), [0.6, -1.7333])
+Q0 = balanced_last_joint(paper_robot(PARAMS), [0.6, -1.7333])
 G = 9.81
 
 
@@ -115,39 +116,38 @@ def world_momentum(robot, res):
 
 
 # -- planar equivalence ---------------------------------------------------------------------
+# The planar base is pinned to the deleted planar simulator's outputs by tests/test_one_core.py;
+# here the free flyer, started in the x-z plane, must reproduce the planar base.
+DESIRED = np.tile([0.15, 0.0, -0.35], (1, 1))
+
+
 @pytest.fixture(scope="module")
 def planar_reference():
     t, th = paper_swing(1.0)
-    return t, th, {mode: ValidationSimulator(PARAMS, SimulationSettings(mode=mode)).run(
-        t, th, desired=lambda ts: np.tile([0.15, -0.35], (ts.size, 1)))
+    return t, th, {mode: ValidationSimulator(paper_robot(PARAMS, "planar"),
+                                             SimulationSettings(mode=mode)).run(
+        t, th, desired=lambda ts: np.tile(DESIRED, (ts.size, 1)))
         for mode in ("pid", "ideal")}
 
 
 def _assert_planar_equal(res, ref):
-    np.testing.assert_allclose(res.r_B[:, 0], ref.base[:, 0], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(res.r_B[:, 2], ref.base[:, 1], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(res.rpy[:, 1], -ref.base[:, 2], rtol=0, atol=1e-9)  # pitch = -phi
-    np.testing.assert_allclose(res.ee[:, [0, 2]], ref.ee, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(-res.tau[:, 1], ref.tau_reaction, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(res.reaction_force[:, [0, 2]], ref.reaction_force, rtol=0,
-                               atol=1e-9)
-    np.testing.assert_allclose(res.U[:, 0], ref.U1, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(-res.U[:, 2], ref.U2, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(res.theta, ref.q, rtol=0, atol=1e-12)
+    """res (free flyer) equals ref (planar base) in the plane; nothing leaves the plane."""
+    for key in ("r_B", "ee", "reaction_force", "U", "tau", "rpy"):
+        np.testing.assert_allclose(getattr(res, key), getattr(ref, key), rtol=0, atol=1e-9,
+                                   err_msg=key)
+    np.testing.assert_allclose(res.theta, ref.theta, rtol=0, atol=1e-12)
     for out_of_plane in (res.r_B[:, 1], res.rpy[:, 0], res.rpy[:, 2], res.ee[:, 1],
                          res.tau[:, 0], res.tau[:, 2], res.reaction_force[:, 1],
                          res.U[:, 1], res.U[:, 3], res.w_B[:, 0], res.w_B[:, 2]):
         assert np.abs(out_of_plane).max() < 1e-12
 
 
-@pytest.mark.parametrize("base", ["planar", "free_flyer"])
 @pytest.mark.parametrize("mode", ["pid", "ideal"])
-def test_planar_equivalence_open_loop(planar_reference, base, mode):
+def test_planar_equivalence_open_loop(planar_reference, mode):
     t, th, refs = planar_reference
     ref = refs[mode]
-    res = ValidationSimulator(paper_robot(PARAMS, base), SimulationSettings(mode=mode)
-                                     ).run(t, th, desired=lambda ts: np.tile(
-                                         [0.15, 0.0, -0.35], (ts.size, 1)))
+    res = ValidationSimulator(paper_robot(PARAMS, "free_flyer"), SimulationSettings(mode=mode)
+                              ).run(t, th, desired=lambda ts: np.tile(DESIRED, (ts.size, 1)))
     assert res.t.shape == ref.t.shape
     _assert_planar_equal(res, ref)
     np.testing.assert_allclose(res.ee_error, ref.ee_error, rtol=0, atol=1e-9)
@@ -158,29 +158,28 @@ def test_planar_equivalence_open_loop(planar_reference, base, mode):
     assert mr["max_base_dx_m"] > 1e-3  # the base really moved: not vacuous
 
 
-@pytest.mark.parametrize("base", ["planar", "free_flyer"])
-def test_planar_equivalence_closed_loop(base):
-    """Rate jumps every control step (the servo's internal impulse) match the planar run."""
+def test_planar_equivalence_closed_loop():
+    """Rate jumps every control step (the servo's internal impulse) match the planar base."""
     def rates(t):
         return 0.6 * np.sin(2 * np.pi * t) * np.array([1.0, -0.5, 0.8])
 
-    ref, n_ref = ValidationSimulator(PARAMS).run_closed_loop(
-        lambda k, t, y, qm, dq: rates(t), Q0, duration_s=0.4, control_dt_s=2e-3)
-    res, n = ValidationSimulator(paper_robot(PARAMS, base)).run_closed_loop(
+    ref, n_ref = ValidationSimulator(paper_robot(PARAMS, "planar")).run_closed_loop(
+        lambda k, t, q, v, dq: rates(t), Q0, duration_s=0.4, control_dt_s=2e-3)
+    res, n = ValidationSimulator(paper_robot(PARAMS, "free_flyer")).run_closed_loop(
         lambda k, t, q, v, dq: rates(t), Q0, duration_s=0.4, control_dt_s=2e-3)
     assert n == n_ref == 200
     _assert_planar_equal(res, ref)
-    np.testing.assert_allclose(res.dtheta_replay, ref.dq, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.dtheta_replay, ref.dtheta_replay, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("base", ["planar", "free_flyer"])
-def test_planar_equivalence_with_payload(base):
+def test_planar_equivalence_with_payload():
     """Loaded model after the grasp and the support spring at the actual EE height."""
     t, th = paper_swing(1.0)
     pp = PayloadParams(mass_kg=0.2, spring_stiffness_N_per_m=200.0, grasp_time_s=0.3)
     z_grasp = -0.30
-    ref = ValidationSimulator(PARAMS, payload=pp).run(t, th, payload_z_grasp_m=z_grasp)
-    res = ValidationSimulator(paper_robot(PARAMS, base), payload=pp).run(
+    ref = ValidationSimulator(paper_robot(PARAMS, "planar"), payload=pp).run(
+        t, th, payload_z_grasp_m=z_grasp)
+    res = ValidationSimulator(paper_robot(PARAMS, "free_flyer"), payload=pp).run(
         t, th, payload_z_grasp_m=z_grasp)
     _assert_planar_equal(res, ref)
     np.testing.assert_allclose(res.contact_force, ref.contact_force, rtol=0, atol=1e-9)
@@ -265,15 +264,15 @@ def test_ideal_mode_locks_attitude_and_height_3d():
 
 def test_hover_controller_is_eq2_in_the_planar_case():
     """Along a free-flyer run of the planar robot, the recorded U1 and the phi-sense torque
-    -U3 equal Eq. 2 (HoverPid) evaluated on the recorded state, sample by sample."""
+    -U3 equal Eq. 2 (Table 2 gains, gravity feed-forward) written out on the recorded state,
+    sample by sample."""
     t, th = paper_swing(1.0)
     robot = paper_robot(PARAMS, "free_flyer")
     res = ValidationSimulator(robot).run(t, th, base0=np.array([0.0, 0.0, 2.0]))
-    pid = HoverPid(HoverPidParams(), robot.total_mass_kg, G, z_ref_m=2.0)
     phi, dphi, iphi = -res.rpy[:, 1], -res.w_B[:, 1], -res.pid_integral[:, 2]
-    U1 = [pid.thrust(z, dz, iz) for z, dz, iz in zip(res.r_B[:, 2], res.v_B[:, 2],
-                                                      res.pid_integral[:, 0])]
-    U2 = [pid.torque(p, dp, ip) for p, dp, ip in zip(phi, dphi, iphi)]
+    U1 = (robot.total_mass_kg * G - 37.0 * (res.r_B[:, 2] - 2.0) - 18.0 * res.v_B[:, 2]
+          - 8.0 * res.pid_integral[:, 0])  # Eq. 2 + feed-forward
+    U2 = -40.0 * phi - 3.0 * dphi - 35.0 * iphi  # Eq. 2
     np.testing.assert_allclose(res.U[:, 0], U1, rtol=0, atol=1e-12)
     np.testing.assert_allclose(-res.U[:, 2], U2, rtol=0, atol=1e-12)
     assert np.abs(U2).max() > 0.1 and np.abs(res.U[:, [1, 3]]).max() == 0.0

@@ -51,8 +51,8 @@ def test_zero_mismatch_reproduces_the_plain_run_exactly():
     plain = run_scenario(short_scenario())
     zero = run_scenario(short_scenario(validation_model={
         "ee_payload_kg": 0.0, "arm_mass_scale": 1.0, "link_mass_scale": {1: 1.0}}))
-    for a, b in ((plain.sim.base, zero.sim.base), (plain.sim.ee, zero.sim.ee),
-                 (plain.sim.tau_reaction, zero.sim.tau_reaction), (plain.sim.q, zero.sim.q)):
+    for a, b in ((plain.sim.q_base, zero.sim.q_base), (plain.sim.ee, zero.sim.ee),
+                 (plain.sim.tau, zero.sim.tau), (plain.sim.theta, zero.sim.theta)):
         assert np.array_equal(a, b)
     assert zero.model_record()["simulated"] == plain.model_record()["nominal"]
 
@@ -61,9 +61,7 @@ def test_zero_mismatch_in_a_sweep_equals_the_plain_run(tmp_path):
     path = write_sweep(tmp_path, {"validation.model.ee_payload_kg": [0.0],
                                   "validation.model.arm_mass_scale": [1.0]})
     sr = run_sweep(path, tmp_path / "out", progress=False, plots=False)
-    from uamqp.reports.results import _clean, summary
-
-    plain = figures_of(_clean(summary(run_scenario(short_scenario()))))
+    plain = figures_of(run_scenario(short_scenario()).summary)
     assert figures_of(sr.summaries[0]) == plain
 
 
@@ -74,17 +72,19 @@ def test_mismatch_changes_the_simulated_robot_only():
     nominal = run_scenario(short_scenario())
     runs = {m: run_scenario(short_scenario(validation_model={"ee_payload_kg": m}))
             for m in (0.05, 0.1)}
-    p_nom = nominal.uam.params
+    p_nom = nominal.scenario.uam_params()
+    length = p_nom.links[-1].length_m
     for m, run in runs.items():
-        assert np.array_equal(run.plan.q_arm, nominal.plan.q_arm)
-        assert run.uam.params == p_nom
-        last, nom = run.simulated.links[-1], p_nom.links[-1]
-        assert last.mass_kg == pytest.approx(nom.mass_kg + m, abs=1e-15)
-        assert last.mass_kg * last.com_m == pytest.approx(nom.mass_kg * nom.com_m
-                                                          + m * nom.length_m, rel=1e-12)
+        assert np.array_equal(run.plan.theta, nominal.plan.theta)
+        assert run.robot.total_mass_kg == nominal.robot.total_mass_kg
         rec = run.model_record()
-        assert rec["simulated"]["total_mass_kg"] == pytest.approx(p_nom.total_mass_kg + m)
-        assert rec["nominal"]["total_mass_kg"] == p_nom.total_mass_kg
+        sim, nom = rec["simulated"], rec["nominal"]
+        m_sim, m_nom = sim["link_mass_kg"][-1], nom["link_mass_kg"][-1]
+        assert m_sim == pytest.approx(m_nom + m, abs=1e-15)
+        assert m_sim * np.linalg.norm(sim["link_com_m"][-1]) == pytest.approx(
+            m_nom * np.linalg.norm(nom["link_com_m"][-1]) + m * length, rel=1e-12)
+        assert sim["total_mass_kg"] == pytest.approx(p_nom.total_mass_kg + m)
+        assert nom["total_mass_kg"] == pytest.approx(p_nom.total_mass_kg, rel=1e-12)
         assert rec["mismatch"] == {"ee_payload_kg": m}
     e0 = nominal.metrics()["max_ee_error_m"]
     e1, e2 = (runs[m].metrics()["max_ee_error_m"] for m in (0.05, 0.1))

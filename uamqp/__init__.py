@@ -8,6 +8,9 @@ The whole API a script needs (README.md, examples/):
   ``"paper/s6_egj_line"``) and :func:`run_scenario` (IK + validation, a :class:`RunResult`);
 * robots: :class:`RobotModel` from :func:`load_urdf`, :func:`paper_robot`,
   :func:`build_parametric` or :func:`example_robot`; :class:`RobotState` per configuration;
+  balanced starts (:func:`balanced_last_joint`, :func:`balance_joints`);
+* paths: :func:`line_3d`, :func:`circle_3d`, :func:`load_picking_3d` (the paper's Eq. 13
+  profiles in any plane);
 * the step: :class:`TaskSpec` (which rows), :func:`make_method` (``trolley``, ``gj``,
   ``egj``, ``qp-<backend>``, ``fixed-base``, ``pink``), :class:`StepResult` /
   :class:`StepStatus`;
@@ -33,8 +36,11 @@ from uamqp.errors import (
     SolverNotFoundError,
     UamqpError,
 )
+from uamqp.hover_pid import HoverPidParams, PidGains
 from uamqp.methods import available_methods, make_method
 from uamqp.robot import (
+    LinkSpec3D,
+    ParametricUam,
     RobotModel,
     RobotState,
     build_parametric,
@@ -43,9 +49,11 @@ from uamqp.robot import (
     load_urdf_pair,
     paper_robot,
 )
+from uamqp.robot.initial import balance_joints, balanced_last_joint
 from uamqp.runner import RunResult, run_scenario
 from uamqp.scenarios import Scenario, load_scenario
 from uamqp.simulation import SimulationSettings, ValidationSimulator
+from uamqp.trajectories.spatial import circle_3d, line_3d, load_picking_3d
 
 try:
     __version__ = _metadata.version("uamqp")
@@ -56,8 +64,12 @@ __all__ = [
     "ClosedLoopController",
     "ConfigurationError",
     "DivergenceError",
+    "HoverPidParams",
+    "LinkSpec3D",
     "ModelError",
     "ParameterError",
+    "ParametricUam",
+    "PidGains",
     "PlanOptions",
     "RobotModel",
     "RobotState",
@@ -74,10 +86,15 @@ __all__ = [
     "ValidationSimulator",
     "__version__",
     "available_methods",
+    "balance_joints",
+    "balanced_last_joint",
     "build_parametric",
+    "circle_3d",
     "example_robot",
     "load_scenario",
     "load_urdf",
+    "line_3d",
+    "load_picking_3d",
     "load_urdf_pair",
     "make_method",
     "paper_robot",

@@ -66,36 +66,6 @@ class HoverPidParams:
         return cls(z=zero, phi=zero, gravity_feedforward=False)
 
 
-class HoverPid:
-    """Evaluates Eq. 2 for one UAM. Integrator states are owned by the caller (they are part
-    of the integrated state of the simulator or of an IK's internal model):
-
-        d/dt int_z = z - z_ref,      d/dt int_phi = phi.
-    """
-
-    def __init__(self, params: HoverPidParams, total_mass_kg: float, gravity_mps2: float,
-                 z_ref_m: float = 0.0) -> None:
-        self.params = params
-        self.z_ref_m = float(z_ref_m)
-        self.feedforward_N = total_mass_kg * gravity_mps2 if params.gravity_feedforward else 0.0
-        self._kz = (params.z.kp, params.z.kd, params.z.ki)
-        self._kphi = (params.phi.kp, params.phi.kd, params.phi.ki)
-
-    def thrust(self, z: float, dz: float, int_z: float) -> float:
-        """U1 in N (Eq. 2 with feed-forward), along the body axis (-sin phi, cos phi)."""
-        kp, kd, ki = self._kz
-        return self.feedforward_N - kp * (z - self.z_ref_m) - kd * dz - ki * int_z
-
-    def torque(self, phi: float, dphi: float, int_phi: float) -> float:
-        """U2 in N m (Eq. 2), phi sense."""
-        kp, kd, ki = self._kphi
-        return -kp * phi - kd * dphi - ki * int_phi
-
-    def integrator_rates(self, z: float, phi: float) -> tuple[float, float]:
-        """(d/dt int_z, d/dt int_phi)."""
-        return z - self.z_ref_m, phi
-
-
 class SpatialHover:
     """The hover controller in 3-D (docs/spatial.md); with a planar base it is Eq. 2 exactly.
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from uamqp.core.baselines import (
+    PEERS_HINT,
     FixedBaseIK,
     PinkIK,
     PinkOptions,
@@ -71,7 +72,12 @@ class MethodEntry:
 
     @property
     def installed(self) -> bool:
-        return not self.module or importlib.util.find_spec(self.module) is not None
+        if not self.module:
+            return True
+        try:
+            return importlib.util.find_spec(self.module) is not None
+        except (ValueError, ImportError):  # a module set to None in sys.modules
+            return False
 
 
 _NATIVE_QP = {"proxqp": ("proxsuite", "pip install proxsuite"),
@@ -114,8 +120,7 @@ def _build_registry() -> dict[str, MethodEntry]:
                                      "qp", QpOptions.from_mapping)
     reg[FixedBaseIK.name] = MethodEntry(fixed_base_factory, FixedBaseIK.option_keys, "", "",
                                         "baseline", _exact_check)
-    reg[PinkIK.name] = MethodEntry(pink_factory, PinkIK.option_keys, "pink",
-                                   f"pink (pin-pink): pip install \"{DIST}[peers]\"",
+    reg[PinkIK.name] = MethodEntry(pink_factory, PinkIK.option_keys, "pink", PEERS_HINT,
                                    "baseline", lambda opts, n: PinkOptions(**opts))
     return reg
 
@@ -150,6 +155,11 @@ def is_qp(name: str) -> bool:
     return e is not None and e.kind == "qp"
 
 
+SCENARIO_KEYS = frozenset({"singular_condition"})
+"""Method options a scenario sets under its own key (``method.singular_condition``), never
+under ``method.options``."""
+
+
 def check_method_options(name: str, options: Mapping[str, Any], n_joints: int) -> None:
     """Check ``options`` (a scenario's ``method.options``) against method ``name`` for an
     ``n_joints``-DOF arm: only the keys it takes, each with a valid value (unknown names are
@@ -161,10 +171,12 @@ def check_method_options(name: str, options: Mapping[str, Any], n_joints: int) -
     e = METHODS.get(name)
     if e is None:
         return
+    keys = e.option_keys - SCENARIO_KEYS
     for key, value in options.items():
-        if key not in e.option_keys:
-            allowed = (f"an option of {name!r}: {', '.join(sorted(e.option_keys))}"
-                       if e.option_keys else f"no option: method {name!r} takes none")
+        if key not in keys:
+            allowed = (f"an option of {name!r}: {', '.join(sorted(keys))}" if keys else
+                       f"no option: method {name!r} takes none (its singular threshold is "
+                       f"method.singular_condition)")
             raise ParameterError(f"method.options.{key}", value, allowed)
     e.check(options, n_joints)
 

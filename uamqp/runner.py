@@ -337,12 +337,14 @@ def _run_closed(scenario: Scenario, ik: IkMethod, sim: ValidationSimulator,
     wall = time.perf_counter() - t0
     if final["status"] == "completed" and done < n_steps:
         final["status"] = StepStatus.FAILED.value
-    K = max(done, 1)
     ik_time = float(np.nansum(step_us)) * 1e-6
-    theta = res.theta[:K] if res.theta.shape[0] >= K else res.theta
-    return RunResult(plan=None, t_cmd=dt * np.arange(theta.shape[0]), theta_cmd=theta,
-                            dtheta_cmd=np.nan_to_num(cmd[: theta.shape[0]]), sim=res,
-                            status=run_status(final["status"], statuses),
-                            reason=final["reason"], step_status_counts=statuses,
-                            step_times_us=step_us[np.isfinite(step_us)], ik_time_s=ik_time,
-                            sim_time_s=wall - ik_time, **common)
+    N = res.t.size
+    held = cmd[:N].copy()
+    if done == n_steps and N > 1:  # no step follows the last sample: the rate is held
+        held[N - 1] = held[N - 2]
+    return RunResult(plan=None, t_cmd=res.t.copy(), theta_cmd=res.theta.copy(),
+                     dtheta_cmd=np.nan_to_num(held), sim=res,
+                     status=run_status(final["status"], statuses),
+                     reason=final["reason"], step_status_counts=statuses,
+                     step_times_us=step_us[np.isfinite(step_us)], ik_time_s=ik_time,
+                     sim_time_s=wall - ik_time, **common)

@@ -49,7 +49,7 @@ class QpMethod(IkMethod):
                  backend, name: str, fallback: bool = True) -> None:
         super().__init__(robot, task, dt_s)
         n = self.n
-        self.name, self.opts = name, options
+        self.name, self.options = name, options
         dq_max = robot.dq_max if options.use_velocity_limits else np.full(n, math.inf)
         self.limits = ViabilityBounds(robot.q_min, robot.q_max, dq_max, self.dt_s,
                                       margin=options.position_margin_rad,
@@ -77,8 +77,8 @@ class QpMethod(IkMethod):
     def reset(self) -> None:
         self.dq_prev[:] = 0.0  # every run starts at rest
         self._dq_prev = [0.0] * self.n
-        self._q_rest = (None if self.opts.rest_q_rad is None
-                        else np.array(self.opts.rest_q_rad, dtype=float))
+        self._q_rest = (None if self.options.rest_q_rad is None
+                        else np.array(self.options.rest_q_rad, dtype=float))
         self.qp.reset()
 
     def commit(self, dq: np.ndarray) -> None:
@@ -87,7 +87,7 @@ class QpMethod(IkMethod):
 
     def _posture(self, theta: np.ndarray) -> np.ndarray | None:
         """c = -W dq_0, dq_0 = -k (q - q_rest) (Eq. 7), or None without a posture term."""
-        k = self.opts.posture_gain_per_s
+        k = self.options.posture_gain_per_s
         if not k > 0:
             return None
         if self._q_rest is None:

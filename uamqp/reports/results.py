@@ -23,7 +23,9 @@ def trajectory_columns(run: RunResult) -> tuple[list[str], np.ndarray]:
     t, q1..qn (arm coordinates), dq1..dqn (the commanded rates, forward convention
     q_{k+1} = q_k + dq_k dt), base x, y, z (UAV CoG), qx, qy, qz, qw, roll, pitch, yaw, EE and
     desired EE, ee_error, tau_x, tau_y, tau_z (body frame), tau_reaction (norm), U1..U4,
-    contact_force, then the replay's spline slopes dq1_replay..dqn_replay."""
+    contact_force, then in open loop the replay's spline slopes dq1_replay..dqn_replay (the
+    closed loop holds each command: nothing is interpolated). On a planar base y, roll, yaw
+    and tau_x, tau_z are 0 and the paper's phi is -pitch (phi-sense torque -tau_y)."""
     s = run.sim
     N, n = s.t.size, s.theta.shape[1]
     cmd = np.full((N, n), np.nan)
@@ -33,12 +35,13 @@ def trajectory_columns(run: RunResult) -> tuple[list[str], np.ndarray]:
              + ["x", "y", "z", "qx", "qy", "qz", "qw", "roll", "pitch", "yaw",
                 "ee_x", "ee_y", "ee_z", "ee_des_x", "ee_des_y", "ee_des_z", "ee_error",
                 "tau_x", "tau_y", "tau_z", "tau_reaction", "U1", "U2", "U3", "U4",
-                "contact_force"]
-             + [f"dq{i}_replay" for i in range(1, n + 1)])
-    data = np.hstack([s.t[:, None], s.theta, cmd, s.r_B, s.quat, s.rpy, s.ee, s.ee_des,
-                      s.ee_error[:, None], s.tau, s.tau_norm[:, None], s.U,
-                      s.contact_force[:, None], s.dtheta_replay])
-    return names, data
+                "contact_force"])
+    cols = [s.t[:, None], s.theta, cmd, s.r_B, s.quat, s.rpy, s.ee, s.ee_des,
+            s.ee_error[:, None], s.tau, s.tau_norm[:, None], s.U, s.contact_force[:, None]]
+    if run.plan is not None:
+        names += [f"dq{i}_replay" for i in range(1, n + 1)]
+        cols.append(s.dtheta_replay)
+    return names, np.hstack(cols)
 
 
 def steps_csv_rows(run: RunResult) -> tuple[list[str], list[list[Any]]]:

@@ -59,8 +59,10 @@ def balanced_last_joint(robot: RobotModel, first: np.ndarray | list[float],
     R = math.hypot(B, C)
     if R < 1e-15 or abs(A) > R:
         raise ConfigurationError(
-            f"no last-joint angle puts the arm CoG below the UAV CoG for first angles "
-            f"{f.tolist()} (needs |A| <= R, A = {A:.4g} m, R = {R:.4g} m)")
+            f"initial.q_rad: no last-joint angle balances the arm: none puts the arm CoG "
+            f"below the UAV CoG for the first angles {f.tolist()} (needs |A| <= R, "
+            f"A = {A:.4g} m, R = {R:.4g} m); choose other angles or set "
+            f"solve_last_for_balance: false")
     delta, base = math.atan2(C, B), math.asin(-A / R)  # B sin th + C cos th = -A
     roots = [math.atan2(math.sin(r), math.cos(r)) for r in (base - delta, math.pi - base - delta)]
     theta[j] = min(roots, key=abs) - th_prev

@@ -404,8 +404,12 @@ def _method_problems(s: Scenario, n: int) -> list[tuple[str, str]]:
 # entry point
 
 
+_NAME = re.compile(r"[\w.~-]*(/[\w.~-]+)+|[\w.~-]+\.ya?ml")
+"""A one-word string with a '/' or a .yaml suffix: a file path or a shipped scenario name."""
+
+
 def _read(path_or_text: str | Path, source: str | None) -> tuple[str, str]:
-    if isinstance(path_or_text, str) and "\n" not in path_or_text and ":" not in path_or_text:
+    if isinstance(path_or_text, str) and _NAME.fullmatch(path_or_text):
         from uamqp.scenarios.shipped import resolve_scenario  # a path or a shipped name
 
         path_or_text = resolve_scenario(path_or_text)
@@ -443,9 +447,10 @@ def load_scenario(path_or_text: str | Path, *, methods: Collection[str] | None =
     """Read and validate one scenario.
 
     Args:
-        path_or_text: a :class:`pathlib.Path` to a YAML file; a one-line ``str`` without
-            ``:`` is a file path or a shipped scenario's name (``"paper/s6_egj_line"``,
-            :func:`uamqp.scenarios.shipped.shipped_names`); any other ``str`` is YAML text.
+        path_or_text: a :class:`pathlib.Path` to a YAML file; a one-word ``str`` with a
+            ``/`` or ending ``.yaml`` is a file path or a shipped scenario's name
+            (``"paper/s6_egj_line"``, :func:`uamqp.scenarios.shipped.shipped_names`); any
+            other ``str`` is YAML text.
         methods: the registered IK method names; if given, ``method.name`` must be one of them.
         source: name used in error messages (default: the path, or ``"<string>"``).
 

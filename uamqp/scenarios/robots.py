@@ -87,20 +87,25 @@ def initial_theta(scenario, robot: RobotModel) -> np.ndarray:
     ini = scenario.initial
     q = np.asarray(ini.q_rad, dtype=float)
     cw = (0.0,) if scenario.model.counterweight is not None else ()
-    if scenario.model.source == "table1" and ini.solve_last_for_balance:
-        return balanced_last_joint(robot, q, cw)
-    q = np.append(q, cw)
-    if q.size != robot.n:
-        raise ParameterError("initial.q_rad", list(ini.q_rad),
-                             f"{robot.n} coordinates for the arm joints "
-                             f"{', '.join(robot.arm_names)}")
-    if ini.balance_joints:
-        q = balance_joints(robot, q, [j - 1 for j in ini.balance_joints])
-    lo, hi = robot.q_min, robot.q_max
-    for i, (qi, a, b) in enumerate(zip(q, lo, hi)):
+    solved = scenario.model.source == "table1" and ini.solve_last_for_balance
+    if solved:
+        q = balanced_last_joint(robot, q, cw)
+    else:
+        q = np.append(q, cw)
+        if q.size != robot.n:
+            raise ParameterError("initial.q_rad", list(ini.q_rad),
+                                 f"{robot.n} coordinates for the arm joints "
+                                 f"{', '.join(robot.arm_names)}")
+        if ini.balance_joints:
+            q = balance_joints(robot, q, [j - 1 for j in ini.balance_joints])
+    for i, (qi, a, b) in enumerate(zip(q, robot.q_min, robot.q_max)):
         if not a <= qi <= b:
+            why = (f" (it is the angle that balances the arm for the first angles "
+                   f"{list(ini.q_rad)}: choose others)" if solved and i == len(ini.q_rad)
+                   else "")
             raise ParameterError(f"initial.q_rad.{i}", float(qi),
-                                 f"within the limits [{a:g}, {b:g}] of {robot.arm[i].name}")
+                                 f"within the limits [{a:g}, {b:g}] of {robot.arm[i].name}"
+                                 + why)
     return q
 
 

@@ -670,7 +670,8 @@ class ValidationSimulator:
         instantaneous: the base velocity jumps so that the base rows of the generalised
         momentum are conserved, M_bb dv_b = -M_bm d(dtheta) (an internal impulse).
 
-        Returns the record (one instant per control step) and the control steps completed.
+        Returns the record (one instant per control step, the instant a stopping controller
+        refused included) and the control steps completed.
         """
         th, sub, n_ctrl = self._check_closed_loop(theta0, duration_s, control_dt_s)
         qb = self._base0(base0)
@@ -685,7 +686,8 @@ class ValidationSimulator:
             if k < n_ctrl:
                 cmd = self._command(controller, self._workspace_at(tk, t_grasp), k, tk, qb, y,
                                     th, dth)
-                if cmd is None:
+                if cmd is None:  # the controller stops: record the instant it refused
+                    self._hold(rec, tk, t_grasp, sub, True, qb, y, th, dth)
                     break
                 dth = cmd
             self._hold(rec, tk, t_grasp, sub, k == n_ctrl, qb, y, th, dth)
