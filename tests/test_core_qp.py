@@ -15,7 +15,7 @@ from uamqp.core.planner import plan_open_loop
 from uamqp.core.qp import QpMethod
 from uamqp.errors import ParameterError
 from uamqp.methods import METHODS, known_method_names, make_method
-from uamqp.runner import core_task, hover_for, prepare
+from uamqp.runner import hover_for, prepare
 from uamqp.scenarios import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,7 +43,7 @@ def _arm7(half_duration_s: float = 1.0, limits: tuple = ()):
 
 def _run7(name: str, options: dict | None = None, limits: tuple = (), half: float = 1.0):
     sc, robot, th0, traj, payload = _arm7(half, limits)
-    m = make_method(name, robot, core_task(sc), sc.ik.dt_s, options or {})
+    m = make_method(name, robot, sc.task_spec(), sc.ik.dt_s, options or {})
     plan = plan_open_loop(m, robot, traj, th0, options=sc.plan_options(),
                                hover=hover_for(sc, robot, th0), payload=payload)
     return plan, m, robot, sc
@@ -98,7 +98,7 @@ def test_limits_hold_after_every_step_on_the_7dof_arm(mode):
     assert pos_e > 1e-3 or plan_e.final_status != "completed"
     opts = {"torque_mode": mode, "ddq_max_rad_s2": 5.0, "tau_max_Nm": 0.05}
     _, robot, th0, traj, payload = _arm7(1.0, limits)
-    m = make_method(_backend("qp-daqp"), robot, core_task(sc), sc.ik.dt_s, opts)
+    m = make_method(_backend("qp-daqp"), robot, sc.task_spec(), sc.ik.dt_s, opts)
     per_axis: list[tuple[str, list[float]]] = []
     solve = m.solve
 
@@ -128,7 +128,7 @@ def _freeze(limits):
 
 def test_per_axis_options_and_named_errors():
     sc, robot, *_ = _arm7(1.0)
-    task = core_task(sc)
+    task = sc.task_spec()
     m = make_method(_backend("qp-daqp"), robot, task, sc.ik.dt_s,
                          {"torque_mode": {"roll": "bounded", "pitch": "soft", "yaw": "off"},
                           "tau_max_Nm": {"roll": 0.2}, "torque_weight": {"pitch": 10.0}})
@@ -167,7 +167,7 @@ def test_hextilt_three_torque_rows_where_the_exact_egj_has_no_answer():
     data["trajectory"]["half_duration_s"] = 1.0
     sc = load_scenario(yaml.safe_dump(data), methods=known_method_names())
     robot, th0, traj, payload = prepare(sc)
-    task = core_task(sc)
+    task = sc.task_spec()
     plan_e = plan_open_loop(make_method("egj", robot, task, sc.ik.dt_s), robot,
                                  traj, th0, hover=hover_for(sc, robot, th0))
     assert plan_e.final_status == "insufficient_dof"

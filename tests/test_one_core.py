@@ -1,6 +1,7 @@
 """One core for every robot: the paper's planar robot on the core reproduces the outputs the
 planar wing produced before it was deleted (``tests/data/planar_reference``, frozen by
-``scripts/freeze_planar_reference.py`` at commit 69c74b7), per sample, for every paper and
+``git show 69c74b7:scripts/freeze_planar_reference.py``, run on the planar path before it was
+deleted), per sample, for every paper and
 planar QP scenario, the Heun and closed-loop variants included.
 
 Pinned at 1e-9 (rad, rad/s, m, kg m/s): joint angles and rates of the IK plan and of the

@@ -10,7 +10,6 @@ from uamqp.hover_pid import HoverPidParams
 from uamqp.payload import PayloadParams
 from uamqp.robot.table1 import UamParams
 from uamqp.scenarios import Scenario, load_scenario
-from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
 from uamqp.scenarios.shipped import shipped_dir
 from uamqp.simulation.validation import SimulationSettings
 from uamqp.trajectories import CircleTrajectory, LineTrajectory, LoadPickingTrajectory
@@ -77,7 +76,7 @@ def test_paper_scenario_loads_and_builds(path):
     assert s.exact_options() == ExactOptions()
 
     start = np.array([0.2, 0.0, -0.3])
-    tr = make_spatial_trajectory(s, start)
+    tr = s.build_trajectory(start)
     np.testing.assert_allclose(tr.sample(0.0).p, start)
     if traj == "load_picking":
         assert isinstance(tr.planar, LoadPickingTrajectory)
@@ -90,7 +89,7 @@ def test_paper_scenario_loads_and_builds(path):
         assert isinstance(tr.planar, LineTrajectory if traj == "line" else CircleTrajectory)
         assert tr.duration_s == 5.0
 
-    q = initial_theta(s, build_robot(s))
+    q = s.initial_theta(s.build_robot())
     assert q.shape == (n,)
     np.testing.assert_allclose(q[:-1], s.initial.q_rad)
     assert q[-1] == pytest.approx(last, abs=1e-4)
@@ -167,10 +166,10 @@ ik: {dt_s: 2.0e-3, integrator: heun}
     p = s.uam_params()
     assert p.links[0].mass_kg == 0.5 and p.links[0].length_m == 0.2
     assert p.links[1].mass_kg == 1.0
-    np.testing.assert_allclose(initial_theta(s, build_robot(s)), [0.1, -0.2])
+    np.testing.assert_allclose(s.initial_theta(s.build_robot()), [0.1, -0.2])
     assert s.method.options == {"w_torque": 10.0, "backend": "osqp"}
     assert s.plan_options() == PlanOptions(dt_s=2e-3, integrator="heun")
-    assert make_spatial_trajectory(s, np.zeros(3)).planar.diameter == 0.05
+    assert s.build_trajectory(np.zeros(3)).planar.diameter == 0.05
 
 
 def test_path_and_text_give_the_same_scenario():

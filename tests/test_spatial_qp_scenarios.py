@@ -12,9 +12,9 @@ from uamqp.cli import main
 from uamqp.core.planner import plan_open_loop
 from uamqp.robot.library import robots_available
 from uamqp.run_metrics import commanded_acceleration, sign_flips
+from uamqp.runner import hover_for, make_method_for, prepare
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import shipped_dir
-from uamqp.runner import core_task, hover_for, make_method_for, prepare
 
 QP_SCENARIOS = ["arm7_qp_limits_circle", "arm7_qp_load_picking", "hextilt_qp_line"]
 # sign flips above 0.05 N m of the IK's predicted torque, held (the planar ladder had 28)
@@ -24,7 +24,7 @@ MAX_FLIPS = {"arm7_qp_limits_circle": 1, "arm7_qp_load_picking": 1, "hextilt_qp_
 def _plan(name: str):
     sc = load_scenario(shipped_dir() / "spatial" / f"{name}.yaml")
     robot, th0, traj, payload = prepare(sc)
-    task = core_task(sc)
+    task = sc.task_spec()
     method, opts = make_method_for(sc, sc.method.name, robot, task)
     plan = plan_open_loop(method, robot, traj, th0, task=task, options=sc.plan_options(),
                                hover=hover_for(sc, robot, th0), payload=payload)

@@ -12,16 +12,15 @@ import yaml
 from uamqp.cli import main
 from uamqp.core.planner import plan_open_loop
 from uamqp.robot.library import INSTALL_HINT, robots_available
-from uamqp.runner import run_scenario
-from uamqp.scenarios import load_scenario
-from uamqp.scenarios.shipped import shipped_dir, shipped_files
 from uamqp.runner import (
     RunResult,
-    core_task,
     hover_for,
     make_method_for,
     prepare,
+    run_scenario,
 )
+from uamqp.scenarios import load_scenario
+from uamqp.scenarios.shipped import shipped_dir, shipped_files
 
 SPATIAL = shipped_files("spatial")
 needs_robots = pytest.mark.skipif(not robots_available(),
@@ -73,7 +72,7 @@ def test_paper_robot_on_a_free_flyer_equals_the_planar_run(spatial, planar):
 def _plan(name: str):
     sc = _load(name)
     robot, th0, traj, payload = prepare(sc)
-    task = core_task(sc)
+    task = sc.task_spec()
     method, _ = make_method_for(sc, sc.method.name, robot, task)
     return robot, plan_open_loop(method, robot, traj, th0, task=task,
                                       options=sc.plan_options(),

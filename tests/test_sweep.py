@@ -118,7 +118,6 @@ def test_urdf_mismatch_scales_offsets_and_adds_the_payload_at_the_ee():
     inertia x 1.2, the UAV body to 2 kg, link 2's CoM moved 1 cm along z, then 0.1 kg at
     the EE frame: the body's mass grows by 0.1 kg and its first moment by 0.1 kg x p_EE."""
     from uamqp.scenarios.mismatch import simulated_robot
-    from uamqp.scenarios.robots import build_robot
 
     sc = load_scenario(yaml.safe_dump({
         "name": "u", "model": {"urdf": str(URDF), "ee_frame": "tool"},
@@ -129,7 +128,7 @@ def test_urdf_mismatch_scales_offsets_and_adds_the_payload_at_the_ee():
         "validation": {"model": {"link_mass_scale": {0: 1.2}, "uav_mass_kg": 2.0,
                                  "ee_payload_kg": 0.1,
                                  "link_com_offset_m": {2: [0.0, 0.0, 0.01]}}}}))
-    robot = build_robot(sc)
+    robot = sc.build_robot()
     sim = simulated_robot(sc, robot)
     nom, new = robot.model.inertias, sim.model.inertias
     j0, j1, j2 = (a.joint_id for a in robot.arm)
@@ -143,7 +142,7 @@ def test_urdf_mismatch_scales_offsets_and_adds_the_payload_at_the_ee():
     assert new[j2].mass == pytest.approx(nom[j2].mass + 0.1)
     assert np.allclose(new[j2].mass * new[j2].lever, first, atol=1e-15)
     assert sim.total_mass_kg == pytest.approx(robot.total_mass_kg + 0.2 + 0.2 * 0.2 + 0.1)
-    assert build_robot(sc).model.inertias[j0] == nom[j0]  # the IK's model is untouched
+    assert sc.build_robot().model.inertias[j0] == nom[j0]  # the IK's model is untouched
 
 
 def test_a_dotted_axis_reaches_a_mismatch_link_by_index(tmp_path):

@@ -20,7 +20,7 @@ import numpy as np
 from uamqp.core.methods import IkMethod
 from uamqp.core.planner import Plan, plan_open_loop
 from uamqp.core.result import StepStatus
-from uamqp.core.tasks import PLANAR_TASK, TaskSpec
+from uamqp.core.tasks import TaskSpec
 from uamqp.errors import DivergenceError
 from uamqp.methods import METHODS, check_method_mode, make_method, options_for
 from uamqp.payload import Payload
@@ -30,7 +30,6 @@ from uamqp.robot.state import RobotState
 from uamqp.run_metrics import acceleration_figures, step_figures, torque_chatter
 from uamqp.scenarios import Scenario
 from uamqp.scenarios.mismatch import model_record, simulated_robot
-from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
 from uamqp.simulation.result import SimulationResult
 from uamqp.simulation.validation import ValidationSimulator
 from uamqp.trajectories.spatial import SpatialTrajectory
@@ -180,23 +179,13 @@ class RunResult:
         return m
 
 
-def core_task(scenario: Scenario) -> TaskSpec:
-    """The core's :class:`TaskSpec` of the scenario's ``task``; when absent, every position
-    axis and torque axis, or on a planar base the paper's rows (x, z and pitch)."""
-    t = scenario.task
-    if t is None:
-        return PLANAR_TASK if scenario.model.base_kind == "planar" else TaskSpec()
-    return TaskSpec(position_axes=t.position_axes, orientation=t.orientation,
-                    zero_torque_axes=tuple(t.zero_torque_axes))
-
-
 def prepare(scenario: Scenario) -> tuple[RobotModel, np.ndarray, SpatialTrajectory,
                                                  Payload | None]:
     """Robot, initial arm coordinates, 3-D path from the initial EE and the payload."""
-    robot = build_robot(scenario)
-    theta0 = initial_theta(scenario, robot)
+    robot = scenario.build_robot()
+    theta0 = scenario.initial_theta(robot)
     st = RobotState(robot).update(robot.configuration(theta0))
-    trajectory = make_spatial_trajectory(scenario, st.ee.copy())
+    trajectory = scenario.build_trajectory(st.ee.copy())
     payload = None
     pp = scenario.payload_params()
     if pp is not None:
@@ -254,7 +243,7 @@ def run_scenario(scenario: Scenario, *, method: str | None = None,
         ParameterError, ConfigurationError, ModelError: the scenario cannot be built.
     """
     robot, theta0, trajectory, payload = prepare(scenario)
-    task = core_task(scenario)
+    task = scenario.task_spec()
     name = method or scenario.method.name
     ik, opts = make_method_for(scenario, name, robot, task)
     hover = hover_for(scenario, robot, theta0)

@@ -140,7 +140,6 @@ def load_results(results_dir: Path | str):
         robot of scenario.yaml cannot be built (ScenarioError propagates as it is).
     """
     from uamqp.scenarios import load_scenario
-    from uamqp.scenarios.robots import build_robot
 
     d = Path(results_dir)
     if not d.is_dir():
@@ -153,7 +152,7 @@ def load_results(results_dir: Path | str):
     table = read_table(d / "trajectory.csv")
     scenario = load_scenario(sc_path)  # any method name: the animation needs only the model
     try:
-        robot = build_robot(scenario)
+        robot = scenario.build_robot()
     except (ModelError, ParameterError) as e:
         raise ResultsFolderError(sc_path, f"cannot rebuild the robot: {e}") from e
     return scenario, robot, table

@@ -23,7 +23,7 @@ from uamqp.core.planner import plan_open_loop
 from uamqp.methods import available_methods, options_for
 from uamqp.provenance import machine, package_versions
 from uamqp.reports.output import results_folder, write_text_file
-from uamqp.runner import core_task, hover_for, make_method_for, prepare
+from uamqp.runner import hover_for, make_method_for, prepare
 from uamqp.scenarios import Scenario
 from uamqp.simulation import ValidationSimulator
 
@@ -122,7 +122,7 @@ def _planner(scenario: Scenario, name: str, method_options: dict[str, Any]):
     """(make a fresh method, run the IK phase with it, the trajectory, n) of ``name`` with
     ``method_options`` on the scenario's robot, task and path."""
     robot, th0, trajectory, payload = prepare(scenario)
-    task, hover = core_task(scenario), hover_for(scenario, robot, th0)
+    task, hover = scenario.task_spec(), hover_for(scenario, robot, th0)
     own = scenario.method.model_copy(update={"name": name, "options": method_options})
     sc = scenario.model_copy(update={"method": own})
 

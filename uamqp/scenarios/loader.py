@@ -21,7 +21,8 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from uamqp.errors import ConfigurationError, ParameterError, ScenarioError
-from uamqp.scenarios.schema import TRAJECTORY_TYPES, Scenario
+from uamqp.scenarios.schema import Scenario
+from uamqp.scenarios.trajectory import TRAJECTORY_TYPES
 
 ROOT_KEY = "<root>"
 YAML_KEY = "<yaml>"
@@ -358,7 +359,6 @@ def _library_problems(s: Scenario) -> list[tuple[str, str]]:
     path, options), so that what the library rejects is reported now."""
     from uamqp.errors import ModelError
     from uamqp.scenarios.mismatch import simulated_robot
-    from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
 
     problems: list[tuple[str, str]] = []
     for build in (s.hover_params, s.payload_params, s.plan_options, s.simulation_settings,
@@ -368,10 +368,10 @@ def _library_problems(s: Scenario) -> list[tuple[str, str]]:
         except ParameterError as e:
             problems.append(_parameter_problem(e))
     try:
-        robot = build_robot(s)
+        robot = s.build_robot()
         simulated_robot(s, robot)
-        initial_theta(s, robot)
-        make_spatial_trajectory(s, np.zeros(3))
+        s.initial_theta(robot)
+        s.build_trajectory(np.zeros(3))
     except ModelError as e:
         problems.append((e.field, e.detail))
         return problems

@@ -92,9 +92,8 @@ def simulated_robot(scenario: Any, robot: RobotModel) -> RobotModel:
         return robot
     _check_indices(mm, robot.n)
     if scenario.model.source == "table1":
-        from uamqp.scenarios.robots import build_robot
 
-        robot = build_robot(scenario, params=simulated_params(scenario, tip_payload=False))
+        robot = scenario.build_robot(simulated_params(scenario, tip_payload=False))
         model = robot.model.copy()
     else:
         model = robot.model.copy()

@@ -1,0 +1,310 @@
+"""The other sections of a scenario: ``initial``, ``task``, ``method``, ``ik``, ``payload``,
+``hover_pid``, ``validation`` (with the model mismatch), ``paper``, ``output``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    Field,
+    JsonValue,
+    field_validator,
+    model_validator,
+)
+
+from uamqp.core.tasks import TORQUE_AXES, TaskSpec
+from uamqp.errors import ParameterError
+from uamqp.hover_pid import PidGains
+from uamqp.robot.initial import balance_joints, balanced_last_joint
+from uamqp.robot.model import RobotModel
+from uamqp.scenarios.values import (
+    MAX_JOINTS,
+    Angle,
+    Duration,
+    Finite,
+    Gain,
+    Inertia,
+    Int,
+    Length,
+    Mass,
+    NonNegative,
+    Offset,
+    Spec,
+    Stiffness,
+    Vec3,
+    problems_error,
+)
+from uamqp.scenarios.values import Spec as _Spec
+
+# initial configuration
+
+
+class InitialSpec(_Spec):
+    """Initial arm coordinates (rad, or m for prismatic joints). With
+    ``solve_last_for_balance`` (Table 1 models; the default there) the last angle is solved so
+    the arm CoG hangs below the UAV CoG (Sec. 3) and ``q_rad`` holds the first n - 1 angles.
+    Spatial models take all n coordinates (``solve_last_for_balance`` defaults to false) and
+    may name up to two ``balance_joints`` (1-based indices) that are solved, from the given
+    values, so that the arm CoG lies on the vertical through the UAV CoG (the 3-D form of
+    Sec. 3's balanced start). ``base_rpy_rad`` tilts the UAV's start attitude (free flyer)."""
+
+    q_rad: Annotated[tuple[Angle, ...], Field(max_length=MAX_JOINTS)]
+    solve_last_for_balance: bool = True
+    balance_joints: Annotated[tuple[Annotated[Int, Field(ge=1)], ...], Field(max_length=2)] = ()
+
+    def build(self, robot: RobotModel, model: Any) -> np.ndarray:
+        """(n,) initial arm coordinates of ``robot`` (built from the ``model`` section): as
+        given, or with the Table 1 one-angle balance (Sec. 3,
+        :func:`~uamqp.robot.initial.balanced_last_joint`), or with ``balance_joints`` solved
+        for the 3-D balanced start (:func:`~uamqp.robot.initial.balance_joints`); a
+        counterweight starts centred.
+
+        Raises:
+            ParameterError: wrong count or outside the limits; ConfigurationError: no balance.
+        """
+        ini = self
+        q = np.asarray(ini.q_rad, dtype=float)
+        cw = (0.0,) if model.counterweight is not None else ()
+        solved = model.source == "table1" and ini.solve_last_for_balance
+        if solved:
+            q = balanced_last_joint(robot, q, cw)
+        else:
+            q = np.append(q, cw)
+            if q.size != robot.n:
+                raise ParameterError("initial.q_rad", list(ini.q_rad),
+                                     f"{robot.n} coordinates for the arm joints "
+                                     f"{', '.join(robot.arm_names)}")
+            if ini.balance_joints:
+                q = balance_joints(robot, q, [j - 1 for j in ini.balance_joints])
+        for i, (qi, a, b) in enumerate(zip(q, robot.q_min, robot.q_max)):
+            if not a <= qi <= b:
+                why = (f" (it is the angle that balances the arm for the first angles "
+                       f"{list(ini.q_rad)}: choose others)" if solved and i == len(ini.q_rad)
+                       else "")
+                raise ParameterError(f"initial.q_rad.{i}", float(qi),
+                                     f"within the limits [{a:g}, {b:g}] of {robot.arm[i].name}"
+                                     + why)
+        return q
+
+
+
+
+# ---------------------------------------------------------------------------------------------
+# method, IK, payload, controller, validation, paper, output
+
+
+class MethodSpec(_Spec):
+    """IK method; ``name`` is checked against the method registry by the loader."""
+
+    name: Annotated[str, Field(min_length=1)]
+    singular_condition: Annotated[Finite, Field(gt=1.0, le=1e16)] = 1e8
+    options: dict[str, JsonValue] = Field(default_factory=dict)
+
+    @field_validator("options", mode="after")
+    @classmethod
+    def _finite_options(cls, options: dict[str, Any]) -> dict[str, Any]:
+        bad: list[tuple[str, str]] = []
+
+        def walk(value: Any, key: str) -> None:
+            if isinstance(value, float) and not math.isfinite(value):
+                bad.append((key, f"{value!r} is not allowed: numbers must be finite"))
+            elif isinstance(value, dict):
+                for k, v in value.items():
+                    walk(v, f"{key}.{k}")
+            elif isinstance(value, list):
+                for i, v in enumerate(value):
+                    walk(v, f"{key}.{i}")
+
+        for k, v in options.items():
+            walk(v, str(k))
+        if bad:
+            raise problems_error(bad)
+        return options
+
+
+class IkSpec(_Spec):
+    """Open-loop IK integration (Sec. 5.1): dt = 1 ms explicit Euler reproduces the paper."""
+
+    dt_s: Annotated[Finite, Field(gt=0.0, le=0.1)] = 1e-3
+    integrator: Literal["euler", "heun"] = "euler"
+    ee_feedback_gain_per_s: NonNegative = 0.0
+    loop: Literal["open", "closed"] = "open"
+
+    @model_validator(mode="after")
+    def _gain(self) -> IkSpec:
+        g_max = 0.5 / self.dt_s
+        if self.ee_feedback_gain_per_s > g_max:
+            raise problems_error([(
+                "ee_feedback_gain_per_s",
+                f"{self.ee_feedback_gain_per_s!r} 1/s is too large for dt_s = {self.dt_s!r}: "
+                f"allowed [0, 0.5/dt_s] = [0, {g_max:g}] 1/s",
+            )])
+        return self
+
+
+class PayloadSpec(_Spec):
+    """Sec. 7.2 load: 0.2 kg on a 200 N/m support, grasped at 1.6 s."""
+
+    mass_kg: Mass = 0.2
+    spring_stiffness_N_per_m: Stiffness = 200.0
+    grasp_time_s: Duration = 1.6
+
+
+class _Gains(_Spec):
+    kp: Gain
+    kd: Gain
+    ki: Gain
+
+    def gains(self) -> PidGains:
+        return PidGains(kp=self.kp, kd=self.kd, ki=self.ki)
+
+
+class ZGains(_Gains):
+    """Altitude gains (Table 2): N/m, N s/m, N/(m s)."""
+
+    kp: Gain = 37.0
+    kd: Gain = 18.0
+    ki: Gain = 8.0
+
+
+class PhiGains(_Gains):
+    """Attitude gains (Table 2): N m/rad, N m s/rad, N m/(rad s)."""
+
+    kp: Gain = 40.0
+    kd: Gain = 3.0
+    ki: Gain = 35.0
+
+
+class HoverPidSpec(_Spec):
+    """Eq. 2 hover controller with Table 2 gains."""
+
+    z: ZGains = Field(default_factory=ZGains)
+    phi: PhiGains = Field(default_factory=PhiGains)
+    gravity_feedforward: bool = True
+    roll: PhiGains | None = None
+    pitch: PhiGains | None = None
+    yaw: PhiGains | None = None
+    trim_initial_moment: bool = False
+
+
+Scale = Annotated[Finite, Field(gt=0.0, le=100.0)]  # dimensionless factor
+LinkIndex = Annotated[Int, Field(ge=0, lt=MAX_JOINTS)]  # 0-based, as model.links.<i>
+
+
+class LinkMismatchSpec(_Spec):
+    """One Table 1 link of the simulated robot: each given field replaces the nominal one
+    (kg, kg m^2, m, m, as :class:`LinkSpec`)."""
+
+    mass_kg: Mass | None = None
+    inertia_kgm2: Inertia | None = None
+    length_m: Length | None = None
+    com_m: Offset | None = None
+
+
+TABLE1_MISMATCH = ("uav_inertia_kgm2", "mount_x_m", "mount_z_m", "links")
+"""``validation.model`` fields that only the Table 1 model has (a URDF or 3-D arm takes a
+scale or an offset per link instead)."""
+
+
+class ModelMismatchSpec(_Spec):
+    """Model mismatch: how the *simulated* robot differs from the nominal model the IK uses
+    (every field left out is as nominal; all of them out is no mismatch).
+
+    Absolute values (Table 1 model): ``uav_mass_kg`` (any model: the UAV body's mass, its
+    rotational inertia scaled with it), ``uav_inertia_kgm2``, ``mount_x_m``, ``mount_z_m``
+    and per-link ``links: {<i>: {mass_kg, inertia_kgm2, length_m, com_m}}`` (0-based ``i``,
+    as ``model.links.<i>``). Relative (any model): ``arm_mass_scale`` multiplies the mass and
+    rotational inertia of every arm link, ``link_mass_scale: {<i>: factor}`` of link ``i``
+    (both apply, after ``links``); ``link_com_offset_m: {<i>: [dx, dy, dz]}`` moves link
+    ``i``'s CoM in its joint frame (spatial models; the Table 1 model on a planar base takes
+    ``links.<i>.com_m``); ``ee_payload_kg`` is a point mass at the EE the IK does not know.
+    """
+
+    uav_mass_kg: Mass | None = None
+    uav_inertia_kgm2: Inertia | None = None
+    mount_x_m: Offset | None = None
+    mount_z_m: Offset | None = None
+    links: dict[LinkIndex, LinkMismatchSpec] | None = None
+    arm_mass_scale: Scale | None = None
+    link_mass_scale: dict[LinkIndex, Scale] | None = None
+    link_com_offset_m: dict[LinkIndex, Vec3] | None = None
+    ee_payload_kg: Annotated[Finite, Field(ge=0.0, le=1000.0)] | None = None
+
+    @property
+    def is_nominal(self) -> bool:
+        """True when no field changes the simulated robot (scales 1, payload 0, offsets 0
+        and absolute values left out)."""
+        return (all(getattr(self, k) is None for k in ("uav_mass_kg", *TABLE1_MISMATCH))
+                and self.arm_mass_scale in (None, 1.0)
+                and all(v == 1.0 for v in (self.link_mass_scale or {}).values())
+                and all(tuple(v) == (0.0, 0.0, 0.0)
+                        for v in (self.link_com_offset_m or {}).values())
+                and self.ee_payload_kg in (None, 0.0))
+
+
+class ValidationSpec(_Spec):
+    """Dynamic validation simulator (the paper's ADAMS run).
+
+    ``mode`` is the UAV's controller, for the IK's momentum model and the simulator alike:
+    ``pid`` the hover PID (Eq. 2), ``free`` none (U1 = U2 = 0: free floating, gravity 0 by
+    default), ``ideal`` z and phi locked (the trolley model of Sec. 4, method ``trolley``).
+    ``model`` makes the simulated robot differ from the IK's (:class:`ModelMismatchSpec`).
+    """
+
+    mode: Literal["pid", "ideal", "free"] = "pid"
+    dt_s: Annotated[Finite, Field(gt=0.0, le=0.01)] = 1e-3
+    model: ModelMismatchSpec | None = None
+
+
+class PaperSpec(_Spec):
+    """What the paper reports for this experiment (bounds are "smaller than" values)."""
+
+    section: str | None = None
+    figures: str | None = None
+    max_ee_error_m: NonNegative | None = None
+    max_base_dx_m: NonNegative | None = None
+    max_base_dz_m: NonNegative | None = None
+    max_base_phi_rad: NonNegative | None = None
+    max_reaction_torque_Nm: NonNegative | None = None
+    computation_time_s: NonNegative | None = None
+    notes: str = ""
+
+
+class OutputSpec(_Spec):
+    plots: bool = True
+    strobe_frames: Annotated[Int, Field(ge=2, le=100)] = 10
+
+
+
+class TaskSection(Spec):
+    """The EE task and the zero-reaction-torque rows of the spatial core.
+
+    position_axes: world axes of the EE position task (any non-empty subset of "xyz");
+    orientation: also hold the EE orientation at its initial value (3 angular rows);
+    zero_torque_axes: UAV body axes of the zero-reaction-torque rows (egj, QP).
+    """
+
+    position_axes: Annotated[str, Field(pattern=r"^[xyz]{0,3}$")] = "xyz"
+    orientation: bool = False
+    zero_torque_axes: tuple[Literal["roll", "pitch", "yaw"], ...] = TORQUE_AXES
+
+    @model_validator(mode="after")
+    def _unique(self) -> TaskSection:
+        ax = self.position_axes
+        if len(set(ax)) != len(ax):
+            raise problems_error([("position_axes", f"{ax!r} repeats an axis")])
+        if not ax and not self.orientation:
+            raise problems_error([("position_axes", "'' leaves no EE task: give axes among "
+                                   "x, y, z or set orientation: true")])
+        if len(set(self.zero_torque_axes)) != len(self.zero_torque_axes):
+            raise problems_error([("zero_torque_axes", f"{list(self.zero_torque_axes)} "
+                                   "repeats an axis")])
+        return self
+
+    def build(self) -> TaskSpec:
+        """The core's :class:`~uamqp.core.tasks.TaskSpec` of this section."""
+        return TaskSpec(position_axes=self.position_axes, orientation=self.orientation,
+                        zero_torque_axes=tuple(self.zero_torque_axes))
