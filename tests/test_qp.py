@@ -466,7 +466,7 @@ def test_core_qp_box_is_the_numpy_viability_box(ddq_max):
     opts = {"torque_mode": "hard"} if ddq_max is None else {"ddq_max_rad_s2": ddq_max}
     m = make_method(_backend("qp-daqp"), robot, PLANAR_TASK, 1e-3, opts)
     m.reset()
-    o = m.opts
+    o = m.options
     n = robot.n
     st = RobotState(robot)
     checked = 0
