@@ -1,5 +1,6 @@
-"""Where the time of one spatial-core IK step goes, on a 7-DOF free flyer (issue 8 targets:
-exact EGJ step <= 20 us median, whole IK loop <= 40 us per step).
+"""Where the time of one core IK step goes, on a 7-DOF free flyer (issue 8 targets:
+exact EGJ step <= 20 us median, whole IK loop <= 40 us per step), and with ``--planar`` on
+the paper's Table 1 robot (3-DOF, PLANAR_TASK rows) on its planar base and on a free flyer.
 
     python scripts/profile_core_step.py [--repeats N] [--planar]
 
@@ -20,12 +21,13 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from uamqp.core.methods import make_method, min_norm_solve
+from uamqp.core.methods import min_norm_solve
 from uamqp.core.momentum_model import MomentumModel
 from uamqp.core.planner import PlanOptions, integrate_configuration, plan_open_loop
 from uamqp.core.rows import RowBuilder, full_velocity
 from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.hover_pid import HoverPidParams
+from uamqp.methods import make_method
 from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
 from uamqp.robot.state import RobotState
 
@@ -125,7 +127,8 @@ def profile(robot, task, theta0, repeats: int, disp) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3000)
-    ap.add_argument("--planar", action="store_true", help="also the paper robot (free flyer)")
+    ap.add_argument("--planar", action="store_true",
+                    help="also the paper robot, planar base and free flyer")
     args = ap.parse_args()
     print(f"python {platform.python_version()}, pinocchio {pin.__version__}, numpy "
           f"{np.__version__}, {platform.processor() or platform.machine()}")
@@ -133,8 +136,9 @@ def main() -> None:
     profile(robot, TaskSpec(), np.array([0.3, -0.5, 0.2, 0.8, -0.3, 0.6, 0.1]), args.repeats,
             [0.08, -0.05, 0.06])
     if args.planar:
-        profile(paper_robot(base="free_flyer"), PLANAR_TASK, np.array([0.6, -1.7333, 1.0273]),
-                args.repeats, [0.10, 0.0, 0.06])
+        for base in ("planar", "free_flyer"):
+            profile(paper_robot(base=base), PLANAR_TASK, np.array([0.6, -1.7333, 1.0273]),
+                    args.repeats, [0.10, 0.0, 0.06])
 
 
 if __name__ == "__main__":

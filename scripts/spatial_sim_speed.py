@@ -1,20 +1,22 @@
 """Speed and accuracy of the 3-D validation simulator on the paper cases and a 7-DOF free flyer.
 
-For every paper scenario the planar IK plan is replayed by
-
-* the planar ``ValidationSimulator`` at 1e-4 s RK4 (today's reference),
-* ``ValidationSimulator`` on the same robot built by ``paper_robot``, planar base and
-  free flyer, at 1e-4 s and at a step equal to the IK sample interval (1 ms: the imposed spline
-  is one cubic per step, so the step integrates smooth data);
-
-and the script prints the wall time per simulated second (best of ``--repeats``) and, against
-the reference, the largest difference along the run of the EE position, B's position, the
-pitch and the reaction torque, beside the reported figures (max EE error, base motion,
-reaction torque). A 7-DOF free flyer (parametric, mixed axes) swinging 5 s is timed the same
-way, its 1 ms run compared with its own 1e-4 s run.
+For every paper scenario the core IK plan (the scenario's method on its planar-base robot,
+``uamqp.runner.prepare``) is replayed by ``ValidationSimulator`` on the robot built by
+``paper_robot``, planar base and free flyer, at 1e-4 s and at a step equal to the IK sample
+interval (1 ms: the imposed spline is one cubic per step, so the step integrates smooth
+data). The reference is the planar base at 1e-4 s RK4. The script prints the wall time per
+simulated second (best of ``--repeats``; also the CPU time, the figure on a shared machine)
+and, against the reference, the largest difference along the run of the EE position (x, z),
+B's position (x, z), the pitch and the phi-sense reaction torque (-tau_y), beside the
+reported figures (max EE error, base motion, reaction torque); a 1 ms free-flyer run is
+also compared with the free flyer at 1e-4 s, and every free-flyer run reports how far it
+leaves the x-z plane (y of B and EE, roll, yaw, tau_x, tau_z). So the rows measure: planar
+1 ms vs 1e-4 s (the step's accuracy), free flyer vs planar base (the two bases agree on a
+planar motion) and both. A 7-DOF free flyer (parametric, mixed axes) swinging 5 s is timed
+the same way, its 1 ms run compared with its own 1e-4 s run.
 
     python scripts/spatial_sim_speed.py [--scenarios s6_egj_line ...] [--repeats 3]
-                                        [--json out.json]
+                                        [--seven-s 5] [--json out.json]
 """
 
 from __future__ import annotations
@@ -26,35 +28,40 @@ from pathlib import Path
 
 import numpy as np
 
-from uamqp.ik.planner import plan_open_loop
-from uamqp.methods import make_method
-from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
-from uamqp.runner import prepare
-from uamqp.scenarios import load_scenario
-from uamqp.simulation import SimulationSettings, ValidationSimulator
-from uamqp.simulation.validation import ValidationSimulator
+from uamqp import (
+    LinkSpec3D,
+    ParametricUam,
+    SimulationSettings,
+    ValidationSimulator,
+    build_parametric,
+    load_scenario,
+    paper_robot,
+    plan_open_loop,
+)
+from uamqp.runner import hover_for, make_method_for, prepare
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ["s4_trolley_ideal", "s4_trolley_pid", "s5_gj2_line", "s5_gj3_line", "s5_gj3_circle",
          "s6_egj_line", "s6_egj_circle", "s7_gj_load", "s7_egj_load"]
 FIGURES = ("max_ee_error_m", "max_base_dx_m", "max_base_dz_m", "max_base_phi_rad",
            "max_reaction_torque_Nm")
+REFERENCE = ("planar", 1e-4)
 
 
 def _timed(fn, repeats: int):
-    best, out = float("inf"), None
+    """(best wall s, best CPU s, last output) over ``repeats`` calls."""
+    best, cpu, out = float("inf"), float("inf"), None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
         best = min(best, time.perf_counter() - t0)
-    return best, out
+        cpu = min(cpu, time.process_time() - c0)
+    return best, cpu, out
 
 
 def _planar_view(res) -> dict[str, np.ndarray]:
-    """The planar quantities (x, z, phi of B; EE x, z; phi-sense torque) of either record."""
-    if hasattr(res, "base"):
-        return {"base": res.base[:, :2], "phi": res.base[:, 2], "ee": res.ee,
-                "tau": res.tau_reaction}
+    """The planar quantities of a 3-D record: B's x, z; the pitch phi (= -rpy pitch, the
+    paper's sense); the EE's x, z; the phi-sense reaction torque (-tau_y, body)."""
     return {"base": res.r_B[:, [0, 2]], "phi": -res.rpy[:, 1], "ee": res.ee[:, [0, 2]],
             "tau": -res.tau[:, 1]}
 
@@ -64,35 +71,52 @@ def _diff(a, b) -> dict[str, float]:
     return {k: float(np.abs(pa[k] - pb[k]).max()) for k in pa}
 
 
+def _off_plane(res) -> float:
+    """Largest out-of-plane quantity of a record: |y - y_0| of B and the EE (m), |roll|,
+    |yaw change| (rad), |tau_x|, |tau_z| (N m)."""
+    return float(max(np.abs(res.r_B[:, 1] - res.r_B[0, 1]).max(),
+                     np.abs(res.ee[:, 1] - res.ee[0, 1]).max(),
+                     np.abs(res.rpy[:, 0]).max(), np.abs(res.rpy[:, 2] - res.rpy[0, 2]).max(),
+                     np.abs(res.tau[:, [0, 2]]).max()))
+
+
 def paper_case(name: str, repeats: int) -> dict:
     sc = load_scenario(ROOT / "scenarios" / "paper" / f"{name}.yaml")
-    uam, q0, trajectory, payload = prepare(sc)
-    method = make_method(sc.method.name, uam, sc.ik.dt_s, sc.exact_options(), sc.method.options)
-    plan = plan_open_loop(method, uam, trajectory, q0, options=sc.plan_options(),
-                          hover=sc.hover_params(), payload=payload)
+    robot, th0, trajectory, payload = prepare(sc)
+    method, _ = make_method_for(sc, sc.method.name, robot, sc.task_spec())
+    plan = plan_open_loop(method, robot, trajectory, th0, task=sc.task_spec(),
+                          options=sc.plan_options(), hover=hover_for(sc, robot, th0),
+                          payload=payload)
     K = max(plan.steps_completed, 2)
-    t, th = plan.t[:K], plan.q_arm[:K]
+    t, th = plan.t[:K], plan.theta[:K]
     kw = {"desired": lambda ts: trajectory.sample_many(ts)[0],
           "payload_z_grasp_m": None if payload is None else payload.z_grasp_m}
     mode = sc.simulation_settings().mode
-    hover, pp = sc.hover_params(), sc.payload_params()
+    pp = sc.payload_params()
     span = float(t[-1] - t[0])
-    ref_sim = ValidationSimulator(uam.params, SimulationSettings(mode=mode, dt_s=1e-4),
-                                  hover=hover, payload=pp)
-    wall, ref = _timed(lambda: ref_sim.run(t, th, **kw), repeats)
-    rows = [{"simulator": "planar ValidationSimulator", "dt_s": 1e-4,
-             "wall_s_per_sim_s": wall / span, **{k: ref.metrics()[k] for k in FIGURES}}]
     sample_dt = float(np.median(np.diff(t)))
+    runs = {}
     for base in ("planar", "free_flyer"):
-        robot = paper_robot(uam.params, base)
+        rb = robot if base == robot.base else paper_robot(sc.uam_params(), base)
+        hover = hover_for(sc, rb, th0)
         for dt in (1e-4, sample_dt):
-            sim = ValidationSimulator(robot, SimulationSettings(mode=mode, dt_s=dt),
-                                             hover=hover, payload=pp)
-            wall, res = _timed(lambda sim=sim: sim.run(t, th, **kw), repeats)
-            m = res.metrics()
-            rows.append({"simulator": f"spatial, {base}", "dt_s": dt,
-                         "wall_s_per_sim_s": wall / span, **{k: m[k] for k in FIGURES},
-                         "diff_to_reference": _diff(res, ref)})
+            sim = ValidationSimulator(rb, SimulationSettings(mode=mode, dt_s=dt),
+                                      hover=hover, payload=pp)
+            runs[base, dt] = _timed(lambda sim=sim: sim.run(t, th, **kw), repeats)
+    ref = runs[REFERENCE][2]
+    rows = []
+    for (base, dt), (wall, cpu, res) in runs.items():
+        m = res.metrics()
+        row = {"simulator": f"{base}{' (reference)' if (base, dt) == REFERENCE else ''}",
+               "dt_s": dt, "wall_s_per_sim_s": wall / span, "cpu_s_per_sim_s": cpu / span,
+               **{k: m[k] for k in FIGURES}}
+        if (base, dt) != REFERENCE:
+            row["diff_to_reference"] = _diff(res, ref)
+        if base == "free_flyer":
+            if dt != 1e-4:
+                row["diff_to_free_flyer_1e-4"] = _diff(res, runs[base, 1e-4][2])
+            row["off_plane_max"] = _off_plane(res)
+        rows.append(row)
     return {"scenario": name, "mode": mode, "simulated_s": span, "rows": rows}
 
 
@@ -110,9 +134,10 @@ def seven_dof_case(repeats: int, duration_s: float = 5.0) -> dict:
     out, ref = [], None
     for dt in (1e-4, 1e-3):
         sim = ValidationSimulator(robot, SimulationSettings(dt_s=dt))
-        wall, res = _timed(lambda sim=sim: sim.run(t, th), repeats)
+        wall, cpu, res = _timed(lambda sim=sim: sim.run(t, th), repeats)
         m = res.metrics()
         row = {"dt_s": dt, "wall_s_per_sim_s": wall / duration_s,
+               "cpu_s_per_sim_s": cpu / duration_s,
                **{k: m[k] for k in ("max_base_dx_m", "max_base_dy_m", "max_base_dz_m",
                                     "max_base_phi_rad", "max_reaction_torque_Nm")}}
         if ref is None:
@@ -131,24 +156,32 @@ def seven_dof_case(repeats: int, duration_s: float = 5.0) -> dict:
 def _print(case: dict) -> None:
     print(f"\n{case['scenario']} ({case['mode']}, {case['simulated_s']:.2f} s simulated)")
     for r in case["rows"]:
-        label = r.get("simulator", "spatial, free_flyer")
+        label = r.get("simulator", "free_flyer")
         figs = "  ".join(f"{k.replace('max_', '')} {r[k]:.4g}" for k in r
                          if k.startswith("max_"))
-        print(f"  {label:<28} dt {r['dt_s']:.0e}  {r['wall_s_per_sim_s']:.3f} s/sim s "
-              f"({1.0 / r['wall_s_per_sim_s']:.1f}x real time)  {figs}")
-        d = r.get("diff_to_reference") or r.get("diff_to_1e-4")
-        if d:
-            print("      max |diff|: " + "  ".join(f"{k} {v:.1e}" for k, v in d.items()))
+        print(f"  {label:<20} dt {r['dt_s']:.0e}  {r['wall_s_per_sim_s']:.3f} s/sim s "
+              f"({1.0 / r['wall_s_per_sim_s']:.1f}x real time; CPU "
+              f"{r['cpu_s_per_sim_s']:.3f} s/sim s)  {figs}")
+        for key in ("diff_to_reference", "diff_to_free_flyer_1e-4", "diff_to_1e-4"):
+            d = r.get(key)
+            if d:
+                print(f"      max |diff| {key[8:]}: "
+                      + "  ".join(f"{k} {v:.1e}" for k, v in d.items()))
+        if "off_plane_max" in r:
+            print(f"      off the x-z plane: max {r['off_plane_max']:.1e}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", nargs="*", default=PAPER)
     ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--seven-s", type=float, default=5.0,
+                    help="simulated seconds of the 7-DOF swing (0: skip it)")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
     cases = [paper_case(name, args.repeats) for name in args.scenarios]
-    cases.append(seven_dof_case(args.repeats))
+    if args.seven_s > 0:
+        cases.append(seven_dof_case(args.repeats, args.seven_s))
     for c in cases:
         _print(c)
     if args.json is not None:
