@@ -1,13 +1,13 @@
 """A velocity-level whole-body controller over any :class:`RobotModel`, fed the measured state.
 
     ctrl = ClosedLoopController(robot, make_method("egj", robot, task), traj,
-                                    task=task, dt_s=1e-3)
+                                task=task, dt_s=1e-3)
     ctrl.reset()
     for k ...:
         res = ctrl.step(t, q, v, dtheta_applied)    # measured Pinocchio state in
         send(res.dq)                                 # if res.status.usable
 
-As the planar :class:`~uamqp.ik.closed_loop.ClosedLoopController`: the momentum is measured,
+The momentum is measured,
 h = A_B v (continuous through a rate change), and the zero-torque target is integrated over
 the steps, K*_k = K*_{k-1} + (tau_arm,B - v_B x L_arm)_k dt from the measured state (Eq. 33;
 K*_0 measured), not reset to the measured K_arm: that value pairs the new configuration with

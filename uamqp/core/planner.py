@@ -17,7 +17,7 @@ from q1's frame to q's (R^T R1 v1_lin), so the two stages' world velocities are 
 
 with the task rows v_task = S [v_d; 0] + K [(p_d - p); log3(R_d R^T)] (K = 0 in the paper;
 R_d the initial EE orientation). K_target starts at the arm's weight moment times dt (the
-arm at rest, K_arm,-1 = 0, Eq. 33), exactly as the planar planner (``uamqp.ik.planner``).
+arm at rest, K_arm,-1 = 0, Eq. 33).
 """
 
 from __future__ import annotations
