@@ -18,7 +18,7 @@ from uamqp.core.tasks import PLANAR_TASK
 from uamqp.methods import make_method
 from uamqp.robot import RobotState, paper_robot
 from uamqp.robot.table1 import UamParams
-from uamqp.runner import core_task, hover_for, prepare
+from uamqp.runner import hover_for, prepare
 from uamqp.scenarios import load_scenario
 
 STEPS = 500
@@ -88,7 +88,7 @@ def test_plan_matches_reference(name, method):
     driven by the same planner give the same rates, states and condition numbers."""
     sc = load_scenario(f"paper/{name}")
     robot, q0, traj, payload = prepare(sc)
-    task = core_task(sc)
+    task = sc.task_spec()
     assert task == PLANAR_TASK
     core = make_method(method, robot, task, sc.ik.dt_s)
     ref = ReferenceMethod(robot, method == "egj")

@@ -18,7 +18,7 @@ from uamqp.hover_pid import HoverPidParams, PidGains
 from uamqp.methods import known_method_names, make_method
 from uamqp.robot import RobotState, paper_robot
 from uamqp.robot.table1 import UamParams
-from uamqp.runner import core_task, hover_for, prepare, run_scenario
+from uamqp.runner import hover_for, prepare, run_scenario
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import shipped_dir
 from uamqp.simulation import SimulationSettings, ValidationSimulator
@@ -118,7 +118,7 @@ def test_egj_and_gj_agree_on_tracking_rows_and_torque_row_holds():
     the torque row, which GJ does not impose, is not trivial."""
     sc = load_scenario(PAPER / "s6_egj_line.yaml")
     robot, q0, traj, _ = prepare(sc)
-    task = core_task(sc)
+    task = sc.task_spec()
     assert task == PLANAR_TASK
     egj = make_method("egj", robot, task, sc.ik.dt_s)
     plan = plan_open_loop(egj, robot, traj, q0, task=task, options=PlanOptions(),

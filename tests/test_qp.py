@@ -30,7 +30,7 @@ from uamqp.qp.options import QpOptions
 from uamqp.qp.viability import ROUND_TOL, ViabilityBounds
 from uamqp.robot import RobotState, paper_robot
 from uamqp.robot.table1 import LinkParams, UamParams
-from uamqp.runner import core_task, hover_for, make_method_for, prepare, run_scenario
+from uamqp.runner import hover_for, make_method_for, prepare, run_scenario
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import shipped_dir
 
@@ -95,7 +95,7 @@ def _make(sc, name, robot, task, options):
 
 def _tee_run(sc, lead: str, others: dict[str, tuple[str, dict]], lead_options=None) -> Tee:
     robot, q0, traj, payload = prepare(sc)
-    task = core_task(sc)
+    task = sc.task_spec()
     assert task == PLANAR_TASK
     tee = Tee(_make(sc, lead, robot, task, lead_options or {}),
               {k: _make(sc, n, robot, task, o) for k, (n, o) in others.items()})
@@ -181,7 +181,7 @@ def test_soft_weight_sweep_moves_from_gj_to_egj(s6):
 
 def _plan(sc, name, options=None):
     robot, q0, traj, payload = prepare(sc)
-    task = core_task(sc)
+    task = sc.task_spec()
     if options is None:
         m, _ = make_method_for(sc, name, robot, task)
     else:
@@ -341,7 +341,7 @@ def test_no_chatter_and_acceleration_within_its_limit(scenario):
     sc = load_scenario(QP_DIR / scenario, methods=known_method_names())
     _backend(sc.method.name)
     robot, q0, traj, payload = prepare(sc)
-    task = core_task(sc)
+    task = sc.task_spec()
     m, _ = make_method_for(sc, sc.method.name, robot, task)
     taus: list[float] = []
     solve = m.solve

@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 from uamqp.core.planner import plan_open_loop
-from uamqp.runner import core_task, hover_for, make_method_for, prepare
+from uamqp.runner import hover_for, make_method_for, prepare
 from uamqp.scenarios import load_scenario
 from uamqp.simulation import SimulationSettings, ValidationSimulator
 
 
 def _plan(sc, name=None):
     robot, th0, traj, payload = prepare(sc)
-    task = core_task(sc)
+    task = sc.task_spec()
     method, _ = make_method_for(sc, name or sc.method.name, robot, task)
     hover = hover_for(sc, robot, th0)
     plan = plan_open_loop(method, robot, traj, th0, task=task, options=sc.plan_options(),
