@@ -12,28 +12,13 @@ equilibrium at the grasp, so F is continuous (zero) at the grasp when the EE is 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
-from numbers import Real
-from typing import Any
 
 import numpy as np
 
 from uamqp.errors import ParameterError
 from uamqp.model.params import GRAVITY_MPS2
-
-
-def _real(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
-        raise ParameterError(name, value, "a finite real number")
-    return float(value)
-
-
-def _positive(name: str, value: Any) -> float:
-    ok = isinstance(value, Real) and not isinstance(value, bool)
-    if not (ok and math.isfinite(value) and value > 0.0):
-        raise ParameterError(name, value, "a finite number > 0")
-    return float(value)
+from uamqp.values import positive, real
 
 
 @dataclass(frozen=True)
@@ -52,7 +37,7 @@ class PayloadParams:
 
     def __post_init__(self) -> None:
         for name in ("mass_kg", "spring_stiffness_N_per_m", "grasp_time_s"):
-            object.__setattr__(self, name, _positive(f"payload.{name}", getattr(self, name)))
+            object.__setattr__(self, name, positive(f"payload.{name}", getattr(self, name)))
 
     def spring_deflection_m(self, g: float = GRAVITY_MPS2) -> float:
         """Static deflection m_c g / k_S of the support under the load, m (Eq. 36)."""
@@ -78,10 +63,10 @@ class Payload:
     def __post_init__(self) -> None:
         if not isinstance(self.params, PayloadParams):
             raise ParameterError("payload", self.params, "a PayloadParams")
-        g = _real("payload.g", self.g)
+        g = real("payload.g", self.g)
         if g < 0.0:
             raise ParameterError("payload.g", g, ">= 0 m/s^2 (gravity acts along -z)")
-        z = _real("payload.z_grasp_m", self.z_grasp_m)
+        z = real("payload.z_grasp_m", self.z_grasp_m)
         object.__setattr__(self, "g", g)
         object.__setattr__(self, "z_grasp_m", z)
         p = self.params

@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from numbers import Real
 from typing import Any
 
 import numpy as np
@@ -23,25 +22,7 @@ from uamqp.errors import ParameterError
 State6 = tuple[float, float, float, float, float, float]
 
 
-def _real(field: str, value: Any) -> float:
-    """``value`` as a finite float, else :class:`ParameterError` naming ``field``."""
-    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
-        raise ParameterError(field, value, "a finite real number")
-    return float(value)
-
-
-def _positive(field: str, value: Any) -> float:
-    """``value`` as a finite float > 0, else :class:`ParameterError` naming ``field``."""
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, Real)
-        or not (math.isfinite(value) and value > 0.0)
-    ):
-        raise ParameterError(field, value, "a finite number > 0")
-    return float(value)
-
-
-def _vec2(field: str, value: Any) -> np.ndarray:
+def vec2(field: str, value: Any) -> np.ndarray:
     """``value`` as a read-only finite float array of shape (2,)."""
     try:
         arr = np.array(value, dtype=float)

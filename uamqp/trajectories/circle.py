@@ -8,8 +8,9 @@ from typing import Any
 
 import numpy as np
 
-from uamqp.trajectories.base import State6, Trajectory, _positive, _vec2
+from uamqp.trajectories.base import State6, Trajectory, vec2
 from uamqp.trajectories.profiles import check_trapezoid, trapezoid, trapezoid_many
+from uamqp.values import positive
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,8 +39,8 @@ class CircleTrajectory(Trajectory):
     _c: tuple[float, float, float, float] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "start", _vec2("circle.start", self.start))
-        diameter = _positive("circle.diameter", self.diameter)
+        object.__setattr__(self, "start", vec2("circle.start", self.start))
+        diameter = positive("circle.diameter", self.diameter)
         T, t_a = check_trapezoid(self.T, self.t_a, "circle.T", "circle.t_a")
         object.__setattr__(self, "diameter", diameter)
         object.__setattr__(self, "T", T)

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from uamqp.trajectories.base import State6, Trajectory, _vec2, segment_many
+from uamqp.trajectories.base import State6, Trajectory, segment_many, vec2
 from uamqp.trajectories.profiles import check_trapezoid, trapezoid, trapezoid_many
 
 
@@ -33,8 +33,8 @@ class LineTrajectory(Trajectory):
     _c: tuple[float, float, float, float] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "start", _vec2("line.start", self.start))
-        d = _vec2("line.displacement", self.displacement)
+        object.__setattr__(self, "start", vec2("line.start", self.start))
+        d = vec2("line.displacement", self.displacement)
         object.__setattr__(self, "displacement", d)
         T, t_a = check_trapezoid(self.T_half, self.t_a, "line.T_half", "line.t_a")
         object.__setattr__(self, "T_half", T)

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from uamqp.errors import ParameterError
-from uamqp.trajectories.base import State6, Trajectory, _positive, _real, _vec2, segment_many
+from uamqp.trajectories.base import State6, Trajectory, segment_many, vec2
 from uamqp.trajectories.profiles import (
     check_trapezoid,
     ramp,
@@ -17,6 +17,7 @@ from uamqp.trajectories.profiles import (
     trapezoid,
     trapezoid_many,
 )
+from uamqp.values import positive, real
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,18 +70,18 @@ class LoadPickingTrajectory(Trajectory):
 
     def __post_init__(self) -> None:
         pre = "load_picking"
-        start = _vec2(f"{pre}.start", self.start)
-        d = _vec2(f"{pre}.displacement", self.displacement)
+        start = vec2(f"{pre}.start", self.start)
+        d = vec2(f"{pre}.displacement", self.displacement)
         length = math.hypot(float(d[0]), float(d[1]))
         if not d[1] < 0.0:
             raise ParameterError(
                 f"{pre}.displacement", tuple(d), "dz < 0 (the return leg must lift the load)"
             )
         T_f, t_a = check_trapezoid(self.T_forward, self.t_a, f"{pre}.T_forward", f"{pre}.t_a")
-        t_re = _real(f"{pre}.t_rest_end", self.t_rest_end)
-        t_g = _real(f"{pre}.t_grasp", self.t_grasp)
-        t_cf = _real(f"{pre}.t_contact_free", self.t_contact_free)
-        t_fe = _real(f"{pre}.t_fast_end", self.t_fast_end)
+        t_re = real(f"{pre}.t_rest_end", self.t_rest_end)
+        t_g = real(f"{pre}.t_grasp", self.t_grasp)
+        t_cf = real(f"{pre}.t_contact_free", self.t_contact_free)
+        t_fe = real(f"{pre}.t_fast_end", self.t_fast_end)
         if t_re < T_f:
             raise ParameterError(f"{pre}.t_rest_end", t_re, f">= T_forward = {T_f} s")
         if not T_f <= t_g <= t_re:
@@ -97,7 +98,7 @@ class LoadPickingTrajectory(Trajectory):
             raise ParameterError(
                 f"{pre}.t_fast_end", t_fe, f">= t_contact_free + 2 t_a = {t_cf + 2.0 * t_a} s"
             )
-        lift = _positive(f"{pre}.lift_m", self.lift_m)
+        lift = positive(f"{pre}.lift_m", self.lift_m)
         u = -d / length
         u.flags.writeable = False
         v1 = lift / (float(u[1]) * (t_cf - t_re - 0.5 * t_a))

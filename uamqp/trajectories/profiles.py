@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from uamqp.errors import ParameterError
-from uamqp.trajectories.base import _positive, _real
+from uamqp.values import positive, real
 
 _PI = math.pi
 
@@ -30,8 +30,8 @@ def check_trapezoid(
     T: Any, t_a: Any, field_T: str = "T", field_t_a: str = "t_a"
 ) -> tuple[float, float]:
     """Validate Eq. 13 timing: t_a > 0 and T >= 2 t_a, both finite (s). Returns floats."""
-    t_a = _positive(field_t_a, t_a)
-    T = _real(field_T, T)
+    t_a = positive(field_t_a, t_a)
+    T = real(field_T, T)
     if T < 2.0 * t_a:
         raise ParameterError(field_T, T, f">= 2 {field_t_a} = {2.0 * t_a} s (Eq. 13)")
     return T, t_a
@@ -80,7 +80,7 @@ def smooth_ramp(t: float, t_a: float = 0.4) -> tuple[float, float, float]:
     Raises:
         ParameterError: for non-finite t or t_a, or t_a <= 0.
     """
-    return ramp(_real("t", t), _positive("t_a", t_a))
+    return ramp(real("t", t), positive("t_a", t_a))
 
 
 def smooth_trapezoid(t: float, T: float, ds: float, t_a: float = 0.4) -> tuple[float, float, float]:
@@ -100,7 +100,7 @@ def smooth_trapezoid(t: float, T: float, ds: float, t_a: float = 0.4) -> tuple[f
         ParameterError: for non-finite inputs, t_a <= 0 or T < 2 t_a.
     """
     T, t_a = check_trapezoid(T, t_a)
-    return trapezoid(_real("t", t), T, _real("ds", ds), t_a)
+    return trapezoid(real("t", t), T, real("ds", ds), t_a)
 
 
 def ramp_many(u: np.ndarray, t_a: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -135,7 +135,7 @@ def trapezoid_many(
 def smooth_ramp_many(ts: Any, t_a: float = 0.4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vectorised :func:`smooth_ramp` on times ``ts`` (s). Raises ParameterError like it."""
     t = _finite_array("ts", ts)
-    return ramp_many(t, _positive("t_a", t_a))
+    return ramp_many(t, positive("t_a", t_a))
 
 
 def smooth_trapezoid_many(
@@ -143,7 +143,7 @@ def smooth_trapezoid_many(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vectorised :func:`smooth_trapezoid` (Eq. 13) on times ``ts`` (s)."""
     T, t_a = check_trapezoid(T, t_a)
-    return trapezoid_many(_finite_array("ts", ts), T, _real("ds", ds), t_a)
+    return trapezoid_many(_finite_array("ts", ts), T, real("ds", ds), t_a)
 
 
 def _finite_array(field: str, value: Any) -> np.ndarray:
