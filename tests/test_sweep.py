@@ -61,9 +61,10 @@ def test_zero_mismatch_in_a_sweep_equals_the_plain_run(tmp_path):
     path = write_sweep(tmp_path, {"validation.model.ee_payload_kg": [0.0],
                                   "validation.model.arm_mass_scale": [1.0]})
     sr = run_sweep(path, tmp_path / "out", progress=False, plots=False)
-    from uamqp.reports.results import _clean, summary
+    from uamqp.reports.formatting import json_safe
+    from uamqp.reports.results import summary
 
-    plain = figures_of(_clean(summary(run_scenario(short_scenario()))))
+    plain = figures_of(json_safe(summary(run_scenario(short_scenario()))))
     assert figures_of(sr.summaries[0]) == plain
 
 

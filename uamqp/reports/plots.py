@@ -18,7 +18,6 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import NullLocator  # noqa: E402
 
@@ -26,36 +25,13 @@ from uamqp.errors import ParameterError  # noqa: E402
 from uamqp.model.builder import build_uam_model  # noqa: E402
 from uamqp.model.configuration import UamConfiguration  # noqa: E402
 from uamqp.model.params import UamParams  # noqa: E402
+from uamqp.reports.figure_io import out_path, positive_or_nan, save_figure  # noqa: E402
 from uamqp.simulation.result import SimulationResult  # noqa: E402
 
 __all__ = ["plot_comparison", "plot_step_times", "plot_strobe", "plot_time_series"]
 
-DPI = 120
 UAV_HALF_WIDTH_M = 0.15
 _MARK_STYLE = {"color": "0.35", "linestyle": "--", "linewidth": 1.0}
-
-
-def _out_path(path: str | os.PathLike[str]) -> Path:
-    p = Path(path)
-    if not p.suffix:
-        p = p.with_suffix(".png")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    return p
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    try:
-        fig.savefig(path, format="png", dpi=DPI, bbox_inches="tight")
-    finally:
-        plt.close(fig)
-    return path
-
-
-def _positive_or_nan(values: np.ndarray) -> np.ndarray:
-    """Copy with non-finite and non-positive entries replaced by NaN (for log axes)."""
-    v = np.array(values, dtype=float, copy=True)
-    v[~np.isfinite(v) | (v <= 0.0)] = np.nan
-    return v
 
 
 def _ee_error(sim: SimulationResult) -> np.ndarray | None:
@@ -64,7 +40,7 @@ def _ee_error(sim: SimulationResult) -> np.ndarray | None:
     if des.size == 0 or not np.isfinite(des).all(axis=1).any():
         return None
     err = np.linalg.norm(np.asarray(sim.ee, dtype=float) - des, axis=1)
-    return _positive_or_nan(err)
+    return positive_or_nan(err)
 
 
 def _symlog_axis(ax: plt.Axes, series: Sequence[np.ndarray]) -> None:
@@ -165,7 +141,7 @@ def plot_strobe(
     if q.ndim != 2 or q.shape[1] != params.n_joints:
         raise ParameterError("sim.q", q.shape, f"(N, {params.n_joints}) joint angles")
     bounds = _panel_bounds(t, splits)
-    out = _out_path(path)
+    out = out_path(path)
 
     cfg = UamConfiguration(build_uam_model(params))  # built once, reused for every frame
     q_full = np.zeros(cfg.nv)
@@ -250,7 +226,7 @@ def plot_strobe(
                frameon=False, bbox_to_anchor=(0.5, -0.02))
     fig.suptitle(title)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 # --------------------------------------------------------------------------------------------
@@ -289,7 +265,7 @@ def plot_time_series(
     q = np.asarray(sim.q, dtype=float)
     base = np.asarray(sim.base, dtype=float)
     err = _ee_error(sim)
-    out = _out_path(path)
+    out = out_path(path)
 
     n_rows = 4 if err is None else 5
     fig, axes = plt.subplots(n_rows, 1, sharex=True, figsize=(9.0, 2.0 * n_rows + 0.8))
@@ -335,7 +311,7 @@ def plot_time_series(
     _draw_marks(axes, marks)
     fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 # --------------------------------------------------------------------------------------------
@@ -357,7 +333,7 @@ def plot_comparison(
     """
     if not runs:
         raise ParameterError("runs", runs, "at least one named SimulationResult")
-    out = _out_path(path)
+    out = out_path(path)
     fig, axes = plt.subplots(5, 1, sharex=True, figsize=(9.0, 12.5),
                              gridspec_kw={"height_ratios": [1, 1, 1, 1, 1.6]})
     ax_e, ax_x, ax_z, ax_phi, ax_tau = axes
@@ -409,7 +385,7 @@ def plot_comparison(
         ax_tau.set_xlim(t_lo, t_hi)
     fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 # --------------------------------------------------------------------------------------------
@@ -441,7 +417,7 @@ def plot_step_times(
     if not any(d.size for d in data):
         raise ParameterError("samples_us", {n: d.size for n, d in zip(names, data)},
                              "at least one finite, positive sample")
-    out = _out_path(path)
+    out = out_path(path)
     fig, ax = plt.subplots(figsize=(9.0, 1.0 + 0.6 * len(names) + 0.8))
     pos = np.arange(1, len(names) + 1)[::-1]  # first method at the top
     keep = [i for i, d in enumerate(data) if d.size]
@@ -482,4 +458,4 @@ def plot_step_times(
     ax.grid(True, axis="x", which="both", alpha=0.35)
     ax.set_title(title)
     fig.tight_layout()
-    return _save(fig, out)
+    return save_figure(fig, out)

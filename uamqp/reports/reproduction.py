@@ -20,6 +20,7 @@ from typing import Any
 
 from uamqp.errors import ScenarioError
 from uamqp.methods import known_method_names
+from uamqp.reports.formatting import fmt
 from uamqp.reports.output import results_folder, write_text_file
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.reports.results import summary, write_results
@@ -112,14 +113,6 @@ def _variant(sc: Scenario, **ik: Any) -> Scenario:
     return sc.model_copy(update={"ik": sc.ik.model_copy(update=ik)})
 
 
-def _fmt(v: Any) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return f"{v:.3g}"
-    return str(v)
-
-
 def _case_table(case: CaseResult) -> list[str]:
     sc, m = case.scenario, case.paper_mode
     paper = sc.paper.model_dump() if sc.paper is not None else {}
@@ -129,7 +122,7 @@ def _case_table(case: CaseResult) -> list[str]:
         pv = paper.get(key)
         ours = m.get(key)
         if pv is None:
-            lines.append(f"| {label} | (not reported) | {_fmt(ours)} | - | |")
+            lines.append(f"| {label} | (not reported) | {fmt(ours)} | - | |")
             continue
         kind = KINDS.get((sc.name, key), "upper")
         v = verdict(kind, ours, pv)
@@ -137,12 +130,12 @@ def _case_table(case: CaseResult) -> list[str]:
         if v not in ("meets bound", "matches"):
             reason = REASONS.get((sc.name, key), "no reason written yet: investigate")
             if reason is EULER and case.heun is not None:
-                reason += f" With Heun: {_fmt(case.heun.get(key))}."
-        lines.append(f"| {label} | {sym[kind]}{_fmt(pv)} | {_fmt(ours)} | {v} | {reason} |")
+                reason += f" With Heun: {fmt(case.heun.get(key))}."
+        lines.append(f"| {label} | {sym[kind]}{fmt(pv)} | {fmt(ours)} | {v} | {reason} |")
     pt = paper.get("computation_time_s")
     ik = m.get("ik_time_s")
     if pt:
-        lines.append(f"| IK computation time [s] | {pt:.3g} (MATLAB) | {_fmt(ik)} (Python) | "
+        lines.append(f"| IK computation time [s] | {pt:.3g} (MATLAB) | {fmt(ik)} (Python) | "
                      f"{pt / ik:.0f}x faster | timing on this machine; see docs/benchmarks.md |")
     return lines
 
@@ -159,9 +152,9 @@ def _beyond_table(cases: list[CaseResult]) -> list[str]:
                     if x is not None), default=None)
         ok = "-" if best is None else ("yes" if best <= 1e-5 else "no")
         lines.append(
-            f"| {c.scenario.name} | {_fmt(c.paper_mode.get('max_ee_error_m'))} | "
-            f"{_fmt(h.get('max_ee_error_m'))} | {_fmt(h.get('max_reaction_torque_Nm'))} | "
-            f"{_fmt(cl.get('max_ee_error_m'))} | {_fmt(cl.get('max_reaction_torque_Nm'))} | "
+            f"| {c.scenario.name} | {fmt(c.paper_mode.get('max_ee_error_m'))} | "
+            f"{fmt(h.get('max_ee_error_m'))} | {fmt(h.get('max_reaction_torque_Nm'))} | "
+            f"{fmt(cl.get('max_ee_error_m'))} | {fmt(cl.get('max_reaction_torque_Nm'))} | "
             f"{ok} |")
     return lines
 

@@ -5,30 +5,16 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
+from uamqp.reports.formatting import json_safe
 from uamqp.reports.output import results_folder
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.runner import RunResult
-
-
-def _clean(obj: Any) -> Any:
-    """JSON-safe copy: NaN/inf become None, numpy scalars become Python numbers."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
 
 
 def trajectory_columns(run: RunResult) -> tuple[list[str], np.ndarray]:
@@ -107,7 +93,7 @@ def write_trajectory_csv(path: Path, run: RunResult) -> None:
 def summary(run: RunResult) -> dict[str, Any]:
     """summary.json content: the metrics plus provenance."""
     sc = run.scenario
-    return _clean({
+    return json_safe({
         "scenario": sc.name,
         "scenario_digest": sc.digest(),
         **run.metrics(),
@@ -156,7 +142,7 @@ def scenario_yaml(run: RunResult) -> str:
     URDF paths), which reloads to the same run."""
     resolved = dict(run.scenario.resolved())
     resolved["method"] = {**resolved.get("method", {}), "name": run.method,
-                          "options": _clean(run.method_options)}
+                          "options": json_safe(run.method_options)}
     resolved["model"] = _absolute_paths(run.scenario, resolved.get("model", {}))
     return yaml.safe_dump(resolved, sort_keys=False)
 

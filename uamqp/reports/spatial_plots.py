@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from uamqp.reports.plots import _out_path, _positive_or_nan, _save  # noqa: E402
+from uamqp.reports.figure_io import out_path, positive_or_nan, save_figure  # noqa: E402
 from uamqp.robot.model import RobotModel  # noqa: E402
 from uamqp.simulation.spatial_result import SpatialSimulationResult  # noqa: E402
 
@@ -50,7 +50,7 @@ def plot_strobe_3d(path: str | Path, robot: RobotModel, sim: SpatialSimulationRe
                    title: str = "", frames: int = 10) -> Path:
     """Side and top projections of the UAV (a bar along its body x axis through B), the arm
     and the EE paths, at ``frames`` instants (light to dark in time)."""
-    p = _out_path(path)
+    p = out_path(path)
     snaps = _snapshots(robot, sim, frames)
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
     shades = np.linspace(0.25, 1.0, len(snaps))
@@ -71,14 +71,14 @@ def plot_strobe_3d(path: str | Path, robot: RobotModel, sim: SpatialSimulationRe
         ax.grid(True, lw=0.3)
     axes[0].legend(loc="best", fontsize=8)
     fig.suptitle(title or "strobe")
-    return _save(fig, p)
+    return save_figure(fig, p)
 
 
 def plot_time_series_3d(path: str | Path, sim: SpatialSimulationResult, *, title: str = "",
                         joint_names: tuple[str, ...] = ()) -> Path:
     """Six panels over time: arm coordinates, base translation of B, attitude change (roll,
     pitch, yaw), reaction torque per body axis and its norm (symlog), EE error (log)."""
-    p = _out_path(path)
+    p = out_path(path)
     t = sim.t
     fig, ax = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
     for k in range(sim.theta.shape[1]):
@@ -111,7 +111,7 @@ def plot_time_series_3d(path: str | Path, sim: SpatialSimulationResult, *, title
     ax[2, 0].set_ylabel("thrust U1 [N]")
     ax2.set_ylabel("body torques [N m]")
     ax2.legend(fontsize=7, loc="upper right")
-    err = _positive_or_nan(sim.ee_error) if np.isfinite(sim.ee_des).all() else None
+    err = positive_or_nan(sim.ee_error) if np.isfinite(sim.ee_des).all() else None
     if err is not None and np.isfinite(err).any():
         ax[2, 1].semilogy(t, err, lw=1)
     ax[2, 1].set_ylabel("EE error [m]")
@@ -121,7 +121,7 @@ def plot_time_series_3d(path: str | Path, sim: SpatialSimulationResult, *, title
         a.grid(True, lw=0.3)
     fig.suptitle(title or "time series")
     fig.tight_layout()
-    return _save(fig, p)
+    return save_figure(fig, p)
 
 
 def comparison_series(sim) -> dict[str, np.ndarray]:
@@ -140,7 +140,7 @@ def comparison_series(sim) -> dict[str, np.ndarray]:
 def plot_comparison_3d(path: str | Path, sims: dict[str, object], *, title: str) -> Path:
     """One colour per method: EE error (log), the UAV CoG's dx, dy, dz, its rotation angle
     |log3(R_0^T R)| and the reaction torque's norm (log), over time."""
-    p = _out_path(path)
+    p = out_path(path)
     rows = (("err", "EE error [m]", "log"), ("dx", "UAV dx [m]", "linear"),
             ("dy", "UAV dy [m]", "linear"), ("dz", "UAV dz [m]", "linear"),
             ("rot", "UAV rotation [rad]", "linear"), ("tau", "|reaction torque| [N m]", "log"))
@@ -148,7 +148,7 @@ def plot_comparison_3d(path: str | Path, sims: dict[str, object], *, title: str)
     for name, sim in sims.items():
         s = comparison_series(sim)
         for ax, (key, _, scale) in zip(axes, rows):
-            y = _positive_or_nan(s[key]) if scale == "log" else s[key]
+            y = positive_or_nan(s[key]) if scale == "log" else s[key]
             ax.plot(s["t"], y, lw=1, label=name)
     for ax, (_, label, scale) in zip(axes, rows):
         ax.set_ylabel(label)
@@ -159,4 +159,4 @@ def plot_comparison_3d(path: str | Path, sims: dict[str, object], *, title: str)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, p)
+    return save_figure(fig, p)

@@ -16,6 +16,7 @@ from typing import Any
 
 from uamqp.errors import ModelError, ScenarioError
 from uamqp.methods import known_method_names
+from uamqp.reports.formatting import fmt
 from uamqp.reports.output import results_folder, write_text_file
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.reports.results import summary, write_results
@@ -41,12 +42,6 @@ COLUMNS = [
     ("max_velocity_limit_violation_rad_s", "vel. viol. [rad/s]"),
     ("median_step_us", "median us/step"), ("validation_time_s", "validation [s]"),
 ]
-
-
-def _fmt(v: Any) -> str:
-    if isinstance(v, float):
-        return f"{v:.3g}"
-    return "" if v is None else str(v)
 
 
 def _run_one(path: Path, out_dir: Path, fig_dir: Path, plots: bool) -> dict[str, Any]:
@@ -82,8 +77,8 @@ def render(rows: list[dict[str, Any]], command: str, figures: str | None, wall_s
         if r.get("status") == "skipped":
             body.append(f"| {r['scenario']} | skipped: {r['reason']} |" + " |" * (len(COLUMNS) - 1))
             continue
-        body.append(f"| {r['scenario']} | " + " | ".join(_fmt(r.get(k)) for k, _ in COLUMNS)
-                    + " |")
+        body.append(f"| {r['scenario']} | "
+                    + " | ".join(fmt(r.get(k), none="") for k, _ in COLUMNS) + " |")
     v = package_versions()
     mach = machine()
     lines = [head, sep, *body, "",

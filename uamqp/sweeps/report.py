@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from uamqp.reports.formatting import fmt, json_safe
 from uamqp.reports.output import write_text_file
 from uamqp.sweeps.execute import SweepRun
 
@@ -97,7 +98,6 @@ def timing(sr: SweepRun) -> dict[str, Any]:
 
 def provenance(sr: SweepRun, command: str, validate_s: float) -> dict[str, Any]:
     from uamqp.reports.provenance import machine, package_versions
-    from uamqp.reports.results import _clean
 
     sw = sr.sweep
     cases = []
@@ -106,7 +106,7 @@ def provenance(sr: SweepRun, command: str, validate_s: float) -> dict[str, Any]:
                       "sample": c.sample, "status": s.get("status"), "skipped": sk,
                       "run_s": sr.run_s.get(c.digest), "render_s": sr.write_s.get(c.digest),
                       "timings": {k: s.get(k) for k in sorted(TIMING_KEYS) if k in s}})
-    return _clean({
+    return json_safe({
         "sweep": sw.spec.name, "description": sw.spec.description, "file": str(sw.path),
         "command": command, "base": str(sw.base_path), "base_digest": sw.base.digest(),
         "set": sw.spec.set, "axes": {a.key: a.describe() for a in sw.axes},
@@ -148,14 +148,8 @@ def line_axes(sr: SweepRun) -> tuple[str | None, list[str]]:
 def line_label(values: dict[str, Any], keys: list[str]) -> str:
     """The label of one line: the method name bare, other axes as ``field = value``."""
     parts = [str(values[k]) if k == "method.name" else f"{k.rsplit('.', 1)[-1]} = "
-             f"{_fmt(values[k])}" for k in keys]
+             f"{fmt(values[k], nonfinite='-')}" for k in keys]
     return ", ".join(parts)
-
-
-def _fmt(v: Any) -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "-"
-    return f"{v:.3g}" if isinstance(v, float) else str(v)
 
 
 def markdown(sr: SweepRun) -> str:
@@ -181,7 +175,7 @@ def markdown(sr: SweepRun) -> str:
 def _axis_text(a: Any) -> str:
     if a.random:
         return json.dumps(a.describe())
-    vals = [_fmt(v) for v in a.values]
+    vals = [fmt(v, nonfinite="-") for v in a.values]
     return "[" + ", ".join(vals) + "]"
 
 
@@ -225,5 +219,5 @@ def _figure_table(sr: SweepRun, fig: str, x: str | None, lines: list[str]) -> li
                 cells.append(f"{np.median(vals):.3g} ({np.percentile(vals, 95):.3g})")
             else:
                 cells.append(f"{np.max(vals):.3g}")
-        out.append(f"| {_fmt(xv)} | " + " | ".join(cells) + " |")
+        out.append(f"| {fmt(xv, nonfinite='-')} | " + " | ".join(cells) + " |")
     return out
