@@ -313,10 +313,10 @@ def test_twelve_second_run_stays_small(spatial_dir, tmp_path):
 
 # -- command line ----------------------------------------------------------------------------------
 def test_cli_writes_the_file(spatial_dir, tmp_path, capsys):
-    from uamqp.animate_cli import register
+    from uamqp.cli.animate import register
 
     p = argparse.ArgumentParser(prog="uamqp")
-    register(p.add_subparsers(dest="command", required=True))
+    register(p.add_subparsers(dest="command", required=True).add_parser("animate"))
     out = tmp_path / "cli.html"
     args = p.parse_args(["animate", str(spatial_dir), "--out", str(out), "--fps", "10"])
     assert args.func(args) == 0
@@ -328,13 +328,10 @@ def test_cli_writes_the_file(spatial_dir, tmp_path, capsys):
 
 
 def test_cli_main_one_line_error(tmp_path, capsys):
-    from uamqp import cli
+    from uamqp.cli.main import build_parser, main
 
-    try:
-        cli.build_parser().parse_args(["animate", str(tmp_path)])
-    except SystemExit:
-        pytest.skip("animate is not hooked into uamqp/cli.py yet (uamqp.animate_cli.register)")
-    assert cli.main(["animate", str(tmp_path / "nothing")]) == 2
+    build_parser().parse_args(["animate", str(tmp_path)])
+    assert main(["animate", str(tmp_path / "nothing")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and str(tmp_path / "nothing") in err
 

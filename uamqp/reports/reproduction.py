@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +24,7 @@ from uamqp.errors import ScenarioError
 from uamqp.methods import known_method_names
 from uamqp.reports.formatting import fmt
 from uamqp.reports.output import results_folder, write_text_file
+from uamqp.reports.progress import Progress
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.reports.results import summary, write_results
 from uamqp.runner import run_scenario
@@ -235,10 +238,8 @@ def render(cases: list[CaseResult], command: str, figures_rel: str | None,
 def _run_case(path: Path, out_dir: Path, fig_dir: Path, plots: bool, beyond: bool,
               label: str, progress_enabled: bool) -> CaseResult:
     """One paper case: paper mode (results folder + figures) and the beyond-paper reruns."""
-    from uamqp.cli import _Progress
-
     sc = load_scenario(path, methods=known_method_names())
-    run = run_scenario(sc, progress=_Progress(label, progress_enabled))
+    run = run_scenario(sc, progress=Progress(label, progress_enabled))
     paths = write_results(run, out_dir / sc.name, plots=plots)
     if plots:
         fig_dir.mkdir(parents=True, exist_ok=True)
@@ -247,10 +248,10 @@ def _run_case(path: Path, out_dir: Path, fig_dir: Path, plots: bool, beyond: boo
     heun = closed = None
     if beyond:
         heun = summary(run_scenario(_variant(sc, integrator="heun"),
-                                    progress=_Progress(label + " heun", progress_enabled)))
+                                    progress=Progress(label + " heun", progress_enabled)))
         closed = summary(run_scenario(
             _variant(sc, loop="closed", ee_feedback_gain_per_s=CLOSED_GAIN),
-            progress=_Progress(label + " closed", progress_enabled)))
+            progress=Progress(label + " closed", progress_enabled)))
     return CaseResult(sc, summary(run), heun, closed)
 
 
@@ -302,9 +303,6 @@ def _run_cases(files: list[Path], out_dir: Path, fig_dir: Path, plots: bool, bey
              progress_enabled and jobs <= 1) for i, path in enumerate(files, 1)]
     if jobs <= 1:
         return [_run_case(*a) for a in args]
-    import sys
-    from concurrent.futures import ProcessPoolExecutor
-
     cases = []
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = [pool.submit(_run_case, *a) for a in args]

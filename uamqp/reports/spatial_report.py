@@ -11,17 +11,21 @@ import json
 import shutil
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 from uamqp.errors import ModelError, ScenarioError
 from uamqp.methods import known_method_names
+from uamqp.reports.compare import compare, markdown_table
 from uamqp.reports.formatting import fmt
 from uamqp.reports.output import results_folder, write_text_file
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.reports.results import summary, write_results
+from uamqp.robot.library import robots_available
 from uamqp.runner import run_scenario
 from uamqp.scenarios import load_scenario
+from uamqp.scenarios.shipped import resolve_scenario
 
 BEGIN, END = "<!-- spatial-results:begin -->", "<!-- spatial-results:end -->"
 CMP_BEGIN, CMP_END = "<!-- spatial-comparisons:begin -->", "<!-- spatial-comparisons:end -->"
@@ -114,10 +118,6 @@ def comparisons(out_dir: Path, fig_dir: Path | None, methods: str = PEERS,
                 names: tuple[str, ...] = COMPARISONS, quiet: bool = False) -> str:
     """Run ``uamqp compare`` on every scenario of ``names`` with ``methods`` (results under
     ``out_dir``/<name>) and return the Markdown block: one table per scenario."""
-    from uamqp.compare_cli import compare, markdown_table
-    from uamqp.robot.library import robots_available
-    from uamqp.scenarios.shipped import resolve_scenario
-
     blocks = []
     for name in names:
         path = resolve_scenario(name)
@@ -183,8 +183,6 @@ def _run_all(files: list[Path], out: Path, fig_dir: Path, plots: bool, jobs: int
             rows.append(_run_one(p, out, fig_dir, plots))
             log(i, p)
         return rows
-    from concurrent.futures import ProcessPoolExecutor
-
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = [pool.submit(_run_one, p, out, fig_dir, plots) for p in files]
         rows = []

@@ -1,16 +1,24 @@
-"""``uamqp compare SCENARIO.yaml --methods egj,qp-proxqp,... [--out DIR] [--summary-only]``:
-the same scenario with each method, side by side (comparison.json, comparison.md,
-comparison.png; plus one result folder per method unless ``--summary-only``)."""
+"""The same scenario with each method, side by side: comparison.json, comparison.md,
+comparison.png, plus one result folder per method unless ``summary_only``. ``uamqp compare``
+and the comparisons of docs/spatial.md (:mod:`uamqp.reports.spatial_report`) call it."""
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from uamqp.errors import UamqpError
+from uamqp.methods import known_method_names
+from uamqp.reports.formatting import fmt
+from uamqp.reports.output import check_output_folder, results_folder
+from uamqp.reports.plots import plot_comparison
+from uamqp.reports.provenance import machine, package_versions
+from uamqp.reports.results import write_results
+from uamqp.reports.spatial_plots import plot_comparison_3d
+from uamqp.runner import run_scenario
+from uamqp.scenarios import load_scenario
+from uamqp.simulation.spatial_result import SpatialSimulationResult
 
 COLUMNS = [
     ("status", "status"),
@@ -36,14 +44,6 @@ COLUMNS = [
 ]
 
 
-def _fmt(v: Any) -> str:
-    if isinstance(v, float):
-        return "nan" if not np.isfinite(v) else f"{v:.3g}"
-    if isinstance(v, dict):
-        return ", ".join(f"{k} {n}" for k, n in v.items())
-    return str(v)
-
-
 def compare(scenario_path: Path, methods: list[str], out: Path,
             summary_only: bool = False) -> dict[str, dict[str, Any]]:
     """Run ``scenario_path`` with every method in ``methods``; write the reports to ``out``
@@ -51,12 +51,6 @@ def compare(scenario_path: Path, methods: list[str], out: Path,
     results folder written whole or not at all.
 
     A method that fails to build or run still appears, with its status and error."""
-    from uamqp.errors import UamqpError
-    from uamqp.methods import known_method_names
-    from uamqp.reports.output import check_output_folder, results_folder
-    from uamqp.runner import run_scenario
-    from uamqp.scenarios import load_scenario
-
     sc = load_scenario(scenario_path, methods=known_method_names())
     check_output_folder(out)
     rows: dict[str, dict[str, Any]] = {}
@@ -80,10 +74,6 @@ def _write_reports(tmp: Path, sc: Any, scenario_path: Path, methods: list[str], 
                    rows: dict[str, dict[str, Any]], runs: dict[str, Any],
                    summary_only: bool) -> None:
     """comparison.json, .md, .png (and the per-method folders) into ``tmp``."""
-    from uamqp.reports.plots import plot_comparison
-    from uamqp.reports.provenance import machine, package_versions
-    from uamqp.reports.results import write_results
-
     if not summary_only:
         for m, run in runs.items():
             write_results(run, tmp / m, plots=False)
@@ -102,51 +92,19 @@ def _write_reports(tmp: Path, sc: Any, scenario_path: Path, methods: list[str], 
           f"cores). Scenario digest {sc.digest()}.\n")
     (tmp / "comparison.md").write_text(md, encoding="utf-8")
     if runs:
-        from uamqp.simulation.spatial_result import SpatialSimulationResult
-
         sims = {m: r.sim for m, r in runs.items()}
         title = f"{sc.name}: method comparison"
         if any(isinstance(s, SpatialSimulationResult) for s in sims.values()):
-            from uamqp.reports.spatial_plots import plot_comparison_3d
-
             plot_comparison_3d(tmp / "comparison.png", sims, title=title)
         else:
             plot_comparison(tmp / "comparison.png", sims, title=title)
 
 
 def markdown_table(rows: dict[str, dict[str, Any]]) -> str:
+    """The comparison as a Markdown table: one row per method, the :data:`COLUMNS`."""
     head = "| method | " + " | ".join(label for _, label in COLUMNS) + " |"
     sep = "|" + "---|" * (len(COLUMNS) + 1)
-    body = ["| " + m + " | " + " | ".join(_fmt(r.get(k, "")) for k, _ in COLUMNS) + " |"
+    body = ["| " + m + " | " + " | ".join(fmt(r.get(k, ""), none="None", nonfinite="nan")
+                                          for k, _ in COLUMNS) + " |"
             for m, r in rows.items()]
     return "\n".join([head, sep, *body])
-
-
-def cmd_compare(args: argparse.Namespace) -> int:
-    from uamqp.cli import exit_code, parse_methods
-    from uamqp.reports.output import check_output_folder
-    from uamqp.scenarios.shipped import resolve_scenario
-
-    methods = parse_methods(args.methods)
-    path = resolve_scenario(args.scenario)
-    out = check_output_folder(Path(args.out) if args.out
-                              else Path("results") / (path.stem + "_cmp"))
-    rows = compare(path, methods, out, summary_only=args.summary_only)
-    print(markdown_table(rows))
-    print(f"-> {out}/comparison.md, comparison.json, comparison.png", file=sys.stderr)
-    return exit_code([r.get("final_status", "error") for r in rows.values()])
-
-
-def register(subparsers) -> None:
-    """Add the ``compare`` sub-command to the ``uamqp`` parser."""
-    c = subparsers.add_parser("compare", help="run one scenario with several methods, side "
-                              "by side")
-    c.add_argument("scenario", help="scenario YAML file, or a shipped scenario by name")
-    c.add_argument("--methods", required=True,
-                   help="comma-separated method names (as in scenario files), e.g. "
-                   "egj,qp-proxqp,qp-osqp")
-    c.add_argument("--out", help="output folder (default results/<scenario>_cmp)")
-    c.add_argument("--summary-only", action="store_true",
-                   help="write only comparison.md, comparison.json and comparison.png (no "
-                   "per-method result folders)")
-    c.set_defaults(func=cmd_compare)

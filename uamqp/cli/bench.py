@@ -7,13 +7,18 @@ import shlex
 import sys
 from pathlib import Path
 
+from uamqp.cli.cli_args import check_int, parse_methods
+from uamqp.methods import check_method_options, known_method_names, options_for
+from uamqp.reports.bench import parse_method_spec, run_bench, write_report
+from uamqp.reports.output import check_output_file, check_output_folder
+from uamqp.robot.library import robots_available
+from uamqp.scenarios import load_scenario
+from uamqp.scenarios.shipped import resolve_scenario, shipped_files
+
 
 def default_scenarios() -> list[Path]:
     """The shipped scenarios/paper/*.yaml, scenarios/qp/*.yaml, then scenarios/spatial/*.yaml
     (those needing the optional robots wheel only when it is installed)."""
-    from uamqp.robot.library import robots_available
-    from uamqp.scenarios.shipped import shipped_files
-
     spatial = [p for p in shipped_files("spatial")
                if robots_available() or "example_robot" not in p.read_text(encoding="utf-8")]
     return shipped_files("paper") + shipped_files("qp") + spatial
@@ -21,9 +26,6 @@ def default_scenarios() -> list[Path]:
 
 def _check_specs(methods: list[str], scenarios: list) -> None:
     """Every ``name:key=value`` spec's options against its method, on every scenario."""
-    from uamqp.methods import check_method_options, options_for
-    from uamqp.reports.bench import parse_method_spec
-
     for spec in methods:
         name, overrides = parse_method_spec(spec)
         for sc in scenarios:
@@ -32,18 +34,12 @@ def _check_specs(methods: list[str], scenarios: list) -> None:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from uamqp.cli import check_int, parse_methods
-    from uamqp.methods import known_method_names
-    from uamqp.reports.bench import run_bench, write_report
-    from uamqp.reports.output import check_output_file, check_output_folder
-    from uamqp.scenarios import load_scenario
-    from uamqp.scenarios.shipped import resolve_scenario
-
     check_int("--repeats", args.repeats, 1)
     check_int("--warmup", args.warmup, 0)
     paths = [resolve_scenario(p) for p in args.scenarios] or default_scenarios()
     scenarios = [load_scenario(p, methods=known_method_names()) for p in paths]
-    methods = parse_methods(args.methods) if args.methods is not None else None
+    methods = (parse_methods(args.methods, known_method_names()) if args.methods is not None
+               else None)
     _check_specs(methods or [], scenarios)
     out = check_output_folder(Path(args.out))
     doc = check_output_file(Path(args.doc)) if args.doc else None
@@ -62,9 +58,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    b = subparsers.add_parser("bench", help="time the IK step per method and the validation "
-                              "simulator; regenerate docs/benchmarks.md")
+def register(b: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp bench``."""
     b.add_argument("scenarios", nargs="*", help="scenario YAML files or shipped names "
                    "(default: the shipped scenarios/paper/*.yaml and scenarios/qp/*.yaml)")
     b.add_argument("--methods", help="comma-separated method names, each optionally with "

@@ -7,10 +7,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from uamqp.reports.animate import animate_results
+
 
 def cmd_animate(args: argparse.Namespace) -> int:
-    from uamqp.reports.animate import animate_results
-
     out = Path(args.out) if args.out else Path(args.results_dir) / "animation.html"
     fr = animate_results(Path(args.results_dir), out, fps=args.fps)
     size_mb = out.stat().st_size / 1e6
@@ -19,10 +19,8 @@ def cmd_animate(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(subparsers) -> None:
-    """Add the ``animate`` sub-command to the ``uamqp`` parser."""
-    a = subparsers.add_parser("animate", help="write a self-contained 3-D HTML animation of a "
-                              "results folder (UAV, arm, desired and simulated EE paths)")
+def register(a: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp animate``."""
     a.add_argument("results_dir", help="results folder written by `uamqp run` (scenario.yaml, "
                    "trajectory.csv)")
     a.add_argument("--out", help="HTML file to write (default RESULTS_DIR/animation.html)")

@@ -8,13 +8,13 @@ import os
 import sys
 from pathlib import Path
 
+from uamqp.cli.cli_args import check_int
+from uamqp.reports.output import check_output_file, check_output_folder
+from uamqp.reports.spatial_report import spatial_report
+from uamqp.scenarios.shipped import shipped_dir
+
 
 def cmd_spatial(args: argparse.Namespace) -> int:
-    from uamqp.cli import check_int
-    from uamqp.reports.output import check_output_file, check_output_folder
-    from uamqp.reports.spatial_report import spatial_report
-    from uamqp.scenarios.shipped import shipped_dir
-
     check_int("--jobs", args.jobs, 1)
     out = check_output_folder(Path(args.out))
     doc = check_output_file(Path(args.doc)) if args.doc else None
@@ -29,10 +29,8 @@ def cmd_spatial(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(subparsers) -> None:
-    """Add the ``spatial`` sub-command to the ``uamqp`` parser."""
-    s = subparsers.add_parser("spatial", help="run every spatial scenario on the core and "
-                              "regenerate the results table of docs/spatial.md")
+def register(s: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp spatial``."""
     s.add_argument("--out", default="results/spatial", help="results root folder")
     s.add_argument("--doc", default="docs/spatial.md",
                    help="Markdown file with the spatial-results markers ('' for none)")

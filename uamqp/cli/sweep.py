@@ -8,14 +8,14 @@ import argparse
 import sys
 from pathlib import Path
 
+from uamqp.cli.cli_args import check_int
+from uamqp.errors import ParameterError
+from uamqp.sweeps import run_sweep
+from uamqp.sweeps.execute import ERROR
+from uamqp.sweeps.spec import shipped_sweep
+
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from uamqp.cli import check_int
-    from uamqp.errors import ParameterError
-    from uamqp.sweeps import run_sweep
-    from uamqp.sweeps.execute import ERROR
-    from uamqp.sweeps.spec import shipped_sweep
-
     check_int("--jobs", args.jobs, 1)
     if args.dask is not None and not args.dask.strip():
         raise ParameterError("--dask", args.dask, "a scheduler address (tcp://host:8786) or "
@@ -37,9 +37,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 3 if n_err else 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    s = sub.add_parser("sweep", help="run a scenario over a grid or Monte Carlo samples of "
-                       "its fields (model mismatch, payload, gains, method)")
+def register(s: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp sweep``."""
     s.add_argument("sweep", help="sweep YAML file, or a shipped sweep by name such as "
                    "sweeps/paper_line_payload")
     s.add_argument("--out", help="results folder (default results/sweeps/<file name>)")

@@ -1,0 +1,7 @@
+"""The ``uamqp`` command line: :mod:`uamqp.cli.main` parses the arguments and maps the
+outcome to an exit code, one module per command does the work, :mod:`uamqp.cli.cli_args`
+holds what the commands share. Nothing outside this package imports it."""
+
+from uamqp.cli.main import main
+
+__all__ = ["main"]

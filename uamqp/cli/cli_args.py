@@ -1,0 +1,66 @@
+"""What the commands share: exit codes, the ``--methods`` list and integer options.
+
+Below every command module (``uamqp.cli.<command>``) and above nothing of the CLI; it imports
+only :mod:`uamqp.errors`, so that ``uamqp --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Sequence
+
+from uamqp.errors import ParameterError
+
+__all__ = ["EXIT_CODES", "check_int", "exit_code", "parse_methods"]
+
+EXIT_CODES = {"completed": 0, "error": 2, "stopped": 3, "degraded": 4}
+"""Exit codes (README, "Using it"): 0 every run completed; 2 bad input (one ``uamqp: error``
+line); 3 a run stopped early (``singular``, ``failed``) or a compared method could not run;
+4 every run went to the end but one is ``degraded`` (tracking relaxed on some steps)."""
+
+
+def exit_code(statuses: list[str]) -> int:
+    """The exit code of runs ending with ``statuses`` (the worst one wins)."""
+    if any(s not in ("completed", "degraded") for s in statuses):
+        return EXIT_CODES["stopped"]
+    return EXIT_CODES["degraded"] if "degraded" in statuses else EXIT_CODES["completed"]
+
+
+def parse_methods(text: str, known: Sequence[str], flag: str = "--methods") -> list[str]:
+    """``a,b,c`` -> names, each one of ``known`` (``name[:options]`` in bench), none twice.
+
+    Args:
+        text: the option's value.
+        known: the known method names (:func:`uamqp.methods.known_method_names`).
+        flag: the option, for the error message.
+
+    Returns:
+        The items of ``text``, stripped, in order.
+
+    Raises:
+        ParameterError: empty list, unknown name (with a suggestion) or a repeated one.
+    """
+    items = [m.strip() for m in text.split(",")]
+    names = f"known method names ({', '.join(known)})"
+    if not any(items) or not all(items):
+        raise ParameterError(flag, text, f"one or more comma-separated {names}, none empty")
+    for i, item in enumerate(items):
+        base = item.partition(":")[0].strip()
+        if base not in known:
+            hint = difflib.get_close_matches(base, known, n=1)
+            raise ParameterError(flag, text, f"{names}; {base!r} is unknown"
+                                 + (f" (did you mean {hint[0]!r}?)" if hint else ""))
+        if item in items[:i]:
+            raise ParameterError(flag, text, f"each method once; {item!r} is repeated")
+    return items
+
+
+def check_int(flag: str, value: int, minimum: int) -> int:
+    """``value`` of ``flag`` must be an integer >= ``minimum``.
+
+    Raises:
+        ParameterError: ``value`` < ``minimum``.
+    """
+    if value < minimum:
+        raise ParameterError(flag, value, f"an integer >= {minimum}")
+    return value

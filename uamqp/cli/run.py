@@ -1,0 +1,60 @@
+"""``uamqp run SCENARIO [--method NAME] [--out DIR]``: one scenario, its results folder and
+its summary on stdout."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import TextIO
+
+from uamqp.cli.cli_args import exit_code, parse_methods
+from uamqp.errors import ParameterError
+from uamqp.methods import known_method_names
+from uamqp.reports.formatting import fmt
+from uamqp.reports.output import check_output_folder
+from uamqp.reports.progress import Progress
+from uamqp.reports.results import summary, write_results
+from uamqp.runner import run_scenario
+from uamqp.scenarios import load_scenario
+from uamqp.scenarios.shipped import resolve_scenario
+
+SUMMARY_KEYS = ["status", "reason", "degraded_steps", "steps_attempted", "method", "robot",
+                "max_ee_error_m", "max_base_dx_m", "max_base_dy_m", "max_base_dz_m",
+                "max_base_phi_rad", "max_base_tilt_rad", "max_reaction_torque_Nm",
+                "max_position_limit_violation_rad", "max_velocity_limit_violation_rad_s",
+                "ik_time_s", "median_step_us", "p99_step_us", "validation_time_s"]
+"""The summary.json figures that ``uamqp run`` prints, in this order."""
+
+
+def print_summary(metrics: dict, file: TextIO | None = None) -> None:
+    """The :data:`SUMMARY_KEYS` of ``metrics`` present, one per line (floats to 4 digits)."""
+    file = file or sys.stdout
+    width = max(len(k) for k in SUMMARY_KEYS)
+    for k in SUMMARY_KEYS:
+        if k in metrics:
+            print(f"  {k:<{width}}  {fmt(metrics[k], digits=4, none='None')}", file=file)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    sc = load_scenario(resolve_scenario(args.scenario), methods=known_method_names())
+    if args.method and (len(parse_methods(args.method, known_method_names(), "--method")) != 1
+                        or ":" in args.method):
+        raise ParameterError("--method", args.method, "one method name, without options")
+    out = check_output_folder(Path(args.out) if args.out else Path("results") / sc.name)
+    run = run_scenario(sc, method=args.method, progress=Progress(sc.name, not args.quiet))
+    write_results(run, out, plots=False if args.no_plots else None)
+    print(f"{sc.name} ({run.method}) -> {out}")
+    print_summary(summary(run))
+    return exit_code([run.status])
+
+
+def register(r: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp run``."""
+    r.add_argument("scenario", help="scenario YAML file, or a shipped scenario by name such "
+                   "as paper/s6_egj_line")
+    r.add_argument("--out", help="results folder (default results/<scenario name>)")
+    r.add_argument("--method", help="override the scenario's method (same names as files)")
+    r.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    r.add_argument("--quiet", action="store_true", help="no progress output")
+    r.set_defaults(func=cmd_run)
