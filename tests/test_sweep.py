@@ -182,7 +182,7 @@ def test_a_bad_axis_is_rejected_before_anything_runs(tmp_path, monkeypatch, axes
     def never(*a, **k):
         raise AssertionError("a case ran")
 
-    monkeypatch.setattr(runner_mod, "run_scenario", never)
+    monkeypatch.setattr(execute_mod, "run_scenario", never)
     path = write_sweep(tmp_path, {"method.name": ["egj"], **axes} if "method.name" not in axes
                        else axes, samples=None)
     with pytest.raises(ScenarioError) as e:
@@ -301,7 +301,7 @@ def test_a_failing_case_is_recorded_and_the_others_complete(tmp_path, monkeypatc
             raise RuntimeError("solver crashed")
         return real(sc, **kw)
 
-    monkeypatch.setattr(runner_mod, "run_scenario", flaky)
+    monkeypatch.setattr(execute_mod, "run_scenario", flaky)
     path = write_sweep(tmp_path, GRID)
     sr = run_sweep(path, tmp_path / "out", progress=False, plots=False)
     statuses = [s["status"] for s in sr.summaries]
@@ -314,7 +314,7 @@ def test_a_failing_case_is_recorded_and_the_others_complete(tmp_path, monkeypatc
     row = (tmp_path / "out" / "sweep.csv").read_text().splitlines()[2]
     assert ",error,RuntimeError: solver crashed," in row
     # the recorded failure is kept on resume, and run again on request
-    monkeypatch.setattr(runner_mod, "run_scenario", real)
+    monkeypatch.setattr(execute_mod, "run_scenario", real)
     again = run_sweep(path, tmp_path / "out", progress=False, plots=False)
     assert again.summaries[1]["status"] == "error" and all(again.skipped)
     retried = run_sweep(path, tmp_path / "out", progress=False, plots=False,

@@ -16,6 +16,7 @@ from uamqp.sweeps.execute import (
     run_in_process,
 )
 from uamqp.sweeps.execute import execute as execute_cases
+from uamqp.sweeps.report import write_reports
 from uamqp.sweeps.spec import Sweep, load_sweep
 
 
@@ -64,8 +65,6 @@ def run_sweep(path: str | Path, out: str | Path, *, jobs: int = 1, dask: str | N
             own.close()
             if cluster is not None:
                 cluster.close()
-    from uamqp.sweeps.report import write_reports
-
     cmd = command or f"uamqp sweep {path} --out {out}"
     write_reports(sr, out, cmd, validate_s, plots=plots)
     return sr

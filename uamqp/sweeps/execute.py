@@ -17,11 +17,18 @@ import tempfile
 import time
 import traceback
 from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import yaml
+
+from uamqp.errors import ConfigurationError
+from uamqp.reports.formatting import json_safe
 from uamqp.reports.output import MARKER, check_output_folder, results_folder
+from uamqp.reports.results import scenario_yaml, summary, write_results
+from uamqp.runner import run_scenario
 from uamqp.scenarios.schema import Scenario
 from uamqp.sweeps.spec import Case, Sweep
 
@@ -48,9 +55,6 @@ def run_case(scenario: Scenario, plots: bool = False, trajectories: bool = False
     ``trajectories`` (or ``plots``) the whole usual folder (trajectory.csv, steps.csv, and
     the figures if ``plots``). Never raises for the case itself: an exception becomes
     status ``error`` with its message."""
-    from uamqp.reports.results import _clean, scenario_yaml, summary, write_results
-    from uamqp.runner import run_scenario
-
     digest = scenario.digest()
     t0 = time.perf_counter()
     try:
@@ -58,7 +62,7 @@ def run_case(scenario: Scenario, plots: bool = False, trajectories: bool = False
     except Exception as e:  # noqa: BLE001 - any failure of one case is recorded, not fatal
         return _error_output(scenario, e, time.perf_counter() - t0)
     t1 = time.perf_counter()
-    summ = _clean(summary(run))
+    summ = json_safe(summary(run))
     if not (trajectories or plots):
         files = {"summary.json": (json.dumps(summ, indent=2) + "\n").encode(),
                  "scenario.yaml": scenario_yaml(run).encode()}
@@ -74,8 +78,6 @@ def run_case(scenario: Scenario, plots: bool = False, trajectories: bool = False
 
 
 def _error_output(scenario: Scenario, err: Exception, run_s: float) -> CaseOutput:
-    import yaml
-
     summ = {"scenario": scenario.name, "scenario_digest": scenario.digest(), "status": ERROR,
             "message": f"{type(err).__name__}: {err}", "method": scenario.method.name}
     files = {"summary.json": (json.dumps(summ, indent=2) + "\n").encode(),
@@ -138,8 +140,6 @@ def process_pool(jobs: int) -> Executor:
     """``jobs`` local worker processes."""
     def run(scenarios: list[Scenario], plots: bool, trajectories: bool
             ) -> Iterator[CaseOutput]:
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             futures = [pool.submit(run_case, sc, plots, trajectories) for sc in scenarios]
             try:
@@ -158,8 +158,6 @@ def dask_client(address: str, jobs: int, processes: bool = True) -> Any:
     Raises:
         ConfigurationError: Dask is not installed, or the scheduler cannot be reached.
     """
-    from uamqp.errors import ConfigurationError
-
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError as e:
@@ -180,12 +178,12 @@ def dask_executor(client: Any) -> Executor:
     """The cases as Dask tasks of ``client`` (each case one task, results as they finish)."""
     def run(scenarios: list[Scenario], plots: bool, trajectories: bool
             ) -> Iterator[CaseOutput]:
-        from dask.distributed import as_completed
+        from dask.distributed import as_completed as dask_completed
 
         futures = client.map(run_case, scenarios, plots=plots, trajectories=trajectories,
                              pure=False)
         try:
-            for fut in as_completed(futures):
+            for fut in dask_completed(futures):
                 yield fut.result()
         finally:
             client.cancel(futures)

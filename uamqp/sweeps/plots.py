@@ -8,10 +8,15 @@ import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+import matplotlib
 
-from uamqp.sweeps.execute import SweepRun
-from uamqp.sweeps.report import groups, line_axes, line_label
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from uamqp.sweeps.execute import SweepRun  # noqa: E402
+from uamqp.sweeps.groups import groups, line_axes, line_label  # noqa: E402
 
 _MARKERS = ("o", "s", "^", "D", "v", "P")
 _STYLES = ("-", "--", ":", "-.")
@@ -20,15 +25,6 @@ _STYLES = ("-", "--", ":", "-.")
 
 def _safe(key: str) -> str:
     return key.replace(".", "_")
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _numeric_axes(sr: SweepRun) -> list[str]:
@@ -56,7 +52,6 @@ def write_sweep_plots(sr: SweepRun, out: Path) -> dict[str, Path]:
 
 
 def _line_plot(sr: SweepRun, fig: str, x: str, lines: list[str], path: Path) -> Path:
-    plt = _pyplot()
     g = groups(sr, fig, x, lines)
     f, ax = plt.subplots(figsize=(6.4, 4.2))
     for k, (lv, d) in enumerate(g.items()):
@@ -86,7 +81,6 @@ def _log(ax: Any, sr: SweepRun, values: list[float]) -> None:
 
 def _heat_maps(sr: SweepRun, fig: str, kx: str, ky: str, lines: list[str], out: Path
                ) -> list[Path]:
-    plt = _pyplot()
     sw = sr.sweep
     xs = sorted({c.values[kx] for c in sw.cases})
     ys = sorted({c.values[ky] for c in sw.cases})
@@ -122,7 +116,6 @@ def _heat_maps(sr: SweepRun, fig: str, kx: str, ky: str, lines: list[str], out: 
 
 
 def _distribution(sr: SweepRun, fig: str, lines: list[str], path: Path) -> Path:
-    plt = _pyplot()
     g = groups(sr, fig, None, lines)
     f, ax = plt.subplots(figsize=(6.4, 4.2))
     vals_all = [v for d in g.values() for vals in d.values() for v in vals]

@@ -16,7 +16,10 @@ import numpy as np
 
 from uamqp.reports.formatting import fmt, json_safe
 from uamqp.reports.output import write_text_file
+from uamqp.reports.provenance import machine, package_versions
 from uamqp.sweeps.execute import SweepRun
+from uamqp.sweeps.groups import groups, line_axes
+from uamqp.sweeps.plots import write_sweep_plots
 
 TIMING_KEYS = frozenset({"ik_time_s", "validation_time_s", "median_step_us", "p99_step_us",
                          "max_step_us"})
@@ -97,8 +100,6 @@ def timing(sr: SweepRun) -> dict[str, Any]:
 
 
 def provenance(sr: SweepRun, command: str, validate_s: float) -> dict[str, Any]:
-    from uamqp.reports.provenance import machine, package_versions
-
     sw = sr.sweep
     cases = []
     for c, s, sk in zip(sw.cases, sr.summaries, sr.skipped):
@@ -123,33 +124,12 @@ def write_reports(sr: SweepRun, out: Path, command: str, validate_s: float,
                  provenance(sr, command, validate_s), indent=2) + "\n"),
              "md": write_text_file(out / "sweep.md", markdown(sr))}
     if plots:
-        from uamqp.sweeps.plots import write_sweep_plots
-
         paths.update(write_sweep_plots(sr, out))
     return paths
 
 
 # ---------------------------------------------------------------------------------------------
 # Markdown
-
-
-def line_axes(sr: SweepRun) -> tuple[str | None, list[str]]:
-    """(x axis, line axes) of the line plots and tables: ``plot.x`` or the first numeric
-    grid axis; one line per combination of the other grid axes (``method.name`` first)."""
-    sw = sr.sweep
-    num = [a.key for a in sw.grid_axes if all(isinstance(v, (int, float))
-                                              and not isinstance(v, bool) for v in a.values)]
-    x = sw.spec.plot.x or (num[0] if num else None)
-    rest = [a.key for a in sw.grid_axes if a.key != x and len(a.values) > 1]
-    rest.sort(key=lambda k: k != "method.name")
-    return x, rest
-
-
-def line_label(values: dict[str, Any], keys: list[str]) -> str:
-    """The label of one line: the method name bare, other axes as ``field = value``."""
-    parts = [str(values[k]) if k == "method.name" else f"{k.rsplit('.', 1)[-1]} = "
-             f"{fmt(values[k], nonfinite='-')}" for k in keys]
-    return ", ".join(parts)
 
 
 def markdown(sr: SweepRun) -> str:
@@ -184,18 +164,6 @@ def _status_counts(sr: SweepRun) -> str:
     for s in sr.summaries:
         counts[str(s.get("status"))] = counts.get(str(s.get("status")), 0) + 1
     return ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
-
-
-def groups(sr: SweepRun, fig: str, x: str | None, lines: list[str]
-           ) -> dict[str, dict[Any, list[float]]]:
-    """{line label: {x value: [figure of each case there]}} (NaN for missing or failed)."""
-    out: dict[str, dict[Any, list[float]]] = {}
-    for c, s in zip(sr.sweep.cases, sr.summaries):
-        xv = c.values.get(x) if x else ""
-        v = s.get(fig)
-        val = float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else math.nan
-        out.setdefault(line_label(c.values, lines), {}).setdefault(xv, []).append(val)
-    return out
 
 
 def _figure_table(sr: SweepRun, fig: str, x: str | None, lines: list[str]) -> list[str]:

@@ -25,7 +25,11 @@ import yaml
 from pydantic import Field, JsonValue, ValidationError
 
 from uamqp.errors import ScenarioError
+from uamqp.methods import known_method_names
+from uamqp.scenarios import load_scenario
+from uamqp.scenarios.loader import _yaml_problem, check_scenario_data, parse_yaml
 from uamqp.scenarios.schema import Scenario
+from uamqp.scenarios.shipped import resolve_scenario, shipped_dir
 from uamqp.scenarios.values import Int
 from uamqp.scenarios.values import Spec as _Spec
 
@@ -205,8 +209,6 @@ def set_path(data: dict[str, Any], key: str, value: Any) -> str | None:
 
 
 def _read_spec(path: Path) -> SweepSpec:
-    from uamqp.scenarios.loader import _yaml_problem, parse_yaml
-
     name = str(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -232,8 +234,6 @@ def shipped_sweep(arg: str | Path) -> Path:
     Raises:
         ScenarioError: neither exists; the message lists the shipped sweeps.
     """
-    from uamqp.scenarios.shipped import shipped_dir
-
     path = Path(arg)
     if path.is_file():
         return path
@@ -266,8 +266,6 @@ def _spec_problems(err: ValidationError) -> list[tuple[str, str]]:
 
 def _resolve_base(spec: SweepSpec, path: Path) -> Path:
     """``base``: relative to the sweep file, absolute, or a shipped scenario name."""
-    from uamqp.scenarios.shipped import resolve_scenario
-
     p = Path(spec.base).expanduser()
     cand = p if p.is_absolute() else path.resolve().parent / p
     if cand.is_file():
@@ -286,9 +284,6 @@ def load_sweep(path: str | Path) -> Sweep:
         ScenarioError: every problem of the file, its base scenario or any case (dotted key
             paths: ``axes.<field>`` for a swept field, ``set.<field>``, ``base.<field>``).
     """
-    from uamqp.methods import known_method_names
-    from uamqp.scenarios import load_scenario
-
     path = Path(path)
     spec = _read_spec(path)
     base_path = _resolve_base(spec, path)
@@ -335,9 +330,6 @@ def _draws(sweep: Sweep) -> dict[str, list[float]]:
 
 def build_cases(sweep: Sweep) -> list[Case]:
     """Every case in order, validated; raises one ScenarioError listing the problems."""
-    from uamqp.methods import known_method_names
-    from uamqp.scenarios.loader import check_scenario_data
-
     base_data = sweep.base.resolved()
     problems: list[tuple[str, str]] = []
     for key, value in sweep.spec.set.items():
