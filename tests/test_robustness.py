@@ -153,13 +153,21 @@ def one_error_line(capsys) -> str:
 
 @pytest.fixture
 def no_run(monkeypatch):
-    """Fail the test if a run (the computation) starts."""
+    """Fail the test if a run (the computation) starts: every module that imported
+    ``run_scenario`` (the commands and reports, imported here first) calls ``boom``."""
+    import sys
+
     import uamqp.runner
+    from uamqp.cli.main import build_parser
 
     def boom(*a, **k):
         raise AssertionError("the computation started before the arguments were checked")
 
-    monkeypatch.setattr(uamqp.runner, "run_scenario", boom)
+    build_parser()  # imports every command module
+    real = uamqp.runner.run_scenario
+    for name, mod in list(sys.modules.items()):
+        if name.startswith("uamqp") and getattr(mod, "run_scenario", None) is real:
+            monkeypatch.setattr(mod, "run_scenario", boom)
 
 
 # ------------------------------------------------------------------------------- defect 3
@@ -372,10 +380,10 @@ def test_8_shipped_scenarios_run_by_name_from_any_directory(tmp_path, monkeypatc
 
 
 def test_8_reproduce_that_finds_no_case_is_an_error(tmp_path, monkeypatch, capsys):
-    import uamqp.scenarios.shipped as shipped
+    import uamqp.cli.reproduce as reproduce_cmd
 
     (tmp_path / "empty" / "paper").mkdir(parents=True)
-    monkeypatch.setattr(shipped, "shipped_dir", lambda: tmp_path / "empty")
+    monkeypatch.setattr(reproduce_cmd, "shipped_dir", lambda: tmp_path / "empty")
     out, doc = tmp_path / "rep", tmp_path / "docs" / "reproduction.md"
     assert main(["reproduce", "--out", str(out), "--doc", str(doc), "--quiet"]) == 2
     assert "no scenario files" in capsys.readouterr().err

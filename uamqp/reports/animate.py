@@ -38,6 +38,11 @@ import pinocchio as pin
 
 from uamqp.errors import ModelError, ParameterError, UamqpError
 from uamqp.robot.model import RobotModel
+from uamqp.scenarios import load_scenario
+from uamqp.scenarios.robots import build_robot
+
+# meshcat (and umsgpack, which it brings) is the optional extra uamqp[viz]: imported inside
+# the functions that draw, so that this module and `uamqp animate --help` work without it.
 
 EE_CHECK_TOL_M = 1e-6  # FK EE vs the CSV's ee columns (written with 10 significant digits)
 MAX_PATH_POINTS = 2000  # polyline vertices per path (file size)
@@ -139,9 +144,6 @@ def load_results(results_dir: Path | str):
         ResultsFolderError: not a folder, scenario.yaml or trajectory.csv missing, or the
         robot of scenario.yaml cannot be built (ScenarioError propagates as it is).
     """
-    from uamqp.scenarios import load_scenario
-    from uamqp.scenarios.robots import build_robot
-
     d = Path(results_dir)
     if not d.is_dir():
         raise ResultsFolderError(d, "not a folder (expected a results folder written by "

@@ -18,7 +18,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
+from uamqp.core.planner import plan_open_loop_core
+from uamqp.errors import ParameterError
 from uamqp.ik.planner import plan_open_loop
 from uamqp.methods import (
     available_methods,
@@ -28,10 +31,14 @@ from uamqp.methods import (
     options_for,
 )
 from uamqp.reports.output import results_folder, write_text_file
+from uamqp.reports.plots import plot_step_times
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.runner import prepare
 from uamqp.scenarios import Scenario
+from uamqp.scenarios.loader import parse_yaml
 from uamqp.simulation import ValidationSimulator
+from uamqp.simulation.spatial import SpatialValidationSimulator
+from uamqp.spatial_runner import core_task, hover_for, prepare_spatial
 
 Log = Callable[[str], None]
 
@@ -52,11 +59,6 @@ def parse_method_spec(spec: str) -> tuple[str, dict[str, Any]]:
 
     E.g. ``qp-daqp:max_iter=50`` times the DAQP backend with another iteration cap.
     """
-    import yaml
-
-    from uamqp.errors import ParameterError
-    from uamqp.scenarios.loader import parse_yaml
-
     name, _, rest = spec.partition(":")
     overrides: dict[str, Any] = {}
     for item in filter(None, (s.strip() for s in rest.split(";"))):
@@ -128,9 +130,6 @@ def _planner(scenario: Scenario, name: str, method_options: dict[str, Any]):
     """(make a fresh method, run the IK phase with it, the trajectory, n): the planar path
     (``plan_open_loop``) or the spatial core's (``plan_open_loop_core``)."""
     if scenario.model.is_spatial or is_core_only(name):
-        from uamqp.core.planner import plan_open_loop_core
-        from uamqp.spatial_runner import core_task, hover_for, prepare_spatial
-
         robot, th0, trajectory, payload = prepare_spatial(scenario)
         task, hover = core_task(scenario), hover_for(scenario, robot, th0)
         opts = dict(method_options)
@@ -231,9 +230,6 @@ def bench_validation(scenario: Scenario) -> dict[str, Any]:
     scenario's own method (default simulator step)."""
     settings = scenario.simulation_settings()
     if scenario.model.is_spatial:
-        from uamqp.simulation.spatial import SpatialValidationSimulator
-        from uamqp.spatial_runner import hover_for, prepare_spatial
-
         robot, th0, trajectory, payload = prepare_spatial(scenario)
         make, run_plan, _, _ = _planner(scenario, scenario.method.name,
                                         dict(scenario.method.options))
@@ -435,8 +431,6 @@ def write_report(report: dict[str, Any], out_dir: Path, doc_path: Path | None, c
 
 def _write_plot(plot_path: Path, out_dir: Path, tmp: Path, samples: Mapping[str, Any]) -> Path:
     """The step-time plot; one inside ``out_dir`` is written into its temporary copy."""
-    from uamqp.reports.plots import plot_step_times
-
     inside = plot_path.resolve().parent == out_dir.resolve()
     target = tmp / plot_path.name if inside else plot_path
     plot_step_times(target, samples, title="IK step time per method (all scenarios)",
