@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from uamqp.reports.spatial_plots import plot_strobe_3d, plot_time_series_3d
 from uamqp.spatial_runner import SpatialRunResult
 
 
@@ -49,8 +50,6 @@ def spatial_step_rows(run: SpatialRunResult) -> tuple[list[str], list[list[Any]]
 
 
 def write_spatial_plots(run: SpatialRunResult, out: Path) -> dict[str, Path]:
-    from uamqp.reports.spatial_plots import plot_strobe_3d, plot_time_series_3d
-
     title = f"{run.scenario.name} - {run.method}"
     return {
         "strobe": plot_strobe_3d(out / "strobe.png", run.robot, run.sim, title=title,
