@@ -8,7 +8,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from uamqp.cli.cli_args import check_int
+from uamqp.cli.cli_args import EXIT_CODES, check_int
 from uamqp.errors import ParameterError
 from uamqp.sweeps import run_sweep
 from uamqp.sweeps.execute import ERROR
@@ -34,7 +34,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                   for s in sr.summaries)
     print(f"{sr.sweep.spec.name}: {len(sr.summaries)} cases ({sum(sr.skipped)} skipped, "
           f"{n_err} failed, {stopped} stopped early) -> {out}/sweep.csv", file=sys.stdout)
-    return 3 if n_err else 0
+    return EXIT_CODES["stopped"] if n_err else EXIT_CODES["completed"]
 
 
 def register(s: argparse.ArgumentParser) -> None:
