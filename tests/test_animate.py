@@ -5,7 +5,6 @@ the links join the joints, the planar and free-flyer runs of one task draw the s
 
 from __future__ import annotations
 
-import argparse
 import csv
 import re
 from pathlib import Path
@@ -313,10 +312,9 @@ def test_twelve_second_run_stays_small(spatial_dir, tmp_path):
 
 # -- command line ----------------------------------------------------------------------------------
 def test_cli_writes_the_file(spatial_dir, tmp_path, capsys):
-    from uamqp.cli.animate import register
+    from uamqp.cli.main import build_parser
 
-    p = argparse.ArgumentParser(prog="uamqp")
-    register(p.add_subparsers(dest="command", required=True).add_parser("animate"))
+    p = build_parser()
     out = tmp_path / "cli.html"
     args = p.parse_args(["animate", str(spatial_dir), "--out", str(out), "--fps", "10"])
     assert args.func(args) == 0

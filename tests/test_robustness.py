@@ -155,15 +155,17 @@ def one_error_line(capsys) -> str:
 def no_run(monkeypatch):
     """Fail the test if a run (the computation) starts: every module that imported
     ``run_scenario`` (the commands and reports, imported here first) calls ``boom``."""
+    import importlib
     import sys
 
     import uamqp.runner
-    from uamqp.cli.main import build_parser
+    from uamqp.cli.main import COMMANDS
 
     def boom(*a, **k):
         raise AssertionError("the computation started before the arguments were checked")
 
-    build_parser()  # imports every command module
+    for name in COMMANDS:
+        importlib.import_module(f"uamqp.cli.{name}")
     real = uamqp.runner.run_scenario
     for name, mod in list(sys.modules.items()):
         if name.startswith("uamqp") and getattr(mod, "run_scenario", None) is real:

@@ -17,14 +17,3 @@ def cmd_animate(args: argparse.Namespace) -> int:
     print(f"{fr.name} ({fr.method}): {fr.n_frames} frames over {fr.t[-1]:.2f} s -> {out} "
           f"({size_mb:.2f} MB)", file=sys.stderr)
     return 0
-
-
-def register(a: argparse.ArgumentParser) -> None:
-    """The arguments of ``uamqp animate``."""
-    a.add_argument("results_dir", help="results folder written by `uamqp run` (scenario.yaml, "
-                   "trajectory.csv)")
-    a.add_argument("--out", help="HTML file to write (default RESULTS_DIR/animation.html)")
-    a.add_argument("--fps", type=float, default=30.0,
-                   help="animation frames per second of simulated time (default 30, at most "
-                   "240)")
-    a.set_defaults(func=cmd_animate)

@@ -56,23 +56,3 @@ def cmd_bench(args: argparse.Namespace) -> int:
               + (f"  x{r['ratio_to_paper']:.0f} vs paper" if r["ratio_to_paper"] else ""))
     print("wrote " + ", ".join(str(p) for p in written.values()))
     return 0
-
-
-def register(b: argparse.ArgumentParser) -> None:
-    """The arguments of ``uamqp bench``."""
-    b.add_argument("scenarios", nargs="*", help="scenario YAML files or shipped names "
-                   "(default: the shipped scenarios/paper/*.yaml and scenarios/qp/*.yaml)")
-    b.add_argument("--methods", help="comma-separated method names, each optionally with "
-                   "option overrides, e.g. qp-osqp:max_iter=50 (default: the "
-                   "scenario's own plus every applicable available method)")
-    b.add_argument("--repeats", type=int, default=5, help="timed repeats per case (default 5)")
-    b.add_argument("--warmup", type=int, default=1, help="untimed warm-up runs (default 1)")
-    b.add_argument("--out", default="results/bench", help="folder of bench.json")
-    b.add_argument("--doc", default="docs/benchmarks.md",
-                   help="Markdown report to write ('' for none)")
-    b.add_argument("--plot", default="docs/figures/bench_step_times.png",
-                   help="step-time plot ('' for DIR/bench_step_times.png)")
-    b.add_argument("--no-validation", action="store_true",
-                   help="skip the validation-simulator timing")
-    b.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    b.set_defaults(func=cmd_bench, argv=None)

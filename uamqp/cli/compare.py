@@ -25,16 +25,3 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(markdown_table(rows))
     print(f"-> {out}/comparison.md, comparison.json, comparison.png", file=sys.stderr)
     return exit_code([r.get("final_status", "error") for r in rows.values()])
-
-
-def register(c: argparse.ArgumentParser) -> None:
-    """The arguments of ``uamqp compare``."""
-    c.add_argument("scenario", help="scenario YAML file, or a shipped scenario by name")
-    c.add_argument("--methods", required=True,
-                   help="comma-separated method names (as in scenario files), e.g. "
-                   "egj,qp-proxqp,qp-osqp")
-    c.add_argument("--out", help="output folder (default results/<scenario>_cmp)")
-    c.add_argument("--summary-only", action="store_true",
-                   help="write only comparison.md, comparison.json and comparison.png (no "
-                   "per-method result folders)")
-    c.set_defaults(func=cmd_compare)

@@ -6,54 +6,167 @@ import argparse
 import importlib
 import os
 import sys
-from collections.abc import Iterable
+from collections.abc import Callable
 
 from uamqp.cli.cli_args import EXIT_CODES
 from uamqp.errors import UamqpError
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
-COMMANDS: dict[str, tuple[str, str]] = {
-    "run": ("uamqp.cli.run", "run one scenario file and write its results folder"),
-    "reproduce": ("uamqp.cli.reproduce", "run every paper scenario, regenerate "
-                  "docs/reproduction.md"),
-    "methods": ("uamqp.cli.methods", "list method names and whether they are installed"),
-    "compare": ("uamqp.cli.compare", "run one scenario with several methods, side by side"),
-    "bench": ("uamqp.cli.bench", "time the IK step per method and the validation simulator; "
-              "regenerate docs/benchmarks.md"),
-    "spatial": ("uamqp.cli.spatial", "run every spatial scenario on the core and regenerate "
-                "the results table of docs/spatial.md"),
-    "animate": ("uamqp.cli.animate", "write a self-contained 3-D HTML animation of a results "
-                "folder (UAV, arm, desired and simulated EE paths)"),
-    "sweep": ("uamqp.cli.sweep", "run a scenario over a grid or Monte Carlo samples of its "
-              "fields (model mismatch, payload, gains, method)"),
+Command = Callable[[argparse.Namespace], int]
+
+
+def _command(name: str) -> Command:
+    """``cmd_<name>(args)`` of the module ``uamqp.cli.<name>``, imported when the command
+    runs: the commands import the pipeline (Pinocchio, SciPy, matplotlib: over a second),
+    which ``uamqp --help``, ``uamqp run --help`` and a mistyped option do not need."""
+    def run(args: argparse.Namespace) -> int:
+        return getattr(importlib.import_module(f"uamqp.cli.{name}"), f"cmd_{name}")(args)
+
+    run.__name__ = f"cmd_{name}"
+    return run
+
+
+def _run_arguments(r: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp run``."""
+    r.add_argument("scenario", help="scenario YAML file, or a shipped scenario by name such "
+                   "as paper/s6_egj_line")
+    r.add_argument("--out", help="results folder (default results/<scenario name>)")
+    r.add_argument("--method", help="override the scenario's method (same names as files)")
+    r.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    r.add_argument("--quiet", action="store_true", help="no progress output")
+    r.set_defaults(func=_command("run"))
+
+
+def _reproduce_arguments(rp: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp reproduce``."""
+    rp.add_argument("--out", default="results/reproduction", help="results root folder")
+    rp.add_argument("--doc", default="docs/reproduction.md", help="Markdown report to write")
+    rp.add_argument("--no-plots", action="store_true")
+    rp.add_argument("--paper-only", action="store_true",
+                    help="skip the drift-free (beyond the paper) reruns")
+    rp.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                    help="worker processes, one case each (default: all cores)")
+    rp.add_argument("--quiet", action="store_true")
+    rp.set_defaults(func=_command("reproduce"))
+
+
+def _methods_arguments(m: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp methods`` (none)."""
+    m.set_defaults(func=_command("methods"))
+
+
+def _compare_arguments(c: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp compare``."""
+    c.add_argument("scenario", help="scenario YAML file, or a shipped scenario by name")
+    c.add_argument("--methods", required=True,
+                   help="comma-separated method names (as in scenario files), e.g. "
+                   "egj,qp-proxqp,qp-osqp")
+    c.add_argument("--out", help="output folder (default results/<scenario>_cmp)")
+    c.add_argument("--summary-only", action="store_true",
+                   help="write only comparison.md, comparison.json and comparison.png (no "
+                   "per-method result folders)")
+    c.set_defaults(func=_command("compare"))
+
+
+def _bench_arguments(b: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp bench``."""
+    b.add_argument("scenarios", nargs="*", help="scenario YAML files or shipped names "
+                   "(default: the shipped scenarios/paper/*.yaml and scenarios/qp/*.yaml)")
+    b.add_argument("--methods", help="comma-separated method names, each optionally with "
+                   "option overrides, e.g. qp-osqp:max_iter=50 (default: the "
+                   "scenario's own plus every applicable available method)")
+    b.add_argument("--repeats", type=int, default=5, help="timed repeats per case (default 5)")
+    b.add_argument("--warmup", type=int, default=1, help="untimed warm-up runs (default 1)")
+    b.add_argument("--out", default="results/bench", help="folder of bench.json")
+    b.add_argument("--doc", default="docs/benchmarks.md",
+                   help="Markdown report to write ('' for none)")
+    b.add_argument("--plot", default="docs/figures/bench_step_times.png",
+                   help="step-time plot ('' for DIR/bench_step_times.png)")
+    b.add_argument("--no-validation", action="store_true",
+                   help="skip the validation-simulator timing")
+    b.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    b.set_defaults(func=_command("bench"), argv=None)
+
+
+def _spatial_arguments(s: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp spatial``."""
+    s.add_argument("--out", default="results/spatial", help="results root folder")
+    s.add_argument("--doc", default="docs/spatial.md",
+                   help="Markdown file with the spatial-results markers ('' for none)")
+    s.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="worker processes, one scenario each (default: all cores)")
+    s.add_argument("--no-plots", action="store_true", help="skip the figures")
+    s.add_argument("--no-compare", action="store_true",
+                   help="skip the side-by-side comparisons with fixed-base, pink, gj, egj and "
+                   "the QP")
+    s.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    s.set_defaults(func=_command("spatial"))
+
+
+def _animate_arguments(a: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp animate``."""
+    a.add_argument("results_dir", help="results folder written by `uamqp run` (scenario.yaml, "
+                   "trajectory.csv)")
+    a.add_argument("--out", help="HTML file to write (default RESULTS_DIR/animation.html)")
+    a.add_argument("--fps", type=float, default=30.0,
+                   help="animation frames per second of simulated time (default 30, at most "
+                   "240)")
+    a.set_defaults(func=_command("animate"))
+
+
+def _sweep_arguments(s: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp sweep``."""
+    s.add_argument("sweep", help="sweep YAML file, or a shipped sweep by name such as "
+                   "sweeps/paper_line_payload")
+    s.add_argument("--out", help="results folder (default results/sweeps/<file name>)")
+    s.add_argument("--jobs", type=int, default=1, help="local worker processes (default 1: "
+                   "this process); with --dask local the LocalCluster's workers")
+    s.add_argument("--dask", metavar="ADDRESS", help="run the cases on the Dask scheduler at "
+                   "ADDRESS (tcp://host:8786), or 'local' for a LocalCluster; needs "
+                   'pip install "uamqp[dask]"')
+    s.add_argument("--no-plots", action="store_true", help="skip the sweep's figures")
+    s.add_argument("--case-plots", action="store_true", help="also the figures of every case")
+    s.add_argument("--trajectories", action="store_true", help="also trajectory.csv and "
+                   "steps.csv of every case (about 10 %% more time per case)")
+    s.add_argument("--retry-failed", action="store_true",
+                   help="run again the cases recorded with status error")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=_command("sweep"))
+
+
+COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None]]] = {
+    "run": ("run one scenario file and write its results folder", _run_arguments),
+    "reproduce": ("run every paper scenario, regenerate docs/reproduction.md",
+                  _reproduce_arguments),
+    "methods": ("list method names and whether they are installed", _methods_arguments),
+    "compare": ("run one scenario with several methods, side by side", _compare_arguments),
+    "bench": ("time the IK step per method and the validation simulator; regenerate "
+              "docs/benchmarks.md", _bench_arguments),
+    "spatial": ("run every spatial scenario on the core and regenerate the results table of "
+                "docs/spatial.md", _spatial_arguments),
+    "animate": ("write a self-contained 3-D HTML animation of a results folder (UAV, arm, "
+                "desired and simulated EE paths)", _animate_arguments),
+    "sweep": ("run a scenario over a grid or Monte Carlo samples of its fields (model "
+              "mismatch, payload, gains, method)", _sweep_arguments),
 }
-"""Command name -> (its module, its one-line help), in the order of ``uamqp --help``.
-
-Each module has ``register(parser)``, which adds the command's arguments and sets ``func``.
-A command's module is imported only when that command is parsed: the commands import the
-whole pipeline (Pinocchio, SciPy, matplotlib; over a second), which ``uamqp --help`` and
-the one-line error of a bad command do not need."""
+"""Command name -> (its help line, the function adding its arguments), in the order of
+``uamqp --help``; the work is ``cmd_<name>`` in the module ``uamqp.cli.<name>``."""
 
 
-def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
-    """The ``uamqp`` parser with the arguments of ``commands`` (default: every command); the
-    other commands are listed with their help line only."""
+def build_parser() -> argparse.ArgumentParser:
+    """The ``uamqp`` parser: one sub-command per entry of :data:`COMMANDS`."""
     p = argparse.ArgumentParser(prog="uamqp", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
-    full = set(COMMANDS if commands is None else commands)
-    for name, (module, help_text) in COMMANDS.items():
-        parser = sub.add_parser(name, help=help_text)
-        if name in full:
-            importlib.import_module(module).register(parser)
+    for name, (help_text, add_arguments) in COMMANDS.items():
+        add_arguments(sub.add_parser(name, help=help_text))
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``uamqp`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code
     (:data:`uamqp.cli.cli_args.EXIT_CODES`)."""
-    argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser(argv[:1]).parse_args(argv)
+    args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except UamqpError as e:

@@ -12,8 +12,3 @@ def cmd_methods(args: argparse.Namespace) -> int:
     for name in known_method_names():
         print(f"  {name:<16} {'available' if name in avail else 'not installed'}")
     return 0
-
-
-def register(m: argparse.ArgumentParser) -> None:
-    """The arguments of ``uamqp methods`` (none)."""
-    m.set_defaults(func=cmd_methods)

@@ -4,7 +4,6 @@ the paper's figures, as docs/reproduction.md."""
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
 from uamqp.cli.cli_args import check_int, exit_code
@@ -23,16 +22,3 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                       progress_enabled=not args.quiet, jobs=args.jobs)
     print(f"wrote {args.doc} and {args.out}/")
     return exit_code([c.paper_mode.get("status", "failed") for c in cases])
-
-
-def register(rp: argparse.ArgumentParser) -> None:
-    """The arguments of ``uamqp reproduce``."""
-    rp.add_argument("--out", default="results/reproduction", help="results root folder")
-    rp.add_argument("--doc", default="docs/reproduction.md", help="Markdown report to write")
-    rp.add_argument("--no-plots", action="store_true")
-    rp.add_argument("--paper-only", action="store_true",
-                    help="skip the drift-free (beyond the paper) reruns")
-    rp.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                    help="worker processes, one case each (default: all cores)")
-    rp.add_argument("--quiet", action="store_true")
-    rp.set_defaults(func=cmd_reproduce)

@@ -47,14 +47,3 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"{sc.name} ({run.method}) -> {out}")
     print_summary(summary(run))
     return exit_code([run.status])
-
-
-def register(r: argparse.ArgumentParser) -> None:
-    """The arguments of ``uamqp run``."""
-    r.add_argument("scenario", help="scenario YAML file, or a shipped scenario by name such "
-                   "as paper/s6_egj_line")
-    r.add_argument("--out", help="results folder (default results/<scenario name>)")
-    r.add_argument("--method", help="override the scenario's method (same names as files)")
-    r.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
-    r.add_argument("--quiet", action="store_true", help="no progress output")
-    r.set_defaults(func=cmd_run)

@@ -4,7 +4,6 @@ the core, validated in 3-D, as the results table of docs/spatial.md."""
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -27,18 +26,3 @@ def cmd_spatial(args: argparse.Namespace) -> int:
     if bad:
         print(f"stopped or degraded (see the table): {', '.join(bad)}", file=sys.stderr)
     return 0
-
-
-def register(s: argparse.ArgumentParser) -> None:
-    """The arguments of ``uamqp spatial``."""
-    s.add_argument("--out", default="results/spatial", help="results root folder")
-    s.add_argument("--doc", default="docs/spatial.md",
-                   help="Markdown file with the spatial-results markers ('' for none)")
-    s.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                   help="worker processes, one scenario each (default: all cores)")
-    s.add_argument("--no-plots", action="store_true", help="skip the figures")
-    s.add_argument("--no-compare", action="store_true",
-                   help="skip the side-by-side comparisons with fixed-base, pink, gj, egj and "
-                   "the QP")
-    s.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    s.set_defaults(func=cmd_spatial)

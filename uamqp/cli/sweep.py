@@ -35,23 +35,3 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(f"{sr.sweep.spec.name}: {len(sr.summaries)} cases ({sum(sr.skipped)} skipped, "
           f"{n_err} failed, {stopped} stopped early) -> {out}/sweep.csv", file=sys.stdout)
     return EXIT_CODES["stopped"] if n_err else EXIT_CODES["completed"]
-
-
-def register(s: argparse.ArgumentParser) -> None:
-    """The arguments of ``uamqp sweep``."""
-    s.add_argument("sweep", help="sweep YAML file, or a shipped sweep by name such as "
-                   "sweeps/paper_line_payload")
-    s.add_argument("--out", help="results folder (default results/sweeps/<file name>)")
-    s.add_argument("--jobs", type=int, default=1, help="local worker processes (default 1: "
-                   "this process); with --dask local the LocalCluster's workers")
-    s.add_argument("--dask", metavar="ADDRESS", help="run the cases on the Dask scheduler at "
-                   "ADDRESS (tcp://host:8786), or 'local' for a LocalCluster; needs "
-                   'pip install "uamqp[dask]"')
-    s.add_argument("--no-plots", action="store_true", help="skip the sweep's figures")
-    s.add_argument("--case-plots", action="store_true", help="also the figures of every case")
-    s.add_argument("--trajectories", action="store_true", help="also trajectory.csv and "
-                   "steps.csv of every case (about 10 %% more time per case)")
-    s.add_argument("--retry-failed", action="store_true",
-                   help="run again the cases recorded with status error")
-    s.add_argument("--quiet", action="store_true", help="no progress bar")
-    s.set_defaults(func=cmd_sweep)
