@@ -1,4 +1,4 @@
-"""The core QP (uamqp.core.qp): hard mode is the exact 3-D EGJ where no inequality is active,
+"""The core QP (uamqp.qp.method): hard mode is the exact 3-D EGJ where no inequality is active,
 the planar QP on the paper robot, limits (position, velocity, acceleration) hold after every
 step with tightened limits, bounded torque holds per axis, options are named."""
 
@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from uamqp.core.planner import plan_open_loop
-from uamqp.core.qp import QpMethod
+from uamqp.qp.method import QpMethod
 from uamqp.errors import ParameterError
 from uamqp.methods import METHODS, known_method_names, make_method
 from uamqp.runner import hover_for, prepare

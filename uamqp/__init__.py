@@ -20,12 +20,10 @@ The whole API a script needs (README.md, examples/):
 * errors: :class:`UamqpError` and its subclasses.
 """
 
+from importlib import import_module as _import_module
 from importlib import metadata as _metadata
+from typing import TYPE_CHECKING
 
-from uamqp.core.closed_loop import ClosedLoopController
-from uamqp.core.planner import PlanOptions, plan_open_loop
-from uamqp.core.result import StepResult, StepStatus
-from uamqp.core.tasks import TaskSpec
 from uamqp.errors import (
     ConfigurationError,
     DivergenceError,
@@ -36,24 +34,62 @@ from uamqp.errors import (
     SolverNotFoundError,
     UamqpError,
 )
-from uamqp.hover_pid import HoverPidParams, PidGains
-from uamqp.methods import available_methods, make_method
-from uamqp.robot import (
-    LinkSpec3D,
-    ParametricUam,
-    RobotModel,
-    RobotState,
-    build_parametric,
-    example_robot,
-    load_urdf,
-    load_urdf_pair,
-    paper_robot,
-)
-from uamqp.robot.initial import balance_joints, balanced_last_joint
-from uamqp.runner import RunResult, run_scenario
-from uamqp.scenarios import Scenario, load_scenario
-from uamqp.simulation import SimulationSettings, ValidationSimulator
-from uamqp.trajectories.spatial import circle_3d, line_3d, load_picking_3d
+
+# The public names load on first use (PEP 562), so that `import uamqp` (and the CLI's
+# `--help` and its bad-input errors) do not pay for Pinocchio, the QP backends and matplotlib.
+_LAZY = {
+    "ClosedLoopController": "uamqp.core.closed_loop",
+    "PlanOptions": "uamqp.core.planner", "plan_open_loop": "uamqp.core.planner",
+    "StepResult": "uamqp.core.result", "StepStatus": "uamqp.core.result",
+    "TaskSpec": "uamqp.core.tasks",
+    "HoverPidParams": "uamqp.hover_pid", "PidGains": "uamqp.hover_pid",
+    "available_methods": "uamqp.methods", "make_method": "uamqp.methods",
+    "LinkSpec3D": "uamqp.robot.parametric", "ParametricUam": "uamqp.robot.parametric",
+    "build_parametric": "uamqp.robot.parametric", "paper_robot": "uamqp.robot.parametric",
+    "RobotModel": "uamqp.robot.model", "RobotState": "uamqp.robot.state",
+    "example_robot": "uamqp.robot.library",
+    "load_urdf": "uamqp.robot.urdf", "load_urdf_pair": "uamqp.robot.urdf",
+    "balance_joints": "uamqp.robot.initial", "balanced_last_joint": "uamqp.robot.initial",
+    "RunResult": "uamqp.runner", "run_scenario": "uamqp.runner",
+    "Scenario": "uamqp.scenarios.schema", "load_scenario": "uamqp.scenarios.loader",
+    "SimulationSettings": "uamqp.simulation.validation",
+    "ValidationSimulator": "uamqp.simulation.validation",
+    "circle_3d": "uamqp.trajectories.spatial", "line_3d": "uamqp.trajectories.spatial",
+    "load_picking_3d": "uamqp.trajectories.spatial",
+}
+
+if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
+    from uamqp.core.closed_loop import ClosedLoopController
+    from uamqp.core.planner import PlanOptions, plan_open_loop
+    from uamqp.core.result import StepResult, StepStatus
+    from uamqp.core.tasks import TaskSpec
+    from uamqp.hover_pid import HoverPidParams, PidGains
+    from uamqp.methods import available_methods, make_method
+    from uamqp.robot.initial import balance_joints, balanced_last_joint
+    from uamqp.robot.library import example_robot
+    from uamqp.robot.model import RobotModel
+    from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
+    from uamqp.robot.state import RobotState
+    from uamqp.robot.urdf import load_urdf, load_urdf_pair
+    from uamqp.runner import RunResult, run_scenario
+    from uamqp.scenarios.loader import load_scenario
+    from uamqp.scenarios.schema import Scenario
+    from uamqp.simulation.validation import SimulationSettings, ValidationSimulator
+    from uamqp.trajectories.spatial import circle_3d, line_3d, load_picking_3d
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'uamqp' has no attribute {name!r}")
+    value = getattr(_import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 try:
     __version__ = _metadata.version("uamqp")

@@ -6,7 +6,7 @@ is one of them) and returns a :class:`~uamqp.core.result.StepResult`:
 
 * exact inverses (:mod:`uamqp.core.methods`): ``trolley`` (Sec. 4), ``gj`` (Sec. 5),
   ``egj`` (Sec. 6);
-* the QP of a step (:mod:`uamqp.core.qp`, docs/qp.md): ``qp-<backend>`` for the native
+* the QP of a step (:mod:`uamqp.qp.method`, docs/qp.md): ``qp-<backend>`` for the native
   backends (proxqp, osqp, daqp, quadprog) and for every other solver qpsolvers knows;
 * baselines (:mod:`uamqp.core.baselines`): ``fixed-base`` (arm-only IK) and ``pink``.
 
@@ -39,7 +39,7 @@ from uamqp.core.methods import (
     exact_factory,
     exact_options,
 )
-from uamqp.core.qp import QpMethod, qp_factory
+from uamqp.qp.method import QpMethod, qp_factory
 from uamqp.core.tasks import TaskSpec
 from uamqp.errors import ParameterError, SolverNotFoundError
 from uamqp.qp.backends import NATIVE_BACKENDS, QpsolversBackend

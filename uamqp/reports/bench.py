@@ -18,13 +18,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from uamqp.core.planner import plan_open_loop
+from uamqp.errors import ParameterError
 from uamqp.methods import available_methods, options_for
 from uamqp.provenance import machine, package_versions
 from uamqp.reports.output import results_folder, write_text_file
+from uamqp.reports.plots import plot_step_times
 from uamqp.runner import hover_for, make_method_for, prepare
 from uamqp.scenarios import Scenario
+from uamqp.scenarios.loader import parse_yaml
 from uamqp.simulation import ValidationSimulator
 
 Log = Callable[[str], None]
@@ -46,11 +50,6 @@ def parse_method_spec(spec: str) -> tuple[str, dict[str, Any]]:
 
     E.g. ``qp-daqp:max_iter=50`` times the DAQP backend with another iteration cap.
     """
-    import yaml
-
-    from uamqp.errors import ParameterError
-    from uamqp.scenarios.loader import parse_yaml
-
     name, _, rest = spec.partition(":")
     overrides: dict[str, Any] = {}
     for item in filter(None, (s.strip() for s in rest.split(";"))):
@@ -399,8 +398,6 @@ def write_report(report: dict[str, Any], out_dir: Path, doc_path: Path | None, c
 
 def _write_plot(plot_path: Path, out_dir: Path, tmp: Path, samples: Mapping[str, Any]) -> Path:
     """The step-time plot; one inside ``out_dir`` is written into its temporary copy."""
-    from uamqp.reports.plots import plot_step_times
-
     inside = plot_path.resolve().parent == out_dir.resolve()
     target = tmp / plot_path.name if inside else plot_path
     plot_step_times(target, samples, title="IK step time per method (all scenarios)",

@@ -22,43 +22,19 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import NullLocator  # noqa: E402
 
 from uamqp.errors import ParameterError  # noqa: E402
+from uamqp.reports.figure_io import out_path, positive_or_nan, save_figure  # noqa: E402
 from uamqp.robot.model import RobotModel  # noqa: E402
 from uamqp.simulation.result import SimulationResult  # noqa: E402
 
 __all__ = ["plot_comparison", "plot_step_times", "plot_strobe", "plot_time_series"]
 
-DPI = 120
 UAV_HALF_WIDTH_M = 0.15
 VIEWS = (("side (x-z)", 0, 2), ("top (x-y)", 0, 1))
 _MARK_STYLE = {"color": "0.35", "linestyle": "--", "linewidth": 1.0}
-
-
-def _out_path(path: str | os.PathLike[str]) -> Path:
-    p = Path(path)
-    if not p.suffix:
-        p = p.with_suffix(".png")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    return p
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    try:
-        fig.savefig(path, format="png", dpi=DPI, bbox_inches="tight")
-    finally:
-        plt.close(fig)
-    return path
-
-
-def _positive_or_nan(values: np.ndarray) -> np.ndarray:
-    """Copy with non-finite and non-positive entries replaced by NaN (for log axes)."""
-    v = np.array(values, dtype=float, copy=True)
-    v[~np.isfinite(v) | (v <= 0.0)] = np.nan
-    return v
 
 
 def _symlog_axis(ax: plt.Axes, series: Sequence[np.ndarray]) -> None:
@@ -161,7 +137,7 @@ def plot_strobe(
     if robot.base != "planar":
         return plot_strobe_views(path, robot, sim, title=title, frames=frames)
     bounds = _panel_bounds(t, splits)
-    out = _out_path(path)
+    out = out_path(path)
     data = robot.model.createData()  # built once, reused for every frame
     xz = [0, 2]
 
@@ -243,7 +219,7 @@ def plot_strobe(
                frameon=False, bbox_to_anchor=(0.5, -0.02))
     fig.suptitle(title)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 # --------------------------------------------------------------------------------------------
@@ -287,7 +263,7 @@ def plot_strobe_views(path: str | Path, robot: RobotModel, sim: SimulationResult
                       title: str = "", frames: int = 10) -> Path:
     """Side and top projections of the UAV (a bar along its body x axis through B), the arm
     and the EE paths, at ``frames`` instants (light to dark in time)."""
-    p = _out_path(path)
+    p = out_path(path)
     snaps = _snapshots(robot, sim, frames)
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
     shades = np.linspace(0.25, 1.0, len(snaps))
@@ -308,7 +284,7 @@ def plot_strobe_views(path: str | Path, robot: RobotModel, sim: SimulationResult
         ax.grid(True, lw=0.3)
     axes[0].legend(loc="best", fontsize=8)
     fig.suptitle(title or "strobe")
-    return _save(fig, p)
+    return save_figure(fig, p)
 
 
 def plot_time_series(path: str | Path, sim: SimulationResult, *, title: str = "",
@@ -317,7 +293,7 @@ def plot_time_series(path: str | Path, sim: SimulationResult, *, title: str = ""
     """Six panels over time: arm coordinates, base translation of B, attitude change (roll,
     pitch, yaw), reaction torque per body axis and its norm (symlog), EE error (log).
     ``marks`` are instants (s) drawn as vertical dashed lines on every panel (the grasp)."""
-    p = _out_path(path)
+    p = out_path(path)
     t = sim.t
     fig, ax = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
     for k in range(sim.theta.shape[1]):
@@ -349,7 +325,7 @@ def plot_time_series(path: str | Path, sim: SimulationResult, *, title: str = ""
     ax[2, 0].set_ylabel("thrust U1 [N]")
     ax2.set_ylabel("body torques [N m]")
     ax2.legend(fontsize=7, loc="upper right")
-    err = _positive_or_nan(sim.ee_error) if np.isfinite(sim.ee_des).all() else None
+    err = positive_or_nan(sim.ee_error) if np.isfinite(sim.ee_des).all() else None
     if err is not None and np.isfinite(err).any():
         ax[2, 1].semilogy(t, err, lw=1)
     ax[2, 1].set_ylabel("EE error [m]")
@@ -360,7 +336,7 @@ def plot_time_series(path: str | Path, sim: SimulationResult, *, title: str = ""
     _draw_marks(list(ax.flat), marks)
     fig.suptitle(title or "time series")
     fig.tight_layout()
-    return _save(fig, p)
+    return save_figure(fig, p)
 
 
 def comparison_series(sim: SimulationResult) -> dict[str, np.ndarray]:
@@ -374,7 +350,7 @@ def plot_comparison(path: str | Path, sims: Mapping[str, SimulationResult], *, t
                     ) -> Path:
     """One colour per method: EE error (log), the UAV CoG's dx, dy, dz, its rotation angle
     |log3(R_0^T R)| and the reaction torque's norm (log), over time."""
-    p = _out_path(path)
+    p = out_path(path)
     rows = (("err", "EE error [m]", "log"), ("dx", "UAV dx [m]", "linear"),
             ("dy", "UAV dy [m]", "linear"), ("dz", "UAV dz [m]", "linear"),
             ("rot", "UAV rotation [rad]", "linear"), ("tau", "|reaction torque| [N m]", "log"))
@@ -382,7 +358,7 @@ def plot_comparison(path: str | Path, sims: Mapping[str, SimulationResult], *, t
     for name, sim in sims.items():
         s = comparison_series(sim)
         for ax, (key, _, scale) in zip(axes, rows):
-            y = _positive_or_nan(s[key]) if scale == "log" else s[key]
+            y = positive_or_nan(s[key]) if scale == "log" else s[key]
             ax.plot(s["t"], y, lw=1, label=name)
     for ax, (_, label, scale) in zip(axes, rows):
         ax.set_ylabel(label)
@@ -393,7 +369,7 @@ def plot_comparison(path: str | Path, sims: Mapping[str, SimulationResult], *, t
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, p)
+    return save_figure(fig, p)
 
 
 # --------------------------------------------------------------------------------------------
@@ -425,7 +401,7 @@ def plot_step_times(
     if not any(d.size for d in data):
         raise ParameterError("samples_us", {n: d.size for n, d in zip(names, data)},
                              "at least one finite, positive sample")
-    out = _out_path(path)
+    out = out_path(path)
     fig, ax = plt.subplots(figsize=(9.0, 1.0 + 0.6 * len(names) + 0.8))
     pos = np.arange(1, len(names) + 1)[::-1]  # first method at the top
     keep = [i for i, d in enumerate(data) if d.size]
@@ -466,4 +442,4 @@ def plot_step_times(
     ax.grid(True, axis="x", which="both", alpha=0.35)
     ax.set_title(title)
     fig.tight_layout()
-    return _save(fig, out)
+    return save_figure(fig, out)

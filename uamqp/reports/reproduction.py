@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,7 +23,9 @@ from typing import Any
 from uamqp.errors import ScenarioError
 from uamqp.methods import known_method_names
 from uamqp.provenance import machine, package_versions
+from uamqp.reports.formatting import fmt
 from uamqp.reports.output import results_folder, write_text_file
+from uamqp.reports.progress import Progress
 from uamqp.reports.results import write_results
 from uamqp.runner import run_scenario
 from uamqp.scenarios import Scenario, load_scenario
@@ -112,14 +116,6 @@ def _variant(sc: Scenario, **ik: Any) -> Scenario:
     return sc.model_copy(update={"ik": sc.ik.model_copy(update=ik)})
 
 
-def _fmt(v: Any) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return f"{v:.3g}"
-    return str(v)
-
-
 def _case_table(case: CaseResult) -> list[str]:
     sc, m = case.scenario, case.paper_mode
     paper = sc.paper.model_dump() if sc.paper is not None else {}
@@ -129,7 +125,7 @@ def _case_table(case: CaseResult) -> list[str]:
         pv = paper.get(key)
         ours = m.get(key)
         if pv is None:
-            lines.append(f"| {label} | (not reported) | {_fmt(ours)} | - | |")
+            lines.append(f"| {label} | (not reported) | {fmt(ours)} | - | |")
             continue
         kind = KINDS.get((sc.name, key), "upper")
         v = verdict(kind, ours, pv)
@@ -137,12 +133,12 @@ def _case_table(case: CaseResult) -> list[str]:
         if v not in ("meets bound", "matches"):
             reason = REASONS.get((sc.name, key), "no reason written yet: investigate")
             if reason is EULER and case.heun is not None:
-                reason += f" With Heun: {_fmt(case.heun.get(key))}."
-        lines.append(f"| {label} | {sym[kind]}{_fmt(pv)} | {_fmt(ours)} | {v} | {reason} |")
+                reason += f" With Heun: {fmt(case.heun.get(key))}."
+        lines.append(f"| {label} | {sym[kind]}{fmt(pv)} | {fmt(ours)} | {v} | {reason} |")
     pt = paper.get("computation_time_s")
     ik = m.get("ik_time_s")
     if pt:
-        lines.append(f"| IK computation time [s] | {pt:.3g} (MATLAB) | {_fmt(ik)} (Python) | "
+        lines.append(f"| IK computation time [s] | {pt:.3g} (MATLAB) | {fmt(ik)} (Python) | "
                      f"{pt / ik:.0f}x faster | timing on this machine; see docs/benchmarks.md |")
     return lines
 
@@ -159,9 +155,9 @@ def _beyond_table(cases: list[CaseResult]) -> list[str]:
                     if x is not None), default=None)
         ok = "-" if best is None else ("yes" if best <= 1e-5 else "no")
         lines.append(
-            f"| {c.scenario.name} | {_fmt(c.paper_mode.get('max_ee_error_m'))} | "
-            f"{_fmt(h.get('max_ee_error_m'))} | {_fmt(h.get('max_reaction_torque_Nm'))} | "
-            f"{_fmt(cl.get('max_ee_error_m'))} | {_fmt(cl.get('max_reaction_torque_Nm'))} | "
+            f"| {c.scenario.name} | {fmt(c.paper_mode.get('max_ee_error_m'))} | "
+            f"{fmt(h.get('max_ee_error_m'))} | {fmt(h.get('max_reaction_torque_Nm'))} | "
+            f"{fmt(cl.get('max_ee_error_m'))} | {fmt(cl.get('max_reaction_torque_Nm'))} | "
             f"{ok} |")
     return lines
 
@@ -242,10 +238,8 @@ def render(cases: list[CaseResult], command: str, figures_rel: str | None,
 def _run_case(path: Path, out_dir: Path, fig_dir: Path, plots: bool, beyond: bool,
               label: str, progress_enabled: bool) -> CaseResult:
     """One paper case: paper mode (results folder + figures) and the beyond-paper reruns."""
-    from uamqp.cli import _Progress
-
     sc = load_scenario(path, methods=known_method_names())
-    run = run_scenario(sc, progress=_Progress(label, progress_enabled))
+    run = run_scenario(sc, progress=Progress(label, progress_enabled))
     paths = write_results(run, out_dir / sc.name, plots=plots)
     if plots:
         fig_dir.mkdir(parents=True, exist_ok=True)
@@ -254,10 +248,10 @@ def _run_case(path: Path, out_dir: Path, fig_dir: Path, plots: bool, beyond: boo
     heun = closed = None
     if beyond:
         heun = run_scenario(_variant(sc, integrator="heun"),
-                            progress=_Progress(label + " heun", progress_enabled)).summary
+                            progress=Progress(label + " heun", progress_enabled)).summary
         closed = run_scenario(
             _variant(sc, loop="closed", ee_feedback_gain_per_s=CLOSED_GAIN),
-            progress=_Progress(label + " closed", progress_enabled)).summary
+            progress=Progress(label + " closed", progress_enabled)).summary
     return CaseResult(sc, run.summary, heun, closed)
 
 
@@ -309,9 +303,6 @@ def _run_cases(files: list[Path], out_dir: Path, fig_dir: Path, plots: bool, bey
              progress_enabled and jobs <= 1) for i, path in enumerate(files, 1)]
     if jobs <= 1:
         return [_run_case(*a) for a in args]
-    import sys
-    from concurrent.futures import ProcessPoolExecutor
-
     cases = []
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = [pool.submit(_run_case, *a) for a in args]

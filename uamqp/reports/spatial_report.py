@@ -11,16 +11,21 @@ import json
 import shutil
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 from uamqp.errors import ModelError, ScenarioError
 from uamqp.methods import known_method_names
 from uamqp.provenance import machine, package_versions
+from uamqp.reports.compare import compare, markdown_table
+from uamqp.reports.formatting import fmt
 from uamqp.reports.output import results_folder, write_text_file
 from uamqp.reports.results import write_results
+from uamqp.robot.library import robots_available
 from uamqp.runner import run_scenario
 from uamqp.scenarios import load_scenario
+from uamqp.scenarios.shipped import resolve_scenario
 
 BEGIN, END = "<!-- spatial-results:begin -->", "<!-- spatial-results:end -->"
 CMP_BEGIN, CMP_END = "<!-- spatial-comparisons:begin -->", "<!-- spatial-comparisons:end -->"
@@ -41,12 +46,6 @@ COLUMNS = [
     ("max_velocity_limit_violation_rad_s", "vel. viol. [rad/s]"),
     ("median_step_us", "median us/step"), ("validation_time_s", "validation [s]"),
 ]
-
-
-def _fmt(v: Any) -> str:
-    if isinstance(v, float):
-        return f"{v:.3g}"
-    return "" if v is None else str(v)
 
 
 def _run_one(path: Path, out_dir: Path, fig_dir: Path, plots: bool) -> dict[str, Any]:
@@ -82,8 +81,8 @@ def render(rows: list[dict[str, Any]], command: str, figures: str | None, wall_s
         if r.get("status") == "skipped":
             body.append(f"| {r['scenario']} | skipped: {r['reason']} |" + " |" * (len(COLUMNS) - 1))
             continue
-        body.append(f"| {r['scenario']} | " + " | ".join(_fmt(r.get(k)) for k, _ in COLUMNS)
-                    + " |")
+        body.append(f"| {r['scenario']} | "
+                    + " | ".join(fmt(r.get(k), none="") for k, _ in COLUMNS) + " |")
     v = package_versions()
     mach = machine()
     lines = [head, sep, *body, "",
@@ -119,10 +118,6 @@ def comparisons(out_dir: Path, fig_dir: Path | None, methods: str = PEERS,
                 names: tuple[str, ...] = COMPARISONS, quiet: bool = False) -> str:
     """Run ``uamqp compare`` on every scenario of ``names`` with ``methods`` (results under
     ``out_dir``/<name>) and return the Markdown block: one table per scenario."""
-    from uamqp.compare_cli import compare, markdown_table
-    from uamqp.robot.library import robots_available
-    from uamqp.scenarios.shipped import resolve_scenario
-
     blocks = []
     for name in names:
         path = resolve_scenario(name)
@@ -188,8 +183,6 @@ def _run_all(files: list[Path], out: Path, fig_dir: Path, plots: bool, jobs: int
             rows.append(_run_one(p, out, fig_dir, plots))
             log(i, p)
         return rows
-    from concurrent.futures import ProcessPoolExecutor
-
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = [pool.submit(_run_one, p, out, fig_dir, plots) for p in files]
         rows = []

@@ -10,8 +10,7 @@ import math
 from dataclasses import dataclass, field
 
 from uamqp.errors import ParameterError
-
-GRAVITY_MPS2 = 9.81
+from uamqp.values import GRAVITY_MPS2
 
 
 def _positive(name: str, value: float) -> None:

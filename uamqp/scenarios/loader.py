@@ -154,7 +154,7 @@ def parse_yaml(text: str) -> Any:
         loader.dispose()
 
 
-def _yaml_problem(err: yaml.YAMLError) -> tuple[str, str]:
+def yaml_problem(err: yaml.YAMLError) -> tuple[str, str]:
     mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
     where = "" if mark is None else f" at line {mark.line + 1}, column {mark.column + 1}"
     problem = getattr(err, "problem", None) or str(err)
@@ -464,7 +464,7 @@ def load_scenario(path_or_text: str | Path, *, methods: Collection[str] | None =
     try:
         data = parse_yaml(text)
     except yaml.YAMLError as e:
-        raise ScenarioError(name, [_yaml_problem(e)]) from e
+        raise ScenarioError(name, [yaml_problem(e)]) from e
     if not isinstance(data, dict):
         got = "an empty document" if data is None else f"a {type(data).__name__} {_short(data)}"
         hint = "" if not isinstance(data, str) else " (to load a file, pass a pathlib.Path)"

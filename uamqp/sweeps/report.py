@@ -14,8 +14,12 @@ from typing import Any
 
 import numpy as np
 
+from uamqp.provenance import json_safe, machine, package_versions
+from uamqp.reports.formatting import fmt
 from uamqp.reports.output import write_text_file
 from uamqp.sweeps.execute import SweepRun
+from uamqp.sweeps.groups import groups, line_axes
+from uamqp.sweeps.plots import write_sweep_plots
 
 TIMING_KEYS = frozenset({"ik_time_s", "validation_time_s", "median_step_us", "p99_step_us",
                          "max_step_us"})
@@ -96,8 +100,6 @@ def timing(sr: SweepRun) -> dict[str, Any]:
 
 
 def provenance(sr: SweepRun, command: str, validate_s: float) -> dict[str, Any]:
-    from uamqp.provenance import json_safe, machine, package_versions
-
     sw = sr.sweep
     cases = []
     for c, s, sk in zip(sw.cases, sr.summaries, sr.skipped):
@@ -122,39 +124,12 @@ def write_reports(sr: SweepRun, out: Path, command: str, validate_s: float,
                  provenance(sr, command, validate_s), indent=2) + "\n"),
              "md": write_text_file(out / "sweep.md", markdown(sr))}
     if plots:
-        from uamqp.sweeps.plots import write_sweep_plots
-
         paths.update(write_sweep_plots(sr, out))
     return paths
 
 
 # ---------------------------------------------------------------------------------------------
 # Markdown
-
-
-def line_axes(sr: SweepRun) -> tuple[str | None, list[str]]:
-    """(x axis, line axes) of the line plots and tables: ``plot.x`` or the first numeric
-    grid axis; one line per combination of the other grid axes (``method.name`` first)."""
-    sw = sr.sweep
-    num = [a.key for a in sw.grid_axes if all(isinstance(v, (int, float))
-                                              and not isinstance(v, bool) for v in a.values)]
-    x = sw.spec.plot.x or (num[0] if num else None)
-    rest = [a.key for a in sw.grid_axes if a.key != x and len(a.values) > 1]
-    rest.sort(key=lambda k: k != "method.name")
-    return x, rest
-
-
-def line_label(values: dict[str, Any], keys: list[str]) -> str:
-    """The label of one line: the method name bare, other axes as ``field = value``."""
-    parts = [str(values[k]) if k == "method.name" else f"{k.rsplit('.', 1)[-1]} = "
-             f"{_fmt(values[k])}" for k in keys]
-    return ", ".join(parts)
-
-
-def _fmt(v: Any) -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "-"
-    return f"{v:.3g}" if isinstance(v, float) else str(v)
 
 
 def markdown(sr: SweepRun) -> str:
@@ -180,7 +155,7 @@ def markdown(sr: SweepRun) -> str:
 def _axis_text(a: Any) -> str:
     if a.random:
         return json.dumps(a.describe())
-    vals = [_fmt(v) for v in a.values]
+    vals = [fmt(v, nonfinite="-") for v in a.values]
     return "[" + ", ".join(vals) + "]"
 
 
@@ -189,18 +164,6 @@ def _status_counts(sr: SweepRun) -> str:
     for s in sr.summaries:
         counts[str(s.get("status"))] = counts.get(str(s.get("status")), 0) + 1
     return ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
-
-
-def groups(sr: SweepRun, fig: str, x: str | None, lines: list[str]
-           ) -> dict[str, dict[Any, list[float]]]:
-    """{line label: {x value: [figure of each case there]}} (NaN for missing or failed)."""
-    out: dict[str, dict[Any, list[float]]] = {}
-    for c, s in zip(sr.sweep.cases, sr.summaries):
-        xv = c.values.get(x) if x else ""
-        v = s.get(fig)
-        val = float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else math.nan
-        out.setdefault(line_label(c.values, lines), {}).setdefault(xv, []).append(val)
-    return out
 
 
 def _figure_table(sr: SweepRun, fig: str, x: str | None, lines: list[str]) -> list[str]:
@@ -224,5 +187,5 @@ def _figure_table(sr: SweepRun, fig: str, x: str | None, lines: list[str]) -> li
                 cells.append(f"{np.median(vals):.3g} ({np.percentile(vals, 95):.3g})")
             else:
                 cells.append(f"{np.max(vals):.3g}")
-        out.append(f"| {_fmt(xv)} | " + " | ".join(cells) + " |")
+        out.append(f"| {fmt(xv, nonfinite='-')} | " + " | ".join(cells) + " |")
     return out
