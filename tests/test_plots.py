@@ -71,13 +71,13 @@ def sim(robot):
 def figures(monkeypatch):
     """Every figure the plot functions save, in order (inspected after they are closed)."""
     saved = []
-    save = plots._save
+    save = plots.save_figure
 
     def keep(fig, path):
         saved.append(fig)
         return save(fig, path)
 
-    monkeypatch.setattr(plots, "_save", keep)
+    monkeypatch.setattr(plots, "save_figure", keep)
     return saved
 
 

@@ -1,4 +1,4 @@
-"""The core QP step (uamqp.core.qp.QpMethod) on the paper's planar robot: it reduces to EGJ /
+"""The core QP step (uamqp.qp.method.QpMethod) on the paper's planar robot: it reduces to EGJ /
 GJ where the maths says so, backends agree, limits hold, the soft weight interpolates, the
 fallback ladder is taken and recorded, and nonsense options are rejected."""
 
@@ -13,7 +13,6 @@ from test_fast_step import textbook_rows
 
 from uamqp.core.methods import IkMethod
 from uamqp.core.planner import plan_open_loop
-from uamqp.core.qp import QpMethod
 from uamqp.core.result import StepStatus
 from uamqp.core.tasks import PLANAR_TASK
 from uamqp.errors import ParameterError, SolverNotFoundError
@@ -26,6 +25,7 @@ from uamqp.methods import (
     make_method,
 )
 from uamqp.qp.backends import QpBackend
+from uamqp.qp.method import QpMethod
 from uamqp.qp.options import QpOptions
 from uamqp.qp.viability import ROUND_TOL, ViabilityBounds
 from uamqp.robot import RobotState, paper_robot
