@@ -41,7 +41,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     robot = my_arm()
     theta0 = uamqp.balanced_last_joint(robot, [0.5, -1.4, 1.2])  # arm CoG below the UAV CoG
     ee0 = uamqp.RobotState(robot).update(robot.configuration(theta0)).ee
-    path = uamqp.line_3d(ee0, (0.06, 0.0, 0.04), T_half=args.duration / 2)
+    path = uamqp.line_3d(ee0, (0.06, 0.0, 0.04), half_duration_s=args.duration / 2,
+                         accel_time_s=0.4)
     task = uamqp.TaskSpec.default_for(robot.base)  # EE x, z and zero torque about pitch
     dt = 1e-3
     options = {"torque_mode": "hard"} if args.method.startswith("qp-") else {}

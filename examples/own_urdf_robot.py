@@ -48,7 +48,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
 
     theta0 = np.clip(np.full(robot.n, 0.3), robot.q_min + 0.1, robot.q_max - 0.1)
     start = RobotState(robot).update(robot.configuration(theta0))
-    path = line_3d(start.ee, (0.04, 0.02, 0.02), T_half=args.duration / 2, t_a=0.4)
+    path = line_3d(start.ee, (0.04, 0.02, 0.02), half_duration_s=args.duration / 2,
+                   accel_time_s=0.4)
     task = TaskSpec(position_axes="xyz", zero_torque_axes=("roll", "pitch", "yaw"))
     dt = 1e-3
     options = ({"torque_mode": "bounded", "tau_max_Nm": 0.02, "ddq_max_rad_s2": 20.0}

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from paper_paths import LOAD
 
 from uamqp.errors import ParameterError
 from uamqp.payload import Payload, PayloadParams
@@ -89,7 +90,7 @@ def test_ee_force(payload: Payload) -> None:
 def test_ee_force_along_load_picking_task() -> None:
     params = PayloadParams()
     start = np.array([0.2, -0.19])
-    traj = LoadPickingTrajectory(start, lift_m=params.spring_deflection_m(G))
+    traj = LoadPickingTrajectory(start, **{**LOAD, "lift_m": params.spring_deflection_m(G)})
     z_grasp = float(traj.sample(params.grasp_time_s).p[1])
     payload = Payload(params, G, z_grasp)
     ts = np.linspace(0.0, 12.0, 120_001)

@@ -169,7 +169,7 @@ ik: {dt_s: 2.0e-3, integrator: heun}
     np.testing.assert_allclose(s.initial_theta(s.build_robot()), [0.1, -0.2])
     assert s.method.options == {"w_torque": 10.0, "backend": "osqp"}
     assert s.plan_options() == PlanOptions(dt_s=2e-3, integrator="heun")
-    assert s.build_trajectory(np.zeros(3)).planar.diameter == 0.05
+    assert s.build_trajectory(np.zeros(3)).planar.diameter_m == 0.05
 
 
 def test_path_and_text_give_the_same_scenario():

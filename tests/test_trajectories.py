@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from paper_paths import CIRCLE, LINE, LOAD
 
 from uamqp.errors import ParameterError
 from uamqp.payload import Payload, PayloadParams
@@ -176,9 +177,9 @@ LINE_BOUNDS = [0.0, 0.4, 2.1, 2.5, 2.9, 4.6, 5.0]
 CIRCLE_BOUNDS = [0.0, 0.4, 4.6, 5.0]
 LOAD_BOUNDS = [0.0, 0.4, 1.1, 1.5, 2.0, 2.4, 7.0, 7.4, 11.6, 12.0]
 CASES = {
-    "line": (lambda: LineTrajectory(START), LINE_BOUNDS),
-    "circle": (lambda: CircleTrajectory(START), CIRCLE_BOUNDS),
-    "load": (lambda: LoadPickingTrajectory(START), LOAD_BOUNDS),
+    "line": (lambda: LineTrajectory(START, **LINE), LINE_BOUNDS),
+    "circle": (lambda: CircleTrajectory(START, **CIRCLE), CIRCLE_BOUNDS),
+    "load": (lambda: LoadPickingTrajectory(START, **LOAD), LOAD_BOUNDS),
 }
 
 
@@ -262,7 +263,7 @@ def test_continuity_at_phase_boundaries(case: tuple[Trajectory, list[float]]) ->
 
 def test_line_geometry_and_profile() -> None:
     d = np.array([0.10, 0.06])
-    traj = LineTrajectory(START)
+    traj = LineTrajectory(START, **LINE)
     assert traj.duration_s == 5.0
     np.testing.assert_allclose(traj.sample(2.5).p, START + d, rtol=0, atol=1e-15)
     # per-axis v_max = ds_axis / (T - t_a) on the plateau, opposite sign on the way back
@@ -287,17 +288,17 @@ def test_line_geometry_and_profile() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "field"),
     [
-        ({"T_half": 0.7}, "line.T_half"),
-        ({"t_a": math.nan}, "line.t_a"),
-        ({"displacement": (0.1, math.inf)}, "line.displacement"),
-        ({"displacement": (0.1, 0.2, 0.3)}, "line.displacement"),
+        ({"half_duration_s": 0.7}, "line.half_duration_s"),
+        ({"accel_time_s": math.nan}, "line.accel_time_s"),
+        ({"displacement_m": (0.1, math.inf)}, "line.displacement_m"),
+        ({"displacement_m": (0.1, 0.2, 0.3)}, "line.displacement_m"),
         ({"start": (0.0, math.nan)}, "line.start"),
     ],
 )
 def test_line_bad_input(kwargs: dict, field: str) -> None:
     kwargs.setdefault("start", START)
     with pytest.raises(ParameterError) as info:
-        LineTrajectory(**kwargs)
+        LineTrajectory(**{**LINE, **kwargs})
     assert info.value.field == field
 
 
@@ -305,7 +306,7 @@ def test_line_bad_input(kwargs: dict, field: str) -> None:
 
 
 def test_circle_geometry() -> None:
-    traj = CircleTrajectory(START)
+    traj = CircleTrajectory(START, **CIRCLE)
     R = 0.05
     centre = START - np.array([0.0, R])
     np.testing.assert_allclose(traj.centre, centre, rtol=0, atol=1e-16)
@@ -332,15 +333,15 @@ def test_circle_geometry() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "field"),
     [
-        ({"diameter": -0.1}, "circle.diameter"),
-        ({"diameter": math.nan}, "circle.diameter"),
-        ({"T": 0.5}, "circle.T"),
-        ({"t_a": 0.0}, "circle.t_a"),
+        ({"diameter_m": -0.1}, "circle.diameter_m"),
+        ({"diameter_m": math.nan}, "circle.diameter_m"),
+        ({"duration_s": 0.5}, "circle.duration_s"),
+        ({"accel_time_s": 0.0}, "circle.accel_time_s"),
     ],
 )
 def test_circle_bad_input(kwargs: dict, field: str) -> None:
     with pytest.raises(ParameterError) as info:
-        CircleTrajectory(START, **kwargs)
+        CircleTrajectory(START, **{**CIRCLE, **kwargs})
     assert info.value.field == field
 
 
@@ -348,7 +349,7 @@ def test_circle_bad_input(kwargs: dict, field: str) -> None:
 
 
 def test_load_picking_phases() -> None:
-    traj = LoadPickingTrajectory(START)
+    traj = LoadPickingTrajectory(START, **LOAD)
     d = np.array([0.08, -0.12])
     grasp = START + d
     assert traj.duration_s == 12.0 and traj.grasp_time_s == 1.6
@@ -388,7 +389,7 @@ def test_load_picking_phases() -> None:
 
 def test_load_picking_contact_with_payload() -> None:
     params = PayloadParams()
-    traj = LoadPickingTrajectory(START, lift_m=params.spring_deflection_m(G))
+    traj = LoadPickingTrajectory(START, **{**LOAD, "lift_m": params.spring_deflection_m(G)})
     payload = Payload(params, G, z_grasp_m=float(traj.sample(traj.grasp_time_s).p[1]))
     m_g = params.mass_kg * G
     assert payload.contact_force_z(traj.sample(1.6).p[1]) == pytest.approx(m_g, rel=1e-12)
@@ -408,15 +409,15 @@ def test_load_picking_contact_with_payload() -> None:
         ({"lift_m": -0.01}, "load_picking.lift_m"),
         ({"lift_m": math.nan}, "load_picking.lift_m"),
         ({"lift_m": 0.12}, "load_picking.lift_m"),  # v2 would be negative
-        ({"displacement": (0.08, 0.12)}, "load_picking.displacement"),  # return must lift
-        ({"T_forward": 0.7}, "load_picking.T_forward"),
-        ({"t_grasp": 2.5}, "load_picking.t_grasp"),
-        ({"t_contact_free": 2.2}, "load_picking.t_contact_free"),
-        ({"t_fast_end": 7.5}, "load_picking.t_fast_end"),
-        ({"t_a": math.inf}, "load_picking.t_a"),
+        ({"displacement_m": (0.08, 0.12)}, "load_picking.displacement_m"),  # return must lift
+        ({"forward_duration_s": 0.7}, "load_picking.forward_duration_s"),
+        ({"grasp_time_s": 2.5}, "load_picking.grasp_time_s"),
+        ({"contact_free_s": 2.2}, "load_picking.contact_free_s"),
+        ({"end_s": 7.5}, "load_picking.end_s"),
+        ({"accel_time_s": math.inf}, "load_picking.accel_time_s"),
     ],
 )
 def test_load_picking_bad_input(kwargs: dict, field: str) -> None:
     with pytest.raises(ParameterError) as info:
-        LoadPickingTrajectory(START, **kwargs)
+        LoadPickingTrajectory(START, **{**LOAD, **kwargs})
     assert info.value.field == field

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from paper_paths import CIRCLE, LINE, LINE_TIMING, LOAD, LOAD_TIMING
 
 from uamqp.errors import ParameterError
 from uamqp.trajectories import CircleTrajectory, LineTrajectory, LoadPickingTrajectory
@@ -12,9 +13,11 @@ TIMES = np.linspace(0.0, 5.0, 101)
 
 
 def test_two_vectors_keep_meaning_the_xz_plane():
-    pairs = [(line_3d(START, (0.10, 0.06)), LineTrajectory(start=(0.05, -0.2))),
-             (circle_3d(START), CircleTrajectory(start=(0.05, -0.2))),
-             (load_picking_3d(START, (0.08, -0.12)), LoadPickingTrajectory(start=(0.05, -0.2)))]
+    xz = (0.05, -0.2)
+    pairs = [(line_3d(START, (0.10, 0.06), **LINE_TIMING), LineTrajectory(start=xz, **LINE)),
+             (circle_3d(START, **CIRCLE), CircleTrajectory(start=xz, **CIRCLE)),
+             (load_picking_3d(START, (0.08, -0.12), **LOAD_TIMING),
+              LoadPickingTrajectory(start=xz, **LOAD))]
     for t3, t2 in pairs:
         P3, V3, A3 = t3.sample_many(np.linspace(0, t2.duration_s, 301))
         P2, V2, A2 = t2.sample_many(np.linspace(0, t2.duration_s, 301))
@@ -25,9 +28,9 @@ def test_two_vectors_keep_meaning_the_xz_plane():
 
 
 @pytest.mark.parametrize("make", [
-    lambda: line_3d(START, (0.1, -0.05, 0.06)),
-    lambda: circle_3d(START, normal=(0.3, -1.0, 0.4), direction=(1.0, 0.2, 0.0)),
-    lambda: load_picking_3d(START, (0.05, 0.06, -0.1)),
+    lambda: line_3d(START, (0.1, -0.05, 0.06), **LINE_TIMING),
+    lambda: circle_3d(START, normal=(0.3, -1.0, 0.4), direction=(1.0, 0.2, 0.0), **CIRCLE),
+    lambda: load_picking_3d(START, (0.05, 0.06, -0.1), **LOAD_TIMING),
 ])
 def test_derivatives_match_finite_differences(make):
     tr = make()
@@ -45,7 +48,7 @@ def test_derivatives_match_finite_differences(make):
 
 def test_tilted_circle_stays_in_its_plane_with_constant_radius():
     n = np.array([0.3, -1.0, 0.4]) / np.linalg.norm([0.3, -1.0, 0.4])
-    tr = circle_3d(START, normal=n, direction=(1.0, 0.2, 0.0), diameter=0.1)
+    tr = circle_3d(START, normal=n, direction=(1.0, 0.2, 0.0), **CIRCLE)
     P, V, _ = tr.sample_many(TIMES)
     np.testing.assert_allclose((P - START) @ n, 0.0, atol=1e-15)
     centre = START - 0.05 * np.cross(n, tr.E[:, 0])
@@ -56,23 +59,24 @@ def test_tilted_circle_stays_in_its_plane_with_constant_radius():
 
 def test_3d_line_reaches_the_displacement_and_returns():
     d = np.array([0.1, 0.05, 0.06])
-    tr = line_3d(START, d)
+    tr = line_3d(START, d, **LINE_TIMING)
     np.testing.assert_allclose(tr.sample(2.5).p, START + d, atol=1e-15)
     np.testing.assert_allclose(tr.sample(5.0).p, START, atol=1e-15)
 
 
 def test_load_picking_grasp_point_and_height():
     d = np.array([0.05, 0.06, -0.1])
-    tr = load_picking_3d(START, d)
+    tr = load_picking_3d(START, d, **LOAD_TIMING)
     np.testing.assert_allclose(tr.sample(1.8).p, START + d, atol=1e-15)
     assert tr.grasp_time_s == pytest.approx(1.6)
 
 
 @pytest.mark.parametrize("call, field", [
-    (lambda: line_3d(START, (0.0, 0.0, 0.0)), "trajectory.displacement_m"),
-    (lambda: circle_3d(START, normal=(0, 0, 0)), "trajectory.normal"),
-    (lambda: circle_3d(START, normal=(1, 0, 0), direction=(1, 0, 0)), "trajectory.direction"),
-    (lambda: line_3d((0.0, 1.0), (0.1, 0.0, 0.0)), "trajectory.start"),
+    (lambda: line_3d(START, (0.0, 0.0, 0.0), **LINE_TIMING), "trajectory.displacement_m"),
+    (lambda: circle_3d(START, normal=(0, 0, 0), **CIRCLE), "trajectory.normal"),
+    (lambda: circle_3d(START, normal=(1, 0, 0), direction=(1, 0, 0), **CIRCLE),
+     "trajectory.direction"),
+    (lambda: line_3d((0.0, 1.0), (0.1, 0.0, 0.0), **LINE_TIMING), "trajectory.start"),
 ])
 def test_bad_input_names_the_field(call, field):
     with pytest.raises(ParameterError) as e:

@@ -39,10 +39,10 @@ from uamqp.core.methods import (
     exact_factory,
     exact_options,
 )
-from uamqp.qp.method import QpMethod, qp_factory
 from uamqp.core.tasks import TaskSpec
 from uamqp.errors import ParameterError, SolverNotFoundError
 from uamqp.qp.backends import NATIVE_BACKENDS, QpsolversBackend
+from uamqp.qp.method import QpMethod, qp_factory
 from uamqp.qp.options import QpOptions
 from uamqp.robot.model import RobotModel
 

@@ -308,19 +308,9 @@ def _convert(err: ValidationError) -> list[tuple[str, str]]:
 # ---------------------------------------------------------------------------------------------
 # library parameter errors -> key paths
 
-_TRAJ_FIELDS = {
-    "displacement": "trajectory.displacement_m",
-    "T_half": "trajectory.half_duration_s",
-    "diameter": "trajectory.diameter_m",
-    "T": "trajectory.duration_s",
-    "t_a": "trajectory.accel_time_s",
-    "T_forward": "trajectory.forward_duration_s",
-    "t_rest_end": "trajectory.rest_until_s",
-    "t_grasp": "payload.grasp_time_s",
-    "t_contact_free": "trajectory.contact_free_s",
-    "t_fast_end": "trajectory.end_s",
-    "lift_m": "payload",
-}
+_TRAJ_FIELDS = {"grasp_time_s": "payload.grasp_time_s", "lift_m": "payload"}
+"""Path fields that are not the trajectory section's own keys (every other field of a path is
+named as its ``trajectory.<key>``)."""
 _MODEL_FIELDS = ("uav_mass_kg", "uav_inertia_kgm2", "mount_x_m", "mount_z_m", "gravity_mps2",
                  "links")
 
@@ -333,8 +323,8 @@ def _parameter_key(field: str) -> str:
     if field in _MODEL_FIELDS:
         return f"model.{field}"
     head, _, tail = field.partition(".")
-    if head in ("line", "circle", "load_picking") and tail in _TRAJ_FIELDS:
-        return _TRAJ_FIELDS[tail]
+    if head in ("line", "circle", "load_picking"):
+        return _TRAJ_FIELDS.get(tail, f"trajectory.{tail}")
     if head == "simulation":
         return f"validation.{tail}"
     if field == "initial_q":

@@ -58,8 +58,8 @@ class LineSpec(_Spec):
     def build(self, start: np.ndarray, payload: PayloadParams | None = None,
               gravity_mps2: float = 9.81) -> SpatialTrajectory:
         """The path from the initial EE position ``start`` (3,), m."""
-        return line_3d(start, self.displacement_m, T_half=self.half_duration_s,
-                       t_a=self.accel_time_s)
+        return line_3d(start, self.displacement_m, half_duration_s=self.half_duration_s,
+                       accel_time_s=self.accel_time_s)
 
 
 class CircleSpec(_Spec):
@@ -82,8 +82,8 @@ class CircleSpec(_Spec):
     def build(self, start: np.ndarray, payload: PayloadParams | None = None,
               gravity_mps2: float = 9.81) -> SpatialTrajectory:
         """The circle through the initial EE position ``start`` (3,), m."""
-        return circle_3d(start, self.normal, self.direction, diameter=self.diameter_m,
-                         T=self.duration_s, t_a=self.accel_time_s)
+        return circle_3d(start, self.normal, self.direction, diameter_m=self.diameter_m,
+                         duration_s=self.duration_s, accel_time_s=self.accel_time_s)
 
 
 class LoadPickingSpec(_Spec):
@@ -129,10 +129,10 @@ class LoadPickingSpec(_Spec):
         if payload is None:  # excluded by the scenario's validation
             raise ParameterError("payload", None, "a payload for trajectory 'load_picking'")
         return load_picking_3d(
-            start, self.displacement_m, T_forward=self.forward_duration_s,
-            t_rest_end=self.rest_until_s, t_grasp=payload.grasp_time_s,
-            t_contact_free=self.contact_free_s, t_fast_end=self.end_s, t_a=self.accel_time_s,
-            lift_m=payload.spring_deflection_m(gravity_mps2))
+            start, self.displacement_m, forward_duration_s=self.forward_duration_s,
+            rest_until_s=self.rest_until_s, grasp_time_s=payload.grasp_time_s,
+            contact_free_s=self.contact_free_s, end_s=self.end_s,
+            accel_time_s=self.accel_time_s, lift_m=payload.spring_deflection_m(gravity_mps2))
 
 
 TrajectorySpec = Annotated[

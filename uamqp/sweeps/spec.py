@@ -27,7 +27,7 @@ from pydantic import Field, JsonValue, ValidationError
 from uamqp.errors import ScenarioError
 from uamqp.methods import known_method_names
 from uamqp.scenarios import load_scenario
-from uamqp.scenarios.loader import yaml_problem, check_scenario_data, parse_yaml
+from uamqp.scenarios.loader import check_scenario_data, parse_yaml, yaml_problem
 from uamqp.scenarios.schema import Scenario
 from uamqp.scenarios.shipped import resolve_scenario, shipped_dir
 from uamqp.scenarios.values import Int

@@ -58,11 +58,7 @@ class Trajectory(ABC):
     """
 
     start: np.ndarray
-
-    @property
-    @abstractmethod
-    def duration_s(self) -> float:
-        """Duration of the motion, s."""
+    duration_s: float  # duration of the motion, s (a field or a property of the subclass)
 
     @property
     @abstractmethod

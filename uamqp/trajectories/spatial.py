@@ -92,25 +92,25 @@ class SpatialTrajectory:
 
 def line_3d(start: Any, displacement: Any, **timing: float) -> SpatialTrajectory:
     """The Sec. 3 line along a 3-D ``displacement`` (m) and back; ``timing`` as
-    :class:`~uamqp.trajectories.line.LineTrajectory` (T_half, t_a)."""
+    :class:`~uamqp.trajectories.line.LineTrajectory` (half_duration_s, accel_time_s)."""
     from uamqp.trajectories.line import LineTrajectory
 
     d = np.asarray(displacement, dtype=float).reshape(-1)
     if d.shape == (2,):
-        return SpatialTrajectory(LineTrajectory(start=_plane_start(start), displacement=d,
+        return SpatialTrajectory(LineTrajectory(start=_plane_start(start), displacement_m=d,
                                                 **timing), start)
     e1 = _unit("trajectory.displacement_m", d)
     e2 = _any_perpendicular(e1)
     L = float(np.linalg.norm(d))
-    return SpatialTrajectory(LineTrajectory(start=(0.0, 0.0), displacement=(L, 0.0), **timing),
+    return SpatialTrajectory(LineTrajectory(start=(0.0, 0.0), displacement_m=(L, 0.0), **timing),
                              start, np.column_stack([e1, e2]))
 
 
 def circle_3d(start: Any, normal: Any = (0.0, -1.0, 0.0), direction: Any = (1.0, 0.0, 0.0),
               **kw: float) -> SpatialTrajectory:
     """One turn of the Sec. 3 circle in the plane through ``start`` with ``normal``, leaving
-    along ``direction`` (projected onto the plane); ``kw`` as CircleTrajectory (diameter, T,
-    t_a)."""
+    along ``direction`` (projected onto the plane); ``kw`` as CircleTrajectory (diameter_m,
+    duration_s, accel_time_s)."""
     from uamqp.trajectories.circle import CircleTrajectory
 
     n = _unit("trajectory.normal", normal)
@@ -130,7 +130,7 @@ def load_picking_3d(start: Any, displacement: Any, **kw: float) -> SpatialTrajec
     d = np.asarray(displacement, dtype=float).reshape(-1)
     if d.shape == (2,):
         return SpatialTrajectory(LoadPickingTrajectory(start=_plane_start(start),
-                                                       displacement=d, **kw), start)
+                                                       displacement_m=d, **kw), start)
     if d.shape != (3,) or not np.isfinite(d).all():
         raise ParameterError("trajectory.displacement_m", d.tolist(), "a finite 2- or 3-vector")
     horiz = np.array([d[0], d[1], 0.0])
@@ -138,7 +138,7 @@ def load_picking_3d(start: Any, displacement: Any, **kw: float) -> SpatialTrajec
     e1 = horiz / h if h > 1e-12 else np.array([1.0, 0.0, 0.0])
     E = np.column_stack([e1, [0.0, 0.0, 1.0]])
     planar = LoadPickingTrajectory(start=(0.0, float(np.asarray(start, dtype=float)[2])),
-                                   displacement=(h, float(d[2])), **kw)
+                                   displacement_m=(h, float(d[2])), **kw)
     return SpatialTrajectory(planar, start, E)
 
 
