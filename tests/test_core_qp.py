@@ -12,9 +12,9 @@ import pytest
 import yaml
 
 from uamqp.core.planner import plan_open_loop
-from uamqp.qp.method import QpMethod
 from uamqp.errors import ParameterError
 from uamqp.methods import METHODS, known_method_names, make_method
+from uamqp.qp.method import QpMethod
 from uamqp.runner import hover_for, prepare
 from uamqp.scenarios import load_scenario
 
