@@ -9,7 +9,7 @@ uamqp's 3-D validation simulator; on hardware, ``q, v`` would come from your est
     python examples/own_urdf_robot.py [URDF EE_FRAME] [--method qp-daqp] [--duration 4]
 
 Without a URDF it uses the Hextilt hexarotor of example-robot-data (pip install
-"uamqp[robots]").
+"uamqp-ik[robots]").
 """
 
 from __future__ import annotations

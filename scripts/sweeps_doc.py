@@ -88,7 +88,7 @@ uamqp sweep sweeps/paper_line_payload --out DIR --jobs 2      # 2 local worker p
 uamqp sweep sweeps/paper_line_payload --out DIR --dask local --jobs 2  # a Dask LocalCluster
 ```
 
-On a cluster, install uamqp with its Dask extra (`pip install "uamqp[dask]"`) on every
+On a cluster, install uamqp with its Dask extra (`pip install "uamqp-ik[dask]"`) on every
 machine, start Dask's own scheduler and workers, and point the sweep at the scheduler:
 
 ```sh

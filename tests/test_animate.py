@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 pytest.importorskip("meshcat", reason="the animation needs the viz extra: pip install "
-                    "'uamqp[viz]'")
+                    "'uamqp-ik[viz]'")
 
 from uamqp.errors import ParameterError, UamqpError  # noqa: E402
 from uamqp.reports.animate import (  # noqa: E402
@@ -366,7 +366,7 @@ def test_free_flyer_with_cog_off_the_root_origin(tmp_path):
     from uamqp.robot.library import robots_available
 
     if not robots_available():
-        pytest.skip("needs the robots extra: pip install 'uamqp[robots]'")
+        pytest.skip("needs the robots extra: pip install 'uamqp-ik[robots]'")
     from uamqp.reports.results import trajectory_columns
     from uamqp.runner import run_scenario
 

@@ -24,7 +24,7 @@ from uamqp.robot.state import RobotState
 from uamqp.simulation.validation import ValidationSimulator
 
 HAS_PINK = "pink" in sys.modules or __import__("importlib").util.find_spec("pink") is not None
-needs_pink = pytest.mark.skipif(not HAS_PINK, reason='pink missing: pip install "uamqp[peers]"')
+needs_pink = pytest.mark.skipif(not HAS_PINK, reason='pink missing: pip install "uamqp-ik[peers]"')
 THETA7 = np.array([0.3, -0.5, 0.2, 0.8, -0.3, 0.6, 0.1])
 NO_TORQUE = TaskSpec(zero_torque_axes=())
 
@@ -293,7 +293,7 @@ def test_pink_missing_gives_the_install_hint(monkeypatch):
     with pytest.raises(SolverNotFoundError) as info:
         make_method("pink", robot, NO_TORQUE)
     e = info.value
-    assert 'pip install "uamqp[peers]"' in str(e) and PEERS_HINT in e.hint
+    assert 'pip install "uamqp-ik[peers]"' in str(e) and PEERS_HINT in e.hint
     assert e.name == "pink" and "fixed-base" in e.available and "pink" not in e.available
     assert e.__cause__ is None and (e.__context__ is None or e.__suppress_context__)
     assert isinstance(make_method("fixed-base", robot, NO_TORQUE), FixedBaseIK)
@@ -313,7 +313,7 @@ def test_pink_missing_gives_the_install_hint(monkeypatch):
 ])
 def test_options_are_validated(name, opts, field):
     if name == "pink" and not HAS_PINK and set(opts) <= PinkIK.option_keys:
-        pytest.skip('pink missing: pip install "uamqp[peers]"')
+        pytest.skip('pink missing: pip install "uamqp-ik[peers]"')
     with pytest.raises(ParameterError) as info:
         make_method(name, seven_dof(), NO_TORQUE, options=opts)
     assert info.value.field == field

@@ -77,3 +77,30 @@ def test_singular_start_is_a_named_status(tmp_path):
     assert main(["run", str(p), "--out", str(out), "--quiet", "--no-plots"]) == 3
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "singular"
+
+
+def test_version_names_the_distribution_and_backends(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("uamqp-ik ") and "pin " in out and "proxsuite " in out
+
+
+def test_scenarios_lists_every_shipped_name_with_its_description(capsys):
+    import json
+
+    from uamqp.scenarios.shipped import shipped_names
+
+    assert main(["scenarios", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["name"] for r in rows] == shipped_names()
+    s6 = next(r for r in rows if r["name"] == "paper/s6_egj_line")
+    assert s6["description"].startswith("Sec. 6.2")
+
+
+def test_methods_gives_the_install_hint_of_a_missing_backend(capsys):
+    assert main(["methods"]) == 0
+    lines = {ln.split()[0]: ln for ln in capsys.readouterr().out.splitlines() if ln.strip()}
+    assert "pip install" in lines["qp-clarabel"] or "available" in lines["qp-clarabel"]
+    assert lines["egj"].split()[1] == "available"

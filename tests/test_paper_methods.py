@@ -144,7 +144,9 @@ def _free_floating_gj_error(dt: float) -> float:
     robot = paper_robot(params, "planar")
     q0 = np.array([0.6, -1.7333, 1.0273])
     ee = RobotState(robot).update(robot.configuration(q0)).ee.copy()
-    traj = SpatialTrajectory(LineTrajectory(start=ee[[0, 2]], T_half=1.0, t_a=0.3), ee)
+    line = LineTrajectory(start=ee[[0, 2]], displacement_m=(0.10, 0.06), half_duration_s=1.0,
+                          accel_time_s=0.3)
+    traj = SpatialTrajectory(line, ee)
     off = HoverPidParams(z=PidGains(0, 0, 0), phi=PidGains(0, 0, 0), gravity_feedforward=False)
     gj = make_method("gj", robot, PLANAR_TASK, dt)
     plan = plan_open_loop(gj, robot, traj, q0, options=PlanOptions(dt_s=dt), hover=off)
@@ -182,7 +184,9 @@ def test_egj_on_two_joints_is_insufficient_dof():
     np.testing.assert_array_equal(res.dq, 0.0)
     assert "3 equality rows" in res.reason and "2 DOF" in res.reason and "QP" in res.reason
     ee = st.ee.copy()
-    traj = SpatialTrajectory(LineTrajectory(start=ee[[0, 2]], T_half=1.0, t_a=0.3), ee)
+    line = LineTrajectory(start=ee[[0, 2]], displacement_m=(0.10, 0.06), half_duration_s=1.0,
+                          accel_time_s=0.3)
+    traj = SpatialTrajectory(line, ee)
     plan = plan_open_loop(egj, robot, traj, np.array([0.3, -1.3899]))
     assert plan.final_status == "insufficient_dof" and plan.steps_completed == 0
     assert plan.reason == res.reason

@@ -412,7 +412,7 @@ def test_example_robot_absent_wheel(monkeypatch, tmp_path):
     with pytest.raises(ModelError) as ei:
         example_robot("borinot_flying_arm_2")
     assert ei.value.field == "model.example_robot"
-    assert 'pip install "uamqp[robots]"' in str(ei.value)
+    assert 'pip install "uamqp-ik[robots]"' in str(ei.value)
 
 
 def test_example_robot_unknown_name():

@@ -35,7 +35,7 @@ def _plan(name: str):
 @pytest.mark.parametrize("name", QP_SCENARIOS)
 def test_every_limit_holds_after_every_step_and_no_chatter(name):
     if name.startswith("hextilt") and not robots_available():
-        pytest.skip('example-robot-data not installed: pip install "uamqp[robots]"')
+        pytest.skip('example-robot-data not installed: pip install "uamqp-ik[robots]"')
     sc, robot, opts, plan = _plan(name)
     K = plan.steps_completed
     assert plan.final_status == "completed", plan.reason
@@ -58,7 +58,7 @@ def test_every_limit_holds_after_every_step_and_no_chatter(name):
 
 @pytest.mark.slow
 def test_fixed_base_and_pink_run_through_compare(tmp_path):
-    pytest.importorskip("pink", reason='pink not installed: pip install "uamqp[peers]"')
+    pytest.importorskip("pink", reason='pink not installed: pip install "uamqp-ik[peers]"')
     src = yaml.safe_load((shipped_dir() / "spatial" / "arm7_egj_line.yaml").read_text())
     src["trajectory"].update(half_duration_s=1.0, accel_time_s=0.3)  # within the rate limits
     f = tmp_path / "short.yaml"

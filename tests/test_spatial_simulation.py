@@ -69,7 +69,7 @@ def robot_named(name: str, gravity: float = G):
     if name == "seven":
         return off_centre(seven_dof(gravity))
     if not robots_available():
-        pytest.skip("example-robot-data is not installed (pip install 'uamqp[robots]')")
+        pytest.skip("example-robot-data is not installed (pip install 'uamqp-ik[robots]')")
     robot = example_robot(name)
     model = robot.model.copy()
     model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))

@@ -92,7 +92,7 @@ def __dir__() -> list[str]:
 
 
 try:
-    __version__ = _metadata.version("uamqp")
+    __version__ = _metadata.version("uamqp-ik")
 except _metadata.PackageNotFoundError:  # running from a source tree without install
     __version__ = "0.0.0+unknown"
 

@@ -47,7 +47,7 @@ from uamqp.qp.options import QpOptions
 from uamqp.robot.model import RobotModel
 
 MethodFactory = Callable[[RobotModel, TaskSpec, float, Mapping[str, Any]], IkMethod]
-DIST = "uamqp"  # the distribution name in install hints
+DIST = "uamqp-ik"  # the distribution name in install hints (the import name is uamqp)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-PACKAGES = ("uamqp", "numpy", "scipy", "pin", "qpsolvers", "osqp", "proxsuite", "daqp",
+PACKAGES = ("uamqp-ik", "numpy", "scipy", "pin", "qpsolvers", "osqp", "proxsuite", "daqp",
             "quadprog", "pydantic", "matplotlib")
 
 

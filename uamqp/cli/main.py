@@ -40,8 +40,14 @@ def _run_arguments(r: argparse.ArgumentParser) -> None:
 
 def _reproduce_arguments(rp: argparse.ArgumentParser) -> None:
     """The arguments of ``uamqp reproduce``."""
-    rp.add_argument("--out", default="results/reproduction", help="results root folder")
-    rp.add_argument("--doc", default="docs/reproduction.md", help="Markdown report to write")
+    rp.add_argument("--out", default="results/reproduction",
+                    help="results folder: the runs, report.md and its figures "
+                         "(default results/reproduction)")
+    rp.add_argument("--doc", help="write the Markdown report here instead (its figures "
+                                  "beside it, in figures/)")
+    rp.add_argument("--docs", action="store_true",
+                    help="regenerate the repository's docs/reproduction.md and docs/figures "
+                         "(in a checkout only)")
     rp.add_argument("--no-plots", action="store_true")
     rp.add_argument("--paper-only", action="store_true",
                     help="skip the drift-free (beyond the paper) reruns")
@@ -124,7 +130,7 @@ def _sweep_arguments(s: argparse.ArgumentParser) -> None:
                    "this process); with --dask local the LocalCluster's workers")
     s.add_argument("--dask", metavar="ADDRESS", help="run the cases on the Dask scheduler at "
                    "ADDRESS (tcp://host:8786), or 'local' for a LocalCluster; needs "
-                   'pip install "uamqp[dask]"')
+                   'pip install "uamqp-ik[dask]"')
     s.add_argument("--no-plots", action="store_true", help="skip the sweep's figures")
     s.add_argument("--case-plots", action="store_true", help="also the figures of every case")
     s.add_argument("--trajectories", action="store_true", help="also trajectory.csv and "
@@ -135,11 +141,19 @@ def _sweep_arguments(s: argparse.ArgumentParser) -> None:
     s.set_defaults(func=_command("sweep"))
 
 
+def _scenarios_arguments(s: argparse.ArgumentParser) -> None:
+    """The arguments of ``uamqp scenarios``."""
+    s.add_argument("--json", action="store_true", help="as a JSON list of {name, description}")
+    s.set_defaults(func=_command("scenarios"))
+
+
 COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None]]] = {
     "run": ("run one scenario file and write its results folder", _run_arguments),
-    "reproduce": ("run every paper scenario, regenerate docs/reproduction.md",
+    "reproduce": ("run every paper scenario, report ours beside the paper's figures",
                   _reproduce_arguments),
     "methods": ("list method names and whether they are installed", _methods_arguments),
+    "scenarios": ("list the shipped scenarios (the names uamqp run takes)",
+                  _scenarios_arguments),
     "compare": ("run one scenario with several methods, side by side", _compare_arguments),
     "bench": ("time the IK step per method and the validation simulator; regenerate "
               "docs/benchmarks.md", _bench_arguments),
@@ -154,9 +168,25 @@ COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None]]] = {
 ``uamqp --help``; the work is ``cmd_<name>`` in the module ``uamqp.cli.<name>``."""
 
 
+class _Version(argparse.Action):
+    """``--version``: uamqp-ik's version and those of pin and the QP backends, then exit 0."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from uamqp import __version__
+        from uamqp.provenance import package_versions
+
+        v = package_versions()
+        deps = ", ".join(f"{k} {v[k]}" for k in ("pin", "qpsolvers", "proxsuite", "osqp",
+                                                  "daqp", "quadprog") if k in v)
+        print(f"uamqp-ik {__version__} ({deps})")
+        parser.exit(0)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``uamqp`` parser: one sub-command per entry of :data:`COMMANDS`."""
     p = argparse.ArgumentParser(prog="uamqp", description=__doc__)
+    p.add_argument("--version", action=_Version, nargs=0,
+                   help="print the version of uamqp-ik, Pinocchio and the QP backends")
     sub = p.add_subparsers(dest="command", required=True)
     for name, (help_text, add_arguments) in COMMANDS.items():
         add_arguments(sub.add_parser(name, help=help_text))

@@ -1,5 +1,6 @@
-"""``uamqp reproduce [--out DIR] [--doc FILE] [--jobs N]``: every paper scenario, ours beside
-the paper's figures, as docs/reproduction.md."""
+"""``uamqp reproduce [--out DIR] [--doc FILE | --docs] [--jobs N]``: every paper scenario,
+ours beside the paper's figures, as a Markdown report: ``DIR/report.md`` by default (the
+checkout is left untouched), the repository's ``docs/reproduction.md`` with ``--docs``."""
 
 from __future__ import annotations
 
@@ -7,18 +8,36 @@ import argparse
 from pathlib import Path
 
 from uamqp.cli.cli_args import check_int, exit_code
+from uamqp.errors import ParameterError
 from uamqp.reports.output import check_output_file, check_output_folder
 from uamqp.reports.reproduction import reproduce
 from uamqp.scenarios.shipped import shipped_dir
 
 
+def _doc_path(args: argparse.Namespace) -> Path:
+    """The report's path: ``--doc``, the checkout's docs/reproduction.md (``--docs``), else
+    report.md inside the results folder."""
+    if args.doc and args.docs:
+        raise ParameterError("--docs", True, "either --doc FILE or --docs, not both")
+    if args.doc:
+        return Path(args.doc)
+    if args.docs:
+        docs = shipped_dir().parent / "docs"
+        if not (shipped_dir().parent / "pyproject.toml").is_file() or not docs.is_dir():
+            raise ParameterError("--docs", True, "a run from a checkout of the repository "
+                                 "(its docs/ folder); give --doc FILE elsewhere")
+        return docs / "reproduction.md"
+    return Path(args.out) / "report.md"
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     check_int("--jobs", args.jobs, 1)
-    out, doc = check_output_folder(Path(args.out)), check_output_file(Path(args.doc))
+    out = check_output_folder(Path(args.out))
+    doc = check_output_file(_doc_path(args))
     if not args.no_plots:  # figures are replaced one file at a time beside the report
         check_output_file(doc.parent / "figures" / "s4_trolley_ideal_strobe.png")
     cases = reproduce(shipped_dir() / "paper", out_dir=out, doc_path=doc,
                       plots=not args.no_plots, beyond=not args.paper_only,
                       progress_enabled=not args.quiet, jobs=args.jobs)
-    print(f"wrote {args.doc} and {args.out}/")
+    print(f"wrote {doc.resolve()} and {out.resolve()}/")
     return exit_code([c.paper_mode.get("status", "failed") for c in cases])

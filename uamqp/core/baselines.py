@@ -63,7 +63,7 @@ from uamqp.errors import ModelError, ParameterError, SolverNotFoundError
 from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
 
-PEERS_HINT = 'pink (pin-pink) is not installed: pip install "uamqp[peers]"'
+PEERS_HINT = 'pink (pin-pink) is not installed: pip install "uamqp-ik[peers]"'
 _UNBOUNDED = float(np.finfo(float).max)  # Pinocchio's "no limit"; pink skips >= 1e20
 
 

@@ -40,7 +40,7 @@ from uamqp.errors import ModelError, ParameterError, UamqpError
 from uamqp.robot.model import RobotModel
 from uamqp.scenarios import load_scenario
 
-# meshcat (and umsgpack, which it brings) is the optional extra uamqp[viz]: imported inside
+# meshcat (and umsgpack, which it brings) is the optional extra uamqp-ik[viz]: imported inside
 # the functions that draw, so that this module and `uamqp animate --help` work without it.
 
 EE_CHECK_TOL_M = 1e-6  # FK EE vs the CSV's ee columns (written with 10 significant digits)
@@ -547,7 +547,7 @@ def viewer_bundle() -> str:
     try:
         import meshcat
     except ImportError as e:
-        raise ModelError("viz", "the animation needs meshcat: pip install 'uamqp[viz]' (or "
+        raise ModelError("viz", "the animation needs meshcat: pip install 'uamqp-ik[viz]' (or "
                          "pip install meshcat)") from e
     js = Path(meshcat.__file__).resolve().parent / "viewer" / "dist" / "main.min.js"
     if not js.is_file():

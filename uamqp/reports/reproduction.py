@@ -116,6 +116,15 @@ def _variant(sc: Scenario, **ik: Any) -> Scenario:
     return sc.model_copy(update={"ik": sc.ik.model_copy(update=ik)})
 
 
+def speed_ratio(reference_s: float, ours_s: float | None) -> str:
+    """``2.3x faster`` when ours is shorter, ``0.8x: slower`` when it is longer (the ratio
+    reference / ours either way), ``-`` when not measured."""
+    if not ours_s or ours_s <= 0:
+        return "-"
+    r = reference_s / ours_s
+    return f"{r:.2g}x faster" if r >= 1 else f"{r:.2g}x: slower"
+
+
 def _case_table(case: CaseResult) -> list[str]:
     sc, m = case.scenario, case.paper_mode
     paper = sc.paper.model_dump() if sc.paper is not None else {}
@@ -139,7 +148,7 @@ def _case_table(case: CaseResult) -> list[str]:
     ik = m.get("ik_time_s")
     if pt:
         lines.append(f"| IK computation time [s] | {pt:.3g} (MATLAB) | {fmt(ik)} (Python) | "
-                     f"{pt / ik:.0f}x faster | timing on this machine; see docs/benchmarks.md |")
+                     f"{speed_ratio(pt, ik)} | timing on this machine; see docs/benchmarks.md |")
     return lines
 
 

@@ -53,7 +53,7 @@ def _run_one(path: Path, out_dir: Path, fig_dir: Path, plots: bool) -> dict[str,
     try:
         sc = load_scenario(path, methods=known_method_names())
     except ScenarioError as e:
-        missing = [m for k, m in e.problems if "uamqp[robots]" in m]
+        missing = [m for k, m in e.problems if "uamqp-ik[robots]" in m]
         if missing:
             return {"scenario": path.stem, "status": "skipped", "reason": missing[0]}
         raise
@@ -124,7 +124,7 @@ def comparisons(out_dir: Path, fig_dir: Path | None, methods: str = PEERS,
         stem = path.stem
         if "example_robot" in path.read_text(encoding="utf-8") and not robots_available():
             blocks.append(f"### {stem}\n\nskipped: example-robot-data not installed "
-                          f"(pip install \"uamqp[robots]\")\n")
+                          f"(pip install \"uamqp-ik[robots]\")\n")
             continue
         t0 = time.perf_counter()
         rows = compare(path, methods.split(","), out_dir / stem, summary_only=True)

@@ -1,5 +1,5 @@
 """Real aerial manipulators shipped by the optional ``example-robot-data`` wheel
-(``pip install "uamqp[robots]"``, ~130 MB), loaded from the files inside the wheel by path:
+(``pip install "uamqp-ik[robots]"``, ~130 MB), loaded from the files inside the wheel by path:
 no network, no import of ``example_robot_data`` (its loader package is not a dependency and
 pins older data).
 
@@ -23,7 +23,7 @@ from uamqp.errors import ModelError
 from uamqp.robot.model import RobotModel
 from uamqp.robot.urdf import load_urdf, load_urdf_pair
 
-INSTALL_HINT = 'pip install "uamqp[robots]"'
+INSTALL_HINT = 'pip install "uamqp-ik[robots]"'
 _SUBDIR = Path("cmeel.prefix", "share", "example-robot-data", "robots")
 
 
@@ -111,7 +111,8 @@ def example_robot(name: str) -> RobotModel:
 
     Raises:
         ModelError(model.example_robot): unknown name (with the known and nearest ones) or
-        the wheel is absent (with ``pip install "uamqp[robots]"``); any error of the URDF loaders.
+        the wheel is absent (with ``pip install "uamqp-ik[robots]"``); any error of the URDF
+        loaders.
     """
     spec = EXAMPLE_ROBOTS.get(name)
     if spec is None:

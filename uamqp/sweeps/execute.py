@@ -33,7 +33,7 @@ from uamqp.sweeps.spec import Case, Sweep
 
 ERROR = "error"
 """Status of a case that raised (its message is recorded)."""
-DASK_HINT = 'Dask is an optional extra: pip install "uamqp[dask]"'
+DASK_HINT = 'Dask is an optional extra: pip install "uamqp-ik[dask]"'
 
 
 @dataclass
