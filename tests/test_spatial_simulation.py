@@ -485,9 +485,10 @@ def test_controller_can_stop_the_run():
     seen: list[float] = []
     res, done = sim.run_closed_loop(lambda k, *a: None if k == 5 else np.full(3, 0.1), Q0,
                                     duration_s=0.02, control_dt_s=1e-3, progress=seen.append)
-    assert done == 5 and res.t.size == 5
+    # 5 steps done; the record ends at the instant the controller refused (t = 5 ms)
+    assert done == 5 and res.t.size == 6 and res.t[-1] == pytest.approx(5e-3)
     assert seen[-1] == 1.0 and all(0.0 <= f <= 1.0 for f in seen)
-    np.testing.assert_allclose(res.theta[-1], Q0 + 4e-3 * 0.1)
+    np.testing.assert_allclose(res.theta[-1], Q0 + 5e-3 * 0.1)
 
 
 def _two_link_robot(continuous: bool):
