@@ -45,7 +45,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     scenarios = [load_scenario(p, methods=known_method_names()) for p in paths]
     methods = parse_methods(args.methods) if args.methods is not None else None
     _check_specs(methods or [], scenarios)
-    out = check_output_folder(Path(args.out))
+    out = check_output_folder(Path(args.out), "bench")
     doc = check_output_file(Path(args.doc)) if args.doc else None
     plot = check_output_file(Path(args.plot) if args.plot else out / "bench_step_times.png")
     log = None if args.quiet else (lambda s: (sys.stderr.write(s + "\n"), sys.stderr.flush()))

@@ -114,7 +114,7 @@ def check_int(flag: str, value: int, minimum: int) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from uamqp.methods import known_method_names
-    from uamqp.reports.output import check_output_folder
+    from uamqp.reports.output import check_output_folder, destination_note
     from uamqp.reports.results import summary, write_results
     from uamqp.runner import run_scenario
     from uamqp.scenarios import load_scenario
@@ -125,10 +125,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         from uamqp.errors import ParameterError
 
         raise ParameterError("--method", args.method, "one method name, without options")
-    out = check_output_folder(Path(args.out) if args.out else Path("results") / sc.name)
+    out = check_output_folder(Path(args.out) if args.out else Path("results") / sc.name, "run")
     run = run_scenario(sc, method=args.method, progress=_Progress(sc.name, not args.quiet))
-    write_results(run, out, plots=False if args.no_plots else None)
-    print(f"{sc.name} ({run.method}) -> {out}")
+    written = write_results(run, out, plots=False if args.no_plots else None)["summary"].parent
+    print(f"{sc.name} ({run.method}) -> {written}")
+    if note := destination_note(out, written):
+        print(f"uamqp: {note}", file=sys.stderr)
     print_summary(summary(run))
     return exit_code([run.status])
 
@@ -139,7 +141,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from uamqp.scenarios.shipped import shipped_dir
 
     check_int("--jobs", args.jobs, 1)
-    out, doc = check_output_folder(Path(args.out)), check_output_file(Path(args.doc))
+    out, doc = check_output_folder(Path(args.out), "reproduce"), check_output_file(Path(args.doc))
     if not args.no_plots:  # figures are replaced one file at a time beside the report
         check_output_file(doc.parent / "figures" / "s4_trolley_ideal_strobe.png")
     cases = reproduce(shipped_dir() / "paper", out_dir=out, doc_path=doc,

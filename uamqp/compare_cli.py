@@ -58,7 +58,7 @@ def compare(scenario_path: Path, methods: list[str], out: Path,
     from uamqp.scenarios import load_scenario
 
     sc = load_scenario(scenario_path, methods=known_method_names())
-    check_output_folder(out)
+    check_output_folder(out, "compare")
     rows: dict[str, dict[str, Any]] = {}
     runs = {}
     for m in methods:
@@ -130,7 +130,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     methods = parse_methods(args.methods)
     path = resolve_scenario(args.scenario)
     out = check_output_folder(Path(args.out) if args.out
-                              else Path("results") / (path.stem + "_cmp"))
+                              else Path("results") / (path.stem + "_cmp"), "compare")
     rows = compare(path, methods, out, summary_only=args.summary_only)
     print(markdown_table(rows))
     print(f"-> {out}/comparison.md, comparison.json, comparison.png", file=sys.stderr)

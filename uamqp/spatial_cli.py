@@ -16,7 +16,7 @@ def cmd_spatial(args: argparse.Namespace) -> int:
     from uamqp.scenarios.shipped import shipped_dir
 
     check_int("--jobs", args.jobs, 1)
-    out = check_output_folder(Path(args.out))
+    out = check_output_folder(Path(args.out), "spatial")
     doc = check_output_file(Path(args.doc)) if args.doc else None
     rows = spatial_report(shipped_dir() / "spatial", out_dir=out, doc_path=doc,
                           plots=not args.no_plots, jobs=args.jobs, quiet=args.quiet,

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from uamqp.reports.output import results_folder
+from uamqp.reports.output import results_folder, run_destination
 from uamqp.reports.provenance import machine, package_versions
 from uamqp.runner import RunResult
 
@@ -124,12 +124,13 @@ def summary(run: RunResult) -> dict[str, Any]:
 def write_results(run: RunResult, out_dir: Path | str, *, plots: bool | None = None
                   ) -> dict[str, Path]:
     """Write the results folder, whole or not at all (:func:`results_folder`); returns the
-    written paths by role.
+    written paths by role. A run that stopped early goes beside a completed earlier run in
+    ``out_dir`` (:func:`~uamqp.reports.output.run_destination`), not over it.
 
     Raises:
-        OutputError: ``out_dir`` cannot be written or is not a uamqp results folder.
+        OutputError: ``out_dir`` cannot be written or is not a uamqp run's results folder.
     """
-    out = Path(out_dir)
+    out = run_destination(out_dir, run.status)  # a stopped run never replaces a completed one
     with results_folder(out, "run") as tmp:
         names = _write_files(run, tmp, plots)
     return {role: out / name for role, name in names.items()}

@@ -730,6 +730,9 @@ class Scenario(_Spec):
             if T / dt > limit:
                 p.append((key, f"{dt!r} s gives {T / dt:.4g} steps over the {T:g} s task; "
                           f"at most {limit} are allowed (dt_s >= {T / limit:.3g} s)"))
+            elif dt > T:
+                p.append((key, f"{dt!r} s is longer than the {T:g} s task (trajectory "
+                          f"duration): not one whole step of it; allowed dt_s <= {T:g} s"))
         ratio = self.ik.dt_s / self.validation.dt_s
         if self.ik.loop == "closed" and abs(ratio - round(ratio)) > 1e-9 * ratio:
             p.append(("ik.dt_s", f"{self.ik.dt_s!r} s must be a whole multiple of "

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from uamqp.reports.output import MARKER, check_output_folder, results_folder
+from uamqp.reports.output import MARKER, check_output_folder, recover_folder, results_folder
 from uamqp.scenarios.schema import Scenario
 from uamqp.sweeps.spec import Case, Sweep
 
@@ -102,7 +102,8 @@ def done_summary(out: Path, digest: str, retry_failed: bool = False) -> dict[str
 
 def write_case(out: Path, res: CaseOutput) -> None:
     """The case folder ``DIR/cases/<digest>/``, whole or not at all."""
-    with results_folder(case_dir(out, res.digest), "run") as tmp:
+    # the leftovers of killed writes in cases/ are repaired once, by prepare_output
+    with results_folder(case_dir(out, res.digest), "run", recover=False) as tmp:
         for name, data in res.files.items():
             (tmp / name).write_bytes(data)
 
@@ -113,8 +114,9 @@ def prepare_output(out: Path) -> Path:
     Raises:
         OutputError: it is a file or a folder uamqp did not write.
     """
-    out = check_output_folder(out)
+    out = check_output_folder(out, "sweep")
     (out / "cases").mkdir(parents=True, exist_ok=True)
+    recover_folder(out / "cases", children=True)
     if not (out / MARKER).is_file():
         (out / MARKER).write_text(json.dumps({"kind": "sweep"}) + "\n", encoding="utf-8")
     return out
