@@ -202,7 +202,8 @@ def test_error_root_link_without_inertial(tmp_path):
 
 def test_error_root_link_zero_mass(tmp_path):
     p = _edited(tmp_path, '<mass value="1.5"/>', '<mass value="0"/>')
-    _raises(p, "model.urdf", "root link 'uav_body'", "mass 0.0 kg")
+    _raises(p, "model.urdf", "link 'uav_body' (line 8 of 'robot.urdf')",
+            "<mass value='0'> must be > 0 kg")
 
 
 @pytest.mark.parametrize("jtype", ["floating", "planar"])
@@ -263,7 +264,7 @@ ARM_LINKS = """
   </link>
   <link name="{p}upper">
     <inertial><origin xyz="0.06 0 0.01"/><mass value="0.2"/>
-      <inertia ixx="2e-4" ixy="1e-5" ixz="0" iyy="3e-4" iyz="0" izz="1e-4"/></inertial>
+      <inertia ixx="2e-4" ixy="1e-5" ixz="0" iyy="3e-4" iyz="0" izz="1.5e-4"/></inertial>
   </link>
   <link name="{p}fore">
     <inertial><origin xyz="0.05 0.01 0"/><mass value="0.12"/>

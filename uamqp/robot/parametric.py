@@ -153,10 +153,17 @@ def _set_limits(model: pin.Model, jid: int, pre: str, link: LinkSpec3D) -> None:
     model.velocityLimit[jm.idx_v] = link.dq_max
 
 
-def build_parametric(spec: ParametricUam, base: BaseKind = "free_flyer") -> RobotModel:
-    """Build the Pinocchio model of ``spec`` (all values validated, errors name the field)."""
+def build_parametric(spec: ParametricUam, base: BaseKind = "free_flyer",
+                     link_keys: Sequence[str] | None = None) -> RobotModel:
+    """Build the Pinocchio model of ``spec`` (all values validated, errors name the field).
+
+    ``link_keys``: the scenario key path of each link, used in the messages (default
+    ``model.links.<i>``; a parametric arm's are ``model.arm.<i>``, a counterweight's
+    ``model.counterweight``)."""
     if not spec.links:
         raise ParameterError("model.links", [], "at least one link")
+    keys = list(link_keys or ()) + [f"model.links.{i}" for i in range(len(link_keys or ()),
+                                                                     len(spec.links))]
     model = pin.Model()
     model.name = spec.name
     g = spec.gravity_mps2
@@ -174,7 +181,7 @@ def build_parametric(spec: ParametricUam, base: BaseKind = "free_flyer") -> Robo
                     _vec3("model.mount_xyz_m", spec.mount_xyz_m))
     jids: list[int] = []
     for i, link in enumerate(spec.links):
-        pre = f"model.links.{i}"
+        pre = keys[i]
         parent = _parent_joint(pre, link, i, uav, jids)
         place = mount if parent == uav else pin.SE3.Identity()
         off = pin.SE3(pin.rpy.rpyToMatrix(_vec3(f"{pre}.offset_rpy_rad", link.offset_rpy_rad)),

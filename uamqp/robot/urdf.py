@@ -66,7 +66,143 @@ def _parse(path: str | Path, field: str) -> tuple[Path, ET.Element]:
     if root.find("link") is None:
         raise ModelError(field, f"{str(p)!r} has no <link>: a URDF needs at least one link")
     _check_joints(root, field)
+    lines = _element_lines(p, root)
+    _check_joint_count(root, p, field)
+    for joint in root.findall("joint"):
+        _check_joint_values(joint, _where(p, "joint", joint, joint, lines), field)
+    for link in root.findall("link"):
+        if (inertial := link.find("inertial")) is not None:
+            _check_inertial(inertial, _where(p, "link", link, inertial, lines), field)
     return p, root
+
+
+def _element_lines(path: Path, root: ET.Element) -> dict[ET.Element, int]:
+    """The line of every element of ``root`` (parsed from ``path``): a second expat pass,
+    whose start tags come in the document order of ``root.iter()``."""
+    from xml.parsers import expat
+
+    lines: list[int] = []
+    px = expat.ParserCreate()
+    px.StartElementHandler = lambda tag, attrs: lines.append(px.CurrentLineNumber)
+    try:
+        with open(path, "rb") as fh:
+            px.ParseFile(fh)
+    except (expat.ExpatError, OSError):
+        return {}
+    return dict(zip(root.iter(), lines, strict=False))
+
+
+def _where(path: Path, kind: str, owner: ET.Element, el: ET.Element,
+           lines: dict[ET.Element, int]) -> str:
+    """``"link 'l1' (line 12 of 'arm.urdf')"``: the element named in a message."""
+    line = lines.get(el)
+    at = f"line {line} of {path.name!r}" if line else repr(path.name)
+    return f"{kind} {owner.get('name')!r} ({at})"
+
+
+def _numbers(text: str | None, n: int) -> np.ndarray | None:
+    """``n`` finite numbers from a URDF attribute (None if it is not that)."""
+    try:
+        a = np.array([float(x) for x in (text or "").split()])
+    except ValueError:
+        return None
+    return a if a.shape == (n,) and np.all(np.isfinite(a)) else None
+
+
+def _check_origin(el: ET.Element | None, where: str, field: str) -> None:
+    for attr in ("xyz", "rpy"):
+        text = "0 0 0" if el is None else el.get(attr, "0 0 0")
+        if _numbers(text, 3) is None:
+            raise ModelError(field, f"{where}: <origin {attr}={text!r}> is not 3 finite numbers")
+
+
+def _check_joint_count(robot: ET.Element, path: Path, field: str) -> None:
+    """At most :data:`~uamqp.scenarios.values.MAX_JOINTS` movable joints in one file."""
+    from uamqp.scenarios.values import MAX_JOINTS
+
+    movable = [j.get("name") for j in robot.findall("joint") if j.get("type") in _ONE_DOF]
+    if len(movable) > MAX_JOINTS:
+        shown = ", ".join(map(repr, movable[:3]))
+        raise ModelError(field, f"{str(path)!r} has {len(movable)} movable joints ({shown}, "
+                         f"...): uamqp supports at most {MAX_JOINTS} arm joints")
+
+
+def _check_joint_values(joint: ET.Element, where: str, field: str) -> None:
+    """A joint's numbers: origin finite; for a movable joint no ``<mimic>`` (a coupled joint
+    is not an independent DOF), an axis of 3 finite numbers not all zero, and finite limits
+    with a velocity > 0."""
+    _check_origin(joint.find("origin"), where, field)
+    if joint.get("type") not in _ONE_DOF:
+        return
+    if (mimic := joint.find("mimic")) is not None:
+        raise ModelError(field, f"{where}: <mimic joint={mimic.get('joint')!r}> is not "
+                         "supported (uamqp would move it as an independent joint); make it "
+                         "a joint of its own or fixed")
+    axis_el = joint.find("axis")
+    text = "1 0 0" if axis_el is None else axis_el.get("xyz", "1 0 0")
+    axis = _numbers(text, 3)
+    if axis is None or not np.linalg.norm(axis) > 0:
+        raise ModelError(field, f"{where}: <axis xyz={text!r}> must be 3 finite numbers, "
+                         "not all zero")
+    limit = joint.find("limit")
+    if limit is None:
+        return
+    for attr in ("lower", "upper", "velocity"):
+        value = limit.get(attr, "0" if attr != "velocity" else None)
+        v = _numbers(value, 1)
+        if v is None or (attr == "velocity" and not v[0] > 0):
+            allowed = "a finite number > 0" if attr == "velocity" else "a finite number"
+            raise ModelError(field, f"{where}: <limit {attr}={value!r}> must be {allowed}")
+
+
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+def _check_inertial(inertial: ET.Element, where: str, field: str) -> None:
+    """A link's ``<inertial>``: finite origin, a mass that is finite and > 0 (0 only for a
+    link without inertia), an inertia of six finite numbers that is positive semi-definite
+    and meets the triangle inequality (:func:`inertia_problem`)."""
+    _check_origin(inertial.find("origin"), f"{where} <inertial>", field)
+    m_el = inertial.find("mass")
+    mass = None if m_el is None else _numbers(m_el.get("value"), 1)
+    if mass is None:
+        got = None if m_el is None else m_el.get("value")
+        raise ModelError(field, f"{where}: <inertial><mass value={got!r}> must be a finite "
+                         "number (kg)")
+    i_el = inertial.find("inertia")
+    if i_el is None:
+        raise ModelError(field, f"{where}: <inertial> has no <inertia ixx ixy ixz iyy iyz izz>")
+    vals = {k: _numbers(i_el.get(k), 1) for k in _INERTIA_KEYS}
+    bad = {k: i_el.get(k) for k, v in vals.items() if v is None}
+    if bad:
+        shown = " ".join(f"{k}={v!r}" for k, v in bad.items())
+        raise ModelError(field, f"{where}: <inertia {shown}> must be finite numbers (kg m^2)")
+    xx, xy, xz, yy, yz, zz = (float(vals[k][0]) for k in _INERTIA_KEYS)
+    inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    if mass[0] < 0 or (mass[0] == 0 and np.any(inertia != 0)):
+        raise ModelError(field, f"{where}: <mass value={m_el.get('value')!r}> must be > 0 kg "
+                         "for a link with inertia")
+    if (problem := inertia_problem(inertia)) is not None:
+        raise ModelError(field, f"{where}: <inertia {_show(i_el)}> {problem}")
+
+
+def _show(i_el: ET.Element) -> str:
+    return " ".join(f"{k}={i_el.get(k)!r}" for k in _INERTIA_KEYS)
+
+
+def inertia_problem(inertia: np.ndarray, rel_tol: float = 1e-9) -> str | None:
+    """Why the 3x3 inertia about a CoM (kg m^2) is not physical, or None: it must be
+    positive semi-definite and each principal moment at most the sum of the other two
+    (up to ``rel_tol`` times the trace)."""
+    ev = np.linalg.eigvalsh(inertia)
+    tol = rel_tol * max(float(np.abs(ev).sum()), 1e-300)
+    if ev.min() < -tol:
+        return (f"is not positive semi-definite (principal moments "
+                f"{', '.join(f'{e:.4g}' for e in ev)} kg m^2)")
+    if ev[2] > ev[0] + ev[1] + tol:
+        return (f"violates the triangle inequality: principal moment {ev[2]:.4g} > "
+                f"{ev[0]:.4g} + {ev[1]:.4g} kg m^2")
+    return None
 
 
 def _check_joints(robot: ET.Element, field: str) -> None:

@@ -37,7 +37,9 @@ def build_robot(scenario, params=None) -> RobotModel:
     cw = None if m.counterweight is None else LinkSpec3D(**m.counterweight.model_dump(),
                                                           parent=-1)
     if src == "table1":
-        robot = build_parametric(paper_spec(params or scenario.uam_params(), cw), m.base_kind)
+        params = params or scenario.uam_params()
+        keys = [f"model.links.{i}" for i in range(len(params.links))] + ["model.counterweight"]
+        robot = build_parametric(paper_spec(params, cw), m.base_kind, keys)
     elif src == "arm":
         inertia = (m.uav_inertia_matrix_kgm2 if m.uav_inertia_matrix_kgm2 is not None
                    else (m.uav_inertia_kgm2,) * 3)
@@ -48,7 +50,8 @@ def build_robot(scenario, params=None) -> RobotModel:
             mount_xyz_m=(m.mount.xyz_m if m.mount else (0.0, 0.0, 0.0)),
             mount_rpy_rad=(m.mount.rpy_rad if m.mount else (0.0, 0.0, 0.0)),
             gravity_mps2=m.gravity_mps2, name=scenario.name, ee_link=len(m.arm) - 1)
-        robot = build_parametric(spec, m.base_kind)
+        keys = [f"model.arm.{i}" for i in range(len(m.arm))] + ["model.counterweight"]
+        robot = build_parametric(spec, m.base_kind, keys)
     elif src == "urdf":
         from uamqp.robot.urdf import load_urdf
 

@@ -257,6 +257,14 @@ class InitialSpec(_Spec):
     solve_last_for_balance: bool = True
     balance_joints: Annotated[tuple[Annotated[Int, Field(ge=1)], ...], Field(max_length=2)] = ()
 
+    @model_validator(mode="after")
+    def _distinct(self) -> InitialSpec:
+        b = self.balance_joints
+        if len(set(b)) != len(b):
+            raise problems_error([("balance_joints", f"{list(b)} repeats a joint: name two "
+                                   "different joints (1-based) or one")])
+        return self
+
 
 # ---------------------------------------------------------------------------------------------
 # trajectories

@@ -59,6 +59,19 @@ class ArmLinkSpec(Spec):
     q_max: Offset = 2.9
     dq_max: Rate = 4.0
 
+    @model_validator(mode="before")
+    @classmethod
+    def _prismatic_limits(cls, data):
+        """A prismatic joint's limits are lengths: the revolute defaults do not apply."""
+        if isinstance(data, dict) and data.get("joint_type") == "prismatic":
+            missing = [k for k in ("q_min", "q_max", "dq_max") if k not in data]
+            if missing:
+                raise problems_error([("", f"a prismatic joint needs explicit limits "
+                                       f"q_min, q_max (m) and dq_max (m/s); missing: "
+                                       f"{', '.join(missing)} (the defaults +-2.9, 4 are "
+                                       "for revolute joints, rad and rad/s)")])
+        return data
+
     @model_validator(mode="after")
     def _limits(self) -> ArmLinkSpec:
         if not self.q_min < self.q_max:

@@ -114,9 +114,14 @@ def circle_3d(start: Any, normal: Any = (0.0, -1.0, 0.0), direction: Any = (1.0,
     from uamqp.trajectories.circle import CircleTrajectory
 
     n = _unit("trajectory.normal", normal)
-    d = np.asarray(direction, dtype=float).reshape(-1)
-    d = d - n * float(n @ d) if d.shape == (3,) else d
-    e1 = _unit("trajectory.direction", d)
+    d0 = _unit("trajectory.direction", direction)
+    d = d0 - n * float(n @ d0)
+    if np.linalg.norm(d) < 1e-9:
+        raise ParameterError("trajectory.direction", np.asarray(direction).tolist(),
+                             f"a direction not parallel to trajectory.normal = "
+                             f"{np.asarray(normal).tolist()} (the circle leaves along its "
+                             "projection onto the circle's plane)")
+    e1 = d / np.linalg.norm(d)
     e2 = np.cross(n, e1)
     return SpatialTrajectory(CircleTrajectory(start=(0.0, 0.0), **kw), start,
                              np.column_stack([e1, e2]))
