@@ -42,6 +42,8 @@ from uamqp.robot.model import RobotModel
 EE_CHECK_TOL_M = 1e-6  # FK EE vs the CSV's ee columns (written with 10 significant digits)
 MAX_PATH_POINTS = 2000  # polyline vertices per path (file size)
 MAX_FPS = 240.0
+MAX_FRAMES = 20_000
+"""Most animation frames (a 600 s run at 30 fps is 18 000); the page grows with them."""
 _EY = np.array([0.0, 1.0, 0.0])  # three.js cylinders lie along their local y axis
 AXIS_PHI = np.array([0.0, -1.0, 0.0])  # the planar pitch axis (docs/conventions.md)
 COLORS = {"hub": 0x3a3f4b, "rotor": 0x7fa7d9, "joint": 0xf2a541, "link": 0xb8c0cc,
@@ -115,13 +117,43 @@ def read_table(path: Path) -> dict[str, np.ndarray]:
     if len(rows) < 2:
         raise ResultsFolderError(path, "expected a header row and at least one data row")
     head = [h.strip() for h in rows[0]]
-    try:
-        data = np.array([[float(v) for v in r] for r in rows[1:]], dtype=float)
-    except ValueError as e:
-        raise ResultsFolderError(path, f"non-numeric value: {e}") from e
-    if data.ndim != 2 or data.shape[1] != len(head):
-        raise ResultsFolderError(path, f"every row must have the header's {len(head)} columns")
+    data = np.empty((len(rows) - 1, len(head)))
+    for k, r in enumerate(rows[1:]):
+        if len(r) != len(head):
+            cut = " (the file is cut short)" if k == len(rows) - 2 else ""
+            raise ResultsFolderError(path, f"row {k + 2} has {len(r)} values, the header "
+                                     f"{len(head)} columns{cut}")
+        try:
+            data[k] = [float(v) for v in r]
+        except ValueError as e:
+            raise ResultsFolderError(path, f"row {k + 2}: non-numeric value ({e})") from e
     return {h: data[:, i] for i, h in enumerate(head)}
+
+
+def check_time(t: np.ndarray, path: Path) -> None:
+    """The time column: finite, increasing, and short enough to animate.
+
+    Raises:
+        ResultsFolderError(path): a non-finite time, time that runs backwards or stands
+        still (names the CSV row), or a run longer than ``MAX_DURATION_S``.
+    """
+    from uamqp.scenarios.values import MAX_DURATION_S
+
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise ResultsFolderError(path, f"row {bad[0] + 2}: t = {t[bad[0]]} is not a finite "
+                                 f"time ({bad.size} such rows)")
+    back = np.flatnonzero(np.diff(t) <= 0)
+    if back.size:
+        k = back[0] + 1
+        raise ResultsFolderError(path, f"row {k + 2}: t = {t[k]:.6g} s does not come after "
+                                 f"the row before (t = {t[k - 1]:.6g} s): time must increase "
+                                 f"({back.size} such rows)")
+    if t[-1] - t[0] > MAX_DURATION_S:
+        k = int(np.argmax(t - t[0] > MAX_DURATION_S))
+        raise ResultsFolderError(path, f"row {k + 2}: t = {t[k]:.6g} s makes the run "
+                                 f"{t[-1] - t[0]:.6g} s long; runs last at most "
+                                 f"{MAX_DURATION_S:g} s")
 
 
 def _need(table: dict[str, np.ndarray], cols: list[str], path: Path) -> np.ndarray:
@@ -170,7 +202,14 @@ def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
     if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= MAX_FPS):
         raise ParameterError("fps", fps, f"a number in (0, {MAX_FPS:g}] (frames per second of "
                              "simulated time)")
-    n_frames = int(math.floor((t[-1] - t[0]) * fps + 1e-9)) + 1
+    span = float(t[-1] - t[0])
+    if not (math.isfinite(span) and span >= 0):
+        raise ParameterError("t", [float(t[0]), float(t[-1])], "an increasing, finite time")
+    n_frames = int(math.floor(span * fps + 1e-9)) + 1
+    if n_frames > MAX_FRAMES:
+        top = MAX_FRAMES / max(span, 1e-300)
+        raise ParameterError("fps", fps, f"at most {MAX_FRAMES} frames: {n_frames} frames over "
+                             f"{span:.6g} s; lower --fps to <= {top:.3g}")
     targets = t[0] + np.arange(n_frames) / fps
     idx = np.clip(np.searchsorted(t, targets), 0, t.size - 1)
     left = np.clip(idx - 1, 0, t.size - 1)
@@ -247,11 +286,16 @@ def sample_run(scenario, robot: RobotModel, table: dict[str, np.ndarray], fps: f
         ResultsFolderError(path): no finite rows, or the FK EE differs from the CSV's EE by
         more than 1e-6 m (scenario.yaml does not describe the run's robot)."""
     t = _need(table, ["t"], path)[:, 0]
+    check_time(t, path)
     ee_csv, des = _xyz(table, "ee", path), _xyz(table, "ee_des", path)
     Q = base_configurations(robot, table, path)
-    ok = np.isfinite(Q).all(axis=1) & np.isfinite(t) & np.isfinite(ee_csv).all(axis=1)
+    ok = np.isfinite(Q).all(axis=1) & np.isfinite(ee_csv).all(axis=1)
     if not ok.any():
-        raise ResultsFolderError(path, "no row with a finite configuration")
+        cols = [c for c, v in table.items() if not np.isfinite(v).any()]
+        raise ResultsFolderError(path, f"none of the {t.size} rows (rows 2-{t.size + 1}) has "
+                                 "a finite configuration and EE"
+                                 + (f"; columns all NaN or inf: {', '.join(cols[:8])}"
+                                    + (", ..." if len(cols) > 8 else "") if cols else ""))
     t, Q, ee_csv, des = t[ok], Q[ok], ee_csv[ok], des[ok]
     model, data = robot.model, robot.model.createData()
     ee_all, uav_all = np.empty((t.size, 3)), np.empty((t.size, 4, 4))
