@@ -205,6 +205,9 @@ def main(argv: list[str] | None = None) -> int:
     except UamqpError as e:
         print(f"uamqp: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as e:  # Ctrl-C: one line (a sweep says how to resume), 130
+        print(f"uamqp: {e or 'interrupted'}", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # the reader went away (`uamqp methods | head`): not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

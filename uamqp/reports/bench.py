@@ -267,10 +267,32 @@ def bench_validation(scenario: Scenario) -> dict[str, Any]:
             "wall_s_per_simulated_s": wall / simulated if simulated > 0 else None}
 
 
+MAX_REPEATS = 100
+"""Most timed repeats per case (``--repeats``): each is a whole run, its step times kept."""
+MAX_WARMUP = 100
+"""Most untimed warm-up runs per case (``--warmup``)."""
+
+
+def check_counts(repeats: int, warmup: int) -> None:
+    """``repeats`` in 1 .. :data:`MAX_REPEATS`, ``warmup`` in 0 .. :data:`MAX_WARMUP`."""
+    from uamqp.errors import ParameterError
+
+    for flag, value, low, high in (("--repeats", repeats, 1, MAX_REPEATS),
+                                   ("--warmup", warmup, 0, MAX_WARMUP)):
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise ParameterError(flag, value, f"an integer in {low} .. {high}")
+
+
 def run_bench(scenarios: Sequence[Scenario], *, methods: Sequence[str] | None = None,
               repeats: int = 5, warmup: int = 1, validation: bool = True,
               log: Log | None = _stderr) -> dict[str, Any]:
-    """Benchmark every (scenario, method) pair; returns the report (see module docstring)."""
+    """Benchmark every (scenario, method) pair; returns the report (see module docstring).
+
+    Raises:
+        ParameterError: ``repeats`` not in 1 .. :data:`MAX_REPEATS` or ``warmup`` not in
+            0 .. :data:`MAX_WARMUP` (each repeat is a whole run, its step times all kept).
+    """
+    check_counts(repeats, warmup)
     avail = available_methods()
     records: list[dict[str, Any]] = []
     samples: dict[str, list[np.ndarray]] = {}

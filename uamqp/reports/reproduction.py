@@ -310,13 +310,18 @@ def _run_cases(files: list[Path], out_dir: Path, fig_dir: Path, plots: bool, bey
     if jobs <= 1:
         return [_run_case(*a) for a in args]
     import sys
-    from concurrent.futures import ProcessPoolExecutor
+
+    from uamqp.sweeps.execute import bounded_jobs, stop_pool, worker_pool
 
     cases = []
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    pool, finished = worker_pool(bounded_jobs(jobs, len(args))), False
+    try:
         futures = [pool.submit(_run_case, *a) for a in args]
         for a, fut in zip(args, futures):
             cases.append(fut.result())
             if progress_enabled:
                 sys.stderr.write(f"{a[5]}: done ({time.perf_counter() - t0:.0f} s)\n")
+        finished = True
+    finally:
+        stop_pool(pool, finished)
     return cases

@@ -188,12 +188,16 @@ def _run_all(files: list[Path], out: Path, fig_dir: Path, plots: bool, jobs: int
             rows.append(_run_one(p, out, fig_dir, plots))
             log(i, p)
         return rows
-    from concurrent.futures import ProcessPoolExecutor
+    from uamqp.sweeps.execute import bounded_jobs, stop_pool, worker_pool
 
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    pool, finished = worker_pool(bounded_jobs(jobs, len(files))), False
+    try:
         futures = [pool.submit(_run_one, p, out, fig_dir, plots) for p in files]
         rows = []
         for i, (p, f) in enumerate(zip(files, futures), 1):
             rows.append(f.result())
             log(i, p)
+        finished = True
+    finally:
+        stop_pool(pool, finished)
     return rows

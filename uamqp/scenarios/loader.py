@@ -353,11 +353,19 @@ def _parameter_problem(err: ParameterError) -> tuple[str, str]:
     return key, msg
 
 
-def _spatial_library_problems(s: Scenario) -> list[tuple[str, str]]:
-    """The spatial core's objects: robot model, initial coordinates, 3-D path, options."""
-    from uamqp.errors import ModelError
+def _memo_key(s: Scenario, *parts: str) -> str:
+    """What the robot and start checks of ``s`` depend on: its model and initial sections
+    (and the folder relative URDF paths are read from)."""
+    return "\n".join([s.model.model_dump_json(), s.initial.model_dump_json(),
+                      str(s._base_dir), *parts])
+
+
+def _spatial_library_problems(s: Scenario, memo: dict | None = None
+                              ) -> list[tuple[str, str]]:
+    """The spatial core's objects: robot model, initial coordinates, 3-D path, options;
+    the robot and its start are built once per distinct (model, initial) in ``memo``."""
     from uamqp.scenarios.mismatch import simulated_robot
-    from uamqp.scenarios.robots import build_robot, initial_theta, make_spatial_trajectory
+    from uamqp.scenarios.robots import make_spatial_trajectory
 
     problems: list[tuple[str, str]] = []
     for build in (s.hover_params, s.payload_params, s.plan_options, s.simulation_settings,
@@ -366,21 +374,40 @@ def _spatial_library_problems(s: Scenario) -> list[tuple[str, str]]:
             build()
         except ParameterError as e:
             problems.append(_parameter_problem(e))
-    try:
-        robot = build_robot(s)
-        simulated_robot(s, robot)
-        theta = initial_theta(s, robot)
-        make_spatial_trajectory(s, np.zeros(3))
-    except ModelError as e:
-        problems.append((e.field, e.detail))
-    except ParameterError as e:
-        problems.append(_parameter_problem(e))
-    except ConfigurationError as e:
-        key, _, msg = str(e).partition(": ")
-        problems.append((key if key.startswith("initial") else "initial", msg or str(e)))
-    else:
-        del theta
+    key = _memo_key(s)
+    robot, robot_problems = memo[key] if memo and key in memo else _robot_and_start(s)
+    if memo is not None:
+        memo[key] = (robot, robot_problems)
+    if robot_problems:
+        return problems + robot_problems
+    problems += _library_errors(lambda: (simulated_robot(s, robot),
+                                         make_spatial_trajectory(s, np.zeros(3))))
     return problems
+
+
+def _robot_and_start(s: Scenario) -> tuple[Any, list[tuple[str, str]]]:
+    """(the robot or None, the problems of building it and its initial coordinates)."""
+    from uamqp.scenarios.robots import build_robot, initial_theta
+
+    out: list = []
+    problems = _library_errors(lambda: (out.append(build_robot(s)), initial_theta(s, out[0])))
+    return (out[0] if out and not problems else None), problems
+
+
+def _library_errors(build: Any) -> list[tuple[str, str]]:
+    """The problem ``build()`` raises (ModelError, ParameterError, ConfigurationError)."""
+    from uamqp.errors import ModelError
+
+    try:
+        build()
+    except ModelError as e:
+        return [(e.field, e.detail)]
+    except ParameterError as e:
+        return [_parameter_problem(e)]
+    except ConfigurationError as e:
+        where, _, msg = str(e).partition(": ")
+        return [(where if where.startswith("initial") else "initial", msg or str(e))]
+    return []
 
 
 def _method_problems(s: Scenario) -> list[tuple[str, str]]:
@@ -398,10 +425,11 @@ def _method_problems(s: Scenario) -> list[tuple[str, str]]:
     return problems
 
 
-def _library_problems(s: Scenario) -> list[tuple[str, str]]:
-    """Build every library object once, so that what the library rejects is reported now."""
+def _library_problems(s: Scenario, memo: dict | None = None) -> list[tuple[str, str]]:
+    """Build every library object once, so that what the library rejects is reported now
+    (the robot and its start once per distinct model and initial section in ``memo``)."""
     if s.model.is_spatial:
-        return _spatial_library_problems(s)
+        return _spatial_library_problems(s, memo)
     from uamqp.scenarios.mismatch import simulated_params
 
     problems: list[tuple[str, str]] = []
@@ -423,8 +451,20 @@ def _library_problems(s: Scenario) -> list[tuple[str, str]]:
     problems += _method_problems(s)
     if uam_params is None:
         return problems
+    key = _memo_key(s, repr(uam_params))
+    if memo is None or key not in memo:
+        start = _table1_start_problems(s, uam_params)
+        if memo is None:
+            return problems + start
+        memo[key] = start
+    return problems + memo[key]
+
+
+def _table1_start_problems(s: Scenario, uam_params: Any) -> list[tuple[str, str]]:
+    """The Table 1 model of ``uam_params`` and the initial angles (the balancing one)."""
     from uamqp.model.builder import build_uam_model
 
+    problems: list[tuple[str, str]] = []
     try:
         uam = build_uam_model(uam_params)
         q = s.initial_arm_q(uam)
@@ -525,12 +565,13 @@ def load_scenario(path_or_text: str | Path, *, methods: Collection[str] | None =
 
 
 def check_scenario_data(data: dict[str, Any], *, base_dir: str | None = None,
-                        methods: Collection[str] | None = None
+                        methods: Collection[str] | None = None, memo: dict | None = None
                         ) -> tuple[Scenario | None, list[tuple[str, str]]]:
     """Validate one scenario given as its parsed mapping (what :func:`load_scenario` does
     after reading the YAML): the scenario (None if the schema rejects it) and every problem
     found, as ``(dotted key path, message)`` pairs; ``base_dir`` is the folder relative
-    paths (URDFs) are relative to."""
+    paths (URDFs) are relative to. ``memo`` (a dict shared by the cases of a sweep) keeps
+    the robot and start checks of each distinct model and initial section."""
     problems: list[tuple[str, str]] = []
     if methods is not None:
         p = _method_problem(data, methods)
@@ -540,7 +581,7 @@ def check_scenario_data(data: dict[str, Any], *, base_dir: str | None = None,
         scenario = Scenario.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as e:
         return None, problems + _convert(e)
-    problems.extend(_library_problems(scenario))
+    problems.extend(_library_problems(scenario, memo))
     return scenario, problems
 
 

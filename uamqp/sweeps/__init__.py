@@ -8,12 +8,15 @@ import time
 from pathlib import Path
 
 from uamqp.sweeps.execute import (
+    MAX_JOBS,
     SweepRun,
+    bounded_jobs,
     dask_client,
     dask_executor,
     prepare_output,
     process_pool,
     run_in_process,
+    validation_progress,
 )
 from uamqp.sweeps.execute import execute as execute_cases
 from uamqp.sweeps.spec import Sweep, load_sweep
@@ -38,10 +41,12 @@ def run_sweep(path: str | Path, out: str | Path, *, jobs: int = 1, dask: str | N
         ScenarioError: the sweep file, its base or a case is invalid (nothing has run).
         OutputError: ``out`` cannot be written; ConfigurationError: Dask missing/unreachable.
     """
+    bounded_jobs(jobs, MAX_JOBS)  # checked before the cases are validated
     t0 = time.perf_counter()
-    sweep = load_sweep(path)
+    sweep = load_sweep(path, validation_progress(Path(path).stem, progress))
     out = prepare_output(Path(out))
     validate_s = time.perf_counter() - t0
+    jobs = bounded_jobs(jobs, len({c.digest for c in sweep.cases}))
     own = None
     if client is None and dask is not None:
         client = own = dask_client(dask, jobs)

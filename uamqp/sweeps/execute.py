@@ -10,10 +10,14 @@ the sweep goes on.
 
 from __future__ import annotations
 
+import ctypes
 import json
+import os
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator
@@ -88,13 +92,24 @@ def case_dir(out: Path, digest: str) -> Path:
     return out / "cases" / digest
 
 
-def done_summary(out: Path, digest: str, retry_failed: bool = False) -> dict[str, Any] | None:
-    """The summary of a case already written under ``out`` (None if it must run: absent, or
-    an ``error`` case with ``retry_failed``)."""
+def done_summary(out: Path, digest: str, retry_failed: bool = False,
+                 damaged: list[str] | None = None) -> dict[str, Any] | None:
+    """The summary of a case already written under ``out`` (None if it must run: absent,
+    damaged -- then a line naming it is added to ``damaged`` -- or an ``error`` case with
+    ``retry_failed``)."""
     d = case_dir(out, digest)
     if not (d / MARKER).is_file() or not (d / "summary.json").is_file():
         return None
-    summ = json.loads((d / "summary.json").read_text(encoding="utf-8"))
+    try:
+        summ = json.loads((d / "summary.json").read_text(encoding="utf-8"))
+        why = None if isinstance(summ, dict) and isinstance(summ.get("status"), str) else (
+            f"a JSON {type(summ).__name__} without a status, not a case summary")
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        why = f"{type(e).__name__}: {e}"
+    if why is not None:
+        if damaged is not None:
+            damaged.append(f"{d / 'summary.json'} is damaged ({why}); the case runs again")
+        return None
     if retry_failed and summ.get("status") == ERROR:
         return None
     return summ
@@ -136,20 +151,86 @@ def run_in_process(scenarios: list[Scenario], plots: bool, trajectories: bool
         yield run_case(sc, plots, trajectories)
 
 
+MAX_JOBS = 256
+"""Most worker processes a command starts (``--jobs``); fewer are started when there are
+fewer cases or cores."""
+
+
+def bounded_jobs(jobs: int, n_tasks: int, flag: str = "--jobs") -> int:
+    """The worker processes to start for ``n_tasks`` tasks: ``jobs``, at most the tasks and
+    the cores.
+
+    Raises:
+        ParameterError(flag): ``jobs`` is not an integer in 1 .. :data:`MAX_JOBS`.
+    """
+    from uamqp.errors import ParameterError
+
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= MAX_JOBS:
+        raise ParameterError(flag, jobs, f"an integer in 1 .. {MAX_JOBS} (worker processes; "
+                             "at most the cases and the cores are started)")
+    return max(1, min(jobs, n_tasks, os.cpu_count() or 1))
+
+
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Initializer of a worker process: it exits when its parent ``parent_pid`` dies (Linux
+    ``prctl(PR_SET_PDEATHSIG, SIGTERM)``; elsewhere a watchdog thread polling the parent
+    every second), and leaves Ctrl-C to the parent (SIGINT ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    armed = False
+    if sys.platform.startswith("linux"):
+        try:
+            armed = ctypes.CDLL(None, use_errno=True).prctl(
+                _PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) == 0
+        except (AttributeError, OSError):
+            armed = False
+    if os.getppid() != parent_pid:  # the parent died before the signal was armed
+        os._exit(1)
+    if not armed:
+        def watch() -> None:
+            while os.getppid() == parent_pid:
+                time.sleep(1.0)
+            os._exit(1)
+        threading.Thread(target=watch, name="uamqp-parent-watchdog", daemon=True).start()
+
+
+def worker_pool(jobs: int) -> Any:
+    """A ``ProcessPoolExecutor`` of ``jobs`` workers that die with this process."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=jobs, initializer=die_with_parent,
+                               initargs=(os.getpid(),))
+
+
+def stop_pool(pool: Any, finished: bool) -> None:
+    """Shut ``pool`` down: wait for it if ``finished``, else cancel what is queued and end
+    the running workers now (Ctrl-C, an error)."""
+    if finished:
+        pool.shutdown(wait=True)
+        return
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+
+
 def process_pool(jobs: int) -> Executor:
-    """``jobs`` local worker processes."""
+    """``jobs`` local worker processes (they exit if this process dies)."""
     def run(scenarios: list[Scenario], plots: bool, trajectories: bool
             ) -> Iterator[CaseOutput]:
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures import as_completed
 
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+        pool, finished = worker_pool(jobs), False
+        try:
             futures = [pool.submit(run_case, sc, plots, trajectories) for sc in scenarios]
-            try:
-                for fut in as_completed(futures):
-                    yield fut.result()
-            finally:
-                for fut in futures:
-                    fut.cancel()
+            for fut in as_completed(futures):
+                yield fut.result()
+            finished = True
+        finally:
+            stop_pool(pool, finished)
     return run
 
 
@@ -233,8 +314,31 @@ class ProgressBar:
         sys.stderr.flush()
 
 
+def validation_progress(label: str, enabled: bool = True, at_least: int = 1000
+                        ) -> Callable[[int, int], None]:
+    """``progress(done, total)`` for the validation of a sweep's cases: a line on stderr per
+    10 % (none for fewer than ``at_least`` cases, which take a second or less)."""
+    t0, state = time.perf_counter(), {"next": 0.0}
+
+    def progress(done: int, total: int) -> None:
+        if not enabled or total < at_least or done == 0 or (
+                done < total and done / total < state["next"]):
+            return
+        state["next"] = done / total + 0.1
+        el = time.perf_counter() - t0
+        left = el * (total - done) / done if done else float("nan")
+        sys.stderr.write(f"{label}: validating {total} cases: {done}/{total} "
+                         f"({100 * done / total:.0f} %), {el:.0f} s, {left:.0f} s left\n")
+        sys.stderr.flush()
+    return progress
+
+
 # ---------------------------------------------------------------------------------------------
 # the sweep
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep; the message says how many cases are kept and how to resume."""
 
 
 @dataclass
@@ -261,7 +365,10 @@ def execute(sweep: Sweep, out: Path, executor: Executor, *, name: str, workers: 
     unique: dict[str, Case] = {}
     for c in sweep.cases:
         unique.setdefault(c.digest, c)
-    done = {d: done_summary(out, d, retry_failed) for d in unique}
+    damaged: list[str] = []
+    done = {d: done_summary(out, d, retry_failed, damaged) for d in unique}
+    for line in damaged:
+        print(f"uamqp: {line}", file=sys.stderr)
     todo = [c.scenario for d, c in unique.items() if done[d] is None]
     bar = ProgressBar(sweep.spec.name, len(unique), progress)
     for s in done.values():
@@ -269,13 +376,19 @@ def execute(sweep: Sweep, out: Path, executor: Executor, *, name: str, workers: 
             bar.update(s.get("status", ""), skipped=True)
     run_s, write_s, parent_w = {}, {}, 0.0
     t0 = time.perf_counter()
-    for res in (executor(todo, plots, trajectories) if todo else ()):
-        tw = time.perf_counter()
-        write_case(out, res)
-        parent_w += time.perf_counter() - tw
-        done[res.digest] = res.summary
-        run_s[res.digest], write_s[res.digest] = res.run_s, res.write_s
-        bar.update(res.summary.get("status", ""))
+    try:
+        for res in (executor(todo, plots, trajectories) if todo else ()):
+            tw = time.perf_counter()
+            write_case(out, res)
+            parent_w += time.perf_counter() - tw
+            done[res.digest] = res.summary
+            run_s[res.digest], write_s[res.digest] = res.run_s, res.write_s
+            bar.update(res.summary.get("status", ""))
+    except KeyboardInterrupt:
+        n = sum(s is not None for s in done.values())
+        raise SweepInterrupted(f"interrupted: {n} of {len(unique)} cases are done under "
+                               f"{out / 'cases'}; run the same command again to resume"
+                               ) from None
     wall = time.perf_counter() - t0
     summaries = [done[c.digest] for c in sweep.cases]
     skipped = [c.digest not in run_s for c in sweep.cases]

@@ -16,6 +16,7 @@ from __future__ import annotations
 import copy
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -279,7 +280,8 @@ def _resolve_base(spec: SweepSpec, path: Path) -> Path:
                                          f"the sweep file, and {e.problems[0][1]}")]) from None
 
 
-def load_sweep(path: str | Path) -> Sweep:
+def load_sweep(path: str | Path, progress: Callable[[int, int], None] | None = None
+               ) -> Sweep:
     """Read a sweep file and build and validate every case.
 
     Raises:
@@ -300,10 +302,11 @@ def load_sweep(path: str | Path) -> Sweep:
         if axis is not None:
             axes.append(axis)
     sweep = Sweep(spec, path, base_path, base, axes)
-    problems += _count_problems(sweep)
+    if not problems:  # a bad axis may be the distribution the samples are for
+        problems += _count_problems(sweep)
     if problems:
         raise ScenarioError(str(path), problems)
-    sweep.cases = build_cases(sweep)
+    sweep.cases = build_cases(sweep, progress)
     return sweep
 
 
@@ -333,8 +336,11 @@ def _draws(sweep: Sweep) -> dict[str, list[float]]:
     return out
 
 
-def build_cases(sweep: Sweep) -> list[Case]:
-    """Every case in order, validated; raises one ScenarioError listing the problems."""
+def build_cases(sweep: Sweep, progress: Callable[[int, int], None] | None = None
+                ) -> list[Case]:
+    """Every case in order, validated (the robot and start of each distinct model once);
+    raises one ScenarioError listing each problem once, with the number of cases that
+    have it. ``progress(done, total)`` is called as cases are validated."""
     from uamqp.methods import known_method_names
     from uamqp.scenarios.loader import check_scenario_data
 
@@ -349,37 +355,70 @@ def build_cases(sweep: Sweep) -> list[Case]:
     samples = range(sweep.spec.samples) if sweep.random_axes else [None]
     methods, base_dir = known_method_names(), sweep.base._base_dir
     cases: list[Case] = []
-    seen: set[tuple[str, str]] = set()
+    seen: dict[str, int] = {}
+    memo: dict = {}
+    total = len(grid) * len(samples)
     for index, (point, k) in enumerate(itertools.product(grid, samples)):
-        if len(problems) > MAX_PROBLEMS:
-            break
+        if progress is not None:
+            progress(index, total)
         values = dict(zip((a.key for a in sweep.grid_axes), point))
         values.update({key: d[k] for key, d in draws.items()})
         values = {a.key: values[a.key] for a in sweep.axes}
-        data = copy.deepcopy(base_data)
+        data = _copy_paths(base_data, values)
         for key, v in values.items():
             msg = set_path(data, key, v)
             if msg:
                 problems.append((f"axes.{key}", msg))
-        sc, p = check_scenario_data(data, base_dir=base_dir, methods=methods)
+        sc, p = check_scenario_data(data, base_dir=base_dir, methods=methods, memo=memo)
         problems += _case_problems(sweep, index, values, p, seen)
         if sc is not None and not p:
             cases.append(Case(index, values, k, sc))
+    if progress is not None:
+        progress(total, total)
     if problems:
-        extra = len(problems) - MAX_PROBLEMS
-        shown = problems[:MAX_PROBLEMS]
-        if extra > 0:
-            shown.append(("...", f"{extra} more problems not shown"))
-        raise ScenarioError(str(sweep.path), shown)
+        raise ScenarioError(str(sweep.path), _counted(problems, seen))
     return cases
 
 
+def _copy_paths(data: dict[str, Any], keys: Any) -> dict[str, Any]:
+    """A copy of the scenario mapping ``data`` that :func:`set_path` may change at ``keys``
+    without touching ``data``: the containers along each key's path are copied, the rest is
+    shared (a deep copy per case was most of a large sweep's validation time)."""
+    out = dict(data)
+    for key in keys:
+        node: Any = out
+        for part in key.split(".")[:-1]:
+            if isinstance(node, dict) and isinstance(node.get(part), (dict, list)):
+                slot: Any = part
+            elif (isinstance(node, list) and part.isdigit() and int(part) < len(node)
+                  and isinstance(node[int(part)], (dict, list))):
+                slot = int(part)
+            else:
+                break
+            node[slot] = copy.copy(node[slot])
+            node = node[slot]
+    return out
+
+
+def _counted(problems: list[tuple[str, str]], seen: dict[str, int]) -> list[tuple[str, str]]:
+    """The problems, at most :data:`MAX_PROBLEMS`, each with the number of cases that have
+    it (``seen``: key path -> cases)."""
+    shown = []
+    for key, msg in problems[:MAX_PROBLEMS]:
+        more = seen.get(key, 1) - 1
+        shown.append((key, msg + (f"; and {more} more case{'s' * (more > 1)} with this "
+                                  "problem" if more > 0 else "")))
+    if len(problems) > MAX_PROBLEMS:
+        shown.append(("...", f"{len(problems) - MAX_PROBLEMS} more problems not shown"))
+    return shown
+
+
 def _case_problems(sweep: Sweep, index: int, values: dict[str, Any],
-                   problems: list[tuple[str, str]], seen: set[tuple[str, str]]
+                   problems: list[tuple[str, str]], seen: dict[str, int]
                    ) -> list[tuple[str, str]]:
     """A case's scenario problems with sweep key paths (``axes.<key>`` where a swept field
-    is at fault, ``set.<key>`` for a fixed change, ``base.<key>`` otherwise), each message
-    once (the first case that shows it named)."""
+    is at fault, ``set.<key>`` for a fixed change, ``base.<key>`` otherwise), each key path
+    once (the first case that shows it named; ``seen`` counts the cases per key path)."""
     out = []
     where = ", ".join(f"{k} = {v!r}" for k, v in values.items())
     for key, msg in problems:
@@ -395,8 +434,8 @@ def _case_problems(sweep: Sweep, index: int, values: dict[str, Any],
                     prefix, key = "set", s
                     break
         full = f"{prefix}.{key}"
-        if (full, msg) in seen:
+        seen[full] = seen.get(full, 0) + 1
+        if seen[full] > 1:
             continue
-        seen.add((full, msg))
         out.append((full, f"{msg} (case {index}: {where})"))
     return out
