@@ -16,7 +16,6 @@ from pathlib import Path
 import pytest
 import yaml
 
-import uamqp.sweeps.execute as execute_mod
 from uamqp.cli import main
 from uamqp.errors import OutputError, ParameterError, ScenarioError
 from uamqp.scenarios.shipped import shipped_dir
