@@ -265,3 +265,14 @@ def test_out_never_names_the_working_directory_or_a_parent(where, tmp_path, monk
     assert main(["bench", str(sc), "--out", where, "--doc", "", "--repeats", "1"]) == 2
     assert "working directory" in capsys.readouterr().err
     assert here.is_dir() and Path.cwd() == here
+
+
+def test_U11_compare_refuses_bench_options_before_running_anything(tmp_path, capsys, no_run):
+    sc = write(tmp_path, SHORT)
+    cmp = fake_folder(tmp_path / "cmp", "compare", {"comparison.json": "{}"})
+    before = snapshot(cmp)
+    assert main(["compare", str(sc), "--methods", "egj,gj:damping=0.1", "--out",
+                 str(cmp)]) == 2
+    err = capsys.readouterr().err
+    assert "'gj:damping=0.1': name:options is bench's syntax" in err
+    assert snapshot(cmp) == before

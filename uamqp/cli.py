@@ -76,11 +76,13 @@ def exit_code(statuses: list[str]) -> int:
     return EXIT_CODES["degraded"] if "degraded" in statuses else EXIT_CODES["completed"]
 
 
-def parse_methods(text: str, flag: str = "--methods") -> list[str]:
-    """``a,b,c`` -> names, each a known method (``name[:options]`` in bench), none twice.
+def parse_methods(text: str, flag: str = "--methods", options: bool = True) -> list[str]:
+    """``a,b,c`` -> names, each a known method (``name[:options]`` if ``options``, as in
+    bench), none twice.
 
     Raises:
-        ParameterError: empty list, unknown name (with a suggestion) or a repeated one.
+        ParameterError: empty list, unknown name (with a suggestion), a repeated one, or
+            options where they are not taken.
     """
     import difflib
 
@@ -98,6 +100,10 @@ def parse_methods(text: str, flag: str = "--methods") -> list[str]:
             hint = difflib.get_close_matches(base, known, n=1)
             raise ParameterError(flag, text, f"{names}; {base!r} is unknown"
                                  + (f" (did you mean {hint[0]!r}?)" if hint else ""))
+        if ":" in item and not options:
+            raise ParameterError(flag, text, f"method names without options ({item!r}: "
+                                 "name:options is bench's syntax; set method.options in the "
+                                 "scenario file)")
         if item in items[:i]:
             raise ParameterError(flag, text, f"each method once; {item!r} is repeated")
     return items

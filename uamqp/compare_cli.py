@@ -127,7 +127,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from uamqp.reports.output import check_output_folder
     from uamqp.scenarios.shipped import resolve_scenario
 
-    methods = parse_methods(args.methods)
+    methods = parse_methods(args.methods, options=False)
     path = resolve_scenario(args.scenario)
     out = check_output_folder(Path(args.out) if args.out
                               else Path("results") / (path.stem + "_cmp"), "compare")
