@@ -180,8 +180,9 @@ def test_H4_bench_repeats_and_warmup_are_bounded(tmp_path, capsys, monkeypatch, 
 # ---------------------------------------------------------------------- H5: validation time
 
 
-@pytest.mark.parametrize("base,builder", [(PAPER_LINE, "uamqp.model.builder.build_uam_model"),
-                                          (ARM7, "uamqp.scenarios.robots.build_robot")])
+@pytest.mark.parametrize("base,builder", [(PAPER_LINE, "uamqp.scenarios.robots.initial_theta"),
+                                          (ARM7, "uamqp.scenarios.robots.build_robot"),
+                                          (ARM7, "uamqp.scenarios.robots.initial_theta")])
 def test_H5_the_robot_and_start_are_checked_once_per_distinct_model(tmp_path, monkeypatch,
                                                                     base, builder):
     import importlib
@@ -228,3 +229,17 @@ def test_U8_one_line_per_problem_with_the_number_of_cases(tmp_path):
     (key, msg), = info.value.problems
     assert key == "axes.model.uav_mass_kg" and "case 0:" in msg
     assert msg.endswith("and 19 more cases with this problem")
+
+
+def test_H5_the_stated_case_cap_is_enforced_at_once(tmp_path):
+    from uamqp.sweeps.spec import MAX_CASES
+
+    axes = {"validation.model.ee_payload_kg": {"start": 0.0, "stop": 0.1, "num": 201},
+            "validation.model.arm_mass_scale": {"start": 0.9, "stop": 1.1, "num": 100}}
+    t0 = time.perf_counter()
+    with pytest.raises(ScenarioError) as info:
+        load_sweep(write_sweep(tmp_path, axes))
+    assert time.perf_counter() - t0 < 5
+    assert MAX_CASES == 20_000 and dict(info.value.problems)["axes"] == (
+        "20100 cases: at most 20000")
+    assert "at most 20 000 cases" in (ROOT / "docs" / "sweeps.md").read_text()

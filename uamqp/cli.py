@@ -121,7 +121,7 @@ def check_int(flag: str, value: int, minimum: int) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     from uamqp.methods import known_method_names
     from uamqp.reports.output import check_output_folder, destination_note
-    from uamqp.reports.results import summary, write_results
+    from uamqp.reports.results import write_results
     from uamqp.runner import run_scenario
     from uamqp.scenarios import load_scenario
     from uamqp.scenarios.shipped import resolve_scenario
@@ -137,7 +137,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"{sc.name} ({run.method}) -> {written}")
     if note := destination_note(out, written):
         print(f"uamqp: {note}", file=sys.stderr)
-    print_summary(summary(run))
+    print_summary(run.summary)
     return exit_code([run.status])
 
 

@@ -30,8 +30,9 @@ from uamqp.scenarios.schema import Scenario
 from uamqp.scenarios.values import Int
 from uamqp.scenarios.values import Spec as _Spec
 
-MAX_CASES = 100_000
-"""Most cases of one sweep (grid points times samples)."""
+MAX_CASES = 20_000
+"""Most cases of one sweep (grid points times samples); validating them all takes up to about
+a minute (docs/sweeps.md, "Limits")."""
 MAX_PROBLEMS = 20
 """Most problems listed in one error (the rest are counted)."""
 DEFAULT_FIGURES = ("max_ee_error_m", "max_reaction_torque_Nm")
