@@ -120,6 +120,19 @@ def test_T1_ctrl_c_is_one_line_and_exit_130(tmp_path):
                 os.kill(p, signal.SIGKILL)
 
 
+def test_H2_workers_of_a_fork_server_still_run_their_tasks():
+    """The worker's parent is then the fork server, not this process: the initializer must
+    watch this process instead of exiting."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from uamqp.sweeps.execute import die_with_parent
+
+    with ProcessPoolExecutor(1, mp_context=mp.get_context("forkserver"),
+                             initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
+        assert pool.submit(os.getpid).result(timeout=60) != os.getpid()
+
+
 # ----------------------------------------------------------------------- T2: damaged record
 
 

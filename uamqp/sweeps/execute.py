@@ -175,9 +175,11 @@ _PR_SET_PDEATHSIG = 1
 
 
 def die_with_parent(parent_pid: int) -> None:
-    """Initializer of a worker process: it exits when its parent ``parent_pid`` dies (Linux
-    ``prctl(PR_SET_PDEATHSIG, SIGTERM)``; elsewhere a watchdog thread polling the parent
-    every second), and leaves Ctrl-C to the parent (SIGINT ignored)."""
+    """Initializer of a worker process: it exits when the process ``parent_pid`` that
+    started the pool dies, and leaves Ctrl-C to it (SIGINT ignored). On Linux the kernel
+    sends SIGTERM when the worker's parent dies (``prctl(PR_SET_PDEATHSIG)``); where that is
+    not available, or the worker's parent is not ``parent_pid`` (a fork server), a watchdog
+    thread checks ``parent_pid`` every second."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     armed = False
     if sys.platform.startswith("linux"):
@@ -186,14 +188,24 @@ def die_with_parent(parent_pid: int) -> None:
                 _PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) == 0
         except (AttributeError, OSError):
             armed = False
-    if os.getppid() != parent_pid:  # the parent died before the signal was armed
+    if not _alive(parent_pid):  # it died before the signal was armed
         os._exit(1)
-    if not armed:
+    if not armed or os.getppid() != parent_pid:
         def watch() -> None:
-            while os.getppid() == parent_pid:
+            while _alive(parent_pid):
                 time.sleep(1.0)
             os._exit(1)
         threading.Thread(target=watch, name="uamqp-parent-watchdog", daemon=True).start()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def worker_pool(jobs: int) -> Any:
