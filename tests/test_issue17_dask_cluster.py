@@ -81,14 +81,17 @@ def test_a_sweep_on_a_real_cluster_survives_a_killed_worker(tmp_path, cluster, c
     path = sweep_file(tmp_path)
     out = tmp_path / "cluster_out"
     killed = threading.Event()
+    done_at_kill: list[int] = []
 
     def kill_one_worker_after_the_first_case() -> None:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
             cases = out / "cases"
-            if cases.is_dir() and any(p.is_dir() and not p.name.startswith(".")
-                                      for p in cases.iterdir()):
+            done = [p for p in cases.iterdir() if p.is_dir() and not p.name.startswith(".")
+                    ] if cases.is_dir() else []
+            if done:
                 os.killpg(workers[0].pid, signal.SIGKILL)
+                done_at_kill.append(len(done))
                 killed.set()
                 return
             time.sleep(0.05)
@@ -99,6 +102,7 @@ def test_a_sweep_on_a_real_cluster_survives_a_killed_worker(tmp_path, cluster, c
                  "--no-plots"]) == 0
     killer.join(5)
     assert killed.is_set() and workers[0].wait(10) == -signal.SIGKILL
+    assert done_at_kill[0] < 8  # the worker died while cases were still to run
     assert "8 cases (0 skipped, 0 failed, 0 stopped early)" in capsys.readouterr().out
     local = run_sweep(path, tmp_path / "local", progress=False, plots=False)
     assert all(s["status"] == "completed" for s in local.summaries)
