@@ -96,8 +96,7 @@ def timing(sr: SweepRun) -> dict[str, Any]:
 
 
 def provenance(sr: SweepRun, command: str, validate_s: float) -> dict[str, Any]:
-    from uamqp.provenance import machine, package_versions
-    from uamqp.provenance import json_safe
+    from uamqp.provenance import json_safe, machine, package_versions
 
     sw = sr.sweep
     cases = []
