@@ -685,7 +685,8 @@ class ValidationSimulator:
             if k < n_ctrl:
                 cmd = self._command(controller, self._workspace_at(tk, t_grasp), k, tk, qb, y,
                                     th, dth)
-                if cmd is None:
+                if cmd is None:  # record the state where the controller stopped, then stop
+                    self._hold(rec, tk, t_grasp, sub, True, qb, y, th, dth)
                     break
                 dth = cmd
             self._hold(rec, tk, t_grasp, sub, k == n_ctrl, qb, y, th, dth)
