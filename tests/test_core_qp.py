@@ -11,19 +11,12 @@ import numpy as np
 import pytest
 import yaml
 
-from uamqp.core.methods import CORE_METHODS, make_method
-from uamqp.core.planner import PlanOptions, plan_open_loop
+from uamqp.core.planner import plan_open_loop
 from uamqp.core.qp import QpMethod
-from uamqp.core.tasks import PLANAR_TASK
 from uamqp.errors import ParameterError
-from uamqp.ik.planner import plan_open_loop
-from uamqp.methods import known_method_names, make_method, register_core_methods
-from uamqp.robot.parametric import paper_robot
-from uamqp.runner import prepare
+from uamqp.methods import METHODS, known_method_names, make_method
+from uamqp.runner import hover_for, prepare
 from uamqp.scenarios import load_scenario
-from uamqp.runner import core_task, hover_for, prepare
-
-register_core_methods()  # the qp-<backend> names of the core registry
 
 ROOT = Path(__file__).resolve().parents[1]
 ARM7 = ROOT / "scenarios" / "spatial" / "arm7_egj_line.yaml"
@@ -32,7 +25,7 @@ NATIVE = ["qp-daqp", "qp-quadprog", "qp-proxqp", "qp-osqp"]
 
 
 def _backend(name: str) -> str:
-    if name not in CORE_METHODS:
+    if not METHODS[name].installed:
         pytest.skip(f"{name} not installed")
     return name
 
@@ -50,7 +43,7 @@ def _arm7(half_duration_s: float = 1.0, limits: tuple = ()):
 
 def _run7(name: str, options: dict | None = None, limits: tuple = (), half: float = 1.0):
     sc, robot, th0, traj, payload = _arm7(half, limits)
-    m = make_method(name, robot, core_task(sc), sc.ik.dt_s, options or {})
+    m = make_method(name, robot, sc.task_spec(), sc.ik.dt_s, options or {})
     plan = plan_open_loop(m, robot, traj, th0, options=sc.plan_options(),
                                hover=hover_for(sc, robot, th0), payload=payload)
     return plan, m, robot, sc
@@ -76,28 +69,6 @@ def test_hard_mode_equals_the_exact_egj_on_the_7dof_line(name):
         assert set(plan.status[:plan.steps_completed]) == {"optimal"}
         assert np.abs(plan.dtheta - ref.dtheta).max() < 1e-8
         assert np.nanmax(plan.torque_residual) < 1e-9
-
-
-def test_core_qp_equals_the_planar_qp_on_the_paper_line():
-    """paper_robot on the planar base with the planar rows: the core QP reproduces the planar
-    QpMethod (same QP, other row builder) to 1e-9 at every step."""
-    from tests.test_core_planner import XZTrajectory
-
-    _backend("qp-daqp")
-    sc = load_scenario(S6, methods=known_method_names())
-    uam, q0, traj, payload = prepare(sc)
-    opts = {"torque_mode": "hard", "ddq_max_rad_s2": 20.0, "posture_gain_per_s": 0.5}
-    ref = plan_open_loop(make_method("qp-daqp", uam, sc.ik.dt_s, None, opts), uam, traj, q0,
-                         options=sc.plan_options(), hover=sc.hover_params(), payload=payload)
-    robot = paper_robot(sc.uam_params(), "planar")
-    m = make_method("qp-daqp", robot, PLANAR_TASK, sc.ik.dt_s, opts)
-    plan = plan_open_loop(m, robot, XZTrajectory(traj), q0, task=PLANAR_TASK,
-                               options=PlanOptions(dt_s=sc.ik.dt_s), hover=sc.hover_params(),
-                               payload=payload)
-    assert plan.final_status == ref.final_status == "completed"
-    assert np.abs(plan.dtheta - ref.dq).max() < 1e-9
-    assert np.abs(plan.theta - ref.q[:, 3:]).max() < 1e-9
-    assert list(plan.status) == list(ref.status)
 
 
 def _tight_limits(robot):
@@ -127,7 +98,7 @@ def test_limits_hold_after_every_step_on_the_7dof_arm(mode):
     assert pos_e > 1e-3 or plan_e.final_status != "completed"
     opts = {"torque_mode": mode, "ddq_max_rad_s2": 5.0, "tau_max_Nm": 0.05}
     _, robot, th0, traj, payload = _arm7(1.0, limits)
-    m = make_method(_backend("qp-daqp"), robot, core_task(sc), sc.ik.dt_s, opts)
+    m = make_method(_backend("qp-daqp"), robot, sc.task_spec(), sc.ik.dt_s, opts)
     per_axis: list[tuple[str, list[float]]] = []
     solve = m.solve
 
@@ -157,7 +128,7 @@ def _freeze(limits):
 
 def test_per_axis_options_and_named_errors():
     sc, robot, *_ = _arm7(1.0)
-    task = core_task(sc)
+    task = sc.task_spec()
     m = make_method(_backend("qp-daqp"), robot, task, sc.ik.dt_s,
                          {"torque_mode": {"roll": "bounded", "pitch": "soft", "yaw": "off"},
                           "tau_max_Nm": {"roll": 0.2}, "torque_weight": {"pitch": 10.0}})
@@ -196,7 +167,7 @@ def test_hextilt_three_torque_rows_where_the_exact_egj_has_no_answer():
     data["trajectory"]["half_duration_s"] = 1.0
     sc = load_scenario(yaml.safe_dump(data), methods=known_method_names())
     robot, th0, traj, payload = prepare(sc)
-    task = core_task(sc)
+    task = sc.task_spec()
     plan_e = plan_open_loop(make_method("egj", robot, task, sc.ik.dt_s), robot,
                                  traj, th0, hover=hover_for(sc, robot, th0))
     assert plan_e.final_status == "insufficient_dof"

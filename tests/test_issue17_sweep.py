@@ -193,17 +193,18 @@ def test_H4_bench_repeats_and_warmup_are_bounded(tmp_path, capsys, monkeypatch, 
 # ---------------------------------------------------------------------- H5: validation time
 
 
-@pytest.mark.parametrize("base,builder", [(PAPER_LINE, "uamqp.scenarios.robots.initial_theta"),
-                                          (ARM7, "uamqp.scenarios.robots.build_robot"),
-                                          (ARM7, "uamqp.scenarios.robots.initial_theta")])
+@pytest.mark.parametrize("base,builder", [(PAPER_LINE, "sections.InitialSpec"),
+                                          (ARM7, "model.ModelSpec"),
+                                          (ARM7, "sections.InitialSpec")])
 def test_H5_the_robot_and_start_are_checked_once_per_distinct_model(tmp_path, monkeypatch,
                                                                     base, builder):
+    """InitialSpec.build: the start (the 3-D balance solve); ModelSpec.build: the robot."""
     import importlib
 
-    mod_name, fn = builder.rsplit(".", 1)
-    mod = importlib.import_module(mod_name)
-    real, calls = getattr(mod, fn), []
-    monkeypatch.setattr(mod, fn, lambda *a, **k: (calls.append(1), real(*a, **k))[1])
+    mod_name, cls_name = builder.split(".")
+    cls = getattr(importlib.import_module(f"uamqp.scenarios.{mod_name}"), cls_name)
+    real, calls = cls.build, []
+    monkeypatch.setattr(cls, "build", lambda *a, **k: (calls.append(1), real(*a, **k))[1])
     axes = {"validation.model.ee_payload_kg": {"start": 0.0, "stop": 0.1, "num": 10},
             "validation.model.arm_mass_scale": {"start": 0.9, "stop": 1.1, "num": 5}}
     sweep = load_sweep(write_sweep(tmp_path, axes, base=base))

@@ -21,7 +21,8 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from uamqp.errors import ConfigurationError, ParameterError, ScenarioError
-from uamqp.scenarios.schema import TRAJECTORY_TYPES, Scenario
+from uamqp.scenarios.schema import Scenario
+from uamqp.scenarios.trajectory import TRAJECTORY_TYPES
 
 ROOT_KEY = "<root>"
 YAML_KEY = "<yaml>"
@@ -365,7 +366,6 @@ def _library_problems(s: Scenario, memo: dict | None = None) -> list[tuple[str, 
     path, options), so that what the library rejects is reported now; the robot and its
     start once per distinct (model, initial) in ``memo`` (shared by a sweep's cases)."""
     from uamqp.scenarios.mismatch import simulated_robot
-    from uamqp.scenarios.robots import make_spatial_trajectory
 
     problems: list[tuple[str, str]] = []
     for build in (s.hover_params, s.payload_params, s.plan_options, s.simulation_settings,
@@ -381,7 +381,7 @@ def _library_problems(s: Scenario, memo: dict | None = None) -> list[tuple[str, 
     if robot_problems:
         return problems + robot_problems
     more = _library_errors(lambda: (simulated_robot(s, robot),
-                                    make_spatial_trajectory(s, np.zeros(3))))
+                                    s.build_trajectory(np.zeros(3))))
     if more:
         return problems + more
     return problems + _method_problems(s, robot.n)
@@ -389,10 +389,8 @@ def _library_problems(s: Scenario, memo: dict | None = None) -> list[tuple[str, 
 
 def _robot_and_start(s: Scenario) -> tuple[Any, list[tuple[str, str]]]:
     """(the robot or None, the problems of building it and its initial coordinates)."""
-    from uamqp.scenarios.robots import build_robot, initial_theta
-
     out: list = []
-    problems = _library_errors(lambda: (out.append(build_robot(s)), initial_theta(s, out[0])))
+    problems = _library_errors(lambda: (out.append(s.build_robot()), s.initial_theta(out[0])))
     return (out[0] if out and not problems else None), problems
 
 
@@ -431,8 +429,12 @@ def _method_problems(s: Scenario, n: int) -> list[tuple[str, str]]:
 # entry point
 
 
+_NAME = re.compile(r"[\w.~-]*(/[\w.~-]+)+|[\w.~-]+\.ya?ml")
+"""A one-word string with a '/' or a .yaml suffix: a file path or a shipped scenario name."""
+
+
 def _read(path_or_text: str | Path, source: str | None) -> tuple[str, str]:
-    if isinstance(path_or_text, str) and "\n" not in path_or_text and ":" not in path_or_text:
+    if isinstance(path_or_text, str) and _NAME.fullmatch(path_or_text):
         from uamqp.scenarios.shipped import resolve_scenario  # a path or a shipped name
 
         path_or_text = resolve_scenario(path_or_text)
@@ -470,9 +472,10 @@ def load_scenario(path_or_text: str | Path, *, methods: Collection[str] | None =
     """Read and validate one scenario.
 
     Args:
-        path_or_text: a :class:`pathlib.Path` to a YAML file; a one-line ``str`` without
-            ``:`` is a file path or a shipped scenario's name (``"paper/s6_egj_line"``,
-            :func:`uamqp.scenarios.shipped.shipped_names`); any other ``str`` is YAML text.
+        path_or_text: a :class:`pathlib.Path` to a YAML file; a one-word ``str`` with a
+            ``/`` or ending ``.yaml`` is a file path or a shipped scenario's name
+            (``"paper/s6_egj_line"``, :func:`uamqp.scenarios.shipped.shipped_names`); any
+            other ``str`` is YAML text.
         methods: the registered IK method names; if given, ``method.name`` must be one of them.
         source: name used in error messages (default: the path, or ``"<string>"``).
 
