@@ -13,10 +13,13 @@ from typing import Any
 
 from uamqp.errors import ParameterError
 
-__all__ = ["GRAVITY_MPS2", "positive", "real"]
+__all__ = ["GRAVITY_MPS2", "MAX_JOINTS", "positive", "real"]
 
 GRAVITY_MPS2 = 9.81
 """Standard gravity |g|, m/s^2 (Table 1), the default of every model."""
+
+MAX_JOINTS = 10
+"""Most arm joints (the model, the IK and the simulator grow with n; the paper uses 2-3)."""
 
 
 def real(field: str, value: Any) -> float:

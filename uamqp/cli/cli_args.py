@@ -26,19 +26,23 @@ def exit_code(statuses: list[str]) -> int:
     return EXIT_CODES["degraded"] if "degraded" in statuses else EXIT_CODES["completed"]
 
 
-def parse_methods(text: str, known: Sequence[str], flag: str = "--methods") -> list[str]:
-    """``a,b,c`` -> names, each one of ``known`` (``name[:options]`` in bench), none twice.
+def parse_methods(text: str, known: Sequence[str], flag: str = "--methods",
+                  options: bool = True) -> list[str]:
+    """``a,b,c`` -> names, each one of ``known`` (``name[:options]`` if ``options``, as in
+    bench), none twice.
 
     Args:
         text: the option's value.
         known: the known method names (:func:`uamqp.methods.known_method_names`).
         flag: the option, for the error message.
+        options: whether ``name:key=value`` items are allowed (bench) or refused (compare).
 
     Returns:
         The items of ``text``, stripped, in order.
 
     Raises:
-        ParameterError: empty list, unknown name (with a suggestion) or a repeated one.
+        ParameterError: empty list, unknown name (with a suggestion), a repeated one, or
+            options where they are not taken.
     """
     items = [m.strip() for m in text.split(",")]
     names = f"known method names ({', '.join(known)})"
@@ -50,6 +54,10 @@ def parse_methods(text: str, known: Sequence[str], flag: str = "--methods") -> l
             hint = difflib.get_close_matches(base, known, n=1)
             raise ParameterError(flag, text, f"{names}; {base!r} is unknown"
                                  + (f" (did you mean {hint[0]!r}?)" if hint else ""))
+        if ":" in item and not options:
+            raise ParameterError(flag, text, f"method names without options ({item!r}: "
+                                 "name:options is bench's syntax; set method.options in the "
+                                 "scenario file)")
         if item in items[:i]:
             raise ParameterError(flag, text, f"each method once; {item!r} is repeated")
     return items

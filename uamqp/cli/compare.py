@@ -17,10 +17,10 @@ from uamqp.scenarios.shipped import resolve_scenario
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    methods = parse_methods(args.methods, known_method_names())
+    methods = parse_methods(args.methods, known_method_names(), options=False)
     path = resolve_scenario(args.scenario)
     out = check_output_folder(Path(args.out) if args.out
-                              else Path("results") / (path.stem + "_cmp"))
+                              else Path("results") / (path.stem + "_cmp"), "compare")
     rows = compare(path, methods, out, summary_only=args.summary_only)
     print(markdown_table(rows))
     print(f"-> {out}/comparison.md, comparison.json, comparison.png", file=sys.stderr)

@@ -32,7 +32,7 @@ def _doc_path(args: argparse.Namespace) -> Path:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     check_int("--jobs", args.jobs, 1)
-    out = check_output_folder(Path(args.out))
+    out = check_output_folder(Path(args.out), "reproduce")
     doc = check_output_file(_doc_path(args))
     if not args.no_plots:  # figures are replaced one file at a time beside the report
         check_output_file(doc.parent / "figures" / "s4_trolley_ideal_strobe.png")

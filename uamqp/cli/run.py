@@ -12,7 +12,7 @@ from uamqp.cli.cli_args import exit_code, parse_methods
 from uamqp.errors import ParameterError
 from uamqp.methods import known_method_names
 from uamqp.reports.formatting import fmt
-from uamqp.reports.output import check_output_folder
+from uamqp.reports.output import check_output_folder, destination_note
 from uamqp.reports.progress import Progress
 from uamqp.reports.results import write_results
 from uamqp.runner import run_scenario
@@ -41,9 +41,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.method and (len(parse_methods(args.method, known_method_names(), "--method")) != 1
                         or ":" in args.method):
         raise ParameterError("--method", args.method, "one method name, without options")
-    out = check_output_folder(Path(args.out) if args.out else Path("results") / sc.name)
+    out = check_output_folder(Path(args.out) if args.out else Path("results") / sc.name, "run")
     run = run_scenario(sc, method=args.method, progress=Progress(sc.name, not args.quiet))
-    write_results(run, out, plots=False if args.no_plots else None)
-    print(f"{sc.name} ({run.method}) -> {out}")
+    written = write_results(run, out, plots=False if args.no_plots else None)["summary"].parent
+    print(f"{sc.name} ({run.method}) -> {written}")
+    if note := destination_note(out, written):
+        print(f"uamqp: {note}", file=sys.stderr)
     print_summary(run.summary)
     return exit_code([run.status])

@@ -50,7 +50,7 @@ def compare(scenario_path: Path, methods: list[str], out: Path,
 
     A method that fails to build or run still appears, with its status and error."""
     sc = load_scenario(scenario_path, methods=known_method_names())
-    check_output_folder(out)
+    check_output_folder(out, "compare")
     rows: dict[str, dict[str, Any]] = {}
     runs = {}
     for m in methods:

@@ -15,7 +15,6 @@ import json
 import shutil
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,6 +28,7 @@ from uamqp.reports.progress import Progress
 from uamqp.reports.results import write_results
 from uamqp.runner import run_scenario
 from uamqp.scenarios import Scenario, load_scenario
+from uamqp.workers import bounded_jobs, stop_pool, worker_pool
 
 # Paper order of the cases (Secs. 4.2, 4.3, 5.2, 6.2, 7.3).
 ORDER = ["s4_trolley_ideal", "s4_trolley_pid", "s5_gj2_line", "s5_gj3_line", "s5_gj3_circle",
@@ -312,11 +312,16 @@ def _run_cases(files: list[Path], out_dir: Path, fig_dir: Path, plots: bool, bey
              progress_enabled and jobs <= 1) for i, path in enumerate(files, 1)]
     if jobs <= 1:
         return [_run_case(*a) for a in args]
+
     cases = []
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    pool, finished = worker_pool(bounded_jobs(jobs, len(args))), False
+    try:
         futures = [pool.submit(_run_case, *a) for a in args]
         for a, fut in zip(args, futures):
             cases.append(fut.result())
             if progress_enabled:
                 sys.stderr.write(f"{a[5]}: done ({time.perf_counter() - t0:.0f} s)\n")
+        finished = True
+    finally:
+        stop_pool(pool, finished)
     return cases

@@ -11,7 +11,6 @@ import json
 import shutil
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +25,7 @@ from uamqp.robot.library import robots_available
 from uamqp.runner import run_scenario
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import resolve_scenario
+from uamqp.workers import bounded_jobs, stop_pool, worker_pool
 
 BEGIN, END = "<!-- spatial-results:begin -->", "<!-- spatial-results:end -->"
 CMP_BEGIN, CMP_END = "<!-- spatial-comparisons:begin -->", "<!-- spatial-comparisons:end -->"
@@ -183,10 +183,14 @@ def _run_all(files: list[Path], out: Path, fig_dir: Path, plots: bool, jobs: int
             rows.append(_run_one(p, out, fig_dir, plots))
             log(i, p)
         return rows
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    pool, finished = worker_pool(bounded_jobs(jobs, len(files))), False
+    try:
         futures = [pool.submit(_run_one, p, out, fig_dir, plots) for p in files]
         rows = []
         for i, (p, f) in enumerate(zip(files, futures), 1):
             rows.append(f.result())
             log(i, p)
+        finished = True
+    finally:
+        stop_pool(pool, finished)
     return rows

@@ -344,10 +344,17 @@ def _parameter_problem(err: ParameterError) -> tuple[str, str]:
     return key, msg
 
 
-def _library_problems(s: Scenario) -> list[tuple[str, str]]:
+def _memo_key(s: Scenario) -> str:
+    """What the robot and start checks of ``s`` depend on: its model and initial sections
+    (and the folder relative URDF paths are read from)."""
+    return "\n".join([s.model.model_dump_json(), s.initial.model_dump_json(),
+                      str(s._base_dir)])
+
+
+def _library_problems(s: Scenario, memo: dict | None = None) -> list[tuple[str, str]]:
     """Build every library object once (robot model, simulated robot, initial coordinates,
-    path, options), so that what the library rejects is reported now."""
-    from uamqp.errors import ModelError
+    path, options), so that what the library rejects is reported now; the robot and its
+    start once per distinct (model, initial) in ``memo`` (shared by a sweep's cases)."""
     from uamqp.scenarios.mismatch import simulated_robot
 
     problems: list[tuple[str, str]] = []
@@ -357,22 +364,40 @@ def _library_problems(s: Scenario) -> list[tuple[str, str]]:
             build()
         except ParameterError as e:
             problems.append(_parameter_problem(e))
-    try:
-        robot = s.build_robot()
-        simulated_robot(s, robot)
-        s.initial_theta(robot)
-        s.build_trajectory(np.zeros(3))
-    except ModelError as e:
-        problems.append((e.field, e.detail))
-        return problems
-    except ParameterError as e:
-        problems.append(_parameter_problem(e))
-        return problems
-    except ConfigurationError as e:
-        key, _, msg = str(e).partition(": ")
-        problems.append((key if key.startswith("initial") else "initial", msg or str(e)))
-        return problems
+    key = _memo_key(s)
+    robot, robot_problems = memo[key] if memo and key in memo else _robot_and_start(s)
+    if memo is not None:
+        memo[key] = (robot, robot_problems)
+    if robot_problems:
+        return problems + robot_problems
+    more = _library_errors(lambda: (simulated_robot(s, robot),
+                                    s.build_trajectory(np.zeros(3))))
+    if more:
+        return problems + more
     return problems + _method_problems(s, robot.n)
+
+
+def _robot_and_start(s: Scenario) -> tuple[Any, list[tuple[str, str]]]:
+    """(the robot or None, the problems of building it and its initial coordinates)."""
+    out: list = []
+    problems = _library_errors(lambda: (out.append(s.build_robot()), s.initial_theta(out[0])))
+    return (out[0] if out and not problems else None), problems
+
+
+def _library_errors(build: Any) -> list[tuple[str, str]]:
+    """The problem ``build()`` raises (ModelError, ParameterError, ConfigurationError)."""
+    from uamqp.errors import ModelError
+
+    try:
+        build()
+    except ModelError as e:
+        return [(e.field, e.detail)]
+    except ParameterError as e:
+        return [_parameter_problem(e)]
+    except ConfigurationError as e:
+        where, _, msg = str(e).partition(": ")
+        return [(where if where.startswith("initial") else "initial", msg or str(e))]
+    return []
 
 
 def _method_problems(s: Scenario, n: int) -> list[tuple[str, str]]:
@@ -472,12 +497,13 @@ def load_scenario(path_or_text: str | Path, *, methods: Collection[str] | None =
 
 
 def check_scenario_data(data: dict[str, Any], *, base_dir: str | None = None,
-                        methods: Collection[str] | None = None
+                        methods: Collection[str] | None = None, memo: dict | None = None
                         ) -> tuple[Scenario | None, list[tuple[str, str]]]:
     """Validate one scenario given as its parsed mapping (what :func:`load_scenario` does
     after reading the YAML): the scenario (None if the schema rejects it) and every problem
     found, as ``(dotted key path, message)`` pairs; ``base_dir`` is the folder relative
-    paths (URDFs) are relative to."""
+    paths (URDFs) are relative to. ``memo`` (a dict shared by the cases of a sweep) keeps
+    the robot and start checks of each distinct model and initial section."""
     problems: list[tuple[str, str]] = []
     if methods is not None:
         p = _method_problem(data, methods)
@@ -487,7 +513,7 @@ def check_scenario_data(data: dict[str, Any], *, base_dir: str | None = None,
         scenario = Scenario.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as e:
         return None, problems + _convert(e)
-    problems.extend(_library_problems(scenario))
+    problems.extend(_library_problems(scenario, memo))
     return scenario, problems
 
 

@@ -72,6 +72,19 @@ class ArmLinkSpec(Spec):
     q_max: Offset = 2.9
     dq_max: Rate = 4.0
 
+    @model_validator(mode="before")
+    @classmethod
+    def _prismatic_limits(cls, data: Any) -> Any:
+        """A prismatic joint's limits are lengths: the revolute defaults do not apply."""
+        if isinstance(data, dict) and data.get("joint_type") == "prismatic":
+            missing = [k for k in ("q_min", "q_max", "dq_max") if k not in data]
+            if missing:
+                raise problems_error([("", f"a prismatic joint needs explicit limits "
+                                       f"q_min, q_max (m) and dq_max (m/s); missing: "
+                                       f"{', '.join(missing)} (the defaults +-2.9, 4 are "
+                                       "for revolute joints, rad and rad/s)")])
+        return data
+
     @model_validator(mode="after")
     def _limits(self) -> ArmLinkSpec:
         if not self.q_min < self.q_max:
@@ -300,7 +313,10 @@ class ModelSpec(_Spec):
         cw = None if m.counterweight is None else LinkSpec3D(**m.counterweight.model_dump(),
                                                               parent=-1)
         if src == "table1":
-            robot = build_parametric(paper_spec(params or self.table1_params(), cw), m.base_kind)
+            params = params or self.table1_params()
+            keys = [f"model.links.{i}" for i in range(len(params.links))] + [
+                "model.counterweight"]
+            robot = build_parametric(paper_spec(params, cw), m.base_kind, keys)
         elif src == "arm":
             inertia = (m.uav_inertia_matrix_kgm2 if m.uav_inertia_matrix_kgm2 is not None
                        else (m.uav_inertia_kgm2,) * 3)
@@ -311,7 +327,8 @@ class ModelSpec(_Spec):
                 mount_xyz_m=(m.mount.xyz_m if m.mount else (0.0, 0.0, 0.0)),
                 mount_rpy_rad=(m.mount.rpy_rad if m.mount else (0.0, 0.0, 0.0)),
                 gravity_mps2=m.gravity_mps2, name=name, ee_link=len(m.arm) - 1)
-            robot = build_parametric(spec, m.base_kind)
+            keys = [f"model.arm.{i}" for i in range(len(m.arm))] + ["model.counterweight"]
+            robot = build_parametric(spec, m.base_kind, keys)
         elif src == "urdf":
             from uamqp.robot.urdf import load_urdf
 

@@ -9,6 +9,8 @@ from typing import Annotated, Any
 from pydantic import AllowInfNan, BaseModel, BeforeValidator, ConfigDict, Field
 from pydantic_core import PydanticCustomError
 
+from uamqp.values import MAX_JOINTS  # noqa: F401 (re-exported: the arm bound)
+
 
 def _not_bool(value: Any) -> Any:
     """YAML ``true`` must not silently become 1.0 or 1."""
@@ -25,8 +27,6 @@ Int = Annotated[int, BeforeValidator(_not_bool)]
 # Allowed ranges of the physical quantities (docs/conventions.md, "Allowed ranges"): wide
 # enough for any aerial manipulator, narrow enough that a typo such as 1e308 is reported
 # at its own key and not as a failure somewhere downstream.
-MAX_JOINTS = 10
-"""Most arm joints (the model, the IK and the simulator grow with n; the paper uses 2-3)."""
 MAX_DURATION_S = 600.0
 """Longest task time, s."""
 MAX_IK_STEPS = 500_000

@@ -17,7 +17,7 @@ import tempfile
 import time
 import traceback
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,11 +25,12 @@ from typing import Any
 import yaml
 
 from uamqp.errors import ConfigurationError
-from uamqp.reports.output import MARKER, check_output_folder, results_folder
+from uamqp.reports.output import MARKER, check_output_folder, recover_folder, results_folder
 from uamqp.reports.results import scenario_yaml, write_results
 from uamqp.runner import run_scenario
 from uamqp.scenarios.schema import Scenario
 from uamqp.sweeps.spec import Case, Sweep
+from uamqp.workers import stop_pool, worker_pool
 
 ERROR = "error"
 """Status of a case that raised (its message is recorded)."""
@@ -89,13 +90,24 @@ def case_dir(out: Path, digest: str) -> Path:
     return out / "cases" / digest
 
 
-def done_summary(out: Path, digest: str, retry_failed: bool = False) -> dict[str, Any] | None:
-    """The summary of a case already written under ``out`` (None if it must run: absent, or
-    an ``error`` case with ``retry_failed``)."""
+def done_summary(out: Path, digest: str, retry_failed: bool = False,
+                 damaged: list[str] | None = None) -> dict[str, Any] | None:
+    """The summary of a case already written under ``out`` (None if it must run: absent,
+    damaged -- then a line naming it is added to ``damaged`` -- or an ``error`` case with
+    ``retry_failed``)."""
     d = case_dir(out, digest)
     if not (d / MARKER).is_file() or not (d / "summary.json").is_file():
         return None
-    summ = json.loads((d / "summary.json").read_text(encoding="utf-8"))
+    try:
+        summ = json.loads((d / "summary.json").read_text(encoding="utf-8"))
+        why = None if isinstance(summ, dict) and isinstance(summ.get("status"), str) else (
+            f"a JSON {type(summ).__name__} without a status, not a case summary")
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        why = f"{type(e).__name__}: {e}"
+    if why is not None:
+        if damaged is not None:
+            damaged.append(f"{d / 'summary.json'} is damaged ({why}); the case runs again")
+        return None
     if retry_failed and summ.get("status") == ERROR:
         return None
     return summ
@@ -103,7 +115,8 @@ def done_summary(out: Path, digest: str, retry_failed: bool = False) -> dict[str
 
 def write_case(out: Path, res: CaseOutput) -> None:
     """The case folder ``DIR/cases/<digest>/``, whole or not at all."""
-    with results_folder(case_dir(out, res.digest), "run") as tmp:
+    # the leftovers of killed writes in cases/ are repaired once, by prepare_output
+    with results_folder(case_dir(out, res.digest), "run", recover=False) as tmp:
         for name, data in res.files.items():
             (tmp / name).write_bytes(data)
 
@@ -114,8 +127,9 @@ def prepare_output(out: Path) -> Path:
     Raises:
         OutputError: it is a file or a folder uamqp did not write.
     """
-    out = check_output_folder(out)
+    out = check_output_folder(out, "sweep")
     (out / "cases").mkdir(parents=True, exist_ok=True)
+    recover_folder(out / "cases", children=True)
     if not (out / MARKER).is_file():
         (out / MARKER).write_text(json.dumps({"kind": "sweep"}) + "\n", encoding="utf-8")
     return out
@@ -136,17 +150,18 @@ def run_in_process(scenarios: list[Scenario], plots: bool, trajectories: bool
 
 
 def process_pool(jobs: int) -> Executor:
-    """``jobs`` local worker processes."""
+    """``jobs`` local worker processes (they exit if this process dies)."""
     def run(scenarios: list[Scenario], plots: bool, trajectories: bool
             ) -> Iterator[CaseOutput]:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+
+        pool, finished = worker_pool(jobs), False
+        try:
             futures = [pool.submit(run_case, sc, plots, trajectories) for sc in scenarios]
-            try:
-                for fut in as_completed(futures):
-                    yield fut.result()
-            finally:
-                for fut in futures:
-                    fut.cancel()
+            for fut in as_completed(futures):
+                yield fut.result()
+            finished = True
+        finally:
+            stop_pool(pool, finished)
     return run
 
 
@@ -228,8 +243,31 @@ class ProgressBar:
         sys.stderr.flush()
 
 
+def validation_progress(label: str, enabled: bool = True, at_least: int = 1000
+                        ) -> Callable[[int, int], None]:
+    """``progress(done, total)`` for the validation of a sweep's cases: a line on stderr per
+    10 % (none for fewer than ``at_least`` cases, which take a second or less)."""
+    t0, state = time.perf_counter(), {"next": 0.0}
+
+    def progress(done: int, total: int) -> None:
+        if not enabled or total < at_least or done == 0 or (
+                done < total and done / total < state["next"]):
+            return
+        state["next"] = done / total + 0.1
+        el = time.perf_counter() - t0
+        left = el * (total - done) / done if done else float("nan")
+        sys.stderr.write(f"{label}: validating {total} cases: {done}/{total} "
+                         f"({100 * done / total:.0f} %), {el:.0f} s, {left:.0f} s left\n")
+        sys.stderr.flush()
+    return progress
+
+
 # ---------------------------------------------------------------------------------------------
 # the sweep
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep; the message says how many cases are kept and how to resume."""
 
 
 @dataclass
@@ -256,7 +294,10 @@ def execute(sweep: Sweep, out: Path, executor: Executor, *, name: str, workers: 
     unique: dict[str, Case] = {}
     for c in sweep.cases:
         unique.setdefault(c.digest, c)
-    done = {d: done_summary(out, d, retry_failed) for d in unique}
+    damaged: list[str] = []
+    done = {d: done_summary(out, d, retry_failed, damaged) for d in unique}
+    for line in damaged:
+        print(f"uamqp: {line}", file=sys.stderr)
     todo = [c.scenario for d, c in unique.items() if done[d] is None]
     bar = ProgressBar(sweep.spec.name, len(unique), progress)
     for s in done.values():
@@ -264,13 +305,19 @@ def execute(sweep: Sweep, out: Path, executor: Executor, *, name: str, workers: 
             bar.update(s.get("status", ""), skipped=True)
     run_s, write_s, parent_w = {}, {}, 0.0
     t0 = time.perf_counter()
-    for res in (executor(todo, plots, trajectories) if todo else ()):
-        tw = time.perf_counter()
-        write_case(out, res)
-        parent_w += time.perf_counter() - tw
-        done[res.digest] = res.summary
-        run_s[res.digest], write_s[res.digest] = res.run_s, res.write_s
-        bar.update(res.summary.get("status", ""))
+    try:
+        for res in (executor(todo, plots, trajectories) if todo else ()):
+            tw = time.perf_counter()
+            write_case(out, res)
+            parent_w += time.perf_counter() - tw
+            done[res.digest] = res.summary
+            run_s[res.digest], write_s[res.digest] = res.run_s, res.write_s
+            bar.update(res.summary.get("status", ""))
+    except KeyboardInterrupt:
+        n = sum(s is not None for s in done.values())
+        raise SweepInterrupted(f"interrupted: {n} of {len(unique)} cases are done under "
+                               f"{out / 'cases'}; run the same command again to resume"
+                               ) from None
     wall = time.perf_counter() - t0
     summaries = [done[c.digest] for c in sweep.cases]
     skipped = [c.digest not in run_s for c in sweep.cases]
