@@ -54,14 +54,14 @@ def test_paper_robot_on_a_free_flyer_equals_the_planar_run(spatial, planar):
     assert isinstance(ff, RunResult)
     assert ff.status == pl.status == "completed"
     K = pl.plan.steps_completed
-    np.testing.assert_allclose(ff.plan.theta[:K], pl.plan.q_arm[:K], atol=1e-9, rtol=0)
-    np.testing.assert_allclose(ff.dtheta_cmd[:K], pl.plan.dq[:K], atol=1e-9, rtol=0)
+    assert pl.robot.base == "planar" and ff.robot.base == "free_flyer"
+    np.testing.assert_allclose(ff.plan.theta[:K], pl.plan.theta[:K], atol=1e-9, rtol=0)
+    np.testing.assert_allclose(ff.dtheta_cmd[:K], pl.dtheta_cmd[:K], atol=1e-9, rtol=0)
     s, p = ff.sim, pl.sim
-    np.testing.assert_allclose(s.r_B[:, 0], p.base[:, 0], atol=1e-9, rtol=0)
-    np.testing.assert_allclose(s.r_B[:, 2], p.base[:, 1], atol=1e-9, rtol=0)
-    np.testing.assert_allclose(-s.rpy[:, 1], p.base[:, 2], atol=1e-9, rtol=0)  # phi about -y
-    np.testing.assert_allclose(s.ee[:, [0, 2]], p.ee, atol=1e-9, rtol=0)
-    np.testing.assert_allclose(-s.tau[:, 1], p.tau_reaction, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(s.r_B, p.r_B, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(s.rpy, p.rpy, atol=1e-9, rtol=0)  # phi about -y: -pitch
+    np.testing.assert_allclose(s.ee, p.ee, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(s.tau, p.tau, atol=1e-9, rtol=0)
     assert np.abs(s.r_B[:, 1]).max() < 1e-12
     assert np.abs(s.rpy[:, [0, 2]]).max() < 1e-12
     fm, pm = ff.metrics(), pl.metrics()
