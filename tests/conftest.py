@@ -23,3 +23,26 @@ def paper_n(request):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20221130)
+
+
+@pytest.fixture
+def no_run(monkeypatch):
+    """Fail the test if a run (the computation) starts: every module that imported
+    ``run_scenario`` (the commands, imported here first so that none binds ``boom`` for
+    good) calls ``boom``."""
+    import importlib
+    import sys
+
+    import uamqp.runner
+    from uamqp.cli.main import COMMANDS
+
+    def boom(*a, **k):
+        raise AssertionError("the computation started before its input and output were "
+                             "checked")
+
+    for name in COMMANDS:
+        importlib.import_module(f"uamqp.cli.{name}")
+    real = uamqp.runner.run_scenario
+    for name, mod in list(sys.modules.items()):
+        if name.startswith("uamqp") and getattr(mod, "run_scenario", None) is real:
+            monkeypatch.setattr(mod, "run_scenario", boom)

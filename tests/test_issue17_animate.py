@@ -12,6 +12,8 @@ import pytest
 
 pytest.importorskip("meshcat", reason="the animation needs the viz extra")
 
+from paper_paths import SHORT
+
 from uamqp.cli import main  # noqa: E402
 from uamqp.errors import ParameterError  # noqa: E402
 from uamqp.reports.animate import (  # noqa: E402
@@ -20,16 +22,6 @@ from uamqp.reports.animate import (  # noqa: E402
     animate_results,
     frame_indices,
 )
-
-SHORT = """\
-name: short_egj_line
-model: {n_joints: 3}
-initial: {q_rad: [0.6, -1.7333]}
-trajectory: {type: line, displacement_m: [0.02, 0.01], half_duration_s: 0.3,
-             accel_time_s: 0.1}
-method: {name: egj}
-output: {plots: false}
-"""
 
 
 @pytest.fixture(scope="module")

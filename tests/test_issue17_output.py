@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from paper_paths import SHORT
 
 from uamqp.cli import main
 from uamqp.errors import OutputError, ScenarioError
@@ -24,15 +25,6 @@ from uamqp.reports.output import (
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import shipped_dir
 
-SHORT = """\
-name: short_egj_line
-model: {n_joints: 3}
-initial: {q_rad: [0.6, -1.7333]}
-trajectory: {type: line, displacement_m: [0.02, 0.01], half_duration_s: 0.3,
-             accel_time_s: 0.1}
-method: {name: egj}
-output: {plots: false}
-"""
 SINGULAR = SHORT.replace("q_rad: [0.6, -1.7333]", "q_rad: [0.0, 0.0]")
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -66,15 +58,6 @@ def sweep_file(tmp_path: Path) -> Path:
     return path
 
 
-@pytest.fixture
-def no_run(monkeypatch):
-    """Fail the test if a run (the computation) starts."""
-    import uamqp.runner
-
-    def boom(*a, **k):
-        raise AssertionError("the computation started before the output was checked")
-
-    monkeypatch.setattr(uamqp.runner, "run_scenario", boom)
 
 
 # ----------------------------------------------------------------------------- D1, D2: kinds

@@ -6,21 +6,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from paper_paths import SHORT
 
 from uamqp.cli import main
 from uamqp.errors import ScenarioError
 from uamqp.methods import known_method_names
 from uamqp.scenarios import load_scenario
-
-SHORT = """\
-name: short_egj_line
-model: {n_joints: 3}
-initial: {q_rad: [0.6, -1.7333]}
-trajectory: {type: line, displacement_m: [0.02, 0.01], half_duration_s: 0.3,
-             accel_time_s: 0.1}
-method: {name: egj}
-output: {plots: false}
-"""
 
 
 def problems(text: str) -> dict[str, str]:
@@ -151,25 +142,6 @@ def one_error_line(capsys) -> str:
     return err[0]
 
 
-@pytest.fixture
-def no_run(monkeypatch):
-    """Fail the test if a run (the computation) starts: every module that imported
-    ``run_scenario`` (the commands and reports, imported here first) calls ``boom``."""
-    import importlib
-    import sys
-
-    import uamqp.runner
-    from uamqp.cli.main import COMMANDS
-
-    def boom(*a, **k):
-        raise AssertionError("the computation started before the arguments were checked")
-
-    for name in COMMANDS:
-        importlib.import_module(f"uamqp.cli.{name}")
-    real = uamqp.runner.run_scenario
-    for name, mod in list(sys.modules.items()):
-        if name.startswith("uamqp") and getattr(mod, "run_scenario", None) is real:
-            monkeypatch.setattr(mod, "run_scenario", boom)
 
 
 # ------------------------------------------------------------------------------- defect 3
