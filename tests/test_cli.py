@@ -104,3 +104,15 @@ def test_methods_gives_the_install_hint_of_a_missing_backend(capsys):
     lines = {ln.split()[0]: ln for ln in capsys.readouterr().out.splitlines() if ln.strip()}
     assert "pip install" in lines["qp-clarabel"] or "available" in lines["qp-clarabel"]
     assert lines["egj"].split()[1] == "available"
+
+
+def test_ctrl_c_in_any_command_is_one_line_and_exit_130(monkeypatch, capsys):
+    import uamqp.cli.methods as methods_cmd
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(methods_cmd, "cmd_methods", interrupted)
+    assert main(["methods"]) == 130
+    err = capsys.readouterr().err
+    assert err == "uamqp: interrupted\n"  # one line, no traceback

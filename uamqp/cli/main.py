@@ -203,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"uamqp: error: {e}", file=sys.stderr)
         return EXIT_CODES["error"]
     except KeyboardInterrupt as e:  # Ctrl-C: one line (a sweep says how to resume), 130
-        print(f"uamqp: {e or 'interrupted'}", file=sys.stderr)
+        print(f"uamqp: {str(e) or 'interrupted'}", file=sys.stderr)
         return 130
     except BrokenPipeError:  # the reader went away (`uamqp methods | head`): not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
