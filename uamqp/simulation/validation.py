@@ -33,7 +33,8 @@ at the actual EE height.
 
 Step: with samples every 1 ms, ``dt_s`` = 1e-3 puts every RK4 step on one cubic piece of the
 spline; on the paper cases it reproduces the 1e-4 s results to <= 3e-10 (m, rad, N m) at
-~12-18x real time (1e-4 s: ~2x); ``scripts/spatial_sim_speed.py`` measures both.
+about ten times less cost; ``scripts/spatial_sim_speed.py`` measures both speeds on the
+machine at hand.
 """
 
 from __future__ import annotations
