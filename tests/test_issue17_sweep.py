@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-import yaml
+import test_sweep
 
 from uamqp.cli import main
 from uamqp.errors import OutputError, ParameterError, ScenarioError
@@ -28,12 +28,9 @@ ARM7 = shipped_dir() / "spatial" / "arm7_egj_line.yaml"
 SHORT = {"trajectory.half_duration_s": 0.3, "trajectory.accel_time_s": 0.1}
 
 
-def write_sweep(tmp_path: Path, axes: dict, *, base: Path = PAPER_LINE, name: str = "t",
-                **extra) -> Path:
-    doc = {"name": name, "base": str(base), "set": SHORT, "axes": axes, **extra}
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
-    return path
+def write_sweep(tmp_path: Path, axes: dict, **kw) -> Path:
+    """tests/test_sweep.py's sweep file, with this file's shorter line."""
+    return test_sweep.write_sweep(tmp_path, axes, short=SHORT, **kw)
 
 
 TWO = {"validation.model.ee_payload_kg": [0.0, 0.05]}

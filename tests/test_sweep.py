@@ -25,8 +25,8 @@ SHORT = {"trajectory.half_duration_s": 0.5, "trajectory.accel_time_s": 0.1}
 
 
 def write_sweep(tmp_path: Path, axes: dict, *, base: Path = PAPER_LINE, name: str = "t",
-                **extra) -> Path:
-    doc = {"name": name, "base": str(base), "set": SHORT, "axes": axes, **extra}
+                short: dict = SHORT, **extra) -> Path:
+    doc = {"name": name, "base": str(base), "set": short, "axes": axes, **extra}
     path = tmp_path / f"{name}.yaml"
     path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
     return path
