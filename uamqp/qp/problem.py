@@ -13,7 +13,7 @@ Storage is packed the way DAQP reads it, and the named arrays are views into it:
 
 * ``Ad`` (m_eq + m_in, n) = [A; C] (``A = Ad[:m_eq]``, ``C = Ad[m_eq:]``);
 * ``bu`` (n + m_eq + m_in,) = [upper; b; u] and ``bl`` = [lower; b; l] (b is stored in both:
-  write it with :meth:`set_rows`, or into both halves);
+  write it into both halves);
 * ``P`` (n, n) is a view of the flat ``P_flat``; ``P_version`` counts writes of P so that
   persistent backends pass it to the solver only when it changed.
 """
@@ -66,14 +66,6 @@ class QpProblem:
             self.P_flat[:] = P_flat
             self.P_version += 1
         self.c[:] = c
-
-    def set_rows(self, rows_flat: list[float], upper_rhs: list[float],
-                 lower_rhs: list[float]) -> None:
-        """[A; C] row-major, [upper; b; u] and [lower; b; l] from floats."""
-        if rows_flat:
-            self.Ad_flat[:] = rows_flat
-        self.bu[:] = upper_rhs
-        self.bl[:] = lower_rhs
 
     def inequality_violation(self, x: np.ndarray) -> float:
         """Largest violation of the box and the two-sided rows at ``x`` (0 if feasible)."""

@@ -34,7 +34,6 @@ viable (q outside the range, or moving too fast to stop in it) is reported as su
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -73,21 +72,6 @@ def braking_distance(v: float, u: float, dt: float) -> float:
         return v * dt
     m = math.floor(v / u)
     return dt * (m + 1) * (v - u * m / 2.0)
-
-
-@dataclass(frozen=True)
-class JointBox:
-    """The box of one step and whether the state was viable.
-
-    Attributes:
-        lower, upper: (n,) rad/s; viable: every joint's box was non-empty;
-        reason: names the first joint that is not viable ("" when viable).
-    """
-
-    lower: np.ndarray
-    upper: np.ndarray
-    viable: bool
-    reason: str
 
 
 class ViabilityBounds:
