@@ -46,3 +46,15 @@ def no_run(monkeypatch):
     for name, mod in list(sys.modules.items()):
         if name.startswith("uamqp") and getattr(mod, "run_scenario", None) is real:
             monkeypatch.setattr(mod, "run_scenario", boom)
+
+
+@pytest.fixture
+def unlimited():
+    """``unlimited(method)``: the method without its velocity-limit check, for the algebra of a
+    step at random states (their rates are a linear-algebra answer, not a motion)."""
+    from uamqp.core.result import RateCheck
+
+    def strip(method):
+        method.rate_check = RateCheck(np.full(method.n, np.inf), method.robot.arm_names)
+        return method
+    return strip

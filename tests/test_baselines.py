@@ -63,11 +63,11 @@ ROBOTS = {"paper_planar": lambda: paper_robot(base="planar"),
 
 
 @pytest.mark.parametrize("name,task", FB_CASES)
-def test_fixed_base_is_the_arm_pseudo_inverse(name, task, rng):
+def test_fixed_base_is_the_arm_pseudo_inverse(name, task, rng, unlimited):
     """dq = (S J_em)^+ v_task at random states (any base pose, momentum ignored); base rate 0;
     residual in its own model ~0; no torque model (NaN); condition = cond_2(S J_em)."""
     robot = ROBOTS[name]()
-    method = make_method("fixed-base", robot, task)
+    method = unlimited(make_method("fixed-base", robot, task))
     state = RobotState(robot)
     for _ in range(5):
         random_state(robot, rng, state)

@@ -236,12 +236,12 @@ def test_min_norm_solve_is_the_pseudo_inverse(rng):
     assert cond == pytest.approx(np.linalg.cond(A), rel=1e-10)
 
 
-def test_egj_holds_arm_momentum_at_target(robot7, rng):
+def test_egj_holds_arm_momentum_at_target(robot7, rng, unlimited):
     """7 DOF, 3 position + 3 torque rows: the EE moves as commanded, the arm's angular
     momentum about B reaches its target on all three axes (row residual < 1e-10), and the
     system momentum is the one given."""
     task = TaskSpec()
-    method = make_method("egj", robot7, task, 1e-3)
+    method = unlimited(make_method("egj", robot7, task, 1e-3))
     state = RobotState(robot7)
     for _ in range(5):
         q, v0 = random_state(robot7, rng, base_scale=0.2)
@@ -278,7 +278,7 @@ def test_gj_is_min_norm_and_reports_the_torque_row(robot7, rng):
         np.linalg.norm(state.R_B.T @ (state.H_arm[3:] @ v)), rel=1e-9)
 
 
-def test_egj_on_five_dof_is_insufficient_dof(rng):
+def test_egj_on_five_dof_is_insufficient_dof(rng, unlimited):
     robot5 = build_parametric(seven_dof_spec(n=5), "free_flyer")
     method = make_method("egj", robot5, TaskSpec(), 1e-3)
     state = RobotState(robot5)
@@ -292,7 +292,7 @@ def test_egj_on_five_dof_is_insufficient_dof(rng):
         assert "6 equality rows" in res.reason and "5 DOF" in res.reason
         assert "QP" in res.reason and "soft" in res.reason
     # 3 + 2 rows fit the 5 DOF
-    ok = make_method("egj", robot5, TaskSpec(zero_torque_axes=("roll", "pitch")))
+    ok = unlimited(make_method("egj", robot5, TaskSpec(zero_torque_axes=("roll", "pitch"))))
     assert ok.solve(state, h, np.zeros(3), np.zeros(3)).status is StepStatus.SOLVED
 
 

@@ -106,11 +106,11 @@ def test_plan_matches_reference(name, method):
 
 
 @pytest.mark.parametrize("n", [2, 3, 4])
-def test_random_states_match_reference(n, rng):
+def test_random_states_match_reference(n, rng, unlimited):
     robot = paper_robot(UamParams.table1(n), "planar")
     st = RobotState(robot)
-    gjm = make_method("gj", robot, PLANAR_TASK)
-    egjm = make_method("egj", robot, PLANAR_TASK) if n >= 3 else None
+    gjm = unlimited(make_method("gj", robot, PLANAR_TASK))
+    egjm = unlimited(make_method("egj", robot, PLANAR_TASK)) if n >= 3 else None
     for _ in range(200):
         q = np.r_[rng.normal(size=2) * 0.1, rng.normal() * 0.2, rng.uniform(-2.5, 2.5, n)]
         st.update(q)

@@ -80,15 +80,18 @@ def _plan(name: str):
 
 
 def test_the_counterweight_makes_the_reach_that_plain_egj_cannot():
-    """Sec. 8: the 0.2 m reach drives the plain 3-DOF EGJ toward singularity (rates far over
-    the 4 rad/s limit); with the 1 kg counterweight on its rail the same rows stay well
-    conditioned and every commanded rate and coordinate keeps its limit."""
+    """Sec. 8: the 0.2 m reach drives the plain 3-DOF EGJ toward singularity (rates over the
+    4 rad/s limit, then past 10x it: ``rate_limit_exceeded``, then ``diverged``, named); with
+    the 1 kg counterweight on its rail the same rows stay well conditioned and every commanded
+    rate and coordinate keeps its limit."""
     robot0, plain = _plan("spatial/paper_no_counterweight_reach")
     robot1, cw = _plan("spatial/paper_counterweight_reach")
-    assert plain.final_status == cw.final_status == "completed"
+    assert plain.final_status == "diverged" and "more than 10x" in plain.reason
+    assert cw.final_status == "completed"
     K0, K1 = plain.steps_completed, cw.steps_completed
-    assert np.nanmax(plain.condition[:K0]) > 1e3
-    assert np.nanmax(np.abs(plain.dtheta[:K0])) > 100 * robot0.dq_max.max()
+    assert "rate_limit_exceeded" in set(plain.status[:K0])
+    assert np.nanmax(plain.condition[:K0]) > 1e2
+    assert np.nanmax(np.abs(plain.dtheta[:K0])) > robot0.dq_max.max()
     assert np.nanmax(cw.condition[:K1]) < 50
     assert np.all(np.abs(cw.dtheta[:K1]) <= robot1.dq_max)
     assert np.all((cw.theta[:K1] >= robot1.q_min) & (cw.theta[:K1] <= robot1.q_max))
@@ -106,7 +109,7 @@ def test_a_spatial_run_writes_a_whole_results_folder(tmp_path):
     """uamqp run on a (shortened) spatial scenario: trajectory.csv with the 3-D columns and
     the commanded rates (forward convention), summary.json with the 3-D figures, figures."""
     src = yaml.safe_load((shipped_dir() / "spatial" / "arm7_egj_line.yaml").read_text())
-    src["trajectory"].update(half_duration_s=0.3, accel_time_s=0.1)
+    src["trajectory"].update(half_duration_s=0.6, accel_time_s=0.2)  # within the 4 rad/s
     f = tmp_path / "short.yaml"
     f.write_text(yaml.safe_dump(src))
     out = tmp_path / "res"

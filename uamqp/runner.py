@@ -36,14 +36,16 @@ from uamqp.trajectories.spatial import SpatialTrajectory
 
 Progress = Callable[[str, float], None]
 
-DEGRADING = (StepStatus.TRACKING_RELAXED.value,)
-"""Step statuses on which the EE task was not done as commanded: a run that completes with
-any of them has the run status ``degraded``."""
+DEGRADING = (StepStatus.TRACKING_RELAXED.value, StepStatus.RATE_LIMIT_EXCEEDED.value)
+"""Step statuses on which the EE task was not done as commanded (tracking relaxed) or was
+done with rates the joints cannot follow (a velocity limit exceeded): a run that completes
+with any of them has the run status ``degraded``."""
 
 
 def run_status(final: str, counts: dict[str, int]) -> str:
-    """Run-level status: the step status that stopped the run (``singular``, ``failed``), else
-    ``degraded`` if any step relaxed the tracking, else ``completed``."""
+    """Run-level status: the step status that stopped the run (``singular``, ``failed``,
+    ``diverged``), else ``degraded`` if any step relaxed the tracking or exceeded a velocity
+    limit, else ``completed``."""
     if final != "completed":
         return final
     return "degraded" if any(counts.get(s, 0) for s in DEGRADING) else "completed"
@@ -63,6 +65,16 @@ def validate_samples(run: Callable[[np.ndarray, np.ndarray], Any], t: np.ndarray
                   f"the commanded motion is not physical (largest commanded rate "
                   f"{rates:.3g} per s); the record stops at t = {float(t[keep - 1]):.3f} s")
         return run(t[:keep], samples[:keep]), reason
+
+
+def rate_ratio(dtheta: np.ndarray, dq_max: np.ndarray) -> float:
+    """max |dtheta_ki| / dq_max_i over the samples and the joints with a finite limit (> 1: a
+    commanded rate exceeded its limit); NaN when no joint has one or there is no sample."""
+    lim = np.asarray(dq_max, dtype=float)
+    on = np.isfinite(lim) & (lim > 0)
+    if not on.any() or not len(dtheta):
+        return float("nan")
+    return float(np.max(np.abs(dtheta[:, on]) / lim[on]))
 
 
 @dataclass
@@ -124,6 +136,9 @@ class RunResult:
                                                     over(self.sim.theta, hi),
                                                     over(-self.sim.theta, -lo)),
             "max_velocity_limit_violation_rad_s": over(np.abs(dth), vmax),
+            "max_rate_ratio": rate_ratio(dth, vmax),
+            "rate_limit_exceeded_steps": int(self.step_status_counts.get(
+                StepStatus.RATE_LIMIT_EXCEEDED.value, 0)),
         }
         if self.plan is not None:  # the C2 replay spline's slope can overshoot a commanded rate
             out["max_replay_velocity_limit_violation_rad_s"] = over(

@@ -3,9 +3,10 @@ description: >-
   The reach of paper_counterweight_reach without the counterweight: the paper's 3-DOF robot
   (free flyer) reaching 0.20 m forward and back with EGJ (x, z and the pitch torque row: 3
   rows, 3 DOF). Zero reaction torque keeps the arm CoG near the vertical through the UAV CoG,
-  which this reach cannot allow: the matrix approaches singularity (condition ~2e4) and the
-  exact answer demands joint rates over 1000 rad/s (limit 4 rad/s) to flip the arm; see the
-  comparison in docs/spatial.md.
+  which this reach cannot allow: the matrix approaches singularity and the exact answer
+  demands joint rates over the 4 rad/s limit (status rate_limit_exceeded), then past 10x it
+  to flip the arm: the run stops with status diverged, naming the joint; see the comparison
+  in docs/spatial.md.
 model:
   base: free_flyer
   n_joints: 3

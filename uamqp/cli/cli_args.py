@@ -15,8 +15,9 @@ __all__ = ["EXIT_CODES", "check_int", "exit_code", "parse_methods"]
 
 EXIT_CODES = {"completed": 0, "error": 2, "stopped": 3, "degraded": 4}
 """Exit codes (README, "Using it"): 0 every run completed; 2 bad input (one ``uamqp: error``
-line); 3 a run stopped early (``singular``, ``failed``) or a compared method could not run;
-4 every run went to the end but one is ``degraded`` (tracking relaxed on some steps)."""
+line); 3 a run stopped early (``singular``, ``failed``, ``diverged``) or a compared method
+could not run; 4 every run went to the end but one is ``degraded`` (tracking relaxed or a
+velocity limit exceeded on some steps)."""
 
 
 def exit_code(statuses: list[str]) -> int:

@@ -125,8 +125,8 @@ class FixedBaseIK(IkMethod):
 
     def _out(self, dq: np.ndarray, J: np.ndarray, v: np.ndarray, status: StepStatus,
              cond: float, t0: float, t1: float, reason: str) -> StepResult:
-        return _result(dq, np.zeros(self.nb), status, J @ dq - v,
-                       self._keys, cond, t0, t1, reason)
+        return self.rate_check.mark(_result(dq, np.zeros(self.nb), status, J @ dq - v,
+                                            self._keys, cond, t0, t1, reason), self.name)
 
 
 def fixed_base_factory(robot: RobotModel, task: TaskSpec, dt_s: float,
@@ -311,8 +311,8 @@ class PinkIK(IkMethod):
         base = v[: self.nb].copy() if usable else np.zeros(self.nb)
         resid = (state.J_e[self._rows] @ v - v_task if usable
                  else np.full(self.task.n_ee, math.nan))
-        return _result(dq, base, status, resid, self._keys, math.nan, t0,
-                       t1, reason)
+        return self.rate_check.mark(_result(dq, base, status, resid, self._keys, math.nan,
+                                            t0, t1, reason), self.name)
 
 
 def _import_pink() -> ModuleType:

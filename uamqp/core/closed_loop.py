@@ -5,7 +5,13 @@
     ctrl.reset()
     for k ...:
         res = ctrl.step(t, q, v, dtheta_applied)    # measured Pinocchio state in
-        send(res.dq)                                 # if res.status.usable
+        if not res.status.usable: break              # singular, failed, diverged
+        send(res.dq)
+
+A step whose rates are not finite or exceed a velocity limit more than 10x has status
+``diverged`` (:class:`~uamqp.core.result.RateCheck`): the controller stops there, and every
+later ``step`` returns ``diverged`` too (dq = 0) until ``reset()``. A step above a limit but
+within 10x has status ``rate_limit_exceeded`` (the exact methods never clip).
 
 The momentum is measured,
 h = A_B v (continuous through a rate change), and the zero-torque target is integrated over
@@ -23,9 +29,10 @@ import math
 
 import numpy as np
 
-from uamqp.core.methods import IkMethod, StepResult
+from uamqp.core.methods import IkMethod
 from uamqp.core.momentum_model import arm_momentum_rate
 from uamqp.core.planner import TaskCommand, Trajectory3
+from uamqp.core.result import StepResult, StepStatus
 from uamqp.core.tasks import TaskSpec
 from uamqp.errors import ParameterError
 from uamqp.payload import Payload
@@ -63,12 +70,14 @@ class ClosedLoopController:
                         if payload is not None else None)
         self._command: TaskCommand | None = None
         self._target: np.ndarray | None = None
+        self.stopped: StepResult | None = None  # the diverged step that stopped the run
 
     def reset(self) -> None:
         """Start a new run: the zero-torque target restarts from the measured momentum and
         the held orientation from the next measured EE orientation."""
         self._target = None
         self._command = None
+        self.stopped = None
         self.method.reset()
 
     def _measure(self, t: float, q: np.ndarray, v: np.ndarray,
@@ -96,6 +105,8 @@ class ClosedLoopController:
         Returns:
             the method's result; command ``res.dq`` only if ``res.status.usable``.
         """
+        if self.stopped is not None:
+            return self._still_stopped(t)
         state, vv, held = self._measure(t, q, v, dtheta_applied)
         h = state.A_B @ vv  # measured momentum [L; K_B]
         f_ee = None
@@ -110,4 +121,15 @@ class ClosedLoopController:
         res = self.method.solve(state, h, v_task, self._target)
         if res.status.usable:
             self.method.commit(res.dq)
+        elif res.status is StepStatus.DIVERGED:
+            self.stopped = res
+            res.info["stopped_at_s"] = float(t)
         return res
+
+    def _still_stopped(self, t: float) -> StepResult:
+        first = self.stopped
+        return StepResult(dq=np.zeros(self.robot.n), base_rate=np.zeros(self.robot.nb),
+                          status=StepStatus.DIVERGED,
+                          reason=(f"stopped at t = {first.info['stopped_at_s']:.4g} s: "
+                                  f"{first.reason} (reset() to start a new run)"),
+                          info={"stopped_at_s": first.info["stopped_at_s"]})

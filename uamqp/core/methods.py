@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg import lapack
 
-from uamqp.core.result import StepResult, StepStatus
+from uamqp.core.result import RateCheck, StepResult, StepStatus
 from uamqp.core.rows import CoreRows, RowBuilder
 from uamqp.core.tasks import TaskSpec
 from uamqp.errors import ParameterError
@@ -86,6 +86,7 @@ class IkMethod(ABC):
         task.check_for(robot.base)
         self.robot, self.task, self.dt_s = robot, task, float(dt_s)
         self.n, self.nb = robot.n, robot.nb
+        self.rate_check = RateCheck(robot.dq_max, robot.arm_names)  # marks blow-ups
 
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Forget any state kept between steps (called before a run)."""
@@ -161,10 +162,10 @@ class ExactMethod(IkMethod):
         t2 = time.perf_counter()
         track, torque, info = row_residuals((rows.A @ dq - rhs_all).tolist(), rows.n_ee,
                                             self._info_keys)
-        return StepResult(
+        return self.rate_check.mark(StepResult(
             dq=dq, base_rate=rows.base_rate(dq), status=status,
             tracking_residual=track, torque_residual=torque, build_time_s=t1 - t0,
-            solve_time_s=t2 - t1, condition=cond, info=info, reason=reason)
+            solve_time_s=t2 - t1, condition=cond, info=info, reason=reason), self.name)
 
 
 class GeneralizedJacobian(ExactMethod):
@@ -244,10 +245,10 @@ class Trolley(ExactMethod):
         t2 = time.perf_counter()
         r = (J_G @ dq - rhs).tolist()
         track, _, info = row_residuals(r, len(r), tuple(self._info_keys[: len(r)]))
-        return StepResult(dq=dq, base_rate=s * float(a @ dq), status=status,
-                              tracking_residual=track, torque_residual=math.nan,
-                              build_time_s=t1 - t0, solve_time_s=t2 - t1, condition=cond,
-                              info=info, reason=reason)
+        return self.rate_check.mark(StepResult(
+            dq=dq, base_rate=s * float(a @ dq), status=status, tracking_residual=track,
+            torque_residual=math.nan, build_time_s=t1 - t0, solve_time_s=t2 - t1,
+            condition=cond, info=info, reason=reason), self.name)
 
 
 MethodFactory = Callable[[RobotModel, TaskSpec, float, Mapping[str, Any]], IkMethod]

@@ -133,12 +133,12 @@ class QpMethod(IkMethod):
             residual = rows.A @ dq - rhs
         # every task row, used or not
         track, torque, info = row_residuals(residual.tolist(), rows.n_ee, self._info_keys)
-        return StepResult(
+        return self.rate_check.mark(StepResult(
             dq=dq, base_rate=rows.base_rate(dq), status=status,
             tracking_residual=track, torque_residual=torque,
             limit_violation=(self.limits.step_violation(self._theta, dq.tolist(),
                                                         self._dq_prev) if status.usable else 0.0),
-            build_time_s=t1 - t0, solve_time_s=solve, info=info, reason=reason)
+            build_time_s=t1 - t0, solve_time_s=solve, info=info, reason=reason), self.name)
 
 
 def qp_factory(backend, name: str):
