@@ -1,0 +1,356 @@
+"""Collision geometry (uamqp.robot.collision) and velocity-damper rows (uamqp.qp.collision).
+
+The 7-DOF arm of scenarios/spatial/arm7_egj_line.yaml (parametric, capsules) under a
+hexarotor body with six rotor disks (built in code); the Hextilt and Borinot meshes when
+example-robot-data is installed.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from uamqp.core.rows import RowBuilder, full_velocity
+from uamqp.core.tasks import TaskSpec
+from uamqp.errors import ModelError, ParameterError
+from uamqp.methods import known_method_names
+from uamqp.qp.collision import CollisionLimit
+from uamqp.robot.collision import (
+    EXAMPLE_ROTORS,
+    GJK_TOLERANCE_M,
+    CollisionModel,
+    UavGeometrySpec,
+)
+from uamqp.robot.library import example_robot, robots_available
+from uamqp.robot.state import RobotState
+from uamqp.scenarios import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+ARM7 = ROOT / "scenarios" / "spatial" / "arm7_egj_line.yaml"
+HUB_R_M, ROTOR_Z_M, PROP_M = 0.30, 0.03, 0.12
+UAV = {"body": {"type": "cylinder", "radius_m": 0.12, "length_m": 0.08},
+       "rotors": [{"xyz_m": [HUB_R_M * math.cos(a), HUB_R_M * math.sin(a), ROTOR_Z_M],
+                   "radius_m": PROP_M} for a in np.arange(6) * math.pi / 3]}
+
+
+@cache
+def arm7():
+    sc = load_scenario(ARM7, methods=known_method_names())
+    robot = sc.build_robot()
+    return robot, robot.configuration(sc.initial_theta(robot))
+
+
+@cache
+def arm7_collision(ground: bool = True) -> CollisionModel:
+    robot, q0 = arm7()
+    return CollisionModel.from_robot(robot, q0=q0, uav=UAV, link_radius_m=0.025,
+                                     ground_z_m=-0.9 if ground else None)
+
+
+def random_q(robot, q0, rng, scale=0.8):
+    th = robot.arm_coordinates(q0) + rng.uniform(-scale, scale, robot.n)
+    base = np.concatenate((rng.normal(size=3) * 0.1, pin.Quaternion(pin.exp3(
+        rng.normal(size=3) * 0.3)).coeffs()))
+    return robot.configuration(th, base)
+
+
+def coal_reference(cm: CollisionModel, q):
+    """Pinocchio's GeometryModel of the same shapes and pairs, through pin.computeDistances."""
+    robot = cm.robot
+    gm = pin.GeometryModel()
+    for s in cm.shapes:
+        gm.addGeometryObject(pin.GeometryObject(s.name, s.joint, s.placement, s.geometry))
+    for p in cm.pairs:
+        gm.addCollisionPair(pin.CollisionPair(p.a, p.b))
+    gd = gm.createData()
+    for req in gd.distanceRequests:
+        req.gjk_tolerance = GJK_TOLERANCE_M
+    data = robot.model.createData()
+    pin.computeDistances(robot.model, data, gm, gd, q)
+    return gd.distanceResults, data
+
+
+# -- geometry ----------------------------------------------------------------------------------
+def test_distances_and_witness_points_equal_coal_computeDistances():
+    cm = arm7_collision()
+    robot, q0 = arm7()
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = random_q(robot, q0, rng)
+        ref, data = coal_reference(cm, q)
+        ours = {pd.pair: pd for pd in cm.distances(data)}
+        assert sorted(ours) == list(range(len(cm.pairs)))  # influence inf: every pair
+        for k, r in enumerate(ref):
+            pd = ours[k]
+            assert pd.distance_m == pytest.approx(r.min_distance, abs=1e-9)
+            if r.min_distance > 1e-6:
+                np.testing.assert_allclose(pd.p_a, r.getNearestPoint1(), atol=1e-7)
+                np.testing.assert_allclose(pd.p_b, r.getNearestPoint2(), atol=1e-7)
+                np.testing.assert_allclose(np.linalg.norm(pd.p_b - pd.p_a), pd.distance_m,
+                                           atol=1e-8)
+
+
+def test_shapes_pairs_and_excluded_pairs_are_reported():
+    cm = arm7_collision()
+    kinds = [s.kind for s in cm.shapes]
+    assert kinds.count("arm") == 7 and kinds.count("rotor") == 6 and "ground" in kinds
+    excluded = dict(cm.excluded)
+    assert excluded["link_1 / uav_body"] == "adjacent"
+    for i in range(1, 7):
+        assert excluded[f"link_{i} / link_{i + 1}"] == "adjacent"
+    names = {p.name for p in cm.pairs}
+    assert "link_4 / rotor_2" in names and "link_7 / ground" in names and "link_2 / link_5" in names
+    assert not names & set(excluded)
+    # a rotor placed through link 3 at the start: every pair it collides with is excluded
+    robot, q0 = arm7()
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q0)
+    j3 = robot.arm[2].joint_id
+    hub = data.oMi[robot.uav_joint].actInv(data.oMi[j3].act(np.array([0, 0, -0.03])))
+    spec = {"rotors": [{"xyz_m": hub.tolist(), "radius_m": 0.05}]}
+    cm2 = CollisionModel.from_robot(robot, q0=q0, uav=spec, link_radius_m=0.025)
+    reasons = dict(cm2.excluded)
+    assert reasons["link_3 / rotor_1"].startswith("colliding at the start (d = -")
+    assert "link_3 / rotor_1" not in {p.name for p in cm2.pairs}
+
+
+def test_broad_phase_keeps_every_pair_within_the_influence_distance():
+    cm = arm7_collision()
+    robot, q0 = arm7()
+    rng = np.random.default_rng(5)
+    kept_some = dropped_some = False
+    for _ in range(40):
+        q = random_q(robot, q0, rng, scale=1.5)
+        data = robot.model.createData()
+        pin.forwardKinematics(robot.model, data, q)
+        exact = {pd.pair: pd.distance_m for pd in cm.distances(data)}
+        for d_i in (0.02, 0.05, 0.15):
+            kept = set(cm.broad_phase(data, d_i).tolist())
+            within = {k for k, d in exact.items() if d < d_i}
+            assert within <= kept
+            kept_some |= bool(within)
+            dropped_some |= len(kept) < len(exact)
+    assert kept_some and dropped_some  # the test exercised both sides
+
+
+@pytest.mark.parametrize("spec, field", [
+    ({"rotors": [{"xyz_m": [0, 0], "radius_m": 0.1}]}, "uav.rotors.0.xyz_m"),
+    ({"rotors": [{"xyz_m": [0, 0, 0], "radius_m": -0.1}]}, "uav.rotors.0.radius_m"),
+    ({"rotors": [{"xyz_m": [0, 0, 0]}]}, "uav.rotors.0.radius_m"),
+    ({"rotors": [{"xyz_m": [0, 0, 0], "radius_m": 0.1, "axis": [0, 0, 0]}]},
+     "uav.rotors.0.axis"),
+    ({"rotors": [{"xyz_m": [0, 0, 0], "radius_m": 0.1, "spin": 1}]}, "uav.rotors.0.spin"),
+    ({"body": {"type": "cone", "radius_m": 0.1}}, "uav.body.type"),
+    ({"body": {"type": "box", "size_m": [0.1, 0.1]}}, "uav.body.size_m"),
+    ({"body": {"type": "sphere", "radius_m": 0.1, "size_m": [1, 1, 1]}}, "uav.body.size_m"),
+    ({"wings": []}, "uav.wings"),
+    ({"rotors": "four"}, "uav.rotors"),
+])
+def test_bad_uav_spec_is_a_named_error(spec, field):
+    robot, q0 = arm7()
+    with pytest.raises(ParameterError) as e:
+        CollisionModel.from_robot(robot, q0=q0, uav=spec)
+    assert e.value.field == field
+
+
+def test_bad_radius_ground_and_limit_parameters_are_named_errors():
+    robot, q0 = arm7()
+    with pytest.raises(ParameterError, match="link_radius_m"):
+        CollisionModel.from_robot(robot, link_radius_m=[0.02] * 3)
+    with pytest.raises(ParameterError, match="link_radius_m"):
+        CollisionModel.from_robot(robot, link_radius_m=0.0)
+    with pytest.raises(ParameterError, match="ground_z_m"):
+        CollisionModel.from_robot(robot, ground_z_m=math.nan)
+    cm = arm7_collision()
+    with pytest.raises(ParameterError, match="collision.safety_m"):
+        CollisionLimit(cm, influence_m=0.02, safety_m=0.03)
+    with pytest.raises(ParameterError, match="collision.approach_speed_m_s"):
+        CollisionLimit(cm, approach_speed_m_s=0.0)
+
+
+# -- Jacobian ------------------------------------------------------------------------------------
+def _distance_of(cm, state, k):
+    return next(pd for pd in cm.distances(state.data) if pd.pair == k).distance_m
+
+
+def test_distance_jacobian_against_finite_differences():
+    """g v = d/dt d(q (+) v t) for every pair at random states (central differences). GJK's
+    witness points on a cylinder are accurate to ~1e-5 m at a 1e-9 m distance tolerance, so
+    the rate is checked to 5e-5 m/s per unit |v| (the capsule pairs, closed form, to 1e-8)."""
+    cm = arm7_collision()
+    robot, q0 = arm7()
+    rng = np.random.default_rng(11)
+    st, st2 = RobotState(robot), RobotState(robot)
+    eps, checked = 1e-5, 0
+    for _ in range(8):
+        q = random_q(robot, q0, rng)
+        v = rng.normal(size=robot.nv)
+        st.update(q)
+        for pd in cm.distances(st.data):
+            if pd.distance_m < 1e-3:
+                continue
+            g = cm.distance_jacobian(st.data, pd)
+            dp = _distance_of(cm, st2.update(robot.integrate(q, v, eps)), pd.pair)
+            dm = _distance_of(cm, st2.update(robot.integrate(q, v, -eps)), pd.pair)
+            exact = all(isinstance(cm.shapes[i].geometry, (coal.Capsule, coal.Halfspace))
+                        for i in (cm.pairs[pd.pair].a, cm.pairs[pd.pair].b))
+            tol = 1e-8 if exact else 5e-5
+            assert g @ v == pytest.approx((dp - dm) / (2 * eps), abs=tol * (1 + abs(g @ v)))
+            checked += 1
+    assert checked > 300
+
+
+def test_damper_rows_are_the_distance_rate_of_the_momentum_model():
+    """J_d dq + d_0 = d' along v = (base_rate(dq), dq) of the rows (Eqs. 23-24)."""
+    cm = arm7_collision()
+    robot, q0 = arm7()
+    rng = np.random.default_rng(2)
+    st = RobotState(robot)
+    builder = None
+    limit = CollisionLimit(cm, influence_m=10.0, safety_m=0.0, approach_speed_m_s=1.0)
+    for _ in range(5):
+        q = random_q(robot, q0, rng)
+        st.update(q)
+        builder = builder or RowBuilder(st, TaskSpec(zero_torque_axes=()))
+        rows = builder.build(st, rng.normal(size=6) * 0.1)
+        out = limit.compute_qp_inequalities(st, rows, 1e-3)
+        dq = rng.normal(size=robot.n)
+        v = full_velocity(st, rows.base_rate(dq), dq)
+        d_0 = out.h - limit.gain(1e-3) * (out.distances_m - limit.d_s)
+        rate = -out.G @ dq + d_0
+        by_name = {p.name: k for k, p in enumerate(cm.pairs)}
+        for name, r in zip(out.pairs, rate):
+            pd = next(p for p in cm.distances(st.data) if p.pair == by_name[name])
+            assert r == pytest.approx(cm.distance_jacobian(st.data, pd) @ v, abs=1e-10)
+
+
+def test_no_rows_when_every_pair_is_outside_the_influence_distance():
+    cm = arm7_collision(ground=False)
+    robot, q0 = arm7()
+    st = RobotState(robot).update(q0)
+    rows = RowBuilder(st, TaskSpec(zero_torque_axes=())).build(st, np.zeros(6))
+    d_min, _ = cm.min_distance(st.data)
+    assert CollisionLimit(cm, influence_m=0.9 * d_min, safety_m=0.0).compute_qp_inequalities(
+        st, rows, 1e-3) is None
+    assert CollisionLimit(cm, influence_m=1.1 * d_min, safety_m=0.0).compute_qp_inequalities(
+        st, rows, 1e-3) is not None
+
+
+# -- the harness: a QP step with the rows, run through a rotor ----------------------------------
+def solve_step(J, r, lower, upper, G=None, h=None, w_track=1e4):
+    """min 1/2 |dq|^2 + w/2 |J dq - r|^2 s.t. lower <= dq <= upper, G dq <= h (quadprog)."""
+    quadprog = pytest.importorskip("quadprog")
+    n = J.shape[1]
+    P = np.eye(n) + w_track * J.T @ J
+    a = w_track * J.T @ r
+    C = [np.eye(n), -np.eye(n)]
+    b = [lower, -upper]
+    if G is not None:
+        C.append(-G)
+        b.append(-h)
+    return quadprog.solve_qp(P, a, np.vstack(C).T, np.concatenate(b), 0)[0]
+
+
+def run_to_rotor(collision: bool, steps: int = 2500, dt: float = 1e-3, d_s: float = 0.01):
+    """The EE driven at <= 0.4 m/s towards the hub of rotor 1 (through its disk), the base
+    moving by the momentum model (h = 0, no gravity). Returns per step the smallest distance
+    after the step over every pair (within 0.05 m, the broad phase being exact there; 0.05
+    when none) with its pair's name, and the step's relaxed pairs; a run without the rows
+    stops at the first strike (d < 0)."""
+    cm = arm7_collision()
+    robot, q = arm7()
+    limit = CollisionLimit(cm, influence_m=0.05, safety_m=d_s, approach_speed_m_s=0.5)
+    st = RobotState(robot).update(q)
+    builder = RowBuilder(st, TaskSpec(position_axes="xyz", zero_torque_axes=()))
+    check = robot.model.createData()
+    d_min, hit, relaxed = [], [], []
+    for _ in range(steps):
+        rows = builder.build(st, np.zeros(6))
+        target = st.data.oMi[robot.uav_joint].act(np.array([HUB_R_M, 0.0, ROTOR_Z_M]))
+        err = target - st.ee
+        v_task = 2.0 * err * min(1.0, 0.4 / max(2.0 * np.linalg.norm(err), 1e-12))
+        r = v_task - rows.drift
+        out = limit.compute_qp_inequalities(st, rows, dt) if collision else None
+        dq = solve_step(rows.J, r, -robot.dq_max, robot.dq_max,
+                        *((out.G, out.h) if out is not None else ()))
+        if out is not None and np.linalg.norm(rows.J @ dq - r) > 1e-3:
+            active = tuple(p for p, a in zip(out.pairs, out.G @ dq - out.h > -1e-7) if a)
+            if active:  # tracking_relaxed: collision <pair>
+                relaxed.append(active)
+        q = robot.integrate(q, full_velocity(st, rows.base_rate(dq), dq), dt)
+        st.update(q)
+        pin.forwardKinematics(robot.model, check, q)
+        near = min(cm.distances(check, 0.05), key=lambda pd: pd.distance_m, default=None)
+        d_min.append(0.05 if near is None else min(near.distance_m, 0.05))
+        hit.append("" if near is None else cm.pairs[near.pair].name)
+        if not collision and d_min[-1] < 0:
+            break
+    return np.array(d_min), hit, relaxed
+
+
+def test_without_rows_the_arm_strikes_the_rotor():
+    d_min, hit, _ = run_to_rotor(collision=False)
+    assert d_min.min() < 0 and "rotor_1" in hit[-1]
+
+
+def test_damper_rows_keep_the_safety_distance_after_every_step():
+    d_s = 0.01
+    d_min, _, relaxed = run_to_rotor(collision=True, d_s=d_s)
+    assert d_min.min() >= d_s - 1e-6
+    assert d_min.min() < d_s + 2e-3  # it did press against the margin
+    assert len(relaxed) > 100 and all("link_7 / rotor_1" in p for p in relaxed[-100:])
+
+
+# -- robots of example-robot-data ----------------------------------------------------------------
+needs_robots = pytest.mark.skipif(not robots_available(),
+                                  reason='example-robot-data: pip install "uamqp-ik[robots]"')
+
+
+@needs_robots
+@pytest.mark.parametrize("name, n_rotors", [("hextilt_flying_arm_5", 6),
+                                            ("borinot_flying_arm_2", 4)])
+def test_example_robots_get_hull_shapes_and_rotor_disks(name, n_rotors):
+    robot = example_robot(name)
+    q0 = robot.configuration(np.zeros(robot.n))
+    cm = CollisionModel.from_robot(robot, q0=q0)
+    assert not cm.skipped
+    meshes = [s for s in cm.shapes if s.kind in ("arm", "uav_body")]
+    assert meshes and all(isinstance(s.geometry, coal.ConvexBase) for s in meshes)
+    assert sum(s.kind == "rotor" for s in cm.shapes) == n_rotors
+    assert any(reason == "adjacent" for _, reason in cm.excluded)
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q0)
+    d, pair = cm.min_distance(data)
+    assert d > 0 and pair
+
+
+@needs_robots
+def test_hextilt_rotor_hubs_match_its_mesh():
+    """EXAMPLE_ROTORS' Hextilt hubs are the centroids of the mesh's six outer vertex clusters
+    (the derivation in uamqp/robot/collision.py)."""
+    robot = example_robot("hextilt_flying_arm_5")
+    gm = pin.buildGeomFromUrdf(robot.model, robot.source, pin.GeometryType.COLLISION,
+                               package_dirs=[str(p) for p in Path(robot.source).parents[:6]])
+    body = gm.geometryObjects[0].geometry
+    V = np.asarray(body.vertices())
+    rad = np.hypot(V[:, 0], V[:, 1])
+    far = V[rad > 0.6 * rad.max()]
+    for rotor in EXAMPLE_ROTORS["hextilt_flying_arm_5"].rotors:
+        hub = np.array(rotor.xyz_m[:2])
+        near = far[np.linalg.norm(far[:, :2] - hub, axis=1) < 0.12]
+        assert np.linalg.norm(near[:, :2].mean(0) - hub) < 0.01
+        assert rotor.xyz_m[2] == pytest.approx(near[:, 2].max() + 0.005, abs=1e-3)
+
+
+def test_a_urdf_pair_is_refused_by_name():
+    robot, _ = arm7()
+    from dataclasses import replace
+    pair = replace(robot, source="uav.urdf + arm.urdf", meta={"arm_prefix": "arm__"})
+    with pytest.raises(ModelError, match="pair is not supported"):
+        CollisionModel.from_robot(pair, uav=UavGeometrySpec())

@@ -1,0 +1,535 @@
+"""Collision geometry of an aerial manipulator, built once at load (docs/qp.md, "Collision
+avoidance").
+
+Shapes (coal, the geometry library under Pinocchio), each fixed to one joint of the
+:class:`~uamqp.robot.model.RobotModel` (0 = the world):
+
+* URDF robots: the ``<collision>`` elements through Pinocchio's GeometryModel
+  (``pin.buildGeomFromUrdf``); a mesh is replaced once, at load, by its convex hull
+  (``coal.ConvexBase.convexHull``): GJK on a hull of ~100 points costs a few us, the mesh's
+  BVH ~250 us (the Hextilt's 20 mesh pairs took 66 ms per ``pin.computeDistances``). A mesh
+  file that does not resolve is not required: the element is skipped and reported in
+  :attr:`CollisionModel.skipped`.
+* parametric arms: one capsule of radius ``link_radius_m`` per link, from its joint to its
+  next joint (the last link: to the EE frame), a sphere for a link of zero length.
+* the UAV: its body (the URDF's root-link geometry, or a :class:`UavBodySpec`) and its rotors
+  as thin cylinders (disks, :class:`RotorSpec`); robots whose URDF has no rotor links (the
+  Hextilt, Borinot) get them from :data:`EXAMPLE_ROTORS`.
+* optionally the ground, a half-space ``z <= ground_z_m`` in the world.
+
+Pairs: every arm link against the UAV body and every rotor, non-adjacent arm links against
+each other, every arm link against the ground. Pairs that are adjacent (one joint the other's
+parent, or the first arm link against the UAV body it is mounted on) or that collide at the
+start configuration are excluded and reported (:attr:`CollisionModel.excluded`).
+
+Per state, :meth:`CollisionModel.distances` runs a broad phase (bounding spheres: a pair is
+kept when the distance between their centres minus both radii is below the influence
+distance, a lower bound of the true distance, so no pair within it is dropped) and coal's GJK
+distance with witness points for the pairs kept; :meth:`CollisionModel.distance_jacobian`
+gives the rate of a distance over the generalised velocity from the witness points.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from uamqp.errors import ModelError, ParameterError
+from uamqp.robot.model import RobotModel
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+ARM, UAV_BODY, ROTOR, GROUND = "arm", "uav_body", "rotor", "ground"
+# GJK's stopping tolerance (coal's default 1e-6 m is the size of the margin the damper keeps,
+# tests/test_collision.py: d >= d_s - 1e-6, and it shows in finite-difference Jacobians)
+GJK_TOLERANCE_M = 1e-9
+
+
+# -- specs -------------------------------------------------------------------------------------
+def _vec3(field_name: str, value) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        a = np.zeros(0)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ParameterError(field_name, value, "3 finite numbers")
+    return a
+
+
+def _positive(field_name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+            math.isfinite(value) and value > 0):
+        raise ParameterError(field_name, value, "a finite number > 0 (m)")
+    return float(value)
+
+
+def _keys(field_name: str, data: Mapping, allowed: Sequence[str]) -> None:
+    if not isinstance(data, Mapping):
+        raise ParameterError(field_name, data, f"a mapping with keys among {', '.join(allowed)}")
+    unknown = sorted(set(data) - set(allowed), key=str)
+    if unknown:
+        raise ParameterError(f"{field_name}.{unknown[0]}", data[unknown[0]],
+                             f"a key among {', '.join(allowed)}")
+
+
+@dataclass(frozen=True)
+class RotorSpec:
+    """One rotor disk: a cylinder of radius ``radius_m`` and height ``thickness_m`` centred at
+    ``xyz_m`` in the UAV root frame, its axis along ``axis`` (normalised)."""
+
+    xyz_m: tuple[float, float, float]
+    radius_m: float
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    thickness_m: float = 0.01
+
+    def validated(self, where: str) -> RotorSpec:
+        xyz = _vec3(f"{where}.xyz_m", self.xyz_m)
+        axis = _vec3(f"{where}.axis", self.axis)
+        if not np.linalg.norm(axis) > 0:
+            raise ParameterError(f"{where}.axis", list(self.axis), "a non-zero 3-vector")
+        return RotorSpec(tuple(xyz), _positive(f"{where}.radius_m", self.radius_m),
+                         tuple(axis / np.linalg.norm(axis)),
+                         _positive(f"{where}.thickness_m", self.thickness_m))
+
+
+_BODY_KEYS = {"box": ("type", "size_m", "xyz_m"), "sphere": ("type", "radius_m", "xyz_m"),
+              "cylinder": ("type", "radius_m", "length_m", "xyz_m")}
+
+
+@dataclass(frozen=True)
+class UavBodySpec:
+    """The UAV body as one primitive at ``xyz_m`` in the UAV root frame: ``box`` (``size_m``,
+    full edge lengths x, y, z), ``sphere`` (``radius_m``) or ``cylinder`` (``radius_m``,
+    ``length_m``, axis z)."""
+
+    type: str
+    xyz_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    size_m: tuple[float, float, float] | None = None
+    radius_m: float | None = None
+    length_m: float | None = None
+
+    def geometry(self, where: str) -> coal.ShapeBase:
+        if self.type == "box":
+            size = _vec3(f"{where}.size_m", self.size_m)
+            if not np.all(size > 0):
+                raise ParameterError(f"{where}.size_m", list(size), "3 lengths > 0 (m)")
+            return coal.Box(*size)
+        if self.type == "sphere":
+            return coal.Sphere(_positive(f"{where}.radius_m", self.radius_m))
+        if self.type == "cylinder":
+            return coal.Cylinder(_positive(f"{where}.radius_m", self.radius_m),
+                                 _positive(f"{where}.length_m", self.length_m) / 2)
+        raise ParameterError(f"{where}.type", self.type, "'box', 'sphere' or 'cylinder'")
+
+
+@dataclass(frozen=True)
+class UavGeometrySpec:
+    """The ``uav: {body: ..., rotors: [{xyz_m, radius_m, axis}]}`` section (both optional:
+    a body replaces the URDF root link's own collision geometry)."""
+
+    body: UavBodySpec | None = None
+    rotors: tuple[RotorSpec, ...] = ()
+
+    @classmethod
+    def from_mapping(cls, data: Mapping, where: str = "uav") -> UavGeometrySpec:
+        """Parsed strictly; every problem a :class:`ParameterError` naming the key path."""
+        _keys(where, data, ("body", "rotors"))
+        body = None
+        if data.get("body") is not None:
+            b = data["body"]
+            _keys(f"{where}.body", b, ("type", "size_m", "radius_m", "length_m", "xyz_m"))
+            kind = b.get("type")
+            if kind not in _BODY_KEYS:
+                raise ParameterError(f"{where}.body.type", kind, "'box', 'sphere' or 'cylinder'")
+            _keys(f"{where}.body", b, _BODY_KEYS[kind])
+            body = UavBodySpec(kind, tuple(_vec3(f"{where}.body.xyz_m", b.get("xyz_m", (0, 0, 0)))),
+                               b.get("size_m"), b.get("radius_m"), b.get("length_m"))
+            body.geometry(f"{where}.body")
+        rotors = data.get("rotors", ())
+        if not isinstance(rotors, Sequence) or isinstance(rotors, str):
+            raise ParameterError(f"{where}.rotors", rotors, "a list of {xyz_m, radius_m, axis}")
+        out = []
+        for i, r in enumerate(rotors):
+            at = f"{where}.rotors.{i}"
+            _keys(at, r, ("xyz_m", "radius_m", "axis", "thickness_m"))
+            for key in ("xyz_m", "radius_m"):
+                if key not in r:
+                    raise ParameterError(f"{at}.{key}", None, "a value (required)")
+            out.append(RotorSpec(r["xyz_m"], r["radius_m"], r.get("axis", (0.0, 0.0, 1.0)),
+                                 r.get("thickness_m", 0.01)).validated(at))
+        return cls(body, tuple(out))
+
+
+def _ring(radius_m: float, angles_deg: Sequence[float], z_m: float, prop_m: float
+          ) -> tuple[RotorSpec, ...]:
+    return tuple(RotorSpec((radius_m * math.cos(math.radians(a)),
+                            radius_m * math.sin(math.radians(a)), z_m), prop_m)
+                 for a in angles_deg)
+
+
+# The example-robot-data URDFs have no rotor links. Hub positions estimated from their body
+# meshes (tests/test_collision.py recomputes them): Hextilt, the centroids of the six vertex
+# clusters of hextilt.dae beyond 60 % of its radius (R = 0.393 m at 2.6 + 60 k deg, -+2.7 deg
+# alternating), disk plane 5 mm above the clusters' top (z 0.028 m); Borinot, the four motor
+# clusters of borinot__base_link.dae in the 0.155-0.215 m band (R = 0.166 m at +-49.6 and
+# +-130.7 deg), 5 mm above their top (z 0.055 m). Propeller radii are not in the files:
+# assumed 0.12 m (Hextilt, hubs 0.393 m apart) and 0.10 m (Borinot, hubs 0.216 m apart).
+EXAMPLE_ROTORS: dict[str, UavGeometrySpec] = {
+    "hextilt_flying_arm_5": UavGeometrySpec(rotors=_ring(
+        0.393, (2.6, 57.3, 122.7, 177.4, -117.2, -62.7), 0.033, 0.12)),
+    "borinot_flying_arm_2": UavGeometrySpec(rotors=_ring(
+        0.166, (49.6, 130.7, -130.7, -49.6), 0.060, 0.10)),
+}
+
+
+# -- shapes and pairs ----------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class CollisionShape:
+    """One convex shape fixed to joint ``joint`` (0: the world) at ``placement`` (joint
+    frame). ``kind``: arm, uav_body, rotor or ground. ``center_local`` (3,), ``radius_m``:
+    a bounding sphere in the joint frame (infinite for the ground)."""
+
+    name: str
+    kind: str
+    joint: int
+    geometry: coal.CollisionGeometry
+    placement: pin.SE3
+    center_local: np.ndarray
+    radius_m: float
+
+
+@dataclass(frozen=True)
+class PairDistance:
+    """The distance of pair ``pair`` (index into :attr:`CollisionModel.pairs`) at one state:
+    ``distance_m`` (negative when penetrating), witness points ``p_a``, ``p_b`` (3,) m, world,
+    and the unit normal ``normal`` (3,) from a to b."""
+
+    pair: int
+    distance_m: float
+    p_a: np.ndarray
+    p_b: np.ndarray
+    normal: np.ndarray
+
+
+def _bounding_sphere(geom: coal.CollisionGeometry, placement: pin.SE3) -> tuple[np.ndarray,
+                                                                               float]:
+    geom.computeLocalAABB()
+    return placement.act(np.array(geom.aabb_center)), float(geom.aabb_radius)
+
+
+def _shape(name: str, kind: str, joint: int, geom, placement: pin.SE3) -> CollisionShape:
+    if kind == GROUND:
+        return CollisionShape(name, kind, 0, geom, placement, np.zeros(3), math.inf)
+    c, r = _bounding_sphere(geom, placement)
+    return CollisionShape(name, kind, joint, geom, placement, c, r)
+
+
+def _rotation_z_to(axis: np.ndarray) -> np.ndarray:
+    """A rotation taking +z to the unit vector ``axis``."""
+    z = np.array([0.0, 0.0, 1.0])
+    v, c = np.cross(z, axis), float(z @ axis)
+    if np.linalg.norm(v) < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    return pin.exp3(v / np.linalg.norm(v) * math.atan2(np.linalg.norm(v), c))
+
+
+def hull_of(geom: coal.CollisionGeometry) -> coal.CollisionGeometry:
+    """The convex hull of a mesh (``coal.BVHModelBase``), any other shape unchanged."""
+    if not isinstance(geom, coal.BVHModelBase):
+        return geom
+    pts = coal.StdVec_Vec3s()
+    pts.extend(list(np.asarray(geom.vertices(), dtype=float)))
+    return coal.ConvexBase.convexHull(pts, False, None)
+
+
+def _capsule(name: str, joint: int, a: np.ndarray, b: np.ndarray, r: float) -> CollisionShape:
+    """The capsule of radius r from a to b (joint frame); a sphere when a == b."""
+    length = float(np.linalg.norm(b - a))
+    if length < 1e-9:
+        return _shape(name, ARM, joint, coal.Sphere(r), pin.SE3(np.eye(3), a))
+    R = _rotation_z_to((b - a) / length)
+    return _shape(name, ARM, joint, coal.Capsule(r, length / 2), pin.SE3(R, (a + b) / 2))
+
+
+def _parametric_arm(robot: RobotModel, radius: Sequence[float]) -> list[CollisionShape]:
+    """One capsule per arm link, from its joint to its first child joint, or to the EE frame
+    (if on this link), else a sphere."""
+    m = robot.model
+    out = []
+    for i, j in enumerate(robot.arm):
+        children = [c for c in range(j.joint_id + 1, m.njoints) if m.parents[c] == j.joint_id]
+        ee = m.frames[robot.ee_frame]
+        if children:
+            end = np.array(m.jointPlacements[children[0]].translation)
+        elif ee.parentJoint == j.joint_id:
+            end = np.array(ee.placement.translation)
+        else:
+            end = np.zeros(3)
+        out.append(_capsule(f"link_{i + 1}", j.joint_id, np.zeros(3), end, radius[i]))
+    return out
+
+
+def _urdf_path(robot: RobotModel) -> Path:
+    if "arm_prefix" in robot.meta:
+        raise ModelError("collision", f"{robot.name}: collision geometry of a UAV + arm URDF "
+                         "pair is not supported yet (use one URDF or a parametric arm)")
+    return Path(robot.source)
+
+
+def _urdf_shapes(robot: RobotModel, replace_body: bool, package_dirs: Sequence[str]
+                 ) -> tuple[list[CollisionShape], list[str]]:
+    """The URDF's collision elements as shapes (meshes as hulls), and the skipped ones."""
+    path = _urdf_path(robot)
+    dirs = [str(p) for p in list(path.parents)[:6]] + list(package_dirs)
+    try:
+        gm = pin.buildGeomFromUrdf(robot.model, str(path), pin.GeometryType.COLLISION,
+                                   package_dirs=dirs)
+    except (RuntimeError, ValueError, OSError) as e:
+        return [], [f"{path.name}: Pinocchio could not load its collision geometry ({e})"]
+    root = robot.meta.get("root_link", "")
+    shapes, skipped = [], []
+    for o in gm.geometryObjects:
+        if o.geometry is None:
+            skipped.append(o.name)
+            continue
+        on_uav = o.parentJoint == robot.uav_joint
+        if on_uav and replace_body and o.name.rsplit("_", 1)[0] == root:
+            continue
+        kind = UAV_BODY if on_uav else ARM
+        shapes.append(_shape(o.name, kind, o.parentJoint, hull_of(o.geometry), o.placement))
+    return shapes, skipped
+
+
+def _uav_shapes(robot: RobotModel, spec: UavGeometrySpec) -> list[CollisionShape]:
+    out = []
+    if spec.body is not None:
+        out.append(_shape("uav_body", UAV_BODY, robot.uav_joint, spec.body.geometry("uav.body"),
+                          pin.SE3(np.eye(3), np.array(spec.body.xyz_m, dtype=float))))
+    for i, r in enumerate(spec.rotors):
+        r = r.validated(f"uav.rotors.{i}")
+        place = pin.SE3(_rotation_z_to(np.array(r.axis)), np.array(r.xyz_m))
+        out.append(_shape(f"rotor_{i + 1}", ROTOR, robot.uav_joint,
+                          coal.Cylinder(r.radius_m, r.thickness_m / 2), place))
+    return out
+
+
+@dataclass(frozen=True)
+class CollisionPair:
+    """Shapes ``a`` (always an arm link) and ``b``, indices into :attr:`CollisionModel.shapes`;
+    ``name`` e.g. ``"link_4 / rotor_2"``."""
+
+    a: int
+    b: int
+    name: str
+
+
+@dataclass(eq=False)
+class CollisionModel:
+    """Shapes, checked pairs and excluded pairs of one robot (module docstring). Build with
+    :meth:`from_robot`.
+
+    Attributes:
+        robot; shapes; pairs (the checked ones); excluded: ``(pair name, reason)`` for every
+        pair left out; skipped: collision elements that could not be loaded.
+    """
+
+    robot: RobotModel
+    shapes: list[CollisionShape]
+    pairs: list[CollisionPair]
+    excluded: list[tuple[str, str]] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+
+    @classmethod
+    def from_robot(cls, robot: RobotModel, *, q0: np.ndarray | None = None,
+                   uav: UavGeometrySpec | Mapping | None = None,
+                   link_radius_m: float | Sequence[float] = 0.02,
+                   ground_z_m: float | None = None,
+                   package_dirs: Sequence[str] = ()) -> CollisionModel:
+        """The collision model of ``robot`` (module docstring).
+
+        Args:
+            q0 (nq,): the start configuration (pairs colliding there are excluded); default
+                the robot's neutral configuration.
+            uav: body and rotors (:class:`UavGeometrySpec` or its mapping); default
+                :data:`EXAMPLE_ROTORS` for the robot's name, else none.
+            link_radius_m: capsule radius of a parametric arm's links (one, or one per link).
+            ground_z_m: the ground plane's height in the world, or None for no ground.
+
+        Raises:
+            ParameterError: a bad spec value (naming ``uav.<key>``, ``link_radius_m``, ...).
+            ModelError: a robot whose geometry cannot be read (a UAV + arm URDF pair).
+        """
+        spec = _uav_spec(robot, uav)
+        shapes, skipped = _arm_and_body(robot, spec, link_radius_m, package_dirs)
+        shapes += _uav_shapes(robot, spec)
+        if ground_z_m is not None:
+            z = float(ground_z_m)
+            if not math.isfinite(z):
+                raise ParameterError("ground_z_m", ground_z_m, "a finite height (m) or null")
+            shapes.append(_shape("ground", GROUND, 0, coal.Halfspace(np.array([0.0, 0, 1]), z),
+                                 pin.SE3.Identity()))
+        model = cls(robot, shapes, [], [], skipped)
+        model._make_pairs(pin.neutral(robot.model) if q0 is None else np.asarray(q0, float))
+        return model
+
+    def _make_pairs(self, q0: np.ndarray) -> None:
+        m = self.robot.model
+        candidates = []
+        for ia, sa in enumerate(self.shapes):
+            if sa.kind != ARM:
+                continue
+            for ib, sb in enumerate(self.shapes):
+                if ib == ia or (sb.kind == ARM and ib < ia) or sb.joint == sa.joint:
+                    continue
+                pair = CollisionPair(ia, ib, f"{sa.name} / {sb.name}")
+                if sb.kind in (ARM, UAV_BODY) and (m.parents[sa.joint] == sb.joint
+                                                   or m.parents[sb.joint] == sa.joint):
+                    self.excluded.append((pair.name, "adjacent"))
+                else:
+                    candidates.append(pair)
+        data = m.createData()
+        pin.forwardKinematics(m, data, q0)
+        self._prepare()
+        world = self._world(data)
+        for pair in candidates:
+            d = self._pair_distance(*world, pair, -1).distance_m
+            if d <= 0:
+                self.excluded.append((pair.name, f"colliding at the start (d = {d:.4g} m)"))
+            else:
+                self.pairs.append(pair)
+        self._prepare()
+
+    def _prepare(self) -> None:
+        """Per-pair coal distance functors (they cache GJK's guess) and index arrays."""
+        self._tf = [coal.Transform3s() for _ in self.shapes]
+        self._fn = [coal.ComputeDistance(self.shapes[p.a].geometry, self.shapes[p.b].geometry)
+                    for p in self.pairs]
+        self._req = coal.DistanceRequest()
+        self._req.gjk_tolerance = GJK_TOLERANCE_M
+        self._res = coal.DistanceResult()
+        self._joints = sorted({s.joint for s in self.shapes if s.kind != GROUND})
+        where = {j: k for k, j in enumerate(self._joints)}
+        sj = np.array([where.get(s.joint, -1) for s in self.shapes], dtype=int)
+        self._fixed = sj < 0
+        self._sj = np.maximum(sj, 0)
+        self._Rl = np.array([s.placement.rotation for s in self.shapes]).reshape(-1, 3, 3)
+        self._pl = np.array([s.placement.translation for s in self.shapes]).reshape(-1, 3)
+        # bounding-sphere centres in each shape's own frame
+        self._centers = np.array([s.placement.actInv(s.center_local) for s in self.shapes]
+                                 ).reshape(-1, 3)
+        self._radii = np.array([s.radius_m for s in self.shapes])
+        self._ia = np.array([p.a for p in self.pairs], dtype=int)
+        self._ib = np.array([p.b for p in self.pairs], dtype=int)
+        self._rab = self._radii[self._ia] + self._radii[self._ib]
+        self._ground = np.array([self.shapes[p.b].kind == GROUND for p in self.pairs], bool)
+        self._zg = np.array([self.shapes[b].geometry.d for b in self._ib[self._ground]])
+
+    # -- per state -----------------------------------------------------------------------------
+    def _world(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+        """(R (k, 3, 3), p (k, 3)): every shape's pose in the world at ``data.oMi``."""
+        Rj = np.array([data.oMi[j].rotation for j in self._joints])
+        tj = np.array([data.oMi[j].translation for j in self._joints])
+        sj = self._sj
+        R = np.matmul(Rj[sj], self._Rl)
+        p = np.einsum("kij,kj->ki", Rj[sj], self._pl) + tj[sj]
+        fixed = self._fixed
+        R[fixed], p[fixed] = self._Rl[fixed], self._pl[fixed]
+        return R, p
+
+    def _pair_distance(self, R: np.ndarray, p: np.ndarray, pair: CollisionPair, k: int
+                       ) -> PairDistance:
+        res = self._res
+        res.clear()
+        ta, tb = self._tf[pair.a], self._tf[pair.b]
+        ta.setTransform(R[pair.a], p[pair.a])
+        tb.setTransform(R[pair.b], p[pair.b])
+        if k >= 0:
+            d = self._fn[k](ta, tb, self._req, res)
+        else:
+            d = coal.distance(self.shapes[pair.a].geometry, ta, self.shapes[pair.b].geometry, tb,
+                              self._req, res)
+        pa, pb = res.getNearestPoint1(), res.getNearestPoint2()
+        diff = pb - pa
+        nrm = math.sqrt(float(diff @ diff))
+        if nrm > 1e-9:
+            n = diff / nrm if d >= 0 else -diff / nrm  # penetrating: p_b lies inside a
+        else:
+            n = np.array(res.normal)
+        return PairDistance(k, float(d), pa, pb, n)
+
+    def broad_phase(self, data: pin.Data, influence_m: float,
+                    world: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """Indices of the pairs whose bounding spheres (or sphere and ground) come within
+        ``influence_m``: a lower bound of the true distance, so no pair within is dropped."""
+        if not self.pairs:
+            return np.zeros(0, dtype=int)
+        R, p = self._world(data) if world is None else world
+        c = np.einsum("kij,kj->ki", R, self._centers) + p
+        ca = c[self._ia]
+        diff = ca - c[self._ib]
+        gap = np.sqrt(np.einsum("ki,ki->k", diff, diff)) - self._rab
+        g = self._ground
+        if g.any():
+            gap[g] = ca[g, 2] - self._zg - self._radii[self._ia[g]]
+        return np.flatnonzero(gap < influence_m)
+
+    def distances(self, data: pin.Data, influence_m: float = math.inf) -> list[PairDistance]:
+        """Distance and witness points of every pair the broad phase keeps within
+        ``influence_m`` (m), at the joint placements of ``data`` (``data.oMi`` current)."""
+        world = self._world(data)
+        return [self._pair_distance(*world, self.pairs[k], int(k))
+                for k in self.broad_phase(data, influence_m, world)]
+
+    def distance_jacobian(self, data: pin.Data, pd: PairDistance) -> np.ndarray:
+        """(nv,) g with d' = g v: n^T (J_b(p_b) - J_a(p_a)), each J(p) the world velocity of
+        the point p fixed to its shape's joint (``data.J`` current, e.g. after
+        ``computeJointJacobians`` or ``computeCentroidalMap``)."""
+        pair = self.pairs[pd.pair]
+        g = self._point_row(data, self.shapes[pair.b].joint, pd.p_b, pd.normal)
+        g -= self._point_row(data, self.shapes[pair.a].joint, pd.p_a, pd.normal)
+        return g
+
+    def _point_row(self, data: pin.Data, joint: int, p: np.ndarray, n: np.ndarray
+                   ) -> np.ndarray:
+        """n^T J_p = n^T J_lin + ((p - o_j) x n)^T J_ang (LOCAL_WORLD_ALIGNED at o_j)."""
+        if joint == 0:
+            return np.zeros(self.robot.nv)
+        J = pin.getJointJacobian(self.robot.model, data, joint, _LWA)
+        r = p - data.oMi[joint].translation
+        return n @ J[:3] + np.cross(r, n) @ J[3:]
+
+    def min_distance(self, data: pin.Data) -> tuple[float, str]:
+        """(the smallest distance over every checked pair, m; that pair's name) at ``data``
+        (inf and "" without pairs): for trajectory.csv / ``min_collision_distance_m``."""
+        best, name = math.inf, ""
+        for pd in self.distances(data, math.inf):
+            if pd.distance_m < best:
+                best, name = pd.distance_m, self.pairs[pd.pair].name
+        return best, name
+
+
+def _uav_spec(robot: RobotModel, uav) -> UavGeometrySpec:
+    if uav is None:
+        return EXAMPLE_ROTORS.get(robot.name, UavGeometrySpec())
+    if isinstance(uav, UavGeometrySpec):
+        return uav
+    return UavGeometrySpec.from_mapping(uav)
+
+
+def _arm_and_body(robot: RobotModel, spec: UavGeometrySpec, link_radius_m, package_dirs
+                  ) -> tuple[list[CollisionShape], list[str]]:
+    if robot.source != "parametric":
+        return _urdf_shapes(robot, spec.body is not None, package_dirs)
+    radius = np.broadcast_to(np.asarray(link_radius_m, dtype=float), (robot.n,)) if np.ndim(
+        link_radius_m) == 0 else np.asarray(link_radius_m, dtype=float)
+    if radius.shape != (robot.n,):
+        raise ParameterError("link_radius_m", link_radius_m,
+                             f"one radius or {robot.n} (one per link), m")
+    for i, r in enumerate(radius):
+        _positive(f"link_radius_m.{i}" if np.ndim(link_radius_m) else "link_radius_m", float(r))
+    return _parametric_arm(robot, radius.tolist()), []
