@@ -354,3 +354,56 @@ def test_a_urdf_pair_is_refused_by_name():
     pair = replace(robot, source="uav.urdf + arm.urdf", meta={"arm_prefix": "arm__"})
     with pytest.raises(ModelError, match="pair is not supported"):
         CollisionModel.from_robot(pair, uav=UavGeometrySpec())
+
+
+URDF = """<robot name="uam">
+  <link name="body"><inertial><mass value="1.5"/>
+      <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.04"/></inertial>
+    <collision><geometry><box size="0.3 0.3 0.08"/></geometry></collision>
+    <collision><geometry><mesh filename="package://nowhere/meshes/body.stl"/></geometry></collision>
+  </link>
+  <link name="l1"><inertial><origin xyz="0 0 -0.1"/><mass value="0.2"/>
+      <inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-5"/></inertial>
+    <collision><origin xyz="0 0 -0.1"/><geometry><cylinder radius="0.02" length="0.2"/></geometry>
+    </collision></link>
+  <link name="l2"><inertial><origin xyz="0 0 -0.1"/><mass value="0.2"/>
+      <inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-5"/></inertial>
+    <collision><origin xyz="0 0 -0.1"/><geometry><sphere radius="0.03"/></geometry></collision>
+  </link>
+  <link name="l3"><inertial><origin xyz="0 0 -0.1"/><mass value="0.2"/>
+      <inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-5"/></inertial>
+    <collision><origin xyz="0 0 -0.1"/><geometry><box size="0.03 0.03 0.2"/></geometry>
+    </collision></link>
+  <joint name="j1" type="revolute"><parent link="body"/><child link="l1"/>
+    <origin xyz="0 0 -0.06"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" velocity="3" effort="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 -0.2"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" velocity="3" effort="1"/></joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0 0 -0.2"/><axis xyz="1 0 0"/>
+    <limit lower="-2" upper="2" velocity="3" effort="1"/></joint>
+</robot>
+"""
+
+
+def test_urdf_primitives_load_and_a_missing_mesh_is_skipped_and_reported(tmp_path):
+    from uamqp.robot.urdf import load_urdf
+
+    path = tmp_path / "uam.urdf"
+    path.write_text(URDF)
+    robot = load_urdf(path, "l3")
+    cm = CollisionModel.from_robot(robot, uav={"rotors": [
+        {"xyz_m": [0.25, 0.0, 0.05], "radius_m": 0.1}]}, ground_z_m=-1.0)
+    assert len(cm.skipped) == 1 and "body.stl" in cm.skipped[0]
+    kinds = sorted(s.kind for s in cm.shapes)
+    assert kinds == ["arm", "arm", "arm", "ground", "rotor", "uav_body"]
+    names = {p.name for p in cm.pairs}
+    assert {"l1_0 / rotor_1", "l2_0 / body_0", "l1_0 / l3_0", "l3_0 / ground"} <= names
+    assert ("l1_0 / body_0", "adjacent") in cm.excluded
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        q = robot.configuration(rng.uniform(-1.5, 1.5, 3))
+        ref, data = coal_reference(cm, q)
+        for pd in cm.distances(data):
+            assert pd.distance_m == pytest.approx(ref[pd.pair].min_distance, abs=1e-9)

@@ -32,6 +32,7 @@ gives the rate of a distance over the generalised velocity from the witness poin
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -281,22 +282,56 @@ def _urdf_path(robot: RobotModel) -> Path:
     return Path(robot.source)
 
 
+def _mesh_file(filename: str, urdf: Path, dirs: Sequence[str]) -> Path | None:
+    """The file a URDF mesh ``filename`` names (package://, file:// or relative to the URDF),
+    or None when it does not exist."""
+    if filename.startswith("package://"):
+        cands = [Path(d, filename[len("package://"):]) for d in dirs]
+    elif filename.startswith("file://"):
+        cands = [Path(filename[len("file://"):])]
+    else:
+        cands = [urdf.parent / filename]
+    return next((c.resolve() for c in cands if c.is_file()), None)
+
+
+def _resolved_urdf(path: Path, dirs: Sequence[str]) -> tuple[str, list[str]]:
+    """The URDF's text with every collision mesh named by its absolute path, and the
+    ``<collision>`` elements whose mesh file does not exist removed (listed)."""
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as e:
+        raise ModelError("model.urdf", f"cannot read {str(path)!r}: {e}") from e
+    skipped = []
+    for link in root.findall("link"):
+        for col in link.findall("collision"):
+            mesh = col.find("geometry/mesh")
+            if mesh is None:
+                continue
+            found = _mesh_file(mesh.get("filename", ""), path, dirs)
+            if found is None:
+                link.remove(col)
+                skipped.append(f"{link.get('name')}: collision mesh "
+                               f"{mesh.get('filename')!r} not found (element skipped)")
+            else:
+                mesh.set("filename", str(found))
+    return ET.tostring(root, encoding="unicode"), skipped
+
+
 def _urdf_shapes(robot: RobotModel, replace_body: bool, package_dirs: Sequence[str]
                  ) -> tuple[list[CollisionShape], list[str]]:
     """The URDF's collision elements as shapes (meshes as hulls), and the skipped ones."""
     path = _urdf_path(robot)
     dirs = [str(p) for p in list(path.parents)[:6]] + list(package_dirs)
+    text, skipped = _resolved_urdf(path, dirs)
     try:
-        gm = pin.buildGeomFromUrdf(robot.model, str(path), pin.GeometryType.COLLISION,
-                                   package_dirs=dirs)
+        gm = pin.buildGeomFromUrdfString(robot.model, text, pin.GeometryType.COLLISION,
+                                         package_dirs=dirs)
     except (RuntimeError, ValueError, OSError) as e:
-        return [], [f"{path.name}: Pinocchio could not load its collision geometry ({e})"]
+        raise ModelError("model.urdf", f"Pinocchio cannot read the collision geometry of "
+                         f"{str(path)!r}: {e}") from e
     root = robot.meta.get("root_link", "")
-    shapes, skipped = [], []
+    shapes = []
     for o in gm.geometryObjects:
-        if o.geometry is None:
-            skipped.append(o.name)
-            continue
         on_uav = o.parentJoint == robot.uav_joint
         if on_uav and replace_body and o.name.rsplit("_", 1)[0] == root:
             continue
