@@ -73,7 +73,8 @@ class CollisionLimit:
 
     def gain(self, dt: float) -> float:
         """gamma / dt, 1/s: gamma = min(xi dt / (d_i - d_s), 1) (module docstring)."""
-        return min(self.xi * dt / (self.d_i - self.d_s), 1.0) / dt
+        gamma = self.xi * dt / (self.d_i - self.d_s)
+        return (gamma if gamma < 1.0 else 1.0) / dt
 
     def compute_qp_inequalities(self, state: RobotState, rows: CoreRows, dt: float
                                 ) -> CollisionRows | None:
@@ -85,16 +86,14 @@ class CollisionLimit:
                 Jacobians current). rows: the step's :class:`CoreRows` (X, base_free).
             dt: the step, s.
         """
-        near = [pd for pd in self.model.distances(state.data, self.d_i)
-                if pd.distance_m < self.d_i]
+        d_i, model, data = self.d_i, self.model, state.data
+        near = [pd for pd in model.distances(data, d_i) if pd.distance_m < d_i]
         if not near:
             return None
         nb = state.nb
-        g = np.array([self.model.distance_jacobian(state.data, pd) for pd in near])
-        g_b, g_m = g[:, :nb], g[:, nb:]
-        J_d = g_m - g_b @ rows.X
-        d_0 = g_b @ rows.base_free
+        g = np.array([model.distance_jacobian(data, pd) for pd in near])
+        g_b = g[:, :nb]
+        J_d = g[:, nb:] - g_b @ rows.X
         d = np.array([pd.distance_m for pd in near])
-        h = d_0 + self.gain(dt) * (d - self.d_s)
-        names = tuple(self.model.pairs[pd.pair].name for pd in near)
-        return CollisionRows(-J_d, h, names, d)
+        h = g_b @ rows.base_free + self.gain(dt) * (d - self.d_s)
+        return CollisionRows(-J_d, h, tuple(model.pairs[pd.pair].name for pd in near), d)

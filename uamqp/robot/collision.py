@@ -449,32 +449,33 @@ class CollisionModel:
         self._res = coal.DistanceResult()
         self._joints = sorted({s.joint for s in self.shapes if s.kind != GROUND})
         where = {j: k for k, j in enumerate(self._joints)}
-        sj = np.array([where.get(s.joint, -1) for s in self.shapes], dtype=int)
-        self._fixed = sj < 0
-        self._sj = np.maximum(sj, 0)
-        self._Rl = np.array([s.placement.rotation for s in self.shapes]).reshape(-1, 3, 3)
-        self._pl = np.array([s.placement.translation for s in self.shapes]).reshape(-1, 3)
-        # bounding-sphere centres in each shape's own frame
-        self._centers = np.array([s.placement.actInv(s.center_local) for s in self.shapes]
-                                 ).reshape(-1, 3)
+        # joint k + 1 of self._joints sits at self._H[k + 1]; self._H[0] = the world
+        self._sj = np.array([where.get(s.joint, -1) + 1 for s in self.shapes], dtype=int)
+        self._H = np.tile(np.eye(4), (len(self._joints) + 1, 1, 1))
+        self._Hl = np.array([s.placement.homogeneous for s in self.shapes]).reshape(-1, 4, 4)
+        # bounding-sphere centres in the joint frames, homogeneous (k, 4, 1)
+        self._centers = np.array([np.append(s.center_local, 1.0) for s in self.shapes]
+                                 ).reshape(-1, 4, 1)
         self._radii = np.array([s.radius_m for s in self.shapes])
-        self._ia = np.array([p.a for p in self.pairs], dtype=int)
-        self._ib = np.array([p.b for p in self.pairs], dtype=int)
-        self._rab = self._radii[self._ia] + self._radii[self._ib]
-        self._ground = np.array([self.shapes[p.b].kind == GROUND for p in self.pairs], bool)
-        self._zg = np.array([self.shapes[b].geometry.d for b in self._ib[self._ground]])
+        ground = np.array([self.shapes[p.b].kind == GROUND for p in self.pairs], bool)
+        ia = np.array([p.a for p in self.pairs], dtype=int)
+        ib = np.array([p.b for p in self.pairs], dtype=int)
+        self._pair_s, self._pair_g = np.flatnonzero(~ground), np.flatnonzero(ground)
+        self._ia_s, self._ib_s = ia[~ground], ib[~ground]
+        self._rab_s = self._radii[self._ia_s] + self._radii[self._ib_s]
+        self._ia_g, self._ra_g = ia[ground], self._radii[ia[ground]]
+        self._zg = np.array([self.shapes[b].geometry.d for b in ib[ground]])
 
     # -- per state -----------------------------------------------------------------------------
     def _world(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
-        """(R (k, 3, 3), p (k, 3)): every shape's pose in the world at ``data.oMi``."""
-        Rj = np.array([data.oMi[j].rotation for j in self._joints])
-        tj = np.array([data.oMi[j].translation for j in self._joints])
-        sj = self._sj
-        R = np.matmul(Rj[sj], self._Rl)
-        p = np.einsum("kij,kj->ki", Rj[sj], self._pl) + tj[sj]
-        fixed = self._fixed
-        R[fixed], p[fixed] = self._Rl[fixed], self._pl[fixed]
-        return R, p
+        """(R (k, 3, 3), p (k, 3)): every shape's pose in the world at ``data.oMi``; also
+        keeps the joints' homogeneous poses (index 0: the world) for the broad phase."""
+        oMi = data.oMi
+        H = self._H
+        for k, j in enumerate(self._joints, start=1):
+            H[k] = oMi[j].homogeneous
+        W = H[self._sj] @ self._Hl
+        return W[:, :3, :3], W[:, :3, 3]
 
     def _pair_distance(self, R: np.ndarray, p: np.ndarray, pair: CollisionPair, k: int
                        ) -> PairDistance:
@@ -503,15 +504,16 @@ class CollisionModel:
         ``influence_m``: a lower bound of the true distance, so no pair within is dropped."""
         if not self.pairs:
             return np.zeros(0, dtype=int)
-        R, p = self._world(data) if world is None else world
-        c = np.einsum("kij,kj->ki", R, self._centers) + p
-        ca = c[self._ia]
-        diff = ca - c[self._ib]
-        gap = np.sqrt(np.einsum("ki,ki->k", diff, diff)) - self._rab
-        g = self._ground
-        if g.any():
-            gap[g] = ca[g, 2] - self._zg - self._radii[self._ia[g]]
-        return np.flatnonzero(gap < influence_m)
+        if world is None:
+            self._world(data)
+        c = (self._H[self._sj] @ self._centers)[:, :3, 0]  # bounding-sphere centres, world
+        diff = c[self._ia_s] - c[self._ib_s]
+        gap = np.sqrt((diff * diff).sum(axis=1)) - self._rab_s
+        kept = self._pair_s[gap < influence_m]
+        if self._pair_g.size:
+            gap_g = c[self._ia_g, 2] - self._zg - self._ra_g  # sphere above the ground plane
+            kept = np.concatenate((kept, self._pair_g[gap_g < influence_m]))
+        return kept
 
     def distances(self, data: pin.Data, influence_m: float = math.inf) -> list[PairDistance]:
         """Distance and witness points of every pair the broad phase keeps within
@@ -536,7 +538,9 @@ class CollisionModel:
             return np.zeros(self.robot.nv)
         J = pin.getJointJacobian(self.robot.model, data, joint, _LWA)
         r = p - data.oMi[joint].translation
-        return n @ J[:3] + np.cross(r, n) @ J[3:]
+        w = np.array([n[0], n[1], n[2], r[1] * n[2] - r[2] * n[1], r[2] * n[0] - r[0] * n[2],
+                      r[0] * n[1] - r[1] * n[0]])  # [n; r x n] (np.cross costs ~10x here)
+        return w @ J
 
     def min_distance(self, data: pin.Data) -> tuple[float, str]:
         """(the smallest distance over every checked pair, m; that pair's name) at ``data``
