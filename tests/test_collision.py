@@ -407,3 +407,21 @@ def test_urdf_primitives_load_and_a_missing_mesh_is_skipped_and_reported(tmp_pat
         ref, data = coal_reference(cm, q)
         for pd in cm.distances(data):
             assert pd.distance_m == pytest.approx(ref[pd.pair].min_distance, abs=1e-9)
+
+
+def test_internal_pairs_do_not_move_with_the_base_and_the_ground_does():
+    """A base velocity moves the UAV and the arm rigidly: the base columns of g vanish for
+    every arm / UAV and arm / arm pair (so dq = 0 always keeps their damper rows), not for
+    the ground."""
+    cm = arm7_collision()
+    robot, q0 = arm7()
+    st = RobotState(robot)
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        st.update(random_q(robot, q0, rng))
+        for pd in cm.distances(st.data):
+            g_b = cm.distance_jacobian(st.data, pd)[: robot.nb]
+            if cm.shapes[cm.pairs[pd.pair].b].kind == "ground":
+                assert np.linalg.norm(g_b) > 0.5  # at least the vertical rate: |n_z| = 1
+            else:
+                np.testing.assert_allclose(g_b, 0.0, atol=1e-12)
