@@ -81,8 +81,9 @@ def test_distances_and_witness_points_equal_coal_computeDistances():
     cm = arm7_collision()
     robot, q0 = arm7()
     rng = np.random.default_rng(3)
-    for _ in range(20):
-        q = random_q(robot, q0, rng)
+    penetrating = 0
+    for i in range(20):
+        q = random_q(robot, q0, rng, scale=0.8 if i % 2 else 2.5)
         ref, data = coal_reference(cm, q)
         ours = {pd.pair: pd for pd in cm.distances(data)}
         assert sorted(ours) == list(range(len(cm.pairs)))  # influence inf: every pair
@@ -94,6 +95,10 @@ def test_distances_and_witness_points_equal_coal_computeDistances():
                 np.testing.assert_allclose(pd.p_b, r.getNearestPoint2(), atol=1e-7)
                 np.testing.assert_allclose(np.linalg.norm(pd.p_b - pd.p_a), pd.distance_m,
                                            atol=1e-8)
+            else:
+                penetrating += 1
+            np.testing.assert_allclose(pd.normal, r.normal, atol=1e-6)  # from a to b
+    assert penetrating > 0  # the random states include penetrating pairs
 
 
 def test_shapes_pairs_and_excluded_pairs_are_reported():
@@ -425,3 +430,23 @@ def test_internal_pairs_do_not_move_with_the_base_and_the_ground_does():
                 assert np.linalg.norm(g_b) > 0.5  # at least the vertical rate: |n_z| = 1
             else:
                 np.testing.assert_allclose(g_b, 0.0, atol=1e-12)
+
+
+def test_collision_section_parses_strictly_and_builds_the_limit():
+    from pydantic import ValidationError
+
+    from uamqp.scenarios.sections import CollisionSection
+
+    robot, q0 = arm7()
+    sec = CollisionSection.model_validate({"uav": UAV, "link_radius_m": 0.025,
+                                           "ground_z_m": -0.9, "influence_m": 0.05})
+    limit = sec.build(robot, q0)
+    assert limit.d_i == 0.05 and len(limit.model.pairs) == len(arm7_collision().pairs)
+    bad = [({"uav": {"rotors": [{"xyz_m": [0, 0, 0]}]}}, "radius_m"),
+           ({"uav": {"body": {"type": "box", "radius_m": 0.1}}}, "size_m"),
+           ({"uav": {"body": {"type": "sphere", "radius_m": 0.1, "length_m": 1}}}, "length_m"),
+           ({"uav": {"wings": 2}}, "body, rotors"),
+           ({"safety_m": 0.06}, "safety_m"), ({"gain": 1}, "gain")]
+    for data, key in bad:
+        with pytest.raises(ValidationError, match=key):
+            CollisionSection.model_validate(data)

@@ -316,3 +316,83 @@ class TaskSection(Spec):
         """The core's :class:`~uamqp.core.tasks.TaskSpec` of this section."""
         return TaskSpec(position_axes=self.position_axes, orientation=self.orientation,
                         zero_torque_axes=tuple(self.zero_torque_axes))
+
+
+# collision geometry and dampers (issue 18; not yet a field of Scenario: wired at merge)
+
+
+class RotorSection(_Spec):
+    """One rotor disk in the UAV root frame (:class:`~uamqp.robot.collision.RotorSpec`)."""
+
+    xyz_m: Vec3
+    radius_m: Length
+    axis: Vec3 = (0.0, 0.0, 1.0)
+    thickness_m: Length = 0.01
+
+
+class UavBodySection(_Spec):
+    """The UAV body as one primitive (:class:`~uamqp.robot.collision.UavBodySpec`)."""
+
+    type: Literal["box", "sphere", "cylinder"]
+    xyz_m: Vec3 = (0.0, 0.0, 0.0)
+    size_m: tuple[Length, Length, Length] | None = None
+    radius_m: Length | None = None
+    length_m: Length | None = None
+
+    @model_validator(mode="after")
+    def _sizes(self) -> UavBodySection:
+        need = {"box": ("size_m",), "sphere": ("radius_m",),
+                "cylinder": ("radius_m", "length_m")}[self.type]
+        given = {k for k in ("size_m", "radius_m", "length_m") if getattr(self, k) is not None}
+        if missing := [k for k in need if k not in given]:
+            raise problems_error([(missing[0], f"required for a {self.type} body")])
+        if extra := sorted(given - set(need)):
+            raise problems_error([(extra[0], f"not a dimension of a {self.type} body "
+                                   f"(it takes {', '.join(need)})")])
+        return self
+
+
+class CollisionSection(_Spec):
+    """``collision:`` the geometry (``uav`` body and rotors, the arm's capsule radius, the
+    ground) and the velocity dampers (d_i, d_s, xi) of docs/qp.md, "Collision avoidance"."""
+
+    uav: dict[str, Any] | None = None
+    link_radius_m: Length | tuple[Length, ...] = 0.02
+    ground_z_m: Offset | None = None
+    influence_m: Length = 0.05
+    safety_m: NonNegative = 0.01
+    approach_speed_m_s: Annotated[Finite, Field(gt=0.0, le=100.0)] = 0.5
+
+    @field_validator("uav", mode="before")
+    @classmethod
+    def _uav(cls, value: Any) -> Any:
+        if value is None:
+            return None
+        body = value.get("body") if isinstance(value, dict) else None
+        rotors = value.get("rotors", ()) if isinstance(value, dict) else None
+        if not isinstance(value, dict) or set(value) - {"body", "rotors"}:
+            raise problems_error([("", "a mapping with keys body, rotors")])
+        out: dict[str, Any] = {}
+        if body is not None:
+            out["body"] = UavBodySection.model_validate(body).model_dump(exclude_none=True)
+        if not isinstance(rotors, (list, tuple)):
+            raise problems_error([("rotors", "a list of {xyz_m, radius_m, axis}")])
+        out["rotors"] = [RotorSection.model_validate(r).model_dump() for r in rotors]
+        return out
+
+    @model_validator(mode="after")
+    def _distances(self) -> CollisionSection:
+        if not self.safety_m < self.influence_m:
+            raise problems_error([("safety_m", f"{self.safety_m!r} m must be below "
+                                   f"influence_m = {self.influence_m!r} m")])
+        return self
+
+    def build(self, robot: RobotModel, q0: np.ndarray):
+        """The :class:`~uamqp.qp.collision.CollisionLimit` of ``robot`` started at ``q0``."""
+        from uamqp.qp.collision import CollisionLimit
+        from uamqp.robot.collision import CollisionModel
+
+        model = CollisionModel.from_robot(robot, q0=q0, uav=self.uav,
+                                          link_radius_m=self.link_radius_m,
+                                          ground_z_m=self.ground_z_m)
+        return CollisionLimit(model, self.influence_m, self.safety_m, self.approach_speed_m_s)
