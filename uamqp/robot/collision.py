@@ -204,7 +204,7 @@ class CollisionShape:
     radius_m: float
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class PairDistance:
     """The distance of pair ``pair`` (index into :attr:`CollisionModel.pairs`) at one state:
     ``distance_m`` (negative when penetrating), witness points ``p_a``, ``p_b`` (3,) m, world,
@@ -228,6 +228,23 @@ def _shape(name: str, kind: str, joint: int, geom, placement: pin.SE3) -> Collis
         return CollisionShape(name, kind, 0, geom, placement, np.zeros(3), math.inf)
     c, r = _bounding_sphere(geom, placement)
     return CollisionShape(name, kind, joint, geom, placement, c, r)
+
+
+def sphere_cover(s: CollisionShape) -> list[tuple[np.ndarray, float]]:
+    """Spheres (centre in the joint frame (3,), radius m) whose union holds the shape: a
+    capsule of half-length L and radius r by m = clip(ceil(L / r), 1, 4) spheres of radius
+    r + L / m spaced 2 L / m along its axis (each holds its slice: sqrt((L/m)^2 + r^2) <=
+    r + L / m, the end caps by the triangle inequality); any other shape by its bounding
+    sphere. The ground is no sphere (its pairs are bounded by the spheres' height)."""
+    if s.kind == GROUND:
+        return []
+    g = s.geometry
+    if isinstance(g, coal.Capsule):
+        L, r = float(g.halfLength), float(g.radius)
+        m = int(min(max(math.ceil(L / r), 1), 4))
+        zs = -L + (2 * np.arange(m) + 1) * L / m
+        return [(s.placement.act(np.array([0.0, 0.0, z])), r + L / m) for z in zs]
+    return [(np.array(s.center_local, dtype=float), s.radius_m)]
 
 
 def _rotation_z_to(axis: np.ndarray) -> np.ndarray:
@@ -430,9 +447,9 @@ class CollisionModel:
         data = m.createData()
         pin.forwardKinematics(m, data, q0)
         self._prepare()
-        world = self._world(data)
+        H = self._world(data)
         for pair in candidates:
-            d = self._pair_distance(*world, pair, -1).distance_m
+            d = self._pair_distance(H, pair, -1).distance_m
             if d <= 0:
                 self.excluded.append((pair.name, f"colliding at the start (d = {d:.4g} m)"))
             else:
@@ -453,37 +470,60 @@ class CollisionModel:
         self._sj = np.array([where.get(s.joint, -1) + 1 for s in self.shapes], dtype=int)
         self._H = np.tile(np.eye(4), (len(self._joints) + 1, 1, 1))
         self._Hl = np.array([s.placement.homogeneous for s in self.shapes]).reshape(-1, 4, 4)
-        # bounding-sphere centres in the joint frames, homogeneous (k, 4, 1)
-        self._centers = np.array([np.append(s.center_local, 1.0) for s in self.shapes]
-                                 ).reshape(-1, 4, 1)
         self._radii = np.array([s.radius_m for s in self.shapes])
-        ground = np.array([self.shapes[p.b].kind == GROUND for p in self.pairs], bool)
-        ia = np.array([p.a for p in self.pairs], dtype=int)
-        ib = np.array([p.b for p in self.pairs], dtype=int)
-        self._pair_s, self._pair_g = np.flatnonzero(~ground), np.flatnonzero(ground)
-        self._ia_s, self._ib_s = ia[~ground], ib[~ground]
-        self._rab_s = self._radii[self._ia_s] + self._radii[self._ib_s]
-        self._ia_g, self._ra_g = ia[ground], self._radii[ia[ground]]
-        self._zg = np.array([self.shapes[b].geometry.d for b in ib[ground]])
+        self._prepare_spheres()
+
+    def _prepare_spheres(self) -> None:
+        """The broad phase's sphere covers (:func:`sphere_cover`) and, per pair, the runs of
+        sphere pairs whose minimum gap bounds its distance from below."""
+        cover = [sphere_cover(s) for s in self.shapes]
+        first = np.cumsum([0] + [len(c) for c in cover])
+        self._sph_joint = np.repeat(self._sj, [len(c) for c in cover])
+        self._sph_c = np.array([np.append(c, 1.0) for cv in cover for c, _ in cv]
+                               ).reshape(-1, 4, 1)
+        self._sph_r = np.array([r for cv in cover for _, r in cv])
+        su, sv, starts, gu, gz, gstarts = [], [], [], [], [], []
+        self._pair_s, self._pair_g = [], []
+        for k, p in enumerate(self.pairs):
+            us = range(first[p.a], first[p.a + 1])
+            if self.shapes[p.b].kind == GROUND:
+                self._pair_g.append(k)
+                gstarts.append(len(gu))
+                gu += us
+                gz += [self.shapes[p.b].geometry.d] * len(us)
+                continue
+            self._pair_s.append(k)
+            starts.append(len(su))
+            for u in us:
+                for v in range(first[p.b], first[p.b + 1]):
+                    su.append(u)
+                    sv.append(v)
+        self._pair_s, self._pair_g = np.array(self._pair_s, int), np.array(self._pair_g, int)
+        self._su, self._sv, self._starts = (np.array(x, int) for x in (su, sv, starts))
+        self._rab = self._sph_r[self._su] + self._sph_r[self._sv]
+        self._gu, self._gstarts = np.array(gu, int), np.array(gstarts, int)
+        self._g_off = np.array(gz) + self._sph_r[self._gu] if gu else np.zeros(0)
 
     # -- per state -----------------------------------------------------------------------------
-    def _world(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
-        """(R (k, 3, 3), p (k, 3)): every shape's pose in the world at ``data.oMi``; also
-        keeps the joints' homogeneous poses (index 0: the world) for the broad phase."""
+    def _world(self, data: pin.Data) -> np.ndarray:
+        """The joints' homogeneous poses at ``data.oMi`` (k + 1, 4, 4), index 0 the world."""
         oMi = data.oMi
         H = self._H
         for k, j in enumerate(self._joints, start=1):
             H[k] = oMi[j].homogeneous
-        W = H[self._sj] @ self._Hl
-        return W[:, :3, :3], W[:, :3, 3]
+        return H
 
-    def _pair_distance(self, R: np.ndarray, p: np.ndarray, pair: CollisionPair, k: int
-                       ) -> PairDistance:
+    def _pose(self, H: np.ndarray, i: int) -> coal.Transform3s:
+        """Shape i's pose in the world as the coal transform kept for it."""
+        W = H[self._sj[i]] @ self._Hl[i]
+        tf = self._tf[i]
+        tf.setTransform(W[:3, :3], W[:3, 3])
+        return tf
+
+    def _pair_distance(self, H: np.ndarray, pair: CollisionPair, k: int) -> PairDistance:
         res = self._res
         res.clear()
-        ta, tb = self._tf[pair.a], self._tf[pair.b]
-        ta.setTransform(R[pair.a], p[pair.a])
-        tb.setTransform(R[pair.b], p[pair.b])
+        ta, tb = self._pose(H, pair.a), self._pose(H, pair.b)
         if k >= 0:
             d = self._fn[k](ta, tb, self._req, res)
         else:
@@ -499,28 +539,31 @@ class CollisionModel:
         return PairDistance(k, float(d), pa, pb, n)
 
     def broad_phase(self, data: pin.Data, influence_m: float,
-                    world: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
-        """Indices of the pairs whose bounding spheres (or sphere and ground) come within
-        ``influence_m``: a lower bound of the true distance, so no pair within is dropped."""
+                    H: np.ndarray | None = None) -> np.ndarray:
+        """Indices of the pairs whose sphere covers (or cover and ground) come within
+        ``influence_m``: the smallest gap between spheres covering the two shapes is a lower
+        bound of their distance, so no pair within is dropped."""
         if not self.pairs:
             return np.zeros(0, dtype=int)
-        if world is None:
-            self._world(data)
-        c = (self._H[self._sj] @ self._centers)[:, :3, 0]  # bounding-sphere centres, world
-        diff = c[self._ia_s] - c[self._ib_s]
-        gap = np.sqrt((diff * diff).sum(axis=1)) - self._rab_s
-        kept = self._pair_s[gap < influence_m]
-        if self._pair_g.size:
-            gap_g = c[self._ia_g, 2] - self._zg - self._ra_g  # sphere above the ground plane
-            kept = np.concatenate((kept, self._pair_g[gap_g < influence_m]))
-        return kept
+        if H is None:
+            H = self._world(data)
+        c = (H[self._sph_joint] @ self._sph_c)[:, :3, 0]  # sphere centres, world
+        kept = []
+        if self._pair_s.size:
+            diff = c[self._su] - c[self._sv]
+            gap = np.sqrt((diff * diff).sum(axis=1)) - self._rab
+            kept.append(self._pair_s[np.minimum.reduceat(gap, self._starts) < influence_m])
+        if self._pair_g.size:  # spheres above the ground plane z = d
+            gap = c[self._gu, 2] - self._g_off
+            kept.append(self._pair_g[np.minimum.reduceat(gap, self._gstarts) < influence_m])
+        return kept[0] if len(kept) == 1 else np.concatenate(kept)
 
     def distances(self, data: pin.Data, influence_m: float = math.inf) -> list[PairDistance]:
         """Distance and witness points of every pair the broad phase keeps within
         ``influence_m`` (m), at the joint placements of ``data`` (``data.oMi`` current)."""
-        world = self._world(data)
-        return [self._pair_distance(*world, self.pairs[k], int(k))
-                for k in self.broad_phase(data, influence_m, world)]
+        H = self._world(data)
+        return [self._pair_distance(H, self.pairs[k], int(k))
+                for k in self.broad_phase(data, influence_m, H)]
 
     def distance_jacobian(self, data: pin.Data, pd: PairDistance) -> np.ndarray:
         """(nv,) g with d' = g v: n^T (J_b(p_b) - J_a(p_a)), each J(p) the world velocity of
@@ -537,9 +580,10 @@ class CollisionModel:
         if joint == 0:
             return np.zeros(self.robot.nv)
         J = pin.getJointJacobian(self.robot.model, data, joint, _LWA)
-        r = p - data.oMi[joint].translation
-        w = np.array([n[0], n[1], n[2], r[1] * n[2] - r[2] * n[1], r[2] * n[0] - r[0] * n[2],
-                      r[0] * n[1] - r[1] * n[0]])  # [n; r x n] (np.cross costs ~10x here)
+        r0, r1, r2 = (p - data.oMi[joint].translation).tolist()
+        n0, n1, n2 = n.tolist()
+        w = np.array([n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2,
+                      r0 * n1 - r1 * n0])  # [n; r x n] (np.cross costs ~10x here)
         return w @ J
 
     def min_distance(self, data: pin.Data) -> tuple[float, str]:
