@@ -450,3 +450,27 @@ def test_collision_section_parses_strictly_and_builds_the_limit():
     for data, key in bad:
         with pytest.raises(ValidationError, match=key):
             CollisionSection.model_validate(data)
+
+
+def test_sphere_cover_holds_every_capsule_point():
+    """Points sampled in each arm capsule lie in a sphere of its cover (the broad phase's
+    lower bound rests on it)."""
+    from uamqp.robot.collision import sphere_cover
+
+    rng = np.random.default_rng(4)
+    for s in arm7_collision().shapes:
+        if not isinstance(s.geometry, coal.Capsule):
+            continue
+        L, r = s.geometry.halfLength, s.geometry.radius
+        # the capsule = segment (+) ball: a segment point plus a point of the ball (on its
+        # surface for half of them), the segment's ends included
+        b = rng.normal(size=(4000, 3))
+        b *= r / np.linalg.norm(b, axis=1)[:, None]
+        b[::2] *= rng.uniform(0, 1, (2000, 1))
+        z = np.concatenate((rng.uniform(-L, L, 3000), np.full(500, -L), np.full(500, L)))
+        pts = np.array([s.placement.act(p + np.array([0, 0, zi])) for p, zi in zip(b, z)])
+        cover = sphere_cover(s)
+        inside = np.zeros(len(pts), bool)
+        for c, rho in cover:
+            inside |= np.linalg.norm(pts - c, axis=1) <= rho + 1e-12
+        assert inside.all(), (s.name, len(cover))
