@@ -18,14 +18,13 @@ import pytest
 
 from uamqp.core.rows import RowBuilder, full_velocity
 from uamqp.core.tasks import TaskSpec
-from uamqp.errors import ModelError, ParameterError
+from uamqp.errors import ParameterError
 from uamqp.methods import known_method_names
 from uamqp.qp.collision import CollisionLimit
 from uamqp.robot.collision import (
     EXAMPLE_ROTORS,
     GJK_TOLERANCE_M,
     CollisionModel,
-    UavGeometrySpec,
 )
 from uamqp.robot.library import example_robot, robots_available
 from uamqp.robot.state import RobotState
@@ -353,12 +352,35 @@ def test_hextilt_rotor_hubs_match_its_mesh():
         assert rotor.xyz_m[2] == pytest.approx(near[:, 2].max() + 0.005, abs=1e-3)
 
 
-def test_a_urdf_pair_is_refused_by_name():
-    robot, _ = arm7()
-    from dataclasses import replace
-    pair = replace(robot, source="uav.urdf + arm.urdf", meta={"arm_prefix": "arm__"})
-    with pytest.raises(ModelError, match="pair is not supported"):
-        CollisionModel.from_robot(pair, uav=UavGeometrySpec())
+@needs_robots
+def test_a_uav_and_arm_urdf_pair_places_the_arm_geometry_at_the_mount():
+    """hector + SO-101: every arm shape's world pose equals its pose on the arm-only model
+    carried by the UAV root frame and the mount (the truth, independent of appendModel)."""
+    robot = example_robot("hector_so101")
+    rng = np.random.default_rng(6)
+    q = random_q(robot, robot.configuration(np.zeros(robot.n)), rng, scale=0.5)
+    cm = CollisionModel.from_robot(robot, q0=q, uav={"rotors": [
+        {"xyz_m": [0.2 * math.cos(a), 0.2 * math.sin(a), 0.05], "radius_m": 0.1}
+        for a in np.arange(4) * math.pi / 2 + math.pi / 4]})
+    assert not cm.skipped and cm.pairs
+    pa = Path(robot.source.split(" + ")[1])
+    arm = pin.buildModelFromUrdf(str(pa))
+    ga = pin.buildGeomFromUrdf(arm, str(pa), pin.GeometryType.COLLISION,
+                               package_dirs=[str(p) for p in pa.parents[:6]])
+    qa = robot.arm_coordinates(q)
+    da = arm.createData()
+    pin.forwardKinematics(arm, da, qa)
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    mount = pin.SE3(pin.rpy.rpyToMatrix(np.array(robot.meta["mount_rpy_rad"])),
+                    np.array(robot.meta["mount_xyz_m"]))
+    root = data.oMi[robot.uav_joint] * mount
+    by_name = {s.name: s for s in cm.shapes}
+    for o in ga.geometryObjects:
+        s = by_name[o.name]
+        ours = data.oMi[s.joint] * s.placement
+        truth = root * da.oMi[o.parentJoint] * o.placement
+        np.testing.assert_allclose(ours.homogeneous, truth.homogeneous, atol=1e-12)
 
 
 URDF = """<robot name="uam">

@@ -4,8 +4,9 @@ avoidance").
 Shapes (coal, the geometry library under Pinocchio), each fixed to one joint of the
 :class:`~uamqp.robot.model.RobotModel` (0 = the world):
 
-* URDF robots: the ``<collision>`` elements through Pinocchio's GeometryModel
-  (``pin.buildGeomFromUrdf``); a mesh is replaced once, at load, by its convex hull
+* URDF robots (one file, or a UAV file + an arm file joined at the mount by
+  ``pin.appendModel``): the ``<collision>`` elements through Pinocchio's GeometryModel
+  (``pin.buildGeomFromUrdfString``); a mesh is replaced once, at load, by its convex hull
   (``coal.ConvexBase.convexHull``): GJK on a hull of ~100 points costs a few us, the mesh's
   BVH ~250 us (the Hextilt's 20 mesh pairs took 66 ms per ``pin.computeDistances``). A mesh
   file that does not resolve is not required: the element is skipped and reported in
@@ -43,6 +44,7 @@ import pinocchio as pin
 
 from uamqp.errors import ModelError, ParameterError
 from uamqp.robot.model import RobotModel
+from uamqp.robot.urdf import frame_id, prefixed
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 ARM, UAV_BODY, ROTOR, GROUND = "arm", "uav_body", "rotor", "ground"
@@ -292,13 +294,6 @@ def _parametric_arm(robot: RobotModel, radius: Sequence[float]) -> list[Collisio
     return out
 
 
-def _urdf_path(robot: RobotModel) -> Path:
-    if "arm_prefix" in robot.meta:
-        raise ModelError("collision", f"{robot.name}: collision geometry of a UAV + arm URDF "
-                         "pair is not supported yet (use one URDF or a parametric arm)")
-    return Path(robot.source)
-
-
 def _mesh_file(filename: str, urdf: Path, dirs: Sequence[str]) -> Path | None:
     """The file a URDF mesh ``filename`` names (package://, file:// or relative to the URDF),
     or None when it does not exist."""
@@ -334,18 +329,47 @@ def _resolved_urdf(path: Path, dirs: Sequence[str]) -> tuple[str, list[str]]:
     return ET.tostring(root, encoding="unicode"), skipped
 
 
-def _urdf_shapes(robot: RobotModel, replace_body: bool, package_dirs: Sequence[str]
-                 ) -> tuple[list[CollisionShape], list[str]]:
-    """The URDF's collision elements as shapes (meshes as hulls), and the skipped ones."""
-    path = _urdf_path(robot)
+def _geometry_of(model: pin.Model, path: Path, package_dirs: Sequence[str], field_name: str
+                 ) -> tuple[pin.GeometryModel, list[str]]:
+    """The collision GeometryModel of the URDF at ``path`` for ``model``, and the skipped
+    elements (:func:`_resolved_urdf`)."""
     dirs = [str(p) for p in list(path.parents)[:6]] + list(package_dirs)
     text, skipped = _resolved_urdf(path, dirs)
     try:
-        gm = pin.buildGeomFromUrdfString(robot.model, text, pin.GeometryType.COLLISION,
-                                         package_dirs=dirs)
+        return pin.buildGeomFromUrdfString(model, text, pin.GeometryType.COLLISION,
+                                           package_dirs=dirs), skipped
     except (RuntimeError, ValueError, OSError) as e:
-        raise ModelError("model.urdf", f"Pinocchio cannot read the collision geometry of "
+        raise ModelError(field_name, f"Pinocchio cannot read the collision geometry of "
                          f"{str(path)!r}: {e}") from e
+
+
+def _pair_geometry(robot: RobotModel, package_dirs: Sequence[str]
+                   ) -> tuple[pin.GeometryModel, list[str]]:
+    """A UAV URDF + arm URDF robot (:func:`~uamqp.robot.urdf.load_urdf_pair`): both files'
+    geometry joined by ``pin.appendModel`` at the recorded mount, the arm's joints and frames
+    prefixed as the robot's (geometry objects keep their link names)."""
+    pu, pa = (Path(p) for p in robot.source.split(" + ", 1))
+    uav = pin.buildModelFromUrdf(str(pu), pin.JointModelFreeFlyer())
+    arm = pin.buildModelFromUrdf(str(pa))
+    gu, su = _geometry_of(uav, pu, package_dirs, "model.uav_urdf")
+    ga, sa = _geometry_of(arm, pa, package_dirs, "model.arm_urdf")
+    mount = pin.SE3(pin.rpy.rpyToMatrix(np.array(robot.meta["mount_rpy_rad"], dtype=float)),
+                    np.array(robot.meta["mount_xyz_m"], dtype=float))
+    model, gm = pin.appendModel(uav, prefixed(arm, robot.meta["arm_prefix"]), gu, ga,
+                                frame_id(uav, robot.meta["root_link"], "model.uav_urdf"), mount)
+    if model.njoints != robot.model.njoints:
+        raise ModelError("model.arm_urdf", f"{robot.name}: the joined geometry model has "
+                         f"{model.njoints} joints, the robot {robot.model.njoints}")
+    return gm, su + sa
+
+
+def _urdf_shapes(robot: RobotModel, replace_body: bool, package_dirs: Sequence[str]
+                 ) -> tuple[list[CollisionShape], list[str]]:
+    """The URDF's collision elements as shapes (meshes as hulls), and the skipped ones."""
+    if "arm_prefix" in robot.meta:
+        gm, skipped = _pair_geometry(robot, package_dirs)
+    else:
+        gm, skipped = _geometry_of(robot.model, Path(robot.source), package_dirs, "model.urdf")
     root = robot.meta.get("root_link", "")
     shapes = []
     for o in gm.geometryObjects:
@@ -414,7 +438,8 @@ class CollisionModel:
 
         Raises:
             ParameterError: a bad spec value (naming ``uav.<key>``, ``link_radius_m``, ...).
-            ModelError: a robot whose geometry cannot be read (a UAV + arm URDF pair).
+            ModelError: a URDF whose collision geometry Pinocchio cannot read (naming
+                ``model.urdf``, ``model.uav_urdf`` or ``model.arm_urdf``).
         """
         spec = _uav_spec(robot, uav)
         shapes, skipped = _arm_and_body(robot, spec, link_radius_m, package_dirs)

@@ -18,6 +18,8 @@ from pydantic import (
 from uamqp.core.tasks import TORQUE_AXES, TaskSpec
 from uamqp.errors import ParameterError
 from uamqp.hover_pid import PidGains
+from uamqp.qp.collision import CollisionLimit
+from uamqp.robot.collision import CollisionModel
 from uamqp.robot.initial import balance_joints, balanced_last_joint
 from uamqp.robot.model import RobotModel
 from uamqp.scenarios.values import (
@@ -387,11 +389,8 @@ class CollisionSection(_Spec):
                                    f"influence_m = {self.influence_m!r} m")])
         return self
 
-    def build(self, robot: RobotModel, q0: np.ndarray):
+    def build(self, robot: RobotModel, q0: np.ndarray) -> CollisionLimit:
         """The :class:`~uamqp.qp.collision.CollisionLimit` of ``robot`` started at ``q0``."""
-        from uamqp.qp.collision import CollisionLimit
-        from uamqp.robot.collision import CollisionModel
-
         model = CollisionModel.from_robot(robot, q0=q0, uav=self.uav,
                                           link_radius_m=self.link_radius_m,
                                           ground_z_m=self.ground_z_m)
