@@ -284,7 +284,7 @@ def run_to_rotor(collision: bool, steps: int = 2500, dt: float = 1e-3, d_s: floa
         dq = solve_step(rows.J, r, -robot.dq_max, robot.dq_max,
                         *((out.G, out.h) if out is not None else ()))
         if out is not None and np.linalg.norm(rows.J @ dq - r) > 1e-3:
-            active = tuple(p for p, a in zip(out.pairs, out.G @ dq - out.h > -1e-7) if a)
+            active = out.active(dq)
             if active:  # tracking_relaxed: collision <pair>
                 relaxed.append(active)
         q = robot.integrate(q, full_velocity(st, rows.base_rate(dq), dq), dt)

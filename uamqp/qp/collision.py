@@ -41,6 +41,11 @@ class CollisionRows:
     pairs: tuple[str, ...]
     distances_m: np.ndarray
 
+    def active(self, dq: np.ndarray, tol: float = 1e-7) -> tuple[str, ...]:
+        """The pairs whose row holds with equality at ``dq`` (G dq >= h - tol, m/s): what
+        a ``tracking_relaxed`` status names (``collision link_7 / rotor_1``)."""
+        return tuple(p for p, a in zip(self.pairs, self.G @ dq - self.h >= -tol) if a)
+
 
 class CollisionLimit:
     """Velocity dampers for every pair of a :class:`CollisionModel` within ``influence_m``.
