@@ -171,6 +171,10 @@ def test_bad_radius_ground_and_limit_parameters_are_named_errors():
         CollisionModel.from_robot(robot, link_radius_m=0.0)
     with pytest.raises(ParameterError, match="ground_z_m"):
         CollisionModel.from_robot(robot, ground_z_m=math.nan)
+    with pytest.raises(ParameterError, match="ground_z_m"):
+        CollisionModel.from_robot(robot, ground_z_m="low")
+    with pytest.raises(ParameterError, match="q0"):
+        CollisionModel.from_robot(robot, q0=q0[:-1])
     cm = arm7_collision()
     with pytest.raises(ParameterError, match="collision.safety_m"):
         CollisionLimit(cm, influence_m=0.02, safety_m=0.03)

@@ -445,13 +445,18 @@ class CollisionModel:
         shapes, skipped = _arm_and_body(robot, spec, link_radius_m, package_dirs)
         shapes += _uav_shapes(robot, spec)
         if ground_z_m is not None:
-            z = float(ground_z_m)
-            if not math.isfinite(z):
+            if isinstance(ground_z_m, bool) or not isinstance(ground_z_m, (int, float)) or (
+                    not math.isfinite(ground_z_m)):
                 raise ParameterError("ground_z_m", ground_z_m, "a finite height (m) or null")
+            z = float(ground_z_m)
             shapes.append(_shape("ground", GROUND, 0, coal.Halfspace(np.array([0.0, 0, 1]), z),
                                  pin.SE3.Identity()))
+        q = pin.neutral(robot.model) if q0 is None else np.asarray(q0, dtype=float)
+        if q.shape != (robot.nq,) or not np.all(np.isfinite(q)):
+            raise ParameterError("q0", np.asarray(q0).tolist(),
+                                 f"a finite configuration of {robot.nq} numbers (nq)")
         model = cls(robot, shapes, [], [], skipped)
-        model._make_pairs(pin.neutral(robot.model) if q0 is None else np.asarray(q0, float))
+        model._make_pairs(q)
         return model
 
     def _make_pairs(self, q0: np.ndarray) -> None:
