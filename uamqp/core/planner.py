@@ -94,8 +94,14 @@ class Plan:
         dtheta (K, n) commanded arm rates, theta_{k+1} = theta_k + dtheta_k dt (the last row
         repeats the one before); h (K, 6) model momentum; ee_model, ee_des (K, 3) m;
         status (K,) StepStatus values; tracking_residual, torque_residual, condition,
-        build_time_s, solve_time_s (K,); steps_completed; final_status (``completed`` or
-        the status that stopped the run); reason (why it stopped, else ""); ik_time_s.
+        build_time_s, solve_time_s (K,); loop_time_s (K,) the whole loop per step, s (from
+        one step's start to the next's, NaN past the last step run); qp_source (K,) the index
+        into ``uamqp.qp.formulation.QP_SOURCES`` (shortcut, backend, polish, fallback) of the
+        step's answer, qp_iterations (K,) the backend's iterations (both NaN for a method
+        that is not a QP, iterations NaN when the shortcut answered; Heun: the later source
+        of its two solves, their summed iterations); steps_completed; final_status
+        (``completed`` or the status that stopped the run); reason (why it stopped, else "");
+        ik_time_s.
     """
 
     t: np.ndarray
@@ -111,6 +117,9 @@ class Plan:
     condition: np.ndarray
     build_time_s: np.ndarray
     solve_time_s: np.ndarray
+    loop_time_s: np.ndarray
+    qp_source: np.ndarray
+    qp_iterations: np.ndarray
     steps_completed: int
     final_status: str
     reason: str
@@ -162,6 +171,20 @@ class _Record:
         self.status = np.array([StepStatus.FAILED.value] * K, dtype=object)
         self.track, self.torque, self.cond = np.full(K, nan), np.full(K, nan), np.full(K, nan)
         self.build, self.solve = np.full(K, nan), np.full(K, nan)
+        self.loop = np.full(K, nan)
+        self.qp_source, self.qp_iter = np.full(K, nan), np.full(K, nan)
+
+    def store_qp(self, k: int, info: dict[str, float], add: bool = False) -> None:
+        """The QP answer's source and iterations of step k (``add``: a second solve)."""
+        src = info.get("qp_source")
+        if src is None and "qp_shortcut" in info:  # the keys before QP_SOURCES existed
+            src = 0.0 if info["qp_shortcut"] else (3.0 if info["qp_fallback"] else 1.0)
+        if src is None:
+            return
+        it = info.get("qp_iterations", math.nan)
+        if add:
+            src, it = max(src, self.qp_source[k]), it + self.qp_iter[k]
+        self.qp_source[k], self.qp_iter[k] = src, it
 
     def store(self, k: int, state: RobotState, h: np.ndarray,
               p_des: np.ndarray, res: StepResult) -> None:
@@ -173,6 +196,8 @@ class _Record:
         self.track[k], self.torque[k] = res.tracking_residual, res.torque_residual
         self.cond[k] = res.condition
         self.build[k], self.solve[k] = res.build_time_s, res.solve_time_s
+        if res.info:
+            self.store_qp(k, res.info)
 
 
 class TaskCommand:
@@ -246,9 +271,11 @@ def plan_open_loop(method: IkMethod, robot: RobotModel, trajectory: Trajectory3,
     final, reason, completed = "completed", "", 0
     report = max(1, n_steps // 50)
     method.reset()
-    t_start = time.perf_counter()
+    t_start = t_prev = time.perf_counter()
     for k in range(K):
         out = loop.step(k, q, h, integ, k_target, rec, last=(k == n_steps))
+        t_now = time.perf_counter()
+        rec.loop[k], t_prev = t_now - t_prev, t_now
         if isinstance(out, str):  # the step could not be used
             final, reason = out, loop.reason
             break
@@ -268,8 +295,9 @@ def plan_open_loop(method: IkMethod, robot: RobotModel, trajectory: Trajectory3,
                     ee_model=rec.ee, ee_des=rec.des, status=rec.status,
                     tracking_residual=rec.track, torque_residual=rec.torque,
                     condition=rec.cond, build_time_s=rec.build, solve_time_s=rec.solve,
-                    steps_completed=completed, final_status=final, reason=reason,
-                    ik_time_s=ik_time)
+                    loop_time_s=rec.loop, qp_source=rec.qp_source,
+                    qp_iterations=rec.qp_iter, steps_completed=completed,
+                    final_status=final, reason=reason, ik_time_s=ik_time)
 
 
 class _Loop:
@@ -321,6 +349,8 @@ class _Loop:
                 return res1.status.value
             rec.build[k] += res1.build_time_s
             rec.solve[k] += res1.solve_time_s
+            if res1.info:
+                rec.store_qp(k, res1.info, add=True)
             vm = 0.5 * (v + transport_velocity(robot, q, q1, v1))
             rec.dtheta[k] = vm[self.state.iv_arm]
             nxt = (integrate_configuration(robot, q, vm, dt), h + 0.5 * (r.dh + r1.dh) * dt,
