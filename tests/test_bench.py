@@ -1,7 +1,13 @@
-"""`uamqp bench` on one short scenario: the report is well formed (no timing is asserted)."""
+"""`uamqp bench` on short scenarios: the report is well formed, the loop contains the step,
+the QP sources count every step, the placo line is there or says why not, bad options are
+refused (no timing is asserted)."""
 
+import gc
 import json
+import math
+import os
 
+import numpy as np
 import pytest
 
 from uamqp.cli import main
@@ -63,11 +69,19 @@ def test_report_schema(report):
         assert r["scenario"] == "short_line"
         assert r["status"] == "completed"
         assert r["repeats"] == 2 and isinstance(r["steps"], int) and r["steps"] > 0
-        for k in ("median_us", "p95_us", "p99_us", "max_us", "build_median_us",
-                  "solve_median_us", "loop_median_us_per_step", "total_s", "total_min_s",
-                  "total_max_s", "task_duration_s", "real_time_factor"):
-            assert isinstance(r[k], NUM), k
+        for k in ("median_us", "p95_us", "p99_us", "p999_us", "max_us", "loop_median_us",
+                  "loop_p99_us", "loop_p999_us", "loop_max_us", "build_median_us",
+                  "solve_median_us", "total_s", "total_min_s", "total_max_s",
+                  "task_duration_s", "real_time_factor"):
+            assert isinstance(r[k], NUM) and math.isfinite(r[k]), k
+        assert r["median_us"] <= r["p99_us"] <= r["p999_us"] <= r["max_us"]
+        assert r["loop_median_us"] <= r["loop_p99_us"] <= r["loop_p999_us"] <= r["loop_max_us"]
+        assert r["conditions"] == "default"
         assert isinstance(r["options"], dict)
+    assert recs[0]["qp_sources"] is None and recs[1]["qp_sources"] is None  # exact methods
+    qp = recs[2]["qp_sources"]
+    assert set(qp) >= {"shortcut", "backend", "polish", "fallback"}
+    assert sum(qp.values()) == recs[2]["steps"]  # every step answered by exactly one
     gj, egj = recs[:2]
     # The paper figure belongs to the scenario's own method only.
     assert gj["paper_s"] is None and gj["ratio_to_paper"] is None
@@ -84,6 +98,14 @@ def test_markdown_page(report):
     assert "| short_line | gj |" in doc and "| short_line | egj |" in doc
     assert "How to read these numbers" in doc
     assert "Validation simulator" in doc
+    header = next(line for line in doc.splitlines() if line.startswith("| scenario | method"))
+    for col in ("step median", "loop median", "p99.9", "max",
+                "answered by shortcut/backend/polish/fallback", "iterations median, p99"):
+        assert col in header, col
+    assert "## Running the loop in real-time conditions" in doc
+    for how in ("gc.freeze()", "gc.disable()", "taskset -c 1", "os.sched_setaffinity",
+                "--pin-cpu", "--gc-off", "compare only within one run"):
+        assert how in doc, how
 
 
 def test_default_methods_per_scenario():
@@ -114,3 +136,159 @@ def test_method_spec_overrides_and_bad_spec():
         "qp-daqp", {"torque_mode": "soft", "max_iter": 50})
     with pytest.raises(ParameterError, match="--methods"):
         parse_method_spec("qp-daqp:kkt_shortcut")
+
+
+# ------------------------------------------------------------------ the whole loop, the QP's
+# sources, placo, the real-time conditions
+
+
+def _short_arm7(tmp_path, seconds=0.2):
+    src = (shipped_dir() / "spatial" / "arm7_qp_limits_circle.yaml").read_text()
+    text = (src.replace("name: arm7_qp_limits_circle", "name: arm7_short")
+            .replace("duration_s: 5.0", f"duration_s: {seconds}")
+            .replace("accel_time_s: 0.4", "accel_time_s: 0.05"))
+    path = tmp_path / "arm7_short.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_loop_contains_the_step_and_sources_count_every_step(tmp_path):
+    """Plan.loop_time_s: each step's whole loop encloses its build + solve, and the loops add
+    up to the IK wall time; Plan.qp_source names one source per QP step, none for EGJ."""
+    from uamqp.methods import known_method_names, options_for
+    from uamqp.reports.bench import QP_SOURCES, _planner, qp_counts
+    from uamqp.scenarios import load_scenario
+
+    sc = load_scenario(_short_arm7(tmp_path), methods=known_method_names())
+    for name in ("qp-daqp", "egj"):
+        make, run, _, _ = _planner(sc, name, options_for(name, sc.method.name,
+                                                         sc.method.options))
+        plan = run(make())
+        K = plan.steps_completed
+        assert plan.final_status == "completed" and K == len(plan.t)
+        loop, step = plan.loop_time_s[:K], plan.build_time_s[:K] + plan.solve_time_s[:K]
+        assert np.isfinite(loop).all() and (loop >= step).all()
+        assert math.isclose(loop.sum(), plan.ik_time_s, rel_tol=1e-3)
+        counts, iters = qp_counts(plan)
+        if name == "egj":
+            assert counts is None and np.isnan(plan.qp_source).all()
+            continue
+        src = plan.qp_source[:K]
+        assert set(np.unique(src)) <= set(range(len(QP_SOURCES)))
+        assert sum(counts.values()) == K and "none" not in counts
+        assert counts["shortcut"] + counts["backend"] > 0
+        assert (iters >= 0).all()
+
+
+@pytest.fixture
+def spatial_report(tmp_path):
+    pytest.importorskip("daqp", reason="the dense extra provides qp-daqp")
+    out = tmp_path / "out"
+    doc = tmp_path / "bench.md"
+    argv = ["bench", str(_short_arm7(tmp_path, 0.1)), "--methods", "qp-daqp", "--repeats",
+            "1", "--warmup", "0", "--gc-off", "--compare-conditions", "--no-validation",
+            "--out", str(out), "--doc", str(doc), "--plot", str(tmp_path / "p.png"),
+            "--quiet"]
+    placo_python = os.environ.get("UAMQP_PLACO_PYTHON")  # an interpreter with placo
+    if placo_python:
+        argv += ["--placo-python", placo_python]
+    assert main(argv) == 0
+    return json.loads((out / "bench.json").read_text()), doc.read_text()
+
+
+def test_placo_line_and_conditions(spatial_report):
+    from uamqp.reports.placo_reference import LABEL, PLACO_HINT
+
+    data, doc = spatial_report
+    recs = data["records"]
+    assert [(r["method"], r["conditions"]) for r in recs] == [
+        ("qp-daqp", "default"), ("qp-daqp", "gc off"), (LABEL, "default"), (LABEL, "gc off")]
+    assert data["settings"]["conditions"] == "gc off"
+    for r in recs[2:]:
+        assert r["qp_sources"] is None and "no momentum rows" in r["note"]
+        if r["status"] == "completed":
+            for k in ("median_us", "p99_us", "p999_us", "max_us", "loop_median_us",
+                      "loop_p99_us", "loop_p999_us", "loop_max_us"):
+                assert isinstance(r[k], NUM) and math.isfinite(r[k]), k
+            assert r["steps"] == recs[0]["steps"]  # the same path, step for step
+            assert r["options"]["ee_error_max_m"] < 1e-4  # placo tracks the same task
+        else:
+            assert r["status"] == PLACO_HINT and "pip install placo" in r["status"]
+            assert r["median_us"] is None
+    assert f"| arm7_short | {LABEL}" in doc and "no momentum rows" in doc
+    assert "## Default conditions vs gc off" in doc
+    assert "| arm7_short | qp-daqp |" in doc.split("## Default conditions vs gc off")[1]
+
+
+def test_robot_urdf_is_the_same_robot():
+    """The URDF given to placo rebuilds uamqp's kinematics: the EE pose at random
+    configurations agrees to 1e-12 (the same joints, axes, placements and limits)."""
+    import pinocchio as pin
+
+    from uamqp.reports.placo_reference import EE_LINK, NotApplicable, robot_urdf
+    from uamqp.scenarios import load_scenario
+
+    rng = np.random.default_rng(15)
+    for name in ("arm7_qp_limits_circle", "paper_counterweight_reach"):
+        robot = load_scenario(shipped_dir() / "spatial" / f"{name}.yaml").build_robot()
+        model = pin.buildModelFromXML(robot_urdf(robot), pin.JointModelFreeFlyer())
+        data, ref = model.createData(), robot.model.createData()
+        fid = model.getFrameId(EE_LINK)
+        for j in robot.arm:
+            k = model.getJointId(j.name)
+            assert model.lowerPositionLimit[model.idx_qs[k]] == j.q_min
+            assert model.velocityLimit[model.idx_vs[k]] == j.dq_max
+        for _ in range(5):
+            theta = rng.uniform(robot.q_min, robot.q_max)
+            q_ref = robot.configuration(theta)
+            q_ref[:3] = rng.normal(size=3)
+            q_ref[3:7] = pin.Quaternion(pin.exp3(rng.normal(size=3))).coeffs()
+            pin.framesForwardKinematics(robot.model, ref, q_ref)
+            q = pin.neutral(model)
+            q[:7] = pin.SE3ToXYZQUAT(ref.oMi[robot.uav_joint])
+            for j in robot.arm:
+                q[model.idx_qs[model.getJointId(j.name)]] = q_ref[j.idx_q]
+            pin.framesForwardKinematics(model, data, q)
+            assert np.allclose(data.oMf[fid].homogeneous, ref.oMf[robot.ee_frame].homogeneous,
+                               atol=1e-12)
+    planar = load_scenario(shipped_dir() / "paper" / "s5_gj3_line.yaml").build_robot()
+    with pytest.raises(NotApplicable, match="free-flying base"):
+        robot_urdf(planar)
+
+
+def test_gc_and_cpu_conditions_are_restored():
+    from uamqp.reports.bench import conditions_label, gc_frozen, pinned_cpu
+
+    cpus = os.sched_getaffinity(0)
+    frozen = gc.get_freeze_count()
+    with gc_frozen(True):
+        assert not gc.isenabled()
+    assert gc.isenabled() and gc.get_freeze_count() == frozen
+    cpu = min(cpus)
+    with pinned_cpu(cpu):
+        assert os.sched_getaffinity(0) == {cpu}
+    assert os.sched_getaffinity(0) == cpus
+    assert conditions_label(None, False) == "default"
+    assert conditions_label(cpu, True) == f"cpu {cpu}, gc off"
+
+
+@pytest.mark.parametrize("extra,flag", [
+    (["--pin-cpu", "4096"], "--pin-cpu = 4096 is invalid: expected one of the CPUs"),
+    (["--pin-cpu", "-1"], "--pin-cpu = -1 is invalid"),
+    (["--compare-conditions"], "--compare-conditions = True is invalid: expected with "
+                               "--pin-cpu N and/or --gc-off"),
+    (["--placo-python", "/no/such/python"], "--placo-python = '/no/such/python' is invalid: "
+                                            "expected a Python interpreter that runs and "
+                                            "imports placo"),
+])
+def test_bad_timing_options_are_refused(tmp_path, capsys, monkeypatch, extra, flag):
+    import uamqp.reports.bench as bench
+
+    def never(*a, **k):
+        raise AssertionError("a case was timed")
+
+    monkeypatch.setattr(bench, "bench_case", never)
+    sc = tmp_path / "sc.yaml"
+    sc.write_text(SHORT)
+    assert main(["bench", str(sc), "--out", str(tmp_path / "b"), "--doc", "", *extra]) == 2
+    assert flag in capsys.readouterr().err

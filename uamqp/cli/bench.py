@@ -1,4 +1,5 @@
-"""``uamqp bench``: time the IK step of every method and the validation simulator."""
+"""``uamqp bench``: time the IK step and the whole loop of every method, placo's compiled
+step as the reference line, and the validation simulator."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 
 from uamqp.cli.cli_args import check_int, parse_methods
 from uamqp.methods import check_method_options, known_method_names, options_for
-from uamqp.reports.bench import parse_method_spec, run_bench, write_report
+from uamqp.reports.bench import check_conditions, parse_method_spec, run_bench, write_report
 from uamqp.reports.output import check_output_file, check_output_folder
 from uamqp.robot.library import robots_available
 from uamqp.scenarios import load_scenario
@@ -36,6 +37,7 @@ def _check_specs(methods: list[str], scenarios: list) -> None:
 def cmd_bench(args: argparse.Namespace) -> int:
     check_int("--repeats", args.repeats, 1)
     check_int("--warmup", args.warmup, 0)
+    check_conditions(args.pin_cpu, args.gc_off, args.compare_conditions, args.placo_python)
     paths = [resolve_scenario(p) for p in args.scenarios] or default_scenarios()
     scenarios = [load_scenario(p, methods=known_method_names()) for p in paths]
     methods = (parse_methods(args.methods, known_method_names()) if args.methods is not None
@@ -46,13 +48,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     plot = check_output_file(Path(args.plot) if args.plot else out / "bench_step_times.png")
     log = None if args.quiet else (lambda s: (sys.stderr.write(s + "\n"), sys.stderr.flush()))
     report = run_bench(scenarios, methods=methods, repeats=args.repeats, warmup=args.warmup,
-                       validation=not args.no_validation, log=log)
+                       validation=not args.no_validation, pin_cpu=args.pin_cpu,
+                       gc_off=args.gc_off, compare_conditions=args.compare_conditions,
+                       placo=not args.no_placo, placo_python=args.placo_python, log=log)
     command = "uamqp " + " ".join(shlex.quote(a) for a in (args.argv or sys.argv[1:]))
     written = write_report(report, out, doc, command, plot_path=plot)
     for r in report["records"]:
         med = "-" if r["median_us"] is None else f"{r['median_us']:.3g}"
-        print(f"  {r['scenario']:<18} {r['method']:<12} median {med} us  "
-              f"total {r['total_s']:.3g} s  {r['status']}"
+        loop = "-" if r["loop_median_us"] is None else f"{r['loop_median_us']:.3g}"
+        total = "" if r["total_s"] is None else f"  total {r['total_s']:.3g} s"
+        print(f"  {r['scenario']:<18} {r['method']:<12} step {med} us  loop {loop} us"
+              f"{total}  {r['status']}  [{r['conditions']}]"
               + (f"  x{r['ratio_to_paper']:.0f} vs paper" if r["ratio_to_paper"] else ""))
     print("wrote " + ", ".join(str(p) for p in written.values()))
     return 0

@@ -91,6 +91,16 @@ def _bench_arguments(b: argparse.ArgumentParser) -> None:
                    help="step-time plot ('' for DIR/bench_step_times.png)")
     b.add_argument("--no-validation", action="store_true",
                    help="skip the validation-simulator timing")
+    b.add_argument("--pin-cpu", type=int, metavar="N",
+                   help="run the timed loops on CPU N only (os.sched_setaffinity)")
+    b.add_argument("--gc-off", action="store_true",
+                   help="freeze and disable Python's garbage collector in every timed run")
+    b.add_argument("--compare-conditions", action="store_true",
+                   help="time every case as a plain process, then with --pin-cpu/--gc-off")
+    b.add_argument("--placo-python", metavar="PYTHON",
+                   help="interpreter that imports placo, for the compiled reference line "
+                   "(default: this one)")
+    b.add_argument("--no-placo", action="store_true", help="no placo reference line")
     b.add_argument("--quiet", action="store_true", help="no progress on stderr")
     b.set_defaults(func=_command("bench"), argv=None)
 

@@ -1,29 +1,40 @@
-"""Benchmark of the IK step and of the validation simulator (``uamqp bench``).
+"""Benchmark of the IK step, the whole loop and the validation simulator (``uamqp bench``).
 
 Only the IK phase is timed for a method: :func:`uamqp.core.planner.plan_open_loop` on the
 objects of :func:`uamqp.runner.prepare`, after ``warmup`` untimed runs, ``repeats`` times.
-Per-step figures pool the steps of every timed repeat; totals are the median (and min/max)
-of the per-repeat IK wall times. Nothing here asserts a speed: the numbers are reported.
+Per-step figures pool the steps of every timed repeat: the step (build + solve, as the method
+records it) and the whole loop per step (``Plan.loop_time_s``: one step's start to the
+next's, state update, rows, solve, momentum model, integration and recording). Totals are
+the median (and min/max) of the per-repeat IK wall times. Per QP backend, the steps of one
+run counted by who answered (:data:`QP_SOURCES`) and the backend's iterations. On every
+free-flying robot, placo's whole IK step on the same robot and path is the compiled reference
+line (:mod:`uamqp.reports.placo_reference`). ``pin_cpu`` / ``gc_off`` pin the process to one
+CPU and freeze + disable Python's garbage collector around every timed run. Nothing here
+asserts a speed: the numbers are reported.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import gc
 import json
 import math
+import os
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
-from uamqp.core.planner import plan_open_loop
+from uamqp.core.planner import Plan, plan_open_loop
 from uamqp.errors import ParameterError
 from uamqp.methods import available_methods, options_for
 from uamqp.provenance import machine, package_versions
+from uamqp.reports import placo_reference
 from uamqp.reports.output import results_folder, write_text_file
 from uamqp.reports.plots import plot_step_times
 from uamqp.runner import hover_for, make_method_for, prepare
@@ -31,13 +42,22 @@ from uamqp.scenarios import Scenario
 from uamqp.scenarios.loader import parse_yaml
 from uamqp.simulation import ValidationSimulator
 
+try:
+    from uamqp.qp.formulation import QP_SOURCES
+except ImportError:  # before the formulation named them (Plan.qp_source maps the old keys)
+    QP_SOURCES = ("shortcut", "backend", "polish", "fallback")
+
 Log = Callable[[str], None]
 
-RECORD_KEYS = ("scenario", "method", "n_joints", "status", "steps", "repeats", "median_us",
-               "p95_us", "p99_us", "max_us", "build_median_us", "solve_median_us",
-               "loop_median_us_per_step", "total_s", "total_min_s", "total_max_s",
-               "task_duration_s", "real_time_factor", "paper_s", "ratio_to_paper",
-               "paper_per_step_us", "options")
+RECORD_KEYS = ("scenario", "method", "n_joints", "status", "conditions", "steps", "repeats",
+               "median_us", "p95_us", "p99_us", "p999_us", "max_us", "loop_median_us",
+               "loop_p99_us", "loop_p999_us", "loop_max_us", "build_median_us",
+               "solve_median_us", "qp_sources", "qp_iterations_median", "qp_iterations_p99",
+               "total_s", "total_min_s", "total_max_s", "task_duration_s", "real_time_factor",
+               "paper_s", "ratio_to_paper", "paper_per_step_us", "options", "note")
+"""Every key of a record (``uamqp bench``'s bench.json "records"); times in us per step."""
+STEP_STATS = ("median", "p99", "p999", "max")
+"""The per-step statistics reported for the step and for the whole loop."""
 
 
 def _stderr(msg: str) -> None:
@@ -134,38 +154,100 @@ def _planner(scenario: Scenario, name: str, method_options: dict[str, Any]):
     return make, plan, trajectory, robot.n
 
 
-def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup: int = 1
+def per_step_stats(samples_us: np.ndarray, prefix: str) -> dict[str, float | None]:
+    """``<prefix>median_us``, ``p99``, ``p999`` (p99.9) and ``max`` of the finite samples (us);
+    None when there is none."""
+    a = samples_us[np.isfinite(samples_us)]
+    fns = {"median": np.median, "p99": lambda x: np.percentile(x, 99),
+           "p999": lambda x: np.percentile(x, 99.9), "max": np.max}
+    return {f"{prefix}{k}_us": (float(fns[k](a)) if a.size else None) for k in STEP_STATS}
+
+
+def qp_counts(plan: Plan) -> tuple[dict[str, int] | None, np.ndarray]:
+    """({source: steps} over the plan's steps, or None for a method that is not a QP;
+    the backend's iteration counts of the steps that have one)."""
+    K = plan.steps_completed
+    src = plan.qp_source[:K]
+    if not np.isfinite(src).any():
+        return None, np.zeros(0)
+    counts = {name: int(np.count_nonzero(src == i)) for i, name in enumerate(QP_SOURCES)}
+    unknown = int(K - sum(counts.values()))
+    if unknown:  # a step that stopped the run before the QP answered
+        counts["none"] = unknown
+    it = plan.qp_iterations[:K]
+    return counts, it[np.isfinite(it)]
+
+
+@contextmanager
+def gc_frozen(gc_off: bool) -> Iterator[None]:
+    """With ``gc_off``: collect, freeze the survivors and disable the collector inside."""
+    if not gc_off:
+        yield
+        return
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()
+        gc.unfreeze()
+
+
+@contextmanager
+def pinned_cpu(cpu: int | None) -> Iterator[None]:
+    """The process runs on ``cpu`` alone inside (``os.sched_setaffinity``; child processes
+    inherit it); the former CPU set is restored after."""
+    if cpu is None:
+        yield
+        return
+    before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {cpu})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, before)
+
+
+def conditions_label(pin_cpu: int | None, gc_off: bool) -> str:
+    """``default``, or what was changed: ``cpu 1, gc off``."""
+    parts = ([f"cpu {pin_cpu}"] if pin_cpu is not None else []) + (["gc off"] if gc_off else [])
+    return ", ".join(parts) or "default"
+
+
+def _time_runs(make, run_plan, repeats: int, warmup: int, gc_off: bool) -> list[tuple[Plan,
+                                                                                     Any]]:
+    """(plan, method) of every timed run."""
+    runs = []
+    for r in range(warmup + repeats):
+        method = make()
+        with gc_frozen(gc_off):
+            plan = run_plan(method)
+        if r >= warmup:
+            runs.append((plan, method))
+    return runs
+
+
+def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup: int = 1,
+               gc_off: bool = False, conditions: str = "default"
                ) -> tuple[dict[str, Any], np.ndarray]:
     """Time ``method_name`` on ``scenario``; returns (record, pooled per-step times in us)."""
     name, overrides = parse_method_spec(method_name)
     own = options_for(name, scenario.method.name, scenario.method.options)
     method_options = {**own, **overrides}
     make, run_plan, trajectory, n_joints = _planner(scenario, name, method_options)
-    steps_us: list[np.ndarray] = []
-    loop_us: list[float] = []
-    build: list[np.ndarray] = []
-    solve: list[np.ndarray] = []
-    totals: list[float] = []
-    status = "completed"
-    steps = 0
-    options: dict[str, Any] = {}
-    for r in range(warmup + repeats):
-        method = make()
-        plan = run_plan(method)
-        if r < warmup:
-            continue
-        options = _method_options(method, scenario)
-        K = plan.steps_completed
-        status, steps = plan.final_status, K
-        b = plan.build_time_s[:K] * 1e6
-        s = plan.solve_time_s[:K] * 1e6
-        build.append(b)
-        solve.append(s)
-        steps_us.append(b + s)
-        totals.append(plan.ik_time_s)
-        loop_us.append(plan.ik_time_s / max(K, 1) * 1e6)
-    st = np.concatenate(steps_us) if steps_us else np.zeros(0)
+    runs = _time_runs(make, run_plan, repeats, warmup, gc_off)
+    plan0, method0 = runs[0]
+    K = plan0.steps_completed
+    cat = np.concatenate
+    build = cat([p.build_time_s[:p.steps_completed] for p, _ in runs]) * 1e6
+    solve = cat([p.solve_time_s[:p.steps_completed] for p, _ in runs]) * 1e6
+    loop = cat([p.loop_time_s[:p.steps_completed] for p, _ in runs]) * 1e6
+    st = build + solve
     st = st[np.isfinite(st)]
+    totals = [p.ik_time_s for p, _ in runs]
+    counts, _ = qp_counts(plan0)
+    iters = cat([qp_counts(p)[1] for p, _ in runs])
 
     def stat(a: np.ndarray, f: Callable[[np.ndarray], float]) -> float | None:
         a = a[np.isfinite(a)]
@@ -177,29 +259,57 @@ def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup
     paper_s = paper if (paper is not None and method_name == scenario.method.name) else None
     n_paper_steps = int(round(duration / scenario.ik.dt_s)) + 1
     rec = {
-        "scenario": scenario.name,
-        "method": method_name,
-        "n_joints": n_joints,
-        "status": status,
-        "steps": steps,
-        "repeats": repeats,
-        "median_us": stat(st, np.median),
+        "scenario": scenario.name, "method": method_name, "n_joints": n_joints,
+        "status": plan0.final_status, "conditions": conditions, "steps": K,
+        "repeats": repeats, **per_step_stats(st, ""),
         "p95_us": stat(st, lambda a: np.percentile(a, 95)),
-        "p99_us": stat(st, lambda a: np.percentile(a, 99)),
-        "max_us": stat(st, np.max),
-        "build_median_us": stat(np.concatenate(build), np.median),
-        "solve_median_us": stat(np.concatenate(solve), np.median),
-        "loop_median_us_per_step": float(np.median(loop_us)),
-        "total_s": total,
-        "total_min_s": float(np.min(totals)),
-        "total_max_s": float(np.max(totals)),
-        "task_duration_s": duration,
+        **per_step_stats(loop, "loop_"),
+        "build_median_us": stat(build, np.median), "solve_median_us": stat(solve, np.median),
+        "qp_sources": counts,
+        "qp_iterations_median": stat(iters, np.median) if counts else None,
+        "qp_iterations_p99": stat(iters, lambda a: np.percentile(a, 99)) if counts else None,
+        "total_s": total, "total_min_s": float(np.min(totals)),
+        "total_max_s": float(np.max(totals)), "task_duration_s": duration,
         "real_time_factor": duration / total if total > 0 else None,
         "paper_s": paper_s,
         "ratio_to_paper": paper_s / total if (paper_s is not None and total > 0) else None,
         "paper_per_step_us": (paper_s / n_paper_steps * 1e6 if paper_s is not None else None),
-        "options": options,
+        "options": _method_options(method0, scenario), "note": "",
     }
+    return {k: rec[k] for k in RECORD_KEYS}, st
+
+
+def placo_record(scenario: Scenario, *, repeats: int, warmup: int, gc_off: bool,
+                 python: str | None, conditions: str = "default"
+                 ) -> tuple[dict[str, Any], np.ndarray]:
+    """The compiled reference line: placo's whole IK step on the scenario's robot and path
+    (:mod:`uamqp.reports.placo_reference`); its status says why not when it cannot run."""
+    rec: dict[str, Any] = {k: None for k in RECORD_KEYS}
+    rec.update(scenario=scenario.name, method=placo_reference.LABEL, n_joints=scenario.n_joints,
+               conditions=conditions, steps=0, repeats=repeats, options={},
+               note=placo_reference.NOTE)
+    try:
+        case = placo_reference.placo_case(scenario, repeats=repeats, warmup=warmup,
+                                          gc_off=gc_off)
+    except placo_reference.NotApplicable as e:
+        rec["status"] = f"not applicable: {e}"
+        return rec, np.zeros(0)
+    exe = python or sys.executable
+    if not placo_reference.placo_python_ok(exe):
+        rec["status"] = placo_reference.PLACO_HINT
+        return rec, np.zeros(0)
+    out = placo_reference.run_placo(case, exe)
+    gap = float(np.abs(np.subtract(out["ee0_m"], case["ee0_m"])).max())
+    if not gap <= 1e-9:  # the URDF written for placo is not the robot timed beside it
+        rec["status"] = f"failed: placo's initial EE is {gap:.3g} m from uamqp's"
+        return rec, np.zeros(0)
+    st = np.concatenate([np.asarray(s, dtype=float) for s in out["step_time_s"]]) * 1e6
+    loop = np.concatenate([np.asarray(s, dtype=float) for s in out["loop_time_s"]]) * 1e6
+    rec.update(status="completed", steps=len(case["targets_m"]), **per_step_stats(st, ""),
+               p95_us=float(np.percentile(st, 95)), **per_step_stats(loop, "loop_"),
+               options={"placo": out["placo"], "pin": out["pin"],
+                        "ee_error_max_m": out["ee_error_max_m"], "ee0_m": out["ee0_m"],
+                        "python": exe})
     return rec, st
 
 
@@ -246,20 +356,33 @@ def check_counts(repeats: int, warmup: int) -> None:
             raise ParameterError(flag, value, f"an integer in {low} .. {high}")
 
 
-def run_bench(scenarios: Sequence[Scenario], *, methods: Sequence[str] | None = None,
-              repeats: int = 5, warmup: int = 1, validation: bool = True,
-              log: Log | None = _stderr) -> dict[str, Any]:
-    """Benchmark every (scenario, method) pair; returns the report (see module docstring).
+def check_conditions(pin_cpu: int | None, gc_off: bool, compare: bool,
+                     placo_python: str | None) -> None:
+    """``pin_cpu`` one of the CPUs this process may run on (or None), ``compare`` only with
+    ``pin_cpu`` or ``gc_off``, ``placo_python`` (when given) an interpreter that imports placo.
 
     Raises:
-        ParameterError: ``repeats`` not in 1 .. :data:`MAX_REPEATS` or ``warmup`` not in
-            0 .. :data:`MAX_WARMUP` (each repeat is a whole run, its step times all kept).
+        ParameterError: ``--pin-cpu``, ``--compare-conditions`` or ``--placo-python``.
     """
-    check_counts(repeats, warmup)
+    allowed = sorted(os.sched_getaffinity(0))
+    if pin_cpu is not None and (isinstance(pin_cpu, bool) or not isinstance(pin_cpu, int)
+                                or pin_cpu not in allowed):
+        raise ParameterError("--pin-cpu", pin_cpu, "one of the CPUs this process may run on: "
+                             + ", ".join(map(str, allowed)))
+    if compare and pin_cpu is None and not gc_off:
+        raise ParameterError("--compare-conditions", True,
+                             "with --pin-cpu N and/or --gc-off (the conditions to compare "
+                             "with the default ones)")
+    if placo_python is not None and not placo_reference.placo_python_ok(str(placo_python)):
+        raise ParameterError("--placo-python", placo_python,
+                             "a Python interpreter that runs and imports placo")
+
+
+def _pairs(scenarios: Sequence[Scenario], methods: Sequence[str] | None, placo: bool,
+           log: Log | None) -> list[tuple[Scenario, str | None]]:
+    """(scenario, method spec) of every case; None is the scenario's placo line."""
     avail = available_methods()
-    records: list[dict[str, Any]] = []
-    samples: dict[str, list[np.ndarray]] = {}
-    pairs = []
+    pairs: list[tuple[Scenario, str | None]] = []
     for sc in scenarios:
         names = list(methods) if methods else methods_for(sc, avail)
         for name in names:
@@ -273,12 +396,49 @@ def run_bench(scenarios: Sequence[Scenario], *, methods: Sequence[str] | None = 
                     log(f"bench: skip {sc.name}/{name}: not installed")
                 continue
             pairs.append((sc, name))
+        if placo and sc.model.is_spatial:
+            pairs.append((sc, None))
+    return pairs
+
+
+def run_bench(scenarios: Sequence[Scenario], *, methods: Sequence[str] | None = None,
+              repeats: int = 5, warmup: int = 1, validation: bool = True,
+              pin_cpu: int | None = None, gc_off: bool = False,
+              compare_conditions: bool = False, placo: bool = True,
+              placo_python: str | None = None, log: Log | None = _stderr) -> dict[str, Any]:
+    """Benchmark every (scenario, method) pair; returns the report (see module docstring).
+
+    With ``compare_conditions`` every case is timed twice, under the default conditions and
+    then under ``pin_cpu`` / ``gc_off``; the records say which (``conditions``).
+
+    Raises:
+        ParameterError: ``repeats`` not in 1 .. :data:`MAX_REPEATS` or ``warmup`` not in
+            0 .. :data:`MAX_WARMUP` (each repeat is a whole run, its step times all kept);
+            a bad ``pin_cpu``, ``compare_conditions`` or ``placo_python``
+            (:func:`check_conditions`).
+    """
+    check_counts(repeats, warmup)
+    check_conditions(pin_cpu, gc_off, compare_conditions, placo_python)
+    label = conditions_label(pin_cpu, gc_off)
+    runs = ([("default", None, False)] if compare_conditions else []) + [(label, pin_cpu,
+                                                                          gc_off)]
+    records: list[dict[str, Any]] = []
+    samples: dict[str, list[np.ndarray]] = {}
+    pairs = _pairs(scenarios, methods, placo, log)
     for i, (sc, name) in enumerate(pairs):
-        if log:
-            log(f"bench [{i + 1}/{len(pairs)}] {sc.name} {name} ...")
-        rec, st = bench_case(sc, name, repeats=repeats, warmup=warmup)
-        records.append(rec)
-        samples.setdefault(name, []).append(st)
+        for cond, cpu, gc_flag in runs:
+            if log:
+                log(f"bench [{i + 1}/{len(pairs)}] {sc.name} {name or 'placo'} ({cond}) ...")
+            with pinned_cpu(cpu):
+                if name is None:
+                    rec, st = placo_record(sc, repeats=repeats, warmup=warmup, gc_off=gc_flag,
+                                           python=placo_python, conditions=cond)
+                else:
+                    rec, st = bench_case(sc, name, repeats=repeats, warmup=warmup,
+                                         gc_off=gc_flag, conditions=cond)
+            records.append(rec)
+            if cond == label and st.size:
+                samples.setdefault(rec["method"], []).append(st)
     sims: list[dict[str, Any]] = []
     if validation:
         for sc in scenarios:
@@ -287,8 +447,10 @@ def run_bench(scenarios: Sequence[Scenario], *, methods: Sequence[str] | None = 
             sims.append(bench_validation(sc))
     return {
         "machine": {**machine(), "packages": package_versions()},
-        "settings": {"repeats": repeats, "warmup": warmup,
-                     "timed": "IK phase only (plan_open_loop); step = build + solve"},
+        "settings": {"repeats": repeats, "warmup": warmup, "conditions": label,
+                     "compare_conditions": compare_conditions,
+                     "timed": "IK phase only (plan_open_loop); step = build + solve, loop = "
+                              "one step's start to the next's"},
         "records": [_jsonable(r) for r in records],
         "validation": [_jsonable(s) for s in sims],
         "_samples": {k: np.concatenate(v) for k, v in samples.items()},
@@ -303,93 +465,185 @@ def _f(v: Any, fmt: str = ".3g") -> str:
     return str(v)
 
 
+def _sources(r: Mapping[str, Any]) -> str:
+    """``shortcut/backend/polish/fallback`` step counts of a QP record."""
+    c = r.get("qp_sources")
+    if not c:
+        return "no momentum rows" if r["method"] == placo_reference.LABEL else "–"
+    out = "/".join(str(c.get(k, 0)) for k in QP_SOURCES)
+    return out + (f" (+{c['none']} unanswered)" if c.get("none") else "")
+
+
+def _stats(r: Mapping[str, Any], prefix: str) -> str:
+    return " | ".join(_f(r.get(f"{prefix}{k}_us")) for k in STEP_STATS)
+
+
+def _ik_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
+    lines = [
+        "| scenario | method | step median | p99 | p99.9 | max | loop median | p99 | p99.9 | "
+        "max | build | solve | answered by " + "/".join(QP_SOURCES) + " | iterations "
+        "median, p99 | total s [min–max] | RTF | ×paper |",
+        "|---|---|" + "---:|" * 12 + "---|---:|---:|"]
+    for r in records:
+        status = "" if r["status"] == "completed" else f" ({r['status']})"
+        its = ("–" if r.get("qp_iterations_median") is None else
+               f"{_f(r['qp_iterations_median'])}, {_f(r['qp_iterations_p99'])}")
+        total = ("–" if r.get("total_s") is None else
+                 f"{_f(r['total_s'])} [{_f(r['total_min_s'])}–{_f(r['total_max_s'])}]")
+        lines.append(
+            f"| {r['scenario']} | {r['method']}{status} | {_stats(r, '')} | "
+            f"{_stats(r, 'loop_')} | {_f(r['build_median_us'])} | "
+            f"{_f(r['solve_median_us'])} | {_sources(r)} | {its} | {total} | "
+            f"{_f(r['real_time_factor'], '.1f')} | {_f(r['ratio_to_paper'], '.1f')} |")
+    return lines
+
+
+def _conditions_table(records: Sequence[Mapping[str, Any]], label: str) -> list[str]:
+    """The whole loop per step under the default conditions and under ``label``."""
+    default = {(r["scenario"], r["method"]): r for r in records
+               if r.get("conditions") == "default"}
+    lines = ["", f"## Default conditions vs {label}", "",
+             "The same cases timed one after the other in this run: first as a plain process "
+             f"(default), then {label} (see *Running the loop in real-time conditions*). Whole "
+             "loop per step, µs.", "",
+             "| scenario | method | loop median default | " + label + " | p99 default | "
+             + label + " | p99.9 default | " + label + " | max default | " + label + " |",
+             "|---|---|" + "---:|" * 8]
+    for r in records:
+        d = default.get((r["scenario"], r["method"]))
+        if r.get("conditions") != label or d is None:
+            continue
+        cells = " | ".join(f"{_f(d.get(f'loop_{k}_us'))} | {_f(r.get(f'loop_{k}_us'))}"
+                           for k in STEP_STATS)
+        lines.append(f"| {r['scenario']} | {r['method']} | {cells} |")
+    return lines
+
+
+REALTIME_TEXT = [
+    "", "## Running the loop in real-time conditions", "",
+    "Two things make a Python control loop miss a 1 ms step that its median would meet: the "
+    "scheduler moving or preempting the process, and Python's cyclic garbage collector "
+    "pausing it to walk every tracked object. In your own loop:", "",
+    "```python",
+    "import gc, os",
+    "os.sched_setaffinity(0, {1})  # this process runs on CPU 1 only (Linux)",
+    "# ... build the robot, the method, the workspaces: everything allocated once ...",
+    "gc.collect()   # collect what set-up left",
+    "gc.freeze()    # move the survivors to a permanent generation: never scanned again",
+    "gc.disable()   # no automatic collection inside the loop",
+    "try:",
+    "    for k in range(n_steps):",
+    "        ...    # state update, method.solve, commit: reference counting still frees",
+    "finally:",
+    "    gc.enable()",
+    "    gc.unfreeze()",
+    "```", "",
+    "or from the shell `taskset -c 1 python my_loop.py` (add `chrt -f 50` as root for a "
+    "real-time scheduling class, and keep CPU 1 free of other work, e.g. `isolcpus=1` on "
+    "the kernel command line). Reference counting still frees every array and result of a "
+    "step with the collector off; only reference cycles wait for the next `gc.collect()`, "
+    "which the loop can run where it has slack.", "",
+    "`uamqp bench --pin-cpu N --gc-off` does both around every timed run (the placo worker "
+    "inherits the CPU and freezes its own collector); `--compare-conditions` times every "
+    "case first as a plain process and then under those conditions, in the same run, and "
+    "adds the side-by-side table above. On a shared virtual machine pinning cannot keep "
+    "other tenants off the physical core: the tails (p99.9, max) shrink less than on a "
+    "dedicated, isolated core."]
+
+
 def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -> str:
     """The Markdown page of a report."""
     m = report["machine"]
     pk = m.get("packages", {})
+    settings = report["settings"]
+    label = settings.get("conditions", "default")
+    records = [r for r in report["records"] if r.get("conditions", "default") == label]
     lines = [
-        "# Benchmarks",
-        "",
-        "Generated by",
-        "",
-        "```",
-        command,
-        "```",
-        "",
+        "# Benchmarks", "", "Generated by", "", "```", command, "```", "",
         f"Machine: {m.get('cpu')}, {m.get('cores')} cores, {m.get('platform')}, "
         f"Python {m.get('python')}; " + ", ".join(f"{k} {v}" for k, v in pk.items()
                                                    if k != "python" and v != "not installed")
         + ".",
-        f"Repeats: {report['settings']['repeats']} timed after "
-        f"{report['settings']['warmup']} warm-up run(s). Only the IK phase is timed.",
-        "",
-        "## IK step",
-        "",
-        "Step = build + solve of one control step as recorded by the method (median, p95, "
-        "p99, max over every step of every timed repeat, in µs); loop = the whole planner "
-        "loop per step (kinematics, momentum model, recording). Total = median IK wall time "
-        "of a repeat [min–max]; RTF = task duration / total; ×paper = the paper's MATLAB "
-        "IK time / ours (only where the method is the paper's for that task).",
-        "",
-        "| scenario | method | step median | p95 | p99 | max | build | solve | loop/step | "
-        "total s [min–max] | RTF | paper s | ×paper |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|",
+        f"Repeats: {settings['repeats']} timed after {settings['warmup']} warm-up run(s); "
+        f"conditions: {label}. Only the IK phase is timed. Timings compare only within one "
+        "run of this command (the same machine, the same load): never across pages or "
+        "machines.", "",
+        "## IK step and whole loop", "",
+        "Step = build + solve of one control step as recorded by the method; loop = the whole "
+        "planner loop per step, from one step's start to the next's (state update, rows, "
+        "solve, momentum model, integration, recording): what a real-time loop pays per "
+        "step. Median, p99, p99.9 and max over every step of every timed repeat, in µs. "
+        "Answered by: the steps of one run whose answer came from the KKT shortcut, the named "
+        "backend itself, a polish of its iterate, or the fallback backend (a step answered by "
+        "the fallback is never counted as the named backend's); iterations: the named "
+        "backend's, over the steps it was called on. Total = median IK wall time of a repeat "
+        "[min–max]; RTF = task duration / total; ×paper = the paper's MATLAB IK time / ours "
+        "(only where the method is the paper's for that task).", "",
+        f"**{placo_reference.LABEL}**: placo's whole IK step "
+        "(kinematics + QP, C++) on the same robot (URDF written from uamqp's model), the same "
+        "EE position path and task axes, the same joint position and velocity limits; the "
+        "base is free and there are **no momentum rows** (no zero-reaction-torque row, no "
+        "hover model), so it is a timing reference for a compiled IK step, not the same "
+        "problem. It runs in its own interpreter (placo pins pin==3.8.0).", "",
+        *_ik_table(records),
     ]
-    for r in report["records"]:
-        status = "" if r["status"] == "completed" else f" ({r['status']})"
-        lines.append(
-            f"| {r['scenario']} | {r['method']}{status} | {_f(r['median_us'])} | "
-            f"{_f(r['p95_us'])} | {_f(r['p99_us'])} | {_f(r['max_us'])} | "
-            f"{_f(r['build_median_us'])} | {_f(r['solve_median_us'])} | "
-            f"{_f(r['loop_median_us_per_step'])} | {_f(r['total_s'])} "
-            f"[{_f(r['total_min_s'])}–{_f(r['total_max_s'])}] | "
-            f"{_f(r['real_time_factor'], '.1f')} | {_f(r['paper_s'])} | "
-            f"{_f(r['ratio_to_paper'], '.1f')} |")
     opts = {}
-    for r in report["records"]:
+    for r in records:
         if r.get("options"):
             opts.setdefault(r["method"], r["options"])
     if opts:
         lines += ["", "Solver settings and tolerances:", ""]
         for name, o in opts.items():
             lines.append(f"- `{name}`: `{json.dumps(o, sort_keys=True)}`")
-    if report.get("validation"):
-        lines += ["", "## Validation simulator", "",
-                  "Wall time per simulated second at the scenario's simulator step (RK4, "
-                  "one run on the plan of the scenario's own method).", "",
-                  "| scenario | mode | dt s | simulated s | wall s | wall s / simulated s |",
-                  "|---|---|---:|---:|---:|---:|"]
-        for s in report["validation"]:
-            lines.append(f"| {s['scenario']} | {s['mode']} | {_f(s['dt_s'])} | "
-                         f"{_f(s['simulated_s'])} | {_f(s['wall_s'])} | "
-                         f"{_f(s['wall_s_per_simulated_s'])}"
-                         + (f" ({s['note']})" if s.get("note") else "") + " |")
+    if settings.get("compare_conditions"):
+        lines += _conditions_table(report["records"], label)
+    lines += _validation_lines(report)
     if plot:
         lines += ["", f"![per-step time distributions]({plot})"]
-    lines += ["", "## How to read these numbers", "",
-              "- Medians are the figure to compare: a step takes a few microseconds, so one "
-              "context switch or cache miss shows up in p99 and max, not in the median. "
-              "p99/max say how often a 1 ms control budget could be missed, not how fast the "
-              "algebra is.",
-              "- QP rows: one strictly convex QP per step (docs/qp.md); build is the rows, "
-              "box and objective, solve the backend call plus the answer check. Spatial rows "
-              "(7-DOF and the shipped robots) run on the spatial core: their steps include "
-              "the generic per-state kinematics and momentum (RobotState), the planar rows "
-              "use the planar float path.",
-              "- max includes preemption on this shared virtual machine and pauses of "
-              "Python's garbage collector. On a robot, run the control loop in a process "
-              "pinned to a core (taskset, chrt) with the collector frozen (gc.freeze(), "
-              "gc.disable()) around it.",
-              "- ×paper compares our whole IK phase with the MATLAB time the paper reports for "
-              "the same task (a different machine, language and year); read it as an order of "
-              "magnitude, not a ranking of hardware.",
-              "- This machine may be shared: totals spread between repeats (see [min–max]); "
-              "rerun with more `--repeats` when the spread is large. Nothing in the test "
-              "suite asserts a timing.",
-              "- To get the same table on your machine run the command at the top of this "
-              "page (`uamqp bench --repeats 3`); it rewrites this file, `bench.json` and the "
-              "plot.", ""]
+    lines += REALTIME_TEXT
+    lines += _reading_notes(command)
     return "\n".join(lines)
+
+
+def _validation_lines(report: Mapping[str, Any]) -> list[str]:
+    if not report.get("validation"):
+        return []
+    lines = ["", "## Validation simulator", "",
+             "Wall time per simulated second at the scenario's simulator step (RK4, "
+             "one run on the plan of the scenario's own method).", "",
+             "| scenario | mode | dt s | simulated s | wall s | wall s / simulated s |",
+             "|---|---|---:|---:|---:|---:|"]
+    for s in report["validation"]:
+        lines.append(f"| {s['scenario']} | {s['mode']} | {_f(s['dt_s'])} | "
+                     f"{_f(s['simulated_s'])} | {_f(s['wall_s'])} | "
+                     f"{_f(s['wall_s_per_simulated_s'])}"
+                     + (f" ({s['note']})" if s.get("note") else "") + " |")
+    return lines
+
+
+def _reading_notes(command: str) -> list[str]:
+    return ["", "## How to read these numbers", "",
+            "- Medians are the figure to compare: a step takes a few microseconds, so one "
+            "context switch or cache miss shows up in p99 and max, not in the median. "
+            "p99.9/max say how often a 1 ms control budget could be missed, not how fast the "
+            "algebra is.",
+            "- QP rows: one strictly convex QP per step (docs/qp.md); build is the rows, "
+            "box and objective, solve the backend call plus the answer check. Spatial rows "
+            "(7-DOF and the shipped robots) run on the spatial core: their steps include "
+            "the generic per-state kinematics and momentum (RobotState), the planar rows "
+            "use the planar float path.",
+            "- max includes preemption on this shared virtual machine and pauses of "
+            "Python's garbage collector (see *Running the loop in real-time conditions*).",
+            "- ×paper compares our whole IK phase with the MATLAB time the paper reports for "
+            "the same task (a different machine, language and year); read it as an order of "
+            "magnitude, not a ranking of hardware.",
+            "- This machine may be shared: totals spread between repeats (see [min–max]); "
+            "rerun with more `--repeats` when the spread is large. Nothing in the test "
+            "suite asserts a timing.",
+            f"- To get the same tables on your machine run the command at the top of this "
+            f"page (`{command}`); it rewrites this file, `bench.json` and the plot. "
+            "`uamqp bench` with no scenario times every shipped one (slow: tens of minutes).",
+            ""]
 
 
 def write_report(report: dict[str, Any], out_dir: Path, doc_path: Path | None, command: str,
