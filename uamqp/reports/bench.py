@@ -184,14 +184,16 @@ def gc_frozen(gc_off: bool) -> Iterator[None]:
     if not gc_off:
         yield
         return
+    was_enabled = gc.isenabled()
     gc.collect()
     gc.freeze()
     gc.disable()
     try:
         yield
     finally:
-        gc.enable()
         gc.unfreeze()
+        if was_enabled:
+            gc.enable()
 
 
 @contextmanager
@@ -215,9 +217,9 @@ def conditions_label(pin_cpu: int | None, gc_off: bool) -> str:
     return ", ".join(parts) or "default"
 
 
-def _time_runs(make, run_plan, repeats: int, warmup: int, gc_off: bool) -> list[tuple[Plan,
-                                                                                     Any]]:
-    """(plan, method) of every timed run."""
+def _time_runs(make, run_plan, repeats: int, warmup: int, gc_off: bool
+               ) -> list[tuple[Plan, Any]]:
+    """(plan, method) of every timed run, after ``warmup`` untimed ones."""
     runs = []
     for r in range(warmup + repeats):
         method = make()
@@ -425,6 +427,7 @@ def run_bench(scenarios: Sequence[Scenario], *, methods: Sequence[str] | None = 
     records: list[dict[str, Any]] = []
     samples: dict[str, list[np.ndarray]] = {}
     pairs = _pairs(scenarios, methods, placo, log)
+    load = [os.getloadavg()[0]]
     for i, (sc, name) in enumerate(pairs):
         for cond, cpu, gc_flag in runs:
             if log:
@@ -439,6 +442,7 @@ def run_bench(scenarios: Sequence[Scenario], *, methods: Sequence[str] | None = 
             records.append(rec)
             if cond == label and st.size:
                 samples.setdefault(rec["method"], []).append(st)
+    load.append(os.getloadavg()[0])
     sims: list[dict[str, Any]] = []
     if validation:
         for sc in scenarios:
@@ -449,6 +453,7 @@ def run_bench(scenarios: Sequence[Scenario], *, methods: Sequence[str] | None = 
         "machine": {**machine(), "packages": package_versions()},
         "settings": {"repeats": repeats, "warmup": warmup, "conditions": label,
                      "compare_conditions": compare_conditions,
+                     "load_average_1min": {"start": load[0], "end": load[1]},
                      "timed": "IK phase only (plan_open_loop); step = build + solve, loop = "
                               "one step's start to the next's"},
         "records": [_jsonable(r) for r in records],
@@ -567,7 +572,7 @@ def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -
         f"Repeats: {settings['repeats']} timed after {settings['warmup']} warm-up run(s); "
         f"conditions: {label}. Only the IK phase is timed. Timings compare only within one "
         "run of this command (the same machine, the same load): never across pages or "
-        "machines.", "",
+        "machines." + _load_line(settings), "",
         "## IK step and whole loop", "",
         "Step = build + solve of one control step as recorded by the method; loop = the whole "
         "planner loop per step, from one step's start to the next's (state update, rows, "
@@ -584,7 +589,12 @@ def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -
         "EE position path and task axes, the same joint position and velocity limits; the "
         "base is free and there are **no momentum rows** (no zero-reaction-torque row, no "
         "hover model), so it is a timing reference for a compiled IK step, not the same "
-        "problem. It runs in its own interpreter (placo pins pin==3.8.0).", "",
+        "problem. It runs in its own interpreter, because placo 0.10.2 pins pin==3.8.0 "
+        "(uamqp here runs on the pin above): `python -m venv .placo && .placo/bin/pip "
+        "install placo==0.10.2`, then `uamqp bench ... --placo-python .placo/bin/python`; "
+        "without it the line says so. Its step is timed in that process "
+        "(`uamqp/reports/placo_worker.py`), pinned and with its collector off like ours "
+        "under `--pin-cpu`/`--gc-off`.", "",
         *_ik_table(records),
     ]
     opts = {}
@@ -603,6 +613,14 @@ def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -
     lines += REALTIME_TEXT
     lines += _reading_notes(command)
     return "\n".join(lines)
+
+
+def _load_line(settings: Mapping[str, Any]) -> str:
+    la = settings.get("load_average_1min")
+    if not la:
+        return ""
+    return (f" Load average (1 min) of the machine: {_f(la['start'])} at the start, "
+            f"{_f(la['end'])} at the end of the timing (other work on the same cores).")
 
 
 def _validation_lines(report: Mapping[str, Any]) -> list[str]:
