@@ -122,7 +122,10 @@ def test_default_methods_per_scenario():
     assert methods_for(three, avail) == ["gj", "egj", "qp-osqp"]
     spatial = load_scenario(shipped_dir() / "spatial" / "arm7_egj_line.yaml")
     assert methods_for(spatial, avail + ["qp-daqp", "fixed-base"]) == [
-        "egj", "gj", "qp-daqp", "fixed-base"]  # the same 3-D task, the ways people solve it
+        "egj", "gj", "qp-daqp", "fixed-base", "qp-osqp"]  # the same 3-D task, every way
+    spatial_qp = load_scenario(shipped_dir() / "spatial" / "hextilt_qp_line.yaml")
+    assert methods_for(spatial_qp, avail + ["qp-daqp", "qp-quadprog", "pink"]) == [
+        "qp-daqp", "qp-osqp", "qp-quadprog", "pink"]  # every backend and pink, same robot
     trolley = load_scenario(root / "s4_trolley_ideal.yaml", methods=known_method_names())
     assert methods_for(trolley, avail) == ["trolley"]
 

@@ -85,23 +85,32 @@ def parse_method_spec(spec: str) -> tuple[str, dict[str, Any]]:
 
 SPATIAL_PEERS = ("gj", "qp-daqp", "qp-proxqp", "fixed-base", "pink")
 """Methods timed beside a spatial scenario whose own method is ``egj``: the same task with
-the other ways people solve it (the QP on two backends, arm-only IK, pink)."""
+the other ways people solve it (the QP on two backends, arm-only IK, pink); every other
+available QP backend follows them."""
 
 
 def methods_for(scenario: Scenario, available: Sequence[str] | None = None) -> list[str]:
     """The scenario's own method, then the others that apply: on the paper's planar model
     for n >= 3 every available ``egj``, ``gj`` and ``qp-*``; on a spatial scenario whose own
-    method is ``egj``, :data:`SPATIAL_PEERS`; the trolley only for its own scenarios."""
+    method is ``egj``, :data:`SPATIAL_PEERS` then every other available ``qp-*``; on a
+    spatial QP scenario every available ``qp-*`` and pink (each backend on the same robot);
+    the trolley only for its own scenarios."""
     avail = list(available if available is not None else available_methods())
     own = scenario.method.name
     out = [own]
+    backends = sorted(m for m in avail if m.startswith("qp-"))
     if scenario.model.is_spatial:
-        others = list(SPATIAL_PEERS) if own == "egj" else []
+        if own == "egj":
+            others = list(SPATIAL_PEERS) + backends
+        elif own.startswith("qp-"):
+            others = backends + ["pink"]
+        else:
+            others = []
     elif scenario.n_joints >= 3:
-        others = ["egj", "gj"] + sorted(m for m in avail if m.startswith("qp-"))
+        others = ["egj", "gj"] + backends
     else:
         others = []
-    out += [m for m in others if m in avail and m not in out]
+    out += [m for m in dict.fromkeys(others) if m in avail and m not in out]
     return out
 
 
