@@ -229,10 +229,14 @@ def test_robot_urdf_is_the_same_robot():
     import pinocchio as pin
 
     from uamqp.reports.placo_reference import EE_LINK, NotApplicable, robot_urdf
+    from uamqp.robot.library import robots_available
     from uamqp.scenarios import load_scenario
 
     rng = np.random.default_rng(15)
-    for name in ("arm7_qp_limits_circle", "paper_counterweight_reach"):
+    names = ["arm7_qp_limits_circle", "paper_counterweight_reach"]  # unaligned axes, prismatic
+    if robots_available():
+        names.append("hextilt_qp_line")  # a URDF robot, JointModelRZ joints
+    for name in names:
         robot = load_scenario(shipped_dir() / "spatial" / f"{name}.yaml").build_robot()
         model = pin.buildModelFromXML(robot_urdf(robot), pin.JointModelFreeFlyer())
         data, ref = model.createData(), robot.model.createData()
