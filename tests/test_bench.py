@@ -159,12 +159,12 @@ def test_loop_contains_the_step_and_sources_count_every_step(tmp_path):
     """Plan.loop_time_s: each step's whole loop encloses its build + solve, and the loops add
     up to the IK wall time; Plan.qp_source names one source per QP step, none for EGJ."""
     from uamqp.methods import known_method_names, options_for
-    from uamqp.reports.bench import QP_SOURCES, _planner, qp_counts
+    from uamqp.reports.bench import QP_SOURCES, planner_for, qp_counts
     from uamqp.scenarios import load_scenario
 
     sc = load_scenario(_short_arm7(tmp_path), methods=known_method_names())
     for name in ("qp-daqp", "egj"):
-        make, run, _, _ = _planner(sc, name, options_for(name, sc.method.name,
+        make, run, _, _ = planner_for(sc, name, options_for(name, sc.method.name,
                                                          sc.method.options))
         plan = run(make())
         K = plan.steps_completed
@@ -299,3 +299,34 @@ def test_bad_timing_options_are_refused(tmp_path, capsys, monkeypatch, extra, fl
     sc.write_text(SHORT)
     assert main(["bench", str(sc), "--out", str(tmp_path / "b"), "--doc", "", *extra]) == 2
     assert flag in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("info,source,iterations", [
+    ({"qp_source": 2.0, "qp_iterations": 7.0}, "polish", 7.0),  # the formulation's keys
+    ({"qp_shortcut": 0.0, "qp_fallback": 1.0}, "fallback", None),  # the keys before them
+    ({"qp_shortcut": 1.0, "qp_fallback": 0.0}, "shortcut", None),
+])
+def test_planner_records_the_step_answer_source(tmp_path, info, source, iterations):
+    """Plan.qp_source / qp_iterations come from each step's StepResult.info, either key set."""
+    from uamqp.methods import known_method_names, options_for
+    from uamqp.reports.bench import planner_for, qp_counts
+    from uamqp.scenarios import load_scenario
+
+    sc = load_scenario(_short_arm7(tmp_path, 0.1), methods=known_method_names())
+    make, run, _, _ = planner_for(sc, "egj", options_for("egj", "egj", {}))
+    method = make()
+    exact = method.solve
+
+    def solve(*args, **kwargs):
+        res = exact(*args, **kwargs)
+        res.info.update(info)
+        return res
+
+    method.solve = solve
+    plan = run(method)
+    counts, iters = qp_counts(plan)
+    assert counts[source] == plan.steps_completed == sum(counts.values())
+    if iterations is None:
+        assert iters.size == 0
+    else:
+        assert iters.size == plan.steps_completed and (iters == iterations).all()

@@ -146,7 +146,7 @@ def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def _planner(scenario: Scenario, name: str, method_options: dict[str, Any]):
+def planner_for(scenario: Scenario, name: str, method_options: dict[str, Any]):
     """(make a fresh method, run the IK phase with it, the trajectory, n) of ``name`` with
     ``method_options`` on the scenario's robot, task and path."""
     robot, th0, trajectory, payload = prepare(scenario)
@@ -246,7 +246,7 @@ def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup
     name, overrides = parse_method_spec(method_name)
     own = options_for(name, scenario.method.name, scenario.method.options)
     method_options = {**own, **overrides}
-    make, run_plan, trajectory, n_joints = _planner(scenario, name, method_options)
+    make, run_plan, trajectory, n_joints = planner_for(scenario, name, method_options)
     runs = _time_runs(make, run_plan, repeats, warmup, gc_off)
     plan0, method0 = runs[0]
     K = plan0.steps_completed
@@ -329,7 +329,7 @@ def bench_validation(scenario: Scenario) -> dict[str, Any]:
     scenario's own method (default simulator step)."""
     settings = scenario.simulation_settings()
     robot, th0, trajectory, payload = prepare(scenario)
-    make, run_plan, _, _ = _planner(scenario, scenario.method.name,
+    make, run_plan, _, _ = planner_for(scenario, scenario.method.name,
                                     dict(scenario.method.options))
     plan = run_plan(make())
     K = max(plan.steps_completed, 2)
