@@ -26,7 +26,14 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import NullLocator  # noqa: E402
 
 from uamqp.errors import ParameterError  # noqa: E402
-from uamqp.reports.figure_io import out_path, positive_or_nan, save_figure  # noqa: E402
+from uamqp.reports.figure_io import (  # noqa: E402
+    coincidence_note,
+    coinciding_groups,
+    curve_style,
+    out_path,
+    positive_or_nan,
+    save_figure,
+)
 from uamqp.robot.model import RobotModel  # noqa: E402
 from uamqp.simulation.result import SimulationResult  # noqa: E402
 
@@ -37,24 +44,50 @@ VIEWS = (("side (x-z)", 0, 2), ("top (x-y)", 0, 1))
 _MARK_STYLE = {"color": "0.35", "linestyle": "--", "linewidth": 1.0}
 
 
-def _symlog_axis(ax: plt.Axes, series: Sequence[np.ndarray]) -> None:
-    """Symlog y axis whose linear band sits two decades below the smallest series peak, with
-    at most about five labelled decades per sign so that the tick labels stay legible."""
+SYMLOG_DECADES = 4
+"""Decades shown per sign on a symlog axis: the linear band starts this many decades below
+the largest peak (or one decade below the smallest peak, when that is higher)."""
+
+
+def symlog_linthresh(series: Sequence[np.ndarray]) -> tuple[float, int]:
+    """(linthresh, decade of the axis limit) of a symlog axis for ``series``, from the data:
+    the limit is the decade above the largest peak |y|, the linear band reaches one decade
+    below the smallest nonzero peak but at most :data:`SYMLOG_DECADES` decades below the
+    limit (a series smaller than that is drawn in the linear band, near 0). All zero or no
+    finite sample: (1, 0)."""
     peaks = [float(np.nanmax(np.abs(s))) for s in series if s.size and np.isfinite(s).any()]
     peaks = [p for p in peaks if p > 0.0]
     if not peaks:
-        ax.set_yscale("symlog", linthresh=1.0)
-        return
-    lo_dec = int(np.floor(np.log10(max(min(peaks), 1e-300)))) - 2
+        return 1.0, 0
     hi_dec = int(np.ceil(np.log10(max(peaks))))
-    lo_dec = max(lo_dec, -12, hi_dec - 14)
-    ax.set_yscale("symlog", linthresh=10.0**lo_dec)
-    step = max(1, int(np.ceil((hi_dec - lo_dec) / 5)))
-    decs = list(range(hi_dec, lo_dec - 1, -step))
+    lo_dec = max(int(np.floor(np.log10(min(peaks)))) - 1, hi_dec - SYMLOG_DECADES)
+    lo_dec = min(lo_dec, hi_dec - 1)
+    return 10.0**lo_dec, hi_dec
+
+
+def _symlog_axis(ax: plt.Axes, series: Sequence[np.ndarray]) -> None:
+    """Symlog y axis with the linear band from :func:`symlog_linthresh`, labelled at 0 and at
+    the decades above the band (at most three per sign), so that no two labels touch."""
+    linthresh, hi_dec = symlog_linthresh(series)
+    lo_dec = int(round(np.log10(linthresh)))
+    ax.set_yscale("symlog", linthresh=linthresh, linscale=0.6)
+    decs = list(range(hi_dec, lo_dec, -max(1, int(np.ceil((hi_dec - lo_dec) / 3)))))
     ticks = sorted([-(10.0**d) for d in decs] + [0.0] + [10.0**d for d in decs])
     ax.set_yticks(ticks)
     ax.yaxis.set_minor_locator(NullLocator())
     ax.set_ylim(-(10.0**hi_dec), 10.0**hi_dec)
+
+
+def _legend_above(ax: plt.Axes, handles: Sequence[object] | None = None,
+                  labels: Sequence[str] | None = None, ncol: int | None = None) -> None:
+    """The panel's legend in one or two rows just above the panel (never on the curves)."""
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    if not handles:
+        return
+    ax.legend(handles, labels, loc="lower left", bbox_to_anchor=(0.0, 1.0),
+              ncol=ncol or len(handles), fontsize=7.5, frameon=False, borderaxespad=0.2,
+              handlelength=2.2, columnspacing=1.2)
 
 
 # --------------------------------------------------------------------------------------------
@@ -246,8 +279,8 @@ def chain_points(robot: RobotModel, q: np.ndarray, data: pin.Data) -> np.ndarray
 
 
 def _snapshots(robot: RobotModel, sim: SimulationResult, frames: int
-               ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """(chain points, B, UAV body x axis) at ``frames`` instants evenly spread in time."""
+               ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
+    """(chain points, B, UAV body x axis, t) at ``frames`` instants evenly spread in time."""
     data = robot.model.createData()
     idx = np.unique(np.linspace(0, len(sim.t) - 1, max(frames, 2)).round().astype(int))
     out = []
@@ -255,35 +288,49 @@ def _snapshots(robot: RobotModel, sim: SimulationResult, frames: int
         q = robot.configuration(sim.theta[k], sim.q_base[k])
         pts = chain_points(robot, q, data)
         R = data.oMf[robot.uav_frame].rotation
-        out.append((pts, pts[0], R[:, 0]))
+        out.append((pts, pts[0], R[:, 0], float(sim.t[k])))
     return out
 
 
 def plot_strobe_views(path: str | Path, robot: RobotModel, sim: SimulationResult, *,
                       title: str = "", frames: int = 10) -> Path:
     """Side and top projections of the UAV (a bar along its body x axis through B), the arm
-    and the EE paths, at ``frames`` instants (light to dark in time)."""
+    and the EE paths, at ``frames`` instants coloured by time (viridis, with its colour bar
+    in s); one legend for both views below them."""
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
     p = out_path(path)
     snaps = _snapshots(robot, sim, frames)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
-    shades = np.linspace(0.25, 1.0, len(snaps))
+    fig, axes = plt.subplots(1, 2, figsize=(11.5, 5.6), layout="constrained")
+    t0, t1 = float(sim.t[0]), float(sim.t[-1])
+    norm = Normalize(vmin=t0, vmax=t1 if t1 > t0 else t0 + 1.0)
+    cmap = plt.get_cmap("viridis")
     for ax, (label, i, j) in zip(axes, VIEWS):
-        for (pts, B, bx), s in zip(snaps, shades):
-            col = plt.cm.viridis(s)
+        for pts, B, bx, tk in snaps:
+            col = cmap(norm(tk))
             ends = np.array([B - UAV_HALF_WIDTH_M * bx, B + UAV_HALF_WIDTH_M * bx])
             ax.plot(ends[:, i], ends[:, j], color=col, lw=3, solid_capstyle="round")
             ax.plot(pts[:, i], pts[:, j], "-o", color=col, lw=1.2, ms=2.5)
+        ax.plot(sim.ee[:, i], sim.ee[:, j], "-", color="k", lw=2.2, label="simulated EE",
+                zorder=5)
         if np.isfinite(sim.ee_des).all():
-            ax.plot(sim.ee_des[:, i], sim.ee_des[:, j], "--", color="tab:red", lw=1.0,
-                    label="desired EE")
-        ax.plot(sim.ee[:, i], sim.ee[:, j], "-", color="k", lw=0.8, label="simulated EE")
+            ax.plot(sim.ee_des[:, i], sim.ee_des[:, j], "--", color="tab:red", lw=1.2,
+                    label="desired EE", zorder=6)
         ax.set_xlabel("xyz"[i] + " [m]")
         ax.set_ylabel("xyz"[j] + " [m]")
         ax.set_title(label)
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, lw=0.3)
-    axes[0].legend(loc="best", fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    handles += [Line2D([], [], color=cmap(0.6), lw=3), Line2D([], [], color=cmap(0.6),
+                                                              marker="o", ms=3, lw=1.2)]
+    labels += ["UAV body (B, body x axis)", "arm: joints and links"]
     fig.suptitle(title or "strobe")
+    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=list(axes), label="t [s]",
+                 shrink=0.85)
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=9,
+               frameon=False)
     return save_figure(fig, p)
 
 
@@ -291,52 +338,75 @@ def plot_time_series(path: str | Path, sim: SimulationResult, *, title: str = ""
                      joint_names: tuple[str, ...] = (), marks: Sequence[float] | None = None
                      ) -> Path:
     """Six panels over time: arm coordinates, base translation of B, attitude change (roll,
-    pitch, yaw), reaction torque per body axis and its norm (symlog), EE error (log).
-    ``marks`` are instants (s) drawn as vertical dashed lines on every panel (the grasp)."""
+    pitch, yaw), reaction torque per body axis and its norm (symlog, :func:`_symlog_axis`),
+    the inputs U1 (thrust) and U2..U4 (body torques, right axis), EE error (log). Every panel
+    has its legend above it. ``marks`` are instants (s) drawn as vertical dashed lines on
+    every panel (the grasp)."""
     p = out_path(path)
     t = sim.t
-    fig, ax = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
+    fig, ax = plt.subplots(3, 2, figsize=(12, 10), sharex=True)
     for k in range(sim.theta.shape[1]):
         ax[0, 0].plot(t, sim.theta[:, k], lw=1, label=joint_names[k] if joint_names else
                       f"q{k + 1}")
     ax[0, 0].set_ylabel("arm coordinates [rad | m]")
-    ax[0, 0].legend(fontsize=6, ncol=2)
     d = sim.r_B - sim.r_B[0]
     for k, c in enumerate("xyz"):
         ax[0, 1].plot(t, d[:, k], lw=1, label=f"d{c}")
     ax[0, 1].set_ylabel("UAV CoG motion [m]")
-    ax[0, 1].legend(fontsize=7)
     drpy = sim.rpy - sim.rpy[0]
     for k, c in enumerate(("roll", "pitch", "yaw")):
         ax[1, 0].plot(t, drpy[:, k], lw=1, label=c)
     ax[1, 0].set_ylabel("attitude change [rad]")
-    ax[1, 0].legend(fontsize=7)
     for k, c in enumerate("xyz"):
         ax[1, 1].plot(t, sim.tau[:, k], lw=1, label=f"tau_{c}")
     ax[1, 1].plot(t, sim.tau_norm, "k", lw=0.8, label="|tau|")
     _symlog_axis(ax[1, 1], [sim.tau[:, k] for k in range(3)] + [sim.tau_norm])
     ax[1, 1].set_ylabel("reaction torque, body [N m]")
-    ax[1, 1].legend(fontsize=7)
-    for k, lab in enumerate(("U1 [N]",)):
-        ax[2, 0].plot(t, sim.U[:, k], lw=1, label=lab)
-    ax2 = ax[2, 0].twinx()
-    for k, c in enumerate(("U2", "U3", "U4"), start=1):
-        ax2.plot(t, sim.U[:, k], lw=0.8, ls="--", label=f"{c} [N m]")
-    ax[2, 0].set_ylabel("thrust U1 [N]")
-    ax2.set_ylabel("body torques [N m]")
-    ax2.legend(fontsize=7, loc="upper right")
+    twin = _plot_inputs(ax[2, 0], t, sim.U)
     err = positive_or_nan(sim.ee_error) if np.isfinite(sim.ee_des).all() else None
     if err is not None and np.isfinite(err).any():
-        ax[2, 1].semilogy(t, err, lw=1)
+        ax[2, 1].semilogy(t, err, lw=1, label="|EE - desired EE|")
     ax[2, 1].set_ylabel("EE error [m]")
     for a in ax[2]:
         a.set_xlabel("t [s]")
     for a in ax.flat:
         a.grid(True, lw=0.3)
-    _draw_marks(list(ax.flat), marks)
+    _draw_marks(list(ax.flat) + [twin], marks)
+    for a in (ax[0, 0], ax[0, 1], ax[1, 0], ax[1, 1], ax[2, 1]):
+        _legend_above(a, ncol=min(len(a.get_lines()), 7) or None)
     fig.suptitle(title or "time series")
-    fig.tight_layout()
+    fig.tight_layout(h_pad=2.2)
+    _offsets_into_labels(fig, list(ax.flat) + [twin])
+    fig.tight_layout(h_pad=2.2, w_pad=2.0)
     return save_figure(fig, p)
+
+
+def _offsets_into_labels(fig: plt.Figure, axes: Sequence[plt.Axes]) -> None:
+    """Move each y axis' offset or scale text ("1e-6", "+5.886e1") from the top of the axis,
+    where the legend above the panel sits, into its label: "attitude change [rad] x 1e-6"."""
+    fig.canvas.draw()
+    for a in axes:
+        off = a.yaxis.get_offset_text()
+        text = off.get_text()
+        if text:
+            off.set_visible(False)
+            a.set_ylabel(f"{a.get_ylabel()} \u00d7 {text.replace(chr(0x2212), '-')}")
+
+
+def _plot_inputs(ax: plt.Axes, t: np.ndarray, U: np.ndarray) -> plt.Axes:
+    """U1 [N] on ``ax``, U2..U4 [N m] on a right-hand twin axis, each with its own colour and
+    one legend (above the panel) naming all four; returns the twin axis."""
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    ax.plot(t, U[:, 0], lw=1.2, color=colors[0], label="U1 thrust [N] (left)")
+    twin = ax.twinx()
+    for k, (c, ls) in enumerate(zip(("U2", "U3", "U4"), ("--", "-.", ":")), start=1):
+        twin.plot(t, U[:, k], lw=1.0, ls=ls, color=colors[k], label=f"{c} [N m]")
+    ax.set_ylabel("thrust U1 [N]")
+    twin.set_ylabel("U2..U4 [N m]")
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = twin.get_legend_handles_labels()
+    _legend_above(ax, h1 + h2, l1 + l2)
+    return twin
 
 
 def comparison_series(sim: SimulationResult) -> dict[str, np.ndarray]:
@@ -346,29 +416,48 @@ def comparison_series(sim: SimulationResult) -> dict[str, np.ndarray]:
             "rot": sim.attitude_change()[2], "tau": sim.tau_norm}
 
 
+COMPARISON_ROWS = (("err", "EE error [m]", "log"), ("dx", "UAV dx [m]", "linear"),
+                   ("dy", "UAV dy [m]", "linear"), ("dz", "UAV dz [m]", "linear"),
+                   ("rot", "UAV rotation [rad]", "linear"),
+                   ("tau", "|reaction torque| [N m]", "log"))
+"""(series key, y label, scale) of the panels of :func:`plot_comparison`, top to bottom."""
+
+
 def plot_comparison(path: str | Path, sims: Mapping[str, SimulationResult], *, title: str
                     ) -> Path:
-    """One colour per method: EE error (log), the UAV CoG's dx, dy, dz, its rotation angle
-    |log3(R_0^T R)| and the reaction torque's norm (log), over time."""
+    """One curve per method: EE error (log), the UAV CoG's dx, dy, dz, its rotation angle
+    |log3(R_0^T R)| and the reaction torque's norm (log), over time.
+
+    Each method has its own colour, line style and marker (:func:`curve_style`), so that
+    methods whose curves coincide all stay visible; one legend for every panel sits above
+    them, with a note naming the methods whose curves agree to within
+    :data:`~uamqp.reports.figure_io.COINCIDE_REL` of their scale on every panel
+    (:func:`coinciding_groups`), e.g. "egj = qp-daqp to 1e-9"."""
     p = out_path(path)
-    rows = (("err", "EE error [m]", "log"), ("dx", "UAV dx [m]", "linear"),
-            ("dy", "UAV dy [m]", "linear"), ("dz", "UAV dz [m]", "linear"),
-            ("rot", "UAV rotation [rad]", "linear"), ("tau", "|reaction torque| [N m]", "log"))
+    rows = COMPARISON_ROWS
     fig, axes = plt.subplots(len(rows), 1, sharex=True, figsize=(9.0, 14.0))
-    for name, sim in sims.items():
-        s = comparison_series(sim)
+    series = {name: comparison_series(sim) for name, sim in sims.items()}
+    for k, (name, s) in enumerate(series.items()):
+        style = curve_style(k, len(s["t"]), len(series))
         for ax, (key, _, scale) in zip(axes, rows):
             y = positive_or_nan(s[key]) if scale == "log" else s[key]
-            ax.plot(s["t"], y, lw=1, label=name)
+            ax.plot(s["t"], y, label=name, **style)
     for ax, (_, label, scale) in zip(axes, rows):
         ax.set_ylabel(label)
         ax.grid(True, lw=0.3)
         if scale == "log":
             ax.set_yscale("log")
-    axes[0].legend(fontsize=8, ncol=min(len(sims), 4))
     axes[-1].set_xlabel("t [s]")
+    handles, labels = axes[0].get_legend_handles_labels()
+    note = coincidence_note(coinciding_groups(
+        {n: [s[key] for key, _, _ in rows] for n, s in series.items()}))
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.955 - 0.012 * note.count("\n")))
+    top = axes[0].get_position().y1
+    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, top + 0.002),
+               ncol=min(len(labels), 6), fontsize=9, frameon=False, handlelength=3.2)
+    if note:
+        fig.text(0.5, top + 0.026, note, ha="center", va="bottom", fontsize=9, color="0.2")
     return save_figure(fig, p)
 
 

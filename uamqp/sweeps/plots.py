@@ -1,6 +1,11 @@
 """The sweep's figures: each figure of interest against one axis (a line per method), heat
 maps over the first two numeric grid axes (one per line value), and histograms of the
-Monte Carlo samples (one per line value, overlaid)."""
+Monte Carlo samples (one per line value, overlaid).
+
+Lines and histograms that coincide (egj and the QP often do) stay visible: each has its own
+colour, line style and hollow marker (:func:`~uamqp.reports.figure_io.curve_style`), the
+legend sits outside the axes, and a note under the title names the lines that agree
+(:func:`~uamqp.reports.figure_io.coinciding_groups`)."""
 
 from __future__ import annotations
 
@@ -15,12 +20,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from uamqp.reports.figure_io import (  # noqa: E402
+    LINE_STYLES,
+    coincidence_note,
+    coinciding_groups,
+    curve_style,
+    save_figure,
+)
 from uamqp.sweeps.execute import SweepRun  # noqa: E402
 from uamqp.sweeps.groups import groups, line_axes, line_label  # noqa: E402
-
-_MARKERS = ("o", "s", "^", "D", "v", "P")
-_STYLES = ("-", "--", ":", "-.")
-"""Marker and line style per line, so that coinciding lines (egj and the QP) both show."""
 
 
 def _safe(key: str) -> str:
@@ -54,22 +62,35 @@ def write_sweep_plots(sr: SweepRun, out: Path) -> dict[str, Path]:
 def _line_plot(sr: SweepRun, fig: str, x: str, lines: list[str], path: Path) -> Path:
     g = groups(sr, fig, x, lines)
     f, ax = plt.subplots(figsize=(6.4, 4.2))
+    curves: dict[str, list[np.ndarray]] = {}
     for k, (lv, d) in enumerate(g.items()):
         xs = sorted(d)
         ys = [np.nanmax(d[v]) if np.isfinite(d[v]).any() else math.nan for v in xs]
-        ax.plot(xs, ys, marker=_MARKERS[k % len(_MARKERS)], ls=_STYLES[k % len(_STYLES)],
-                label=lv if lines else None)
+        style = curve_style(k, len(xs), len(g))
+        style.update(markevery=None, markersize=7.0 - 0.5 * (k % 4))
+        ax.plot(xs, ys, label=lv if lines else None, **style)
+        curves[str(lv)] = [np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)]
     _log(ax, sr, [v for d in g.values() for vals in d.values() for v in vals])
     ax.set_xlabel(x)
     ax.set_ylabel(fig)
-    ax.set_title(f"{sr.sweep.spec.name}: {fig}")
     ax.grid(True, alpha=0.3)
+    _title_and_legend(f, ax, f"{sr.sweep.spec.name}: {fig}", lines, curves)
+    return _save(f, path)
+
+
+def _title_and_legend(f: Any, ax: Any, title: str, lines: list[str],
+                      curves: dict[str, list[np.ndarray]]) -> None:
+    """Title, the note naming coinciding lines under it, the legend outside on the right."""
+    note = coincidence_note(coinciding_groups(curves)) if len(curves) > 1 else ""
+    ax.set_title(title + (f"\n{note}" if note else ""), fontsize=10 if note else None)
     if lines:
-        ax.legend(title=", ".join(k.rsplit(".", 1)[-1] for k in lines), fontsize=8)
+        ax.legend(title=", ".join(k.rsplit(".", 1)[-1] for k in lines), fontsize=8,
+                  loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+
+
+def _save(f: Any, path: Path) -> Path:
     f.tight_layout()
-    f.savefig(path, dpi=110)
-    plt.close(f)
-    return path
+    return save_figure(f, path)
 
 
 def _log(ax: Any, sr: SweepRun, values: list[float]) -> None:
@@ -108,10 +129,7 @@ def _heat_maps(sr: SweepRun, fig: str, kx: str, ky: str, lines: list[str], out: 
         ax.set_title(f"{sw.spec.name}: {fig}" + (f" ({lv})" if lv != "" else ""))
         f.tight_layout()
         suffix = f"_{_safe(lv).replace(' = ', '_').replace(', ', '_')}" if lv else ""
-        path = out / f"{_safe(fig)}_heatmap{suffix}.png"
-        f.savefig(path, dpi=110)
-        plt.close(f)
-        paths.append(path)
+        paths.append(_save(f, out / f"{_safe(fig)}_heatmap{suffix}.png"))
     return paths
 
 
@@ -124,20 +142,20 @@ def _distribution(sr: SweepRun, fig: str, lines: list[str], path: Path) -> Path:
     log = sr.sweep.spec.plot.log_y and v.size and (v > 0).all()
     bins = (np.geomspace(v.min(), v.max() * 1.0001, 25) if log and v.min() < v.max()
             else 25)
+    curves: dict[str, list[np.ndarray]] = {}
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, (lv, d) in enumerate(g.items()):
-        x = np.array([y for vals in d.values() for y in vals], dtype=float)
-        x = x[np.isfinite(x)]
+        case_values = np.array([y for vals in d.values() for y in vals], dtype=float)
+        curves[str(lv)] = [case_values]
+        x = case_values[np.isfinite(case_values)]
         if x.size:
-            ax.hist(x, bins=bins, histtype="step", lw=1.6, ls=_STYLES[k % len(_STYLES)],
+            ax.hist(x, bins=bins, histtype="step", lw=max(0.9, 2.4 - 0.4 * k),
+                    ls=LINE_STYLES[k % len(LINE_STYLES)], color=colors[k % len(colors)],
                     label=lv if lines else None)
     if log:
         ax.set_xscale("log")
     ax.set_xlabel(fig)
     ax.set_ylabel("cases")
-    ax.set_title(f"{sr.sweep.spec.name}: {fig} over {sr.sweep.spec.samples} samples")
-    if lines:
-        ax.legend(fontsize=8)
-    f.tight_layout()
-    f.savefig(path, dpi=110)
-    plt.close(f)
-    return path
+    _title_and_legend(f, ax, f"{sr.sweep.spec.name}: {fig} over {sr.sweep.spec.samples} "
+                      "samples", lines, curves)
+    return _save(f, path)
