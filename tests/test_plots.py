@@ -5,6 +5,7 @@ comparison panels carry the record's series."""
 
 import dataclasses
 
+import matplotlib.colors
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -168,8 +169,16 @@ def test_strobe_of_a_free_flyer_has_side_and_top_views(tmp_path, figures):
     rec = synthetic_run(ff)
     out = plot_strobe(tmp_path / "ff.png", ff, rec, title="free flyer", frames=5)
     assert_png(out)
-    axes = figures[-1].axes
+    fig = figures[-1]
+    axes = [ax for ax in fig.axes if ax.get_title()]
     assert [ax.get_title() for ax in axes] == ["side (x-z)", "top (x-y)"]
+    # time has a colour bar, in s, spanning the run; one legend for both views
+    (cbar,) = [ax for ax in fig.axes if ax not in axes]
+    assert cbar.get_ylabel() == "t [s]"
+    assert cbar.get_ylim() == pytest.approx((rec.t[0], rec.t[-1]))
+    (legend,) = fig.legends
+    assert {"simulated EE", "desired EE", "UAV body (B, body x axis)",
+            "arm: joints and links"} == {t.get_text() for t in legend.get_texts()}
     for ax, (i, j) in zip(axes, [(0, 2), (0, 1)]):
         (ee,) = _lines(ax, label="simulated EE")
         np.testing.assert_allclose(ee.get_xydata(), rec.ee[:, [i, j]], atol=0)
@@ -179,6 +188,12 @@ def test_strobe_of_a_free_flyer_has_side_and_top_views(tmp_path, figures):
         idx = np.unique(np.linspace(0, len(rec.t) - 1, 5).round().astype(int))
         tips = np.array([ln.get_xydata()[-1] for ln in chains])
         np.testing.assert_allclose(tips, rec.ee[idx][:, [i, j]], atol=1e-12)
+        # each snapshot has the colour of its instant on the colour bar
+        viridis = matplotlib.colormaps["viridis"]
+        for ln, k in zip(chains, idx):
+            frac = (rec.t[k] - rec.t[0]) / (rec.t[-1] - rec.t[0])
+            np.testing.assert_allclose(matplotlib.colors.to_rgba(ln.get_color()),
+                                       viridis(frac), atol=1e-12)
 
 
 def test_time_series(tmp_path, sim, figures):
@@ -200,13 +215,71 @@ def test_time_series(tmp_path, sim, figures):
     np.testing.assert_allclose(err_ax.get_lines()[0].get_ydata(), sim.ee_error, rtol=1e-12)
     for ax in fig.axes[:6]:  # the mark on every panel
         assert _has_vline(ax, 1.6)
+    # a legend on every panel, above the axes (never on the curves)
+    for ax in fig.axes[:6]:
+        leg = ax.get_legend()
+        assert leg is not None, ax.get_ylabel()
+        assert leg.get_window_extent().y0 >= ax.get_window_extent().y1 - 1.0
+    # U1..U4: each in the one legend of the inputs panel, each with its own colour
+    u_ax = next(ax for ax in fig.axes if ax.get_ylabel().startswith("thrust U1"))
+    labels = [t.get_text() for t in u_ax.get_legend().get_texts()]
+    assert [lab.split()[0] for lab in labels] == ["U1", "U2", "U3", "U4"]
+    twin = next(ax for ax in fig.axes if ax.get_ylabel().startswith("U2..U4"))
+    u_lines = u_ax.get_lines()[:1] + twin.get_lines()[:3]
+    assert len({matplotlib.colors.to_hex(ln.get_color()) for ln in u_lines}) == 4
+    for k, ln in enumerate(u_lines):
+        np.testing.assert_allclose(ln.get_ydata(), sim.U[:, k], atol=0)
+
+
+def _tick_labels_overlap(fig, ax) -> list[tuple[str, str]]:
+    """Pairs of visible y tick labels of ``ax`` whose drawn boxes overlap."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)  # the saved figure is closed: draw it on a new canvas
+    canvas.draw()
+    r = canvas.get_renderer()
+    boxes = [(t.get_text(), t.get_window_extent(r)) for t in ax.get_yticklabels()
+             if t.get_visible() and t.get_text()]
+    return [(a, b) for i, (a, ba) in enumerate(boxes) for b, bb in boxes[i + 1:]
+            if ba.overlaps(bb)]
+
+
+@pytest.mark.parametrize("peaks", [(4e-5, 1e-5, 1.2e-7), (1.7e-4, 0.0, 0.0),
+                                   (0.5, 3e-3, 1e-14)])
+def test_reaction_torque_axis_labels_do_not_overprint(tmp_path, sim, figures, peaks):
+    """The 7-DOF arm's torques (tau_z 300 x below tau_y) put the old symlog labels 10^-8, 0,
+    -10^-8 on top of one another; the linear band now comes from the data."""
+    s = np.sin(np.linspace(0, 6 * np.pi, sim.t.size))
+    tau = np.column_stack([p * s for p in peaks])
+    run = dataclasses.replace(sim, tau=tau)
+    plot_time_series(tmp_path / "tau.png", run, title="torques")
+    fig = figures[-1]
+    tau_ax = next(ax for ax in fig.axes if ax.get_ylabel().startswith("reaction torque"))
+    linthresh = tau_ax.yaxis.get_transform().linthresh
+    assert linthresh == plots.symlog_linthresh(list(tau.T) + [run.tau_norm])[0]
+    top = max(np.max(np.abs(tau)), np.max(run.tau_norm))
+    assert tau_ax.get_ylim()[1] >= top  # nothing clipped
+    assert linthresh >= top * 10.0 ** -(plots.SYMLOG_DECADES + 1)  # at most ~4 decades shown
+    assert _tick_labels_overlap(fig, tau_ax) == []
+
+
+def test_symlog_linthresh_from_the_data():
+    f = plots.symlog_linthresh
+    # one decade under the smallest peak, limit the decade over the largest
+    assert f([np.array([4e-5, -3e-5]), np.array([1.2e-7])]) == (pytest.approx(1e-8), -4)
+    # a series of rounding noise does not stretch the axis over 14 decades
+    assert f([np.array([0.5]), np.array([1e-14])]) == (pytest.approx(1e-4), 0)
+    # zeros are not peaks; nothing at all gives a plain axis
+    assert f([np.array([1.7e-4]), np.zeros(3)]) == (pytest.approx(1e-5), -3)
+    assert f([np.zeros(3), np.array([np.nan])]) == (1.0, 0)
 
 
 def test_comparison(tmp_path, robot, sim, figures):
     egj = synthetic_run(robot, torque_scale=1e-4)
     out = plot_comparison(tmp_path / "cmp.png", {"gj": sim, "egj": egj}, title="comparison")
     assert_png(out)
-    axes = figures[-1].axes
+    fig = figures[-1]
+    axes = fig.axes
     assert len(axes) == 6
     for ax in axes:
         assert [ln.get_label() for ln in ax.get_lines()] == ["gj", "egj"]
@@ -216,6 +289,48 @@ def test_comparison(tmp_path, robot, sim, figures):
     assert np.nanmax(tau_egj) == pytest.approx(1e-4 * np.nanmax(tau_gj))
     dx = axes[1].get_lines()[0].get_ydata()
     np.testing.assert_allclose(dx, sim.r_B[:, 0] - sim.r_B[0, 0], atol=0)
+    # one legend for all panels, outside (above) them; no coincidence note: tau differs
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == ["gj", "egj"]
+    assert legend.get_window_extent().y0 >= axes[0].get_window_extent().y1
+    assert not [t for t in fig.texts if "=" in t.get_text()]
+
+
+def _style(ln):
+    return (matplotlib.colors.to_hex(ln.get_color()), str(ln.get_linestyle()),
+            ln.get_marker())
+
+
+def test_comparison_of_coinciding_methods_shows_each(tmp_path, robot, sim, figures):
+    """egj, qp-daqp and qp-proxqp draw one curve: each keeps its own colour, line style and
+    marker (markers at shifted samples), and the figure says that they agree and to what."""
+    egj = synthetic_run(robot, torque_scale=1e-4)
+    daqp = dataclasses.replace(egj, tau=egj.tau * (1 + 3e-10))
+    prox = dataclasses.replace(egj, tau=egj.tau * (1 - 4e-8))
+    sims = {"gj": sim, "egj": egj, "qp-daqp": daqp, "qp-proxqp": prox}
+    plot_comparison(tmp_path / "same.png", sims, title="same")
+    fig = figures[-1]
+    for ax in fig.axes:
+        lines = ax.get_lines()
+        assert len({_style(ln) for ln in lines}) == len(sims)
+        assert len({str(ln.get_markevery()) for ln in lines}) == len(sims)
+    notes = [t.get_text() for t in fig.texts]
+    assert "egj = qp-daqp = qp-proxqp to 1e-7 (drawn over each other)" in notes
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == list(sims)
+
+
+def test_coinciding_groups_from_the_data():
+    from uamqp.reports.figure_io import coincidence_note, coinciding_groups
+
+    a = np.linspace(1.0, 2.0, 50)
+    groups = coinciding_groups({"a": [a, a], "b": [a * (1 + 2e-9), a], "c": [a * 1.1, a],
+                                "d": [a[:-1], a[:-1]]})
+    assert [m for m, _ in groups] == [["a", "b"]]
+    assert groups[0][1] == pytest.approx(2e-9, rel=1e-6)
+    assert coincidence_note(groups) == "a = b to 1e-8 (drawn over each other)"
+    assert coincidence_note(coinciding_groups({"x": [a], "y": [a.copy()]})) == \
+        "x = y exactly (drawn over each other)"
+    assert coinciding_groups({"x": [a], "y": [2 * a]}) == []
 
 
 def test_step_times(tmp_path, figures):
