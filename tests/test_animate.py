@@ -97,14 +97,16 @@ def test_html_holds_the_scene_by_name(animated):
     _, out, _, cmds, _ = animated
     assert out.is_file() and out.stat().st_size < 3e6
     objects = {c["path"] for c in cmds if c["type"] == "set_object"}
-    expected = ({"/meshcat/uav/hub", "/meshcat/ee", "/meshcat/ee_des", "/meshcat/floor_grid",
-                 "/meshcat/paths/desired_ee", "/meshcat/paths/actual_ee",
-                 "/meshcat/paths/uav_cog"}
+    expected = ({"/meshcat/uav/hub", "/meshcat/ee/ball", "/meshcat/ee_des/ball",
+                 "/meshcat/floor_grid"}
+                | {f"/meshcat/paths/{v}/{p}" for v in ("fit_uav", "fit_ee")
+                   for p in ("desired_ee", "actual_ee", "uav_cog")}
                 | {f"/meshcat/uav/rotor_{k}" for k in range(1, 5)}
-                | {f"/meshcat/arm/joint_{i}" for i in range(1, 4)}
-                | {f"/meshcat/arm/link_{i}" for i in range(1, 4)} | {"/meshcat/arm/link_ee"})
+                | {f"/meshcat/arm/joint_{i}/ball" for i in range(1, 4)}
+                | {f"/meshcat/arm/link_{i}/rod" for i in range(1, 4)}
+                | {"/meshcat/arm/link_ee/rod"})
     assert expected <= objects
-    # every animated node is drawn (the UAV group through its parts)
+    # every animated node is drawn (through its parts: the UAV, the arm's balls and rods)
     for path in _tracks(cmds):
         assert path in objects or any(o.startswith(path + "/") for o in objects)
 
@@ -384,3 +386,99 @@ def test_free_flyer_with_cog_off_the_root_origin(tmp_path):
     idx = frame_indices(tab["t"], FPS)
     np.testing.assert_allclose(fr.uav[:, :3, 3], np.column_stack([tab[c][idx] for c in "xyz"]),
                                atol=1e-12)
+
+
+# -- what the page shows: thick paths, two views, its own controls, a legend -------------------
+def _geometry(cmds: list[dict], path: str) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices (V, 3), triangles (T, 3)) of the mesh set at ``path``."""
+    (cmd,) = [c for c in cmds if c["type"] == "set_object" and c["path"] == path]
+    data = cmd["object"]["geometries"][0]["data"]
+    verts = np.frombuffer(data["attributes"]["position"]["array"].data, dtype=np.float32)
+    tris = np.frombuffer(data["index"]["array"].data, dtype=np.uint32)
+    return verts.reshape(-1, 3).astype(float), tris.reshape(-1, 3)
+
+
+def _distance_to_polyline(pts: np.ndarray, line: np.ndarray) -> np.ndarray:
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    t = np.clip(np.einsum("pkj,kj->pk", pts[:, None] - a[None], ab)
+                / np.maximum(np.einsum("kj,kj->k", ab, ab), 1e-300), 0.0, 1.0)
+    closest = a[None] + t[..., None] * ab[None]
+    return np.min(np.linalg.norm(pts[:, None] - closest, axis=2), axis=1)
+
+
+def test_tube_mesh_surrounds_its_path():
+    from uamqp.reports.animate import tube_mesh
+
+    s = np.linspace(0.0, 1.0, 50)
+    path = np.column_stack([0.03 * np.cos(4 * s), 0.03 * np.sin(4 * s), 0.01 * s])
+    path = np.vstack([path[:1], path])  # a repeated point is dropped, not a NaN ring
+    verts, tris = tube_mesh(path, 1e-3, sides=8)
+    assert verts.shape == (50 * 8, 3) and np.isfinite(verts).all()
+    assert tris.shape == (2 * 8 * 49, 3) and tris.max() == verts.shape[0] - 1
+    rings = verts.reshape(50, 8, 3)
+    np.testing.assert_allclose(rings.mean(axis=1), path[1:], atol=1e-12)  # centred
+    np.testing.assert_allclose(np.linalg.norm(rings - path[1:, None], axis=2), 1e-3,
+                               rtol=1e-9)
+    # each ring is normal to the path's local direction
+    tang = np.gradient(path[1:], axis=0)
+    tang /= np.linalg.norm(tang, axis=1, keepdims=True)
+    np.testing.assert_allclose(np.einsum("kj,kij->ki", tang, rings - path[1:, None]), 0.0,
+                               atol=1e-12)
+
+
+def test_each_view_has_tubes_a_few_pixels_thick(animated):
+    """The EE path drawn in each view is a tube of TUBE_FRACTION of the view's radius around
+    the simulated path (about 3 px in an 800 px window): visible at cm scale."""
+    from uamqp.reports.animate import TUBE_FRACTION, TUBE_SIDES, camera_views
+
+    _, _, _, cmds, fr = animated
+    views = camera_views(fr)
+    for view, v in views.items():
+        verts, _ = _geometry(cmds, f"/meshcat/paths/{view}/actual_ee")
+        rings = verts.reshape(-1, TUBE_SIDES, 3)
+        centres = rings.mean(axis=1)  # on the simulated path (float32 vertices)
+        assert _distance_to_polyline(centres, fr.path_ee).max() < 1e-6
+        np.testing.assert_allclose(np.linalg.norm(rings - centres[:, None], axis=2),
+                                   TUBE_FRACTION * v["radius_m"], rtol=1e-4, atol=1e-6)
+    assert views["fit_ee"]["tube_radius_m"] < 0.5 * views["fit_uav"]["tube_radius_m"]
+
+
+def _in_view(points: np.ndarray, v: dict) -> np.ndarray:
+    target = np.array(v["target"])  # three.js (x, z, -y)
+    three = np.column_stack([points[:, 0], points[:, 2], -points[:, 1]])
+    return np.linalg.norm(three - target, axis=1) <= v["radius_m"] * (1 + 1e-9)
+
+
+def test_views_frame_the_robot_and_the_ee_path(animated):
+    from uamqp.reports.animate import camera_views
+
+    _, _, _, _, fr = animated
+    views = camera_views(fr)
+    uav, ee = views["fit_uav"], views["fit_ee"]
+    for pts in (fr.path_ee, fr.path_des, fr.joints.reshape(-1, 3), fr.uav[:, :3, 3]):
+        assert _in_view(pts, uav).all()
+    assert _in_view(fr.path_ee, ee).all() and _in_view(fr.path_des, ee).all()
+    span = np.ptp(np.concatenate([fr.path_ee, fr.path_des]), axis=0)
+    assert ee["radius_m"] == pytest.approx(max(0.5 * np.linalg.norm(span), 0.01))
+    for v in views.values():  # the camera sits outside the framed sphere, looking at it
+        eye = np.array(v["position"])
+        assert np.linalg.norm(eye - np.array(v["target"])) > v["radius_m"]
+    # in the EE view the robot's spheres and rods shrink so as not to hide the path
+    assert all(k == [1.0, 1.0, 1.0] for k in uav["scale"].values())
+    assert ee["scale"]["/meshcat/ee/ball"][0] < 1.0
+    assert set(ee["scale"]) == set(uav["scale"]) >= {"/meshcat/arm/link_ee/rod"}
+
+
+def test_page_has_its_own_controls_and_names_the_run_once(animated):
+    from uamqp.reports.animate import CONTROL_IDS
+
+    _, _, page, _, fr = animated
+    for element_id in CONTROL_IDS.values():
+        assert page.count(f'id="{element_id}"') == 1
+    slider = re.search(r'<input id="uamqp-slider"[^>]*>', page).group(0)
+    assert f'max="{float(fr.t[-1]):.6g}"' in slider and 'type="range"' in slider
+    assert "Open Controls" not in page.split("<script>")[0]  # no more "two clicks deep"
+    panel = page[page.index('<div id="uamqp-panel">'):page.index('<div id="uamqp-controls">')]
+    assert panel.count(fr.name) == 1 and panel.count(f"method {fr.method}") == 1
+    assert ("robot " in panel) == (fr.robot != fr.name)

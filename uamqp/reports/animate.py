@@ -12,9 +12,19 @@ No meshcat server is started.
 Geometry (the robots have no meshes): a flat hub with four rotor discs at the UAV CoG frame
 ``uav_cog`` (B), a sphere per arm joint at its joint frame origin, a cylinder per link from
 its parent joint (or B) to the joint and from the last joint to the EE, spheres for the
-actual and desired EE, the desired EE path (dots), the simulated EE path and the UAV CoG path
-(lines), a 0.1 m floor grid under the lowest point and the world axes. The camera looks at the
-centre of the run from the -y side, right and above, so the x-z plane of planar runs faces it.
+actual and desired EE, the paths as tubes (the simulated EE path red, the desired one a wider
+translucent white sleeve, so that the red shows through where the two coincide; the UAV CoG
+path black), a 0.1 m floor grid under the lowest point and the world axes.
+
+Two views (:func:`camera_views`), switched by the page's "fit UAV" / "fit EE" buttons (or
+``#fit-ee`` in the address): "fit UAV" frames everything drawn (UAV, arm, paths), "fit EE"
+the EE paths alone. A WebGL line is one pixel wide at any distance, so each view has its own
+set of tubes, about :data:`TUBE_FRACTION` of the view's radius thick (a few pixels), and its
+own size of the EE spheres: a path a few cm long beside a 0.5 m UAV stays visible, and in the
+EE view its cm-scale shape fills the window. The camera looks from the -y side, right and
+above, so the x-z plane of planar runs faces it. Under the legend, play/pause, a time slider
+and the simulated time drive meshcat's animator directly (its own "Open Controls ->
+Animations" menu stays available).
 
 Base pose from the CSV: planar results give (x, z, phi) of B; spatial results give B's
 position (x, y, z) and the root frame's quaternion (qx, qy, qz, qw). The root frame is
@@ -50,8 +60,16 @@ MAX_FRAMES = 20_000
 """Most animation frames (a 600 s run at 30 fps is 18 000); the page grows with them."""
 _EY = np.array([0.0, 1.0, 0.0])  # three.js cylinders lie along their local y axis
 AXIS_PHI = np.array([0.0, -1.0, 0.0])  # the planar pitch axis (docs/conventions.md)
+TUBE_FRACTION = 0.01
+"""Radius of a path tube over the radius framed by its view: ~3 px in an 800 px window."""
+SLEEVE_OPACITY = 0.45
+"""Opacity of the desired path's white sleeve: the red simulated path inside it shows pink."""
+TUBE_POINTS = 300  # polyline vertices per tube (file size: 8 vertices per point)
+TUBE_SIDES = 8
+VIEWS = ("fit_uav", "fit_ee")
+"""The camera views: everything drawn, or the EE paths."""
 COLORS = {"hub": 0x3a3f4b, "rotor": 0x7fa7d9, "joint": 0xf2a541, "link": 0xb8c0cc,
-          "ee": 0xd62728, "ee_des": 0x00e5ff, "path_des": 0x00e5ff, "path_ee": 0xd62728,
+          "ee": 0xd62728, "ee_des": 0xffffff, "path_des": 0xffffff, "path_ee": 0xd62728,
           "path_uav": 0x111111}
 
 
@@ -375,15 +393,61 @@ def _uav_parts(s: float) -> list[tuple[str, object, np.ndarray]]:
     return parts
 
 
-def _path_line(points: np.ndarray, color: int):
+def tube_mesh(points: np.ndarray, radius: float, sides: int = TUBE_SIDES
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices (P * sides, 3), triangles (2 * sides * (P - 1), 3)) of a tube of ``radius``
+    around the polyline ``points`` (P, 3) (consecutive repeated points dropped; at most
+    :data:`TUBE_POINTS` points kept). Each ring lies in the plane normal to the local tangent;
+    its first axis is carried along the path by projection (no twist for smooth paths). A
+    path of a single point gives a ring-less tube of one degenerate ring (no triangles)."""
+    p = np.asarray(points, dtype=float)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-9])
+    p = p[keep]
+    step = max(1, math.ceil(p.shape[0] / TUBE_POINTS))
+    p = p[np.unique(np.append(np.arange(0, p.shape[0], step), p.shape[0] - 1))]
+    n_pts = p.shape[0]
+    if n_pts < 2:
+        return np.repeat(p, sides, axis=0), np.zeros((0, 3), dtype=np.uint32)
+    tang = np.gradient(p, axis=0)
+    tang /= np.maximum(np.linalg.norm(tang, axis=1, keepdims=True), 1e-300)
+    ref = np.eye(3)[int(np.argmin(np.abs(tang[0])))]
+    n = np.empty_like(p)
+    n[0] = np.cross(tang[0], ref)
+    n[0] /= np.linalg.norm(n[0])
+    for k in range(1, n_pts):
+        v = n[k - 1] - (n[k - 1] @ tang[k]) * tang[k]
+        norm = np.linalg.norm(v)
+        n[k] = v / norm if norm > 1e-9 else n[k - 1]
+    b = np.cross(tang, n)
+    ang = 2.0 * math.pi * np.arange(sides) / sides
+    ring = np.cos(ang)[None, :, None] * n[:, None, :] + np.sin(ang)[None, :, None] * b[:, None]
+    verts = (p[:, None, :] + radius * ring).reshape(-1, 3)
+    k, j = np.meshgrid(np.arange(n_pts - 1), np.arange(sides), indexing="ij")
+    a0, a1 = k * sides + j, k * sides + (j + 1) % sides
+    b0, b1 = a0 + sides, a1 + sides
+    faces = np.concatenate([np.stack([a0, b0, a1], -1).reshape(-1, 3),
+                            np.stack([a1, b0, b1], -1).reshape(-1, 3)])
+    return verts, faces.astype(np.uint32)
+
+
+def _tube(points: np.ndarray, radius: float, color: int, opacity: float = 1.0,
+          outside_only: bool = False):
+    """An unlit (flat colour) tube mesh (path tubes carry no normals); ``outside_only`` draws
+    the outer faces alone (three.js FrontSide: a translucent sleeve over one layer)."""
     import meshcat.geometry as g
 
-    return g.Line(g.PointsGeometry(np.ascontiguousarray(points.T, dtype=np.float32)),
-                  g.LineBasicMaterial(color=color))
+    verts, faces = tube_mesh(points, radius)
+    return g.Mesh(g.TriangularMeshGeometry(verts, faces),
+                  g.MeshBasicMaterial(color=color, opacity=opacity,
+                                      side=0 if outside_only else 2))
 
 
 def scene_objects(fr: RunFrames) -> list[tuple[str, object, np.ndarray | None]]:
-    """(meshcat path, object, fixed placement or None) of every drawn object."""
+    """(meshcat path, object, fixed placement or None) of every drawn object: the UAV parts,
+    the arm (``/meshcat/arm/joint_<i>/ball``, ``/meshcat/arm/<link>/rod``), the EE spheres
+    (``/meshcat/ee/ball``, ``/meshcat/ee_des/ball``) - each under its animated node, so that a
+    view can scale it (:func:`camera_views`) - and, per view of :data:`VIEWS`, the three path
+    tubes ``/meshcat/paths/<view>/{desired_ee, actual_ee, uav_cog}``."""
     import meshcat.geometry as g
 
     s = robot_scale_m(fr)
@@ -392,25 +456,25 @@ def scene_objects(fr: RunFrames) -> list[tuple[str, object, np.ndarray | None]]:
     joint_mat = g.MeshLambertMaterial(color=COLORS["joint"])
     link_mat = g.MeshLambertMaterial(color=COLORS["link"])
     for i in range(fr.joints.shape[1]):
-        out.append((f"/meshcat/arm/joint_{i + 1}", g.Mesh(g.Sphere(0.035 * s), joint_mat), None))
+        out.append((f"/meshcat/arm/joint_{i + 1}/ball", g.Mesh(g.Sphere(JOINT_BALL * s),
+                                                                joint_mat), None))
     for name, _, _ in _segments(fr):
-        out.append((f"/meshcat/arm/{name}", g.Mesh(g.Cylinder(1.0, radius=0.016 * s), link_mat),
-                    None))
-    out.append(("/meshcat/ee", g.Mesh(g.Sphere(0.03 * s), g.MeshLambertMaterial(
+        out.append((f"/meshcat/arm/{name}/rod", g.Mesh(g.Cylinder(1.0, radius=LINK_RADIUS * s),
+                                                       link_mat), None))
+    out.append(("/meshcat/ee/ball", g.Mesh(g.Sphere(EE_BALL_M * s), g.MeshLambertMaterial(
         color=COLORS["ee"])), None))
-    out.append(("/meshcat/ee_des", g.Mesh(g.Sphere(0.022 * s), g.MeshLambertMaterial(
-        color=COLORS["ee_des"], opacity=0.7)), None))
-    # the desired path as dots, so that it stays visible where the simulated path covers it
-    dots = np.ascontiguousarray(fr.path_des[:: max(1, fr.path_des.shape[0] // 120)].T,
-                                dtype=np.float32)
-    rgb = np.array([(COLORS["path_des"] >> sh & 0xFF) / 255.0 for sh in (16, 8, 0)],
-                   dtype=np.float32)  # meshcat's PointsMaterial colours by vertex
-    out.append(("/meshcat/paths/desired_ee", g.Points(
-        g.PointsGeometry(dots, color=np.ascontiguousarray(np.repeat(rgb[:, None], dots.shape[1],
-                                                                    axis=1))),
-        g.PointsMaterial(size=0.008 * s)), None))
-    out.append(("/meshcat/paths/actual_ee", _path_line(fr.path_ee, COLORS["path_ee"]), None))
-    out.append(("/meshcat/paths/uav_cog", _path_line(fr.path_uav, COLORS["path_uav"]), None))
+    out.append(("/meshcat/ee_des/ball", g.Mesh(g.Sphere(0.7 * EE_BALL_M * s),
+                                               g.MeshLambertMaterial(color=COLORS["ee_des"],
+                                                                     opacity=0.7)), None))
+    for view, v in camera_views(fr).items():
+        r = v["tube_radius_m"]
+        out += [(f"/meshcat/paths/{view}/desired_ee",
+                 _tube(fr.path_des, 2.0 * r, COLORS["path_des"], opacity=SLEEVE_OPACITY,
+                       outside_only=True), None),
+                (f"/meshcat/paths/{view}/actual_ee", _tube(fr.path_ee, r, COLORS["path_ee"]),
+                 None),
+                (f"/meshcat/paths/{view}/uav_cog", _tube(fr.path_uav, r, COLORS["path_uav"]),
+                 None)]
     return out
 
 
@@ -463,6 +527,12 @@ def _bounds(fr: RunFrames) -> tuple[np.ndarray, np.ndarray]:
     return pts.min(axis=0), pts.max(axis=0)
 
 
+def _ee_bounds(fr: RunFrames) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper corners (3,) of the simulated and desired EE paths, m."""
+    pts = np.concatenate([fr.path_ee, fr.path_des])
+    return pts.min(axis=0), pts.max(axis=0)
+
+
 def floor_grid(fr: RunFrames):
     """Grid of 0.1 m cells (0.5 m beyond 4 m) on a floor 0.2 s under the lowest point drawn,
     covering the run's footprint with a margin: a scale reference."""
@@ -482,20 +552,51 @@ def floor_grid(fr: RunFrames):
                           g.LineBasicMaterial(color=0x9aa3ad)), z
 
 
-def camera_view(fr: RunFrames) -> dict[str, list[float]]:
+EE_BALL_M = 0.03
+JOINT_BALL = 0.035
+LINK_RADIUS = 0.016
+"""EE sphere, joint sphere and link radius over the robot scale in the "fit UAV" view."""
+MIN_EE_VIEW_M = 0.01
+"""Smallest radius the "fit EE" view frames (an EE that hardly moves), m."""
+
+
+def _view(lo: np.ndarray, hi: np.ndarray, min_radius_m: float,
+          direction: tuple[float, float, float]) -> dict[str, object]:
     """Camera ``position`` and orbit ``target`` in three.js coordinates (y up: (x, z, -y) of
-    the z-up world): aimed at the centre of everything drawn, from the -y side, to the right
-    and above (the x-z plane of planar runs faces the viewer), at a distance that fits the
-    bounding sphere in the viewer's 75 deg vertical field of view."""
-    lo, hi = _bounds(fr)
-    c, radius = 0.5 * (lo + hi), max(0.5 * float(np.linalg.norm(hi - lo)), 0.15)
-    direction = np.array([0.5, -1.0, 0.8]) / np.linalg.norm([0.5, -1.0, 0.8])
-    eye = c + direction * radius / math.sin(math.radians(75.0) / 2) * 0.85
+    the z-up world) aimed at the centre of the box [lo, hi] from ``direction`` (z-up world),
+    at a distance that fits its bounding sphere in the viewer's 75 deg vertical
+    field of view; ``radius_m`` the sphere's radius, ``tube_radius_m`` the path tubes' radius
+    in this view."""
+    c, radius = 0.5 * (lo + hi), max(0.5 * float(np.linalg.norm(hi - lo)), min_radius_m)
+    unit = np.asarray(direction) / np.linalg.norm(direction)
+    eye = c + unit * radius / math.sin(math.radians(75.0) / 2) * 0.85
 
     def three(p: np.ndarray) -> list[float]:
         return [float(p[0]), float(p[2]), float(-p[1])]
 
-    return {"position": three(eye), "target": three(c)}
+    return {"position": three(eye), "target": three(c), "radius_m": radius,
+            "tube_radius_m": TUBE_FRACTION * radius}
+
+
+def camera_views(fr: RunFrames) -> dict[str, dict[str, object]]:
+    """The views of :data:`VIEWS`: "fit_uav" frames everything drawn (:func:`_bounds`) from
+    the -y side, right and above; "fit_ee" the EE paths (at least :data:`MIN_EE_VIEW_M` in
+    radius) from slightly below, so that the arm above the EE does not hide them. Each also gives
+    ``scale``, ``{meshcat path: [sx, sy, sz]}`` of the EE spheres, joint spheres and link rods
+    (1 in "fit_uav"; in "fit_ee" the EE spheres about four tube radii and the arm's spheres
+    and rods about three, so that they do not hide a cm-scale path)."""
+    s = robot_scale_m(fr)
+    uav = _view(*_bounds(fr), 0.15, (0.5, -1.0, 0.8))
+    ee = _view(*_ee_bounds(fr), MIN_EE_VIEW_M, (0.5, -1.0, -0.35))
+    r = float(ee["tube_radius_m"])
+    k_ee, k_arm = min(1.0, 4.0 * r / (EE_BALL_M * s)), min(1.0, 3.0 * r / (LINK_RADIUS * s))
+    for view, ke, ka in ((uav, 1.0, 1.0), (ee, k_ee, k_arm)):
+        view["scale"] = {"/meshcat/ee/ball": [ke] * 3, "/meshcat/ee_des/ball": [ke] * 3}
+        view["scale"].update({f"/meshcat/arm/joint_{i + 1}/ball": [ka] * 3
+                              for i in range(fr.joints.shape[1])})
+        view["scale"].update({f"/meshcat/arm/{n}/rod": [ka, 1.0, ka] for n, _, _ in
+                              _segments(fr)})
+    return {"fit_uav": uav, "fit_ee": ee}
 
 
 def _view_commands(fr: RunFrames, floor_z: float) -> list[dict]:
@@ -534,6 +635,10 @@ def scene_commands(fr: RunFrames, fps: float) -> list[dict]:
 # -- the HTML file ------------------------------------------------------------------------------
 COMMANDS_ELEMENT_ID = "uamqp-commands"
 
+CONTROL_IDS = {"play": "uamqp-play", "slider": "uamqp-slider", "time": "uamqp-time",
+               "fit_uav": "uamqp-fit-uav", "fit_ee": "uamqp-fit-ee"}
+"""DOM ids of the page's own controls (play/pause, time slider, time, the two views)."""
+
 _PAGE = """<!DOCTYPE html>
 <html>
 <head>
@@ -542,17 +647,29 @@ _PAGE = """<!DOCTYPE html>
 <style>
 body {{ margin: 0; }}
 #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
-#uamqp-legend {{ position: absolute; left: 10px; top: 10px; padding: 6px 10px;
-  font: 13px/1.45 sans-serif; color: #222; background: rgba(255, 255, 255, 0.82);
-  border-radius: 4px; pointer-events: none; }}
-#uamqp-legend b {{ font-size: 14px; }}
-.sw {{ display: inline-block; width: 18px; height: 3px; vertical-align: middle;
-  margin-right: 5px; }}
+#uamqp-panel {{ position: absolute; left: 10px; top: 10px; padding: 6px 10px;
+  font: 13px/1.45 sans-serif; color: #222; background: rgba(255, 255, 255, 0.85);
+  border-radius: 4px; }}
+#uamqp-panel b {{ font-size: 14px; }}
+#uamqp-controls {{ margin-top: 4px; display: flex; align-items: center; gap: 6px; }}
+#uamqp-controls button {{ font: 12px sans-serif; padding: 2px 8px; cursor: pointer; }}
+#uamqp-controls button.on {{ background: #2a6fd6; color: white; border-color: #2a6fd6; }}
+#uamqp-slider {{ width: 260px; }}
+.sw {{ display: inline-block; width: 18px; height: 4px; vertical-align: middle;
+  margin-right: 5px; border: 1px solid #888; }}
 </style>
 </head>
 <body>
 <div id="meshcat-pane"></div>
-<div id="uamqp-legend">{legend}</div>
+<div id="uamqp-panel">{legend}
+<div id="uamqp-controls">
+<button id="uamqp-play" type="button">pause</button>
+<input id="uamqp-slider" type="range" min="0" max="{duration}" step="{step}" value="0"
+  aria-label="simulated time">
+<span>t = <span id="uamqp-time">0.00</span> s</span>
+<button id="uamqp-fit-uav" type="button">fit UAV</button>
+<button id="uamqp-fit-ee" type="button">fit EE</button>
+</div></div>
 <script>
 {viewer_js}
 </script>
@@ -566,16 +683,55 @@ for (var i = 0; i < uamqpCommands.length; i++) {{
   for (var k = 0; k < bin.length; k++) {{ bytes[k] = bin.charCodeAt(k); }}
   viewer.handle_command_bytearray(bytes);
 }}
+var uamqpViews = {views};
 // meshcat 0.3's orbit controls look at a world point: set camera and target directly
-var uamqpView = {view};
-viewer.camera.position.set(uamqpView.position[0], uamqpView.position[1], uamqpView.position[2]);
-viewer.controls.target.set(uamqpView.target[0], uamqpView.target[1], uamqpView.target[2]);
-viewer.controls.update();
-viewer.set_dirty();
+function uamqpFit(name) {{
+  var v = uamqpViews[name];
+  viewer.camera.position.set(v.position[0], v.position[1], v.position[2]);
+  viewer.controls.target.set(v.target[0], v.target[1], v.target[2]);
+  viewer.controls.update();
+  for (var other in uamqpViews) {{
+    viewer.set_property(["meshcat", "paths", other], "visible", other === name);
+    document.getElementById("uamqp-" + other.replace("_", "-")).className =
+      other === name ? "on" : "";
+  }}
+  for (var path in v.scale) {{
+    viewer.set_property(path.split("/").filter(Boolean), "scale", v.scale[path]);
+  }}
+  document.body.setAttribute("data-uamqp-view", name);
+  viewer.set_dirty();
+}}
+document.getElementById("uamqp-fit-uav").onclick = function () {{ uamqpFit("fit_uav"); }};
+document.getElementById("uamqp-fit-ee").onclick = function () {{ uamqpFit("fit_ee"); }};
+var uamqpHash = window.location.hash.slice(1).split("&");
+uamqpFit(uamqpHash.indexOf("fit-ee") >= 0 ? "fit_ee" : "fit_uav");
+var uamqpAnim = viewer.animator, uamqpSlider = document.getElementById("uamqp-slider");
+var uamqpPlay = document.getElementById("uamqp-play");
+function uamqpSeek(t) {{
+  uamqpAnim.seek(t);
+  uamqpAnim.display_progress(t);
+}}
+uamqpPlay.onclick = function () {{
+  if (uamqpAnim.playing) {{ uamqpAnim.pause(); }} else {{ uamqpAnim.play(); }}
+}};
+var uamqpDragging = false;
+uamqpSlider.onpointerdown = function () {{ uamqpDragging = true; }};
+uamqpSlider.onpointerup = function () {{ uamqpDragging = false; }};
+uamqpSlider.oninput = function () {{
+  if (uamqpAnim.playing) {{ uamqpAnim.pause(); }}
+  uamqpSeek(parseFloat(uamqpSlider.value));
+}};
+uamqpHash.forEach(function (h) {{  // "#t=2.5": paused at 2.5 s
+  if (h.slice(0, 2) === "t=") {{ uamqpAnim.pause(); uamqpSeek(parseFloat(h.slice(2))); }}
+}});
 (function clock() {{
-  document.getElementById("uamqp-time").textContent = viewer.animator.time.toFixed(2);
+  var t = uamqpAnim.time;
+  document.getElementById("uamqp-time").textContent = t.toFixed(2);
+  if (!uamqpDragging) {{ uamqpSlider.value = t; }}
+  uamqpPlay.textContent = uamqpAnim.playing ? "pause" : "play";
   requestAnimationFrame(clock);
 }})();
+document.body.setAttribute("data-uamqp-ready", String(uamqpCommands.length));
 </script>
 </body>
 </html>
@@ -600,27 +756,30 @@ def viewer_bundle() -> str:
 
 
 def _legend(fr: RunFrames) -> str:
+    """Scenario and method once (the robot only when its name differs from the scenario's),
+    the run's length and the colour of each path."""
     def sw(key: str) -> str:
         return f'<span class="sw" style="background:#{COLORS[key]:06x}"></span>'
 
     e = html.escape
-    return (f"<b>{e(fr.name)}</b> &middot; {e(fr.method)} &middot; {e(fr.robot)}<br>"
+    robot = f" &middot; robot {e(fr.robot)}" if fr.robot != fr.name else ""
+    return (f"<b>{e(fr.name)}</b> &middot; method {e(fr.method)}{robot}<br>"
             f"{fr.t[-1]:.2f} s simulated, {fr.n_frames} frames<br>"
-            f"{sw('path_des')}desired EE path (dots) {sw('path_ee')}simulated EE path "
-            f"{sw('path_uav')}UAV CoG path<br>"
-            't = <span id="uamqp-time">0.00</span> s &middot; Open Controls &rarr; '
-            "Animations: play, pause, time")
+            f"{sw('path_ee')}simulated EE path {sw('path_des')}desired EE path (white sleeve) "
+            f"{sw('path_uav')}UAV CoG path")
 
 
 def animation_html(fr: RunFrames, fps: float) -> str:
-    """The self-contained page: viewer bundle, scene commands (msgpack, base64) and legend."""
+    """The self-contained page: viewer bundle, scene commands (msgpack, base64), legend,
+    the page's controls (:data:`CONTROL_IDS`) and the camera views."""
     import umsgpack
 
     payload = [base64.b64encode(umsgpack.packb(c)).decode("ascii")
                for c in scene_commands(fr, fps)]
     return _PAGE.format(title=html.escape(f"uamqp: {fr.name} ({fr.method})"),
                         legend=_legend(fr), viewer_js=viewer_bundle(), cmd_id=COMMANDS_ELEMENT_ID,
-                        commands=json.dumps(payload), view=json.dumps(camera_view(fr)))
+                        commands=json.dumps(payload), views=json.dumps(camera_views(fr)),
+                        duration=f"{float(fr.t[-1]):.6g}", step=f"{1.0 / fps:.6g}")
 
 
 def decode_commands(page: str) -> list[dict]:
