@@ -429,18 +429,23 @@ def test_tube_mesh_surrounds_its_path():
 
 def test_each_view_has_tubes_a_few_pixels_thick(animated):
     """The EE path drawn in each view is a tube of TUBE_FRACTION of the view's radius around
-    the simulated path (about 3 px in an 800 px window): visible at cm scale."""
-    from uamqp.reports.animate import TUBE_FRACTION, TUBE_SIDES, camera_views
+    the simulated path (about 3 px in an 800 px window; INSET_THICKER times that in the
+    inset, a third of the window): visible at cm scale."""
+    from uamqp.reports.animate import INSET_THICKER, TUBE_FRACTION, TUBE_SIDES, camera_views
 
     _, _, _, cmds, fr = animated
     views = camera_views(fr)
+    assert set(views) == {"fit_uav", "fit_ee", "inset"}
+    for view in ("fit_uav", "fit_ee"):
+        assert views[view]["tube_radius_m"] == TUBE_FRACTION * views[view]["radius_m"]
+    assert views["inset"]["tube_radius_m"] == INSET_THICKER * views["fit_ee"]["tube_radius_m"]
     for view, v in views.items():
         verts, _ = _geometry(cmds, f"/meshcat/paths/{view}/actual_ee")
         rings = verts.reshape(-1, TUBE_SIDES, 3)
         centres = rings.mean(axis=1)  # on the simulated path (float32 vertices)
         assert _distance_to_polyline(centres, fr.path_ee).max() < 1e-6
         np.testing.assert_allclose(np.linalg.norm(rings - centres[:, None], axis=2),
-                                   TUBE_FRACTION * v["radius_m"], rtol=1e-4, atol=1e-6)
+                                   v["tube_radius_m"], rtol=1e-4, atol=1e-6)
     assert views["fit_ee"]["tube_radius_m"] < 0.5 * views["fit_uav"]["tube_radius_m"]
 
 

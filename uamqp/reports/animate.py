@@ -66,8 +66,11 @@ SLEEVE_OPACITY = 0.45
 """Opacity of the desired path's white sleeve: the red simulated path inside it shows pink."""
 TUBE_POINTS = 300  # polyline vertices per tube (file size: 8 vertices per point)
 TUBE_SIDES = 8
-VIEWS = ("fit_uav", "fit_ee")
-"""The camera views: everything drawn, or the EE paths."""
+VIEWS = ("fit_uav", "fit_ee", "inset")
+"""The camera views: everything drawn, the EE paths, and the EE paths again in the magnified
+inset of the "fit UAV" view (a third of the window: tubes :data:`INSET_THICKER` times
+thicker)."""
+INSET_THICKER = 2.5
 COLORS = {"hub": 0x3a3f4b, "rotor": 0x7fa7d9, "joint": 0xf2a541, "link": 0xb8c0cc,
           "ee": 0xd62728, "ee_des": 0xffffff, "path_des": 0xffffff, "path_ee": 0xd62728,
           "path_uav": 0x111111}
@@ -461,9 +464,10 @@ def scene_objects(fr: RunFrames) -> list[tuple[str, object, np.ndarray | None]]:
     for name, _, _ in _segments(fr):
         out.append((f"/meshcat/arm/{name}/rod", g.Mesh(g.Cylinder(1.0, radius=LINK_RADIUS * s),
                                                        link_mat), None))
-    out.append(("/meshcat/ee/ball", g.Mesh(g.Sphere(EE_BALL_M * s), g.MeshLambertMaterial(
+    ee_r = EE_BALL_TUBES * float(camera_views(fr)["fit_uav"]["tube_radius_m"])
+    out.append(("/meshcat/ee/ball", g.Mesh(g.Sphere(ee_r), g.MeshLambertMaterial(
         color=COLORS["ee"])), None))
-    out.append(("/meshcat/ee_des/ball", g.Mesh(g.Sphere(0.7 * EE_BALL_M * s),
+    out.append(("/meshcat/ee_des/ball", g.Mesh(g.Sphere(0.7 * ee_r),
                                                g.MeshLambertMaterial(color=COLORS["ee_des"],
                                                                      opacity=0.7)), None))
     for view, v in camera_views(fr).items():
@@ -552,10 +556,12 @@ def floor_grid(fr: RunFrames):
                           g.LineBasicMaterial(color=0x9aa3ad)), z
 
 
-EE_BALL_M = 0.03
+EE_BALL_TUBES = 2.5
+"""EE sphere radius in path tube radii (every view): it marks the EE without hiding a path
+of a few cm."""
 JOINT_BALL = 0.035
 LINK_RADIUS = 0.016
-"""EE sphere, joint sphere and link radius over the robot scale in the "fit UAV" view."""
+"""Joint sphere and link radius over the robot scale in the "fit UAV" view."""
 MIN_EE_VIEW_M = 0.01
 """Smallest radius the "fit EE" view frames (an EE that hardly moves), m."""
 
@@ -581,22 +587,28 @@ def _view(lo: np.ndarray, hi: np.ndarray, min_radius_m: float,
 def camera_views(fr: RunFrames) -> dict[str, dict[str, object]]:
     """The views of :data:`VIEWS`: "fit_uav" frames everything drawn (:func:`_bounds`) from
     the -y side, right and above; "fit_ee" the EE paths (at least :data:`MIN_EE_VIEW_M` in
-    radius) from slightly below, so that the arm above the EE does not hide them. Each also gives
+    radius) from slightly below, so that the arm above the EE does not hide them; "inset" is
+    "fit_ee" with thicker tubes. Each also gives
     ``scale``, ``{meshcat path: [sx, sy, sz]}`` of the EE spheres, joint spheres and link rods
-    (1 in "fit_uav"; in "fit_ee" the EE spheres about four tube radii and the arm's spheres
-    and rods about three, so that they do not hide a cm-scale path)."""
+    (1 in "fit_uav"; in "fit_ee" the EE spheres :data:`EE_BALL_TUBES` tube radii as in every
+    view, the arm's spheres and rods about three, so that they do not hide a cm-scale
+    path)."""
     s = robot_scale_m(fr)
     uav = _view(*_bounds(fr), 0.15, (0.5, -1.0, 0.8))
     ee = _view(*_ee_bounds(fr), MIN_EE_VIEW_M, (0.5, -1.0, -0.35))
-    r = float(ee["tube_radius_m"])
-    k_ee, k_arm = min(1.0, 4.0 * r / (EE_BALL_M * s)), min(1.0, 3.0 * r / (LINK_RADIUS * s))
-    for view, ke, ka in ((uav, 1.0, 1.0), (ee, k_ee, k_arm)):
+    inset = dict(ee, tube_radius_m=INSET_THICKER * float(ee["tube_radius_m"]))
+    views = []
+    for view in (uav, ee, inset):
+        r = float(view["tube_radius_m"])
+        views.append((view, r / float(uav["tube_radius_m"]),
+                      1.0 if view is uav else min(1.0, 3.0 * r / (LINK_RADIUS * s))))
+    for view, ke, ka in views:
         view["scale"] = {"/meshcat/ee/ball": [ke] * 3, "/meshcat/ee_des/ball": [ke] * 3}
         view["scale"].update({f"/meshcat/arm/joint_{i + 1}/ball": [ka] * 3
                               for i in range(fr.joints.shape[1])})
         view["scale"].update({f"/meshcat/arm/{n}/rod": [ka, 1.0, ka] for n, _, _ in
                               _segments(fr)})
-    return {"fit_uav": uav, "fit_ee": ee}
+    return {"fit_uav": uav, "fit_ee": ee, "inset": inset}
 
 
 def _view_commands(fr: RunFrames, floor_z: float) -> list[dict]:
@@ -636,8 +648,10 @@ def scene_commands(fr: RunFrames, fps: float) -> list[dict]:
 COMMANDS_ELEMENT_ID = "uamqp-commands"
 
 CONTROL_IDS = {"play": "uamqp-play", "slider": "uamqp-slider", "time": "uamqp-time",
-               "fit_uav": "uamqp-fit-uav", "fit_ee": "uamqp-fit-ee"}
-"""DOM ids of the page's own controls (play/pause, time slider, time, the two views)."""
+               "fit_uav": "uamqp-fit-uav", "fit_ee": "uamqp-fit-ee", "inset": "uamqp-inset"}
+"""DOM ids of the page's own controls (play/pause, time slider, time, the two views) and of
+the magnified inset's frame."""
+INSET_MARGIN_PX = 10
 
 _PAGE = """<!DOCTYPE html>
 <html>
@@ -655,12 +669,18 @@ body {{ margin: 0; }}
 #uamqp-controls button {{ font: 12px sans-serif; padding: 2px 8px; cursor: pointer; }}
 #uamqp-controls button.on {{ background: #2a6fd6; color: white; border-color: #2a6fd6; }}
 #uamqp-slider {{ width: 260px; }}
+#uamqp-inset {{ position: absolute; right: {inset_margin}px; bottom: {inset_margin}px;
+  width: 34vw; height: 34vh; border: 2px solid white; box-sizing: border-box;
+  pointer-events: none; }}
+#uamqp-inset span {{ position: absolute; left: 6px; top: 4px; font: 12px sans-serif;
+  color: white; text-shadow: 0 0 3px black; }}
 .sw {{ display: inline-block; width: 18px; height: 4px; vertical-align: middle;
   margin-right: 5px; border: 1px solid #888; }}
 </style>
 </head>
 <body>
 <div id="meshcat-pane"></div>
+<div id="uamqp-inset"><span>EE path, magnified {magnification}</span></div>
 <div id="uamqp-panel">{legend}
 <div id="uamqp-controls">
 <button id="uamqp-play" type="button">pause</button>
@@ -685,22 +705,57 @@ for (var i = 0; i < uamqpCommands.length; i++) {{
 }}
 var uamqpViews = {views};
 // meshcat 0.3's orbit controls look at a world point: set camera and target directly
+var uamqpCurrent = "fit_uav";
+function uamqpApply(name) {{  // the view's path tubes and marker sizes, on the 3-D objects
+  var v = uamqpViews[name];
+  for (var other in uamqpViews) {{
+    viewer.scene_tree.find(["meshcat", "paths", other]).object.visible = other === name;
+  }}
+  for (var path in v.scale) {{
+    var k = v.scale[path];
+    viewer.scene_tree.find(path.split("/").filter(Boolean)).object.scale.set(k[0], k[1], k[2]);
+  }}
+}}
 function uamqpFit(name) {{
   var v = uamqpViews[name];
+  uamqpCurrent = name;
   viewer.camera.position.set(v.position[0], v.position[1], v.position[2]);
   viewer.controls.target.set(v.target[0], v.target[1], v.target[2]);
   viewer.controls.update();
-  for (var other in uamqpViews) {{
-    viewer.set_property(["meshcat", "paths", other], "visible", other === name);
-    document.getElementById("uamqp-" + other.replace("_", "-")).className =
-      other === name ? "on" : "";
-  }}
-  for (var path in v.scale) {{
-    viewer.set_property(path.split("/").filter(Boolean), "scale", v.scale[path]);
-  }}
+  uamqpApply(name);
+  ["fit_uav", "fit_ee"].forEach(function (b) {{
+    document.getElementById("uamqp-" + b.replace("_", "-")).className = b === name ? "on" : "";
+  }});
+  document.getElementById("uamqp-inset").style.display = name === "fit_uav" ? "" : "none";
   document.body.setAttribute("data-uamqp-view", name);
   viewer.set_dirty();
 }}
+// the magnified inset: after meshcat's render of the main view, the "inset" view (the EE
+// paths) in the inset's rectangle (bottom right), with its own tubes and marker sizes
+var uamqpInsetCam = viewer.camera.clone(), uamqpMainRender = viewer.render.bind(viewer);
+(function () {{
+  var e = uamqpViews.inset;
+  uamqpInsetCam.position.set(e.position[0], e.position[1], e.position[2]);
+  uamqpInsetCam.lookAt(e.target[0], e.target[1], e.target[2]);
+  uamqpInsetCam.near = 0.02 * e.radius_m;
+}})();
+viewer.render = function () {{
+  uamqpMainRender();
+  if (uamqpCurrent !== "fit_uav") {{ return; }}
+  var r = viewer.renderer, box = document.getElementById("uamqp-inset");
+  var w = r.domElement.clientWidth, h = r.domElement.clientHeight;
+  var iw = box.clientWidth, ih = box.clientHeight, x = w - iw - {inset_margin}, y = {inset_margin};
+  uamqpApply("inset");
+  uamqpInsetCam.aspect = iw / ih;
+  uamqpInsetCam.updateProjectionMatrix();
+  r.setScissorTest(true);
+  r.setScissor(x, y, iw, ih);
+  r.setViewport(x, y, iw, ih);
+  r.render(viewer.scene, uamqpInsetCam);
+  r.setScissorTest(false);
+  r.setViewport(0, 0, w, h);
+  uamqpApply("fit_uav");
+}};
 document.getElementById("uamqp-fit-uav").onclick = function () {{ uamqpFit("fit_uav"); }};
 document.getElementById("uamqp-fit-ee").onclick = function () {{ uamqpFit("fit_ee"); }};
 var uamqpHash = window.location.hash.slice(1).split("&");
@@ -776,10 +831,13 @@ def animation_html(fr: RunFrames, fps: float) -> str:
 
     payload = [base64.b64encode(umsgpack.packb(c)).decode("ascii")
                for c in scene_commands(fr, fps)]
+    views = camera_views(fr)
+    mag = float(views["fit_uav"]["radius_m"]) / float(views["fit_ee"]["radius_m"])
     return _PAGE.format(title=html.escape(f"uamqp: {fr.name} ({fr.method})"),
                         legend=_legend(fr), viewer_js=viewer_bundle(), cmd_id=COMMANDS_ELEMENT_ID,
-                        commands=json.dumps(payload), views=json.dumps(camera_views(fr)),
-                        duration=f"{float(fr.t[-1]):.6g}", step=f"{1.0 / fps:.6g}")
+                        commands=json.dumps(payload), views=json.dumps(views),
+                        duration=f"{float(fr.t[-1]):.6g}", step=f"{1.0 / fps:.6g}",
+                        magnification=f"&times;{mag:.3g}", inset_margin=INSET_MARGIN_PX)
 
 
 def decode_commands(page: str) -> list[dict]:
