@@ -57,6 +57,7 @@ def _chromium(tmp_path: Path, url: str, *args: str) -> subprocess.CompletedProce
 @pytest.fixture(scope="module")
 def page(tmp_path_factory) -> tuple[Path, int]:
     """(the animation of a short paper run, the number of its scene commands)."""
+    _browser()  # skip before running anything
     d = tmp_path_factory.mktemp("browser")
     (d / "sc.yaml").write_text(SHORT)
     assert main(["run", str(d / "sc.yaml"), "--out", str(d / "run"), "--quiet", "--no-plots"]) == 0

@@ -315,7 +315,8 @@ def test_comparison_of_coinciding_methods_shows_each(tmp_path, robot, sim, figur
         assert len({_style(ln) for ln in lines}) == len(sims)
         assert len({str(ln.get_markevery()) for ln in lines}) == len(sims)
     notes = [t.get_text() for t in fig.texts]
-    assert "egj = qp-daqp = qp-proxqp to 1e-7 (drawn over each other)" in notes
+    assert ("egj = qp-daqp = qp-proxqp to 1e-7 of their scale (curves drawn over each other)"
+            in notes)
     assert [t.get_text() for t in fig.legends[0].get_texts()] == list(sims)
 
 
@@ -327,9 +328,9 @@ def test_coinciding_groups_from_the_data():
                                 "d": [a[:-1], a[:-1]]})
     assert [m for m, _ in groups] == [["a", "b"]]
     assert groups[0][1] == pytest.approx(2e-9, rel=1e-6)
-    assert coincidence_note(groups) == "a = b to 1e-8 (drawn over each other)"
+    assert coincidence_note(groups) == "a = b to 1e-8 of their scale (curves drawn over each other)"
     assert coincidence_note(coinciding_groups({"x": [a], "y": [a.copy()]})) == \
-        "x = y exactly (drawn over each other)"
+        "x = y exactly (curves drawn over each other)"
     assert coinciding_groups({"x": [a], "y": [2 * a]}) == []
 
 

@@ -127,10 +127,11 @@ def coinciding_groups(series: Mapping[str, Sequence[np.ndarray]],
 
 
 def coincidence_note(groups: Sequence[tuple[Sequence[str], float]]) -> str:
-    """"egj = qp-daqp to 1e-9" per group (the relative difference rounded up to a decade;
-    "exactly" when it is 0), one line per group; "" for no group."""
+    """"egj = qp-daqp to 1e-9 of their scale" per group (the relative difference of
+    :func:`relative_difference` rounded up to a decade; "exactly" when it is 0), one line per
+    group, and why only one curve shows; "" for no group."""
     lines = []
     for members, r in groups:
-        to = "exactly" if r == 0 else f"to 1e{math.ceil(math.log10(r))}"
-        lines.append(" = ".join(members) + f" {to} (drawn over each other)")
+        to = "exactly" if r == 0 else f"to 1e{math.ceil(math.log10(r))} of their scale"
+        lines.append(" = ".join(members) + f" {to} (curves drawn over each other)")
     return "\n".join(lines)
