@@ -212,9 +212,11 @@ def test_time_series(tmp_path, sim, figures):
     assert tau_ax.get_yscale() == "symlog"
     err_ax = next(ax for ax in fig.axes if ax.get_ylabel() == "EE error [m]")
     assert err_ax.get_yscale() == "log"
-    np.testing.assert_allclose(err_ax.get_lines()[0].get_ydata(), sim.ee_error, rtol=1e-12)
-    for ax in fig.axes[:6]:  # the mark on every panel
+    (err,) = _lines(err_ax, label="|EE - desired EE|")
+    np.testing.assert_allclose(err.get_ydata(), sim.ee_error, rtol=1e-12)
+    for ax in fig.axes[:6]:  # the mark on every panel, named in its legend
         assert _has_vline(ax, 1.6)
+        assert "t = 1.60 s" in [t.get_text() for t in ax.get_legend().get_texts()]
     # a legend on every panel, above the axes (never on the curves)
     for ax in fig.axes[:6]:
         leg = ax.get_legend()
@@ -223,7 +225,7 @@ def test_time_series(tmp_path, sim, figures):
     # U1..U4: each in the one legend of the inputs panel, each with its own colour
     u_ax = next(ax for ax in fig.axes if ax.get_ylabel().startswith("thrust U1"))
     labels = [t.get_text() for t in u_ax.get_legend().get_texts()]
-    assert [lab.split()[0] for lab in labels] == ["U1", "U2", "U3", "U4"]
+    assert [lab.split()[0] for lab in labels] == ["U1", "U2", "U3", "U4", "t"]
     twin = next(ax for ax in fig.axes if ax.get_ylabel().startswith("U2..U4"))
     u_lines = u_ax.get_lines()[:1] + twin.get_lines()[:3]
     assert len({matplotlib.colors.to_hex(ln.get_color()) for ln in u_lines}) == 4

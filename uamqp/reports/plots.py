@@ -261,11 +261,12 @@ def plot_strobe(
 
 
 def _draw_marks(axes: Sequence[plt.Axes], marks: Sequence[float] | None) -> None:
+    """A dashed vertical line per mark on every axis, labelled "t = 1.60 s" (legend entry)."""
     if not marks:
         return
     for ax in axes:
         for m in marks:
-            ax.axvline(float(m), **_MARK_STYLE)
+            ax.axvline(float(m), label=f"t = {float(m):.2f} s", **_MARK_STYLE)
 
 
 def chain_points(robot: RobotModel, q: np.ndarray, data: pin.Data) -> np.ndarray:
@@ -371,9 +372,12 @@ def plot_time_series(path: str | Path, sim: SimulationResult, *, title: str = ""
         a.set_xlabel("t [s]")
     for a in ax.flat:
         a.grid(True, lw=0.3)
-    _draw_marks(list(ax.flat) + [twin], marks)
+    _draw_marks(list(ax.flat), marks)
     for a in (ax[0, 0], ax[0, 1], ax[1, 0], ax[1, 1], ax[2, 1]):
-        _legend_above(a, ncol=min(len(a.get_lines()), 7) or None)
+        _legend_above(a, ncol=min(len(a.get_lines()), 8) or None)
+    h1, l1 = ax[2, 0].get_legend_handles_labels()
+    h2, l2 = twin.get_legend_handles_labels()
+    _legend_above(ax[2, 0], h1[:1] + h2 + h1[1:], l1[:1] + l2 + l1[1:])  # U1..U4, marks
     fig.suptitle(title or "time series")
     fig.tight_layout(h_pad=2.2)
     _offsets_into_labels(fig, list(ax.flat) + [twin])
@@ -394,8 +398,8 @@ def _offsets_into_labels(fig: plt.Figure, axes: Sequence[plt.Axes]) -> None:
 
 
 def _plot_inputs(ax: plt.Axes, t: np.ndarray, U: np.ndarray) -> plt.Axes:
-    """U1 [N] on ``ax``, U2..U4 [N m] on a right-hand twin axis, each with its own colour and
-    one legend (above the panel) naming all four; returns the twin axis."""
+    """U1 [N] on ``ax``, U2..U4 [N m] on a right-hand twin axis, each with its own colour;
+    returns the twin axis (the caller puts one legend naming all four above the panel)."""
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     ax.plot(t, U[:, 0], lw=1.2, color=colors[0], label="U1 thrust [N] (left)")
     twin = ax.twinx()
@@ -403,9 +407,6 @@ def _plot_inputs(ax: plt.Axes, t: np.ndarray, U: np.ndarray) -> plt.Axes:
         twin.plot(t, U[:, k], lw=1.0, ls=ls, color=colors[k], label=f"{c} [N m]")
     ax.set_ylabel("thrust U1 [N]")
     twin.set_ylabel("U2..U4 [N m]")
-    h1, l1 = ax.get_legend_handles_labels()
-    h2, l2 = twin.get_legend_handles_labels()
-    _legend_above(ax, h1 + h2, l1 + l2)
     return twin
 
 
