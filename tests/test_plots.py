@@ -365,3 +365,37 @@ def test_nan_ee_des(tmp_path, robot, sim, figures):
         assert_png(plot_time_series(tmp_path / f"ts_{name}.png", run, title=name))
     assert_png(plot_comparison(tmp_path / "cmp_nan.png", {"free": free, "partial": partial},
                                title="nan"))
+
+
+def test_sweep_line_plot_shows_coinciding_methods(tmp_path, monkeypatch):
+    """A sweep where egj and qp-proxqp give the same figure at every grid point: both lines
+    drawn in their own style, the legend outside the axes, the title says they agree."""
+    from types import SimpleNamespace as NS
+
+    import uamqp.sweeps.plots as sweep_plots
+
+    saved = []
+    save = sweep_plots.save_figure
+    monkeypatch.setattr(sweep_plots, "save_figure", lambda f, p: (saved.append(f), save(f, p))[1])
+    scales = [0.9, 1.0, 1.1]
+    axes = [NS(key="method.name", values=["egj", "qp-proxqp", "gj"]),
+            NS(key="validation.model.arm_mass_scale", values=scales)]
+    cases = [NS(values={"method.name": m, "validation.model.arm_mass_scale": s})
+             for m in ("egj", "qp-proxqp", "gj") for s in scales]
+    summaries = [{"max_ee_error_m": (3.0 if c.values["method.name"] == "gj" else 1.0)
+                  * 1e-4 * c.values["validation.model.arm_mass_scale"]} for c in cases]
+    spec = NS(name="sw", samples=0, plot=NS(x=None, log_y=True, figures=("max_ee_error_m",)))
+    sr = NS(sweep=NS(spec=spec, cases=cases, grid_axes=axes, random_axes=()),
+            summaries=summaries)
+    paths = sweep_plots.write_sweep_plots(sr, tmp_path)
+    assert list(paths) == ["max_ee_error_m_vs_validation_model_arm_mass_scale"]
+    assert_png(paths["max_ee_error_m_vs_validation_model_arm_mass_scale"], min_bytes=2_000)
+    (ax,) = saved[-1].axes
+    lines = ax.get_lines()
+    assert [ln.get_label() for ln in lines] == ["egj", "qp-proxqp", "gj"]
+    assert len({_style(ln) for ln in lines}) == 3
+    np.testing.assert_allclose(lines[0].get_ydata(), lines[1].get_ydata(), rtol=0)
+    note = ax.get_title().splitlines()[1]
+    assert note == "egj = qp-proxqp exactly (curves drawn over each other)"
+    legend = ax.get_legend()
+    assert legend.get_window_extent().x0 >= ax.get_window_extent().x1  # outside, right
