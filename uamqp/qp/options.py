@@ -12,7 +12,8 @@ torque_mode                ``hard``   zero-reaction-torque rows (Eq. 34): ``hard
 torque_weight              1e4        soft mode weight w_soft, (kg m^2/s)^-2 (objective units);
                                       a number or a mapping per axis
 tau_max_Nm                 0.01       bounded mode bound on the reaction torque, N m; a number
-                                      or a mapping per axis
+                                      or a mapping per axis; ``auto``: the rotors' torque margin
+                                      at hover (uamqp.qp.actuators.resolve_tau_max)
 weights                    1.0        W = diag(weights) of Eq. 5 (scalar or one per joint), > 0
 posture_gain_per_s         0          k of dq_0 = -k (q - q_rest) (Eq. 7), 1/s
 rest_q_rad                 null       q_rest (n angles, rad); null = the first state after reset
@@ -92,13 +93,27 @@ class QpOptions:
             kw[key] = _check(key, value, n_joints)
         return cls(**kw)
 
-    def axis(self, key: str, axis: str) -> Any:
+    def axis(self, key: str, axis: str, resolve: bool = True) -> Any:
         """The value of a per-axis option (``torque_mode``, ``torque_weight``, ``tau_max_Nm``)
-        for one axis (roll, pitch or yaw)."""
+        for one axis (roll, pitch or yaw).
+
+        Raises:
+            ParameterError: ``tau_max_Nm`` is ``auto`` there and not resolved from the rotors
+                (``uamqp.qp.actuators.resolve_tau_max``); ``resolve=False`` returns it.
+        """
         v = getattr(self, key)
         if isinstance(v, Mapping):
-            return v.get(axis, getattr(QpOptions, key))
+            v = v.get(axis, getattr(QpOptions, key))
+        if resolve and isinstance(v, str) and v == "auto":
+            raise ParameterError(_field(f"{key}.{axis}"), v, "resolved from the rotors before "
+                                 "the QP is built (uamqp.qp.actuators.resolve_tau_max; the "
+                                 "scenario needs validation.actuators.rotors)")
         return v
+
+    @staticmethod
+    def frozen_axes(values: Mapping[str, Any]) -> Mapping[str, Any]:
+        """A read-only per-axis mapping (for :func:`dataclasses.replace`)."""
+        return _FrozenMap(values)
 
     def weight_vector(self, n: int) -> np.ndarray:
         """diag(W) as an (n,) array."""
@@ -125,7 +140,8 @@ _SCALARS: dict[str, dict[str, Any]] = {  # key: bounds of _number
     "torque_weight": {"hi": MAX_WEIGHT, "allowed": "a number in [0, 1e12]"},
     "posture_gain_per_s": {"hi": 1e3, "allowed": "a number in [0, 1000] 1/s"},
     "position_margin_rad": {"hi": math.pi, "allowed": "a number in [0, pi] rad"},
-    "tau_max_Nm": {"lo_open": True, "hi": 1e3, "allowed": "a number in (0, 1000] N m"},
+    "tau_max_Nm": {"lo_open": True, "hi": 1e3,
+                   "allowed": "a number in (0, 1000] N m, or auto (the rotors' margin)"},
     "tracking_penalty": {"lo_open": True, "hi": MAX_WEIGHT, "allowed": "a number in (0, 1e12]"},
     "torque_penalty": {"lo_open": True, "hi": MAX_WEIGHT, "allowed": "a number in (0, 1e12]"},
     "slack_regularization": {"lo_open": True, "hi": 1e6, "allowed": "a number in (0, 1e6]"},
@@ -168,6 +184,8 @@ def _check_one(key: str, value: Any, n: int, name: str | None = None) -> Any:
             raise ParameterError(_field(name), value, "one of " + ", ".join(TORQUE_MODES)
                                  + " (or a mapping per axis roll, pitch, yaw)")
         return value
+    if key == "tau_max_Nm" and isinstance(value, str) and value == "auto":
+        return value  # the rotors' torque margin, resolved at load (qp.actuators)
     if key in _SCALARS:
         return _number(name, value, **_SCALARS[key])
     if key == "ddq_max_rad_s2":

@@ -45,7 +45,8 @@ class ArmJoint:
     Attributes:
         name: Pinocchio joint name; joint_id: its index; kind: revolute, continuous or
         prismatic; idx_q, idx_v: first index in q and v; q_min, q_max: position limits
-        (rad or m; +-inf for continuous joints); dq_max: speed limit (rad/s or m/s).
+        (rad or m; +-inf for continuous joints); dq_max: speed limit (rad/s or m/s);
+        effort_Nm: actuator effort limit (N m, or N for a prismatic joint; inf: not given).
     """
 
     name: str
@@ -56,6 +57,7 @@ class ArmJoint:
     q_min: float
     q_max: float
     dq_max: float
+    effort_Nm: float = math.inf
 
     @property
     def nq(self) -> int:
@@ -124,6 +126,11 @@ class RobotModel:
     @property
     def dq_max(self) -> np.ndarray:
         return np.array([j.dq_max for j in self.arm])
+
+    @property
+    def effort_Nm(self) -> np.ndarray:
+        """(n,) actuator effort limits, N m (N for prismatic joints); inf where not given."""
+        return np.array([j.effort_Nm for j in self.arm])
 
     @property
     def gravity_mps2(self) -> float:
@@ -221,7 +228,8 @@ class RobotModel:
         return replace(self, model=m, payload_kg=self.payload_kg + float(mass_kg))
 
     def with_limits(self, overrides: dict[str, dict[str, float]]) -> RobotModel:
-        """Arm limits overridden per joint name: ``{name: {q_min, q_max, dq_max}}``.
+        """Arm limits overridden per joint name: ``{name: {q_min, q_max, dq_max,
+        effort_Nm}}``.
 
         Raises:
             ParameterError: unknown joint name (with the known names) or bad values.
@@ -238,10 +246,10 @@ class RobotModel:
                                      + (f" (nearest: {', '.join(near)})" if near else ""))
             i = names.index(name)
             j = arm[i]
-            unknown = set(lim) - {"q_min", "q_max", "dq_max"}
+            unknown = set(lim) - {"q_min", "q_max", "dq_max", "effort_Nm"}
             if unknown:
                 raise ParameterError(f"model.joint_limits.{name}", sorted(unknown),
-                                     "keys among q_min, q_max, dq_max")
+                                     "keys among q_min, q_max, dq_max, effort_Nm")
             new = replace(j, **{k: float(v) for k, v in lim.items()})
             if not new.q_min < new.q_max:
                 raise ParameterError(f"model.joint_limits.{name}.q_min", new.q_min,
@@ -249,13 +257,17 @@ class RobotModel:
             if not (new.dq_max > 0 and math.isfinite(new.dq_max)):
                 raise ParameterError(f"model.joint_limits.{name}.dq_max", new.dq_max,
                                      "a finite number > 0")
+            if not new.effort_Nm > 0:  # inf allowed: no effort limit
+                raise ParameterError(f"model.joint_limits.{name}.effort_Nm", new.effort_Nm,
+                                     "a number > 0 (N m; inf: no limit)")
             arm[i] = new
         return replace(self, arm=tuple(arm))
 
 
 def arm_joints_of(model: pin.Model, first_arm_joint: int) -> tuple[ArmJoint, ...]:
     """Every joint with index >= ``first_arm_joint`` as an :class:`ArmJoint`, with limits
-    from ``model`` (lower/upperPositionLimit, velocityLimit).
+    from ``model`` (lower/upperPositionLimit, velocityLimit, effortLimit: Pinocchio's default
+    max-float and a URDF ``effort="0"`` mean "not given", inf).
 
     Raises:
         ModelError: a joint with more than one DOF (spherical, planar, ...) in the arm.
@@ -277,5 +289,11 @@ def arm_joints_of(model: pin.Model, first_arm_joint: int) -> tuple[ArmJoint, ...
             lo = float(model.lowerPositionLimit[jm.idx_q])
             hi = float(model.upperPositionLimit[jm.idx_q])
         vmax = float(model.velocityLimit[jm.idx_v])
-        out.append(ArmJoint(model.names[jid], jid, kind, jm.idx_q, jm.idx_v, lo, hi, vmax))
+        effort = float(model.effortLimit[jm.idx_v])
+        if effort < 0 or math.isnan(effort):
+            raise ModelError(f"model.joint.{model.names[jid]}",
+                             f"effort limit {effort!r}: expected a number >= 0 (N m)")
+        effort = effort if 0 < effort < 1e300 else math.inf
+        out.append(ArmJoint(model.names[jid], jid, kind, jm.idx_q, jm.idx_v, lo, hi, vmax,
+                            effort))
     return tuple(out)

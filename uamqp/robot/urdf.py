@@ -152,6 +152,11 @@ def _check_joint_values(joint: ET.Element, where: str, field: str) -> None:
         if v is None or (attr == "velocity" and not v[0] > 0):
             allowed = "a finite number > 0" if attr == "velocity" else "a finite number"
             raise ModelError(field, f"{where}: <limit {attr}={value!r}> must be {allowed}")
+    effort = limit.get("effort")
+    e = _numbers(effort, 1) if effort is not None else np.zeros(1)
+    if e is None or not e[0] >= 0:
+        raise ModelError(field, f"{where}: <limit effort={effort!r}> must be a finite number "
+                         ">= 0 (N m; 0 or absent: no effort limit)")
 
 
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")

@@ -23,6 +23,7 @@ from uamqp.robot.table1 import LinkParams, UamParams
 from uamqp.scenarios.values import (
     MAX_JOINTS,
     Angle,
+    Finite,
     Gravity,
     Inertia,
     Inertia3,
@@ -47,12 +48,13 @@ class MountSpec(Spec):
 
 
 class JointLimitSpec(Spec):
-    """Override of one arm joint's limits (rad or m; rad/s or m/s). Omitted keys keep the
-    model's value."""
+    """Override of one arm joint's limits (rad or m; rad/s or m/s; effort N m or N). Omitted
+    keys keep the model's value."""
 
     q_min: Offset | None = None
     q_max: Offset | None = None
     dq_max: Rate | None = None
+    effort_Nm: Annotated[Finite, Field(gt=0.0, le=1e5)] | None = None  # N m (N: prismatic)
 
     def overrides(self) -> dict[str, float]:
         return {k: v for k, v in self.model_dump().items() if v is not None}
