@@ -314,7 +314,9 @@ class Scenario(_Spec):
                            ee_feedback_gain_per_s=self.ik.ee_feedback_gain_per_s)
 
     def simulation_settings(self) -> SimulationSettings:
-        return SimulationSettings(mode=self.validation.mode, dt_s=self.validation.dt_s)
+        act = self.validation.actuators
+        return SimulationSettings(mode=self.validation.mode, dt_s=self.validation.dt_s,
+                                  actuators=None if act is None else act.settings())
 
     def exact_options(self) -> ExactOptions:
         return ExactOptions(singular_condition=self.method.singular_condition)
@@ -335,9 +337,14 @@ class Scenario(_Spec):
                                     if getattr(self.hover_pid, a) is None}
         if self.task is None:
             exclude["task"] = True
-        if self.validation.model is None:
-            exclude["validation"] = {"model"}  # no mismatch: the digest of earlier files
-        return self.model_dump(mode="json", exclude=exclude)
+        # unset keys added later stay out, so that earlier files keep their digest
+        exclude["validation"] = {k for k in ("model", "actuators")
+                                 if getattr(self.validation, k) is None}
+        out = self.model_dump(mode="json", exclude=exclude)
+        for lim in (out["model"].get("joint_limits") or {}).values():
+            if lim.get("effort_Nm") is None:
+                lim.pop("effort_Nm", None)
+        return out
 
     def _unused_model_fields(self) -> set[str]:
         m = self.model

@@ -38,6 +38,7 @@ from uamqp.scenarios.values import (
     problems_error,
 )
 from uamqp.scenarios.values import Spec as _Spec
+from uamqp.simulation.actuators import ActuatorSettings, Rotor, RotorSet, ServoSettings
 
 # initial configuration
 
@@ -253,18 +254,94 @@ class ModelMismatchSpec(_Spec):
                 and self.ee_payload_kg in (None, 0.0))
 
 
+class ServoSpec(_Spec):
+    """Joint servos of the validation simulator (docs/actuators.md): PD with gravity
+    compensation at ``bandwidth_hz`` (w = 2 pi bandwidth) and ``damping_ratio``, the torque
+    saturated at ``effort_Nm`` (one per joint; omitted: the model's effort limits)."""
+
+    bandwidth_hz: Annotated[Finite, Field(gt=0.0, le=1000.0)]
+    damping_ratio: Annotated[Finite, Field(gt=0.0, le=10.0)] = 1.0
+    effort_Nm: Annotated[tuple[Annotated[Finite, Field(gt=0.0, le=1e5)], ...],
+                         Field(min_length=1, max_length=MAX_JOINTS)] | None = None
+
+
+class RotorSpec(_Spec):
+    """One rotor: position from the UAV CoG (m, body frame), thrust axis, spin (+1: positive
+    about the axis)."""
+
+    xyz_m: Vec3
+    axis: Vec3 = (0.0, 0.0, 1.0)
+    spin: Literal[1, -1] = 1
+
+
+class RotorLayoutSpec(_Spec):
+    """``count`` coplanar rotors (axes +z) at radius ``arm_length_m``, angles
+    ``first_angle_rad`` + 2 pi i / count, spins alternating from ``first_spin`` (X quadrotor:
+    count 4, first_angle_rad 0.7853981634)."""
+
+    count: Annotated[Int, Field(ge=4, le=16)]
+    arm_length_m: Annotated[Finite, Field(gt=0.0, le=100.0)]
+    first_angle_rad: Angle = 0.0
+    first_spin: Literal[1, -1] = 1
+
+
+class RotorsSpec(_Spec):
+    """The UAV's rotors: ``thrust_max_N`` per rotor, drag torque ``drag_coefficient_m``
+    (N m per N), ``yaw_priority`` of a saturated allocation; the rotors as a list
+    (``rotors``) or a ring (``layout``), exactly one of the two."""
+
+    thrust_max_N: Annotated[Finite, Field(gt=0.0, le=1e5)]
+    drag_coefficient_m: Annotated[Finite, Field(ge=0.0, le=10.0)]
+    yaw_priority: Annotated[Finite, Field(gt=0.0, le=1.0)] = 0.1
+    rotors: Annotated[tuple[RotorSpec, ...], Field(min_length=4, max_length=16)] | None = None
+    layout: RotorLayoutSpec | None = None
+
+    @model_validator(mode="after")
+    def _one_source(self) -> RotorsSpec:
+        if (self.rotors is None) == (self.layout is None):
+            raise problems_error([("", "give exactly one of rotors (a list) or layout")])
+        return self
+
+    def rotor_set(self) -> RotorSet:
+        """The :class:`~uamqp.simulation.actuators.RotorSet` (rank checked there)."""
+        if self.layout is not None:
+            lay = self.layout
+            return RotorSet.star(lay.count, lay.arm_length_m, self.thrust_max_N,
+                                 self.drag_coefficient_m, lay.first_angle_rad, lay.first_spin,
+                                 self.yaw_priority)
+        rotors = [Rotor(tuple(r.xyz_m), tuple(r.axis), r.spin) for r in self.rotors or ()]
+        return RotorSet(rotors, self.thrust_max_N, self.drag_coefficient_m, self.yaw_priority)
+
+
+class ActuatorsSpec(_Spec):
+    """Actuators of the validation simulator (default: none, the joints imposed and the
+    hover wrench applied as asked, the paper's case)."""
+
+    servo: ServoSpec | None = None
+    rotors: RotorsSpec | None = None
+
+    def settings(self) -> ActuatorSettings:
+        sv = self.servo
+        servo = None if sv is None else ServoSettings(sv.bandwidth_hz, sv.damping_ratio,
+                                                      sv.effort_Nm)
+        return ActuatorSettings(servo=servo,
+                                rotors=None if self.rotors is None else self.rotors.rotor_set())
+
+
 class ValidationSpec(_Spec):
     """Dynamic validation simulator (the paper's ADAMS run).
 
     ``mode`` is the UAV's controller, for the IK's momentum model and the simulator alike:
     ``pid`` the hover PID (Eq. 2), ``free`` none (U1 = U2 = 0: free floating, gravity 0 by
     default), ``ideal`` z and phi locked (the trolley model of Sec. 4, method ``trolley``).
-    ``model`` makes the simulated robot differ from the IK's (:class:`ModelMismatchSpec`).
+    ``model`` makes the simulated robot differ from the IK's (:class:`ModelMismatchSpec`);
+    ``actuators`` adds servo and rotor models (:class:`ActuatorsSpec`; default ideal).
     """
 
     mode: Literal["pid", "ideal", "free"] = "pid"
     dt_s: Annotated[Finite, Field(gt=0.0, le=0.01)] = 1e-3
     model: ModelMismatchSpec | None = None
+    actuators: ActuatorsSpec | None = None
 
 
 class PaperSpec(_Spec):

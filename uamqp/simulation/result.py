@@ -35,6 +35,12 @@ class SimulationResult:
         pid_integral: (N, 4) the hover controller's integrator states, int (z_B - z_0) dt
             (m s) and int e_R dt (rad s, body); zero outside ``pid`` mode.
         mode: ``pid``, ``ideal`` or ``free``; dt_s: integration step, s.
+        joint_torque: (N, n) joint torques, N m (N for prismatic joints): the arm rows of
+            RNEA at the recorded state and accelerations (with servos: the servo torques);
+            None if not recorded.
+        actuator_saturated: (N,) bool, a servo or rotor saturated at that instant.
+        effort_Nm: (n,) the joints' effort limits (inf: none); record_dt_s: time between
+            recorded instants, s (None: not uniform or unknown).
     """
 
     t: np.ndarray
@@ -56,6 +62,10 @@ class SimulationResult:
     pid_integral: np.ndarray
     mode: str
     dt_s: float
+    joint_torque: np.ndarray | None = None
+    actuator_saturated: np.ndarray | None = None
+    effort_Nm: np.ndarray | None = None
+    record_dt_s: float | None = None
 
     @property
     def ee_error(self) -> np.ndarray:
@@ -114,4 +124,29 @@ class SimulationResult:
             "max_reaction_torque_z_Nm": float(abst[:, 2].max()),
             "final_base_dx_m": float(d[-1, 0]),
             "final_base_dy_m": float(d[-1, 1]),
+            **self.actuator_metrics(),
         }
+
+    def actuator_metrics(self) -> dict[str, float]:
+        """``max_joint_torque_ratio`` (max over joints and time of |tau_j| / effort_j; 0
+        without a finite effort), ``max_reaction_torque_rate_Nm_s`` (the largest
+        |tau(k+1) - tau(k)| / record_dt over recorded instants and body axes),
+        ``actuator_saturation_s`` (recorded instants with a saturated actuator times
+        record_dt); NaN where the record lacks what a figure needs."""
+        nan = float("nan")
+        out = {"max_joint_torque_ratio": nan, "max_reaction_torque_rate_Nm_s": nan,
+               "actuator_saturation_s": nan}
+        jt, e = self.joint_torque, self.effort_Nm
+        if jt is not None and e is not None and jt.size:
+            fin = np.isfinite(e)
+            out["max_joint_torque_ratio"] = (float(np.max(np.abs(jt[:, fin]) / e[fin]))
+                                             if fin.any() else 0.0)
+        dt = self.record_dt_s
+        if dt is not None and dt > 0:
+            if len(self.tau) > 1:
+                out["max_reaction_torque_rate_Nm_s"] = float(
+                    np.abs(np.diff(self.tau, axis=0)).max() / dt)
+            if self.actuator_saturated is not None:
+                out["actuator_saturation_s"] = float(np.count_nonzero(
+                    self.actuator_saturated) * dt)
+        return out

@@ -52,6 +52,7 @@ from uamqp.errors import DivergenceError, ModelError, ParameterError, Simulation
 from uamqp.hover_pid import HoverPidParams, SpatialHover
 from uamqp.payload import Payload, PayloadParams
 from uamqp.robot.model import RobotModel
+from uamqp.simulation.actuators import ActuatorSettings, RotorSet
 from uamqp.simulation.result import SimulationResult
 
 Desired = Callable[[np.ndarray], np.ndarray]
@@ -60,6 +61,8 @@ _LOCAL = pin.ReferenceFrame.LOCAL
 
 SimMode = Literal["pid", "ideal", "free"]
 _MODES = ("pid", "ideal", "free")
+SERVO_MAX_W_DT = 1.5  # the servo's fastest pole times dt (RK4's real-axis limit is 2.78;
+# the margin covers the inertia changing along the path: the poles are taken at the start)
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,7 @@ class SimulationSettings:
 
     mode: SimMode = "pid"
     dt_s: float = 1e-3
+    actuators: ActuatorSettings | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in _MODES:
@@ -83,6 +87,26 @@ class SimulationSettings:
         if not (isinstance(self.dt_s, (int, float)) and math.isfinite(self.dt_s)
                 and 0 < self.dt_s <= 0.01):
             raise ParameterError("simulation.dt_s", self.dt_s, "a number in (0, 0.01] s")
+        act = self.actuators
+        if act is None:
+            return
+        if not isinstance(act, ActuatorSettings):
+            raise ParameterError("validation.actuators", type(act).__name__,
+                                 "an ActuatorSettings")
+        if act.rotors is not None and self.mode != "pid":
+            raise ParameterError("validation.actuators.rotors", self.mode,
+                                 "validation.mode pid (the rotors realise the hover PID)")
+        if act.servo is not None:
+            if self.mode == "ideal":
+                raise ParameterError("validation.actuators.servo", self.mode,
+                                     "validation.mode pid or free (ideal locks the base)")
+            w_dt = 2.0 * math.pi * act.servo.bandwidth_hz * self.dt_s
+            if w_dt > SERVO_MAX_W_DT:
+                raise ParameterError(
+                    "validation.actuators.servo.bandwidth_hz", act.servo.bandwidth_hz,
+                    f"at most {SERVO_MAX_W_DT / (2 * math.pi * self.dt_s):.4g} Hz with "
+                    f"validation.dt_s = {self.dt_s:g} s (2 pi bandwidth dt_s <= "
+                    f"{SERVO_MAX_W_DT}: explicit RK4 stays stable on the servo's poles)")
 
 
 def solve3_upper(M: np.ndarray, r0: float, r1: float, r2: float) -> tuple[float, float, float]:
@@ -210,6 +234,13 @@ class _Workspace:
         t0, t1, t2 = tau_body
         self._f_uav.vector[:] = [0.0, 0.0, U1, by * U1 + t0, -bx * U1 + t1, t2]
 
+    def set_wrench(self, F: list[float], tau_body: list[float]) -> None:
+        """Force F (N) at B and torque (N m), body frame, as f_ext in the UAV joint frame
+        (moment about the joint origin: B x F + tau)."""
+        m = _cross(self.B.tolist(), F)
+        self._f_uav.vector[:] = [F[0], F[1], F[2], m[0] + tau_body[0], m[1] + tau_body[1],
+                                 m[2] + tau_body[2]]
+
     def set_contact(self, payload: Payload) -> float:
         """Support force F_c = k_S max(0, z_S - z_E) (Eq. 36) at the EE height z_E of the last
         :meth:`load`, applied along world +z at the EE as f_ext in the EE joint's frame;
@@ -228,19 +259,20 @@ class _Workspace:
         tau = pin.rnea(self.model, self.data, self.q, self.v, self.a, self.fext)
         return [-x for x in tau[:self.nb].tolist()]
 
-    def reaction(self, a_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(tau (3,) body, N m, about B; force (3,) world, N): the arm's wrench on the UAV at
-        the stored state with base acceleration ``a_b`` (RNEA joint wrenches, module doc)."""
+    def reaction(self, a_b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(tau (3,) body, N m, about B; force (3,) world, N; joint torques (n,) N m): the
+        arm's wrench on the UAV at the stored state with base acceleration ``a_b`` (RNEA
+        joint wrenches, module doc) and the arm rows of that RNEA call."""
         nb = self.nb
         self.a[:nb] = a_b
-        pin.rnea(self.model, self.data, self.q, self.v, self.a, self.fext)
+        joint = pin.rnea(self.model, self.data, self.q, self.v, self.a, self.fext)[nb:].copy()
         self.a[:nb] = 0.0
         f = pin.Force.Zero()
         for j in self.children:
             f += self.data.liMi[j].act(self.data.f[j])  # UAV on subtree j, UAV frame
         F, n = -f.linear, -f.angular
         tau = n - np.array(_cross(self.B.tolist(), F.tolist()))  # moment about B
-        return tau, self.data.oMi[self.uav].rotation.dot(F)
+        return tau, self.data.oMi[self.uav].rotation.dot(F), joint
 
 
 class _BaseSolver:
@@ -319,13 +351,15 @@ class _Recorder:
         self.vB, self.wB, self.ee, self.U = e((n_rec, 3)), e((n_rec, 3)), e((n_rec, 3)), \
             e((n_rec, 4))
         self.tau, self.F, self.fc = e((n_rec, 3)), e((n_rec, 3)), e(n_rec)
+        self.jt, self.sat = e((n_rec, n)), np.zeros(n_rec, dtype=bool)
 
     def record(self, ws: _Workspace, t: float, qb: np.ndarray, y: np.ndarray,
-               theta: np.ndarray, dtheta: np.ndarray, out: tuple) -> None:
+               theta: np.ndarray, dtheta: np.ndarray, out: tuple, sat: bool = False
+               ) -> None:
         """Record the state stored in ``ws`` by the stage just evaluated at (qb, y) (``out``
-        its (a_b, U1, tau_body, contact force))."""
+        its (a_b, U1, tau_body, contact force); ``sat``: an actuator saturated there)."""
         a_b, U1, tau_body, fz = out
-        tau, F = ws.reaction(a_b)
+        tau, F, joint = ws.reaction(a_b)
         oMB = pin.updateFramePlacement(ws.model, ws.data, ws.uav_frame)
         R = oMB.rotation
         vB = pin.getFrameVelocity(ws.model, ws.data, ws.uav_frame, _LOCAL)
@@ -335,16 +369,19 @@ class _Recorder:
             quat = -quat  # keep the sign continuous
         self.t[r] = t
         self.theta[r], self.dtheta[r], self.qb[r] = theta, dtheta, qb
-        self.vb[r], self.zi[r] = y[self.nb:2 * self.nb], y[2 * self.nb:]
+        self.vb[r], self.zi[r] = y[self.nb:2 * self.nb], y[2 * self.nb:2 * self.nb + 4]
         self.rB[r], self.quat[r], self.rpy[r] = oMB.translation, quat, pin.rpy.matrixToRpy(R)
         self.vB[r], self.wB[r] = R.dot(vB.linear), vB.angular
         self.ee[r] = ws.ee_position()
         self.U[r, 0] = U1
         self.U[r, 1:] = tau_body
         self.tau[r], self.F[r], self.fc[r] = tau, F, fz
+        self.jt[r], self.sat[r] = joint, sat
         self.r = r + 1
 
-    def result(self, desired: Desired | None, mode: str, dt: float) -> SimulationResult:
+    def result(self, desired: Desired | None, mode: str, dt: float,
+               effort: np.ndarray | None = None, record_dt: float | None = None
+               ) -> SimulationResult:
         sl = slice(0, self.r)
         ee_des = _desired_at(desired, self.t[sl])
         return SimulationResult(
@@ -354,7 +391,8 @@ class _Recorder:
             U=self.U[sl],
             tau=self.tau[sl], reaction_force=self.F[sl], contact_force=self.fc[sl],
             pid_integral=self.zi[sl], mode=mode,
-            dt_s=dt)
+            dt_s=dt, joint_torque=self.jt[sl], actuator_saturated=self.sat[sl],
+            effort_Nm=effort, record_dt_s=record_dt)
 
 
 def _desired_at(desired: Desired | None, t: np.ndarray) -> np.ndarray:
@@ -404,7 +442,15 @@ class ValidationSimulator:
         self._gains: tuple = ()
         self._torque = self._torque_fast
         self._z0 = 0.0
-        ny = 2 * self.nb + 4
+        act = self.settings.actuators or ActuatorSettings()
+        self._rotors: RotorSet | None = act.rotors
+        self._servo = act.servo
+        self.effort_Nm = (robot.effort_Nm if act.servo is None
+                          else act.servo.efforts(robot.effort_Nm))
+        self._kp = self._kd = np.zeros(robot.n)
+        self._sat = False
+        self._na = 2 * robot.n if act.servo is not None else 0  # servo states (theta, dtheta)
+        ny = 2 * self.nb + 4 + self._na
         self._k = [np.zeros(ny) for _ in range(4)]
         self._yt = np.zeros(ny)
 
@@ -430,6 +476,8 @@ class ValidationSimulator:
         for w in (self._free, self._loaded):
             if w is not None:
                 w.solver = _BaseSolver(w, mode, R0)
+        if self._servo is not None:
+            self._servo_gains(ws)
         self._payload = None
         if self.payload_params is None:
             return math.inf
@@ -438,6 +486,32 @@ class ValidationSimulator:
                                  "the EE height at the grasp (m) when a payload is set")
         self._payload = Payload(self.payload_params, rb.gravity_mps2, payload_z_grasp_m)
         return self.payload_params.grasp_time_s
+
+    def _servo_gains(self, ws: _Workspace) -> None:
+        """K_P = I w^2, K_D = 2 zeta w I with I the diagonal of the floating-base arm
+        inertia M_mm - M_mb M_bb^-1 M_bm at the start (docs/actuators.md)."""
+        nb = self.nb
+        M = pin.crba(ws.model, ws.data, ws.q)
+        M = np.triu(M) + np.triu(M, 1).T
+        S = M[nb:, nb:] - M[nb:, :nb] @ np.linalg.solve(M[:nb, :nb], M[:nb, nb:])
+        w = 2.0 * math.pi * self._servo.bandwidth_hz
+        inertia = np.diag(S).copy()
+        self._kp = inertia * w * w
+        self._kd = 2.0 * self._servo.damping_ratio * w * inertia
+        # the coupled joints' poles: per eigenvalue l of S^-1 diag(S), s^2 + 2 zeta w l s
+        # + w^2 l = 0, |s| <= w (zeta l + sqrt(max(zeta^2 l^2 - l, 0))), or w sqrt(l)
+        lams = np.real(np.linalg.eigvals(np.linalg.solve(S, np.diag(inertia))))
+        zeta = self._servo.damping_ratio
+        fastest = max(w * max(zeta * lam + math.sqrt(max(zeta * zeta * lam * lam - lam, 0.0)),
+                              math.sqrt(lam)) for lam in lams.tolist())
+        dt = self.settings.dt_s
+        if fastest * dt > SERVO_MAX_W_DT:
+            bw = self._servo.bandwidth_hz * SERVO_MAX_W_DT / (fastest * dt)
+            raise ParameterError(
+                "validation.actuators.servo.bandwidth_hz", self._servo.bandwidth_hz,
+                f"at most {bw:.4g} Hz for this arm with validation.dt_s = {dt:g} s (its "
+                f"fastest coupled servo pole, {fastest:.4g} rad/s, times dt_s must stay <= "
+                f"{SERVO_MAX_W_DT} for explicit RK4)")
 
     def _torque_fast(self, e: list[float], w: list[float], i: list[float]) -> list[float]:
         """SpatialHover.torque on plain floats: tau_trim - K_P e_R - K_D w_B - K_I int e_R."""
@@ -484,24 +558,69 @@ class ValidationSimulator:
         fz = 0.0
         if ws is self._loaded and self._payload is not None:
             fz = ws.set_contact(self._payload)  # Eq. 36 at the actual EE height
-        U1, tau, rates = 0.0, _ZERO3, _ZERO4
-        if self._pid:
-            R, z, vz, w = ws.uav_state()
-            U1 = self._hover.thrust(z, vz, yl[2 * nb])  # Eq. 2 in 3-D
-            e_R = pin.log3(self._R0T.dot(R)).tolist()  # log3(R_0^T R)
-            tau = self._torque(e_R, w, yl[2 * nb + 1:])
-            ws.set_thrust(U1, tau)
-            rates = [z - self._z0] + e_R
+        U1, tau, rates = self._hover_wrench(ws, yl)
         a_b = ws.solver.solve(ws.base_rhs())
         kq = dexpinv_se3(y[:nb], vb) if ws.free_flyer else yl[nb:2 * nb]
         out[:] = kq + a_b + rates
+        return a_b, U1, tau, fz
+
+    def _hover_wrench(self, ws: _Workspace, yl: list[float]) -> tuple:
+        """The hover PID's (U1, tau_body) at the loaded state into f_ext (through the rotors'
+        allocation when set: then the produced wrench, and ``self._sat``), and the
+        integrators' rates; (0, 0, 0) outside ``pid`` mode."""
+        self._sat = False
+        if not self._pid:
+            return 0.0, _ZERO3, _ZERO4
+        nb = self.nb
+        R, z, vz, w = ws.uav_state()
+        U1 = self._hover.thrust(z, vz, yl[2 * nb])  # Eq. 2 in 3-D
+        e_R = pin.log3(self._R0T.dot(R)).tolist()  # log3(R_0^T R)
+        tau = self._torque(e_R, w, yl[2 * nb + 1:2 * nb + 4])
+        if self._rotors is None:
+            ws.set_thrust(U1, tau)
+        else:
+            T, self._sat = self._rotors.allocate(U1, tau)
+            F, tau_r = self._rotors.wrench(T)
+            F, tau = F.tolist(), tau_r.tolist()
+            ws.set_wrench(F, tau)
+            U1 = F[2]
+        return U1, tau, [z - self._z0] + e_R
+
+    def _deriv_servo(self, ws: _Workspace, qb: np.ndarray, y: np.ndarray,
+                     th_ref: np.ndarray, dth_ref: np.ndarray, _unused: np.ndarray,
+                     out: np.ndarray) -> tuple:
+        """The rate of y = (u, v_b, integrators, theta, dtheta) with the joints driven by
+        the servos toward the reference (th_ref, dth_ref): tau = sat(K_P (th_ref - theta) +
+        K_D (dth_ref - dtheta)), a = ABA(q, v, (0, tau), f_ext) (docs/actuators.md)."""
+        nb, n = self.nb, self.robot.n
+        yl = y.tolist()
+        o = 2 * nb + 4
+        th, dth = y[o:o + n], y[o + n:o + 2 * n]
+        vb = y[nb:2 * nb]
+        ws.load(qb, vb, arm_configuration(self.robot, th[None])[0], dth, np.zeros(n))
+        fz = 0.0
+        if ws is self._loaded and self._payload is not None:
+            fz = ws.set_contact(self._payload)
+        U1, tau, rates = self._hover_wrench(ws, yl)
+        grav = pin.computeGeneralizedGravity(ws.model, ws.data, ws.q)[nb:]
+        cmd = grav + self._kp * (th_ref - th) + self._kd * (dth_ref - dth)
+        torque = np.clip(cmd, -self.effort_Nm, self.effort_Nm)
+        self._sat = self._sat or bool(np.any(torque != cmd))
+        full = np.zeros(ws.model.nv)
+        full[nb:] = torque
+        a = pin.aba(ws.model, ws.data, ws.q, ws.v, full, ws.fext)
+        a_b = a[:nb].tolist()
+        ws.a[nb:] = a[nb:]  # the reaction and the joint torques of a record read it
+        kq = dexpinv_se3(y[:nb], vb) if ws.free_flyer else yl[nb:2 * nb]
+        out[:] = kq + a_b + rates + dth.tolist() + a[nb:].tolist()
         return a_b, U1, tau, fz
 
     def _rk4_rest(self, ws: _Workspace, qb: np.ndarray, y: np.ndarray, dt: float,
                   mid: tuple, end: tuple) -> None:
         """Finish one RKMK4 step from k1 = f(y) (in ``self._k[0]``); updates qb, y in place."""
         k1, k2, k3, k4 = self._k
-        yt, bm, nb, deriv = self._yt, self._base_model, self.nb, self._deriv
+        yt, bm, nb = self._yt, self._base_model, self.nb
+        deriv = self._deriv if self._servo is None else self._deriv_servo
         for k_in, k_out, c, arm in ((k1, k2, 0.5, mid), (k2, k3, 0.5, mid), (k3, k4, 1.0, end)):
             np.multiply(k_in, c * dt, out=yt)
             yt += y
@@ -570,20 +689,26 @@ class ValidationSimulator:
         spline = CubicSpline(t, theta, axis=0, bc_type="not-a-knot")
         th = t0 + 0.5 * dt * np.arange(2 * n_steps + 1)
         TH, DTH, DDTH = spline(th), spline(th, 1), spline(th, 2)
-        QA = arm_configuration(self.robot, TH)
+        servo = self._servo is not None
+        QA = TH if servo else arm_configuration(self.robot, TH)  # servo: the reference
+        deriv = self._deriv_servo if servo else self._deriv
         qb = self._base0(base0)
         t_grasp = self._prepare(qb, theta[0], payload_z_grasp_m)
         rec = _Recorder(n_steps // record_every + 1, self.robot.n, qb.size, self.nb)
-        y = np.zeros(2 * self.nb + 4)
+        n, o = self.robot.n, 2 * self.nb + 4
+        y = np.zeros(o + self._na)
+        if servo:  # the joints start on the reference, at its rate
+            y[o:o + n], y[o + n:] = TH[0], DTH[0]
         k1 = self._k[0]
         report = max(1, n_steps // 50)
         for i in range(n_steps + 1):
             ti = t0 + i * dt
             ws = self._workspace_at(ti, t_grasp)
             h = 2 * i
-            out = self._deriv(ws, qb, y, QA[h], DTH[h], DDTH[h], k1)
+            out = deriv(ws, qb, y, QA[h], DTH[h], DDTH[h], k1)
             if i % record_every == 0:
-                rec.record(ws, ti, qb, y, TH[h], DTH[h], out)
+                th_i, dth_i = (y[o:o + n], y[o + n:]) if servo else (TH[h], DTH[h])
+                rec.record(ws, ti, qb, y, th_i, dth_i, out, self._sat)
             if i == n_steps:
                 break
             self._rk4_rest(ws, qb, y, dt, (QA[h + 1], DTH[h + 1], DDTH[h + 1]),
@@ -596,7 +721,7 @@ class ValidationSimulator:
             raise DivergenceError(float(t[-1]))
         if progress is not None:
             progress(1.0)
-        return rec.result(desired, self.settings.mode, dt)
+        return rec.result(desired, self.settings.mode, dt, self.effort_Nm, record_every * dt)
 
     # -- closed loop: a controller reads the simulated state every control step --------------
     def _check_closed_loop(self, theta0: np.ndarray, duration_s: float, control_dt_s: float
@@ -650,7 +775,7 @@ class ValidationSimulator:
             rows = arm_configuration(self.robot, th + np.outer([s, s + 0.5, s + 1], dth) * dt)
             out = self._deriv(ws, qb, y, rows[0], dth, zeros, self._k[0])
             if s == 0:
-                rec.record(ws, tk, qb, y, th, dth, out)
+                rec.record(ws, tk, qb, y, th, dth, out, self._sat)
             if last:
                 return
             self._rk4_rest(ws, qb, y, dt, (rows[1], dth, zeros), (rows[2], dth, zeros))
@@ -674,6 +799,10 @@ class ValidationSimulator:
         Returns the record (one instant per control step, the instant a stopping controller
         refused included) and the control steps completed.
         """
+        if self._servo is not None:
+            raise ParameterError("validation.actuators.servo", "closed loop",
+                                 "ik.loop: open (the servo model replays open-loop samples; "
+                                 "closed loop with servos is not implemented)")
         th, sub, n_ctrl = self._check_closed_loop(theta0, duration_s, control_dt_s)
         qb = self._base0(base0)
         t_grasp = self._prepare(qb, th, payload_z_grasp_m)
@@ -701,7 +830,8 @@ class ValidationSimulator:
                 progress(k / n_ctrl)
         if progress is not None:
             progress(1.0)
-        return rec.result(desired, self.settings.mode, self.settings.dt_s), done
+        return rec.result(desired, self.settings.mode, self.settings.dt_s, self.effort_Nm,
+                          control_dt_s), done
 
 _ZERO3 = [0.0, 0.0, 0.0]
 _ZERO4 = [0.0, 0.0, 0.0, 0.0]
