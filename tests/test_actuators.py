@@ -333,3 +333,130 @@ def test_negative_urdf_effort_is_a_model_error(tmp_path):
     p.write_text(text)
     with pytest.raises(ModelError, match="effort"):
         load_urdf(p, _fixture_ee())
+
+
+# -- actuators in the validation simulator ---------------------------------------------------
+S6 = ROOT / "scenarios" / "paper" / "s6_egj_line.yaml"
+
+
+@cache
+def _s6_plan():
+    """The Sec. 6 EGJ line, shortened to 1 s (0.5 s each way), planned once."""
+    from uamqp.methods import make_method
+
+    sc, robot, th0, trajectory, payload = _scenario(S6, half_duration_s=0.5, accel_time_s=0.2)
+    m = make_method(sc.method.name, robot, sc.task_spec(), sc.ik.dt_s,
+                    dict(sc.method.options))
+    hover = hover_for(sc, robot, th0)
+    plan = plan_open_loop(m, robot, trajectory, th0, options=sc.plan_options(), hover=hover,
+                          payload=payload)
+    assert plan.final_status == "completed"
+    return sc, robot, trajectory, hover, plan
+
+
+def _simulate(actuators, robot=None):
+    from uamqp.simulation import SimulationSettings, ValidationSimulator
+
+    sc, robot0, trajectory, hover, plan = _s6_plan()
+    robot = robot or robot0
+    sim = ValidationSimulator(robot, SimulationSettings(mode="pid", dt_s=1e-3,
+                                                        actuators=actuators),
+                              hover=hover, controller_mass_kg=robot0.total_mass_kg)
+    return sim.run(plan.t, plan.theta, desired=lambda ts: trajectory.sample_many(ts)[0])
+
+
+@cache
+def _ideal():
+    return _simulate(None)
+
+
+def _quad_x(thrust_max_N: float) -> RotorSet:
+    return RotorSet.star(4, 0.25, thrust_max_N, 0.016, first_angle_rad=math.pi / 4)
+
+
+def test_ideal_actuators_are_todays_simulator():
+    """No actuator section, an empty one, and rotors that never saturate give the same run:
+    the first two bit for bit, the rotors (A^+ w, then the wrench of those thrusts) to
+    1e-12; the joint torques recorded are RNEA's arm rows, the saturation time 0."""
+    from uamqp.simulation.actuators import ActuatorSettings
+
+    ref = _ideal()
+    same = _simulate(ActuatorSettings())
+    for f in ("r_B", "quat", "tau", "ee", "U", "joint_torque"):
+        np.testing.assert_array_equal(getattr(same, f), getattr(ref, f))
+    _, robot, *_ = _s6_plan()
+    big = _simulate(ActuatorSettings(rotors=_quad_x(100 * robot.total_mass_kg * G)))
+    for f in ("r_B", "quat", "tau", "ee", "U"):
+        np.testing.assert_allclose(getattr(big, f), getattr(ref, f), rtol=0, atol=1e-12)
+    m = ref.metrics()
+    assert m["actuator_saturation_s"] == 0.0 and big.metrics()["actuator_saturation_s"] == 0.0
+    assert m["max_joint_torque_ratio"] == 0.0  # Table 1 joints have no effort limit
+    assert m["max_reaction_torque_rate_Nm_s"] == pytest.approx(
+        np.abs(np.diff(ref.tau, axis=0)).max() / 1e-3)
+
+
+def test_rotors_saturate_and_the_thrusts_stay_in_bounds():
+    """T_max just above the hover share (m g / 4 per rotor): the hover PID's torques (and the
+    thrust it asks while the arm moves) cannot all be met, the saturated instants are
+    recorded and the produced thrust stays within 4 T_max."""
+    from uamqp.simulation.actuators import ActuatorSettings
+
+    _, robot, *_ = _s6_plan()
+    tight = _quad_x(0.25 * robot.total_mass_kg * G * 1.0005)
+    res = _simulate(ActuatorSettings(rotors=tight))
+    sat = res.metrics()["actuator_saturation_s"]
+    assert sat > 0.0
+    assert np.all(res.U[:, 0] <= 4 * tight.thrust_max_N + 1e-9)
+
+
+def test_a_fast_servo_approaches_the_imposed_joints():
+    """PD + gravity compensation servos: the joint error falls ~ 1 / bandwidth^2 (5 -> 20 Hz:
+    by > 8x) and at 20 Hz stays below 3e-3 rad on this 1 s line; the recorded joint
+    torques (RNEA's arm rows at the ABA accelerations: the servo torques) stay near the
+    imposed run's."""
+    from uamqp.simulation.actuators import ActuatorSettings
+
+    ref = _ideal()
+    err = {}
+    for bw in (5.0, 20.0):
+        res = _simulate(ActuatorSettings(servo=ServoSettings(bandwidth_hz=bw)))
+        err[bw] = np.abs(res.theta - ref.theta).max()
+    assert err[20.0] < err[5.0] / 8
+    assert err[20.0] < 3e-3
+    # the servo torques are the imposed run's to 1.5% of the largest (the gravity load,
+    # 1.8 N m): the servo's lag shifts the dynamic part only
+    scale = np.abs(ref.joint_torque).max()
+    np.testing.assert_allclose(res.joint_torque, ref.joint_torque, rtol=0, atol=0.015 * scale)
+
+
+def test_servo_effort_saturates_and_is_kept():
+    """Efforts below the ideal run's peak joint torque: the servos saturate (time recorded),
+    the recorded torques never exceed the efforts, the torque ratio is 1."""
+    from uamqp.simulation.actuators import ActuatorSettings
+
+    ref = _ideal()
+    peak = np.abs(ref.joint_torque).max(axis=0)
+    effort = tuple(float(x) for x in np.maximum(0.9 * peak, 1e-3))
+    res = _simulate(ActuatorSettings(servo=ServoSettings(bandwidth_hz=20.0,
+                                                         effort_Nm=effort)))
+    m = res.metrics()
+    assert m["actuator_saturation_s"] > 0.0
+    assert np.all(np.abs(res.joint_torque) <= np.array(effort) + 1e-9)
+    assert m["max_joint_torque_ratio"] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_bad_simulator_actuators_are_named():
+    from uamqp.simulation import SimulationSettings
+    from uamqp.simulation.actuators import ActuatorSettings
+
+    with pytest.raises(ParameterError, match="bandwidth_hz"):
+        SimulationSettings(actuators=ActuatorSettings(servo=ServoSettings(bandwidth_hz=900.0)))
+    with pytest.raises(ParameterError, match="validation.actuators.rotors"):
+        SimulationSettings(mode="free", actuators=ActuatorSettings(rotors=_quad_x(10.0)))
+    with pytest.raises(ParameterError, match="validation.actuators.servo"):
+        SimulationSettings(mode="ideal", actuators=ActuatorSettings(
+            servo=ServoSettings(bandwidth_hz=5.0)))
+    with pytest.raises(ParameterError, match="effort_Nm"):
+        _simulate(ActuatorSettings(servo=ServoSettings(bandwidth_hz=5.0, effort_Nm=(1.0,))))
+    with pytest.raises(ParameterError, match="bandwidth_hz"):  # the coupled poles: < 39 Hz
+        _simulate(ActuatorSettings(servo=ServoSettings(bandwidth_hz=60.0)))
