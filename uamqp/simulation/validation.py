@@ -31,6 +31,14 @@ in the body frame (tau, N m) and its force in the world frame (N). After the gra
 the load is a point mass fixed at the EE (``robot.with_payload``) and the support spring acts
 at the actual EE height.
 
+Actuators (``SimulationSettings.actuators``, docs/actuators.md; default none, the above):
+with rotors the hover PID's (U1, tau_body) pass through the rotor allocation with per-rotor
+saturation and the produced wrench acts at B; with servos the joints are no longer imposed:
+(theta, dtheta) join the state, each joint's torque is a PD with gravity compensation toward
+the spline, saturated at its effort, and every stage takes all accelerations from
+``pin.aba(q, v, (0, tau), f_ext)``. The record holds the joint torques (RNEA's arm rows at
+the recorded accelerations) and whether an actuator saturated.
+
 Step: with samples every 1 ms, ``dt_s`` = 1e-3 puts every RK4 step on one cubic piece of the
 spline; on the paper cases it reproduces the 1e-4 s results to <= 3e-10 (m, rad, N m) at
 about ten times less cost; ``scripts/spatial_sim_speed.py`` measures both speeds on the
@@ -335,6 +343,16 @@ def _solve_composite(Y: pin.Inertia, r: list[float]) -> list[float]:
     alpha = solve3_upper(Y.inertia, n0 - cf[0], n1 - cf[1], n2 - cf[2])
     ca = _cross(c, alpha)
     return [f0 / m + ca[0], f1 / m + ca[1], f2 / m + ca[2], alpha[0], alpha[1], alpha[2]]
+
+
+def _spline_samples(t: np.ndarray, theta: np.ndarray, dt: float, n_steps: int
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """theta, theta', theta'' (2 n_steps + 1, n) of the C2 spline through the samples at
+    every half RK4 step. Not-a-knot ends (clamped end slopes give a spurious last-interval
+    spike)."""
+    spline = CubicSpline(t, theta, axis=0, bc_type="not-a-knot")
+    th = float(t[0]) + 0.5 * dt * np.arange(2 * n_steps + 1)
+    return spline(th), spline(th, 1), spline(th, 2)
 
 
 class _Recorder:
@@ -685,10 +703,7 @@ class ValidationSimulator:
                 or record_every < 1:
             raise ParameterError("record_every", record_every, "an integer >= 1")
         t0 = float(t[0])
-        # Not-a-knot ends (C2; clamped end slopes give a spurious last-interval spike).
-        spline = CubicSpline(t, theta, axis=0, bc_type="not-a-knot")
-        th = t0 + 0.5 * dt * np.arange(2 * n_steps + 1)
-        TH, DTH, DDTH = spline(th), spline(th, 1), spline(th, 2)
+        TH, DTH, DDTH = _spline_samples(t, theta, dt, n_steps)
         servo = self._servo is not None
         QA = TH if servo else arm_configuration(self.robot, TH)  # servo: the reference
         deriv = self._deriv_servo if servo else self._deriv
