@@ -460,3 +460,54 @@ def test_bad_simulator_actuators_are_named():
         _simulate(ActuatorSettings(servo=ServoSettings(bandwidth_hz=5.0, effort_Nm=(1.0,))))
     with pytest.raises(ParameterError, match="bandwidth_hz"):  # the coupled poles: < 39 Hz
         _simulate(ActuatorSettings(servo=ServoSettings(bandwidth_hz=60.0)))
+
+
+def test_torque_rate_rows_are_the_rate_bound():
+    """G dq <= h exactly when |tau_R(dq) - tau_R,prev| <= r dt per axis, tau_R = (F dq - b)
+    / dt of the step's rows, tau_R,prev that of the committed previous step."""
+    sc, robot, th0, _, _ = _scenario(ARM7)
+    state = RobotState(robot).update(robot.configuration(th0))
+    builder = RowBuilder(state, sc.task_spec())
+    rng = np.random.default_rng(5)
+    lim, dt, r = TorqueRateLimit([5.0, 10.0, 20.0]), 1e-3, np.array([5.0, 10.0, 20.0])
+    rows = builder.build(state, rng.normal(0.0, 0.01, 6))
+    b0 = rng.normal(0.0, 1e-4, 3)
+    lim.compute_qp_inequalities(state, rows, dt, torque_rhs=b0)
+    dq0 = rng.normal(0.0, 0.1, robot.n)
+    lim.commit(dq0)
+    prev = (rows.F @ dq0 - b0) / dt
+    b1 = b0 + rng.normal(0.0, 1e-6, 3)
+    G, h = lim.compute_qp_inequalities(state, rows, dt, torque_rhs=b1)
+    hits = 0
+    for _ in range(300):
+        dq = dq0 + rng.normal(0.0, 2e-3, robot.n)
+        ok = bool(np.all(np.abs((rows.F @ dq - b1) / dt - prev) <= r * dt))
+        hits += ok
+        assert ok == bool(np.all(G @ dq <= h + 1e-15))
+    assert 0 < hits < 300  # both sides of the bound were sampled
+    with pytest.raises(ParameterError, match="torque_rhs"):
+        lim.compute_qp_inequalities(state, rows, dt)
+
+
+def test_a_scenario_with_actuators_runs_and_reports():
+    """``validation.actuators`` (servo + rotor layout) parsed strictly, run end to end; the
+    summary carries the actuator figures, and an unknown key is named with its path."""
+    from uamqp.errors import ScenarioError
+    from uamqp.runner import run_scenario
+
+    data = yaml.safe_load(S6.read_text())
+    data["trajectory"].update(half_duration_s=0.25, accel_time_s=0.1)
+    data["validation"]["actuators"] = {
+        "servo": {"bandwidth_hz": 20.0, "effort_Nm": [5.0, 5.0, 5.0]},
+        "rotors": {"thrust_max_N": 30.0, "drag_coefficient_m": 0.016,
+                   "layout": {"count": 4, "arm_length_m": 0.25,
+                              "first_angle_rad": math.pi / 4}}}
+    sc = load_scenario(yaml.safe_dump(data), methods=known_method_names())
+    m = run_scenario(sc).metrics()
+    assert m["status"] == "completed"
+    assert 0.0 < m["max_joint_torque_ratio"] < 1.0
+    assert m["actuator_saturation_s"] == 0.0
+    assert math.isfinite(m["max_reaction_torque_rate_Nm_s"])
+    data["validation"]["actuators"]["rotors"]["spin"] = 1
+    with pytest.raises(ScenarioError, match="validation.actuators.rotors.spin"):
+        load_scenario(yaml.safe_dump(data), methods=known_method_names())
