@@ -511,3 +511,22 @@ def test_a_scenario_with_actuators_runs_and_reports():
     data["validation"]["actuators"]["rotors"]["spin"] = 1
     with pytest.raises(ScenarioError, match="validation.actuators.rotors.spin"):
         load_scenario(yaml.safe_dump(data), methods=known_method_names())
+
+
+def test_servos_in_the_closed_loop():
+    """ik.loop closed with 20 Hz servos: no impulse, the controller reads the simulated
+    joints, which follow the integrated commands within 1e-2 rad of the ideal-servo run."""
+    from uamqp.runner import run_scenario
+
+    data = yaml.safe_load(S6.read_text())
+    data["trajectory"].update(half_duration_s=0.25, accel_time_s=0.1)
+    data["ik"]["loop"] = "closed"
+    runs = []
+    for act in (None, {"servo": {"bandwidth_hz": 20.0}}):
+        if act is not None:
+            data["validation"]["actuators"] = act
+        runs.append(run_scenario(load_scenario(yaml.safe_dump(data),
+                                               methods=known_method_names())))
+    assert [r.status for r in runs] == ["completed", "completed"]
+    d = np.abs(runs[0].sim.theta - runs[1].sim.theta).max()
+    assert 1e-5 < d < 1e-2

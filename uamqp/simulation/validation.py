@@ -765,9 +765,13 @@ class ValidationSimulator:
                  qb: np.ndarray, y: np.ndarray, th: np.ndarray, dth: np.ndarray
                  ) -> np.ndarray | None:
         """Ask the controller for the next rates and apply the servo's internal impulse
-        M_bb dv_b = -M_bm d(dtheta) to the base velocity in y; None stops the run."""
+        M_bb dv_b = -M_bm d(dtheta) to the base velocity in y (ideal servos; with the servo
+        model the joints keep their simulated state and the rates become its reference);
+        None stops the run."""
         nb, n = self.nb, self.robot.n
-        ws.load(qb, y[nb:2 * nb], arm_configuration(self.robot, th[None])[0], dth,
+        o = 2 * nb + 4
+        th_a, dth_a = (y[o:o + n], y[o + n:]) if self._servo is not None else (th, dth)
+        ws.load(qb, y[nb:2 * nb], arm_configuration(self.robot, th_a[None])[0], dth_a,
                 np.zeros(n))
         cmd = controller(k, tk, ws.q.copy(), ws.v.copy(), dth.copy())
         if cmd is None:
@@ -776,7 +780,8 @@ class ValidationSimulator:
         if cmd.shape != (n,) or not np.isfinite(cmd).all():
             raise SimulationError(f"the controller returned {cmd.tolist()} at step {k}, "
                                   f"expected {n} finite arm rates")
-        y[nb:2 * nb] += ws.solver.solve_impulse(cmd - dth)
+        if self._servo is None:
+            y[nb:2 * nb] += ws.solver.solve_impulse(cmd - dth)
         return cmd
 
     def _hold(self, rec: _Recorder, tk: float, t_grasp: float, sub: int, last: bool,
@@ -784,13 +789,20 @@ class ValidationSimulator:
         """Record the instant tk and integrate ``sub`` steps with the arm rates held at dth
         (theta'' = 0); only the record if ``last``."""
         dt = self.settings.dt_s
-        zeros = np.zeros(self.robot.n)
+        n = self.robot.n
+        zeros = np.zeros(n)
+        servo = self._servo is not None
+        deriv = self._deriv_servo if servo else self._deriv
+        o = 2 * self.nb + 4
         for s in range(sub):
             ws = self._workspace_at(tk + s * dt, t_grasp)
-            rows = arm_configuration(self.robot, th + np.outer([s, s + 0.5, s + 1], dth) * dt)
-            out = self._deriv(ws, qb, y, rows[0], dth, zeros, self._k[0])
+            rows = th + np.outer([s, s + 0.5, s + 1], dth) * dt  # servo: the reference
+            if not servo:
+                rows = arm_configuration(self.robot, rows)
+            out = deriv(ws, qb, y, rows[0], dth, zeros, self._k[0])
             if s == 0:
-                rec.record(ws, tk, qb, y, th, dth, out, self._sat)
+                th_r, dth_r = (y[o:o + n].copy(), y[o + n:].copy()) if servo else (th, dth)
+                rec.record(ws, tk, qb, y, th_r, dth_r, out, self._sat)
             if last:
                 return
             self._rk4_rest(ws, qb, y, dt, (rows[1], dth, zeros), (rows[2], dth, zeros))
@@ -809,20 +821,22 @@ class ValidationSimulator:
         (n,))`` -- the full Pinocchio state -- and returns the arm rates (n,) to hold over the
         next interval, or None to stop. An ideal velocity servo makes the rate change
         instantaneous: the base velocity jumps so that the base rows of the generalised
-        momentum are conserved, M_bb dv_b = -M_bm d(dtheta) (an internal impulse).
+        momentum are conserved, M_bb dv_b = -M_bm d(dtheta) (an internal impulse). With the
+        servo model (``settings.actuators.servo``) there is no impulse: the commanded rates
+        and their integral (theta_ref) are the servos' reference, the controller reads the
+        simulated joints.
 
         Returns the record (one instant per control step, the instant a stopping controller
         refused included) and the control steps completed.
         """
-        if self._servo is not None:
-            raise ParameterError("validation.actuators.servo", "closed loop",
-                                 "ik.loop: open (the servo model replays open-loop samples; "
-                                 "closed loop with servos is not implemented)")
         th, sub, n_ctrl = self._check_closed_loop(theta0, duration_s, control_dt_s)
         qb = self._base0(base0)
         t_grasp = self._prepare(qb, th, payload_z_grasp_m)
         rec = _Recorder(n_ctrl + 1, self.robot.n, qb.size, self.nb)
-        y = np.zeros(2 * self.nb + 4)
+        o = 2 * self.nb + 4
+        y = np.zeros(o + self._na)
+        if self._servo is not None:  # at rest on the reference
+            y[o:o + self.robot.n] = th
         dth = np.zeros(self.robot.n)
         done = 0
         report = max(1, n_ctrl // 50)
