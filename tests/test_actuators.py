@@ -458,7 +458,7 @@ def test_bad_simulator_actuators_are_named():
             servo=ServoSettings(bandwidth_hz=5.0)))
     with pytest.raises(ParameterError, match="effort_Nm"):
         _simulate(ActuatorSettings(servo=ServoSettings(bandwidth_hz=5.0, effort_Nm=(1.0,))))
-    with pytest.raises(ParameterError, match="bandwidth_hz"):  # the coupled poles: < 39 Hz
+    with pytest.raises(ParameterError, match="bandwidth_hz"):  # the coupled poles: <= 30 Hz here
         _simulate(ActuatorSettings(servo=ServoSettings(bandwidth_hz=60.0)))
 
 
