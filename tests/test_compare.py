@@ -22,17 +22,23 @@ def test_compare_writes_side_by_side_reports(tmp_path, capsys):
     sc = tmp_path / "short.yaml"
     sc.write_text(SHORT)
     out = tmp_path / "cmp"
-    # qp-gurobi is a known method whose backend is not installed here: a row with its error
-    # (an unknown name is a usage error before anything runs, tests/test_robustness.py).
+    # qp-gurobi is a known method whose backend is not installed here: the command refuses
+    # before anything runs (exit 2, the install hint), and writes nothing.
     if importlib.util.find_spec("gurobipy") is not None:
         pytest.skip("gurobipy is installed: qp-gurobi would run")
-    rc = main(["compare", str(sc), "--methods", "egj,gj,qp-daqp,qp-gurobi",
-               "--out", str(out)])
-    assert rc == 3  # one method could not run: the exit code says so
+    assert main(["compare", str(sc), "--methods", "egj,gj,qp-daqp,qp-gurobi",
+                 "--out", str(out)]) == 2
+    assert "pip install gurobipy" in capsys.readouterr().err and not out.exists()
+    # The library still gives such a method a row holding its error.
+    from uamqp.reports.compare import compare
+
+    alone = compare(sc, ["qp-gurobi"], tmp_path / "alone", summary_only=True)
+    assert alone["qp-gurobi"]["status"].startswith("error")
+    rc = main(["compare", str(sc), "--methods", "egj,gj,qp-daqp", "--out", str(out)])
+    assert rc == 0
     data = json.loads((out / "comparison.json").read_text())
     rows = data["methods"]
-    assert list(rows) == ["egj", "gj", "qp-daqp", "qp-gurobi"]
-    assert rows["qp-gurobi"]["status"].startswith("error")
+    assert list(rows) == ["egj", "gj", "qp-daqp"]
     for m in ("egj", "gj", "qp-daqp"):
         assert rows[m]["final_status"] == "completed"
         assert (out / m / "summary.json").is_file()  # the usual results folder per method

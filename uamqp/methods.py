@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from uamqp.core.baselines import (
-    PEERS_HINT,
     FixedBaseIK,
     PinkIK,
     PinkOptions,
@@ -41,13 +40,13 @@ from uamqp.core.methods import (
 )
 from uamqp.core.tasks import TaskSpec
 from uamqp.errors import ParameterError, SolverNotFoundError
+from uamqp.method_names import METHOD_NAMES, NATIVE_QP, QPSOLVERS
 from uamqp.qp.backends import NATIVE_BACKENDS, QpsolversBackend
 from uamqp.qp.method import QpMethod, qp_factory
 from uamqp.qp.options import QpOptions
 from uamqp.robot.model import RobotModel
 
 MethodFactory = Callable[[RobotModel, TaskSpec, float, Mapping[str, Any]], IkMethod]
-DIST = "uamqp-ik"  # the distribution name in install hints (the import name is uamqp)
 
 
 @dataclass(frozen=True)
@@ -80,21 +79,6 @@ class MethodEntry:
             return False
 
 
-_NATIVE_QP = {"proxqp": ("proxsuite", "pip install proxsuite"),
-              "osqp": ("osqp", "pip install osqp"),
-              "daqp": ("daqp", f"pip install \"{DIST}[dense]\" (or pip install daqp)"),
-              "quadprog": ("quadprog", f"pip install \"{DIST}[dense]\" (or pip install quadprog)")}
-# solvers reachable through qpsolvers -> (module, pip package)
-_QPSOLVERS = {
-    "clarabel": ("clarabel", "clarabel"), "cvxopt": ("cvxopt", "cvxopt"),
-    "ecos": ("ecos", "ecos"), "gurobi": ("gurobipy", "gurobipy"),
-    "highs": ("highspy", "highspy"), "hpipm": ("hpipm_python", "hpipm_python"),
-    "kvxopt": ("kvxopt", "kvxopt"), "mosek": ("mosek", "mosek"), "piqp": ("piqp", "piqp"),
-    "qpalm": ("qpalm", "qpalm"), "qpoases": ("qpoases", "qpoases"),
-    "qpswift": ("qpSWIFT", "qpSWIFT"), "scs": ("scs", "scs"), "sip": ("sip", "sip-python"),
-}
-
-
 def _qpsolvers_backend(solver: str):
     def make(problem, max_iter):
         return QpsolversBackend(problem, solver, max_iter)
@@ -106,23 +90,27 @@ def _exact_check(options: Mapping[str, Any], n_joints: int) -> None:
 
 
 def _build_registry() -> dict[str, MethodEntry]:
+    """The factories of :data:`uamqp.method_names.METHOD_NAMES`, over exactly its names."""
     exact = ExactMethod.option_keys
-    reg: dict[str, MethodEntry] = {
-        cls.name: MethodEntry(exact_factory(cls), exact, "", "", "exact", _exact_check)
-        for cls in (Trolley, GeneralizedJacobian, ExtendedGeneralizedJacobian)}
     qp_keys = QpMethod.option_keys
-    for s, (mod, hint) in _NATIVE_QP.items():
-        reg[f"qp-{s}"] = MethodEntry(qp_factory(NATIVE_BACKENDS[s], f"qp-{s}"), qp_keys, mod,
-                                     f"qp backend {s!r}: {hint}", "qp", QpOptions.from_mapping)
-    for s, (mod, pkg) in _QPSOLVERS.items():
-        reg[f"qp-{s}"] = MethodEntry(qp_factory(_qpsolvers_backend(s), f"qp-{s}"), qp_keys,
-                                     mod, f"qp backend {s!r} via qpsolvers: pip install {pkg}",
-                                     "qp", QpOptions.from_mapping)
-    reg[FixedBaseIK.name] = MethodEntry(fixed_base_factory, FixedBaseIK.option_keys, "", "",
-                                        "baseline", _exact_check)
-    reg[PinkIK.name] = MethodEntry(pink_factory, PinkIK.option_keys, "pink", PEERS_HINT,
-                                   "baseline", lambda opts, n: PinkOptions(**opts))
-    return reg
+    factories: dict[str, tuple[MethodFactory, frozenset[str], Callable]] = {
+        cls.name: (exact_factory(cls), exact, _exact_check)
+        for cls in (Trolley, GeneralizedJacobian, ExtendedGeneralizedJacobian)}
+    for s in NATIVE_QP:
+        factories[f"qp-{s}"] = (qp_factory(NATIVE_BACKENDS[s], f"qp-{s}"), qp_keys,
+                                QpOptions.from_mapping)
+    for s in QPSOLVERS:
+        factories[f"qp-{s}"] = (qp_factory(_qpsolvers_backend(s), f"qp-{s}"), qp_keys,
+                                QpOptions.from_mapping)
+    factories[FixedBaseIK.name] = (fixed_base_factory, FixedBaseIK.option_keys, _exact_check)
+    factories[PinkIK.name] = (pink_factory, PinkIK.option_keys,
+                              lambda opts, n: PinkOptions(**opts))
+    if list(factories) != list(METHOD_NAMES):  # one list of names: method_names.py
+        raise RuntimeError(f"uamqp.method_names and uamqp.methods disagree: "
+                           f"{sorted(set(factories) ^ set(METHOD_NAMES))}")
+    return {n: MethodEntry(f, keys, METHOD_NAMES[n].module, METHOD_NAMES[n].hint,
+                           METHOD_NAMES[n].kind, check)
+            for n, (f, keys, check) in factories.items()}
 
 
 METHODS: Mapping[str, MethodEntry] = _build_registry()

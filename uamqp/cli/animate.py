@@ -1,17 +1,42 @@
 """``uamqp animate RESULTS_DIR [--out anim.html] [--fps N]``: a self-contained 3-D animation
-(HTML, no network needed to open it) of a results folder written by ``uamqp run``."""
+(HTML, no network needed to open it) of a results folder written by ``uamqp run``.
+
+``--fps`` and ``--out`` are checked before Pinocchio and the animation module are imported
+(which checks ``fps`` again, for callers of :func:`uamqp.reports.animate.animate_results`, and
+the results folder: a ``ResultsFolderError`` naming the missing file).
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
-from uamqp.reports.animate import animate_results
+from uamqp.errors import ParameterError
+from uamqp.reports.output import check_output_file
+
+MAX_FPS = 240.0
+"""The largest ``--fps`` (:data:`uamqp.reports.animate.MAX_FPS`)."""
+
+
+def check_arguments(args: argparse.Namespace) -> Path:
+    """The HTML file to write, once ``--fps`` is valid.
+
+    Raises:
+        ParameterError: ``--fps`` outside (0, 240]; OutputError: ``--out`` cannot be written.
+    """
+    d = Path(args.results_dir)
+    if not (math.isfinite(args.fps) and 0 < args.fps <= MAX_FPS):
+        raise ParameterError("--fps", args.fps, f"a number in (0, {MAX_FPS:g}] (frames per "
+                             "second of simulated time)")
+    return check_output_file(Path(args.out)) if args.out else d / "animation.html"
 
 
 def cmd_animate(args: argparse.Namespace) -> int:
-    out = Path(args.out) if args.out else Path(args.results_dir) / "animation.html"
+    out = check_arguments(args)
+    from uamqp.reports.animate import animate_results  # Pinocchio, after the checks
+
     fr = animate_results(Path(args.results_dir), out, fps=args.fps)
     size_mb = out.stat().st_size / 1e6
     print(f"{fr.name} ({fr.method}): {fr.n_frames} frames over {fr.t[-1]:.2f} s -> {out} "

@@ -1,4 +1,7 @@
-"""``uamqp bench``: time the IK step of every method and the validation simulator."""
+"""``uamqp bench``: time the IK step of every method and the validation simulator.
+
+The options, the scenario names and the method names (each installed) are checked before the
+pipeline is imported."""
 
 from __future__ import annotations
 
@@ -7,18 +10,17 @@ import shlex
 import sys
 from pathlib import Path
 
-from uamqp.cli.cli_args import check_int, parse_methods
-from uamqp.methods import check_method_options, known_method_names, options_for
-from uamqp.reports.bench import parse_method_spec, run_bench, write_report
+from uamqp.cli.cli_args import check_installed, check_int, parse_methods
+from uamqp.method_names import known_method_names
 from uamqp.reports.output import check_output_file, check_output_folder
-from uamqp.robot.library import robots_available
-from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import resolve_scenario, shipped_files
 
 
 def default_scenarios() -> list[Path]:
     """The shipped scenarios/paper/*.yaml, scenarios/qp/*.yaml, then scenarios/spatial/*.yaml
     (those needing the optional robots wheel only when it is installed)."""
+    from uamqp.robot.library import robots_available
+
     spatial = [p for p in shipped_files("spatial")
                if robots_available() or "example_robot" not in p.read_text(encoding="utf-8")]
     return shipped_files("paper") + shipped_files("qp") + spatial
@@ -26,6 +28,9 @@ def default_scenarios() -> list[Path]:
 
 def _check_specs(methods: list[str], scenarios: list) -> None:
     """Every ``name:key=value`` spec's options against its method, on every scenario."""
+    from uamqp.methods import check_method_options, options_for
+    from uamqp.reports.bench import parse_method_spec
+
     for spec in methods:
         name, overrides = parse_method_spec(spec)
         for sc in scenarios:
@@ -36,14 +41,21 @@ def _check_specs(methods: list[str], scenarios: list) -> None:
 def cmd_bench(args: argparse.Namespace) -> int:
     check_int("--repeats", args.repeats, 1)
     check_int("--warmup", args.warmup, 0)
-    paths = [resolve_scenario(p) for p in args.scenarios] or default_scenarios()
-    scenarios = [load_scenario(p, methods=known_method_names()) for p in paths]
     methods = (parse_methods(args.methods, known_method_names()) if args.methods is not None
                else None)
-    _check_specs(methods or [], scenarios)
+    if methods is not None:
+        check_installed("--methods", args.methods, methods)  # before any method runs
+    paths = [resolve_scenario(p) for p in args.scenarios]
     out = check_output_folder(Path(args.out), "bench")
     doc = check_output_file(Path(args.doc)) if args.doc else None
     plot = check_output_file(Path(args.plot) if args.plot else out / "bench_step_times.png")
+    from uamqp.scenarios.loader import load_scenario  # the schema first, then the robot
+
+    scenarios = [load_scenario(p, methods=known_method_names())
+                 for p in paths or default_scenarios()]
+    _check_specs(methods or [], scenarios)
+    from uamqp.reports.bench import run_bench, write_report  # the pipeline, after the checks
+
     log = None if args.quiet else (lambda s: (sys.stderr.write(s + "\n"), sys.stderr.flush()))
     report = run_bench(scenarios, methods=methods, repeats=args.repeats, warmup=args.warmup,
                        validation=not args.no_validation, log=log)

@@ -1,7 +1,8 @@
 """What the commands share: exit codes, the ``--methods`` list and integer options.
 
 Below every command module (``uamqp.cli.<command>``) and above nothing of the CLI; it imports
-only :mod:`uamqp.errors`, so that ``uamqp --help`` stays fast.
+only :mod:`uamqp.errors` and :mod:`uamqp.method_names`, so that ``uamqp --help`` and every
+bad-input error stay fast (the commands import the pipeline after these checks).
 """
 
 from __future__ import annotations
@@ -10,8 +11,9 @@ import difflib
 from collections.abc import Sequence
 
 from uamqp.errors import ParameterError
+from uamqp.method_names import install_hint, missing_methods
 
-__all__ = ["EXIT_CODES", "check_int", "exit_code", "parse_methods"]
+__all__ = ["EXIT_CODES", "check_installed", "check_int", "exit_code", "parse_methods"]
 
 EXIT_CODES = {"completed": 0, "error": 2, "stopped": 3, "degraded": 4}
 """Exit codes (README, "Using it"): 0 every run completed; 2 bad input (one ``uamqp: error``
@@ -33,7 +35,7 @@ def parse_methods(text: str, known: Sequence[str], flag: str = "--methods",
 
     Args:
         text: the option's value.
-        known: the known method names (:func:`uamqp.methods.known_method_names`).
+        known: the known method names (:func:`uamqp.method_names.known_method_names`).
         flag: the option, for the error message.
         options: whether ``name:key=value`` items are allowed (bench) or refused (compare).
 
@@ -72,3 +74,18 @@ def check_int(flag: str, value: int, minimum: int) -> int:
     if value < minimum:
         raise ParameterError(flag, value, f"an integer >= {minimum}")
     return value
+
+
+def check_installed(flag: str, text: str, methods: Sequence[str]) -> list[str]:
+    """Every one of ``methods`` (known names, ``name[:options]`` allowed) is installed, so
+    that nothing is computed for a command that would stop at a later method.
+
+    Raises:
+        ParameterError: naming each missing method and its install command.
+    """
+    missing = missing_methods(list(methods))
+    if missing:
+        hints = "; ".join(f"{m.partition(':')[0]}: {install_hint(m.partition(':')[0])}"
+                          for m in missing)
+        raise ParameterError(flag, text, f"installed methods only ({hints})")
+    return list(methods)

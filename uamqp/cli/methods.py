@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import argparse
 
-from uamqp.methods import available_methods, install_hint, known_method_names
+from uamqp.method_names import METHOD_NAMES
 
 
 def cmd_methods(args: argparse.Namespace) -> int:
-    avail = set(available_methods())
-    for name in known_method_names():
-        state = "available" if name in avail else f"not installed: {install_hint(name)}"
+    for name, entry in METHOD_NAMES.items():
+        state = "available" if entry.installed else f"not installed: {entry.hint}"
         print(f"  {name:<16} {state}")
     return 0

@@ -10,7 +10,6 @@ from pathlib import Path
 from uamqp.cli.cli_args import check_int, exit_code
 from uamqp.errors import ParameterError
 from uamqp.reports.output import check_output_file, check_output_folder
-from uamqp.reports.reproduction import reproduce
 from uamqp.scenarios.shipped import shipped_dir
 
 
@@ -36,6 +35,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     doc = check_output_file(_doc_path(args))
     if not args.no_plots:  # figures are replaced one file at a time beside the report
         check_output_file(doc.parent / "figures" / "s4_trolley_ideal_strobe.png")
+    from uamqp.reports.reproduction import reproduce  # the pipeline, after the checks
+
     cases = reproduce(shipped_dir() / "paper", out_dir=out, doc_path=doc,
                       plots=not args.no_plots, beyond=not args.paper_only,
                       progress_enabled=not args.quiet, jobs=args.jobs)

@@ -1,5 +1,8 @@
 """``uamqp run SCENARIO [--method NAME] [--out DIR]``: one scenario, its results folder and
-its summary on stdout."""
+its summary on stdout.
+
+The arguments, the scenario's name and its schema are checked before the pipeline (Pinocchio,
+the QP backends, matplotlib) is imported, so that a bad input answers at once."""
 
 from __future__ import annotations
 
@@ -8,15 +11,12 @@ import sys
 from pathlib import Path
 from typing import TextIO
 
-from uamqp.cli.cli_args import exit_code, parse_methods
+from uamqp.cli.cli_args import check_installed, exit_code, parse_methods
 from uamqp.errors import ParameterError
-from uamqp.methods import known_method_names
+from uamqp.method_names import known_method_names
 from uamqp.reports.formatting import fmt
 from uamqp.reports.output import check_output_folder, destination_note
 from uamqp.reports.progress import Progress
-from uamqp.reports.results import write_results
-from uamqp.runner import run_scenario
-from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import resolve_scenario
 
 SUMMARY_KEYS = ["status", "reason", "degraded_steps", "steps_attempted", "method", "robot",
@@ -37,11 +37,21 @@ def print_summary(metrics: dict, file: TextIO | None = None) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    sc = load_scenario(resolve_scenario(args.scenario), methods=known_method_names())
-    if args.method and (len(parse_methods(args.method, known_method_names(), "--method")) != 1
+    known = known_method_names()
+    if args.method and (len(parse_methods(args.method, known, "--method")) != 1
                         or ":" in args.method):
         raise ParameterError("--method", args.method, "one method name, without options")
-    out = check_output_folder(Path(args.out) if args.out else Path("results") / sc.name, "run")
+    path = resolve_scenario(args.scenario)
+    out = check_output_folder(Path(args.out), "run") if args.out else None
+    from uamqp.scenarios.loader import load_scenario  # the schema first, then the robot
+
+    sc = load_scenario(path, methods=known)
+    method = args.method or sc.method.name
+    check_installed("--method" if args.method else "method.name", method, [method])
+    out = out or check_output_folder(Path("results") / sc.name, "run")
+    from uamqp.reports.results import write_results
+    from uamqp.runner import run_scenario
+
     run = run_scenario(sc, method=args.method, progress=Progress(sc.name, not args.quiet))
     written = write_results(run, out, plots=False if args.no_plots else None)["summary"].parent
     print(f"{sc.name} ({run.method}) -> {written}")

@@ -9,7 +9,6 @@ from pathlib import Path
 
 from uamqp.cli.cli_args import check_int
 from uamqp.reports.output import check_output_file, check_output_folder
-from uamqp.reports.spatial_report import spatial_report
 from uamqp.scenarios.shipped import shipped_dir
 
 
@@ -17,6 +16,8 @@ def cmd_spatial(args: argparse.Namespace) -> int:
     check_int("--jobs", args.jobs, 1)
     out = check_output_folder(Path(args.out), "spatial")
     doc = check_output_file(Path(args.doc)) if args.doc else None
+    from uamqp.reports.spatial_report import spatial_report  # the pipeline, after the checks
+
     rows = spatial_report(shipped_dir() / "spatial", out_dir=out, doc_path=doc,
                           plots=not args.no_plots, jobs=args.jobs, quiet=args.quiet,
                           compare_peers=not args.no_compare)

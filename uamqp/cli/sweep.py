@@ -10,9 +10,7 @@ from pathlib import Path
 
 from uamqp.cli.cli_args import EXIT_CODES, check_int
 from uamqp.errors import ParameterError
-from uamqp.sweeps import run_sweep
-from uamqp.sweeps.execute import ERROR
-from uamqp.sweeps.spec import shipped_sweep
+from uamqp.scenarios.shipped import shipped_sweep
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -25,6 +23,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     cmd = " ".join(["uamqp", "sweep", str(args.sweep), "--out", str(out)]
                    + ([f"--jobs {args.jobs}"] if args.jobs != 1 else [])
                    + ([f"--dask {args.dask}"] if args.dask else []))
+    from uamqp.sweeps import run_sweep  # validates every case, then runs them
+    from uamqp.sweeps.execute import ERROR
+
     sr = run_sweep(path, out, jobs=args.jobs, dask=args.dask, plots=not args.no_plots,
                    case_plots=True if args.case_plots else None,
                    trajectories=True if args.trajectories else None,

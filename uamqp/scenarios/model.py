@@ -7,10 +7,9 @@ overrides; a counterweight. :meth:`ModelSpec.build` makes the
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
-import pinocchio as pin
 from pydantic import (
     Field,
     ValidationInfo,
@@ -18,7 +17,6 @@ from pydantic import (
     model_validator,
 )
 
-from uamqp.robot.model import RobotModel
 from uamqp.robot.table1 import LinkParams, UamParams
 from uamqp.scenarios.values import (
     MAX_JOINTS,
@@ -37,6 +35,9 @@ from uamqp.scenarios.values import (
     problems_error,
 )
 from uamqp.scenarios.values import Spec as _Spec
+
+if TYPE_CHECKING:  # the schema needs no Pinocchio; building the robot does
+    from uamqp.robot.model import RobotModel
 
 
 class MountSpec(Spec):
@@ -359,5 +360,7 @@ def _resolve(base_dir: str | None, p: str) -> str:
 
 
 def _with_gravity(robot: RobotModel, g: float) -> RobotModel:
+    import pinocchio as pin
+
     robot.model.gravity = pin.Motion(np.array([0.0, 0.0, -g]), np.zeros(3))
     return robot

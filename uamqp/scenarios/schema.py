@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 from pydantic import (
@@ -24,12 +24,9 @@ from pydantic import (
     model_validator,
 )
 
-from uamqp.core.methods import ExactOptions
-from uamqp.core.planner import PlanOptions
 from uamqp.core.tasks import TaskSpec
 from uamqp.hover_pid import HoverPidParams
 from uamqp.payload import PayloadParams
-from uamqp.robot.model import RobotModel
 from uamqp.robot.table1 import UamParams
 from uamqp.scenarios.model import SPATIAL_SOURCES, TABLE1_FIELDS, ModelSpec
 from uamqp.scenarios.sections import (
@@ -55,8 +52,14 @@ from uamqp.scenarios.values import (
     problems_error,
 )
 from uamqp.scenarios.values import Spec as _Spec
-from uamqp.simulation.validation import SimulationSettings
 from uamqp.trajectories.spatial import SpatialTrajectory
+
+if TYPE_CHECKING:  # imported where used: the schema itself needs no Pinocchio (the CLI checks
+    # a scenario file before the pipeline is imported)
+    from uamqp.core.methods import ExactOptions
+    from uamqp.core.planner import PlanOptions
+    from uamqp.robot.model import RobotModel
+    from uamqp.simulation.validation import SimulationSettings
 
 # ---------------------------------------------------------------------------------------------
 # root
@@ -310,13 +313,19 @@ class Scenario(_Spec):
         return PayloadParams(**self.payload.model_dump())
 
     def plan_options(self) -> PlanOptions:
+        from uamqp.core.planner import PlanOptions
+
         return PlanOptions(dt_s=self.ik.dt_s, integrator=self.ik.integrator,
                            ee_feedback_gain_per_s=self.ik.ee_feedback_gain_per_s)
 
     def simulation_settings(self) -> SimulationSettings:
+        from uamqp.simulation.validation import SimulationSettings
+
         return SimulationSettings(mode=self.validation.mode, dt_s=self.validation.dt_s)
 
     def exact_options(self) -> ExactOptions:
+        from uamqp.core.methods import ExactOptions
+
         return ExactOptions(singular_condition=self.method.singular_condition)
 
     # ------------------------------------------------------------------ identity

@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 from pydantic import (
@@ -18,8 +18,6 @@ from pydantic import (
 from uamqp.core.tasks import TORQUE_AXES, TaskSpec
 from uamqp.errors import ParameterError
 from uamqp.hover_pid import PidGains
-from uamqp.robot.initial import balance_joints, balanced_last_joint
-from uamqp.robot.model import RobotModel
 from uamqp.scenarios.values import (
     MAX_JOINTS,
     Angle,
@@ -38,6 +36,9 @@ from uamqp.scenarios.values import (
     problems_error,
 )
 from uamqp.scenarios.values import Spec as _Spec
+
+if TYPE_CHECKING:  # the schema needs no Pinocchio; building the start does
+    from uamqp.robot.model import RobotModel
 
 # initial configuration
 
@@ -73,6 +74,8 @@ class InitialSpec(_Spec):
         Raises:
             ParameterError: wrong count or outside the limits; ConfigurationError: no balance.
         """
+        from uamqp.robot.initial import balance_joints, balanced_last_joint
+
         ini = self
         q = np.asarray(ini.q_rad, dtype=float)
         cw = (0.0,) if model.counterweight is not None else ()

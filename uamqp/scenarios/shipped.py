@@ -65,3 +65,23 @@ def resolve_scenario(arg: str | Path) -> Path:
             else "uamqp.scenarios.shipped.shipped_names() lists the shipped ones")
     raise ScenarioError(str(arg), [("<file>", f"no such file, and no shipped scenario of that "
                                     f"name; {hint}")])
+
+
+def shipped_sweep(arg: str | Path) -> Path:
+    """A sweep argument: an existing file, else a shipped sweep by name with or without
+    ``.yaml`` (``sweeps/paper_line_payload``, or just ``paper_line_payload``).
+
+    Raises:
+        ScenarioError: neither exists; the message lists the shipped sweeps.
+    """
+    path = Path(arg)
+    if path.is_file():
+        return path
+    root = shipped_dir() / SWEEPS
+    for cand in (shipped_dir() / path, root / path, shipped_dir() / f"{path}.yaml",
+                 root / f"{path}.yaml"):
+        if cand.is_file():
+            return cand
+    names = ", ".join(f"sweeps/{p.stem}" for p in sorted(root.glob("*.yaml")))
+    raise ScenarioError(str(arg), [("<file>", f"no such file, and no shipped sweep of that "
+                                    f"name; shipped: {names or '(none)'}")])

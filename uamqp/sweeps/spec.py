@@ -26,11 +26,11 @@ import yaml
 from pydantic import Field, JsonValue, ValidationError
 
 from uamqp.errors import ScenarioError
-from uamqp.methods import known_method_names
+from uamqp.method_names import known_method_names
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.loader import check_scenario_data, parse_yaml, yaml_problem
 from uamqp.scenarios.schema import Scenario
-from uamqp.scenarios.shipped import resolve_scenario, shipped_dir
+from uamqp.scenarios.shipped import resolve_scenario
 from uamqp.scenarios.values import Int
 from uamqp.scenarios.values import Spec as _Spec
 
@@ -229,26 +229,6 @@ def _read_spec(path: Path) -> SweepSpec:
         raise ScenarioError(name, _spec_problems(e)) from None
 
 
-def shipped_sweep(arg: str | Path) -> Path:
-    """A sweep argument: an existing file, else a shipped sweep by name with or without
-    ``.yaml`` (``sweeps/paper_line_payload``, or just ``paper_line_payload``).
-
-    Raises:
-        ScenarioError: neither exists; the message lists the shipped sweeps.
-    """
-    path = Path(arg)
-    if path.is_file():
-        return path
-    root = shipped_dir() / "sweeps"
-    for cand in (shipped_dir() / path, root / path, shipped_dir() / f"{path}.yaml",
-                 root / f"{path}.yaml"):
-        if cand.is_file():
-            return cand
-    names = ", ".join(f"sweeps/{p.stem}" for p in sorted(root.glob("*.yaml")))
-    raise ScenarioError(str(arg), [("<file>", f"no such file, and no shipped sweep of that "
-                                    f"name; shipped: {names or '(none)'}")])
-
-
 def _spec_problems(err: ValidationError) -> list[tuple[str, str]]:
     """(dotted key path, message) of the sweep file's schema errors."""
     out = []
@@ -337,8 +317,6 @@ def build_cases(sweep: Sweep, progress: Callable[[int, int], None] | None = None
     """Every case in order, validated (the robot and start of each distinct model once);
     raises one ScenarioError listing each problem once, with the number of cases that
     have it. ``progress(done, total)`` is called as cases are validated."""
-    from uamqp.methods import known_method_names
-
     base_data = sweep.base.resolved()
     problems: list[tuple[str, str]] = []
     for key, value in sweep.spec.set.items():
