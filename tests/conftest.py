@@ -42,6 +42,11 @@ def no_run(monkeypatch):
 
     for name in COMMANDS:
         importlib.import_module(f"uamqp.cli.{name}")
+    # ... and the pipeline modules they import after their checks
+    for name in ("uamqp.reports.compare", "uamqp.reports.reproduction", "uamqp.reports.bench",
+                 "uamqp.reports.spatial_report", "uamqp.reports.results", "uamqp.sweeps",
+                 "uamqp.sweeps.execute"):
+        importlib.import_module(name)
     real = uamqp.runner.run_scenario
     for name, mod in list(sys.modules.items()):
         if name.startswith("uamqp") and getattr(mod, "run_scenario", None) is real:

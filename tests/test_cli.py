@@ -116,3 +116,113 @@ def test_ctrl_c_in_any_command_is_one_line_and_exit_130(monkeypatch, capsys):
     assert main(["methods"]) == 130
     err = capsys.readouterr().err
     assert err == "uamqp: interrupted\n"  # one line, no traceback
+
+
+# -- errors first, imports later: a bad input is answered before the pipeline is imported ------
+HEAVY = ("pinocchio", "matplotlib", "proxsuite", "osqp", "daqp", "quadprog", "qpsolvers",
+         "scipy")
+"""The modules a bad input must not wait for (each takes from 0.1 s to seconds)."""
+
+PROBE = f"""
+import json, sys
+from uamqp.cli import main
+rc = main(json.loads(sys.argv[1]))
+print(json.dumps({{"rc": rc, "loaded": [m for m in {HEAVY!r} if m in sys.modules]}}))
+"""
+
+
+def _probe(argv, cwd):
+    """(exit code, heavy modules imported, stderr) of ``uamqp ARGV`` in a fresh interpreter."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(root)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])}
+    p = subprocess.run([sys.executable, "-c", PROBE, json.dumps(argv)], cwd=cwd, env=env,
+                       capture_output=True, text=True, timeout=120)
+    out = json.loads(p.stdout.strip().splitlines()[-1])
+    return out["rc"], out["loaded"], p.stderr
+
+
+BAD_INPUTS = {
+    "run: scenario name typo": (["run", "paper/s6_egj_lin"], "did you mean paper/s6_egj_line"),
+    "run: unknown method": (["run", "paper/s6_egj_line", "--method", "egjj"], "did you mean"),
+    "run: schema error": (["run", "{bad}", "--out", "x"], "method.tol"),
+    "compare: scenario name typo": (["compare", "paper/s6_egj_lin", "--methods", "egj"],
+                                    "did you mean"),
+    "compare: unknown method": (["compare", "paper/s6_egj_line", "--methods", "egj,gjj"],
+                                "did you mean 'gj'"),
+    "compare: method not installed": (["compare", "paper/s6_egj_line", "--methods",
+                                       "egj,qp-gurobi"], "pip install gurobipy"),
+    "bench: scenario name typo": (["bench", "paper/s6_egj_lin"], "did you mean"),
+    "bench: unknown method": (["bench", "paper/s6_egj_line", "--methods", "qp-osq"],
+                              "did you mean 'qp-osqp'"),
+    "bench: method not installed": (["bench", "paper/s6_egj_line", "--methods",
+                                     "qp-gurobi:max_iter=5"], "pip install gurobipy"),
+    "bench: bad option": (["bench", "--repeats", "0"], "--repeats"),
+    "spatial: bad option": (["spatial", "--jobs", "0"], "--jobs"),
+    "reproduce: bad option": (["reproduce", "--jobs", "0"], "--jobs"),
+    "reproduce: two report paths": (["reproduce", "--doc", "r.md", "--docs"], "--docs"),
+    "animate: bad option": (["animate", ".", "--fps", "0"], "--fps"),
+    "sweep: sweep name typo": (["sweep", "sweeps/paper_line_payloa"], "no shipped sweep"),
+    "sweep: bad option": (["sweep", "sweeps/paper_line_payload", "--jobs", "0"], "--jobs"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_INPUTS))
+def test_a_bad_input_is_answered_before_the_pipeline_is_imported(case, tmp_path):
+    """Exit 2 with one ``uamqp: error`` line, and none of Pinocchio, the QP backends,
+    SciPy or matplotlib imported (so the answer comes in about the time of ``--help``)."""
+    argv, expected = BAD_INPUTS[case]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(SHORT.replace("method: {name: egj}", "method: {name: egj, tol: 1}"))
+    argv = [str(bad) if a == "{bad}" else a for a in argv]
+    rc, loaded, err = _probe(argv, tmp_path)
+    assert rc == 2, err
+    assert expected in err and err.startswith("uamqp: error: "), err
+    assert loaded == [], f"{case}: imported {loaded} before answering"
+
+
+def test_compare_refuses_a_method_not_installed_before_any_runs(tmp_path):
+    """``compare`` with an uninstalled method exits 2 with its install command and writes
+    nothing: the installed ones are not run first."""
+    out = tmp_path / "cmp"
+    rc, loaded, err = _probe(["compare", "paper/s6_egj_line", "--methods", "egj,qp-gurobi",
+                              "--out", str(out)], tmp_path)
+    assert rc == 2 and "qp-gurobi" in err and not out.exists()
+
+
+def test_method_names_match_the_registry():
+    """The solver-free name table (what the CLI checks) is the registry's list of names,
+    with the same install hints."""
+    from uamqp.core.baselines import PEERS_HINT
+    from uamqp.method_names import METHOD_NAMES
+    from uamqp.method_names import PEERS_HINT as NAMES_PEERS_HINT
+    from uamqp.methods import METHODS, install_hint
+
+    assert list(METHOD_NAMES) == list(METHODS)
+    assert all(install_hint(n) == METHOD_NAMES[n].hint for n in METHODS)
+    assert NAMES_PEERS_HINT == PEERS_HINT
+
+
+def test_the_scenario_schema_imports_no_pinocchio(tmp_path):
+    """A scenario file's schema errors (keys, types, ranges) are found without Pinocchio;
+    only a schema-valid file goes on to the library checks (robot built, start solved)."""
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(SHORT.replace("half_duration_s: 0.5", "half_duration_s: -1"))
+    code = ("import sys, pathlib\nfrom uamqp.scenarios.loader import load_scenario\n"
+            "from uamqp.errors import ScenarioError\n"
+            f"try:\n    load_scenario(pathlib.Path({str(bad)!r}))\n"
+            "except ScenarioError as e:\n    print('ERR', str(e).splitlines()[1])\n"
+            "print('pinocchio' in sys.modules, 'scipy' in sys.modules)\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=120)
+    lines = p.stdout.strip().splitlines()
+    assert lines[0].startswith("ERR") and "half_duration_s" in lines[0], p.stdout + p.stderr
+    assert lines[-1] == "False False"
