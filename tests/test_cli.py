@@ -226,3 +226,43 @@ def test_the_scenario_schema_imports_no_pinocchio(tmp_path):
     lines = p.stdout.strip().splitlines()
     assert lines[0].startswith("ERR") and "half_duration_s" in lines[0], p.stdout + p.stderr
     assert lines[-1] == "False False"
+
+
+# -- logging: the library logs, the command line configures it --------------------------------
+def test_library_messages_go_through_logging_and_the_cli_configures_it(capsys):
+    """A library warning reaches stderr as one ``uamqp:`` line under the CLI's default
+    configuration, is hidden by ``-q``, and the library itself never prints: no ``print(``
+    outside the command line (the progress bars write to stderr by design)."""
+    import logging
+    import re
+    from pathlib import Path
+
+    from uamqp.cli.main import configure_logging
+
+    log = logging.getLogger("uamqp.reports.output")
+    try:
+        configure_logging(0)
+        log.warning("restored X")
+        log.info("an info line")
+        assert capsys.readouterr().err == "uamqp: restored X\n"
+        configure_logging(-1)
+        log.warning("hidden")
+        assert capsys.readouterr().err == ""
+        configure_logging(2)
+        log.debug("a debug line")
+        assert capsys.readouterr().err == "uamqp: a debug line\n"
+    finally:
+        configure_logging(0)
+    pkg = Path(__file__).resolve().parent.parent / "uamqp"
+    printing = [str(p.relative_to(pkg)) for p in pkg.rglob("*.py")
+                if p.parent.name != "cli" and re.search(r"(?<![\w.])print\(", p.read_text())]
+    assert printing == [], f"library modules that print instead of logging: {printing}"
+
+
+def test_cli_quiet_and_verbose_flags_parse():
+    from uamqp.cli.main import build_parser
+
+    a = build_parser().parse_args(["-vv", "methods"])
+    assert a.log_verbose == 2 and not a.log_quiet
+    a = build_parser().parse_args(["-q", "run", "x", "--quiet"])
+    assert a.log_quiet and a.quiet

@@ -134,17 +134,17 @@ def test_H2_workers_of_a_fork_server_still_run_their_tasks():
 
 
 @pytest.mark.parametrize("damage", ['{"scenario": "s6_egj', "[1, 2]", ""])
-def test_T2_a_damaged_case_summary_is_rerun_with_a_line_naming_it(tmp_path, capsys, damage):
+def test_T2_a_damaged_case_summary_is_rerun_with_a_line_naming_it(tmp_path, caplog, damage):
     path = write_sweep(tmp_path, TWO)
     out = tmp_path / "out"
     run_sweep(path, out, progress=False, plots=False)
     before = (out / "sweep.csv").read_text()
     victim = sorted((out / "cases").iterdir())[0] / "summary.json"
     victim.write_text(damage)
-    capsys.readouterr()
+    caplog.clear()
     sr = run_sweep(path, out, progress=False, plots=False)
     assert sr.skipped.count(True) == 1
-    err = capsys.readouterr().err
+    err = caplog.text  # a library message: a warning of the uamqp.sweeps logger
     assert f"{victim} is damaged" in err and "the case runs again" in err
     assert (out / "sweep.csv").read_text() == before
 

@@ -20,6 +20,7 @@ The whole API a script needs (README.md, examples/):
 * errors: :class:`UamqpError` and its subclasses.
 """
 
+import logging as _logging
 from importlib import import_module as _import_module
 from importlib import metadata as _metadata
 from typing import TYPE_CHECKING
@@ -34,6 +35,10 @@ from uamqp.errors import (
     SolverNotFoundError,
     UamqpError,
 )
+
+# Library messages go through `logging` (one logger per module, under "uamqp"); the application
+# configures it (the `uamqp` command does: -v / -q). Nothing is printed by the library itself.
+_logging.getLogger(__name__).addHandler(_logging.NullHandler())
 
 # The public names load on first use (PEP 562), so that `import uamqp` (and the CLI's
 # `--help` and its bad-input errors) do not pay for Pinocchio, the QP backends and matplotlib.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import sys
 from collections.abc import Callable
@@ -11,7 +12,7 @@ from collections.abc import Callable
 from uamqp.cli.cli_args import EXIT_CODES
 from uamqp.errors import UamqpError
 
-__all__ = ["COMMANDS", "build_parser", "main"]
+__all__ = ["COMMANDS", "build_parser", "configure_logging", "main"]
 
 Command = Callable[[argparse.Namespace], int]
 
@@ -182,11 +183,45 @@ class _Version(argparse.Action):
         parser.exit(0)
 
 
+class _Stderr(logging.StreamHandler):
+    """A handler writing to the ``sys.stderr`` of the moment (a test's capture included)."""
+
+    @property
+    def stream(self):  # noqa: D102
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value) -> None:  # StreamHandler.__init__ sets it
+        pass
+
+
+def configure_logging(verbosity: int = 0) -> logging.Logger:
+    """Route the library's messages (the ``uamqp`` logger and its children) to stderr as
+    ``uamqp: <message>`` lines: warnings and errors by default (``verbosity`` 0), errors only
+    at -1 (``-q``), also info at 1 (``-v``) and debug at 2 (``-vv``). Replaces the handler
+    an earlier call installed. Progress bars and tables are the commands' own output."""
+    level = {-1: logging.ERROR, 0: logging.WARNING, 1: logging.INFO}.get(
+        verbosity, logging.DEBUG if verbosity > 1 else logging.ERROR)
+    log = logging.getLogger("uamqp")
+    for h in [h for h in log.handlers if isinstance(h, _Stderr)]:
+        log.removeHandler(h)
+    handler = _Stderr()
+    handler.setFormatter(logging.Formatter("uamqp: %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(level)
+    return log
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``uamqp`` parser: one sub-command per entry of :data:`COMMANDS`."""
     p = argparse.ArgumentParser(prog="uamqp", description=__doc__)
     p.add_argument("--version", action=_Version, nargs=0,
                    help="print the version of uamqp-ik, Pinocchio and the QP backends")
+    p.add_argument("-v", "--verbose", action="count", default=0, dest="log_verbose",
+                   help="more library messages: -v info, -vv debug (default: warnings)")
+    p.add_argument("-q", "--quiet", action="store_true", dest="log_quiet",
+                   help="library messages: errors only (a command's own --quiet hides its "
+                   "progress)")
     sub = p.add_subparsers(dest="command", required=True)
     for name, (help_text, add_arguments) in COMMANDS.items():
         add_arguments(sub.add_parser(name, help=help_text))
@@ -197,8 +232,11 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``uamqp`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code
     (:data:`uamqp.cli.cli_args.EXIT_CODES`)."""
     args = build_parser().parse_args(argv)
+    log = configure_logging(-1 if args.log_quiet else args.log_verbose)
     try:
-        return int(args.func(args) or 0)
+        rc = int(args.func(args) or 0)
+        log.debug("uamqp %s: exit %d", args.command, rc)
+        return rc
     except UamqpError as e:
         print(f"uamqp: error: {e}", file=sys.stderr)
         return EXIT_CODES["error"]

@@ -17,16 +17,18 @@ from __future__ import annotations
 import ctypes
 import errno
 import json
+import logging
 import os
 import re
 import shutil
-import sys
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
 from uamqp.errors import OutputError
+
+logger = logging.getLogger(__name__)
 
 MARKER = ".uamqp-results"
 """File that marks a folder as a uamqp results folder (JSON: its kind)."""
@@ -249,7 +251,8 @@ def recover_folder(path: Path | str, *, children: bool = False) -> list[str]:
     """Repair a write of the results folder ``path`` killed half-way (with ``children``:
     of every folder in ``path``, e.g. a sweep's ``cases/``): a missing folder whose earlier
     copy is parked beside it is put back; the temporary and parked copies of processes no
-    longer running are deleted. Returns what was done (one line each, also on stderr)."""
+    longer running are deleted. Returns what was done (one line each, also logged as a
+    warning)."""
     path = Path(os.path.abspath(path))
     parent, name = (path, None) if children else (path.parent, path.name)
     done: list[str] = []
@@ -265,7 +268,7 @@ def recover_folder(path: Path | str, *, children: bool = False) -> list[str]:
         except OSError:
             continue
     for line in done:
-        print(f"uamqp: {line}", file=sys.stderr)
+        logger.warning(line)
     return done
 
 

@@ -11,6 +11,7 @@ the sweep goes on.
 from __future__ import annotations
 
 import json
+import logging
 import shutil
 import sys
 import tempfile
@@ -31,6 +32,8 @@ from uamqp.runner import run_scenario
 from uamqp.scenarios.schema import Scenario
 from uamqp.sweeps.spec import Case, Sweep
 from uamqp.workers import stop_pool, worker_pool
+
+logger = logging.getLogger(__name__)
 
 ERROR = "error"
 """Status of a case that raised (its message is recorded)."""
@@ -297,7 +300,7 @@ def execute(sweep: Sweep, out: Path, executor: Executor, *, name: str, workers: 
     damaged: list[str] = []
     done = {d: done_summary(out, d, retry_failed, damaged) for d in unique}
     for line in damaged:
-        print(f"uamqp: {line}", file=sys.stderr)
+        logger.warning(line)
     todo = [c.scenario for d, c in unique.items() if done[d] is None]
     bar = ProgressBar(sweep.spec.name, len(unique), progress)
     for s in done.values():
