@@ -1,20 +1,22 @@
 """Run uamqp's 3-D controller on your own aerial manipulator, from its URDF, in your own loop.
 
-The URDF's root link is the UAV (a free-flyer joint is added; its inertial origin is the UAV
-CoG); every other movable joint is an arm joint. The QP tracks a 3-D line with the reaction
-torque bounded on all three body axes and every joint limit kept. The "robot" here is
-uamqp's 3-D validation simulator; on hardware, ``q, v`` would come from your estimator and
-``result.dq`` would go to the joint velocity servos.
+The URDF's root link is the UAV (a free-flyer joint is added); every other movable joint is an
+arm joint. The QP tracks a 3-D line with the reaction torque bounded on all three body axes and
+every joint limit kept. The "robot" is uamqp's validation simulator; on hardware, ``q, v``
+come from your estimator and ``result.dq`` goes to the joint velocity servos.
 
     python examples/own_urdf_robot.py [URDF EE_FRAME] [--method qp-daqp] [--duration 4]
+    python examples/own_urdf_robot.py --example-robot hextilt_flying_arm_5
 
-Without a URDF it uses the Hextilt hexarotor of example-robot-data (pip install
-"uamqp-ik[robots]").
+Without a URDF it uses the quadrotor with a 4-DOF arm that uamqp ships (no extra needed);
+``--example-robot`` takes a robot of example-robot-data (pip install "uamqp-ik[robots]").
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
+from importlib import resources
 
 import numpy as np
 
@@ -25,7 +27,9 @@ from uamqp import (
     RobotState,
     SimulationSettings,
     TaskSpec,
+    UamqpError,
     ValidationSimulator,
+    balance_joints,
     example_robot,
     line_3d,
     load_urdf,
@@ -35,21 +39,27 @@ from uamqp import (
 
 def main(argv: list[str] | None = None) -> dict[str, float]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("urdf", nargs="?", help="your URDF (default: the Hextilt)")
-    ap.add_argument("ee_frame", nargs="?", help="its end-effector frame")
+    ap.add_argument("urdf", nargs="?", help="your URDF (default: the shipped quad_arm4)")
+    ap.add_argument("ee_frame", nargs="?", default="gripper", help="its end-effector frame")
+    ap.add_argument("--example-robot", help="a robot of example-robot-data instead")
     ap.add_argument("--method", default="qp-daqp", help="gj, egj, qp-<backend>, fixed-base, pink")
     ap.add_argument("--duration", type=float, default=4.0, help="task duration, s")
     args = ap.parse_args(argv)
-    if args.urdf:
-        robot = load_urdf(args.urdf, args.ee_frame)
-    else:
-        robot = example_robot("hextilt_flying_arm_5")
+    shipped = resources.files("uamqp.robot") / "data" / "quad_arm4.urdf"
+    try:
+        robot = (example_robot(args.example_robot) if args.example_robot
+                 else load_urdf(args.urdf or str(shipped), args.ee_frame))
+    except UamqpError as e:  # a missing extra or a bad URDF: one line, no traceback
+        sys.exit(f"own_urdf_robot: {e}")
     robot = robot.with_limits({name: {"dq_max": 3.0} for name in robot.arm_names})
 
-    theta0 = np.clip(np.full(robot.n, 0.3), robot.q_min + 0.1, robot.q_max - 0.1)
+    if args.urdf or args.example_robot:  # your start, rad
+        theta0 = np.clip(np.full(robot.n, 0.3), robot.q_min + 0.1, robot.q_max - 0.1)
+    else:  # the shipped arm bent, its shoulder solved so the arm CoG hangs below the UAV's
+        theta0 = balance_joints(robot, np.array([0.0, 0.5, -1.0, 0.4]), [1])
     start = RobotState(robot).update(robot.configuration(theta0))
     path = line_3d(start.ee, (0.04, 0.02, 0.02), half_duration_s=args.duration / 2,
-                   accel_time_s=0.4)
+                   accel_time_s=min(0.4, args.duration / 5))
     task = TaskSpec(position_axes="xyz", zero_torque_axes=("roll", "pitch", "yaw"))
     dt = 1e-3
     options = ({"torque_mode": "bounded", "tau_max_Nm": 0.02, "ddq_max_rad_s2": 20.0}
