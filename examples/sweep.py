@@ -15,7 +15,7 @@ from pathlib import Path
 
 import yaml
 
-from uamqp.sweeps import run_sweep
+import uamqp
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     path = out.parent / f"{sweep['name']}.yaml"
     path.write_text(yaml.safe_dump(sweep), encoding="utf-8")
 
-    result = run_sweep(path, out, plots=False, progress=False)
+    result = uamqp.run_sweep(path, out, plots=False, progress=False)
     print(f"{'method':<6} {'payload kg':>10} {'EE error m':>11} {'torque N m':>11}  status")
     for case, s in zip(result.sweep.cases, result.summaries):  # in case order
         kg = case.values["validation.model.ee_payload_kg"]

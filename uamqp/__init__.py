@@ -6,6 +6,7 @@ The whole API a script needs (README.md, examples/):
 
 * scenarios: :func:`load_scenario` (a file, YAML text or a shipped name such as
   ``"paper/s6_egj_line"``) and :func:`run_scenario` (IK + validation, a :class:`RunResult`);
+  :func:`run_sweep` (a scenario over a grid or Monte Carlo samples of its fields);
 * robots: :class:`RobotModel` from :func:`load_urdf`, :func:`paper_robot`,
   :func:`build_parametric` or :func:`example_robot`; :class:`RobotState` per configuration;
   balanced starts (:func:`balanced_last_joint`, :func:`balance_joints`);
@@ -55,7 +56,7 @@ _LAZY = {
     "example_robot": "uamqp.robot.library",
     "load_urdf": "uamqp.robot.urdf", "load_urdf_pair": "uamqp.robot.urdf",
     "balance_joints": "uamqp.robot.initial", "balanced_last_joint": "uamqp.robot.initial",
-    "RunResult": "uamqp.runner", "run_scenario": "uamqp.runner",
+    "RunResult": "uamqp.runner", "run_scenario": "uamqp.runner", "run_sweep": "uamqp.sweeps",
     "Scenario": "uamqp.scenarios.schema", "load_scenario": "uamqp.scenarios.loader",
     "SimulationSettings": "uamqp.simulation.validation",
     "ValidationSimulator": "uamqp.simulation.validation",
@@ -80,6 +81,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from uamqp.scenarios.loader import load_scenario
     from uamqp.scenarios.schema import Scenario
     from uamqp.simulation.validation import SimulationSettings, ValidationSimulator
+    from uamqp.sweeps import run_sweep
     from uamqp.trajectories.spatial import circle_3d, line_3d, load_picking_3d
 
 
@@ -141,4 +143,5 @@ __all__ = [
     "paper_robot",
     "plan_open_loop",
     "run_scenario",
+    "run_sweep",
 ]

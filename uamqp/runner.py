@@ -76,10 +76,11 @@ class RunResult:
         t_cmd (K,), theta_cmd (K, n), dtheta_cmd (K, n): the commanded samples, forward
             convention theta_{k+1} = theta_k + dtheta_k dt.
         sim: the validation record; status: ``completed`` or the named status that stopped
-        the run; reason: why (empty when completed).
-        step_status_counts, step_times_us (per-step IK time, us), ik_time_s, sim_time_s.
+            the run; reason: why (empty when completed).
+        step_status_counts, step_times_us, ik_time_s, sim_time_s: statuses counted, the
+            per-step IK time (us), the IK's and the simulator's time (s).
         simulated: the robot the simulator integrates (``validation.model``; ``robot``
-        itself without mismatch).
+            itself without mismatch).
     """
 
     scenario: Scenario

@@ -90,8 +90,8 @@ class ClosedLoopController:
 
         Args:
             t: time on the trajectory, s; q (nq,), v (nv,): measured configuration and
-            velocity (Pinocchio conventions); dtheta_applied (n,): the arm rates held until
-            now (replace v's arm entries; None keeps them).
+                velocity (Pinocchio conventions); dtheta_applied (n,): the arm rates held
+                until now (replace v's arm entries; None keeps them).
 
         Returns:
             the method's result; command ``res.dq`` only if ``res.status.usable``.

@@ -35,7 +35,8 @@ class ModelRates:
         dinteg (4,): rates of (int (z - z_0) (m s), int e_R (rad s)).
         k_arm (3,): the arm's angular momentum about B now, kg m^2/s, world (Eq. 32).
         k_arm_rate (3,): its rate under zero reaction torque, N m (Eq. 31).
-        U1 (N), tau_body (3,) (N m, body frame), F_load (3,) (N, world).
+        U1, tau_body, F_load: the thrust, N; the torque (3,), N m, body frame; the load
+            force (3,), N, world.
     """
 
     dh: np.ndarray

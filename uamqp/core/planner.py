@@ -90,12 +90,14 @@ class Plan:
     """Record of an open-loop core IK run (K = steps + 1 samples).
 
     Attributes:
-        t (K,) s; q (K, nq) the model's configuration; theta (K, n) arm coordinates;
-        dtheta (K, n) commanded arm rates, theta_{k+1} = theta_k + dtheta_k dt (the last row
-        repeats the one before); h (K, 6) model momentum; ee_model, ee_des (K, 3) m;
-        status (K,) StepStatus values; tracking_residual, torque_residual, condition,
-        build_time_s, solve_time_s (K,); steps_completed; final_status (``completed`` or
-        the status that stopped the run); reason (why it stopped, else ""); ik_time_s.
+        t, q, theta: (K,) s; (K, nq) the model's configuration; (K, n) arm coordinates.
+        dtheta: (K, n) commanded arm rates, theta_{k+1} = theta_k + dtheta_k dt (the last row
+            repeats the one before).
+        h, ee_model, ee_des: (K, 6) model momentum; (K, 3) m, (K, 3) m.
+        status: (K,) StepStatus values.
+        tracking_residual, torque_residual, condition, build_time_s, solve_time_s: (K,).
+        steps_completed, final_status, reason, ik_time_s: the steps done; ``completed`` or
+            the status that stopped the run; why it stopped (else ""); the IK's time, s.
     """
 
     t: np.ndarray

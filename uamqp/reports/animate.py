@@ -139,7 +139,7 @@ def check_time(t: np.ndarray, path: Path) -> None:
 
     Raises:
         ResultsFolderError(path): a non-finite time, time that runs backwards or stands
-        still (names the CSV row), or a run longer than ``MAX_DURATION_S``.
+            still (names the CSV row), or a run longer than ``MAX_DURATION_S``.
     """
     from uamqp.scenarios.values import MAX_DURATION_S
 
@@ -173,7 +173,7 @@ def load_results(results_dir: Path | str):
 
     Raises:
         ResultsFolderError: not a folder, scenario.yaml or trajectory.csv missing, or the
-        robot of scenario.yaml cannot be built (ScenarioError propagates as it is).
+            robot of scenario.yaml cannot be built (ScenarioError propagates as it is).
     """
     d = Path(results_dir)
     if not d.is_dir():
@@ -285,7 +285,7 @@ def sample_run(scenario, robot: RobotModel, table: dict[str, np.ndarray], fps: f
 
     Raises:
         ResultsFolderError(path): no finite rows, or the FK EE differs from the CSV's EE by
-        more than 1e-6 m (scenario.yaml does not describe the run's robot)."""
+            more than 1e-6 m (scenario.yaml does not describe the run's robot)."""
     t = _need(table, ["t"], path)[:, 0]
     check_time(t, path)
     ee_csv, des = _xyz(table, "ee", path), _xyz(table, "ee_des", path)

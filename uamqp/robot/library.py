@@ -90,7 +90,7 @@ def robots_dir() -> Path:
 
     Raises:
         ModelError(model.example_robot): the wheel is absent (the message gives the install
-        command).
+            command).
     """
     d = find_robots_dir()
     if d is None:
@@ -111,8 +111,8 @@ def example_robot(name: str) -> RobotModel:
 
     Raises:
         ModelError(model.example_robot): unknown name (with the known and nearest ones) or
-        the wheel is absent (with ``pip install "uamqp-ik[robots]"``); any error of the URDF
-        loaders.
+            the wheel is absent (with ``pip install "uamqp-ik[robots]"``); any error of the
+            URDF loaders.
     """
     spec = EXAMPLE_ROBOTS.get(name)
     if spec is None:

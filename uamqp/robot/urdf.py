@@ -348,9 +348,10 @@ def load_urdf(path: str | Path, ee_frame: str, *, name: str | None = None) -> Ro
 
     Raises:
         ModelError: ``model.urdf`` (missing file, malformed XML, no ``<robot>`` or no links,
-        root link without inertia or with zero mass, a multi-DOF joint, a joint without
-        ``<limit>`` or with lower >= upper, a joint to an unknown link, no arm joint, a
-        Pinocchio failure) or ``model.ee_frame`` (unknown frame, with the 3 nearest names).
+            root link without inertia or with zero mass, a multi-DOF joint, a joint without
+            ``<limit>`` or with lower >= upper, a joint to an unknown link, no arm joint, a
+            Pinocchio failure) or ``model.ee_frame`` (unknown frame, with the 3 nearest
+            names).
     """
     field = "model.urdf"
     p, robot = _parse(path, field)
@@ -450,7 +451,7 @@ def load_urdf_pair(uav_urdf: str | Path, arm_urdf: str | Path, *, mount_xyz_m,
 
     Raises:
         ModelError: ``model.uav_urdf`` / ``model.arm_urdf`` (as :func:`load_urdf`, plus a UAV
-        with movable joints, an arm without one) or ``model.ee_frame``.
+            with movable joints, an arm without one) or ``model.ee_frame``.
         ParameterError: a mount that is not 3 finite numbers.
     """
     mount = pin.SE3(pin.rpy.rpyToMatrix(_vec3("model.mount.rpy_rad", mount_rpy_rad)),
