@@ -64,3 +64,15 @@ def test_the_docs_extra_names_what_the_site_needs():
         "optional-dependencies"]
     assert {d.split(">")[0] for d in extras["docs"]} == {
         "mkdocs", "mkdocs-material", "mkdocstrings-python"}
+
+
+def test_ci_installs_and_runs_what_the_readme_says():
+    """The README's test line and .ci/run install the same extras (docs among them, so CI
+    builds the site) and run the same pytest command."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    extras = re.compile(r'pip install (?:-q )?-e "\.\[([a-z,]+)\]"')
+    line = next(ln for ln in readme.splitlines() if "pytest" in ln and "pip install" in ln)
+    assert extras.search(line).group(1) == extras.search(ci).group(1)
+    assert "docs" in extras.search(ci).group(1).split(",")
+    assert line.rsplit("&& ", 1)[1].strip() in ci.splitlines()
