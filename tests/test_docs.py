@@ -22,6 +22,7 @@ def _mkdocs() -> list[str] | None:
     return [sys.executable, "-m", "mkdocs"]
 
 
+@pytest.mark.slow  # ~20 s: CI runs it (the whole suite); the quick subset leaves it out
 def test_the_site_builds_in_strict_mode(tmp_path):
     cmd = _mkdocs()
     if cmd is None:

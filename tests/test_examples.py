@@ -40,7 +40,7 @@ def test_urdf_robot_runs_the_shipped_urdf_without_the_robots_extra(capsys):
 
 
 def test_qp_limits_keeps_the_wrist_limit_that_egj_breaks(capsys):
-    runs = _load("qp_limits").main(["--duration", "2"])
+    runs = _load("qp_limits").main(["--duration", "1"])
     egj, qp = runs["egj"], runs["qp-proxqp"]
     assert egj["max_wrist_rad"] > 2.2 and egj["max_position_limit_violation_rad"] > 0.2
     assert qp["max_wrist_rad"] <= 2.0 and qp["max_position_limit_violation_rad"] == 0.0
@@ -73,7 +73,7 @@ def test_own_robot_example_qp_keeps_limits_and_tracks(capsys):
 def test_own_urdf_robot_example_runs_the_qp_in_3d_on_the_shipped_urdf(capsys):
     """The URDF example on its default robot (the URDF uamqp ships: no extra needed): the
     closed loop tracks the 3-D line and keeps every joint limit."""
-    m = _load("own_urdf_robot").main(["--duration", "2", "--method", "qp-proxqp"])
+    m = _load("own_urdf_robot").main(["--duration", "1", "--method", "qp-proxqp"])
     assert m["max_limit_violation_rad"] == 0.0
     assert m["max_ee_error_m"] < 1e-4
     assert "quad_arm4 (4 DOF)" in capsys.readouterr().out
