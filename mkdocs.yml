@@ -26,6 +26,9 @@ validation:
   unrecognized_links: warn
   anchors: warn
 
+hooks:
+  - docs_hooks.py   # the docstrings' Sphinx roles (:class:`~a.B`) as cross-references
+
 plugins:
   - search
   - mkdocstrings:
