@@ -59,8 +59,7 @@ def test_the_code_of_a_task_page_runs(page, tmp_path, monkeypatch, capsys):
 
 
 def test_the_docs_extra_names_what_the_site_needs():
-    import tomllib
-
+    tomllib = pytest.importorskip("tomllib", reason="tomllib is Python >= 3.11")
     extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][
         "optional-dependencies"]
     assert {d.split(">")[0] for d in extras["docs"]} == {

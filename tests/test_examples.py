@@ -94,3 +94,17 @@ def test_own_urdf_robot_without_the_extra_is_one_line_not_a_traceback(capsys):
     with pytest.raises(SystemExit) as e:
         _load("own_urdf_robot").main(["--example-robot", "no_such_robot"])
     assert str(e.value).startswith("own_urdf_robot: model.example_robot")
+
+
+def test_the_wheel_ships_the_urdf_and_py_typed():
+    """The URDF the examples use and the py.typed marker are package data (so an installed
+    wheel has them, not only a checkout)."""
+    from importlib import resources
+
+    tomllib = pytest.importorskip("tomllib", reason="tomllib is Python >= 3.11")
+
+    data = tomllib.loads((EXAMPLES.parent / "pyproject.toml").read_text())
+    pkg = data["tool"]["setuptools"]["package-data"]
+    assert "py.typed" in pkg["uamqp"] and "data/*.urdf" in pkg["uamqp.robot"]
+    assert (resources.files("uamqp") / "py.typed").is_file()
+    assert (resources.files("uamqp.robot") / "data" / "quad_arm4.urdf").is_file()
