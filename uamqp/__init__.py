@@ -6,6 +6,7 @@ The whole API a script needs (README.md, examples/):
 
 * scenarios: :func:`load_scenario` (a file, YAML text or a shipped name such as
   ``"paper/s6_egj_line"``) and :func:`run_scenario` (IK + validation, a :class:`RunResult`);
+  :func:`run_sweep` (a scenario over a grid or Monte Carlo samples of its fields);
 * robots: :class:`RobotModel` from :func:`load_urdf`, :func:`paper_robot`,
   :func:`build_parametric` or :func:`example_robot`; :class:`RobotState` per configuration;
   balanced starts (:func:`balanced_last_joint`, :func:`balance_joints`);
@@ -20,6 +21,7 @@ The whole API a script needs (README.md, examples/):
 * errors: :class:`UamqpError` and its subclasses.
 """
 
+import logging as _logging
 from importlib import import_module as _import_module
 from importlib import metadata as _metadata
 from typing import TYPE_CHECKING
@@ -34,6 +36,10 @@ from uamqp.errors import (
     SolverNotFoundError,
     UamqpError,
 )
+
+# Library messages go through `logging` (one logger per module, under "uamqp"); the application
+# configures it (the `uamqp` command does: -v / -q). Nothing is printed by the library itself.
+_logging.getLogger(__name__).addHandler(_logging.NullHandler())
 
 # The public names load on first use (PEP 562), so that `import uamqp` (and the CLI's
 # `--help` and its bad-input errors) do not pay for Pinocchio, the QP backends and matplotlib.
@@ -50,7 +56,7 @@ _LAZY = {
     "example_robot": "uamqp.robot.library",
     "load_urdf": "uamqp.robot.urdf", "load_urdf_pair": "uamqp.robot.urdf",
     "balance_joints": "uamqp.robot.initial", "balanced_last_joint": "uamqp.robot.initial",
-    "RunResult": "uamqp.runner", "run_scenario": "uamqp.runner",
+    "RunResult": "uamqp.runner", "run_scenario": "uamqp.runner", "run_sweep": "uamqp.sweeps",
     "Scenario": "uamqp.scenarios.schema", "load_scenario": "uamqp.scenarios.loader",
     "SimulationSettings": "uamqp.simulation.validation",
     "ValidationSimulator": "uamqp.simulation.validation",
@@ -75,6 +81,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from uamqp.scenarios.loader import load_scenario
     from uamqp.scenarios.schema import Scenario
     from uamqp.simulation.validation import SimulationSettings, ValidationSimulator
+    from uamqp.sweeps import run_sweep
     from uamqp.trajectories.spatial import circle_3d, line_3d, load_picking_3d
 
 
@@ -136,4 +143,5 @@ __all__ = [
     "paper_robot",
     "plan_open_loop",
     "run_scenario",
+    "run_sweep",
 ]

@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 from pydantic import (
@@ -18,10 +18,6 @@ from pydantic import (
 from uamqp.core.tasks import TORQUE_AXES, TaskSpec
 from uamqp.errors import ParameterError
 from uamqp.hover_pid import PidGains
-from uamqp.qp.collision import CollisionLimit
-from uamqp.robot.collision import CollisionModel
-from uamqp.robot.initial import balance_joints, balanced_last_joint
-from uamqp.robot.model import RobotModel
 from uamqp.scenarios.values import (
     MAX_JOINTS,
     Angle,
@@ -41,6 +37,10 @@ from uamqp.scenarios.values import (
 )
 from uamqp.scenarios.values import Spec as _Spec
 from uamqp.simulation.actuators import ActuatorSettings, Rotor, RotorSet, ServoSettings
+
+if TYPE_CHECKING:  # the schema needs no Pinocchio; building the start does
+    from uamqp.qp.collision import CollisionLimit
+    from uamqp.robot.model import RobotModel
 
 # initial configuration
 
@@ -76,6 +76,8 @@ class InitialSpec(_Spec):
         Raises:
             ParameterError: wrong count or outside the limits; ConfigurationError: no balance.
         """
+        from uamqp.robot.initial import balance_joints, balanced_last_joint
+
         ini = self
         q = np.asarray(ini.q_rad, dtype=float)
         cw = (0.0,) if model.counterweight is not None else ()
@@ -468,6 +470,9 @@ class CollisionSection(_Spec):
 
     def build(self, robot: RobotModel, q0: np.ndarray) -> CollisionLimit:
         """The :class:`~uamqp.qp.collision.CollisionLimit` of ``robot`` started at ``q0``."""
+        from uamqp.qp.collision import CollisionLimit
+        from uamqp.robot.collision import CollisionModel
+
         model = CollisionModel.from_robot(robot, q0=q0, uav=self.uav,
                                           link_radius_m=self.link_radius_m,
                                           ground_z_m=self.ground_z_m)
