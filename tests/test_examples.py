@@ -25,7 +25,7 @@ def test_every_example_is_tested_here_and_is_short():
 
 
 def test_paper_case_reproduces_the_egj_line(capsys):
-    s = _load("paper_case").main(["paper/s6_egj_line", "--duration", "1"])
+    s = _load("paper_case").main(["paper/s6_egj_line", "--duration", "2"])
     assert s["status"] == "completed"
     assert s["max_ee_error_m"] < 1e-3 and s["max_reaction_torque_Nm"] < 0.01
     assert "paper < 8e-05" in capsys.readouterr().out
@@ -48,13 +48,13 @@ def test_qp_limits_keeps_the_wrist_limit_that_egj_breaks(capsys):
 
 
 def test_own_loop_tracks_in_closed_loop(capsys):
-    m = _load("own_loop").main(["--duration", "1"])
-    assert m["steps"] == 1000 and set(m["statuses"]) == {"solved"}
+    m = _load("own_loop").main(["--duration", "2"])
+    assert m["steps"] == 2000 and set(m["statuses"]) == {"solved"}
     assert m["max_ee_error_m"] < 1e-4
 
 
 def test_sweep_shows_the_unknown_payload_and_egj_against_gj(tmp_path, capsys):
-    rows = _load("sweep").main(["--duration", "1", "--out", str(tmp_path / "sw")])
+    rows = _load("sweep").main(["--duration", "2", "--out", str(tmp_path / "sw")])
     assert len(rows) == 4 and all(r["status"] == "completed" for r in rows)
     by = {(r["method"], i % 2): r for i, r in enumerate(rows)}  # axes: method, then payload
     assert by["egj", 0]["max_reaction_torque_Nm"] * 100 < by["gj", 0]["max_reaction_torque_Nm"]

@@ -36,11 +36,11 @@ from uamqp.scenarios.values import (
     problems_error,
 )
 from uamqp.scenarios.values import Spec as _Spec
-from uamqp.simulation.actuators import ActuatorSettings, Rotor, RotorSet, ServoSettings
 
 if TYPE_CHECKING:  # the schema needs no Pinocchio; building the start does
     from uamqp.qp.collision import CollisionLimit
     from uamqp.robot.model import RobotModel
+    from uamqp.simulation.actuators import ActuatorSettings, RotorSet
 
 # initial configuration
 
@@ -308,6 +308,8 @@ class RotorsSpec(_Spec):
 
     def rotor_set(self) -> RotorSet:
         """The :class:`~uamqp.simulation.actuators.RotorSet` (rank checked there)."""
+        from uamqp.simulation.actuators import Rotor, RotorSet
+
         if self.layout is not None:
             lay = self.layout
             return RotorSet.star(lay.count, lay.arm_length_m, self.thrust_max_N,
@@ -325,6 +327,9 @@ class ActuatorsSpec(_Spec):
     rotors: RotorsSpec | None = None
 
     def settings(self) -> ActuatorSettings:
+        """The simulator's :class:`~uamqp.simulation.actuators.ActuatorSettings`."""
+        from uamqp.simulation.actuators import ActuatorSettings, ServoSettings
+
         sv = self.servo
         servo = None if sv is None else ServoSettings(sv.bandwidth_hz, sv.damping_ratio,
                                                       sv.effort_Nm)
