@@ -496,7 +496,9 @@ def test_a_scenario_with_actuators_runs_and_reports():
     from uamqp.runner import run_scenario
 
     data = yaml.safe_load(S6.read_text())
-    data["trajectory"].update(half_duration_s=0.25, accel_time_s=0.1)
+    # 10x faster on a 10x shorter path: the shipped case's joint rates (within the limits)
+    data["trajectory"].update(half_duration_s=0.25, accel_time_s=0.1,
+                              displacement_m=[0.01, 0.006])
     data["validation"]["actuators"] = {
         "servo": {"bandwidth_hz": 20.0, "effort_Nm": [5.0, 5.0, 5.0]},
         "rotors": {"thrust_max_N": 30.0, "drag_coefficient_m": 0.016,
@@ -519,7 +521,8 @@ def test_servos_in_the_closed_loop():
     from uamqp.runner import run_scenario
 
     data = yaml.safe_load(S6.read_text())
-    data["trajectory"].update(half_duration_s=0.25, accel_time_s=0.1)
+    data["trajectory"].update(half_duration_s=0.25, accel_time_s=0.1,
+                              displacement_m=[0.01, 0.006])  # the shipped case's rates
     data["ik"]["loop"] = "closed"
     runs = []
     for act in (None, {"servo": {"bandwidth_hz": 20.0}}):

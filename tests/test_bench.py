@@ -149,6 +149,8 @@ def _short_arm7(tmp_path, seconds=0.2):
     src = (shipped_dir() / "spatial" / "arm7_qp_limits_circle.yaml").read_text()
     text = (src.replace("name: arm7_qp_limits_circle", "name: arm7_short")
             .replace("duration_s: 5.0", f"duration_s: {seconds}")
+            # the circle shrunk with the time, so the rates stay those of the shipped case
+            .replace("diameter_m: 0.10", f"diameter_m: {0.10 * seconds / 5.0:.6g}")
             .replace("accel_time_s: 0.4", "accel_time_s: 0.05"))
     path = tmp_path / "arm7_short.yaml"
     path.write_text(text)
