@@ -62,6 +62,7 @@ nav:
       - The methods: methods.md
       - The QP: qp.md
       - Spatial robots: spatial.md
+      - Actuators: actuators.md
       - Closed loop: closed_loop.md
       - Robustness sweeps: sweeps.md
       - Reproduction: reproduction.md

@@ -21,8 +21,8 @@ programs per axis (max t and min t), solved once at load. Its minimum over the t
 the reaction torque the attitude loop can still reject about that axis while hovering.
 
 **Servos** (:class:`ServoSettings`): each arm joint follows its commanded trajectory through
-a PD servo, tau_j = sat_[-effort_j, effort_j](I_j (2 zeta w (dtheta_ref - dtheta) + w^2
-(theta_ref - theta))), w = 2 pi ``bandwidth_hz``, I_j the joint's floating-base effective
+a PD servo, ``tau_j = sat(I_j (2 zeta w (dtheta_ref - dtheta) + w^2 (theta_ref - theta)),
++-effort_j)``, w = 2 pi ``bandwidth_hz``, I_j the joint's floating-base effective
 inertia at the start (the diagonal of M_mm - M_mb M_bb^-1 M_bm).
 """
 
@@ -70,7 +70,7 @@ class RotorSet:
 
     Raises:
         ParameterError: fewer than 4 rotors, a zero axis, a spin not +-1, a bad number, or
-        an allocation matrix of rank < 4 (the rotors cannot produce every (U1, tau)).
+            an allocation matrix of rank < 4 (the rotors cannot produce every (U1, tau)).
     """
 
     def __init__(self, rotors: Sequence[Rotor], thrust_max_N: float,
