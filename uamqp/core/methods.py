@@ -37,6 +37,7 @@ from uamqp.errors import ParameterError
 from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
 
+INSUFFICIENT = StepStatus.INSUFFICIENT_DOF
 QP_HINT = ("use a QP method whose zero-torque rows are soft (weighted) or bounded, or fewer "
            "task.position_axes / task.zero_torque_axes")
 
@@ -68,11 +69,14 @@ def min_norm_solve(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     # path if it does not converge.
     U, s, Vt, info = lapack.dgesdd(A, full_matrices=0)
     if info != 0:
+        if not np.isfinite(A).all():
+            return np.zeros(A.shape[1]), math.nan
         U, s, Vt = np.linalg.svd(A, full_matrices=False)
-    cond = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+    s0, sm = float(s[0]), float(s[-1])
+    cond = s0 / sm if sm > 0 else (math.inf if s0 == s0 else math.nan)
     if not math.isfinite(cond):
         return np.zeros(A.shape[1]), cond
-    return Vt.T @ ((U.T @ b) / s), cond
+    return np.dot(np.dot(b, U) / s, Vt), cond
 
 
 class IkMethod(ABC):
@@ -120,7 +124,18 @@ class ExactMethod(IkMethod):
     def _rows(self, state: RobotState, h: np.ndarray) -> CoreRows:
         if self._builder is None or self._state_id != id(state):
             self._builder, self._state_id = RowBuilder(state, self.task), id(state)
+            self._views(self._builder.rows)
         return self._builder.build(state, h)
+
+    def _views(self, rows: CoreRows) -> None:
+        """Workspaces of the solve and views into the builder's (persistent) rows."""
+        n_ee = rows.n_ee
+        self._rhs = np.zeros(rows.A.shape[0])  # [v_task - drift; b] (Eqs. 26, 29, 34)
+        self._rhs_ee, self._rhs_tau = self._rhs[:n_ee], self._rhs[n_ee:]
+        self._drift, self._k_free = rows.c[:n_ee], rows.c[n_ee:]
+        self._res = np.zeros(rows.A.shape[0])
+        self._A, self._b = ((rows.A, self._rhs) if self.uses_torque_rows
+                            else (rows.A[:n_ee], self._rhs_ee))
 
     def _insufficient(self) -> str:
         t = self.task
@@ -131,37 +146,45 @@ class ExactMethod(IkMethod):
 
     def solve(self, state, h, v_task, k_arm_target):
         t0 = time.perf_counter()
-        rows = self.rows = self._rows(state, np.asarray(h, dtype=float))
-        b_tau = rows.torque_rhs(np.asarray(k_arm_target, dtype=float))
-        rhs_ee = np.asarray(v_task, dtype=float) - rows.drift  # Eq. 26
-        rhs_all = np.concatenate((rhs_ee, b_tau))  # [J*; f] dq = rhs_all (Eq. 29)
-        A, rhs = (rows.A, rhs_all) if self.uses_torque_rows else (rows.J, rhs_ee)
+        rows = self.rows = self._rows(state, h)
+        np.subtract(v_task, self._drift, out=self._rhs_ee)  # Eq. 26
+        if self._rhs_tau.size:  # b of Eq. 34 (corrected); [J*; f] dq = rhs (Eq. 29)
+            np.dot(rows.R_sel, k_arm_target, out=self._rhs_tau)
+            np.subtract(self._rhs_tau, self._k_free, out=self._rhs_tau)
         t1 = time.perf_counter()
-        if not math.isfinite(float(A.sum()) + float(rhs.sum())):
-            return self._result(rows, np.zeros(self.n), rhs_all, StepStatus.FAILED, math.nan,
-                                t0, t1, f"{self.name}: non-finite rows (the state, momentum "
-                                "or command is not finite)")
         if self.n_rows > self.n:
-            return self._result(rows, np.zeros(self.n), rhs_all,
-                                StepStatus.INSUFFICIENT_DOF, math.nan, t0, t1,
-                                self._insufficient())
-        dq, cond = min_norm_solve(A, rhs)  # Eqs. 26 / 29, Eq. 8
-        if not cond <= self.options.singular_condition:
-            reason = (f"{self.name}: the {A.shape[0]} x {self.n} row matrix is singular "
-                      f"(condition {cond:.3g} > method.singular_condition = "
-                      f"{self.options.singular_condition:g}): the posture is singular for these "
-                      f"rows; change the posture or the task rows, or use a QP method whose "
-                      f"rows are soft or bounded")
-            return self._result(rows, np.zeros(self.n), rhs_all, StepStatus.SINGULAR,
-                                cond, t0, t1, reason)
-        return self._result(rows, dq, rhs_all, StepStatus.SOLVED, cond, t0, t1, "")
+            return self._checked(rows, np.zeros(self.n), INSUFFICIENT, math.nan, t0, t1,
+                                 self._insufficient())
+        dq, cond = min_norm_solve(self._A, self._b)  # Eqs. 26 / 29, Eq. 8
+        if cond <= self.options.singular_condition:
+            return self._checked(rows, dq, StepStatus.SOLVED, cond, t0, t1, "")
+        reason = (f"{self.name}: the {self._A.shape[0]} x {self.n} row matrix is singular "
+                  f"(condition {cond:.3g} > method.singular_condition = "
+                  f"{self.options.singular_condition:g}): the posture is singular for these "
+                  f"rows; change the posture or the task rows, or use a QP method whose "
+                  f"rows are soft or bounded")
+        return self._checked(rows, np.zeros(self.n), StepStatus.SINGULAR, cond, t0, t1, reason)
+
+    def _checked(self, rows: CoreRows, dq: np.ndarray, status: StepStatus, cond: float,
+                 t0: float, t1: float, reason: str) -> StepResult:
+        """The step's result, or ``failed`` if the rows it solved are not finite: a NaN or
+        inf in the rows, the momentum or the command reaches the residual of the solved rows
+        (0 * inf is NaN), so the residual is the finiteness check (no separate pass)."""
+        res = self._result(rows, dq, self._rhs, status, cond, t0, t1, reason)
+        bad = res.tracking_residual + (res.torque_residual if self.uses_torque_rows else 0.0)
+        if math.isfinite(bad):
+            return res
+        return self._result(rows, np.zeros(self.n), self._rhs, StepStatus.FAILED, math.nan,
+                            t0, t1, f"{self.name}: non-finite rows (the state, momentum "
+                            "or command is not finite)")
 
     def _result(self, rows: CoreRows, dq: np.ndarray, rhs_all: np.ndarray,
                 status: StepStatus, cond: float, t0: float, t1: float, reason: str
                 ) -> StepResult:
         t2 = time.perf_counter()
-        track, torque, info = row_residuals((rows.A @ dq - rhs_all).tolist(), rows.n_ee,
-                                            self._info_keys)
+        r = np.dot(rows.A, dq, out=self._res)
+        np.subtract(r, rhs_all, out=r)
+        track, torque, info = row_residuals(r.tolist(), rows.n_ee, self._info_keys)
         return self.rate_check.mark(StepResult(
             dq=dq, base_rate=rows.base_rate(dq), status=status,
             tracking_residual=track, torque_residual=torque, build_time_s=t1 - t0,

@@ -36,14 +36,6 @@ def base_momentum(state: RobotState, h: np.ndarray) -> np.ndarray:
     return state.J_Bb.T @ h  # Eq. 23
 
 
-def solve_spd(M: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """M^-1 B for a symmetric positive-definite M (the base inertia M_bb) by Cholesky,
-    LAPACK ``dposv`` called directly (numpy's ``solve`` wrapper costs ~3 us more at 6 x 6);
-    a matrix that is not positive definite goes to ``np.linalg.solve`` (LU)."""
-    _, x, info = lapack.dposv(M, B)
-    return x if info == 0 else np.linalg.solve(M, B)
-
-
 @dataclass
 class CoreRows:
     """The rows of one step (module docstring).
@@ -97,27 +89,62 @@ class CoreRows:
         return self.R_sel @ k_arm_target - self.k_free  # Eq. 34, corrected
 
 
+def _rows_of(index: np.ndarray) -> slice | np.ndarray:
+    """A slice for a run of consecutive indices (a view, no copy), else the index array."""
+    i = [int(k) for k in index]
+    if i and i == list(range(i[0], i[-1] + 1)):
+        return slice(i[0], i[-1] + 1)
+    return np.asarray(i, dtype=int)
+
+
 class RowBuilder:
-    """Builds :class:`CoreRows` for one robot and task (index arrays prepared once)."""
+    """Builds :class:`CoreRows` for one robot, task and state: every array is preallocated
+    once and refreshed in place by :meth:`build` (the returned rows are the builder's own,
+    valid until the next ``build``)."""
 
     def __init__(self, state: RobotState, task: TaskSpec) -> None:
-        self.nb, self.n = state.nb, state.n
+        nb, n = self.nb, self.n = state.nb, state.n
+        self.state = state
         self.ee_rows = task.ee_rows
         self.torque_rows = task.torque_rows
-        self.n_ee = task.n_ee
+        self.n_ee = n_ee = task.n_ee
+        m = n_ee + len(self.torque_rows)
+        self._ee_sel, self._tau_sel = _rows_of(self.ee_rows), _rows_of(self.torque_rows)
+        self._RBT = state.R_B.T  # a view of the state's R_B: refreshed by every update
+        self._G = np.zeros((m, state.nv))  # rows g v: [S J_e; S_tau R_B^T H_arm[3:]]
+        self._G_ee, self._G_tau = self._G[:n_ee], self._G[n_ee:]
+        self._G_b, self._G_m = self._G[:, :nb], self._G[:, nb:]
+        self._tmp = np.zeros((3, state.nv))
+        self._H_ang = state.H_arm[3:]
+        self._W = np.zeros((nb, n + 1), order="F")  # [M_bm, p_b] -> M_bb^-1 [M_bm, p_b]
+        self._Mbb = np.zeros((nb, nb), order="F")
+        self._P = np.zeros((m, n + 1))
+        self._R_sel = np.zeros((len(self.torque_rows), 3))
+        self.rows = CoreRows(p_b=np.zeros(nb), X=self._W[:, :n], base_free=self._W[:, n],
+                             A=np.zeros((m, n)), c=self._P[:, n], n_ee=n_ee,
+                             R_sel=self._R_sel)
 
     def build(self, state: RobotState, h: np.ndarray) -> CoreRows:
         """Rows at the state's q for the system momentum ``h`` (6,) (module docstring).
         The arm's columns of v follow the base's (``RobotState`` guarantees it)."""
-        nb, n = self.nb, self.n
-        p_b = state.J_Bb.T @ h  # Eq. 23
-        sol = solve_spd(state.M_bb, np.column_stack((state.M_bm, p_b)))  # Eq. 24
-        R_sel = state.R_B.T[self.torque_rows]
-        G = np.vstack((state.J_e[self.ee_rows], R_sel @ state.H_arm[3:]))  # rows g v
-        P = G[:, :nb] @ sol
-        A = G[:, nb:] - P[:, :n]  # Eq. 25 (EE rows), Eq. 34 corrected (torque rows)
-        return CoreRows(p_b=p_b, X=sol[:, :n], base_free=sol[:, n], A=A, c=P[:, n],
-                        n_ee=self.n_ee, R_sel=R_sel)
+        if state is not self.state:
+            raise ValueError("RowBuilder.build: a state other than the builder's own")
+        rows, W, n = self.rows, self._W, self.n
+        np.dot(state.J_Bb.T, h, out=rows.p_b)  # Eq. 23
+        W[:, :n] = state.M_bm
+        W[:, n] = rows.p_b
+        self._Mbb[...] = state.M_bb
+        _, x, info = lapack.dposv(self._Mbb, W, overwrite_a=1, overwrite_b=1)  # Eq. 24
+        if info != 0:  # not positive definite: LU on the original matrices
+            x = np.linalg.solve(state.M_bb, np.column_stack((state.M_bm, rows.p_b)))
+        if x is not W:
+            W[...] = x
+        self._R_sel[...] = self._RBT[self._tau_sel]  # S_tau R_B^T
+        np.dot(self._R_sel, self._H_ang, out=self._G_tau)
+        self._G_ee[...] = state.J_e[self._ee_sel]
+        np.dot(self._G_b, W, out=self._P)
+        np.subtract(self._G_m, self._P[:, :n], out=rows.A)  # Eq. 25, Eq. 34 corrected
+        return rows
 
 
 def full_velocity(state: RobotState, base_rate: np.ndarray, dq: np.ndarray) -> np.ndarray:

@@ -64,82 +64,106 @@ class RobotState:
         Y = robot.model.inertias[robot.uav_joint]
         self._Y = Y.matrix()  # UAV body's spatial inertia in its joint frame
         self._uav_com_local = np.array(Y.lever)
-        self._B_local = np.array(robot.model.frames[robot.uav_frame].placement.translation)
+        frame = robot.model.frames[robot.uav_frame]
+        if frame.parentJoint != robot.uav_joint:
+            raise ValueError("RobotState expects the frame at B on the UAV joint's body")
+        self._B_local = np.array(frame.placement.translation)
+        self._e_uB = self._uav_com_local - self._B_local  # UAV CoG - B, UAV joint frame
         shift = np.eye(6)
         shift[3:, :3] = -skew(self._B_local)
         self._SY = shift @ self._Y  # momentum about B (root-frame axes) per root twist
-        self._il = np.tril_indices(nb, -1)
         self._ff = robot.base == "free_flyer"  # root twist = v_b: the UAV Jacobian is I6
         if not np.array_equal(robot.arm_v_indices, np.arange(nb, nv)):
             raise ValueError("RobotState expects the arm's velocity indices right after the "
                              "base (every model builder of uamqp.robot orders them so)")
+        self._buffers(nb, nv)
         self.update(self.q)
+
+    def _buffers(self, nb: int, nv: int) -> None:
+        """Preallocate every per-state array and the views into them and into ``data``
+        (Pinocchio's data members are views that stay valid and change in place)."""
+        rb, data = self.robot, self.data
+        self.J_e, self.J_B = np.zeros((6, nv)), np.zeros((6, nv))
+        self.J_eb, self.J_em, self.J_Bb = self.J_e[:, :nb], self.J_e[:, nb:], self.J_B[:, :nb]
+        self._J_BbT = self.J_Bb.T
+        self.A_B, self.H_arm = np.zeros((6, nv)), np.zeros((6, nv))
+        self._A_b, self._H_b = self.A_B[:, :nb], self.H_arm[:, :nb]
+        self._M_b = np.zeros((nb, nv))  # [M_bb, M_bm] = J_Bb^T A_B (Eq. 23)
+        self.M_bb, self.M_bm = self._M_b[:, :nb], self._M_b[:, nb:]
+        self._T = np.eye(6)  # [[I, 0], [[r_G - r_B]x, I]]: momentum about G -> about B
+        self._R6 = np.zeros((6, 6))  # diag(R_u, R_u), R_u the UAV joint's rotation
+        self._R6a, self._R6b = self._R6[:3, :3], self._R6[3:, 3:]
+        self._U = np.zeros((6, nb))  # the UAV body's own momentum matrix
+        self.com = data.com[0]
+        oMe, oMB, oMu = data.oMf[rb.ee_frame], data.oMf[rb.uav_frame], data.oMi[rb.uav_joint]
+        self.ee, self.R_e = oMe.translation, oMe.rotation
+        self.r_B, self.R_B = oMB.translation, oMB.rotation
+        self._R_u = oMu.rotation
+        self.arm_com = np.zeros(3)
+        self.arm_gravity_moment = np.zeros(3)
+        self.com_gravity_moment = np.zeros(3)
 
     def update(self, q: np.ndarray, v: np.ndarray | None = None) -> RobotState:
         """Recompute every attribute at ``q`` (and store ``v`` if given).
 
-        Pinocchio calls: crba (upper triangle of M; the base rows are all the core needs),
-        computeCentroidalMap (also kinematics, joint Jacobians and the CoG), two frame
-        placements and Jacobians. The small products are written without temporaries where
-        numpy's per-call overhead would dominate (np.cross costs ~10 us at this size).
+        Pinocchio calls: computeCentroidalMap (kinematics, joint Jacobians, the CoG and
+        A_G) and the two frame Jacobians (which also place their frames). The base rows of
+        the inertia follow from them, [M_bb, M_bm] = J_Bb^T A_B (Eq. 23: p_b = J_Bb^T h for
+        every v), so no CRBA. Every array is preallocated and refreshed in place; ``ee``,
+        ``R_e``, ``r_B``, ``R_B`` and ``com`` are views of Pinocchio's data: copy an
+        attribute to keep it past the next ``update``.
         """
         model, data, rb = self.model, self.data, self.robot
-        self.q = np.array(q, dtype=float)
+        self.q = q = np.array(q, dtype=float)
         if v is not None:
             self.v = np.array(v, dtype=float)
-        q = self.q
-        nb = self.nb
-        U = pin.crba(model, data, q)[:nb]  # upper triangle rows of the base
-        Mbb = U[:, :nb].copy()
-        Mbb[self._il] = Mbb.T[self._il]  # symmetric from the upper triangle
-        self.M_bb = Mbb
-        self.M_bm = U[:, nb:].copy()  # arm columns lie right of the base: upper triangle
         Ag = pin.computeCentroidalMap(model, data, q)
-        pin.updateFramePlacement(model, data, rb.ee_frame)
-        pin.updateFramePlacement(model, data, rb.uav_frame)
-        self.com = c = data.com[0].copy()
-        self.J_e = pin.getFrameJacobian(model, data, rb.ee_frame, _LWA)
-        self.J_B = pin.getFrameJacobian(model, data, rb.uav_frame, _LWA)
-        oMe = data.oMf[rb.ee_frame]
-        oMB = data.oMf[rb.uav_frame]
-        self.ee, self.R_e = oMe.translation.copy(), oMe.rotation.copy()
-        self.r_B, self.R_B = oMB.translation.copy(), oMB.rotation.copy()
-        A = Ag.copy()
-        A[3:] += skew(c - self.r_B) @ Ag[:3]  # K_B = K_G + (r_G - r_B) x L
-        self.A_B = A
-        H = A.copy()
-        H[:, :nb] -= self._uav_momentum_matrix()
-        self.H_arm = H
-        self.J_eb = self.J_e[:, :nb]
-        self.J_em = self.J_e[:, nb:]
-        self.J_Bb = self.J_B[:, :nb]
-        self.uav_com = uav_com = data.oMi[rb.uav_joint].act(self._uav_com_local)
-        m, mu, ma = self.total_mass_kg, self.uav_mass_kg, self.arm_mass_kg
-        self.arm_com = (m * c - mu * uav_com) / ma if ma > 0 else self.r_B.copy()
-        self.arm_gravity_moment = self._weight_moment(self.arm_com, ma)
-        self.com_gravity_moment = self._weight_moment(c, m)
+        self.J_e[...] = pin.getFrameJacobian(model, data, rb.ee_frame, _LWA)
+        self.J_B[...] = pin.getFrameJacobian(model, data, rb.uav_frame, _LWA)
+        c0, c1, c2 = self.com.tolist()
+        b0, b1, b2 = self.r_B.tolist()
+        d0, d1, d2 = c0 - b0, c1 - b1, c2 - b2
+        T = self._T  # K_B = K_G + (r_G - r_B) x L
+        T[3, 1], T[3, 2], T[4, 0], T[4, 2], T[5, 0], T[5, 1] = -d2, d1, d2, -d0, -d1, d0
+        np.dot(T, Ag, out=self.A_B)
+        np.dot(self._J_BbT, self.A_B, out=self._M_b)  # [M_bb, M_bm] (Eqs. 23-24)
+        self.H_arm[...] = self.A_B
+        np.subtract(self._A_b, self._uav_momentum_matrix(), out=self._H_b)
+        self._gravity(d0, d1, d2, b0, b1, b2)
         return self
 
-    def _weight_moment(self, point: np.ndarray, mass: float) -> np.ndarray:
-        """(point - r_B) x (0, 0, -mass g), N m, world."""
-        w = mass * self.gravity_mps2
-        d0, d1 = float(point[0] - self.r_B[0]), float(point[1] - self.r_B[1])
-        return np.array([-d1 * w, d0 * w, 0.0])
+    def _gravity(self, d0: float, d1: float, d2: float, b0: float, b1: float, b2: float
+                 ) -> None:
+        """arm_com and the two weight moments, from d = r_G - r_B and r_B: m r_G =
+        m_u r_u + m_a r_arm, with r_u - r_B = R_u (c_u - B) on the UAV body."""
+        m, mu, ma = self.total_mass_kg, self.uav_mass_kg, self.arm_mass_kg
+        a0 = a1 = a2 = 0.0
+        if ma > 0:
+            e0, e1, e2 = (self._R_u @ self._e_uB).tolist()
+            a0, a1, a2 = (m * d0 - mu * e0) / ma, (m * d1 - mu * e1) / ma, (m * d2 - mu * e2) / ma
+        ac = self.arm_com
+        ac[0], ac[1], ac[2] = b0 + a0, b1 + a1, b2 + a2
+        wa, wm = ma * self.gravity_mps2, m * self.gravity_mps2
+        g = self.arm_gravity_moment  # (r - r_B) x (0, 0, -w)
+        g[0], g[1] = -a1 * wa, a0 * wa
+        g = self.com_gravity_moment
+        g[0], g[1] = -d1 * wm, d0 * wm
+
+    @property
+    def uav_com(self) -> np.ndarray:
+        """(3,) the UAV body's CoG, m, world."""
+        return self.r_B + self._R_u @ self._e_uB
 
     def _uav_momentum_matrix(self) -> np.ndarray:
         """(6, nb): the UAV body's own [L; K about B] = A_uav v, world frame. Only the base
         columns are non-zero (the UAV body moves with the base joints alone)."""
-        rb, data = self.robot, self.data
+        R6 = self._R6
+        self._R6a[...] = self._R_u
+        self._R6b[...] = self._R_u
         if self._ff:
-            hl = self._SY
-        else:
-            hl = self._SY @ pin.getJointJacobian(self.model, data, rb.uav_joint,
-                                                 _LOCAL)[:, : self.nb]
-        R = data.oMi[rb.uav_joint].rotation
-        out = np.empty((6, self.nb))
-        out[:3] = R @ hl[:3]
-        out[3:] = R @ hl[3:]
-        return out
+            return np.dot(R6, self._SY, out=self._U)
+        J = pin.getJointJacobian(self.model, self.data, self.robot.uav_joint, _LOCAL)
+        return np.dot(R6, self._SY @ J[:, : self.nb], out=self._U)
 
     # -- derived quantities (allocate; not for the 1 ms path of a specialised method) --------
     @property
