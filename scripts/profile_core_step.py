@@ -3,12 +3,17 @@ exact EGJ step <= 20 us median, whole IK loop <= 40 us per step), and with ``--p
 the paper's Table 1 robot (3-DOF, PLANAR_TASK rows) on its planar base and on a free flyer.
 
     python scripts/profile_core_step.py [--repeats N] [--planar]
+    python scripts/profile_core_step.py --scenarios paper/s6_egj_line,spatial/arm7_egj_line \
+        --methods egj,qp-daqp,pink [--runs 3]
 
 Times (median and p90 over N calls, us) of: RobotState.update, the rows (RowBuilder.build:
 Eqs. 23-25, 34), the solve alone (SVD min-norm), the method's whole solve (rows + solve +
 residuals), the momentum model rates (Eqs. 27-28, 31), the Lie-group integration, and the
-whole open-loop IK step (plan_open_loop's wall time / steps, Euler). Results go to
-stdout; nothing is asserted.
+whole open-loop IK step (plan_open_loop's wall time / steps, Euler). With ``--scenarios``:
+per shipped scenario and method, the step (build + solve) and the whole loop per step
+(``Plan.loop_time_s``) medians over ``--runs`` runs after one warm-up, every method in the
+same process, so the ratios (ours / pink, loop / step) compare like with like. Results go
+to stdout; nothing is asserted.
 """
 
 from __future__ import annotations
@@ -22,8 +27,8 @@ import numpy as np
 import pinocchio as pin
 
 from uamqp.core.methods import min_norm_solve
-from uamqp.core.momentum_model import MomentumModel
-from uamqp.core.planner import PlanOptions, integrate_configuration, plan_open_loop
+from uamqp.core.momentum_model import RATE_SIZE, MomentumModel
+from uamqp.core.planner import PlanOptions, TaskCommand, integrate_configuration, plan_open_loop
 from uamqp.core.rows import RowBuilder, full_velocity
 from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.hover_pid import HoverPidParams
@@ -93,20 +98,23 @@ def profile(robot, task, theta0, repeats: int, disp) -> None:
     builder = RowBuilder(state, task)
     method = make_method("egj", robot, task, 1e-3)
     rows = builder.build(state, h)
-    A = np.vstack((rows.J, rows.F))
+    A = rows.A.copy()
     b = rng.normal(size=A.shape[0])
     v_task, target = np.zeros(task.n_ee), state.arm_gravity_moment * 1e-3
     model = MomentumModel(robot, HoverPidParams(), None, float(state.r_B[2]), state.R_B)
     res = method.solve(state, h, v_task, target)
     v = full_velocity(state, res.base_rate, res.dq)
+    buf = np.zeros(RATE_SIZE)
+    command = TaskCommand(task, Line3(state.ee, disp, 2.0), 0.0, state.R_e)
     items = [
         ("RobotState.update", lambda: state.update(q)),
         ("rows (RowBuilder.build)", lambda: builder.build(state, h)),
         ("solve only (SVD min-norm)", lambda: min_norm_solve(A, b)),
         ("egj method.solve (rows+solve+residuals)",
          lambda: method.solve(state, h, v_task, target)),
-        ("momentum model rates", lambda: model.rates(state, v, h, np.zeros(4), 0.0,
-                                                     np.zeros(3))),
+        ("momentum model rates_into", lambda: model.rates_into(state, v, h, np.zeros(4), 0.0,
+                                                               np.zeros(3), buf)),
+        ("task command (trajectory sample + rows)", lambda: command(0.5, state)),
         ("integrate_configuration", lambda: integrate_configuration(robot, q, v, 1e-3)),
     ]
     print(f"\n{robot.name}: base {robot.base}, n = {robot.n}, rows {task.n_ee} EE + "
@@ -120,8 +128,46 @@ def profile(robot, task, theta0, repeats: int, disp) -> None:
                                    options=PlanOptions(integrator=integ))
         steps = max(plan.steps_completed, 1)
         step = np.median((plan.build_time_s + plan.solve_time_s)[:steps]) * 1e6
-        print(f"  whole IK loop ({integ}, {steps} steps, {plan.final_status}): "
-              f"{plan.ik_time_s / steps * 1e6:7.1f} us/step; method part median {step:.1f} us")
+        loop = np.median(plan.loop_time_s[:steps]) * 1e6
+        print(f"  whole IK loop ({integ}, {steps} steps, {plan.final_status}): median "
+              f"{loop:7.1f} us/step; method part median {step:.1f} us")
+
+
+def scenario_loops(scenarios: list[str], methods: list[str], runs: int) -> None:
+    """Step and loop medians (us) of every (scenario, method), pooled over ``runs`` runs."""
+    from uamqp.methods import available_methods, options_for
+    from uamqp.runner import hover_for, make_method_for, prepare
+    from uamqp.scenarios import load_scenario
+    from uamqp.scenarios.shipped import resolve_scenario
+
+    have = set(available_methods())
+    print(f"{'scenario':34s} {'method':9s} {'step':>8s} {'loop':>8s} {'loop/step':>9s}  status")
+    for name in scenarios:
+        base = load_scenario(resolve_scenario(name))
+        robot, th0, trajectory, payload = prepare(base)
+        task, hover = base.task_spec(), hover_for(base, robot, th0)
+        for m in methods:
+            if m not in have:
+                print(f"{name:34s} {m:9s} not installed")
+                continue
+            own = base.method.model_copy(update={
+                "name": m, "options": options_for(m, base.method.name, base.method.options)})
+            sc = base.model_copy(update={"method": own})
+            plans = [plan_open_loop(make_method_for(sc, m, robot, task)[0], robot, trajectory,
+                                    th0, task=task, options=sc.plan_options(), hover=hover,
+                                    payload=payload) for _ in range(runs + 1)][1:]
+            K = [p.steps_completed for p in plans]
+            step = np.concatenate([(p.build_time_s + p.solve_time_s)[:k]
+                                   for p, k in zip(plans, K)]) * 1e6
+            loop = np.concatenate([p.loop_time_s[:k] for p, k in zip(plans, K)]) * 1e6
+            step, loop = step[np.isfinite(step)], loop[np.isfinite(loop)]
+            if not step.size:
+                print(f"{name:34s} {m:9s} {'-':>8s} {'-':>8s} {'-':>9s}  "
+                      f"{plans[-1].final_status}")
+                continue
+            s, lo = float(np.median(step)), float(np.median(loop))
+            print(f"{name:34s} {m:9s} {s:8.1f} {lo:8.1f} {lo / s:9.2f}  {plans[-1].final_status}",
+                  flush=True)
 
 
 def main() -> None:
@@ -129,7 +175,14 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3000)
     ap.add_argument("--planar", action="store_true",
                     help="also the paper robot, planar base and free flyer")
+    ap.add_argument("--scenarios", default="", help="comma-separated shipped scenarios: "
+                    "step and whole-loop medians per method instead of the item profile")
+    ap.add_argument("--methods", default="egj,qp-daqp,pink")
+    ap.add_argument("--runs", type=int, default=3)
     args = ap.parse_args()
+    if args.scenarios:
+        scenario_loops(args.scenarios.split(","), args.methods.split(","), args.runs)
+        return
     print(f"python {platform.python_version()}, pinocchio {pin.__version__}, numpy "
           f"{np.__version__}, {platform.processor() or platform.machine()}")
     robot = seven_dof_robot()

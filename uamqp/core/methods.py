@@ -291,9 +291,8 @@ def row_residuals(residual: list[float], n_ee: int, keys: tuple[str, ...]
                   ) -> tuple[float, float, dict[str, float]]:
     """(EE-row residual norm, torque-row residual norm or NaN, per-row ``info``) of the row
     residuals ``A dq - rhs`` (EE rows first)."""
-    r_ee, r_tau = residual[:n_ee], residual[n_ee:]
-    return (math.sqrt(sum(x * x for x in r_ee)),
-            math.sqrt(sum(x * x for x in r_tau)) if r_tau else math.nan,
+    r_tau = residual[n_ee:]
+    return (math.hypot(*residual[:n_ee]), math.hypot(*r_tau) if r_tau else math.nan,
             dict(zip(keys, residual)))
 
 

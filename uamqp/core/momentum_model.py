@@ -26,6 +26,13 @@ from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
 
 
+# layout of the rate buffer of MomentumModel.rates_into: X' of the planner's model state
+# X = (h, integ, K_target) is [dh, dinteg, k_arm_rate]; K_target+ = k_arm + k_arm_rate dt.
+DH, DINTEG, K_RATE, K_ARM, TAU, F_LOAD, THRUST = (slice(0, 6), slice(6, 10), slice(10, 13),
+                                             slice(13, 16), slice(16, 19), slice(19, 22), 22)
+RATE_SIZE = 23
+
+
 @dataclass
 class ModelRates:
     """Rates of the IK's internal state at one (q, v, h, t).
@@ -46,6 +53,12 @@ class ModelRates:
     U1: float
     tau_body: np.ndarray
     F_load: np.ndarray
+
+    @classmethod
+    def of(cls, buf: np.ndarray) -> ModelRates:
+        """Views of a :meth:`MomentumModel.rates_into` buffer (RATE_SIZE,)."""
+        return cls(dh=buf[DH], dinteg=buf[DINTEG], k_arm=buf[K_ARM], k_arm_rate=buf[K_RATE],
+                   U1=float(buf[THRUST]), tau_body=buf[TAU], F_load=buf[F_LOAD])
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -71,7 +84,6 @@ class MomentumModel:
         self.g = robot.gravity_mps2
         self.hover = SpatialHover(hover, self.m_T, self.g, z_ref_m=z_ref_m, R_ref=R_ref)
         self.payload = payload
-        self._weight = np.array([0.0, 0.0, -self.m_T * self.g])
 
     def load_force(self, state: RobotState, t: float, a_des: np.ndarray) -> np.ndarray:
         """F_load (3,) on the EE, N, world: Eqs. 35-36 at the desired EE acceleration."""
@@ -83,26 +95,48 @@ class MomentumModel:
               t: float, a_des: np.ndarray) -> ModelRates:
         """Rates at the state's q with velocity ``v`` (nv,), momentum ``h`` (6,), hover
         integrators ``integ`` (4,), time ``t`` (s) and desired EE acceleration (3,) m/s^2."""
-        twist = state.J_B @ v
-        v_B, omega = twist[:3], twist[3:]
+        buf = np.empty(RATE_SIZE)
+        self.rates_into(state, v, h, integ, t, a_des, buf)
+        return ModelRates.of(buf)
+
+    def rates_into(self, state: RobotState, v: np.ndarray, h: np.ndarray, integ: np.ndarray,
+                   t: float, a_des: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`rates` written into ``out`` (RATE_SIZE,), laid out as DH, DINTEG, K_RATE,
+        K_ARM, TAU, F_LOAD, THRUST (the first 13 entries are the rate of the planner's model
+        state; no allocation but the hover PID's 3-vectors). 3-vector products are written
+        on Python floats (numpy's per-call overhead dominates at this size)."""
         R_B = state.R_B
+        vx, vy, vz, wx, wy, wz = np.dot(state.J_B, v).tolist()  # (v_B, omega) at B, world
         hv = self.hover
-        U1 = hv.thrust(float(state.r_B[2]), float(v_B[2]), float(integ[0]))
+        z_B = float(state.r_B[2])
+        U1 = hv.thrust(z_B, vz, float(integ[0]))
         e_R = hv.attitude_error(R_B)
-        tau = hv.torque(e_R, R_B.T @ omega, integ[1:4])
-        F = self.load_force(state, t, a_des)
-        load_moment = cross(state.ee - state.r_B, F) if F.any() else F
-        dh = np.empty(6)
-        dh[:3] = U1 * R_B[:, 2] + self._weight + F  # Eq. 27 (gravity -m_T g e_z)
-        dh[3:] = (R_B @ tau + state.com_gravity_moment + load_moment
-                  - cross(v_B, h[:3]))  # Eq. 28 (moving pole B)
-        dinteg = np.empty(4)
-        dinteg[0] = state.r_B[2] - hv.z_ref_m
-        dinteg[1:] = e_R
-        arm = state.H_arm @ v
-        k_rate = state.arm_gravity_moment + load_moment - cross(v_B, arm[:3])  # Eq. 31
-        return ModelRates(dh=dh, dinteg=dinteg, k_arm=arm[3:], k_arm_rate=k_rate, U1=U1,
-                          tau_body=tau, F_load=F)
+        tau = hv.torque(e_R, R_B.T @ np.array((wx, wy, wz)), integ[1:4])
+        out[TAU] = tau
+        f0 = f1 = f2 = m0 = m1 = m2 = 0.0
+        if self.payload is not None:
+            F = self.load_force(state, t, a_des)
+            f0, f1, f2 = F.tolist()
+        out[F_LOAD] = f0, f1, f2
+        if f0 or f1 or f2:  # (r_E - r_B) x F_load
+            r0, r1, r2 = (state.ee - state.r_B).tolist()
+            m0, m1, m2 = r1 * f2 - r2 * f1, r2 * f0 - r0 * f2, r0 * f1 - r1 * f0
+        l0, l1, l2 = h[0], h[1], h[2]
+        u0, u1, u2 = (U1 * R_B[:, 2]).tolist()
+        t0, t1, t2 = np.dot(R_B, tau).tolist()
+        g0, g1, g2 = state.com_gravity_moment.tolist()
+        out[DH] = (u0 + f0, u1 + f1, u2 - self.m_T * self.g + f2,  # Eq. 27 (gravity -m_T g e_z)
+                   t0 + g0 + m0 - (vy * l2 - vz * l1), t1 + g1 + m1 - (vz * l0 - vx * l2),
+                   t2 + g2 + m2 - (vx * l1 - vy * l0))  # Eq. 28 (moving pole B)
+        out[6] = z_B - hv.z_ref_m
+        out[7:10] = e_R
+        arm = np.dot(state.H_arm, v)
+        out[K_ARM] = arm[3:]
+        a0, a1, a2 = arm[:3].tolist()
+        g0, g1, g2 = state.arm_gravity_moment.tolist()
+        out[K_RATE] = (g0 + m0 - (vy * a2 - vz * a1), g1 + m1 - (vz * a0 - vx * a2),
+                       g2 + m2 - (vx * a1 - vy * a0))  # Eq. 31
+        out[THRUST] = U1
 
 
 def arm_momentum_rate(state: RobotState, v: np.ndarray, f_ee: np.ndarray | None = None

@@ -32,9 +32,8 @@ import numpy as np
 import pinocchio as pin
 
 from uamqp.core.methods import IkMethod, StepResult
-from uamqp.core.momentum_model import ModelRates, MomentumModel
+from uamqp.core.momentum_model import K_ARM, K_RATE, RATE_SIZE, MomentumModel
 from uamqp.core.result import StepStatus
-from uamqp.core.rows import full_velocity
 from uamqp.core.tasks import TaskSpec
 from uamqp.errors import ParameterError
 from uamqp.hover_pid import HoverPidParams
@@ -96,8 +95,8 @@ class Plan:
         h, ee_model, ee_des: (K, 6) model momentum; (K, 3) m, (K, 3) m.
         status: (K,) StepStatus values.
         tracking_residual, torque_residual, condition, build_time_s, solve_time_s: (K,).
-        loop_time_s: (K,) the whole loop per step, s (from one step's start to the next's,
-            NaN past the last step run).
+        loop_time_s: (K,) the whole loop per step, s (perf_counter from one step's start to
+            the next's, the last step's until the loop ends; NaN past the last step run).
         qp_source, qp_iterations: (K,) the index into ``uamqp.qp.formulation.QP_SOURCES``
             (shortcut, backend, polish, fallback) of the step's answer and the backend's
             iterations (both NaN for a method that is not a QP, iterations NaN when the
@@ -172,9 +171,8 @@ class _Record:
         self.ee = np.full((K, 3), nan)
         self.des = np.full((K, 3), nan)
         self.status = np.array([StepStatus.FAILED.value] * K, dtype=object)
-        self.track, self.torque, self.cond = np.full(K, nan), np.full(K, nan), np.full(K, nan)
-        self.build, self.solve = np.full(K, nan), np.full(K, nan)
-        self.loop = np.full(K, nan)
+        # tracking residual, torque residual, condition, build, solve, loop time per step
+        self.scalars = np.full((K, 6), nan)
         self.qp_source, self.qp_iter = np.full(K, nan), np.full(K, nan)
 
     def store_qp(self, k: int, info: dict[str, float], add: bool = False) -> None:
@@ -196,11 +194,13 @@ class _Record:
         self.ee[k] = state.ee
         self.des[k] = p_des
         self.status[k] = res.status.value
-        self.track[k], self.torque[k] = res.tracking_residual, res.torque_residual
-        self.cond[k] = res.condition
-        self.build[k], self.solve[k] = res.build_time_s, res.solve_time_s
+        self.scalars[k, :5] = (res.tracking_residual, res.torque_residual, res.condition,
+                               res.build_time_s, res.solve_time_s)
         if res.info:
             self.store_qp(k, res.info)
+
+    def column(self, j: int) -> np.ndarray:
+        return np.ascontiguousarray(self.scalars[:, j])
 
 
 class TaskCommand:
@@ -211,15 +211,21 @@ class TaskCommand:
         self.task, self.trajectory, self.gain = task, trajectory, float(gain_per_s)
         self.R_des = np.array(R_des, dtype=float)
         self.pos = task.position_rows
+        i = self.pos.tolist()  # a run of axes is a view, not a copy
+        self._pos = (slice(i[0], i[-1] + 1) if i and i == list(range(i[0], i[-1] + 1))
+                     else self.pos)
+        self._plain = not task.orientation and not self.gain  # v_task = S v_d (the paper)
 
     def __call__(self, t: float, state: RobotState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p_d (3,), v_task (n_ee,), a_d (3,)) at time t (s)."""
         s = self.trajectory.sample(t)
         p_d, a_d = np.asarray(s.p, dtype=float), np.asarray(s.a, dtype=float)
         v = np.asarray(s.v, dtype=float)
+        if self._plain:
+            return p_d, v[self._pos], a_d
         if self.gain:
             v = v + self.gain * (p_d - state.ee)
-        parts = [v[self.pos]]
+        parts = [v[self._pos]]
         if self.task.orientation:
             w = self.gain * pin.log3(self.R_des @ state.R_e.T) if self.gain else np.zeros(3)
             parts.append(w)
@@ -269,70 +275,97 @@ def plan_open_loop(method: IkMethod, robot: RobotModel, trajectory: Trajectory3,
     loop = _Loop(method, robot, state, model, command, dt, opts.integrator == "heun")
     K = n_steps + 1
     rec = _Record(K, robot.nq, robot.n)
-    h, integ = np.zeros(6), np.zeros(4)
-    k_target = state.arm_gravity_moment * dt  # at rest: K_arm,-1 = 0 (Eq. 33)
+    x = np.zeros(STATE_SIZE)  # X = (h, integ, K_target) (module docstring)
+    x[K_TARGET] = state.arm_gravity_moment * dt  # at rest: K_arm,-1 = 0 (Eq. 33)
     final, reason, completed = "completed", "", 0
     report = max(1, n_steps // 50)
     method.reset()
-    t_start = t_prev = time.perf_counter()
+    loop_time = rec.scalars[:, 5]
+    clock = time.perf_counter
+    t_start = t_prev = clock()
     for k in range(K):
-        out = loop.step(k, q, h, integ, k_target, rec, last=(k == n_steps))
-        t_now = time.perf_counter()
-        rec.loop[k], t_prev = t_now - t_prev, t_now
+        t_now = clock()
+        if k:
+            loop_time[k - 1] = t_now - t_prev
+        t_prev = t_now
+        out = loop.step(k, q, x, rec, last=(k == n_steps))
         if isinstance(out, str):  # the step could not be used
             final, reason = out, loop.reason
             break
         if out is None:  # last sample recorded
             completed = K
             break
-        q, h, integ, k_target = out
+        q, x = out
         completed = k + 1
         if progress is not None and k % report == 0:
             progress(k / max(n_steps, 1))
-    ik_time = time.perf_counter() - t_start
+    t_end = clock()
+    loop_time[min(completed, K - 1)] = t_end - t_prev
+    ik_time = t_end - t_start
     if progress is not None:
         progress(1.0)
     for k in range(completed if completed == K else completed + 1):
         rec.theta[k] = robot.arm_coordinates(rec.q[k])
     return Plan(t=dt * np.arange(K), q=rec.q, theta=rec.theta, dtheta=rec.dtheta, h=rec.h,
-                    ee_model=rec.ee, ee_des=rec.des, status=rec.status,
-                    tracking_residual=rec.track, torque_residual=rec.torque,
-                    condition=rec.cond, build_time_s=rec.build, solve_time_s=rec.solve,
-                    loop_time_s=rec.loop, qp_source=rec.qp_source,
-                    qp_iterations=rec.qp_iter, steps_completed=completed,
-                    final_status=final, reason=reason, ik_time_s=ik_time)
+                ee_model=rec.ee, ee_des=rec.des, status=rec.status,
+                tracking_residual=rec.column(0), torque_residual=rec.column(1),
+                condition=rec.column(2), build_time_s=rec.column(3),
+                solve_time_s=rec.column(4), loop_time_s=rec.column(5),
+                qp_source=rec.qp_source, qp_iterations=rec.qp_iter,
+                steps_completed=completed, final_status=final, reason=reason,
+                ik_time_s=ik_time)
+
+
+# the planner's model state X = (h (6), hover integrators (4), K_arm target (3)); its rate is
+# the first STATE_SIZE entries of a MomentumModel.rates_into buffer (same layout)
+STATE_SIZE = 13
+H, INTEG, K_TARGET = slice(0, 6), slice(6, 10), slice(10, 13)
 
 
 class _Loop:
-    """One step of the open-loop IK (Euler or Heun); workspaces built once."""
+    """One step of the open-loop IK (Euler or Heun); every workspace built once."""
 
     def __init__(self, method: IkMethod, robot: RobotModel, state: RobotState,
                  model: MomentumModel, command: TaskCommand, dt: float, heun: bool) -> None:
         self.method, self.robot, self.state, self.model = method, robot, state, model
         self.command, self.dt, self.heun = command, dt, heun
         self.reason = ""
+        nb = robot.nb
+        self._v, self._v1 = np.zeros(robot.nv), np.zeros(robot.nv)
+        self._rates, self._rates1 = np.zeros(RATE_SIZE), np.zeros(RATE_SIZE)
+        self._nb = nb
 
-    def _stage(self, t: float, q: np.ndarray, h: np.ndarray, integ: np.ndarray,
-               k_target: np.ndarray) -> tuple[StepResult, np.ndarray, ModelRates | None,
-                                              np.ndarray]:
+    def _stage(self, t: float, q: np.ndarray, x: np.ndarray, v: np.ndarray,
+               rates: np.ndarray) -> tuple[StepResult, np.ndarray]:
+        """Solve at (q, X, t): v (nv,) and the model's rates written into ``v`` and
+        ``rates`` if the step is usable."""
         state = self.state
         state.update(q)
         p_des, v_task, a_des = self.command(t, state)
-        res = self.method.solve(state, h, v_task, k_target)
-        if not res.status.usable:
-            return res, p_des, None, np.empty(0)
-        v = full_velocity(state, res.base_rate, res.dq)
-        return res, p_des, self.model.rates(state, v, h, integ, t, a_des), v
+        res = self.method.solve(state, x[H], v_task, x[K_TARGET])
+        if res.status.usable:
+            v[: self._nb] = res.base_rate
+            v[self._nb:] = res.dq
+            self.model.rates_into(state, v, x[H], x[INTEG], t, a_des, rates)
+        return res, p_des
 
-    def step(self, k: int, q: np.ndarray, h: np.ndarray, integ: np.ndarray,
-             k_target: np.ndarray, rec: _Record, last: bool):
-        """Record step k; returns the next (q, h, integ, k_target), None after the last
-        sample, or the status string that stops the run."""
+    @staticmethod
+    def _advance(x: np.ndarray, rates: np.ndarray, dt: float) -> np.ndarray:
+        """X + X' dt; K_target+ = K_arm + K_arm' dt (Eq. 33)."""
+        nxt = rates[:STATE_SIZE] * dt
+        nxt[:10] += x[:10]
+        nxt[K_TARGET] += rates[K_ARM]
+        return nxt
+
+    def step(self, k: int, q: np.ndarray, x: np.ndarray, rec: _Record, last: bool):
+        """Record step k; returns the next (q, X), None after the last sample, or the status
+        string that stops the run."""
         dt, robot = self.dt, self.robot
         t = k * dt
-        res, p_des, r, v = self._stage(t, q, h, integ, k_target)
-        rec.store(k, self.state, h, p_des, res)
-        if r is None:
+        v, rates = self._v, self._rates
+        res, p_des = self._stage(t, q, x, v, rates)
+        rec.store(k, self.state, x[H], p_des, res)
+        if not res.status.usable:
             self.reason = res.reason
             return res.status.value
         if last:  # nothing follows: hold the last applied rate
@@ -340,28 +373,29 @@ class _Loop:
             return None
         if not self.heun:
             rec.dtheta[k] = res.dq
-            nxt = (integrate_configuration(robot, q, v, dt), h + r.dh * dt, integ + r.dinteg * dt,
-                   r.k_arm + r.k_arm_rate * dt)  # Eq. 33
+            q_next, x_next = integrate_configuration(robot, q, v, dt), self._advance(x, rates, dt)
         else:
             q1 = integrate_configuration(robot, q, v, dt)
-            res1, _, r1, v1 = self._stage(t + dt, q1, h + r.dh * dt, integ + r.dinteg * dt,
-                                          r.k_arm + r.k_arm_rate * dt)
-            if r1 is None:
+            res1, _ = self._stage(t + dt, q1, self._advance(x, rates, dt), self._v1,
+                                  self._rates1)
+            if not res1.status.usable:
                 rec.status[k] = res1.status.value
                 self.reason = res1.reason
                 return res1.status.value
-            rec.build[k] += res1.build_time_s
-            rec.solve[k] += res1.solve_time_s
+            rec.scalars[k, 3] += res1.build_time_s
+            rec.scalars[k, 4] += res1.solve_time_s
             if res1.info:
                 rec.store_qp(k, res1.info, add=True)
-            vm = 0.5 * (v + transport_velocity(robot, q, q1, v1))
+            vm = 0.5 * (v + transport_velocity(robot, q, q1, self._v1))
             rec.dtheta[k] = vm[self.state.iv_arm]
-            nxt = (integrate_configuration(robot, q, vm, dt), h + 0.5 * (r.dh + r1.dh) * dt,
-                   integ + 0.5 * (r.dinteg + r1.dinteg) * dt,
-                   r.k_arm + 0.5 * (r.k_arm_rate + r1.k_arm_rate) * dt)
+            q_next = integrate_configuration(robot, q, vm, dt)
+            x_next = self._advance(x, 0.5 * (rates + self._rates1), dt)
+            x_next[K_TARGET] = rates[K_ARM] + 0.5 * (rates[K_RATE] + self._rates1[K_RATE]) * dt
         self.method.commit(rec.dtheta[k])
-        if not (np.isfinite(nxt[0]).all() and np.isfinite(nxt[1]).all()):
+        # finite check through two dot products (inf or NaN anywhere makes them non-finite)
+        hn = x_next[H]
+        if not math.isfinite(float(np.dot(q_next, q_next)) + float(np.dot(hn, hn))):
             rec.status[k] = StepStatus.FAILED.value
             self.reason = f"the model state is not finite after step {k} (t = {t:g} s)"
             return StepStatus.FAILED.value
-        return nxt
+        return q_next, x_next
