@@ -25,7 +25,6 @@ from uamqp.payload import Payload
 from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
 
-
 # layout of the rate buffer of MomentumModel.rates_into: X' of the planner's model state
 # X = (h, integ, K_target) is [dh, dinteg, k_arm_rate]; K_target+ = k_arm + k_arm_rate dt.
 DH, DINTEG, K_RATE, K_ARM, TAU, F_LOAD, THRUST = (slice(0, 6), slice(6, 10), slice(10, 13),
@@ -107,25 +106,28 @@ class MomentumModel:
         on Python floats (numpy's per-call overhead dominates at this size)."""
         R_B = state.R_B
         vx, vy, vz, wx, wy, wz = np.dot(state.J_B, v).tolist()  # (v_B, omega) at B, world
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_B.tolist()
         hv = self.hover
         z_B = float(state.r_B[2])
         U1 = hv.thrust(z_B, vz, float(integ[0]))
         e_R = hv.attitude_error(R_B)
-        tau = hv.torque(e_R, R_B.T @ np.array((wx, wy, wz)), integ[1:4])
+        w_body = np.array((r00 * wx + r10 * wy + r20 * wz, r01 * wx + r11 * wy + r21 * wz,
+                           r02 * wx + r12 * wy + r22 * wz))  # R_B^T omega
+        tau = hv.torque(e_R, w_body, integ[1:4])
         out[TAU] = tau
         f0 = f1 = f2 = m0 = m1 = m2 = 0.0
         if self.payload is not None:
-            F = self.load_force(state, t, a_des)
-            f0, f1, f2 = F.tolist()
+            f0, f1, f2 = self.load_force(state, t, a_des).tolist()
         out[F_LOAD] = f0, f1, f2
         if f0 or f1 or f2:  # (r_E - r_B) x F_load
             r0, r1, r2 = (state.ee - state.r_B).tolist()
             m0, m1, m2 = r1 * f2 - r2 * f1, r2 * f0 - r0 * f2, r0 * f1 - r1 * f0
         l0, l1, l2 = h[0], h[1], h[2]
-        u0, u1, u2 = (U1 * R_B[:, 2]).tolist()
-        t0, t1, t2 = np.dot(R_B, tau).tolist()
+        s0, s1, s2 = tau.tolist()
+        t0, t1, t2 = (r00 * s0 + r01 * s1 + r02 * s2, r10 * s0 + r11 * s1 + r12 * s2,
+                      r20 * s0 + r21 * s1 + r22 * s2)  # R_B tau
         g0, g1, g2 = state.com_gravity_moment.tolist()
-        out[DH] = (u0 + f0, u1 + f1, u2 - self.m_T * self.g + f2,  # Eq. 27 (gravity -m_T g e_z)
+        out[DH] = (U1 * r02 + f0, U1 * r12 + f1, U1 * r22 - self.m_T * self.g + f2,  # Eq. 27
                    t0 + g0 + m0 - (vy * l2 - vz * l1), t1 + g1 + m1 - (vz * l0 - vx * l2),
                    t2 + g2 + m2 - (vx * l1 - vy * l0))  # Eq. 28 (moving pole B)
         out[6] = z_B - hv.z_ref_m

@@ -129,21 +129,46 @@ class Plan:
 
 
 _SO3 = pin.liegroups.SO3()
+_USABLE = frozenset(s for s in StepStatus if s.usable)
+
+
+class ConfigurationIntegrator:
+    """q (+) v dt (nq,) for one robot: arm joints by ``pin.integrate``; a free-flyer base on
+    R^3 x SO(3) (module docstring); a planar base by ``pin.integrate`` (x, z, phi add
+    exactly). Where every joint but a free-flyer base has nq = nv (revolute and prismatic
+    joints, the base joints of a planar base), ``pin.integrate`` of those joints is q + v dt
+    and is written so (one numpy call instead of a Lie-group pass)."""
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.model = robot.model
+        self.ff = robot.base == "free_flyer"
+        nq, nv = robot.model.nq, robot.model.nv
+        self.additive = (nq - 7 == nv - 6) if self.ff else (nq == nv)
+
+    def __call__(self, q: np.ndarray, v: np.ndarray, dt: float,
+                 R_root: np.ndarray | None = None) -> np.ndarray:
+        """``R_root``: the free-flyer root's rotation at ``q`` if the caller holds it (else
+        it is computed from q's quaternion)."""
+        if not self.ff:
+            return q + v * dt if self.additive else pin.integrate(self.model, q, v * dt)
+        if self.additive:
+            out = np.empty(q.shape[0])
+            np.add(q[7:], v[6:] * dt, out=out[7:])
+        else:
+            va = v * dt
+            va[:6] = 0.0
+            out = pin.integrate(self.model, q, va)
+        R = (pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix() if R_root is None
+             else R_root)
+        out[:3] = q[:3] + np.dot(R, v[:3]) * dt
+        out[3:7] = _SO3.integrate(q[3:7], v[3:6] * dt)
+        return out
 
 
 def integrate_configuration(robot: RobotModel, q: np.ndarray, v: np.ndarray, dt: float
                             ) -> np.ndarray:
-    """q (+) v dt (nq,): arm joints by ``pin.integrate``; a free-flyer base on R^3 x SO(3)
-    (module docstring); a planar base by ``pin.integrate`` (x, z, phi add exactly)."""
-    if robot.base != "free_flyer":
-        return pin.integrate(robot.model, q, v * dt)
-    va = v * dt
-    va[:6] = 0.0
-    out = pin.integrate(robot.model, q, va)
-    R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
-    out[:3] = q[:3] + R @ v[:3] * dt
-    out[3:7] = _SO3.integrate(q[3:7], v[3:6] * dt)
-    return out
+    """q (+) v dt (nq,) (:class:`ConfigurationIntegrator`; build one to step many times)."""
+    return ConfigurationIntegrator(robot)(q, v, dt)
 
 
 def transport_velocity(robot: RobotModel, q_to: np.ndarray, q_from: np.ndarray,
@@ -330,6 +355,7 @@ class _Loop:
         self.method, self.robot, self.state, self.model = method, robot, state, model
         self.command, self.dt, self.heun = command, dt, heun
         self.reason = ""
+        self.integrate = ConfigurationIntegrator(robot)
         nb = robot.nb
         self._v, self._v1 = np.zeros(robot.nv), np.zeros(robot.nv)
         self._rates, self._rates1 = np.zeros(RATE_SIZE), np.zeros(RATE_SIZE)
@@ -343,7 +369,7 @@ class _Loop:
         state.update(q)
         p_des, v_task, a_des = self.command(t, state)
         res = self.method.solve(state, x[H], v_task, x[K_TARGET])
-        if res.status.usable:
+        if res.status in _USABLE:
             v[: self._nb] = res.base_rate
             v[self._nb:] = res.dq
             self.model.rates_into(state, v, x[H], x[INTEG], t, a_des, rates)
@@ -365,7 +391,7 @@ class _Loop:
         v, rates = self._v, self._rates
         res, p_des = self._stage(t, q, x, v, rates)
         rec.store(k, self.state, x[H], p_des, res)
-        if not res.status.usable:
+        if res.status not in _USABLE:
             self.reason = res.reason
             return res.status.value
         if last:  # nothing follows: hold the last applied rate
@@ -373,12 +399,13 @@ class _Loop:
             return None
         if not self.heun:
             rec.dtheta[k] = res.dq
-            q_next, x_next = integrate_configuration(robot, q, v, dt), self._advance(x, rates, dt)
+            q_next = self.integrate(q, v, dt, self.state.R_root)
+            x_next = self._advance(x, rates, dt)
         else:
-            q1 = integrate_configuration(robot, q, v, dt)
+            q1 = self.integrate(q, v, dt)
             res1, _ = self._stage(t + dt, q1, self._advance(x, rates, dt), self._v1,
                                   self._rates1)
-            if not res1.status.usable:
+            if res1.status not in _USABLE:
                 rec.status[k] = res1.status.value
                 self.reason = res1.reason
                 return res1.status.value
@@ -388,7 +415,7 @@ class _Loop:
                 rec.store_qp(k, res1.info, add=True)
             vm = 0.5 * (v + transport_velocity(robot, q, q1, self._v1))
             rec.dtheta[k] = vm[self.state.iv_arm]
-            q_next = integrate_configuration(robot, q, vm, dt)
+            q_next = self.integrate(q, vm, dt)
             x_next = self._advance(x, 0.5 * (rates + self._rates1), dt)
             x_next[K_TARGET] = rates[K_ARM] + 0.5 * (rates[K_RATE] + self._rates1[K_RATE]) * dt
         self.method.commit(rec.dtheta[k])

@@ -99,6 +99,10 @@ class RobotState:
         self.ee, self.R_e = oMe.translation, oMe.rotation
         self.r_B, self.R_B = oMB.translation, oMB.rotation
         self._R_u = oMu.rotation
+        # the free-flyer root's rotation (the UAV joint is the root; None on a planar base)
+        root = self.model.jointPlacements[1]
+        plain = np.array_equal(root.rotation, np.eye(3)) and not root.translation.any()
+        self.R_root = self._R_u if (self._ff and rb.uav_joint == 1 and plain) else None
         self.arm_com = np.zeros(3)
         self.arm_gravity_moment = np.zeros(3)
         self.com_gravity_moment = np.zeros(3)
