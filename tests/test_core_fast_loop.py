@@ -61,15 +61,18 @@ def test_state_update_equals_a_fresh_pinocchio_pass(base):
         np.testing.assert_allclose(st.J_e, J, atol=1e-14)
 
 
-def test_state_views_follow_the_update():
-    """``ee`` is a view refreshed by ``update``: a copy keeps the old value."""
+def test_state_arrays_after_the_update():
+    """The small vectors are new arrays per update (a kept ``ee`` keeps its value); the
+    matrices are refreshed in place (a kept ``J_e`` follows the state)."""
     robot = ROBOTS["free_flyer"]()
     st = RobotState(robot)
     rng = np.random.default_rng(5)
     st.update(_random(robot, rng)[0])
-    kept = st.ee.copy()
+    kept, ref, J = st.ee, st.ee.copy(), st.J_e
     st.update(_random(robot, rng)[0])
+    np.testing.assert_array_equal(kept, ref)
     assert not np.allclose(kept, st.ee)
+    assert J is st.J_e
     assert np.allclose(st.ee, RobotState(robot).update(st.q).ee, atol=1e-14)
 
 

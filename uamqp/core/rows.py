@@ -110,7 +110,6 @@ class RowBuilder:
         self.n_ee = n_ee = task.n_ee
         m = n_ee + len(self.torque_rows)
         self._ee_sel, self._tau_sel = _rows_of(self.ee_rows), _rows_of(self.torque_rows)
-        self._RBT = state.R_B.T  # a view of the state's R_B: refreshed by every update
         self._G = np.zeros((m, state.nv))  # rows g v: [S J_e; S_tau R_B^T H_arm[3:]]
         self._G_ee, self._G_tau = self._G[:n_ee], self._G[n_ee:]
         self._G_b, self._G_m = self._G[:, :nb], self._G[:, nb:]
@@ -139,7 +138,7 @@ class RowBuilder:
             x = np.linalg.solve(state.M_bb, np.column_stack((state.M_bm, rows.p_b)))
         if x is not W:
             W[...] = x
-        self._R_sel[...] = self._RBT[self._tau_sel]  # S_tau R_B^T
+        self._R_sel[...] = state.R_B.T[self._tau_sel]  # S_tau R_B^T
         np.dot(self._R_sel, self._H_ang, out=self._G_tau)
         self._G_ee[...] = state.J_e[self._ee_sel]
         np.dot(self._G_b, W, out=self._P)

@@ -32,10 +32,11 @@ def skew(a: np.ndarray) -> np.ndarray:
 class RobotState:
     """Everything the core needs at one state (q, v); call :meth:`update` once per state.
 
-    Attributes (after ``update``; columns of every (., nv) matrix follow v):
+    Attributes (after ``update``; columns of every (., nv) matrix follow v; the matrices are
+    refreshed in place by ``update``, the vectors and rotations are new arrays):
         q (nq,), v (nv,): configuration and velocity.
-        M_bb (nb, nb), M_bm (nb, n): the base rows of the joint-space inertia (CRBA), split
-            (Eq. 24).
+        M_bb (nb, nb), M_bm (nb, n): the base rows of the joint-space inertia, split
+            (Eq. 24), as J_Bb^T A_B (Eq. 23; equal to CRBA's rows).
         J_e (6, nv): EE Jacobian, world-aligned; J_eb, J_em: its base / arm columns (Eq. 9).
         ee (3,), R_e (3, 3): EE position (m) and orientation.
         r_B (3,), R_B (3, 3): UAV CoG position and UAV orientation.
@@ -46,6 +47,8 @@ class RobotState:
         arm_mass_kg, arm_com (3,): mass and CoG of everything but the UAV body.
         arm_gravity_moment (3,): moment about B of the arm's weight, N m, world.
         com_gravity_moment (3,): moment about B of the whole system's weight, N m, world.
+        R_root (3, 3) or None: a free-flyer root's rotation (a view of Pinocchio's data, valid
+            until the next ``update``); None on a planar base.
     """
 
     def __init__(self, robot: RobotModel) -> None:
@@ -94,18 +97,15 @@ class RobotState:
         self._R6 = np.zeros((6, 6))  # diag(R_u, R_u), R_u the UAV joint's rotation
         self._R6a, self._R6b = self._R6[:3, :3], self._R6[3:, 3:]
         self._U = np.zeros((6, nb))  # the UAV body's own momentum matrix
-        self.com = data.com[0]
+        self._com = data.com[0]
         oMe, oMB, oMu = data.oMf[rb.ee_frame], data.oMf[rb.uav_frame], data.oMi[rb.uav_joint]
-        self.ee, self.R_e = oMe.translation, oMe.rotation
-        self.r_B, self.R_B = oMB.translation, oMB.rotation
+        self._ee, self._R_e = oMe.translation, oMe.rotation
+        self._r_B, self._R_B = oMB.translation, oMB.rotation
         self._R_u = oMu.rotation
         # the free-flyer root's rotation (the UAV joint is the root; None on a planar base)
         root = self.model.jointPlacements[1]
         plain = np.array_equal(root.rotation, np.eye(3)) and not root.translation.any()
         self.R_root = self._R_u if (self._ff and rb.uav_joint == 1 and plain) else None
-        self.arm_com = np.zeros(3)
-        self.arm_gravity_moment = np.zeros(3)
-        self.com_gravity_moment = np.zeros(3)
 
     def update(self, q: np.ndarray, v: np.ndarray | None = None) -> RobotState:
         """Recompute every attribute at ``q`` (and store ``v`` if given).
@@ -113,9 +113,10 @@ class RobotState:
         Pinocchio calls: computeCentroidalMap (kinematics, joint Jacobians, the CoG and
         A_G) and the two frame Jacobians (which also place their frames). The base rows of
         the inertia follow from them, [M_bb, M_bm] = J_Bb^T A_B (Eq. 23: p_b = J_Bb^T h for
-        every v), so no CRBA. Every array is preallocated and refreshed in place; ``ee``,
-        ``R_e``, ``r_B``, ``R_B`` and ``com`` are views of Pinocchio's data: copy an
-        attribute to keep it past the next ``update``.
+        every v), so no CRBA. The (6, nv) and (nb, .) matrices (J_e, J_B, A_B, H_arm, M_bb,
+        M_bm and their column views) are preallocated and refreshed in place: copy one to
+        keep it past the next ``update``; the small vectors and rotations (ee, R_e, r_B,
+        R_B, com, arm_com, the weight moments) are new arrays at every update.
         """
         model, data, rb = self.model, self.data, self.robot
         self.q = q = np.array(q, dtype=float)
@@ -124,6 +125,8 @@ class RobotState:
         Ag = pin.computeCentroidalMap(model, data, q)
         self.J_e[...] = pin.getFrameJacobian(model, data, rb.ee_frame, _LWA)
         self.J_B[...] = pin.getFrameJacobian(model, data, rb.uav_frame, _LWA)
+        self.com, self.ee, self.R_e = self._com.copy(), self._ee.copy(), self._R_e.copy()
+        self.r_B, self.R_B = self._r_B.copy(), self._R_B.copy()
         c0, c1, c2 = self.com.tolist()
         b0, b1, b2 = self.r_B.tolist()
         d0, d1, d2 = c0 - b0, c1 - b1, c2 - b2
@@ -145,13 +148,11 @@ class RobotState:
         if ma > 0:
             e0, e1, e2 = (self._R_u @ self._e_uB).tolist()
             a0, a1, a2 = (m * d0 - mu * e0) / ma, (m * d1 - mu * e1) / ma, (m * d2 - mu * e2) / ma
-        ac = self.arm_com
-        ac[0], ac[1], ac[2] = b0 + a0, b1 + a1, b2 + a2
+        self.arm_com = np.array((b0 + a0, b1 + a1, b2 + a2))
         wa, wm = ma * self.gravity_mps2, m * self.gravity_mps2
-        g = self.arm_gravity_moment  # (r - r_B) x (0, 0, -w)
-        g[0], g[1] = -a1 * wa, a0 * wa
-        g = self.com_gravity_moment
-        g[0], g[1] = -d1 * wm, d0 * wm
+        # (r - r_B) x (0, 0, -w) of the arm's and of the whole system's weight
+        self.arm_gravity_moment = np.array((-a1 * wa, a0 * wa, 0.0))
+        self.com_gravity_moment = np.array((-d1 * wm, d0 * wm, 0.0))
 
     @property
     def uav_com(self) -> np.ndarray:
