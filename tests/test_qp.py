@@ -25,6 +25,7 @@ from uamqp.methods import (
     make_method,
 )
 from uamqp.qp.backends import QpBackend
+from uamqp.qp.formulation import QP_SOURCES
 from uamqp.qp.method import QpMethod
 from uamqp.qp.options import QpOptions
 from uamqp.qp.viability import ROUND_TOL, ViabilityBounds
@@ -233,6 +234,8 @@ def test_feasible_step_is_optimal_with_tight_residuals():
     assert isinstance(m, QpMethod)
     r = m.solve(st, h, v, target)
     assert r.status is StepStatus.OPTIMAL and r.info["qp_fallback"] == 0.0
+    assert QP_SOURCES[int(r.info["qp_source"])] == "shortcut"
+    assert np.isnan(r.info["qp_iterations"])  # no backend was called
     assert r.tracking_residual < 1e-12 and r.torque_residual < 1e-12
     assert r.limit_violation == 0.0
 
@@ -310,6 +313,7 @@ def test_garbage_answer_is_never_a_step():
     answers = _recording(ok)
     r = ok.solve(st, h, v, target)
     assert r.status is StepStatus.OPTIMAL and r.info["qp_fallback"] == 1.0
+    assert QP_SOURCES[int(r.info["qp_source"])] == "fallback"  # never counted as garbage's
     assert np.isfinite(r.dq).all() and r.torque_residual < 1e-9
     assert answers[0].backend == "daqp"
     assert "garbage: not finite" in answers[0].reason
@@ -546,6 +550,9 @@ def test_polish_recovers_the_exact_answer_from_an_inexact_iterate(links, options
     m.reset()
     r = m.solve(st, h, v, target)
     assert r.status is ref.status and r.info["qp_fallback"] == 0.0
+    assert QP_SOURCES[int(r.info["qp_source"])] == "polish"
+    assert QP_SOURCES[int(ref.info["qp_source"])] == "backend"
+    assert np.isfinite(ref.info["qp_iterations"]) and ref.info["qp_iterations"] >= 1
     np.testing.assert_allclose(r.dq, ref.dq, rtol=0, atol=1e-12)
 
 

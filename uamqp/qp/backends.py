@@ -20,6 +20,7 @@ loose "solved" never passes as a step.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 
 import numpy as np
@@ -42,6 +43,7 @@ class QpBackend(ABC):
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         self.problem = problem
         self.max_iter = max_iter
+        self.iterations = math.nan  # the last solve's iteration count (NaN: not reported)
 
     def reset(self) -> None:
         """Drop warm-start information (a new run starts); stateless backends keep none."""
@@ -49,7 +51,7 @@ class QpBackend(ABC):
 
     @abstractmethod
     def solve(self) -> tuple[np.ndarray | None, str]:
-        """Solve the current numbers of ``self.problem``."""
+        """Solve the current numbers of ``self.problem``; sets :attr:`iterations`."""
 
 
 class ProxQpBackend(QpBackend):
@@ -107,6 +109,7 @@ class ProxQpBackend(QpBackend):
         qp = self.qp
         qp.solve()
         res = qp.results
+        self.iterations = float(res.info.iter)
         status = res.info.status
         if status != self._solved:  # the iterate, for the formulation's polish to try
             return res.x.copy(), str(status).rsplit(".", 1)[-1]
@@ -184,6 +187,7 @@ class OsqpBackend(QpBackend):
             self.solver.update(Ax=self.Ax, q=p.c, l=self.l, u=self.u)
         self._p_version = p.P_version
         res = self.solver.solve(raise_error=False)  # statuses are checked, not raised
+        self.iterations = float(res.info.iter)
         if res.info.status_val != self._solved:  # the iterate, for the polish to try
             return (None if res.x is None else np.array(res.x)), str(res.info.status)
         return np.array(res.x), "solved"
@@ -208,7 +212,9 @@ class DaqpBackend(QpBackend):
 
     def solve(self):
         p = self.problem
-        x, _, flag, _ = self._solve(p.P, p.c, p.Ad, p.bu, p.bl, self.sense, primal_tol=1e-10)
+        x, _, flag, info = self._solve(p.P, p.c, p.Ad, p.bu, p.bl, self.sense,
+                                       primal_tol=1e-10)
+        self.iterations = float(info["iterations"])
         if flag != 1:
             return None, f"exitflag {flag}"
         return x, "solved"
@@ -253,11 +259,13 @@ class QuadprogBackend(QpBackend):
         np.maximum(p.lower, -_BIG, out=self.bq[o:o + n])  # quadprog needs finite bounds
         np.negative(np.minimum(p.upper, _BIG), out=self.bq[o + n:])
         np.negative(p.c, out=self.a)
+        self.iterations = math.nan
         try:
-            x = self._solve(p.P, self.a, self.Cq, self.bq, me)[0]
+            out = self._solve(p.P, self.a, self.Cq, self.bq, me)
         except ValueError as e:  # "constraints are inconsistent, no solution"
             return None, str(e)
-        return x, "solved"
+        self.iterations = float(out[3][0])
+        return out[0], "solved"
 
 
 class QpsolversBackend(QpBackend):

@@ -44,6 +44,11 @@ ROW_TOL = 1e-9  # relative (to 1 + |a||dq| + |r|): accepted row error of a check
 POLISH_TOLS = (1e-7, 1e-4)  # rad/s, row units: active-set guesses from an iterative answer
 STATUS_TOL = 1e-8  # row units (m/s, kg m^2/s): a residual above this is a relaxed row
 INF = math.inf
+QP_SOURCES = ("shortcut", "backend", "polish", "fallback")
+"""Who answered a step (``QpAnswer.source`` and a QP step's ``info["qp_source"]`` index this):
+the KKT shortcut (no backend called), the named backend's own checked answer, its iterate
+polished on its active set, or another backend of the chain (directly or polished)."""
+SHORTCUT, BACKEND, POLISH, FALLBACK = range(4)
 
 
 @dataclass(frozen=True)
@@ -68,7 +73,10 @@ class QpAnswer:
     """What one solve gives: ``dq`` (n,) (None if failed), ``residual`` (m,) = A dq - r in the
     caller's row order, ``status``, ``reason`` (why not optimal / why failed), ``backend``
     (the name of the one that answered, ``kkt`` for the equality shortcut), ``solve_time_s``,
-    ``shortcut`` (the KKT shortcut gave the answer, no backend was called)."""
+    ``shortcut`` (the KKT shortcut gave the answer, no backend was called), ``source`` (an
+    index into :data:`QP_SOURCES`; -1 if no backend answered) and ``iterations`` (the first, named
+    backend's iteration count on this step, also when it failed and another answered; NaN
+    if the shortcut answered or the backend reports none)."""
 
     dq: np.ndarray | None
     residual: np.ndarray
@@ -77,6 +85,8 @@ class QpAnswer:
     backend: str
     solve_time_s: float
     shortcut: bool = False
+    source: int = SHORTCUT
+    iterations: float = math.nan
 
 
 BackendFactory = Callable[[QpProblem, int], QpBackend]
@@ -267,35 +277,41 @@ class StepQp:
                                 time.perf_counter() - t0, True)
         self.set_step(A, r, lower, upper, self._c_dq)
         reasons = []
-        for be in self.backends:
+        iterations = math.nan
+        for k, be in enumerate(self.backends):
             ans = self._answer(be, A, r, lower, upper)
+            if k == 0:
+                iterations = be.iterations
             if isinstance(ans, str):
                 reasons.append(f"{be.name}: {ans}")
                 continue
-            dq, res = ans
+            dq, res, polished = ans
             status, why = self._status(res)
             if reasons:
                 why = "; ".join(reasons + ([why] if why else []))
-            return QpAnswer(dq, res, status, why, be.name, time.perf_counter() - t0)
+            source = FALLBACK if k else POLISH if polished else BACKEND
+            return QpAnswer(dq, res, status, why, be.name, time.perf_counter() - t0,
+                            source=source, iterations=iterations)
         return QpAnswer(None, np.full(self.m, np.nan), StepStatus.FAILED,
                         "no backend gave a checked answer: " + "; ".join(reasons), "",
-                        time.perf_counter() - t0)
+                        time.perf_counter() - t0, source=-1, iterations=iterations)
 
     def _answer(self, be: QpBackend, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
-                upper: np.ndarray) -> tuple[np.ndarray, np.ndarray] | str:
-        """(dq, residual) from backend ``be`` (checked; an iterative backend's inexact
-        answer polished on its active set), or why not."""
+                upper: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool] | str:
+        """(dq, residual, polished) from backend ``be`` (checked; an iterative backend's
+        inexact answer polished on its active set), or why not."""
         x, why = be.solve()
         if x is None:
             return why
         x = np.asarray(x, dtype=float)
         ans = self._check(x, A, r, lower, upper) if why == "solved" else why
-        if (isinstance(ans, str) and be.iterative and x.shape == (self.problem.n,)
-                and np.isfinite(x).all()):
+        if not isinstance(ans, str):
+            return ans[0], ans[1], False
+        if be.iterative and x.shape == (self.problem.n,) and np.isfinite(x).all():
             for tol in POLISH_TOLS:  # exact on the answer's active set, if it is one
                 xp = self._polish(x, A, r, lower, upper, tol)
                 if xp is not None:
-                    return xp, A @ xp - r
+                    return xp, A @ xp - r, True
         return ans
 
     def _polish(self, x: np.ndarray, A: np.ndarray, r: np.ndarray, lower: np.ndarray,

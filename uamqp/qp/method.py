@@ -26,7 +26,13 @@ from uamqp.core.methods import IkMethod, row_residuals
 from uamqp.core.result import StepResult, StepStatus
 from uamqp.core.rows import CoreRows, RowBuilder
 from uamqp.core.tasks import TaskSpec
-from uamqp.qp.formulation import StepQp, backend_chain, step_rows, torque_axes_on
+from uamqp.qp.formulation import (
+    FALLBACK,
+    StepQp,
+    backend_chain,
+    step_rows,
+    torque_axes_on,
+)
 from uamqp.qp.options import QpOptions
 from uamqp.qp.viability import ViabilityBounds
 from uamqp.robot.model import RobotModel
@@ -114,13 +120,19 @@ class QpMethod(IkMethod):
         if not (math.isfinite(float(A.sum()) + float(r.sum()))):
             why = f"{self.name}: non-finite rows (the state, momentum or command)"
         if not viable or why.startswith(self.name):
-            return self._result(rows, None, rhs, StepStatus.FAILED, why, t0, t1, 0.0)
+            out = self._result(rows, None, rhs, StepStatus.FAILED, why, t0, t1, 0.0)
+            out.info.update(qp_shortcut=0.0, qp_fallback=0.0, qp_source=math.nan,
+                            qp_iterations=math.nan)
+            return out
         ans = self.qp.solve(A, r, self.lower, self.upper, c)
         reason = ans.reason if ans.dq is None else ""
         out = self._result(rows, ans.dq, rhs, ans.status, reason, t0, t1, ans.solve_time_s,
                            ans.residual if self._all_rows and ans.dq is not None else None)
         out.info["qp_shortcut"] = float(ans.shortcut)
-        out.info["qp_fallback"] = float(ans.backend not in (self.qp.backends[0].name, "kkt"))
+        out.info["qp_fallback"] = float(ans.source == FALLBACK)
+        # index into QP_SOURCES; NaN: no answer (failed)
+        out.info["qp_source"] = float(ans.source) if ans.source >= 0 else math.nan
+        out.info["qp_iterations"] = ans.iterations  # the named backend's; NaN: shortcut
         return out
 
     def _result(self, rows: CoreRows, dq: np.ndarray | None, rhs: np.ndarray,

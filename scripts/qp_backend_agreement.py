@@ -1,0 +1,116 @@
+"""Every QP backend on every shipped QP scenario, in one process per call: per backend the
+final status, failed steps, the per-step solve time (median / p99 / max, us) and how many
+steps exceed the 1 ms budget, who answered each step (``info["qp_source"]``: shortcut,
+backend, polish, fallback), the backend's iterations (median / p99 over the steps it was
+called on) and the agreement with DAQP's run (largest |dq - dq_daqp| in rad/s over the
+common steps, and how many per-step statuses differ).
+
+    python scripts/qp_backend_agreement.py [--scenarios qp/qp_egj_limits_3dof,...]
+        [--methods qp-daqp,qp-quadprog,qp-proxqp,qp-osqp] [--options key=value,...]
+
+Each backend plans the scenario on its own (open loop, the scenario's method options),
+so a failed step ends that backend's run; timings are noisy on a shared machine, compare
+only within one call.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+from collections import Counter
+
+import numpy as np
+import yaml
+
+from uamqp.core.planner import plan_open_loop
+from uamqp.methods import available_methods
+from uamqp.runner import hover_for, make_method_for, prepare
+from uamqp.scenarios import load_scenario
+from uamqp.scenarios.shipped import shipped_dir
+
+SCENARIOS = ("qp/qp_3dof_same_task", "qp/qp_4dof_zero_torque", "qp/qp_egj_limits_3dof",
+             "qp/qp_load_limits", "spatial/arm7_qp_limits_circle",
+             "spatial/arm7_qp_load_picking", "spatial/hextilt_qp_line")
+SOURCES = ("shortcut", "backend", "polish", "fallback")
+
+
+def run(name: str, method: str, extra: dict) -> dict:
+    """Plan scenario ``name`` with ``method``; per-step dq, status, solve time and info."""
+    path = shipped_dir() / f"{name}.yaml"
+    sc = load_scenario(path)
+    if extra:
+        raw = yaml.safe_load(path.read_text())
+        raw["method"].setdefault("options", {}).update(extra)
+        sc = load_scenario(yaml.safe_dump(raw))
+    robot, th0, traj, payload = prepare(sc)
+    task = sc.task_spec()
+    m, _ = make_method_for(sc, method, robot, task)
+    infos: list[dict] = []
+    solve = m.solve
+
+    def record(*args):
+        res = solve(*args)
+        infos.append(res.info)
+        return res
+
+    m.solve = record
+    plan = plan_open_loop(m, robot, traj, th0, task=task, options=sc.plan_options(),
+                          hover=hover_for(sc, robot, th0), payload=payload)
+    K = plan.steps_completed
+    return {"plan": plan, "K": K, "infos": infos[:K], "status": list(plan.status[:K]),
+            "dq": np.asarray(plan.dtheta[:K]), "solve_us": np.asarray(plan.solve_time_s[:K]) * 1e6}
+
+
+def _source(info: dict) -> str:
+    if "qp_source" in info:
+        return SOURCES[int(info["qp_source"])]
+    if info.get("qp_shortcut", 0.0) > 0:  # before qp_source existed
+        return "shortcut"
+    return "fallback" if info.get("qp_fallback", 0.0) > 0 else "backend|polish"
+
+
+def row(method: str, r: dict, ref: dict | None) -> str:
+    s = r["solve_us"]
+    n_failed = sum(st == "failed" for st in r["status"]) + (r["plan"].final_status == "failed")
+    src = Counter(_source(i) for i in r["infos"])
+    its = np.array([i.get("qp_iterations", np.nan) for i in r["infos"]], float)
+    its = its[np.isfinite(its)]
+    it_txt = (f"{np.median(its):5.0f} {np.percentile(its, 99):5.0f}" if its.size
+              else "    -     -")
+    agree = "-"
+    if ref is not None and ref is not r:
+        k = min(r["K"], ref["K"])
+        d = float(np.max(np.abs(r["dq"][:k] - ref["dq"][:k]))) if k else float("nan")
+        mism = sum(a != b for a, b in zip(r["status"][:k], ref["status"][:k]))
+        agree = f"{d:.1e} {mism}"
+    srcs = " ".join(f"{k[:4]}={v}" for k, v in sorted(src.items()))
+    return (f"  {method:12s} {r['plan'].final_status:10s} {r['K']:5d} {n_failed:3d} "
+            f"{np.median(s):7.1f} {np.percentile(s, 99):7.1f} {s.max():7.1f} "
+            f"{int(np.sum(s > 1000.0)):5d}  {it_txt}  {agree:12s} {srcs}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenarios", default=",".join(SCENARIOS))
+    ap.add_argument("--methods", default="qp-daqp,qp-quadprog,qp-proxqp,qp-osqp")
+    ap.add_argument("--options", default="", help="extra method options, key=yaml,...")
+    a = ap.parse_args()
+    extra = {k: yaml.safe_load(v) for k, v in
+             (kv.split("=", 1) for kv in a.options.split(",") if kv)}
+    print(f"{platform.processor() or platform.machine()}, python {platform.python_version()}"
+          f"{', options ' + str(extra) if extra else ''}")
+    print(f"  {'method':12s} {'final':10s} {'steps':>5s} {'bad':>3s} {'med':>7s} {'p99':>7s} "
+          f"{'max':>7s} {'>1ms':>5s}  {'itmed':>5s} {'it99':>5s}  {'vs daqp':12s} sources"
+          "   (solve us per step; bad = failed steps; vs daqp = max |dq diff| rad/s and "
+          "status mismatches)")
+    methods = [m for m in a.methods.split(",") if m in available_methods()]
+    for name in a.scenarios.split(","):
+        print(name)
+        runs = {m: run(name, m, extra) for m in methods}
+        ref = runs.get("qp-daqp")
+        for m, r in runs.items():
+            print(row(m, r, ref), flush=True)
+
+
+if __name__ == "__main__":
+    main()
