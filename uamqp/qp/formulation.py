@@ -36,6 +36,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from uamqp.core.result import StepStatus
+from uamqp.errors import ParameterError
 from uamqp.qp.backends import QpBackend
 from uamqp.qp.problem import QpProblem
 
@@ -141,28 +142,31 @@ class StepQp:
         n: arm DOF; rows: the m rows in the caller's order; weights: (n,) diag(W) > 0;
         backends: factories ``(problem, max_iter) -> QpBackend``, tried in order until one
             gives a checked answer; max_iter: iteration cap; eps: slack regularisation
-            (per row unit, times w_i).
+            (per row unit, times w_i); max_ineq: room for general inequality rows
+            ``G dq <= h`` passed per step (:meth:`solve`); more rows than that rebuild the
+            problem (and the persistent workspaces) once, with room for them.
     """
 
     def __init__(self, n: int, rows: Sequence[Row], weights: Sequence[float],
                  backends: Sequence[BackendFactory], max_iter: int = 200,
-                 eps: float = 1e-4, shortcut: bool = True) -> None:
+                 eps: float = 1e-4, shortcut: bool = True, max_ineq: int = 0) -> None:
         self.n, self.rows = n, tuple(rows)
         m = self.m = len(self.rows)
         eq = [i for i, r in enumerate(self.rows) if r.mode != "bounded" or r.beta == 0.0]
         ineq = [i for i in range(m) if i not in eq]
         self.order = np.array(eq + ineq, dtype=int)  # solver row -> caller row
         self._perm = None if list(self.order) == list(range(m)) else self.order
-        N = n + 2 * m
-        self.problem = p = QpProblem(N, len(eq), len(ineq))
-        self._fill_constants(np.asarray(weights, float), eps)
+        self._factories, self._max_iter = tuple(backends), max_iter
+        self._n_eq, self._n_bnd = len(eq), len(ineq)
+        self._build(np.asarray(weights, float), eps, max_ineq)
         self.beta = np.array([self.rows[i].beta for i in self.order])
-        self.backends = [f(p, max_iter) for f in backends]
         self._wdq = np.asarray(weights, float)
         self._w_col = self._wdq[:, None]
         self._w_unit = bool(np.all(self._wdq == 1.0))
         self.shortcut = shortcut
         self._eps = eps
+        self._G: np.ndarray | None = None
+        self._h: np.ndarray | None = None
         kinds = [(r.mode == "soft", r.mode == "bounded" and r.beta > 0.0) for r in self.rows]
         self._eq = np.array([i for i, (so, bo) in enumerate(kinds) if not (so or bo)], int)
         self._soft = np.array([i for i, (so, _) in enumerate(kinds) if so], int)
@@ -176,6 +180,18 @@ class StepQp:
                         else 0 for r in self.rows]
         self._all_eq = self._eq.size == m and list(self._eq) == list(range(m))
         self._l1_eq_list = self._l1_eq.tolist()
+
+    def _build(self, w: np.ndarray, eps: float, max_ineq: int) -> None:
+        """The fixed-size problem (room for ``max_ineq`` rows G dq <= h after the bounded
+        rows; unused ones are 0 <= inf) and one workspace per backend."""
+        self.max_ineq = max_ineq
+        self.problem = p = QpProblem(self.n + 2 * self.m, self._n_eq, self._n_bnd + max_ineq)
+        self._fill_constants(w, eps)
+        o = self._n_bnd
+        p.l[o:] = -INF
+        p.u[o:] = INF
+        self._g_rows = 0  # rows of G written at the last step
+        self.backends = [f(p, self._max_iter) for f in self._factories]
 
     def _fill_constants(self, w: np.ndarray, eps: float) -> None:
         p, n, m = self.problem, self.n, self.m
@@ -197,19 +213,30 @@ class StepQp:
             be.reset()
 
     def set_step(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                 c_dq: np.ndarray | None) -> None:
+                 c_dq: np.ndarray | None, G: np.ndarray | None = None,
+                 h: np.ndarray | None = None) -> None:
         """Write the step's numbers: rows A (m, n) and r (m,) in the caller's order, the box
-        (n,) rad/s, the dq part of the linear term c = -W dq_0 (None: zero)."""
+        (n,) rad/s, the dq part of the linear term c = -W dq_0 (None: zero), the general
+        inequality rows G (k, n) dq <= h (k,) (None: none; k <= ``max_ineq``)."""
         p, n, m = self.problem, self.n, self.m
         if self._perm is not None:
             A, r = A[self._perm], r[self._perm]
-        p.Ad[:, :n] = A
         me, N = p.m_eq, p.n
+        p.Ad[:m, :n] = A
         p.b[:] = r[:me]
         p.bl[N:N + me] = r[:me]  # b lives in both packed halves (QpProblem)
         if m > me:
-            p.u[:] = r[me:] + self.beta[me:]
-            p.l[:] = r[me:] - self.beta[me:]
+            p.u[:m - me] = r[me:] + self.beta[me:]
+            p.l[:m - me] = r[me:] - self.beta[me:]
+        k = 0 if G is None else G.shape[0]
+        if k or self._g_rows:
+            o = m - me  # the G rows follow the bounded rows in C
+            p.C[o:o + self._g_rows, :n] = 0.0  # last step's rows, now unused
+            p.u[o:o + self._g_rows] = INF
+            if k:
+                p.C[o:o + k, :n] = G
+                p.u[o:o + k] = h
+            self._g_rows = k
         p.upper[:n] = upper
         p.lower[:n] = lower
         p.c[:n] = 0.0 if c_dq is None else c_dq
@@ -258,14 +285,25 @@ class StepQp:
                 return None
         if self._bnd.size and np.any(np.abs(A[self._bnd] @ x - r[self._bnd]) > self._beta_b):
             return None
+        if self._G is not None and np.any(self._G @ x > self._h):  # inactive rows: mu = 0
+            return None
         return x
 
     def solve(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-              c_dq: np.ndarray | None = None) -> QpAnswer:
+              c_dq: np.ndarray | None = None, G: np.ndarray | None = None,
+              h: np.ndarray | None = None) -> QpAnswer:
         """Solve the step: rows A (m, n), r (m,) in the caller's order, box (n,) rad/s, the
-        dq part of the linear term c = -W dq_0 (None: zero). The KKT shortcut first (if on);
-        the problem arrays are written (:meth:`set_step`) only when a backend is needed."""
+        dq part of the linear term c = -W dq_0 (None: zero), and general inequality rows
+        G (k, n) dq <= h (k,) (row units of the caller, e.g. rad/s or m/s), kept as hard as
+        the box: where they bind, the tracking and torque rows relax, never them. The KKT
+        shortcut first (if on); the problem arrays are written (:meth:`set_step`) only when
+        a backend is needed.
+
+        Raises:
+            ParameterError: G and h not of shapes (k, n) and (k,), or not finite.
+        """
         t0 = time.perf_counter()
+        self._G, self._h = self._inequalities(G, h)
         if c_dq is None:
             self._c_dq[:] = 0.0
         else:
@@ -275,7 +313,7 @@ class StepQp:
             if x is not None:  # every row but the soft ones holds by construction: optimal
                 return QpAnswer(x, A @ x - r, StepStatus.OPTIMAL, "", "kkt",
                                 time.perf_counter() - t0, True)
-        self.set_step(A, r, lower, upper, self._c_dq)
+        self.set_step(A, r, lower, upper, self._c_dq, self._G, self._h)
         reasons = []
         iterations = math.nan
         for k, be in enumerate(self.backends):
@@ -295,6 +333,25 @@ class StepQp:
         return QpAnswer(None, np.full(self.m, np.nan), StepStatus.FAILED,
                         "no backend gave a checked answer: " + "; ".join(reasons), "",
                         time.perf_counter() - t0, source=-1, iterations=iterations)
+
+    def _inequalities(self, G, h) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """G, h checked (None or k = 0: none); room made for k rows if there is none."""
+        if G is None and h is None:
+            return None, None
+        G = np.atleast_2d(np.asarray(G, dtype=float)) if G is not None else None
+        h = np.atleast_1d(np.asarray(h, dtype=float)) if h is not None else None
+        if G is None or h is None or G.shape != (h.size, self.n):
+            raise ParameterError("qp.G, qp.h", (None if G is None else G.shape,
+                                                None if h is None else h.shape),
+                                 f"G of shape (k, {self.n}) and h of shape (k,), both or none")
+        if not (np.isfinite(G).all() and not np.isnan(h).any()):
+            raise ParameterError("qp.G, qp.h", "non-finite entries",
+                                 "finite G and h (h may be +inf for an unused row)")
+        if h.size == 0:
+            return None, None
+        if h.size > self.max_ineq:  # once: a larger fixed-size problem, new workspaces
+            self._build(self._wdq, self._eps, h.size)
+        return G, h
 
     def _answer(self, be: QpBackend, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
                 upper: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool] | str:
@@ -333,6 +390,12 @@ class StepQp:
         sl = np.empty(m)
         sl[self.order] = x[n:n + m] - x[n + m:]
         H, g, held, t, kind, relaxed, inactive = self._active_rows(A @ dq - r, sl, A, r, tol)
+        if self._G is not None:  # rows G dq <= h within tol of h held there (kind +1)
+            A = np.vstack((A, self._G))
+            for j in np.flatnonzero(self._G @ dq >= self._h - tol).tolist():
+                held.append(m + j)
+                t.append(float(self._h[j]))
+                kind.append(1)
         lo_fix = dq <= lower + tol
         hi_fix = dq >= upper - tol
         fixed = lo_fix | hi_fix
@@ -398,14 +461,18 @@ class StepQp:
         tol = 1e-9
         if not (np.isfinite(x).all() and np.all(x >= lower) and np.all(x <= upper)):
             return False
+        m = self.m
         for li, i, k in zip(lam.tolist(), held, kind):
-            w = self.rows[i].l1
+            w = self.rows[i].l1 if i < m else INF  # G rows are hard
             if abs(li) > w or (k > 0 and li > 0.0) or (k < 0 and li < 0.0):
                 return False
         nu = H @ x + g - (A[held].T @ lam if held else 0.0)  # bound multipliers
         scale = tol * (1.0 + float(np.abs(g).max()))
         if np.any(nu[lo_fix] < -scale) or np.any(nu[hi_fix] > scale):
             return False
+        if self._G is not None and self._g_violation(x) > ROW_TOL:
+            return False
+        A = A[:m]  # without the G rows
         e = A @ x - r
         for i, sig in relaxed:
             if sig * e[i] < self.rows[i].beta:  # must violate on the side assumed
@@ -429,6 +496,10 @@ class StepQp:
         if out > BOX_TOL:
             return f"outside the box by {out:.2e}"
         dq = np.minimum(np.maximum(x[:n], lower), upper) if out > 0.0 else x[:n].copy()
+        if self._G is not None:
+            g_out = self._g_violation(dq)
+            if g_out > ROW_TOL:
+                return f"G dq <= h violated (relative {g_out:.2e})"
         if not m:
             return dq, np.zeros(0)
         res = A @ dq - r
@@ -448,6 +519,12 @@ class StepQp:
         if worst > ROW_TOL:
             return f"rows not as claimed (relative error {worst:.2e})"
         return dq, res
+
+    def _g_violation(self, dq: np.ndarray) -> float:
+        """Largest (G dq - h)_+ relative to 1 + max |h| (finite entries)."""
+        h = self._h
+        hf = np.abs(h[np.isfinite(h)])
+        return float(max(0.0, np.max(self._G @ dq - h))) / (1.0 + (hf.max() if hf.size else 0.0))
 
     def _status(self, res: np.ndarray) -> tuple[StepStatus, str]:
         """From the residuals (m,): tracking relaxed beats torque relaxed beats optimal."""

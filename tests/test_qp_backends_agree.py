@@ -1,0 +1,166 @@
+"""Every installed QP backend on every shipped QP scenario (planar and spatial): on the same
+per-step inputs (one plan driven by DAQP, every backend called on each of its steps) no step
+fails, the statuses are the same and the answers agree to 1e-6 rad/s; each step says who
+answered it (``info["qp_source"]``, ``info["qp_iterations"]``); general inequality rows
+G dq <= h passed to the step hold and, where they bind, relax tracking (docs/qp.md)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from uamqp.core.methods import IkMethod
+from uamqp.core.planner import plan_open_loop
+from uamqp.core.result import StepStatus
+from uamqp.errors import ParameterError
+from uamqp.methods import available_methods, install_hint
+from uamqp.qp.backends import NATIVE_BACKENDS
+from uamqp.qp.formulation import QP_SOURCES, Row, StepQp, backend_chain
+from uamqp.robot.library import robots_available
+from uamqp.runner import hover_for, make_method_for, prepare
+from uamqp.scenarios import load_scenario
+from uamqp.scenarios.shipped import shipped_dir
+
+NATIVE = ["qp-daqp", "qp-quadprog", "qp-proxqp", "qp-osqp"]
+SCENARIOS = sorted(f"{p.parent.name}/{p.stem}" for p in
+                   [*(shipped_dir() / "qp").glob("*.yaml"),
+                    *(shipped_dir() / "spatial").glob("*qp*.yaml")])
+AGREE_RAD_S = 1e-6
+
+
+def _installed() -> list[str]:
+    names = [n for n in NATIVE if n in available_methods()]
+    if "qp-daqp" not in names:
+        pytest.skip(f"qp-daqp not installed ({install_hint('qp-daqp')})")
+    return names
+
+
+class _Tee(IkMethod):
+    """DAQP drives the plan; every backend solves each step on the very same inputs."""
+
+    def __init__(self, lead: IkMethod, others: dict[str, IkMethod]) -> None:
+        super().__init__(lead.robot, lead.task, lead.dt_s)
+        self.lead, self.others = lead, others
+        self.dq: dict[str, list[np.ndarray]] = {k: [] for k in others}
+        self.status: dict[str, list[StepStatus]] = {k: [] for k in others}
+        self.source: dict[str, list[float]] = {k: [] for k in others}
+        self.reason: dict[str, list[str]] = {k: [] for k in others}
+
+    def reset(self):
+        self.lead.reset()
+        for m in self.others.values():
+            m.reset()
+
+    def commit(self, dq):
+        self.lead.commit(dq)
+        for m in self.others.values():
+            m.commit(dq)
+
+    def solve(self, state, h, v_task, k_arm_target):
+        res = self.lead.solve(state, h, v_task, k_arm_target)
+        for k, m in self.others.items():
+            r = m.solve(state, h, v_task, k_arm_target)
+            self.dq[k].append(r.dq.copy())
+            self.status[k].append(r.status)
+            self.source[k].append(r.info["qp_source"])
+            self.reason[k].append(r.reason)
+        return res
+
+
+def _scenario(name: str, **trajectory):
+    path = shipped_dir() / f"{name}.yaml"
+    if not trajectory:
+        return load_scenario(path)
+    data = yaml.safe_load(path.read_text())
+    data["trajectory"].update(trajectory)
+    return load_scenario(yaml.safe_dump(data))
+
+
+def _agreement(sc) -> _Tee:
+    names = _installed()
+    robot, th0, traj, payload = prepare(sc)
+    task = sc.task_spec()
+    tee = _Tee(make_method_for(sc, "qp-daqp", robot, task)[0],
+               {n: make_method_for(sc, n, robot, task)[0] for n in names})
+    plan = plan_open_loop(tee, robot, traj, th0, task=task, options=sc.plan_options(),
+                          hover=hover_for(sc, robot, th0), payload=payload)
+    assert plan.final_status == "completed", plan.reason
+    ref = np.array(tee.dq["qp-daqp"])
+    ref_status = tee.status["qp-daqp"]
+    for name in names:
+        failed = [i for i, s in enumerate(tee.status[name]) if not s.usable]
+        assert not failed, f"{name}: step {failed[0]} failed: {tee.reason[name][failed[0]]}"
+        mism = [i for i, (a, b) in enumerate(zip(tee.status[name], ref_status)) if a is not b]
+        assert not mism, (f"{name}: {len(mism)} statuses differ from qp-daqp's, first at step "
+                          f"{mism[0]} ({tee.status[name][mism[0]]} vs {ref_status[mism[0]]})")
+        diff = float(np.max(np.abs(np.array(tee.dq[name]) - ref)))
+        assert diff <= AGREE_RAD_S, f"{name} differs from qp-daqp by {diff:.3e} rad/s"
+        assert all(math.isfinite(s) and 0 <= s < len(QP_SOURCES) for s in tee.source[name])
+    return tee
+
+
+def test_backends_agree_on_a_short_relaxing_scenario():
+    """qp_egj_limits_3dof cut to 1.2 s: the joint-3 limit makes the torque row give on
+    part of it, so the backends are really called (not only the KKT shortcut)."""
+    tee = _agreement(_scenario("qp/qp_egj_limits_3dof", half_duration_s=1.2))
+    statuses = {s for s in tee.status["qp-daqp"]}
+    assert StepStatus.TORQUE_RELAXED in statuses  # not vacuous: rows relax
+    assert any(QP_SOURCES[int(s)] != "shortcut" for s in tee.source["qp-daqp"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_every_backend_agrees_on_every_qp_scenario(name):
+    if name.startswith("spatial/hextilt") and not robots_available():
+        pytest.skip('example-robot-data not installed: pip install "uamqp-ik[robots]"')
+    _agreement(_scenario(name))
+
+
+# -- general inequality rows G dq <= h (the hook for collision dampers, torque rows) ----------
+
+
+def _step(backend: str, shortcut: bool, n: int = 4) -> StepQp:
+    rows = [Row("track", "hard", 1e6)] * 2 + [Row("torque", "hard", 1e4)]
+    return StepQp(n, rows, np.ones(n), backend_chain(NATIVE_BACKENDS[backend], fallback=False),
+                  shortcut=shortcut)
+
+
+@pytest.mark.parametrize("backend", sorted(NATIVE_BACKENDS))
+@pytest.mark.parametrize("shortcut", [True, False])
+def test_a_passed_inequality_holds_and_relaxes_tracking_where_it_binds(backend, shortcut):
+    """A slack inequality changes nothing; one that cuts tracking row 0 (G = a_0, h = r_0 -
+    0.05) holds, row 0 gives exactly what G takes (residual -0.05) and the status is
+    tracking_relaxed; the rows go away again on the next step without G."""
+    if f"qp-{backend}" not in available_methods():
+        pytest.skip(f"qp-{backend} not installed")
+    rng = np.random.default_rng(1)
+    n = 4
+    A, r = rng.normal(size=(3, n)), 0.1 * rng.normal(size=3)
+    lo, hi = np.full(n, -10.0), np.full(n, 10.0)
+    qp = _step(backend, shortcut)
+    free = qp.solve(A, r, lo, hi)
+    assert free.status is StepStatus.OPTIMAL
+    loose = qp.solve(A, r, lo, hi, G=np.eye(n)[:1], h=np.array([5.0]))
+    assert loose.status is StepStatus.OPTIMAL
+    np.testing.assert_allclose(loose.dq, free.dq, atol=1e-12)
+    G = np.vstack([A[0], np.eye(n)[0]])
+    h = np.array([r[0] - 0.05, 5.0])
+    cut = qp.solve(A, r, lo, hi, G=G, h=h)
+    assert cut.status is StepStatus.TRACKING_RELAXED, cut.reason
+    assert np.all(G @ cut.dq <= h + 1e-10)
+    np.testing.assert_allclose(cut.residual, [-0.05, 0.0, 0.0], atol=1e-9)
+    again = qp.solve(A, r, lo, hi)
+    np.testing.assert_allclose(again.dq, free.dq, atol=1e-12)
+
+
+def test_bad_inequality_rows_are_named():
+    qp = _step("daqp", True)
+    A, r, lo, hi = np.ones((3, 4)), np.zeros(3), -np.ones(4), np.ones(4)
+    for G, h in ((np.ones((2, 3)), np.ones(2)), (np.ones((2, 4)), np.ones(3)),
+                 (np.ones((1, 4)), None), (np.full((1, 4), np.nan), np.ones(1))):
+        with pytest.raises(ParameterError) as e:
+            qp.solve(A, r, lo, hi, G=G, h=h)
+        assert e.value.field == "qp.G, qp.h"
