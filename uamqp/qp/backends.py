@@ -39,6 +39,7 @@ class QpBackend(ABC):
     persistent = False
     warm_start = False
     iterative = False  # approximate answers: the formulation polishes them on their active set
+    hierarchy = False  # solves the step as the hierarchy of uamqp.qp.hierarchy (well scaled)
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         self.problem = problem
@@ -62,6 +63,7 @@ class ProxQpBackend(QpBackend):
     persistent = True
     warm_start = True
     iterative = True
+    hierarchy = True
 
     settings = {"solver": "proxsuite.proxqp.dense", "eps_abs": 1e-12, "eps_rel": 0.0,
                 "eps_primal_inf": 1e-12, "eps_dual_inf": 1e-12, "warm_start": True}
@@ -125,6 +127,7 @@ class OsqpBackend(QpBackend):
     persistent = True
     warm_start = True
     iterative = True
+    hierarchy = True
 
     settings = {"solver": "osqp", "eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True,
                 "polish_refine_iter": 5, "warm_starting": True, "max_iter": "2 x max_iter"}

@@ -43,6 +43,7 @@ from uamqp.qp.problem import QpProblem
 BOX_TOL = 1e-9  # rad/s: accepted box violation (the answer is then projected onto the box)
 ROW_TOL = 1e-9  # relative (to 1 + |a||dq| + |r|): accepted row error of a checked answer
 POLISH_TOLS = (1e-7, 1e-4)  # rad/s, row units: active-set guesses from an iterative answer
+REFINE_TOL = 1e-9  # rad/s, row units: the active set of an exact backend's answer
 STATUS_TOL = 1e-8  # row units (m/s, kg m^2/s): a residual above this is a relaxed row
 INF = math.inf
 QP_SOURCES = ("shortcut", "backend", "polish", "fallback")
@@ -119,8 +120,9 @@ def torque_axes_on(options, axes: Sequence[str]) -> list[str]:
 
 
 def backend_chain(primary: BackendFactory, fallback: bool = True) -> list[BackendFactory]:
-    """``primary``, then (if ``fallback``) one exact dense active-set backend of another
-    kind (DAQP, else quadprog) for the steps whose answer fails the check."""
+    """``primary``, then (if ``fallback``) the exact dense active-set backends of another
+    kind (DAQP, then quadprog) for the steps whose answer fails the check (their answers
+    are counted as ``fallback``, never as the primary's)."""
     chain = [primary]
     if not fallback:
         return chain
@@ -131,7 +133,6 @@ def backend_chain(primary: BackendFactory, fallback: bool = True) -> list[Backen
     for cls, mod in ((DaqpBackend, "daqp"), (QuadprogBackend, "quadprog")):
         if primary is not cls and importlib.util.find_spec(mod) is not None:
             chain.append(cls)
-            break
     return chain
 
 
@@ -180,6 +181,13 @@ class StepQp:
                         else 0 for r in self.rows]
         self._all_eq = self._eq.size == m and list(self._eq) == list(range(m))
         self._l1_eq_list = self._l1_eq.tolist()
+        self._hier = None  # the iterative backends solve the hierarchy (uamqp.qp.hierarchy)
+        if getattr(backends[0], "hierarchy", False):
+            from uamqp.qp.hierarchy import HierarchyQp
+
+            self._hier = HierarchyQp(n, self._beta_c, self._kind_c,
+                                     [r.quad for r in self.rows], self._wdq, eps, backends[0],
+                                     max_iter, max_ineq)
 
     def _build(self, w: np.ndarray, eps: float, max_ineq: int) -> None:
         """The fixed-size problem (room for ``max_ineq`` rows G dq <= h after the bounded
@@ -211,6 +219,8 @@ class StepQp:
     def reset(self) -> None:
         for be in self.backends:
             be.reset()
+        if self._hier is not None:
+            self._hier.reset()
 
     def set_step(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                  c_dq: np.ndarray | None, G: np.ndarray | None = None,
@@ -313,10 +323,19 @@ class StepQp:
             if x is not None:  # every row but the soft ones holds by construction: optimal
                 return QpAnswer(x, A @ x - r, StepStatus.OPTIMAL, "", "kkt",
                                 time.perf_counter() - t0, True)
-        self.set_step(A, r, lower, upper, self._c_dq, self._G, self._h)
         reasons = []
         iterations = math.nan
+        first = 0
+        if self._hier is not None:
+            ans = self._hierarchy(A, r, lower, upper, t0)
+            if not isinstance(ans, str):
+                return ans
+            reasons.append(f"{self.backends[0].name}: {ans}")
+            iterations, first = self._hier.iterations, 1
+        self.set_step(A, r, lower, upper, self._c_dq, self._G, self._h)
         for k, be in enumerate(self.backends):
+            if k < first:
+                continue
             ans = self._answer(be, A, r, lower, upper)
             if k == 0:
                 iterations = be.iterations
@@ -333,6 +352,34 @@ class StepQp:
         return QpAnswer(None, np.full(self.m, np.nan), StepStatus.FAILED,
                         "no backend gave a checked answer: " + "; ".join(reasons), "",
                         time.perf_counter() - t0, source=-1, iterations=iterations)
+
+    def _hierarchy(self, A, r, lower, upper, t0: float) -> QpAnswer | str:
+        """The step from the hierarchy's levels (the named backend on each), or why not."""
+        dq, why = self._hier.solve(A, r, lower, upper, self._c_dq, self._G, self._h)
+        if dq is None:
+            return why
+        if self._G is not None and self._g_violation(dq) > ROW_TOL:
+            return "G dq <= h violated"
+        for tol in POLISH_TOLS:  # made exact on its active set (a KKT point of the one QP)
+            xp = self._polish(self._with_slacks(dq, A, r), A, r, lower, upper, tol)
+            if xp is not None:
+                break
+        else:
+            return "the levels' answer is not on a KKT active set of the step's QP"
+        dq = xp
+        res = A @ dq - r
+        status, why = self._status(res)
+        return QpAnswer(dq, res, status, why, self.backends[0].name, time.perf_counter() - t0,
+                        source=POLISH, iterations=self._hier.iterations)
+
+    def _with_slacks(self, dq: np.ndarray, A: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """x = [dq; s+; s-] of the one QP (solver row order) with the slacks of dq's rows:
+        the violation beyond +-beta, split by sign."""
+        e = A @ dq - r
+        beta = np.asarray(self._beta_c)
+        s = np.sign(e) * np.maximum(np.abs(e) - beta, 0.0)
+        s = s[self.order]
+        return np.concatenate((dq, np.maximum(s, 0.0), np.maximum(-s, 0.0)))
 
     def _inequalities(self, G, h) -> tuple[np.ndarray | None, np.ndarray | None]:
         """G, h checked (None or k = 0: none); room made for k rows if there is none."""
@@ -351,6 +398,8 @@ class StepQp:
             return None, None
         if h.size > self.max_ineq:  # once: a larger fixed-size problem, new workspaces
             self._build(self._wdq, self._eps, h.size)
+            if self._hier is not None:
+                self._hier.resize(h.size)
         return G, h
 
     def _answer(self, be: QpBackend, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
@@ -363,6 +412,12 @@ class StepQp:
         x = np.asarray(x, dtype=float)
         ans = self._check(x, A, r, lower, upper) if why == "solved" else why
         if not isinstance(ans, str):
+            # an exact backend's answer refined on its own active set (a KKT solve in the
+            # free joints, well conditioned where the 1e6 weights cost DAQP / quadprog
+            # digits); kept only if it is a KKT point, counted as the backend's
+            xp = None if be.iterative else self._polish(x, A, r, lower, upper, REFINE_TOL)
+            if xp is not None:
+                return xp, A @ xp - r, False
             return ans[0], ans[1], False
         if be.iterative and x.shape == (self.problem.n,) and np.isfinite(x).all():
             for tol in POLISH_TOLS:  # exact on the answer's active set, if it is one

@@ -1,0 +1,197 @@
+"""The step's QP as a strict hierarchy of small well-scaled QPs, for the iterative backends
+(ProxQP, OSQP; docs/qp.md, "The hierarchy"). Same rows, box, G rows and statuses as the
+single exact-penalty QP of :mod:`uamqp.qp.formulation`, solved level by level:
+
+    level 1  tracking rows        min  sum_i (|e_i| + eps/2 e_i^2) + mu f(dq)
+    level 2  hard/bounded torque  min  sum_i (|e_i - clip(e_i, +-beta_i)| + eps/2 (.)^2) + mu f(dq)
+             (tracking rows kept within their level-1 residual)
+    level 3  regularisation       min  f(dq) = 1/2 dq^T W dq + c^T dq + sum_soft q_i e_i^2
+             (tracking and torque rows kept within their level-1 / level-2 residuals)
+
+every level subject to the viable box and G dq <= h; e_i = a_i dq - r_i, written with one
+pair of slacks per row (e_i = s+ - s-, s+- >= 0). A row of an earlier level is kept as the
+two-sided row |a_i dq - r_i| <= rho_i, rho_i = max(|e_i(dq_L)|, beta_i) + SLAB_TOL, with
+e_i(dq_L) computed at that level's own (box-projected) answer: that answer satisfies it, so
+every level is feasible by construction, whatever the backend's accuracy. The level
+objectives carry weights of order 1 (multipliers of order 1, mu = ``MU`` on f), so an
+ADMM or proximal method converges in a few iterations, where the single QP's 1e6 / 1e4
+weights next to a unit dq block needed hundreds (docs/qp.md).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from uamqp.qp.backends import QpBackend
+from uamqp.qp.problem import QpProblem
+
+MU = 1e-3  # weight of f(dq) in levels 1 and 2 (well below the rows' unit L1 weight)
+SLAB_TOL = 1e-9  # relative (1 + |r_i|): how much an earlier level's residual may grow
+BOX_TOL = 1e-9  # rad/s, as the single QP's check
+INF = math.inf
+
+
+class _Level:
+    """One level: its own rows (with slacks), the earlier levels' rows as slabs, the G rows
+    (room ``max_ineq``), over a fixed-size :class:`QpProblem` with one persistent backend."""
+
+    def __init__(self, n: int, own: Sequence[int], prior: Sequence[int], beta: np.ndarray,
+                 eps: float, mu: float, max_ineq: int,
+                 factory: Callable[[QpProblem, int], QpBackend], max_iter: int) -> None:
+        self.n, self.own, self.prior, self.mu = n, list(own), list(prior), mu
+        k = len(self.own)
+        self.eq = [i for i in self.own if beta[i] == 0.0]
+        self.bnd = [i for i in self.own if beta[i] > 0.0]
+        self.k, self.max_ineq = k, max_ineq
+        self.problem = p = QpProblem(n + 2 * k, len(self.eq),
+                                     len(self.bnd) + len(self.prior) + max_ineq)
+        self.beta_b = beta[self.bnd]
+        for j in range(k):  # slack columns of the own rows (eq, then bnd): a dq - s+ + s-
+            p.Ad[j, n + j] = -1.0
+            p.Ad[j, n + k + j] = 1.0
+        p.lower[n:] = 0.0
+        p.upper[n:] = INF
+        self.diag = np.zeros(n + 2 * k)
+        self.diag[n:] = eps
+        self.c = np.zeros(n + 2 * k)
+        self.c[n:] = 1.0
+        self._o_prior = len(self.bnd)
+        self._o_g = self._o_prior + len(self.prior)
+        p.l[self._o_g:] = -INF
+        p.u[self._o_g:] = INF
+        self._g_rows = 0
+        self._P_of = None  # the P_dq and mu last written (P is rewritten only if they change)
+        self._mu_of = math.nan
+        self.solved = False
+        self.backend = factory(p, max_iter)
+
+    def write(self, A, r, lower, upper, P_dq, c_dq, rho, G, h) -> None:
+        """The step's numbers; rho: (m,) half-widths of the earlier levels' rows."""
+        p, n = self.problem, self.n
+        mu = self.mu
+        if self.own:  # mu scaled by the smallest row norm (the multiplier bound, docs/qp.md)
+            mu *= float(np.min(np.linalg.norm(A[self.own], axis=1))) / float(P_dq.max())
+        if P_dq is not self._P_of or mu != self._mu_of:
+            P = np.diag(self.diag)
+            P[:n, :n] = mu * P_dq
+            p.set_objective(P.ravel().tolist(), self.c.tolist())
+            self._P_of, self._mu_of = P_dq, mu
+        p.c[:n] = mu * c_dq
+        me = len(self.eq)
+        if me:
+            p.Ad[:me, :n] = A[self.eq]
+            p.b[:] = r[self.eq]
+            p.bl[p.n:p.n + me] = r[self.eq]
+        if self.bnd:
+            p.C[:len(self.bnd), :n] = A[self.bnd]
+            p.u[:len(self.bnd)] = r[self.bnd] + self.beta_b
+            p.l[:len(self.bnd)] = r[self.bnd] - self.beta_b
+        o = self._o_prior
+        if self.prior:
+            q = self.prior
+            p.C[o:o + len(q), :n] = A[q]
+            p.u[o:o + len(q)] = r[q] + rho[q]
+            p.l[o:o + len(q)] = r[q] - rho[q]
+        o = self._o_g
+        p.C[o:o + self._g_rows, :n] = 0.0
+        p.u[o:o + self._g_rows] = INF
+        self._g_rows = 0 if G is None else G.shape[0]
+        if self._g_rows:
+            p.C[o:o + self._g_rows, :n] = G
+            p.u[o:o + self._g_rows] = h
+        p.upper[:n] = upper
+        p.lower[:n] = lower
+
+    def solve(self, lower, upper) -> tuple[np.ndarray | None, str]:
+        """The level's dq (projected on the box) or None and why. An iterate the backend
+        does not call converged is used as it is: the next levels keep this answer's own
+        residuals (feasible by construction) and the step's answer is certified at the end
+        (a KKT point of the one QP), so accuracy here decides only whether that succeeds."""
+        x, why = self.backend.solve()
+        if x is None:
+            return None, why
+        x = np.asarray(x, dtype=float)
+        dq = x[:self.n]
+        if not np.isfinite(x).all():
+            return None, "not finite"
+        out = max(0.0, float(np.max(dq - upper)), float(np.max(lower - dq)))
+        if out > BOX_TOL:
+            return None, f"outside the box by {out:.2e}"
+        return np.minimum(np.maximum(dq, lower), upper), why
+
+
+class HierarchyQp:
+    """The three levels of the module docstring for one row layout.
+
+    Args:
+        n: arm DOF; beta: (m,) half-widths of the rows (0: equality); kinds: (m,) 1
+        tracking, 2 hard/bounded torque, 0 soft; quad: (m,) soft weights q_i; weights:
+        (n,) diag(W); eps: slack regularisation; factory: the backend; max_iter; max_ineq:
+        room for G rows.
+    """
+
+    def __init__(self, n: int, beta: Sequence[float], kinds: Sequence[int],
+                 quad: Sequence[float], weights: np.ndarray, eps: float,
+                 factory: Callable[[QpProblem, int], QpBackend], max_iter: int,
+                 max_ineq: int = 0) -> None:
+        self.n, self.beta = n, np.asarray(beta, float)
+        kinds = list(kinds)
+        self.track = [i for i, k in enumerate(kinds) if k == 1]
+        self.torque = [i for i, k in enumerate(kinds) if k == 2]
+        self.soft = np.array([i for i, k in enumerate(kinds) if k == 0], int)
+        self.q2 = 2.0 * np.asarray(quad, float)[self.soft] if self.soft.size else np.zeros(0)
+        self.W = np.diag(np.asarray(weights, float))
+        self.eps, self.factory, self.max_iter = eps, factory, max_iter
+        self.max_ineq = -1
+        self.mu = MU
+        self.resize(max_ineq)
+
+    def resize(self, max_ineq: int) -> None:
+        """(Re)build the levels with room for ``max_ineq`` G rows (new workspaces)."""
+        if max_ineq == self.max_ineq:
+            return
+        self.max_ineq = max_ineq
+        levels, prior = [], []
+        for own in (self.track, self.torque):
+            if own:
+                levels.append(_Level(self.n, own, list(prior), self.beta, self.eps, self.mu,
+                                     max_ineq, self.factory, self.max_iter))
+                prior += own
+        levels.append(_Level(self.n, [], prior, self.beta, self.eps, 1.0, max_ineq,
+                             self.factory, self.max_iter))
+        self.levels = levels
+
+    def reset(self) -> None:
+        for lv in self.levels:
+            lv.backend.reset()
+
+    @property
+    def iterations(self) -> float:
+        """The levels' iterations of the last solve, summed."""
+        return float(sum(lv.backend.iterations for lv in self.levels if lv.solved))
+
+    def solve(self, A, r, lower, upper, c_dq, G, h) -> tuple[np.ndarray | None, str]:
+        """dq (n,) of the last level, or None and which level failed and why."""
+        P_dq, c = self.W, c_dq
+        if self.soft.size:  # f's soft rows: q (a dq - r)^2
+            As = A[self.soft]
+            P_dq = self.W + (As.T * self.q2) @ As
+            c = c_dq - As.T @ (self.q2 * r[self.soft])
+        rho = np.zeros(A.shape[0])
+        for lv in self.levels:
+            lv.solved = False
+        dq = None
+        for j, lv in enumerate(self.levels):
+            lv.write(A, r, lower, upper, P_dq, c, rho, G, h)
+            dq, why = lv.solve(lower, upper)
+            lv.solved = True
+            if dq is None:
+                return None, f"level {j + 1} of {len(self.levels)}: {why}"
+            if lv.own:
+                e = np.abs(A[lv.own] @ dq - r[lv.own])
+                rho[lv.own] = np.maximum(e, self.beta[lv.own]) + SLAB_TOL * (
+                    1.0 + np.abs(r[lv.own]))
+        return dq, "solved"
