@@ -129,8 +129,9 @@ class OsqpBackend(QpBackend):
     iterative = True
     hierarchy = True
 
-    settings = {"solver": "osqp", "eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True,
-                "polish_refine_iter": 5, "warm_starting": True, "max_iter": "2 x max_iter"}
+    setup_settings = {"eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True,
+                      "polish_refine_iter": 5, "warm_starting": True}
+    settings = {"solver": "osqp", **setup_settings, "max_iter": "2 x max_iter"}
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         super().__init__(problem, max_iter)
@@ -180,8 +181,7 @@ class OsqpBackend(QpBackend):
                                        m * np.arange(n + 1)), shape=(m, n))
             s = self._osqp.OSQP()
             s.setup(P_csc, p.c.copy(), A_csc, self.l.copy(), self.u.copy(), verbose=False,
-                    eps_abs=1e-6, eps_rel=1e-6, polishing=True, warm_starting=True,
-                    max_iter=2 * self.max_iter, polish_refine_iter=5)
+                    **self.setup_settings, max_iter=2 * self.max_iter)
             self.solver = s
         elif p.P_version != self._p_version:
             np.take(p.P_flat, self._pflat, out=self.Px)

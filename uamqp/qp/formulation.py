@@ -43,6 +43,7 @@ from uamqp.qp.problem import QpProblem
 BOX_TOL = 1e-9  # rad/s: accepted box violation (the answer is then projected onto the box)
 ROW_TOL = 1e-9  # relative (to 1 + |a||dq| + |r|): accepted row error of a checked answer
 POLISH_TOLS = (1e-7, 1e-4)  # rad/s, row units: active-set guesses from an iterative answer
+LEVEL_POLISH_TOLS = (1e-9, 1e-7, 1e-4)  # the same for the hierarchy's answer (1e-10 slabs)
 REFINE_TOL = 1e-9  # rad/s, row units: the active set of an exact backend's answer
 STATUS_TOL = 1e-8  # row units (m/s, kg m^2/s): a residual above this is a relaxed row
 INF = math.inf
@@ -360,7 +361,7 @@ class StepQp:
             return why
         if self._G is not None and self._g_violation(dq) > ROW_TOL:
             return "G dq <= h violated"
-        for tol in POLISH_TOLS:  # made exact on its active set (a KKT point of the one QP)
+        for tol in LEVEL_POLISH_TOLS:  # made exact on its active set (a KKT point)
             xp = self._polish(self._with_slacks(dq, A, r), A, r, lower, upper, tol)
             if xp is not None:
                 break

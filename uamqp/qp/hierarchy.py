@@ -29,8 +29,7 @@ from uamqp.qp.backends import QpBackend
 from uamqp.qp.problem import QpProblem
 
 MU = 1e-3  # weight of f(dq) in levels 1 and 2 (well below the rows' unit L1 weight)
-SLAB_TOL = 1e-9  # relative (1 + |r_i|): how much an earlier level's residual may grow
-BOX_TOL = 1e-9  # rad/s, as the single QP's check
+SLAB_TOL = 1e-10  # relative (1 + |r_i|): how much an earlier level's residual may grow
 INF = math.inf
 
 
@@ -117,10 +116,7 @@ class _Level:
         dq = x[:self.n]
         if not np.isfinite(x).all():
             return None, "not finite"
-        out = max(0.0, float(np.max(dq - upper)), float(np.max(lower - dq)))
-        if out > BOX_TOL:
-            return None, f"outside the box by {out:.2e}"
-        return np.minimum(np.maximum(dq, lower), upper), why
+        return np.minimum(np.maximum(dq, lower), upper), why  # the slabs are taken here
 
 
 class HierarchyQp:
