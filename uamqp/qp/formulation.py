@@ -23,6 +23,9 @@ last. P is constant (diagonal), so the persistent backends never refactor it.
 
 Every answer is checked: finite, in the box to ``BOX_TOL``, rows as claimed (a dq - s+ + s-
 in the row's range) to ``ROW_TOL``; the status follows from the residuals e_i = a_i dq - r_i.
+Extra rows G dq <= h can be passed per step (hard, like the box). The iterative backends
+(ProxQP, OSQP) solve the step as the hierarchy of :mod:`uamqp.qp.hierarchy` and their answer
+is polished into this QP's KKT point; ``QP_SOURCES`` names who answered (docs/qp.md).
 """
 
 from __future__ import annotations
@@ -357,21 +360,30 @@ class StepQp:
     def _hierarchy(self, A, r, lower, upper, t0: float) -> QpAnswer | str:
         """The step from the hierarchy's levels (the named backend on each), or why not."""
         dq, why = self._hier.solve(A, r, lower, upper, self._c_dq, self._G, self._h)
+        xp = None if dq is None else self._certify(dq, A, r, lower, upper)
+        if xp is None and dq is not None:  # the regularisation level, then again
+            dq, why = self._hier.finish()
+            xp = None if dq is None else self._certify(dq, A, r, lower, upper)
         if dq is None:
             return why
-        if self._G is not None and self._g_violation(dq) > ROW_TOL:
-            return "G dq <= h violated"
-        for tol in LEVEL_POLISH_TOLS:  # made exact on its active set (a KKT point)
-            xp = self._polish(self._with_slacks(dq, A, r), A, r, lower, upper, tol)
-            if xp is not None:
-                break
-        else:
+        if xp is None:
             return "the levels' answer is not on a KKT active set of the step's QP"
         dq = xp
         res = A @ dq - r
         status, why = self._status(res)
         return QpAnswer(dq, res, status, why, self.backends[0].name, time.perf_counter() - t0,
                         source=POLISH, iterations=self._hier.iterations)
+
+    def _certify(self, dq, A, r, lower, upper) -> np.ndarray | None:
+        """The one QP's optimum on the active set of the levels' answer ``dq`` (read at
+        LEVEL_POLISH_TOLS; a KKT point, G rows kept), or None."""
+        if self._G is not None and self._g_violation(dq) > ROW_TOL:
+            return None
+        for tol in LEVEL_POLISH_TOLS:
+            xp = self._polish(self._with_slacks(dq, A, r), A, r, lower, upper, tol)
+            if xp is not None:
+                return xp
+        return None
 
     def _with_slacks(self, dq: np.ndarray, A: np.ndarray, r: np.ndarray) -> np.ndarray:
         """x = [dq; s+; s-] of the one QP (solver row order) with the slacks of dq's rows:

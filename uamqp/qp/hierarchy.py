@@ -170,24 +170,38 @@ class HierarchyQp:
         return float(sum(lv.backend.iterations for lv in self.levels if lv.solved))
 
     def solve(self, A, r, lower, upper, c_dq, G, h) -> tuple[np.ndarray | None, str]:
-        """dq (n,) of the last level, or None and which level failed and why."""
+        """dq (n,) of the levels with rows (their mu f term makes it the lexicographic
+        answer where the penalty is exact), or None and which level failed and why;
+        :meth:`finish` then runs the regularisation level on the same step."""
         P_dq, c = self.W, c_dq
         if self.soft.size:  # f's soft rows: q (a dq - r)^2
             As = A[self.soft]
             P_dq = self.W + (As.T * self.q2) @ As
             c = c_dq - As.T @ (self.q2 * r[self.soft])
-        rho = np.zeros(A.shape[0])
+        self._step = (A, r, lower, upper, P_dq, c, G, h)
+        self._rho = np.zeros(A.shape[0])
         for lv in self.levels:
             lv.solved = False
-        dq = None
-        for j, lv in enumerate(self.levels):
-            lv.write(A, r, lower, upper, P_dq, c, rho, G, h)
-            dq, why = lv.solve(lower, upper)
-            lv.solved = True
+        dq = np.minimum(np.maximum(-c / np.diag(P_dq), lower), upper)  # no rows: f's box min
+        for j, lv in enumerate(self.levels[:-1]):
+            dq, why = self._level(j, lv)
             if dq is None:
-                return None, f"level {j + 1} of {len(self.levels)}: {why}"
-            if lv.own:
-                e = np.abs(A[lv.own] @ dq - r[lv.own])
-                rho[lv.own] = np.maximum(e, self.beta[lv.own]) + SLAB_TOL * (
-                    1.0 + np.abs(r[lv.own]))
+                return None, why
         return dq, "solved"
+
+    def finish(self) -> tuple[np.ndarray | None, str]:
+        """The last level (min f within every row's level residual) of the last step."""
+        return self._level(len(self.levels) - 1, self.levels[-1])
+
+    def _level(self, j: int, lv: _Level) -> tuple[np.ndarray | None, str]:
+        A, r, lower, upper, P_dq, c, G, h = self._step
+        lv.write(A, r, lower, upper, P_dq, c, self._rho, G, h)
+        dq, why = lv.solve(lower, upper)
+        lv.solved = True
+        if dq is None:
+            return None, f"level {j + 1} of {len(self.levels)}: {why}"
+        if lv.own:
+            e = np.abs(A[lv.own] @ dq - r[lv.own])
+            self._rho[lv.own] = np.maximum(e, self.beta[lv.own]) + SLAB_TOL * (
+                1.0 + np.abs(r[lv.own]))
+        return dq, why

@@ -25,7 +25,8 @@ torque_penalty             1e4        exact-penalty (L1) weight w_tau of hard/bo
                                       rows (w_track >> w_tau: tracking has priority)
 slack_regularization       1e-4       eps: slack terms w (|s| + eps s^2 / 2) (strict convexity),
                                       per row unit
-max_iter                   200        iteration cap of the iterative backends
+max_iter                   200        iteration cap of the iterative backends (per level
+                                      of their hierarchy, uamqp.qp.hierarchy; OSQP: 2 x)
 kkt_shortcut               true       KKT shortcut: take the equality-constrained solution when
                                       it is in the box with multipliers below the penalties
                                       (then it is the QP's optimum, no backend call); false:
