@@ -40,6 +40,7 @@ class QpBackend(ABC):
     warm_start = False
     iterative = False  # approximate answers: the formulation polishes them on their active set
     hierarchy = False  # solves the step as the hierarchy of uamqp.qp.hierarchy (well scaled)
+    refine = False  # its exact answer is refined on its active set (formulation.REFINE_TOL)
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         self.problem = problem
@@ -229,6 +230,7 @@ class QuadprogBackend(QpBackend):
     is filled by row copies and passed as a transposed view."""
 
     name = "quadprog"
+    refine = True  # loses up to 1.6e-6 rad/s to the 1e6 weights (spatial/hextilt_qp_line)
 
     settings = {"solver": "quadprog", "note": "dual active set, exact to round-off"}
 

@@ -425,10 +425,11 @@ class StepQp:
         x = np.asarray(x, dtype=float)
         ans = self._check(x, A, r, lower, upper) if why == "solved" else why
         if not isinstance(ans, str):
-            # an exact backend's answer refined on its own active set (a KKT solve in the
-            # free joints, well conditioned where the 1e6 weights cost DAQP / quadprog
-            # digits); kept only if it is a KKT point, counted as the backend's
-            xp = None if be.iterative else self._polish(x, A, r, lower, upper, REFINE_TOL)
+            # quadprog's answer refined on its own active set (a KKT solve in the free
+            # joints: the 1e6 weights cost it up to 1.6e-6 rad/s on the Hextilt); kept
+            # only if it is a KKT point, counted as the backend's
+            xp = (self._polish(x, A, r, lower, upper, REFINE_TOL) if be.refine and not
+                  be.iterative else None)
             if xp is not None:
                 return xp, A @ xp - r, False
             return ans[0], ans[1], False

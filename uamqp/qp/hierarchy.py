@@ -8,13 +8,14 @@ single exact-penalty QP of :mod:`uamqp.qp.formulation`, solved level by level:
     level 3  regularisation       min  f(dq) = 1/2 dq^T W dq + c^T dq + sum_soft q_i e_i^2
              (tracking and torque rows kept within their level-1 / level-2 residuals)
 
-every level subject to the viable box and G dq <= h; e_i = a_i dq - r_i, written with one
-pair of slacks per row (e_i = s+ - s-, s+- >= 0). A row of an earlier level is kept as the
-two-sided row |a_i dq - r_i| <= rho_i, rho_i = max(|e_i(dq_L)|, beta_i) + SLAB_TOL, with
-e_i(dq_L) computed at that level's own (box-projected) answer: that answer satisfies it, so
-every level is feasible by construction, whatever the backend's accuracy. The level
-objectives carry weights of order 1 (multipliers of order 1, mu = ``MU`` on f), so an
-ADMM or proximal method converges in a few iterations, where the single QP's 1e6 / 1e4
+every level subject to the viable box and G dq <= h (level 3 only where level 2's answer,
+exact where the mu f penalty is, is not certified by the caller); e_i = a_i dq - r_i,
+written with one pair of slacks per row (e_i = s+ - s-, s+- >= 0). A row of an earlier level
+is kept as the two-sided row |a_i dq - r_i| <= rho_i, rho_i = max(|e_i(dq_L)|, beta_i) +
+SLAB_TOL, with e_i(dq_L) computed at that level's own (box-projected) answer: that answer
+satisfies it, so every level is feasible by construction, whatever the backend's accuracy.
+The level objectives carry weights of order 1 (multipliers of order 1, mu = ``MU`` on f), so
+an ADMM or proximal method converges in a few iterations, where the single QP's 1e6 / 1e4
 weights next to a unit dq block needed hundreds (docs/qp.md).
 """
 
