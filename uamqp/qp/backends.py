@@ -20,6 +20,7 @@ loose "solved" never passes as a step.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 
 import numpy as np
@@ -38,10 +39,13 @@ class QpBackend(ABC):
     persistent = False
     warm_start = False
     iterative = False  # approximate answers: the formulation polishes them on their active set
+    hierarchy = False  # solves the step as the hierarchy of uamqp.qp.hierarchy (well scaled)
+    refine = False  # its exact answer is refined on its active set (formulation.REFINE_TOL)
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         self.problem = problem
         self.max_iter = max_iter
+        self.iterations = math.nan  # the last solve's iteration count (NaN: not reported)
 
     def reset(self) -> None:
         """Drop warm-start information (a new run starts); stateless backends keep none."""
@@ -49,7 +53,7 @@ class QpBackend(ABC):
 
     @abstractmethod
     def solve(self) -> tuple[np.ndarray | None, str]:
-        """Solve the current numbers of ``self.problem``."""
+        """Solve the current numbers of ``self.problem``; sets :attr:`iterations`."""
 
 
 class ProxQpBackend(QpBackend):
@@ -60,6 +64,7 @@ class ProxQpBackend(QpBackend):
     persistent = True
     warm_start = True
     iterative = True
+    hierarchy = True
 
     settings = {"solver": "proxsuite.proxqp.dense", "eps_abs": 1e-12, "eps_rel": 0.0,
                 "eps_primal_inf": 1e-12, "eps_dual_inf": 1e-12, "warm_start": True}
@@ -107,6 +112,7 @@ class ProxQpBackend(QpBackend):
         qp = self.qp
         qp.solve()
         res = qp.results
+        self.iterations = float(res.info.iter)
         status = res.info.status
         if status != self._solved:  # the iterate, for the formulation's polish to try
             return res.x.copy(), str(status).rsplit(".", 1)[-1]
@@ -122,9 +128,11 @@ class OsqpBackend(QpBackend):
     persistent = True
     warm_start = True
     iterative = True
+    hierarchy = True
 
-    settings = {"solver": "osqp", "eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True,
-                "polish_refine_iter": 5, "warm_starting": True, "max_iter": "2 x max_iter"}
+    setup_settings = {"eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True,
+                      "polish_refine_iter": 5, "warm_starting": True}
+    settings = {"solver": "osqp", **setup_settings, "max_iter": "2 x max_iter"}
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         super().__init__(problem, max_iter)
@@ -174,8 +182,7 @@ class OsqpBackend(QpBackend):
                                        m * np.arange(n + 1)), shape=(m, n))
             s = self._osqp.OSQP()
             s.setup(P_csc, p.c.copy(), A_csc, self.l.copy(), self.u.copy(), verbose=False,
-                    eps_abs=1e-6, eps_rel=1e-6, polishing=True, warm_starting=True,
-                    max_iter=2 * self.max_iter, polish_refine_iter=5)
+                    **self.setup_settings, max_iter=2 * self.max_iter)
             self.solver = s
         elif p.P_version != self._p_version:
             np.take(p.P_flat, self._pflat, out=self.Px)
@@ -184,6 +191,7 @@ class OsqpBackend(QpBackend):
             self.solver.update(Ax=self.Ax, q=p.c, l=self.l, u=self.u)
         self._p_version = p.P_version
         res = self.solver.solve(raise_error=False)  # statuses are checked, not raised
+        self.iterations = float(res.info.iter)
         if res.info.status_val != self._solved:  # the iterate, for the polish to try
             return (None if res.x is None else np.array(res.x)), str(res.info.status)
         return np.array(res.x), "solved"
@@ -208,7 +216,9 @@ class DaqpBackend(QpBackend):
 
     def solve(self):
         p = self.problem
-        x, _, flag, _ = self._solve(p.P, p.c, p.Ad, p.bu, p.bl, self.sense, primal_tol=1e-10)
+        x, _, flag, info = self._solve(p.P, p.c, p.Ad, p.bu, p.bl, self.sense,
+                                       primal_tol=1e-10)
+        self.iterations = float(info["iterations"])
         if flag != 1:
             return None, f"exitflag {flag}"
         return x, "solved"
@@ -220,6 +230,7 @@ class QuadprogBackend(QpBackend):
     is filled by row copies and passed as a transposed view."""
 
     name = "quadprog"
+    refine = True  # loses up to 1.6e-6 rad/s to the 1e6 weights (spatial/hextilt_qp_line)
 
     settings = {"solver": "quadprog", "note": "dual active set, exact to round-off"}
 
@@ -253,11 +264,13 @@ class QuadprogBackend(QpBackend):
         np.maximum(p.lower, -_BIG, out=self.bq[o:o + n])  # quadprog needs finite bounds
         np.negative(np.minimum(p.upper, _BIG), out=self.bq[o + n:])
         np.negative(p.c, out=self.a)
+        self.iterations = math.nan
         try:
-            x = self._solve(p.P, self.a, self.Cq, self.bq, me)[0]
+            out = self._solve(p.P, self.a, self.Cq, self.bq, me)
         except ValueError as e:  # "constraints are inconsistent, no solution"
             return None, str(e)
-        return x, "solved"
+        self.iterations = float(out[3][0])
+        return out[0], "solved"
 
 
 class QpsolversBackend(QpBackend):

@@ -23,6 +23,9 @@ last. P is constant (diagonal), so the persistent backends never refactor it.
 
 Every answer is checked: finite, in the box to ``BOX_TOL``, rows as claimed (a dq - s+ + s-
 in the row's range) to ``ROW_TOL``; the status follows from the residuals e_i = a_i dq - r_i.
+Extra rows G dq <= h can be passed per step (hard, like the box). The iterative backends
+(ProxQP, OSQP) solve the step as the hierarchy of :mod:`uamqp.qp.hierarchy` and their answer
+is polished into this QP's KKT point; ``QP_SOURCES`` names who answered (docs/qp.md).
 """
 
 from __future__ import annotations
@@ -36,14 +39,22 @@ import numpy as np
 from scipy.linalg import lapack
 
 from uamqp.core.result import StepStatus
+from uamqp.errors import ParameterError
 from uamqp.qp.backends import QpBackend
 from uamqp.qp.problem import QpProblem
 
 BOX_TOL = 1e-9  # rad/s: accepted box violation (the answer is then projected onto the box)
 ROW_TOL = 1e-9  # relative (to 1 + |a||dq| + |r|): accepted row error of a checked answer
 POLISH_TOLS = (1e-7, 1e-4)  # rad/s, row units: active-set guesses from an iterative answer
+LEVEL_POLISH_TOLS = (1e-9, 1e-7, 1e-4)  # the same for the hierarchy's answer (1e-10 slabs)
+REFINE_TOL = 1e-9  # rad/s, row units: the active set of an exact backend's answer
 STATUS_TOL = 1e-8  # row units (m/s, kg m^2/s): a residual above this is a relaxed row
 INF = math.inf
+QP_SOURCES = ("shortcut", "backend", "polish", "fallback")
+"""Who answered a step (``QpAnswer.source`` and a QP step's ``info["qp_source"]`` index this):
+the KKT shortcut (no backend called), the named backend's own checked answer, its iterate
+polished on its active set, or another backend of the chain (directly or polished)."""
+SHORTCUT, BACKEND, POLISH, FALLBACK = range(4)
 
 
 @dataclass(frozen=True)
@@ -68,7 +79,10 @@ class QpAnswer:
     """What one solve gives: ``dq`` (n,) (None if failed), ``residual`` (m,) = A dq - r in the
     caller's row order, ``status``, ``reason`` (why not optimal / why failed), ``backend``
     (the name of the one that answered, ``kkt`` for the equality shortcut), ``solve_time_s``,
-    ``shortcut`` (the KKT shortcut gave the answer, no backend was called)."""
+    ``shortcut`` (the KKT shortcut gave the answer, no backend was called), ``source`` (an
+    index into :data:`QP_SOURCES`; -1 if no backend answered) and ``iterations`` (the first, named
+    backend's iteration count on this step, also when it failed and another answered; NaN
+    if the shortcut answered or the backend reports none)."""
 
     dq: np.ndarray | None
     residual: np.ndarray
@@ -77,6 +91,8 @@ class QpAnswer:
     backend: str
     solve_time_s: float
     shortcut: bool = False
+    source: int = SHORTCUT
+    iterations: float = math.nan
 
 
 BackendFactory = Callable[[QpProblem, int], QpBackend]
@@ -108,8 +124,9 @@ def torque_axes_on(options, axes: Sequence[str]) -> list[str]:
 
 
 def backend_chain(primary: BackendFactory, fallback: bool = True) -> list[BackendFactory]:
-    """``primary``, then (if ``fallback``) one exact dense active-set backend of another
-    kind (DAQP, else quadprog) for the steps whose answer fails the check."""
+    """``primary``, then (if ``fallback``) the exact dense active-set backends of another
+    kind (DAQP, then quadprog) for the steps whose answer fails the check (their answers
+    are counted as ``fallback``, never as the primary's)."""
     chain = [primary]
     if not fallback:
         return chain
@@ -120,7 +137,6 @@ def backend_chain(primary: BackendFactory, fallback: bool = True) -> list[Backen
     for cls, mod in ((DaqpBackend, "daqp"), (QuadprogBackend, "quadprog")):
         if primary is not cls and importlib.util.find_spec(mod) is not None:
             chain.append(cls)
-            break
     return chain
 
 
@@ -131,28 +147,31 @@ class StepQp:
         n: arm DOF; rows: the m rows in the caller's order; weights: (n,) diag(W) > 0;
         backends: factories ``(problem, max_iter) -> QpBackend``, tried in order until one
             gives a checked answer; max_iter: iteration cap; eps: slack regularisation
-            (per row unit, times w_i).
+            (per row unit, times w_i); max_ineq: room for general inequality rows
+            ``G dq <= h`` passed per step (:meth:`solve`); more rows than that rebuild the
+            problem (and the persistent workspaces) once, with room for them.
     """
 
     def __init__(self, n: int, rows: Sequence[Row], weights: Sequence[float],
                  backends: Sequence[BackendFactory], max_iter: int = 200,
-                 eps: float = 1e-4, shortcut: bool = True) -> None:
+                 eps: float = 1e-4, shortcut: bool = True, max_ineq: int = 0) -> None:
         self.n, self.rows = n, tuple(rows)
         m = self.m = len(self.rows)
         eq = [i for i, r in enumerate(self.rows) if r.mode != "bounded" or r.beta == 0.0]
         ineq = [i for i in range(m) if i not in eq]
         self.order = np.array(eq + ineq, dtype=int)  # solver row -> caller row
         self._perm = None if list(self.order) == list(range(m)) else self.order
-        N = n + 2 * m
-        self.problem = p = QpProblem(N, len(eq), len(ineq))
-        self._fill_constants(np.asarray(weights, float), eps)
+        self._factories, self._max_iter = tuple(backends), max_iter
+        self._n_eq, self._n_bnd = len(eq), len(ineq)
+        self._build(np.asarray(weights, float), eps, max_ineq)
         self.beta = np.array([self.rows[i].beta for i in self.order])
-        self.backends = [f(p, max_iter) for f in backends]
         self._wdq = np.asarray(weights, float)
         self._w_col = self._wdq[:, None]
         self._w_unit = bool(np.all(self._wdq == 1.0))
         self.shortcut = shortcut
         self._eps = eps
+        self._G: np.ndarray | None = None
+        self._h: np.ndarray | None = None
         kinds = [(r.mode == "soft", r.mode == "bounded" and r.beta > 0.0) for r in self.rows]
         self._eq = np.array([i for i, (so, bo) in enumerate(kinds) if not (so or bo)], int)
         self._soft = np.array([i for i, (so, _) in enumerate(kinds) if so], int)
@@ -166,6 +185,25 @@ class StepQp:
                         else 0 for r in self.rows]
         self._all_eq = self._eq.size == m and list(self._eq) == list(range(m))
         self._l1_eq_list = self._l1_eq.tolist()
+        self._hier = None  # the iterative backends solve the hierarchy (uamqp.qp.hierarchy)
+        if getattr(backends[0], "hierarchy", False):
+            from uamqp.qp.hierarchy import HierarchyQp
+
+            self._hier = HierarchyQp(n, self._beta_c, self._kind_c,
+                                     [r.quad for r in self.rows], self._wdq, eps, backends[0],
+                                     max_iter, max_ineq)
+
+    def _build(self, w: np.ndarray, eps: float, max_ineq: int) -> None:
+        """The fixed-size problem (room for ``max_ineq`` rows G dq <= h after the bounded
+        rows; unused ones are 0 <= inf) and one workspace per backend."""
+        self.max_ineq = max_ineq
+        self.problem = p = QpProblem(self.n + 2 * self.m, self._n_eq, self._n_bnd + max_ineq)
+        self._fill_constants(w, eps)
+        o = self._n_bnd
+        p.l[o:] = -INF
+        p.u[o:] = INF
+        self._g_rows = 0  # rows of G written at the last step
+        self.backends = [f(p, self._max_iter) for f in self._factories]
 
     def _fill_constants(self, w: np.ndarray, eps: float) -> None:
         p, n, m = self.problem, self.n, self.m
@@ -185,21 +223,34 @@ class StepQp:
     def reset(self) -> None:
         for be in self.backends:
             be.reset()
+        if self._hier is not None:
+            self._hier.reset()
 
     def set_step(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                 c_dq: np.ndarray | None) -> None:
+                 c_dq: np.ndarray | None, G: np.ndarray | None = None,
+                 h: np.ndarray | None = None) -> None:
         """Write the step's numbers: rows A (m, n) and r (m,) in the caller's order, the box
-        (n,) rad/s, the dq part of the linear term c = -W dq_0 (None: zero)."""
+        (n,) rad/s, the dq part of the linear term c = -W dq_0 (None: zero), the general
+        inequality rows G (k, n) dq <= h (k,) (None: none; k <= ``max_ineq``)."""
         p, n, m = self.problem, self.n, self.m
         if self._perm is not None:
             A, r = A[self._perm], r[self._perm]
-        p.Ad[:, :n] = A
         me, N = p.m_eq, p.n
+        p.Ad[:m, :n] = A
         p.b[:] = r[:me]
         p.bl[N:N + me] = r[:me]  # b lives in both packed halves (QpProblem)
         if m > me:
-            p.u[:] = r[me:] + self.beta[me:]
-            p.l[:] = r[me:] - self.beta[me:]
+            p.u[:m - me] = r[me:] + self.beta[me:]
+            p.l[:m - me] = r[me:] - self.beta[me:]
+        k = 0 if G is None else G.shape[0]
+        if k or self._g_rows:
+            o = m - me  # the G rows follow the bounded rows in C
+            p.C[o:o + self._g_rows, :n] = 0.0  # last step's rows, now unused
+            p.u[o:o + self._g_rows] = INF
+            if k:
+                p.C[o:o + k, :n] = G
+                p.u[o:o + k] = h
+            self._g_rows = k
         p.upper[:n] = upper
         p.lower[:n] = lower
         p.c[:n] = 0.0 if c_dq is None else c_dq
@@ -248,14 +299,25 @@ class StepQp:
                 return None
         if self._bnd.size and np.any(np.abs(A[self._bnd] @ x - r[self._bnd]) > self._beta_b):
             return None
+        if self._G is not None and np.any(self._G @ x > self._h):  # inactive rows: mu = 0
+            return None
         return x
 
     def solve(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-              c_dq: np.ndarray | None = None) -> QpAnswer:
+              c_dq: np.ndarray | None = None, G: np.ndarray | None = None,
+              h: np.ndarray | None = None) -> QpAnswer:
         """Solve the step: rows A (m, n), r (m,) in the caller's order, box (n,) rad/s, the
-        dq part of the linear term c = -W dq_0 (None: zero). The KKT shortcut first (if on);
-        the problem arrays are written (:meth:`set_step`) only when a backend is needed."""
+        dq part of the linear term c = -W dq_0 (None: zero), and general inequality rows
+        G (k, n) dq <= h (k,) (row units of the caller, e.g. rad/s or m/s), kept as hard as
+        the box: where they bind, the tracking and torque rows relax, never them. The KKT
+        shortcut first (if on); the problem arrays are written (:meth:`set_step`) only when
+        a backend is needed.
+
+        Raises:
+            ParameterError: G and h not of shapes (k, n) and (k,), or not finite.
+        """
         t0 = time.perf_counter()
+        self._G, self._h = self._inequalities(G, h)
         if c_dq is None:
             self._c_dq[:] = 0.0
         else:
@@ -265,37 +327,117 @@ class StepQp:
             if x is not None:  # every row but the soft ones holds by construction: optimal
                 return QpAnswer(x, A @ x - r, StepStatus.OPTIMAL, "", "kkt",
                                 time.perf_counter() - t0, True)
-        self.set_step(A, r, lower, upper, self._c_dq)
         reasons = []
-        for be in self.backends:
+        iterations = math.nan
+        first = 0
+        if self._hier is not None:
+            ans = self._hierarchy(A, r, lower, upper, t0)
+            if not isinstance(ans, str):
+                return ans
+            reasons.append(f"{self.backends[0].name}: {ans}")
+            iterations, first = self._hier.iterations, 1
+        self.set_step(A, r, lower, upper, self._c_dq, self._G, self._h)
+        for k, be in enumerate(self.backends):
+            if k < first:
+                continue
             ans = self._answer(be, A, r, lower, upper)
+            if k == 0:
+                iterations = be.iterations
             if isinstance(ans, str):
                 reasons.append(f"{be.name}: {ans}")
                 continue
-            dq, res = ans
+            dq, res, polished = ans
             status, why = self._status(res)
             if reasons:
                 why = "; ".join(reasons + ([why] if why else []))
-            return QpAnswer(dq, res, status, why, be.name, time.perf_counter() - t0)
+            source = FALLBACK if k else POLISH if polished else BACKEND
+            return QpAnswer(dq, res, status, why, be.name, time.perf_counter() - t0,
+                            source=source, iterations=iterations)
         return QpAnswer(None, np.full(self.m, np.nan), StepStatus.FAILED,
                         "no backend gave a checked answer: " + "; ".join(reasons), "",
-                        time.perf_counter() - t0)
+                        time.perf_counter() - t0, source=-1, iterations=iterations)
+
+    def _hierarchy(self, A, r, lower, upper, t0: float) -> QpAnswer | str:
+        """The step from the hierarchy's levels (the named backend on each), or why not."""
+        dq, why = self._hier.solve(A, r, lower, upper, self._c_dq, self._G, self._h)
+        xp = None if dq is None else self._certify(dq, A, r, lower, upper)
+        if xp is None and dq is not None:  # the regularisation level, then again
+            dq, why = self._hier.finish()
+            xp = None if dq is None else self._certify(dq, A, r, lower, upper)
+        if dq is None:
+            return why
+        if xp is None:
+            return "the levels' answer is not on a KKT active set of the step's QP"
+        dq = xp
+        res = A @ dq - r
+        status, why = self._status(res)
+        return QpAnswer(dq, res, status, why, self.backends[0].name, time.perf_counter() - t0,
+                        source=POLISH, iterations=self._hier.iterations)
+
+    def _certify(self, dq, A, r, lower, upper) -> np.ndarray | None:
+        """The one QP's optimum on the active set of the levels' answer ``dq`` (read at
+        LEVEL_POLISH_TOLS; a KKT point, G rows kept), or None."""
+        if self._G is not None and self._g_violation(dq) > ROW_TOL:
+            return None
+        for tol in LEVEL_POLISH_TOLS:
+            xp = self._polish(self._with_slacks(dq, A, r), A, r, lower, upper, tol)
+            if xp is not None:
+                return xp
+        return None
+
+    def _with_slacks(self, dq: np.ndarray, A: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """x = [dq; s+; s-] of the one QP (solver row order) with the slacks of dq's rows:
+        the violation beyond +-beta, split by sign."""
+        e = A @ dq - r
+        beta = np.asarray(self._beta_c)
+        s = np.sign(e) * np.maximum(np.abs(e) - beta, 0.0)
+        s = s[self.order]
+        return np.concatenate((dq, np.maximum(s, 0.0), np.maximum(-s, 0.0)))
+
+    def _inequalities(self, G, h) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """G, h checked (None or k = 0: none); room made for k rows if there is none."""
+        if G is None and h is None:
+            return None, None
+        G = np.atleast_2d(np.asarray(G, dtype=float)) if G is not None else None
+        h = np.atleast_1d(np.asarray(h, dtype=float)) if h is not None else None
+        if G is None or h is None or G.shape != (h.size, self.n):
+            raise ParameterError("qp.G, qp.h", (None if G is None else G.shape,
+                                                None if h is None else h.shape),
+                                 f"G of shape (k, {self.n}) and h of shape (k,), both or none")
+        if not (np.isfinite(G).all() and not np.isnan(h).any()):
+            raise ParameterError("qp.G, qp.h", "non-finite entries",
+                                 "finite G and h (h may be +inf for an unused row)")
+        if h.size == 0:
+            return None, None
+        if h.size > self.max_ineq:  # once: a larger fixed-size problem, new workspaces
+            self._build(self._wdq, self._eps, h.size)
+            if self._hier is not None:
+                self._hier.resize(h.size)
+        return G, h
 
     def _answer(self, be: QpBackend, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
-                upper: np.ndarray) -> tuple[np.ndarray, np.ndarray] | str:
-        """(dq, residual) from backend ``be`` (checked; an iterative backend's inexact
-        answer polished on its active set), or why not."""
+                upper: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool] | str:
+        """(dq, residual, polished) from backend ``be`` (checked; an iterative backend's
+        inexact answer polished on its active set), or why not."""
         x, why = be.solve()
         if x is None:
             return why
         x = np.asarray(x, dtype=float)
         ans = self._check(x, A, r, lower, upper) if why == "solved" else why
-        if (isinstance(ans, str) and be.iterative and x.shape == (self.problem.n,)
-                and np.isfinite(x).all()):
+        if not isinstance(ans, str):
+            # quadprog's answer refined on its own active set (a KKT solve in the free
+            # joints: the 1e6 weights cost it up to 1.6e-6 rad/s on the Hextilt); kept
+            # only if it is a KKT point, counted as the backend's
+            xp = (self._polish(x, A, r, lower, upper, REFINE_TOL) if be.refine and not
+                  be.iterative else None)
+            if xp is not None:
+                return xp, A @ xp - r, False
+            return ans[0], ans[1], False
+        if be.iterative and x.shape == (self.problem.n,) and np.isfinite(x).all():
             for tol in POLISH_TOLS:  # exact on the answer's active set, if it is one
                 xp = self._polish(x, A, r, lower, upper, tol)
                 if xp is not None:
-                    return xp, A @ xp - r
+                    return xp, A @ xp - r, True
         return ans
 
     def _polish(self, x: np.ndarray, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
@@ -317,6 +459,12 @@ class StepQp:
         sl = np.empty(m)
         sl[self.order] = x[n:n + m] - x[n + m:]
         H, g, held, t, kind, relaxed, inactive = self._active_rows(A @ dq - r, sl, A, r, tol)
+        if self._G is not None:  # rows G dq <= h within tol of h held there (kind +1)
+            A = np.vstack((A, self._G))
+            for j in np.flatnonzero(self._G @ dq >= self._h - tol).tolist():
+                held.append(m + j)
+                t.append(float(self._h[j]))
+                kind.append(1)
         lo_fix = dq <= lower + tol
         hi_fix = dq >= upper - tol
         fixed = lo_fix | hi_fix
@@ -382,14 +530,18 @@ class StepQp:
         tol = 1e-9
         if not (np.isfinite(x).all() and np.all(x >= lower) and np.all(x <= upper)):
             return False
+        m = self.m
         for li, i, k in zip(lam.tolist(), held, kind):
-            w = self.rows[i].l1
+            w = self.rows[i].l1 if i < m else INF  # G rows are hard
             if abs(li) > w or (k > 0 and li > 0.0) or (k < 0 and li < 0.0):
                 return False
         nu = H @ x + g - (A[held].T @ lam if held else 0.0)  # bound multipliers
         scale = tol * (1.0 + float(np.abs(g).max()))
         if np.any(nu[lo_fix] < -scale) or np.any(nu[hi_fix] > scale):
             return False
+        if self._G is not None and self._g_violation(x) > ROW_TOL:
+            return False
+        A = A[:m]  # without the G rows
         e = A @ x - r
         for i, sig in relaxed:
             if sig * e[i] < self.rows[i].beta:  # must violate on the side assumed
@@ -413,6 +565,10 @@ class StepQp:
         if out > BOX_TOL:
             return f"outside the box by {out:.2e}"
         dq = np.minimum(np.maximum(x[:n], lower), upper) if out > 0.0 else x[:n].copy()
+        if self._G is not None:
+            g_out = self._g_violation(dq)
+            if g_out > ROW_TOL:
+                return f"G dq <= h violated (relative {g_out:.2e})"
         if not m:
             return dq, np.zeros(0)
         res = A @ dq - r
@@ -432,6 +588,12 @@ class StepQp:
         if worst > ROW_TOL:
             return f"rows not as claimed (relative error {worst:.2e})"
         return dq, res
+
+    def _g_violation(self, dq: np.ndarray) -> float:
+        """Largest (G dq - h)_+ relative to 1 + max |h| (finite entries)."""
+        h = self._h
+        hf = np.abs(h[np.isfinite(h)])
+        return float(max(0.0, np.max(self._G @ dq - h))) / (1.0 + (hf.max() if hf.size else 0.0))
 
     def _status(self, res: np.ndarray) -> tuple[StepStatus, str]:
         """From the residuals (m,): tracking relaxed beats torque relaxed beats optimal."""
