@@ -18,7 +18,7 @@ the pip command that adds it.
 from __future__ import annotations
 
 import importlib.util
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -196,7 +196,8 @@ def options_for(name: str, own_name: str, own_options: Mapping[str, Any]) -> dic
 
 
 def make_method(name: str, robot: RobotModel, task: TaskSpec | None = None,
-                dt_s: float = 1e-3, options: Mapping[str, Any] | None = None) -> IkMethod:
+                dt_s: float = 1e-3, options: Mapping[str, Any] | None = None,
+                row_limits: Sequence[Any] = ()) -> IkMethod:
     """A method by name for ``robot`` and ``task`` at control step ``dt_s``.
 
     Args:
@@ -207,6 +208,8 @@ def make_method(name: str, robot: RobotModel, task: TaskSpec | None = None,
             axis the base has).
         dt_s: control step, s.
         options: the scenario's ``method.options`` (docs/qp.md for the QP's).
+        row_limits: limit objects whose rows G dq <= h a QP method adds to its step (the
+            collision dampers of :class:`~uamqp.qp.collision.CollisionLimit`); QP methods only.
 
     Raises:
         SolverNotFoundError: unknown or uninstalled name (with the install hint).
@@ -222,4 +225,10 @@ def make_method(name: str, robot: RobotModel, task: TaskSpec | None = None,
     for key, value in opts.items():
         if key not in e.option_keys:
             check_method_options(name, {key: value}, robot.n)
-    return e.factory(robot, task or TaskSpec.default_for(robot.base), float(dt_s), opts)
+    task = task or TaskSpec.default_for(robot.base)
+    if not row_limits:
+        return e.factory(robot, task, float(dt_s), opts)
+    if e.kind != "qp":
+        raise ParameterError("collision", f"{len(row_limits)} limit object(s)",
+                             f"a qp-<backend> method: {name!r} takes no inequality rows")
+    return e.factory(robot, task, float(dt_s), opts, row_limits=tuple(row_limits))

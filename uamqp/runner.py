@@ -11,7 +11,7 @@ validation simulator.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,7 +21,7 @@ from uamqp.core.methods import IkMethod
 from uamqp.core.planner import Plan, plan_open_loop
 from uamqp.core.result import StepStatus
 from uamqp.core.tasks import TaskSpec
-from uamqp.errors import DivergenceError
+from uamqp.errors import DivergenceError, ParameterError
 from uamqp.methods import METHODS, check_method_mode, make_method, options_for
 from uamqp.payload import Payload
 from uamqp.provenance import json_safe, machine, package_versions
@@ -234,7 +234,36 @@ def make_method_for(scenario: Scenario, name: str, robot: RobotModel, task: Task
     entry = METHODS.get(name)
     if entry is not None and "singular_condition" in entry.option_keys:
         run_opts.setdefault("singular_condition", scenario.method.singular_condition)
-    return make_method(name, robot, task, scenario.ik.dt_s, run_opts), opts
+    if entry is not None and entry.kind == "qp":
+        run_opts = _resolve_auto_tau_max(scenario, robot, run_opts)
+    limits = ()
+    if scenario.collision is not None and entry is not None and entry.kind == "qp":
+        q0 = robot.configuration(scenario.initial_theta(robot))
+        limits = (scenario.collision.build(robot, q0),)
+    return make_method(name, robot, task, scenario.ik.dt_s, run_opts, row_limits=limits), opts
+
+
+def _resolve_auto_tau_max(scenario: Scenario, robot: RobotModel, opts: dict[str, Any]
+                          ) -> dict[str, Any]:
+    """``tau_max_Nm: auto`` (whole or per axis) replaced by the rotors' torque margin at
+    hover (:func:`uamqp.qp.actuators.reaction_torque_bound`, from
+    ``validation.actuators.rotors``); ``opts`` unchanged without ``auto``."""
+    from uamqp.qp.actuators import reaction_torque_bound, resolve_tau_max
+    from uamqp.qp.options import QpOptions
+
+    tau = opts.get("tau_max_Nm")
+    if not (tau == "auto" or (isinstance(tau, Mapping) and "auto" in tau.values())):
+        return opts
+    act = scenario.validation.actuators
+    if act is None or act.rotors is None:
+        raise ParameterError("method.options.tau_max_Nm", "auto",
+                             "a number (N m), or auto with validation.actuators.rotors (the "
+                             "rotor geometry and thrust whose torque margin it is)")
+    margin = reaction_torque_bound(act.rotors.rotor_set(), robot.total_mass_kg,
+                                   robot.gravity_mps2)
+    resolved = resolve_tau_max(QpOptions.from_mapping(opts, robot.n), margin).tau_max_Nm
+    return {**opts, "tau_max_Nm": dict(resolved) if isinstance(resolved, Mapping)
+            else resolved}
 
 
 def _report(progress: Progress | None, phase: str) -> Callable[[float], None] | None:

@@ -81,8 +81,14 @@ class CollisionLimit:
         gamma = self.xi * dt / (self.d_i - self.d_s)
         return (gamma if gamma < 1.0 else 1.0) / dt
 
-    def compute_qp_inequalities(self, state: RobotState, rows: CoreRows, dt: float
-                                ) -> CollisionRows | None:
+    def reset(self) -> None:
+        """Nothing kept between steps (the dampers read the state only)."""
+
+    def commit(self, dq: np.ndarray) -> None:
+        """Nothing kept between steps."""
+
+    def compute_qp_inequalities(self, state: RobotState, rows: CoreRows, dt: float,
+                                torque_rhs: np.ndarray | None = None) -> CollisionRows | None:
         """The rows ``G dq <= h`` for the pairs within d_i at ``state`` (module docstring),
         or None when no pair is within it.
 

@@ -5,6 +5,9 @@ Per step, from :class:`~uamqp.core.rows.CoreRows` at the state:
     tracking   J* dq = v_task - drift                     exact penalty w_track   (Eqs. 25-26)
     torque     f_a dq = b_a per UAV body axis a           hard / soft / bounded / off (Eq. 34)
     limits     the viable box of uamqp.qp.viability (position, velocity, acceleration)
+    rows       G dq <= h of the limit objects (hard, like the box): joint effort and
+               reaction-torque rate (uamqp.qp.actuators, from the options), collision
+               dampers (uamqp.qp.collision, given by the caller)
     objective  1/2 (dq - dq_0)^T W (dq - dq_0),  dq_0 = -k (q - q_rest)             (Eqs. 5, 7)
 
 solved by :class:`~uamqp.qp.formulation.StepQp`.
@@ -26,6 +29,7 @@ from uamqp.core.methods import IkMethod, row_residuals
 from uamqp.core.result import StepResult, StepStatus
 from uamqp.core.rows import CoreRows, RowBuilder
 from uamqp.core.tasks import TaskSpec
+from uamqp.qp.actuators import JointTorqueLimit, TorqueRateLimit
 from uamqp.qp.formulation import (
     FALLBACK,
     StepQp,
@@ -45,14 +49,17 @@ class QpMethod(IkMethod):
     Args:
         robot, task, dt_s: as every core method; options: validated :class:`QpOptions`
         (per-axis torque modes over ``task.zero_torque_axes``); backend: a factory
-        ``(problem, max_iter) -> QpBackend``; name: the registry name.
+        ``(problem, max_iter) -> QpBackend``; name: the registry name; row_limits: more
+        limit objects (e.g. :class:`~uamqp.qp.collision.CollisionLimit`), each with
+        ``compute_qp_inequalities(state, rows, dt, torque_rhs=None) -> (G, h) | None``,
+        ``reset()`` and ``commit(dq)``; the options add the actuator limits.
     """
 
     uses_torque_rows = True
     option_keys = frozenset(f.name for f in fields(QpOptions))
 
     def __init__(self, robot: RobotModel, task: TaskSpec, dt_s: float, options: QpOptions,
-                 backend, name: str, fallback: bool = True) -> None:
+                 backend, name: str, fallback: bool = True, row_limits=()) -> None:
         super().__init__(robot, task, dt_s)
         n = self.n
         self.name, self.options = name, options
@@ -79,6 +86,16 @@ class QpMethod(IkMethod):
         self.rows: CoreRows | None = None
         self._info_keys = ([f"track_{k}" for k in task.ee_row_names]
                            + [f"torque_{k}" for k in task.zero_torque_axes])
+        self.row_limits = list(row_limits) + self._actuator_limits(options)
+        self._ineq: list[tuple[Any, Any]] = []  # (limit, its rows) of the step
+
+    def _actuator_limits(self, options: QpOptions) -> list:
+        out: list = []
+        if options.joint_effort_limits:
+            out.append(JointTorqueLimit(self.robot))
+        if options.tau_rate_max_Nm_s is not None:
+            out.append(TorqueRateLimit(options.tau_rate_max_Nm_s))
+        return out
 
     def reset(self) -> None:
         self.dq_prev[:] = 0.0  # every run starts at rest
@@ -86,10 +103,41 @@ class QpMethod(IkMethod):
         self._q_rest = (None if self.options.rest_q_rad is None
                         else np.array(self.options.rest_q_rad, dtype=float))
         self.qp.reset()
+        for lim in self.row_limits:
+            lim.reset()
 
     def commit(self, dq: np.ndarray) -> None:
         self.dq_prev[:] = dq
         self._dq_prev = self.dq_prev.tolist()
+        for lim in self.row_limits:
+            lim.commit(dq)
+
+    def _inequalities(self, state: RobotState, rows: CoreRows, b_tau: np.ndarray
+                      ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The stacked rows G dq <= h of every limit object this step (None: none)."""
+        self._ineq = []
+        for lim in self.row_limits:
+            got = lim.compute_qp_inequalities(state, rows, self.dt_s, torque_rhs=b_tau)
+            if got is not None:
+                self._ineq.append((lim, got))
+        if not self._ineq:
+            return None, None
+        Gs = [g.G if hasattr(g, "G") else g[0] for _, g in self._ineq]
+        hs = [g.h if hasattr(g, "h") else g[1] for _, g in self._ineq]
+        return np.vstack(Gs), np.concatenate(hs)
+
+    def _binding(self, dq: np.ndarray, tol: float = 1e-7) -> list[str]:
+        """The limit rows that hold with equality at ``dq``: collision pairs by name, the
+        actuator limits by kind (``joint torque``, ``torque rate``)."""
+        names: list[str] = []
+        for lim, got in self._ineq:
+            if hasattr(got, "active"):
+                names += [f"collision {p}" for p in got.active(dq, tol)]
+            elif np.any(got[0] @ dq - got[1] >= -tol):
+                names.append("joint torque" if isinstance(lim, JointTorqueLimit)
+                             else "torque rate" if isinstance(lim, TorqueRateLimit)
+                             else type(lim).__name__)
+        return names
 
     def _posture(self, theta: np.ndarray) -> np.ndarray | None:
         """c = -W dq_0, dq_0 = -k (q - q_rest) (Eq. 7), or None without a posture term."""
@@ -124,8 +172,14 @@ class QpMethod(IkMethod):
             out.info.update(qp_shortcut=0.0, qp_fallback=0.0, qp_source=math.nan,
                             qp_iterations=math.nan)
             return out
-        ans = self.qp.solve(A, r, self.lower, self.upper, c)
+        G, h_ineq = (self._inequalities(state, rows, rhs[self.task.n_ee:])
+                     if self.row_limits else (None, None))
+        ans = self.qp.solve(A, r, self.lower, self.upper, c, G, h_ineq)
         reason = ans.reason if ans.dq is None else ""
+        if G is not None and ans.dq is not None and ans.status in (
+                StepStatus.TRACKING_RELAXED, StepStatus.TORQUE_RELAXED):
+            held = self._binding(ans.dq)
+            reason = f"{ans.status.value}: {', '.join(held)}" if held else ""
         out = self._result(rows, ans.dq, rhs, ans.status, reason, t0, t1, ans.solve_time_s,
                            ans.residual if self._all_rows and ans.dq is not None else None)
         out.info["qp_shortcut"] = float(ans.shortcut)
@@ -156,8 +210,8 @@ class QpMethod(IkMethod):
 def qp_factory(backend, name: str):
     """The registry factory of ``qp-<backend>``: ``backend`` is ``(problem, max_iter) ->
     QpBackend``."""
-    def make(robot: RobotModel, task: TaskSpec, dt_s: float, opts: Mapping[str, Any]
-             ) -> QpMethod:
+    def make(robot: RobotModel, task: TaskSpec, dt_s: float, opts: Mapping[str, Any],
+             row_limits=()) -> QpMethod:
         return QpMethod(robot, task, dt_s, QpOptions.from_mapping(opts, robot.n),
-                            backend, name)
+                        backend, name, row_limits=row_limits)
     return make

@@ -32,6 +32,11 @@ kkt_shortcut               true       KKT shortcut: take the equality-constraine
                                       it is in the box with multipliers below the penalties
                                       (then it is the QP's optimum, no backend call); false:
                                       the backend solves every step
+joint_effort_limits        false      |tau_j| <= effort_j per arm joint (the URDF's ``effort``
+                                      or ``model.joint_limits.NAME.effort_Nm``), hard rows of
+                                      uamqp.qp.actuators.JointTorqueLimit
+tau_rate_max_Nm_s          null       |tau_R(k) - tau_R(k-1)| <= rate dt on the reaction-torque
+                                      rows, N m/s, hard (TorqueRateLimit); null = off
 =========================  =========  ==========================================================
 
 Upper bounds (so that a typo such as 1e308 is named here, not by a solver): every weight
@@ -74,6 +79,8 @@ class QpOptions:
     slack_regularization: float = 1e-4
     max_iter: int = 200
     kkt_shortcut: bool = True
+    joint_effort_limits: bool = False
+    tau_rate_max_Nm_s: float | None = None
 
     @classmethod
     def from_mapping(cls, options: Mapping[str, Any] | None, n_joints: int) -> QpOptions:
@@ -194,7 +201,12 @@ def _check_one(key: str, value: Any, n: int, name: str | None = None) -> Any:
             return None
         return _number(key, value, lo_open=True, hi=1e6,
                        allowed="null (off) or a number in (0, 1e6] rad/s^2")
-    if key in ("use_velocity_limits", "kkt_shortcut"):
+    if key == "tau_rate_max_Nm_s":
+        if value is None:
+            return None
+        return _number(key, value, lo_open=True, hi=1e6,
+                       allowed="null (off) or a number in (0, 1e6] N m/s")
+    if key in ("use_velocity_limits", "kkt_shortcut", "joint_effort_limits"):
         if not isinstance(value, bool):
             raise ParameterError(_field(key), value, "true or false")
         return value

@@ -31,6 +31,7 @@ from uamqp.robot.table1 import UamParams
 from uamqp.scenarios.model import SPATIAL_SOURCES, TABLE1_FIELDS, ModelSpec
 from uamqp.scenarios.sections import (
     TABLE1_MISMATCH,
+    CollisionSection,
     HoverPidSpec,
     IkSpec,
     InitialSpec,
@@ -81,6 +82,7 @@ class Scenario(_Spec):
     paper: PaperSpec | None = None
     output: OutputSpec = Field(default_factory=OutputSpec)
     task: TaskSection | None = None
+    collision: CollisionSection | None = None
     _base_dir: str | None = PrivateAttr(default=None)
 
     @model_validator(mode="before")
@@ -346,6 +348,8 @@ class Scenario(_Spec):
                                     if getattr(self.hover_pid, a) is None}
         if self.task is None:
             exclude["task"] = True
+        if self.collision is None:
+            exclude["collision"] = True
         # unset keys added later stay out, so that earlier files keep their digest
         exclude["validation"] = {k for k in ("model", "actuators")
                                  if getattr(self.validation, k) is None}
