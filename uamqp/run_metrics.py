@@ -1,13 +1,18 @@
 """Figures of a run computed from its commanded rates and its validated reaction torque:
 the commanded joint accelerations against their limit, and how much the reaction torque
-chatters (total variation, sign flips between values of some size)."""
+chatters (total variation, sign flips between values of some size); with a ``collision:``
+section, the validated minimum collision distance."""
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from uamqp.robot.collision import CollisionModel
 
 FLIP_THRESHOLD_NM = 0.05
 """A sign flip counts when the torque changes sign between two values above this, N m."""
@@ -70,3 +75,64 @@ def torque_chatter(tau: np.ndarray, threshold: float = FLIP_THRESHOLD_NM) -> dic
     tv = float(np.abs(np.diff(t, axis=0)).sum())
     flips = sum(sign_flips(t[:, j], threshold) for j in range(t.shape[1]))
     return {"reaction_torque_total_variation_Nm": tv, "reaction_torque_sign_flips": flips}
+
+
+COLLISION_SAMPLE_STRIDE = 10
+"""The minimum collision distance of a run is computed on every this-th recorded sample
+(and the last): ~1-4 ms per sample over every checked pair (GJK on ~70 pairs of the 7-DOF
+arm), so every sample of a 5 s run at 1 ms would cost 5-20 s; at 10 it is 10 ms apart."""
+
+
+@dataclass(frozen=True)
+class CollisionSeries:
+    """The validated configuration's minimum collision distance per recorded sample.
+
+    Attributes:
+        distance_m: (N,) the smallest distance over every checked pair, m (< 0: two shapes
+            penetrate), NaN on the samples not checked (see ``stride``).
+        pair: (N,) the index of that pair into ``names`` (NaN where not checked).
+        names: the checked pairs' names (``CollisionModel.pairs``); stride: every stride-th
+            sample (and the last) is checked.
+    """
+
+    distance_m: np.ndarray
+    pair: np.ndarray
+    names: tuple[str, ...]
+    stride: int
+
+    def figures(self) -> dict[str, Any]:
+        """summary.json's ``min_collision_distance_m``, ``min_collision_pair`` (its name),
+        ``min_collision_sample`` (its sample index), ``collision_sample_stride`` and
+        ``collision_pairs`` (the names trajectory.csv's min_collision_pair indexes)."""
+        out: dict[str, Any] = {"min_collision_distance_m": math.nan, "min_collision_pair": "",
+                               "min_collision_sample": None}
+        if np.isfinite(self.distance_m).any():
+            i = int(np.nanargmin(self.distance_m))
+            out = {"min_collision_distance_m": float(self.distance_m[i]),
+                   "min_collision_pair": self.names[int(self.pair[i])], "min_collision_sample": i}
+        return {**out, "collision_sample_stride": self.stride,
+                "collision_pairs": list(self.names)}
+
+
+def collision_series(model: CollisionModel, theta: np.ndarray, q_base: np.ndarray,
+                     stride: int = COLLISION_SAMPLE_STRIDE) -> CollisionSeries:
+    """:meth:`CollisionModel.min_distance` at the configurations (``theta`` (N, n) arm
+    coordinates, ``q_base`` (N, nq_b) base) of every ``stride``-th sample and the last, on
+    the collision model's robot."""
+    import pinocchio as pin
+
+    robot = model.robot
+    N = theta.shape[0]
+    dist, pair = np.full(N, np.nan), np.full(N, np.nan)
+    names = tuple(p.name for p in model.pairs)
+    index = {name: k for k, name in enumerate(names)}
+    data = robot.model.createData()
+    checked = sorted(set(range(0, N, stride)) | ({N - 1} if N else set()))
+    for i in checked:
+        if not (np.isfinite(theta[i]).all() and np.isfinite(q_base[i]).all()):
+            continue
+        pin.forwardKinematics(robot.model, data, robot.configuration(theta[i], q_base[i]))
+        d, name = model.min_distance(data)
+        if name:
+            dist[i], pair[i] = d, index[name]
+    return CollisionSeries(dist, pair, names, stride)

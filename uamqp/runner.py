@@ -27,7 +27,13 @@ from uamqp.payload import Payload
 from uamqp.provenance import json_safe, machine, package_versions
 from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
-from uamqp.run_metrics import acceleration_figures, step_figures, torque_chatter
+from uamqp.run_metrics import (
+    CollisionSeries,
+    acceleration_figures,
+    collision_series,
+    step_figures,
+    torque_chatter,
+)
 from uamqp.scenarios import Scenario
 from uamqp.scenarios.mismatch import model_record, simulated_robot
 from uamqp.simulation.result import SimulationResult
@@ -93,6 +99,8 @@ class RunResult:
             per-step IK time (us), the IK's and the simulator's time (s).
         simulated: the robot the simulator integrates (``validation.model``; ``robot``
             itself without mismatch).
+        collision: with a ``collision:`` section, the validated configuration's minimum
+            collision distance (:class:`~uamqp.run_metrics.CollisionSeries`), else None.
     """
 
     scenario: Scenario
@@ -116,6 +124,7 @@ class RunResult:
     method_options: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
     simulated: RobotModel | None = None
+    collision: CollisionSeries | None = None
 
     def model_record(self) -> dict[str, Any]:
         """The nominal (IK) and simulated robots (:func:`uamqp.scenarios.mismatch.model_record`)."""
@@ -191,6 +200,8 @@ class RunResult:
             m["max_condition"] = (float(np.nanmax(cond)) if np.isfinite(cond).any()
                                   else float("nan"))
             m["max_commanded_rate_rad_s"] = float(np.nanmax(np.abs(self.dtheta_cmd)))
+        if self.collision is not None:
+            m.update(self.collision.figures())
         m.update(self.extra)
         return m
 
@@ -266,6 +277,17 @@ def _resolve_auto_tau_max(scenario: Scenario, robot: RobotModel, opts: dict[str,
             else resolved}
 
 
+def validated_collision(scenario: Scenario, robot: RobotModel, theta0: np.ndarray,
+                        sim: SimulationResult) -> CollisionSeries | None:
+    """The minimum collision distance along the validated record (the scenario's collision
+    geometry on the IK robot's kinematics, :func:`~uamqp.run_metrics.collision_series`), or
+    None without a ``collision:`` section."""
+    if scenario.collision is None:
+        return None
+    model = scenario.collision.build(robot, robot.configuration(theta0)).model
+    return collision_series(model, sim.theta, sim.q_base)
+
+
 def _report(progress: Progress | None, phase: str) -> Callable[[float], None] | None:
     return None if progress is None else (lambda f: progress(phase, f))
 
@@ -326,8 +348,9 @@ def run_scenario(scenario: Scenario, *, method: str | None = None,
     status, reason = run_status(plan.final_status, counts), plan.reason
     if diverged:
         status, reason = "diverged", diverged
+    collision = validated_collision(scenario, robot, theta0, res)
     return RunResult(plan=plan, t_cmd=t_cmd, theta_cmd=th_cmd, dtheta_cmd=dth_cmd,
-                            sim=res, status=status, reason=reason,
+                            sim=res, collision=collision, status=status, reason=reason,
                             step_status_counts=counts, step_times_us=step_us,
                             ik_time_s=plan.ik_time_s, sim_time_s=sim_time, **common)
 
@@ -381,4 +404,6 @@ def _run_closed(scenario: Scenario, ik: IkMethod, sim: ValidationSimulator,
                      status=run_status(final["status"], statuses),
                      reason=final["reason"], step_status_counts=statuses,
                      step_times_us=step_us[np.isfinite(step_us)], ik_time_s=ik_time,
-                     sim_time_s=wall - ik_time, **common)
+                     sim_time_s=wall - ik_time,
+                     collision=validated_collision(scenario, robot, common["theta0"], res),
+                     **common)

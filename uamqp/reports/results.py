@@ -24,7 +24,12 @@ def trajectory_columns(run: RunResult) -> tuple[list[str], np.ndarray]:
     q_{k+1} = q_k + dq_k dt), base x, y, z (UAV CoG), qx, qy, qz, qw, roll, pitch, yaw, EE and
     desired EE, ee_error, tau_x, tau_y, tau_z (body frame), tau_reaction (norm), U1..U4,
     contact_force, then in open loop the replay's spline slopes dq1_replay..dqn_replay (the
-    closed loop holds each command: nothing is interpolated). On a planar base y, roll, yaw
+    closed loop holds each command: nothing is interpolated), then with a ``collision:``
+    section min_collision_distance (m, the smallest distance over every checked pair at the
+    validated configuration; < 0: penetrating) and min_collision_pair (that pair's index
+    into summary.json's ``collision_pairs``), computed on every
+    ``collision_sample_stride``-th sample (10, :data:`~uamqp.run_metrics.COLLISION_SAMPLE_STRIDE`)
+    and the last, nan between. On a planar base y, roll, yaw
     and tau_x, tau_z are 0 and the paper's phi is -pitch (phi-sense torque -tau_y)."""
     s = run.sim
     N, n = s.t.size, s.theta.shape[1]
@@ -41,6 +46,9 @@ def trajectory_columns(run: RunResult) -> tuple[list[str], np.ndarray]:
     if run.plan is not None:
         names += [f"dq{i}_replay" for i in range(1, n + 1)]
         cols.append(s.dtheta_replay)
+    if run.collision is not None:
+        names += ["min_collision_distance", "min_collision_pair"]
+        cols += [run.collision.distance_m[:N, None], run.collision.pair[:N, None]]
     return names, np.hstack(cols)
 
 

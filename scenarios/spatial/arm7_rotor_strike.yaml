@@ -1,0 +1,60 @@
+name: arm7_rotor_strike
+description: >-
+  The 7-DOF arm of arm7_egj_line under a hexarotor (body cylinder r 0.12 m, six rotor disks
+  r 0.12 m with hubs at 0.30 m, z 0.03 m) asked to drive its EE out to rotor 1's hub and
+  back (a 0.63 m line through the rotor's space). QP (qp-daqp, EE position as the equality,
+  zero torque as exact-penalty rows, ddq_max 100 rad/s^2). Without the collision section
+  link_7 strikes rotor_1 at t = 2.23 s, then the UAV body, and on the way back link_7
+  passes through link_1 (validated min distance -0.039 m at t = 3.15 s, 0.99 s of the run
+  below 0). With the dampers (d_i 0.05 m, d_s 0.01 m) the validated min distance stays
+  >= 0.0100 m: link_7 stops 11.5 mm from rotor_1 at the turn (tracking relaxed, 2474 of
+  5001 steps) - but on the return the velocity dampers, local by construction, hold link_7
+  10 mm from link_1 and the arm cannot pass it: the EE error grows to 0.86 m by the end
+  (the run is degraded, not a tracking case).
+model:
+  base: free_flyer
+  uav_mass_kg: 4.5
+  uav_inertia_matrix_kgm2: [0.09, 0.09, 0.16]
+  mount: {xyz_m: [0.0, 0.0, -0.08]}
+  arm:
+    - {axis: [0, 0, 1], mass_kg: 0.35, com_xyz_m: [0, 0, -0.03], inertia_kgm2: [4.0e-4, 4.0e-4, 2.0e-4]}
+    - {axis: [0, 1, 0], offset_xyz_m: [0, 0, -0.06], mass_kg: 0.30, com_xyz_m: [0, 0, -0.06], inertia_kgm2: [4.0e-4, 4.0e-4, 1.0e-4]}
+    - {axis: [0, 0, 1], offset_xyz_m: [0, 0, -0.12], mass_kg: 0.25, com_xyz_m: [0, 0, -0.05], inertia_kgm2: [2.5e-4, 2.5e-4, 8.0e-5]}
+    - {axis: [0, 1, 0], offset_xyz_m: [0, 0, -0.10], mass_kg: 0.25, com_xyz_m: [0, 0, -0.06], inertia_kgm2: [3.0e-4, 3.0e-4, 8.0e-5]}
+    - {axis: [0, 0, 1], offset_xyz_m: [0, 0, -0.12], mass_kg: 0.15, com_xyz_m: [0, 0, -0.04], inertia_kgm2: [1.0e-4, 1.0e-4, 4.0e-5]}
+    - {axis: [0, 1, 0], offset_xyz_m: [0, 0, -0.08], mass_kg: 0.12, com_xyz_m: [0, 0, -0.03], inertia_kgm2: [5.0e-5, 5.0e-5, 2.0e-5]}
+    - {axis: [1, 0, 0], offset_xyz_m: [0, 0, -0.06], mass_kg: 0.08, com_xyz_m: [0, 0, -0.03], inertia_kgm2: [3.0e-5, 3.0e-5, 1.0e-5]}
+  ee_xyz_m: [0.0, 0.0, -0.06]
+initial:
+  q_rad: [0.2, 0.6, 0.3, -1.4, 0.2, 1.0, 0.1]
+  balance_joints: [2, 3]
+trajectory:
+  type: line
+  displacement_m: [0.2012, -0.0104, 0.5965]
+  half_duration_s: 2.5
+  accel_time_s: 0.4
+task:
+  position_axes: xyz
+  zero_torque_axes: [roll, pitch, yaw]
+method:
+  name: qp-daqp
+  options:
+    torque_mode: hard
+    ddq_max_rad_s2: 100.0
+validation:
+  mode: pid
+  dt_s: 1.0e-3
+collision:
+  uav:
+    body: {type: cylinder, radius_m: 0.12, length_m: 0.08}
+    rotors:
+      - {xyz_m: [0.30, 0.0, 0.03], radius_m: 0.12}
+      - {xyz_m: [0.15, 0.259808, 0.03], radius_m: 0.12}
+      - {xyz_m: [-0.15, 0.259808, 0.03], radius_m: 0.12}
+      - {xyz_m: [-0.30, 0.0, 0.03], radius_m: 0.12}
+      - {xyz_m: [-0.15, -0.259808, 0.03], radius_m: 0.12}
+      - {xyz_m: [0.15, -0.259808, 0.03], radius_m: 0.12}
+  link_radius_m: 0.025
+  influence_m: 0.05
+  safety_m: 0.01
+  approach_speed_m_s: 0.5
