@@ -70,6 +70,9 @@ class ClosedLoopController:
                         if payload is not None else None)
         self._command: TaskCommand | None = None
         self._target: np.ndarray | None = None
+        self._vv = np.zeros(robot.nv)  # the step's velocity, arm rates replaced
+        self._h = np.zeros(6)  # the measured momentum of the step
+        self._dK = np.zeros(3)  # the target's increment of the step
         self.stopped: StepResult | None = None  # the diverged step that stopped the run
 
     def reset(self) -> None:
@@ -84,10 +87,11 @@ class ClosedLoopController:
                  dtheta: np.ndarray | None) -> tuple[RobotState, np.ndarray, bool]:
         held = self._loaded is not None and self.payload.attached(t)
         state = self._loaded if held else self._free
-        vv = np.array(v, dtype=float)
-        if vv.shape != (self.robot.nv,) or np.shape(q) != (self.robot.nq,):
-            raise ParameterError("state", (np.shape(q), vv.shape),
+        vv = self._vv  # state.update copies it
+        if np.shape(v) != vv.shape or np.shape(q) != (self.robot.nq,):
+            raise ParameterError("state", (np.shape(q), np.shape(v)),
                                  f"q ({self.robot.nq},) and v ({self.robot.nv},)")
+        vv[:] = v
         if dtheta is not None:
             vv[state.iv_arm] = dtheta
         state.update(q, vv)
@@ -108,13 +112,15 @@ class ClosedLoopController:
         if self.stopped is not None:
             return self._still_stopped(t)
         state, vv, held = self._measure(t, q, v, dtheta_applied)
-        h = state.A_B @ vv  # measured momentum [L; K_B]
+        h = np.dot(state.A_B, vv, out=self._h)  # measured momentum [L; K_B]
         f_ee = None
         if held:  # the spring on the held load (its weight is in the loaded model)
             f_ee = np.array([0.0, 0.0, self.payload.contact_force_z(float(state.ee[2]))])
         rate = arm_momentum_rate(state, vv, f_ee)  # Eq. 31 on the measured state
-        base = state.H_arm[3:] @ vv if self._target is None else self._target
-        self._target = base + rate * self.dt_s  # Eq. 33, integrated (module docstring)
+        if self._target is None:
+            self._target = state.H_arm[3:] @ vv
+        np.multiply(rate, self.dt_s, out=self._dK)
+        np.add(self._target, self._dK, out=self._target)  # Eq. 33, integrated (docstring)
         if self._command is None:
             self._command = TaskCommand(self.task, self.trajectory, self.gain, state.R_e)
         _, v_task, _ = self._command(t, state)

@@ -88,6 +88,24 @@ class QpMethod(IkMethod):
                            + [f"torque_{k}" for k in task.zero_torque_axes])
         self.row_limits = list(row_limits) + self._actuator_limits(options)
         self._ineq: list[tuple[Any, Any]] = []  # (limit, its rows) of the step
+        self._arm_iq = [j.idx_q for j in robot.arm]  # theta = q[_arm_iq] without continuous
+        self._continuous = any(j.kind == "continuous" for j in robot.arm)
+        self._theta_arr = np.zeros(n)
+        self._workspaces(task.n_ee + task.n_torque, len(self.sel))
+
+    def _workspaces(self, m: int, m_sel: int) -> None:
+        """Per-step buffers: the full right-hand side [v_task - drift; b] (m,), and the
+        used rows [A, r] (m_sel rows) in one contiguous buffer, so that one dot product with
+        ones checks them all for a NaN or inf (it propagates through the sum)."""
+        n = self.n
+        self._rhs = np.zeros(m)
+        n_ee = self.task.n_ee
+        self._rhs_ee, self._rhs_tau = self._rhs[:n_ee], self._rhs[n_ee:]
+        self._res = np.zeros(m)
+        self._Ar = np.zeros(m_sel * n + m_sel)
+        self._A_use = self._Ar[: m_sel * n].reshape(m_sel, n)
+        self._r_use = self._Ar[m_sel * n:]
+        self._ones = np.ones(self._Ar.size)
 
     def _actuator_limits(self, options: QpOptions) -> list:
         out: list = []
@@ -154,25 +172,48 @@ class QpMethod(IkMethod):
             self._builder, self._state_id = RowBuilder(state, self.task), id(state)
         return self._builder.build(state, h)
 
+    def _arm_theta(self, q: np.ndarray) -> np.ndarray:
+        """The arm coordinates (n,) of ``q`` into a persistent buffer; ``_theta`` the list."""
+        if self._continuous:
+            self._theta_arr[:] = self.robot.arm_coordinates(q)
+            self._theta = self._theta_arr.tolist()
+        else:
+            ql = q.tolist()
+            self._theta = [ql[i] for i in self._arm_iq]
+            self._theta_arr[:] = self._theta
+        return self._theta_arr
+
+    def _step_rows(self, state, h, v_task, k_arm_target) -> tuple[CoreRows, bool]:
+        """The rows of the step and its rhs (Eqs. 26, 34) into the persistent buffers; the
+        used rows (``_A_use``, ``_r_use``) copied into one buffer; whether they are finite."""
+        rows = self.rows = self._rows(state, h)
+        np.subtract(v_task, rows.c[: rows.n_ee], out=self._rhs_ee)  # Eq. 26
+        np.dot(rows.R_sel, k_arm_target, out=self._rhs_tau)  # Eq. 34, corrected
+        np.subtract(self._rhs_tau, rows.c[rows.n_ee:], out=self._rhs_tau)
+        if self._all_rows:
+            np.copyto(self._A_use, rows.A)
+            np.copyto(self._r_use, self._rhs)
+        else:
+            np.take(rows.A, self.sel, axis=0, out=self._A_use)
+            np.take(self._rhs, self.sel, out=self._r_use)
+        return rows, math.isfinite(np.dot(self._ones, self._Ar))
+
     def solve(self, state, h, v_task, k_arm_target):
         t0 = time.perf_counter()
-        rows = self.rows = self._rows(state, np.asarray(h, dtype=float))
-        rhs = np.concatenate((np.asarray(v_task, dtype=float) - rows.drift,  # Eq. 26
-                              rows.torque_rhs(np.asarray(k_arm_target, dtype=float))))  # 34
-        A, r = (rows.A, rhs) if self._all_rows else (rows.A[self.sel], rhs[self.sel])
-        theta = self.robot.arm_coordinates(state.q)
-        self._theta = theta.tolist()
+        rows, finite = self._step_rows(state, h, v_task, k_arm_target)
+        A, r, rhs = self._A_use, self._r_use, self._rhs
+        theta = self._arm_theta(state.q)
         viable, why = self.limits.box(self._theta, self._dq_prev, self.lower, self.upper)
         c = self._posture(theta)
         t1 = time.perf_counter()
-        if not (math.isfinite(float(A.sum()) + float(r.sum()))):
+        if not finite:
             why = f"{self.name}: non-finite rows (the state, momentum or command)"
-        if not viable or why.startswith(self.name):
+        if not viable or not finite:
             out = self._result(rows, None, rhs, StepStatus.FAILED, why, t0, t1, 0.0)
             out.info.update(qp_shortcut=0.0, qp_fallback=0.0, qp_source=math.nan,
                             qp_iterations=math.nan)
             return out
-        G, h_ineq = (self._inequalities(state, rows, rhs[self.task.n_ee:])
+        G, h_ineq = (self._inequalities(state, rows, self._rhs_tau)
                      if self.row_limits else (None, None))
         ans = self.qp.solve(A, r, self.lower, self.upper, c, G, h_ineq)
         reason = ans.reason if ans.dq is None else ""
@@ -182,11 +223,12 @@ class QpMethod(IkMethod):
             reason = f"{ans.status.value}: {', '.join(held)}" if held else ""
         out = self._result(rows, ans.dq, rhs, ans.status, reason, t0, t1, ans.solve_time_s,
                            ans.residual if self._all_rows and ans.dq is not None else None)
-        out.info["qp_shortcut"] = float(ans.shortcut)
-        out.info["qp_fallback"] = float(ans.source == FALLBACK)
+        info = out.info
+        info["qp_shortcut"] = float(ans.shortcut)
+        info["qp_fallback"] = float(ans.source == FALLBACK)
         # index into QP_SOURCES; NaN: no answer (failed)
-        out.info["qp_source"] = float(ans.source) if ans.source >= 0 else math.nan
-        out.info["qp_iterations"] = ans.iterations  # the named backend's; NaN: shortcut
+        info["qp_source"] = float(ans.source) if ans.source >= 0 else math.nan
+        info["qp_iterations"] = ans.iterations  # the named backend's; NaN: shortcut
         return out
 
     def _result(self, rows: CoreRows, dq: np.ndarray | None, rhs: np.ndarray,
@@ -196,7 +238,8 @@ class QpMethod(IkMethod):
             dq = np.zeros(self.n)
             status = StepStatus.FAILED
         if residual is None:
-            residual = rows.A @ dq - rhs
+            residual = np.dot(rows.A, dq, out=self._res)
+            np.subtract(residual, rhs, out=residual)
         # every task row, used or not
         track, torque, info = row_residuals(residual.tolist(), rows.n_ee, self._info_keys)
         return self.rate_check.mark(StepResult(

@@ -106,6 +106,8 @@ class ViabilityBounds:
         self.u = math.inf if ddq_max is None else float(ddq_max) * self.dt
         # beyond this distance from a bound the braking rate exceeds dq_max: no need for it
         self._far = [braking_distance(v, self.u, self.dt) / self.gain for v in self.vmax]
+        self._joints = list(zip(self.lo, self.hi, self.vmax, self._far))  # per joint, box()
+        self._steps = list(zip(self._qmin, self._qmax, self.vmax))  # per joint, step_violation
 
     def box(self, q: list[float], dq_prev: list[float], lower: np.ndarray,
             upper: np.ndarray) -> tuple[bool, str]:
@@ -120,15 +122,16 @@ class ViabilityBounds:
         """
         dt, g, u = self.dt, self.gain, self.u
         viable, reason = True, ""
-        for j in range(self.n):
-            qj, pj, vm, far = q[j], dq_prev[j], self.vmax[j], self._far[j]
-            d = self.hi[j] - qj
+        lows, highs = [], []
+        for j, (lo, hi, vm, far) in enumerate(self._joints):
+            qj, pj = q[j], dq_prev[j]
+            d = hi - qj
             hi_b = math.inf if d >= far else braking_rate(d, u, dt, g)
-            d = qj - self.lo[j]
+            d = qj - lo
             lo_b = -math.inf if d >= far else -braking_rate(d, u, dt, g)
             lj = max(-vm, pj - u, lo_b)
             hj = min(vm, pj + u, hi_b)
-            if viable and not (self.lo[j] - ROUND_TOL <= qj <= self.hi[j] + ROUND_TOL):
+            if viable and not (lo - ROUND_TOL <= qj <= hi + ROUND_TOL):
                 viable, reason = False, self._why(j, qj, pj)  # outside: the box pushes back
             if lj > hj:
                 if lj - hj <= ROUND_TOL:
@@ -138,8 +141,10 @@ class ViabilityBounds:
                         reason = self._why(j, qj, pj)
                     viable = False
                     lj, hj = self._recovery(qj, pj, vm, lo_b, hi_b)
-            lower[j] = lj
-            upper[j] = hj
+            lows.append(lj)
+            highs.append(hj)
+        lower[:] = lows
+        upper[:] = highs
         return viable, reason
 
     def _recovery(self, q: float, p: float, vm: float, lo_b: float, hi_b: float
@@ -165,7 +170,7 @@ class ViabilityBounds:
     def step_violation(self, q: list[float], dq: list[float], dq_prev: list[float]) -> float:
         """:meth:`violation` of the step q -> q + dq dt, on lists (the per-step path)."""
         v, u, dt = 0.0, self.u, self.dt
-        for qj, d, p, lo, hi, vm in zip(q, dq, dq_prev, self._qmin, self._qmax, self.vmax):
+        for qj, d, p, (lo, hi, vm) in zip(q, dq, dq_prev, self._steps):
             qn = qj + d * dt
             v = max(v, qn - hi, lo - qn, abs(d) - vm, abs(d - p) - u)
         return v
