@@ -129,8 +129,18 @@ class ViabilityBounds:
             hi_b = math.inf if d >= far else braking_rate(d, u, dt, g)
             d = qj - lo
             lo_b = -math.inf if d >= far else -braking_rate(d, u, dt, g)
-            lj = max(-vm, pj - u, lo_b)
-            hj = min(vm, pj + u, hi_b)
+            # lj = max(-vm, pj - u, lo_b), hj = min(vm, pj + u, hi_b), as builtin max/min
+            # compare (the first of equals kept, NaN only where max/min keep it), inlined
+            lj, a = -vm, pj - u
+            if a > lj:
+                lj = a
+            if lo_b > lj:
+                lj = lo_b
+            hj, a = vm, pj + u
+            if a < hj:
+                hj = a
+            if hi_b < hj:
+                hj = hi_b
             if viable and not (lo - ROUND_TOL <= qj <= hi + ROUND_TOL):
                 viable, reason = False, self._why(j, qj, pj)  # outside: the box pushes back
             if lj > hj:
@@ -171,8 +181,19 @@ class ViabilityBounds:
         """:meth:`violation` of the step q -> q + dq dt, on lists (the per-step path)."""
         v, u, dt = 0.0, self.u, self.dt
         for qj, d, p, (lo, hi, vm) in zip(q, dq, dq_prev, self._steps):
-            qn = qj + d * dt
-            v = max(v, qn - hi, lo - qn, abs(d) - vm, abs(d - p) - u)
+            qn = qj + d * dt  # v = max(v, qn - hi, lo - qn, |d| - vm, |d - p| - u), inlined
+            a = qn - hi
+            if a > v:
+                v = a
+            a = lo - qn
+            if a > v:
+                v = a
+            a = abs(d) - vm
+            if a > v:
+                v = a
+            a = abs(d - p) - u
+            if a > v:
+                v = a
         return v
 
     def violation(self, q_next, dq, dq_prev) -> float:
