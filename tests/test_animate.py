@@ -32,9 +32,13 @@ FPS = 30.0
 
 
 def _short(path: Path):
-    """The scenario at ``path`` with a 1 s line (half_duration 0.5 s, accel 0.1 s)."""
+    """The scenario at ``path`` with a 1 s line (half_duration 0.5 s, accel 0.1 s), its
+    displacement shrunk by the same factor so the joint rates stay within their limits."""
     data = load_scenario(path).resolved()
-    data["trajectory"].update(half_duration_s=0.5, accel_time_s=0.1)
+    tr = data["trajectory"]
+    k = 0.5 / tr["half_duration_s"]
+    tr.update(half_duration_s=0.5, accel_time_s=0.1,
+              displacement_m=[k * x for x in tr["displacement_m"]])
     return load_scenario(yaml.safe_dump(data, sort_keys=False))
 
 
