@@ -191,7 +191,7 @@ class _HarnessQp:
     def reset(self) -> None:
         pass
 
-    def solve(self, A, r, lower, upper, c=None):
+    def solve(self, A, r, lower, upper, c=None, G=None, h=None):  # G, h: none passed
         import quadprog
 
         m, n = self.m, A.shape[1]
