@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 import yaml
+from test_qp import Tee
 
 from uamqp.core.methods import IkMethod
 from uamqp.core.planner import plan_open_loop
@@ -38,26 +39,13 @@ def _installed() -> list[str]:
     return names
 
 
-class _Tee(IkMethod):
+class _Tee(Tee):
     """DAQP drives the plan; every backend solves each step on the very same inputs."""
 
     def __init__(self, lead: IkMethod, others: dict[str, IkMethod]) -> None:
-        super().__init__(lead.robot, lead.task, lead.dt_s)
-        self.lead, self.others = lead, others
-        self.dq: dict[str, list[np.ndarray]] = {k: [] for k in others}
-        self.status: dict[str, list[StepStatus]] = {k: [] for k in others}
+        super().__init__(lead, others)
         self.source: dict[str, list[float]] = {k: [] for k in others}
         self.reason: dict[str, list[str]] = {k: [] for k in others}
-
-    def reset(self):
-        self.lead.reset()
-        for m in self.others.values():
-            m.reset()
-
-    def commit(self, dq):
-        self.lead.commit(dq)
-        for m in self.others.values():
-            m.commit(dq)
 
     def solve(self, state, h, v_task, k_arm_target):
         res = self.lead.solve(state, h, v_task, k_arm_target)

@@ -54,12 +54,7 @@ class MethodName:
     @property
     def installed(self) -> bool:
         """Whether :attr:`module` can be imported (found, not imported)."""
-        if not self.module:
-            return True
-        try:
-            return importlib.util.find_spec(self.module) is not None
-        except (ValueError, ImportError):  # a module set to None in sys.modules
-            return False
+        return module_installed(self.module)
 
 
 def _names() -> dict[str, MethodName]:
@@ -98,3 +93,13 @@ def missing_methods(names: list[str]) -> list[str]:
 
 __all__ = ["DIST", "EXACT_NAMES", "METHOD_NAMES", "NATIVE_QP", "PEERS_HINT", "QPSOLVERS",
            "MethodName", "install_hint", "known_method_names", "missing_methods"]
+
+
+def module_installed(module: str) -> bool:
+    """Whether ``module`` can be imported (found, not imported); an empty name: yes."""
+    if not module:
+        return True
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ValueError, ImportError):  # a module set to None in sys.modules
+        return False

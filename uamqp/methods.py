@@ -17,7 +17,6 @@ the pip command that adds it.
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -40,7 +39,7 @@ from uamqp.core.methods import (
 )
 from uamqp.core.tasks import TaskSpec
 from uamqp.errors import ParameterError, SolverNotFoundError
-from uamqp.method_names import METHOD_NAMES, NATIVE_QP, QPSOLVERS
+from uamqp.method_names import METHOD_NAMES, NATIVE_QP, QPSOLVERS, module_installed
 from uamqp.qp.backends import NATIVE_BACKENDS, QpsolversBackend
 from uamqp.qp.method import QpMethod, qp_factory
 from uamqp.qp.options import QpOptions
@@ -71,12 +70,7 @@ class MethodEntry:
 
     @property
     def installed(self) -> bool:
-        if not self.module:
-            return True
-        try:
-            return importlib.util.find_spec(self.module) is not None
-        except (ValueError, ImportError):  # a module set to None in sys.modules
-            return False
+        return module_installed(self.module)
 
 
 def _qpsolvers_backend(solver: str):
