@@ -181,6 +181,11 @@ class StepQp:
         self._beta_b = np.array([self.rows[i].beta for i in self._bnd])
         self._c_dq = np.zeros(n)
         self._beta_c = [r.beta for r in self.rows]  # caller's order
+        self._beta_a = np.array(self._beta_c, float)  # the polish's per-row arrays (caller's)
+        self._l1_a = np.array([r.l1 for r in self.rows], float)
+        self._k2_a = np.array([2.0 * (r.quad + 0.5 * eps * r.l1) for r in self.rows], float)
+        self._soft_m = np.array([r.mode == "soft" for r in self.rows], bool)
+        self._eye = np.eye(n)
         self._kind_c = [1 if r.kind == "track" else 2 if (r.kind == "torque" and r.mode != "soft")
                         else 0 for r in self.rows]
         self._all_eq = self._eq.size == m and list(self._eq) == list(range(m))
@@ -376,23 +381,18 @@ class StepQp:
 
     def _certify(self, dq, A, r, lower, upper) -> np.ndarray | None:
         """The one QP's optimum on the active set of the levels' answer ``dq`` (read at
-        LEVEL_POLISH_TOLS; a KKT point, G rows kept), or None."""
+        LEVEL_POLISH_TOLS; a KKT point, G rows kept), or None. An active set read at a
+        looser tolerance that equals one already tried is not solved again."""
         if self._G is not None and self._g_violation(dq) > ROW_TOL:
             return None
+        e = A @ dq - r
+        sl = np.sign(e) * np.maximum(np.abs(e) - self._beta_a, 0.0)  # the rows' slacks
+        tried: set[bytes] = set()
         for tol in LEVEL_POLISH_TOLS:
-            xp = self._polish(self._with_slacks(dq, A, r), A, r, lower, upper, tol)
+            xp = self._polish_dq(dq, sl, e, A, r, lower, upper, tol, tried)
             if xp is not None:
                 return xp
         return None
-
-    def _with_slacks(self, dq: np.ndarray, A: np.ndarray, r: np.ndarray) -> np.ndarray:
-        """x = [dq; s+; s-] of the one QP (solver row order) with the slacks of dq's rows:
-        the violation beyond +-beta, split by sign."""
-        e = A @ dq - r
-        beta = np.asarray(self._beta_c)
-        s = np.sign(e) * np.maximum(np.abs(e) - beta, 0.0)
-        s = s[self.order]
-        return np.concatenate((dq, np.maximum(s, 0.0), np.maximum(-s, 0.0)))
 
     def _inequalities(self, G, h) -> tuple[np.ndarray | None, np.ndarray | None]:
         """G, h checked (None or k = 0: none); room made for k rows if there is none."""
@@ -434,119 +434,121 @@ class StepQp:
                 return xp, A @ xp - r, False
             return ans[0], ans[1], False
         if be.iterative and x.shape == (self.problem.n,) and np.isfinite(x).all():
+            tried: set[bytes] = set()
             for tol in POLISH_TOLS:  # exact on the answer's active set, if it is one
-                xp = self._polish(x, A, r, lower, upper, tol)
+                xp = self._polish(x, A, r, lower, upper, tol, tried)
                 if xp is not None:
                     return xp, A @ xp - r, True
         return ans
 
     def _polish(self, x: np.ndarray, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
-                upper: np.ndarray, tol: float = 1e-7) -> np.ndarray | None:
-        """The exact optimum on the active set read from an approximate answer ``x`` (an
-        iterative backend's), or None if that active set does not satisfy the KKT conditions.
-
-        From x: joints within ``tol`` of a bound are fixed there; a row with |s| below
-        tol holds (a dq = r, a bounded row at r +- beta when there), otherwise it is
-        relaxed with the sign of s and enters the cost as w sigma e + (w eps/2 + q) e^2
-        (e = a dq - r - sigma beta); soft rows enter as q e^2. The equality-constrained QP
-        on that set is solved exactly (KKT system), then accepted only if it is a KKT point
-        of the full QP: in the box, |lambda_i| <= w_i on held rows (and the one-sided sign
-        at a bounded row's edge), bound multipliers of the right sign, relaxed rows on the
-        side assumed, bounded rows inside their range.
-        """
+                upper: np.ndarray, tol: float = 1e-7,
+                tried: set[bytes] | None = None) -> np.ndarray | None:
+        """The exact optimum on the active set read from an approximate answer ``x`` =
+        [dq; s+; s-] (an iterative backend's), or None if that active set does not satisfy
+        the KKT conditions (:meth:`_polish_dq`)."""
         n, m = self.n, self.m
         dq = x[:n]
         sl = np.empty(m)
         sl[self.order] = x[n:n + m] - x[n + m:]
-        H, g, held, t, kind, relaxed, inactive = self._active_rows(A @ dq - r, sl, A, r, tol)
-        if self._G is not None:  # rows G dq <= h within tol of h held there (kind +1)
-            A = np.vstack((A, self._G))
-            for j in np.flatnonzero(self._G @ dq >= self._h - tol).tolist():
-                held.append(m + j)
-                t.append(float(self._h[j]))
-                kind.append(1)
+        return self._polish_dq(dq, sl, A @ dq - r, A, r, lower, upper, tol, tried)
+
+    def _polish_dq(self, dq, sl, e, A, r, lower, upper, tol, tried) -> np.ndarray | None:
+        """The exact optimum on the active set read from dq (n,), the rows' slacks
+        sl = s+ - s- (m,) and residuals e = A dq - r (m,), caller's order; None if it is not a
+        KKT point of the full QP, or (``tried`` not None) if the same set was tried before.
+
+        From dq: joints within ``tol`` of a bound are fixed there; a row with |s| below
+        tol holds (a dq = r, a bounded row at r +- beta when there), otherwise it is
+        relaxed with the sign of s and enters the cost as w sigma e + (w eps/2 + q) e^2
+        (e = a dq - r - sigma beta); soft rows enter as q e^2. The equality-constrained QP
+        on that set (held rows, held G rows, fixed joints: M x = t) is solved exactly (one
+        LU solve of its KKT system), then accepted only if it is a KKT point of the full QP
+        (:meth:`_is_kkt`). Whole-array numpy, no loop over rows.
+        """
+        act = self._active_set(dq, sl, e, lower, upper, tol)
+        held, up_edge, relaxed, sig_s, inactive, lo_fix, hi_fix, g_held, key = act
+        if tried is not None:
+            if key in tried:
+                return None
+            tried.add(key)
+        n, beta, k2, l1, soft = self.n, self._beta_a, self._k2_a, self._l1_a, self._soft_m
+        lin = np.where(soft, -k2 * r, 0.0)
+        lin = np.where(relaxed, l1 * sig_s - k2 * (r + sig_s * beta), lin)
+        H = (A.T * np.where(soft | relaxed, k2, 0.0)) @ A  # soft and relaxed rows: k2/2 e^2
+        H.flat[::n + 1] += self._wdq
+        g = self._c_dq + A.T @ lin
+        fixed = lo_fix | hi_fix
+        xb = np.where(lo_fix, lower, upper)
+        dn_edge = (beta > 0.0) & ~up_edge
+        # multiplier intervals: held rows |lambda| <= w (one-sided at a bounded row's edge),
+        # G rows lambda = -mu <= 0, fixed joints nu >= 0 at lower, <= 0 at upper (to scale)
+        scale = 1e-9 * (1.0 + float(np.abs(g).max()))
+        parts = [(A[held], r[held] + np.where(up_edge, beta, -beta)[held],
+                  np.where(dn_edge, 0.0, -l1)[held], np.where(up_edge, 0.0, l1)[held])]
+        if g_held is not None and g_held.any():
+            ng = int(g_held.sum())
+            parts.append((self._G[g_held], self._h[g_held], np.full(ng, -INF), np.zeros(ng)))
+        parts.append((self._eye[fixed], xb[fixed], np.where(lo_fix, -scale, -INF)[fixed],
+                      np.where(hi_fix, scale, INF)[fixed]))
+        M, t, lam_lo, lam_hi = (np.concatenate(z) for z in zip(*parts))
+        x, lam = self._kkt_solve(H, g, M, t)
+        if x is None:
+            return None
+        np.copyto(x, xb, where=fixed)  # exactly at the bound
+        if not np.all((lam >= lam_lo) & (lam <= lam_hi)):
+            return None
+        return x if self._is_kkt(x, relaxed, sig_s, inactive, A, r, lower, upper) else None
+
+    def _active_set(self, dq, sl, e, lower, upper, tol):
+        """The masks of :meth:`_polish_dq` (rows held, held at the upper edge of a bounded
+        row, relaxed (with sign), inactive bounded; joints at their bounds; G rows held) and a
+        key naming the set."""
+        hard = ~self._soft_m
+        bnd = self._beta_a > 0.0
+        pos_e = e > 0
+        inactive = hard & bnd & (np.abs(e) < self._beta_a - tol)  # inside its range
+        rest = hard & ~inactive
+        held = rest & (np.abs(sl) <= tol)
+        relaxed = rest & ~held
+        pos_s = sl > 0
+        up_edge = held & bnd & pos_e
         lo_fix = dq <= lower + tol
         hi_fix = dq >= upper - tol
-        fixed = lo_fix | hi_fix
-        free = ~fixed
-        xb = np.where(lo_fix, lower, upper)
-        nf, nh = int(free.sum()), len(held)
-        if nh > nf:
-            return None
-        Ah = A[held][:, free] if nh else np.zeros((0, nf))
-        K = np.zeros((nf + nh, nf + nh))
-        K[:nf, :nf] = H[np.ix_(free, free)]
-        K[:nf, nf:] = -Ah.T
-        K[nf:, :nf] = Ah
-        rhs = np.empty(nf + nh)
-        rhs[:nf] = -g[free] - H[np.ix_(free, fixed)] @ xb[fixed]
-        if nh:
-            rhs[nf:] = np.array(t) - A[held][:, fixed] @ xb[fixed]
-        try:
-            sol = np.linalg.solve(K, rhs)
-        except np.linalg.LinAlgError:
-            return None
-        out = xb.copy()
-        out[free] = sol[:nf]
-        lam = sol[nf:]
-        ok = self._is_kkt(out, lam, held, kind, relaxed, inactive, A, r, H, g, lower, upper,
-                          lo_fix, hi_fix)
-        return out if ok else None
+        g_held = None if self._G is None else self._G @ dq >= self._h - tol
+        key = np.concatenate((held, up_edge, relaxed, relaxed & pos_s, inactive, lo_fix, hi_fix)
+                             + (() if g_held is None else (g_held,))).tobytes()
+        return (held, up_edge, relaxed, np.where(pos_s, 1.0, -1.0), inactive, lo_fix, hi_fix,
+                g_held, key)
 
-    def _active_rows(self, e: np.ndarray, sl: np.ndarray, A: np.ndarray, r: np.ndarray,
-                     tol: float):
-        """The rows' part of :meth:`_polish`: (H, g) of the reduced cost, the held rows with
-        their targets t and kinds (0 equality, +-1 bounded at +-beta), the relaxed rows with
-        their signs, the inactive bounded rows."""
-        H = np.diag(self._wdq)
-        g = self._c_dq.copy()
-        held, t, kind, relaxed, inactive = [], [], [], [], []
-        for i, row in enumerate(self.rows):
-            a = A[i]
-            k2 = 2.0 * (row.quad + 0.5 * self._eps * row.l1)  # curvature of the slack cost
-            if row.mode == "soft":
-                H += k2 * np.outer(a, a)
-                g -= k2 * r[i] * a
-                continue
-            beta = row.beta
-            if beta > 0.0 and abs(e[i]) < beta - tol:
-                inactive.append(i)  # bounded row inside its range
-                continue
-            sig = 1.0 if e[i] > 0 else -1.0
-            if abs(sl[i]) <= tol:
-                held.append(i)
-                t.append(r[i] + sig * beta)
-                kind.append(0 if beta == 0.0 else int(sig))
-                continue
-            sig = 1.0 if sl[i] > 0 else -1.0
-            relaxed.append((i, sig))
-            H += k2 * np.outer(a, a)  # w sig e + k2/2 e^2, e = a dq - r - sig beta
-            g += (row.l1 * sig - k2 * (r[i] + sig * beta)) * a
-        return H, g, held, t, kind, relaxed, inactive
+    def _kkt_solve(self, H, g, M, t):
+        """(x, lambda) of min 1/2 x^T H x + g^T x s.t. M x = t (H x + g = M^T lambda): one LU
+        solve of the KKT system; (None, None) if singular or more rows than unknowns."""
+        n, na = self.n, M.shape[0]
+        if na > n:
+            return None, None
+        K = np.zeros((n + na, n + na))
+        K[:n, :n] = H
+        K[:n, n:] = -M.T
+        K[n:, :n] = M
+        _, _, sol, info = lapack.dgesv(K, np.concatenate((-g, t)))
+        if info != 0:
+            return None, None
+        return sol[:n], sol[n:]
 
-    def _is_kkt(self, x, lam, held, kind, relaxed, inactive, A, r, H, g, lower, upper,
-                lo_fix, hi_fix) -> bool:
-        """Whether the polished point is a KKT point of the full QP (see :meth:`_polish`)."""
-        tol = 1e-9
+    def _is_kkt(self, x, relaxed, sig_s, inactive, A, r, lower, upper) -> bool:
+        """The rest of the KKT test of a polished point (the multipliers are tested in
+        :meth:`_polish_dq`): finite, in the box, G dq <= h, relaxed rows on the side
+        assumed, inactive bounded rows inside their range."""
         if not (np.isfinite(x).all() and np.all(x >= lower) and np.all(x <= upper)):
-            return False
-        m = self.m
-        for li, i, k in zip(lam.tolist(), held, kind):
-            w = self.rows[i].l1 if i < m else INF  # G rows are hard
-            if abs(li) > w or (k > 0 and li > 0.0) or (k < 0 and li < 0.0):
-                return False
-        nu = H @ x + g - (A[held].T @ lam if held else 0.0)  # bound multipliers
-        scale = tol * (1.0 + float(np.abs(g).max()))
-        if np.any(nu[lo_fix] < -scale) or np.any(nu[hi_fix] > scale):
             return False
         if self._G is not None and self._g_violation(x) > ROW_TOL:
             return False
-        A = A[:m]  # without the G rows
         e = A @ x - r
-        for i, sig in relaxed:
-            if sig * e[i] < self.rows[i].beta:  # must violate on the side assumed
-                return False
-        return all(abs(e[i]) <= self.rows[i].beta for i in inactive)
+        beta = self._beta_a
+        if np.any(relaxed & (sig_s * e < beta)):  # must violate on the side assumed
+            return False
+        return not np.any(inactive & (np.abs(e) > beta))
 
     def _check(self, x: np.ndarray, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
                upper: np.ndarray) -> tuple[np.ndarray, np.ndarray] | str:
@@ -556,15 +558,12 @@ class StepQp:
         n, m = self.n, self.m
         if x.shape != (n + 2 * m,) or not math.isfinite(float(x.sum())):
             return "not finite"
-        xl = x.tolist()
-        out = 0.0
-        for xj, lj, uj in zip(xl[:n], lower.tolist(), upper.tolist()):
-            out = max(out, xj - uj, lj - xj)
-        for sj in xl[n:]:
-            out = max(out, -sj)
+        dq = x[:n]
+        out = max(float(np.max(dq - upper)), float(np.max(lower - dq)),
+                  float(-x[n:].min()) if m else 0.0, 0.0)
         if out > BOX_TOL:
             return f"outside the box by {out:.2e}"
-        dq = np.minimum(np.maximum(x[:n], lower), upper) if out > 0.0 else x[:n].copy()
+        dq = np.minimum(np.maximum(dq, lower), upper) if out > 0.0 else dq.copy()
         if self._G is not None:
             g_out = self._g_violation(dq)
             if g_out > ROW_TOL:

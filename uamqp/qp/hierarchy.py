@@ -74,10 +74,11 @@ class _Level:
         mu = self.mu
         if self.own:  # mu scaled by the smallest row norm (the multiplier bound, docs/qp.md)
             mu *= float(np.min(np.linalg.norm(A[self.own], axis=1))) / float(P_dq.max())
-        if P_dq is not self._P_of or mu != self._mu_of:
-            P = np.diag(self.diag)
-            P[:n, :n] = mu * P_dq
-            p.set_objective(P.ravel().tolist(), self.c.tolist())
+        if P_dq is not self._P_of or mu != self._mu_of:  # in place (the slack block is fixed)
+            if self._P_of is None:
+                p.set_objective(np.diag(self.diag).ravel(), self.c)
+            np.multiply(P_dq, mu, out=p.P[:n, :n])
+            p.P_version += 1
             self._P_of, self._mu_of = P_dq, mu
         p.c[:n] = mu * c_dq
         me = len(self.eq)
