@@ -164,3 +164,43 @@ def test_bad_inequality_rows_are_named():
         with pytest.raises(ParameterError) as e:
             qp.solve(A, r, lo, hi, G=G, h=h)
         assert e.value.field == "qp.G, qp.h"
+
+
+@pytest.mark.parametrize("backend", ["proxqp", "osqp", "quadprog"])
+def test_the_certified_answer_is_daqps_on_random_steps_with_every_kind_of_active_set(backend):
+    """Random steps whose optimum has joints at both bounds, bounded rows at an edge and
+    inside, relaxed and soft rows, and a binding G row: the backend's certified (polished /
+    refined) answer equals DAQP's to 1e-9 rad/s with the same status and G dq <= h kept; most
+    steps are answered by the named backend itself (not vacuous: the polish is exercised;
+    OSQP's levels converge less often, the rest is the counted fallback)."""
+    if f"qp-{backend}" not in available_methods():
+        pytest.skip(f"qp-{backend} not installed")
+    rng = np.random.default_rng(7)
+    n = 5
+    rows = ([Row("track", "hard", 1e6)] * 2 + [Row("torque", "bounded", 1e4, beta=0.02)]
+            + [Row("torque", "hard", 1e4), Row("torque", "soft", 0.0, quad=3.0)])
+    chain = backend_chain(NATIVE_BACKENDS[backend])
+    qp = StepQp(n, rows, np.linspace(1.0, 2.0, n), chain, shortcut=False, max_ineq=1)
+    ref = StepQp(n, rows, np.linspace(1.0, 2.0, n),
+                 backend_chain(NATIVE_BACKENDS["daqp"], fallback=False), shortcut=False,
+                 max_ineq=1)
+    own, kinds = 0, set()
+    for _ in range(40):
+        A, r = rng.normal(size=(5, n)), rng.normal(size=5)
+        lo, hi = -rng.uniform(0.05, 0.6, n), rng.uniform(0.05, 0.6, n)
+        G, h = rng.normal(size=(1, n)), np.array([rng.uniform(-0.1, 0.2)])
+        a, b = qp.solve(A, r, lo, hi, G=G, h=h), ref.solve(A, r, lo, hi, G=G, h=h)
+        assert b.dq is not None and a.dq is not None, a.reason
+        assert a.status is b.status, (a.reason, b.reason)
+        np.testing.assert_allclose(a.dq, b.dq, atol=1e-9)
+        assert float((G @ a.dq - h)[0]) <= 1e-9 and np.all(a.dq >= lo) and np.all(a.dq <= hi)
+        own += QP_SOURCES[a.source] in ("backend", "polish")
+        edge = abs(abs(a.residual[2]) - 0.02) < 1e-9
+        kinds |= {("lo", bool(np.any(a.dq == lo))), ("hi", bool(np.any(a.dq == hi))),
+                  ("G", abs(float((G @ a.dq - h)[0])) < 1e-9), ("edge", edge),
+                  ("status", a.status)}
+    least = {"proxqp": 30, "osqp": 15, "quadprog": 40}[backend]  # OSQP: often the fallback
+    assert own >= least, f"{backend} answered only {own} of 40 itself"
+    assert {("lo", True), ("hi", True), ("G", True), ("edge", True)} <= kinds
+    assert {("status", StepStatus.TRACKING_RELAXED), ("status", StepStatus.TORQUE_RELAXED)
+            } & kinds
