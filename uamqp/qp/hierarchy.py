@@ -49,6 +49,9 @@ class _Level:
         self.problem = p = QpProblem(n + 2 * k, len(self.eq),
                                      len(self.bnd) + len(self.prior) + max_ineq)
         self.beta_b = beta[self.bnd]
+        # index arrays once (a list index is converted on every use)
+        self.own_i, self.eq_i, self.bnd_i, self.prior_i = (
+            np.array(v, dtype=np.intp) for v in (self.own, self.eq, self.bnd, self.prior))
         for j in range(k):  # slack columns of the own rows (eq, then bnd): a dq - s+ + s-
             p.Ad[j, n + j] = -1.0
             p.Ad[j, n + k + j] = 1.0
@@ -73,7 +76,8 @@ class _Level:
         p, n = self.problem, self.n
         mu = self.mu
         if self.own:  # mu scaled by the smallest row norm (the multiplier bound, docs/qp.md)
-            mu *= float(np.min(np.linalg.norm(A[self.own], axis=1))) / float(P_dq.max())
+            mu *= float(np.sqrt(np.min(np.einsum("ij,ij->i", *(A[self.own_i],) * 2)))
+                        / P_dq.max())
         if P_dq is not self._P_of or mu != self._mu_of:  # in place (the slack block is fixed)
             if self._P_of is None:
                 p.set_objective(np.diag(self.diag).ravel(), self.c)
@@ -83,19 +87,21 @@ class _Level:
         p.c[:n] = mu * c_dq
         me = len(self.eq)
         if me:
-            p.Ad[:me, :n] = A[self.eq]
-            p.b[:] = r[self.eq]
-            p.bl[p.n:p.n + me] = r[self.eq]
+            p.Ad[:me, :n] = A[self.eq_i]
+            p.b[:] = r[self.eq_i]
+            p.bl[p.n:p.n + me] = p.b
         if self.bnd:
-            p.C[:len(self.bnd), :n] = A[self.bnd]
-            p.u[:len(self.bnd)] = r[self.bnd] + self.beta_b
-            p.l[:len(self.bnd)] = r[self.bnd] - self.beta_b
+            rb = r[self.bnd_i]
+            p.C[:len(self.bnd), :n] = A[self.bnd_i]
+            p.u[:len(self.bnd)] = rb + self.beta_b
+            p.l[:len(self.bnd)] = rb - self.beta_b
         o = self._o_prior
         if self.prior:
-            q = self.prior
+            q = self.prior_i
+            rq, hq = r[q], rho[q]
             p.C[o:o + len(q), :n] = A[q]
-            p.u[o:o + len(q)] = r[q] + rho[q]
-            p.l[o:o + len(q)] = r[q] - rho[q]
+            p.u[o:o + len(q)] = rq + hq
+            p.l[o:o + len(q)] = rq - hq
         o = self._o_g
         p.C[o:o + self._g_rows, :n] = 0.0
         p.u[o:o + self._g_rows] = INF
@@ -203,7 +209,8 @@ class HierarchyQp:
         if dq is None:
             return None, f"level {j + 1} of {len(self.levels)}: {why}"
         if lv.own:
-            e = np.abs(A[lv.own] @ dq - r[lv.own])
-            self._rho[lv.own] = np.maximum(e, self.beta[lv.own]) + SLAB_TOL * (
-                1.0 + np.abs(r[lv.own]))
+            o = lv.own_i
+            ro = r[o]
+            e = np.abs(A[o] @ dq - ro)
+            self._rho[o] = np.maximum(e, self.beta[o]) + SLAB_TOL * (1.0 + np.abs(ro))
         return dq, why
