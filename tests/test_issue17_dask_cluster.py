@@ -68,7 +68,9 @@ def cluster(tmp_path):
 
 def sweep_file(tmp_path: Path) -> Path:
     doc = {"name": "cluster", "base": str(shipped_dir() / "paper" / "s6_egj_line.yaml"),
-           "set": {"trajectory.half_duration_s": 0.5, "trajectory.accel_time_s": 0.1},
+           # 5x faster on a 5x shorter path: the shipped case's rates, within the limits
+           "set": {"trajectory.half_duration_s": 0.5, "trajectory.accel_time_s": 0.1,
+                   "trajectory.displacement_m": [0.02, 0.012]},
            "axes": {"method.name": ["gj", "egj"],
                     "validation.model.ee_payload_kg": [0.0, 0.02, 0.04, 0.06]}}
     path = tmp_path / "cluster.yaml"

@@ -21,7 +21,9 @@ from uamqp.sweeps.report import TIMING_KEYS, figures_of
 
 PAPER_LINE = shipped_dir() / "paper" / "s6_egj_line.yaml"
 ARM7 = shipped_dir() / "spatial" / "arm7_egj_line.yaml"
-SHORT = {"trajectory.half_duration_s": 0.5, "trajectory.accel_time_s": 0.1}
+# 5x faster on a 5x shorter path: the shipped case's joint rates (within their limits)
+SHORT = {"trajectory.half_duration_s": 0.5, "trajectory.accel_time_s": 0.1,
+         "trajectory.displacement_m": [0.02, 0.012]}
 
 
 def write_sweep(tmp_path: Path, axes: dict, *, base: Path = PAPER_LINE, name: str = "t",
@@ -37,7 +39,10 @@ GRID = {"method.name": ["gj", "egj"], "validation.model.ee_payload_kg": [0.0, 0.
 
 def short_scenario(base: Path = PAPER_LINE, validation_model: dict | None = None):
     data = yaml.safe_load(base.read_text())
-    data["trajectory"].update(half_duration_s=0.5, accel_time_s=0.1)
+    tr = data["trajectory"]
+    k = 0.5 / tr["half_duration_s"]  # the path shrunk with the time (SHORT): the same rates
+    tr.update(half_duration_s=0.5, accel_time_s=0.1,
+              displacement_m=[round(k * x, 12) for x in tr["displacement_m"]])
     if validation_model is not None:
         data.setdefault("validation", {})["model"] = validation_model
     return load_scenario(yaml.safe_dump(data))

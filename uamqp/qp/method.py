@@ -48,11 +48,12 @@ class QpMethod(IkMethod):
 
     Args:
         robot, task, dt_s: as every core method; options: validated :class:`QpOptions`
-        (per-axis torque modes over ``task.zero_torque_axes``); backend: a factory
-        ``(problem, max_iter) -> QpBackend``; name: the registry name; row_limits: more
-        limit objects (e.g. :class:`~uamqp.qp.collision.CollisionLimit`), each with
-        ``compute_qp_inequalities(state, rows, dt, torque_rhs=None) -> (G, h) | None``,
-        ``reset()`` and ``commit(dq)``; the options add the actuator limits.
+            (per-axis torque modes over ``task.zero_torque_axes``); backend: a factory
+            ``(problem, max_iter) -> QpBackend``; name: the registry name.
+        row_limits: more limit objects (e.g. :class:`~uamqp.qp.collision.CollisionLimit`),
+            each with ``compute_qp_inequalities(state, rows, dt, torque_rhs=None)``
+            returning ``(G, h)`` or None, ``reset()`` and ``commit(dq)``; the options add
+            the actuator limits.
     """
 
     uses_torque_rows = True
