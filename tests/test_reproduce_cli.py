@@ -13,9 +13,11 @@ from uamqp.cli.main import main
 from uamqp.reports.reproduction import speed_ratio
 
 ROOT = Path(__file__).resolve().parents[1]
-# a 1 s version of the paper's s6 line (the trajectory shortened)
+# a 1 s version of the paper's s6 line (the trajectory 5x shorter in time and in length, so
+# the joint rates stay those of the paper's case, within their limits)
 SHORT = (ROOT / "scenarios" / "paper" / "s6_egj_line.yaml").read_text().replace(
-    "half_duration_s: 2.5\n  accel_time_s: 0.4", "half_duration_s: 0.5\n  accel_time_s: 0.1")
+    "half_duration_s: 2.5\n  accel_time_s: 0.4", "half_duration_s: 0.5\n  accel_time_s: 0.1"
+).replace("displacement_m: [0.10, 0.06]", "displacement_m: [0.02, 0.012]")
 
 
 def _one_case(tmp_path: Path, monkeypatch) -> None:
@@ -34,7 +36,7 @@ def _git_status() -> str:
 
 @pytest.mark.slow
 def test_default_report_goes_under_out_and_the_docs_stay(tmp_path, monkeypatch, capsys):
-    assert "half_duration_s: 0.5" in SHORT
+    assert "half_duration_s: 0.5" in SHORT and "[0.02, 0.012]" in SHORT
     _one_case(tmp_path, monkeypatch)
     before = _git_status()
     out = tmp_path / "rep"
