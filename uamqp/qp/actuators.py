@@ -58,6 +58,8 @@ Inequalities = tuple[np.ndarray, np.ndarray]
 class ActuatorLimit(ABC):
     """A limit of the step QP: G dq <= h, or None when it has no row this step."""
 
+    label = "actuator limit"
+
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Forget the previous step (a run starts at rest)."""
 
@@ -86,6 +88,8 @@ class JointTorqueLimit(ActuatorLimit):
     Raises:
         ParameterError: an effort <= 0 or NaN, or the wrong count.
     """
+
+    label = "joint torque"  # what a relaxed step's reason names
 
     def __init__(self, robot: RobotModel, effort_Nm: Sequence[float] | None = None) -> None:
         e = robot.effort_Nm if effort_Nm is None else np.asarray(effort_Nm, dtype=float)
@@ -137,6 +141,8 @@ class TorqueRateLimit(ActuatorLimit):
     Args:
         rate_max_Nm_s: N m/s, one number or one per torque row of the task (> 0).
     """
+
+    label = "torque rate"  # what a relaxed step's reason names
 
     def __init__(self, rate_max_Nm_s: float | Sequence[float]) -> None:
         r = np.atleast_1d(np.asarray(rate_max_Nm_s, dtype=float))

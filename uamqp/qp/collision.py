@@ -41,6 +41,10 @@ class CollisionRows:
     pairs: tuple[str, ...]
     distances_m: np.ndarray
 
+    def __iter__(self):
+        """``G, h = rows``: unpacks as every limit's (G, h)."""
+        return iter((self.G, self.h))
+
     def active(self, dq: np.ndarray, tol: float = 1e-7) -> tuple[str, ...]:
         """The pairs whose row holds with equality at ``dq`` (G dq >= h - tol, m/s): what
         a ``tracking_relaxed`` status names (``collision link_7 / rotor_1``)."""

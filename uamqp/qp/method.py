@@ -141,8 +141,7 @@ class QpMethod(IkMethod):
                 self._ineq.append((lim, got))
         if not self._ineq:
             return None, None
-        Gs = [g.G if hasattr(g, "G") else g[0] for _, g in self._ineq]
-        hs = [g.h if hasattr(g, "h") else g[1] for _, g in self._ineq]
+        Gs, hs = zip(*(tuple(g) for _, g in self._ineq))  # every limit's rows unpack as (G, h)
         return np.vstack(Gs), np.concatenate(hs)
 
     def _binding(self, dq: np.ndarray, tol: float = 1e-7) -> list[str]:
@@ -152,10 +151,10 @@ class QpMethod(IkMethod):
         for lim, got in self._ineq:
             if hasattr(got, "active"):
                 names += [f"collision {p}" for p in got.active(dq, tol)]
-            elif np.any(got[0] @ dq - got[1] >= -tol):
-                names.append("joint torque" if isinstance(lim, JointTorqueLimit)
-                             else "torque rate" if isinstance(lim, TorqueRateLimit)
-                             else type(lim).__name__)
+            else:
+                G, h = got
+                if np.any(G @ dq - h >= -tol):
+                    names.append(getattr(lim, "label", type(lim).__name__))
         return names
 
     def _posture(self, theta: np.ndarray) -> np.ndarray | None:
