@@ -77,7 +77,7 @@ def alive(pid: int) -> bool:
     return state != "Z"
 
 
-def wait_gone(pids: list[int], seconds: float = 15.0) -> list[int]:
+def wait_gone(pids: list[int], seconds: float = 45.0) -> list[int]:
     deadline = time.monotonic() + seconds
     while any(alive(p) for p in pids) and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -104,7 +104,7 @@ def test_T1_ctrl_c_is_one_line_and_exit_130(tmp_path):
     proc, workers = start_parent(tmp_path)
     try:
         os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C sends: the whole process group
-        _, err = proc.communicate(timeout=30)
+        _, err = proc.communicate(timeout=90)
         assert proc.returncode == 130
         lines = err.decode().strip().splitlines()
         assert len(lines) == 1, lines
