@@ -1,7 +1,9 @@
 """``uamqp animate`` in a real browser: the page, loaded by headless Chromium from the file
 alone, draws the robot and the EE path (pixels of their colours that differ from the sky
 gradient behind them) in both views, and its own controls (play/pause, time slider, time,
-"fit UAV" / "fit EE") exist in the DOM after its script ran.
+"fit UAV" / "fit EE") exist in the DOM after its script ran; on a run with a ``collision:``
+section the collision shapes are drawn (and hidden by their toggle), and the closest pair's
+readout shows the frame's pair and distance.
 
 Needs the system Chromium (Debian: ``apt-get install chromium``); skips, saying so, without
 it. WebGL runs on SwiftShader (software), so no GPU is needed."""
@@ -23,9 +25,11 @@ from paper_paths import SHORT  # noqa: E402
 
 from uamqp.cli import main  # noqa: E402
 from uamqp.reports.animate import (  # noqa: E402
+    COLLISION_IDS,
     COLORS,
     CONTROL_IDS,
     animate_results,
+    collision_data_of,
     decode_commands,
 )
 
@@ -132,3 +136,68 @@ def test_controls_exist_after_the_script_ran(page, tmp_path):
     assert '<button id="uamqp-play" type="button">play</button>' in dom
     assert '<button id="uamqp-fit-ee" type="button" class="on">' in dom
     assert '<div id="uamqp-inset" style="display: none;">' in dom  # no inset in "fit EE"
+
+
+# -- collision shapes --------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def collision_page(tmp_path_factory) -> tuple[Path, dict]:
+    """(the animation of arm7_rotor_strike shortened to 1.2 s, its collision data)."""
+    import yaml
+
+    from uamqp.scenarios import load_scenario
+
+    _browser()
+    root = Path(__file__).resolve().parent.parent
+    data = load_scenario(root / "scenarios/spatial/arm7_rotor_strike.yaml").resolved()
+    data["trajectory"].update(half_duration_s=0.6, accel_time_s=0.15, displacement_m=[
+        0.3 * x for x in data["trajectory"]["displacement_m"]])
+    d = tmp_path_factory.mktemp("browser_collision")
+    (d / "sc.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    assert main(["run", str(d / "sc.yaml"), "--out", str(d / "run"), "--quiet", "--no-plots"]) == 0
+    out = d / "anim.html"
+    animate_results(d / "run", out)
+    return out, collision_data_of(out.read_text(encoding="utf-8"))
+
+
+COLLISION_PANEL_EXTRA = 50
+
+
+def _frame(data: dict) -> tuple[float, int]:
+    """(time, index) of a frame in the middle of the run."""
+    k = len(data["t"]) // 2
+    return data["t"][k], k
+
+
+def test_collision_shapes_are_drawn_and_toggled(collision_page, tmp_path):
+    html, data = collision_page
+    t, k = _frame(data)
+    # the panel is two lines taller (shapes legend, closest pair readout with its swatch)
+    on = _screenshot(tmp_path, html, f"t={t!r}")[COLLISION_PANEL_EXTRA:]
+    off = _screenshot(tmp_path, html, f"t={t!r}&shapes=off")[COLLISION_PANEL_EXTRA:]
+    n = on.shape[0] * on.shape[1]
+    changed = np.abs(on - off).max(axis=2) > 30
+    # the shapes cover a good part of the robot (its rotor disks span ~0.8 m)
+    assert 0.01 * n < changed.sum() < 0.6 * n, changed.sum()
+    # the closest pair's marker, drawn on top in its unlit colour of the frame's distance
+    d = data["distance_m"][k]
+    key = ("safety" if d < data["safety_m"] else "influence" if d <= data["influence_m"]
+           else "clear")
+    marker = np.abs(on - _rgb(data["colors"][key])).max(axis=2) < 12
+    assert marker.sum() > 20, (key, d, marker.sum())
+    assert (np.abs(off - _rgb(data["colors"][key])).max(axis=2) < 12).sum() > 20  # shown too
+
+
+def test_collision_toggle_and_readout_in_the_dom(collision_page, tmp_path):
+    html, data = collision_page
+    t, k = _frame(data)
+    dom = _chromium(tmp_path, f"{html.as_uri()}#t={t!r}", "--dump-dom").stdout
+    for element_id in COLLISION_IDS.values():
+        assert f'id="{element_id}"' in dom, element_id
+    assert 'data-uamqp-shapes="on"' in dom
+    assert '<button id="uamqp-shapes" type="button" class="on">shapes</button>' in dom
+    pair = data["pairs"][data["pair"][k]]
+    assert f'<span id="uamqp-closest-pair">{pair}</span>' in dom
+    assert f'<span id="uamqp-closest-mm">{1000 * data["distance_m"][k]:.1f}</span>' in dom
+    dom = _chromium(tmp_path, f"{html.as_uri()}#t={t!r}&shapes=off", "--dump-dom").stdout
+    assert 'data-uamqp-shapes="off"' in dom
+    assert '<button id="uamqp-shapes" type="button" class="">shapes</button>' in dom

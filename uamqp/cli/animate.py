@@ -36,8 +36,10 @@ def check_arguments(args: argparse.Namespace) -> Path:
 def cmd_animate(args: argparse.Namespace) -> int:
     out = check_arguments(args)
     from uamqp.reports.animate import animate_results  # Pinocchio, after the checks
+    from uamqp.reports.progress import Progress
 
-    fr = animate_results(Path(args.results_dir), out, fps=args.fps)
+    fr = animate_results(Path(args.results_dir), out, fps=args.fps,
+                         progress=Progress(Path(args.results_dir).name))
     size_mb = out.stat().st_size / 1e6
     print(f"{fr.name} ({fr.method}): {fr.n_frames} frames over {fr.t[-1]:.2f} s -> {out} "
           f"({size_mb:.2f} MB)", file=sys.stderr)

@@ -40,13 +40,16 @@ import csv
 import html
 import json
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from uamqp.errors import ModelError, ParameterError, UamqpError
+from uamqp.reports import animate_collision as ac
+from uamqp.reports.animate_collision import CollisionFrames
 from uamqp.robot.model import RobotModel
 from uamqp.scenarios import load_scenario
 
@@ -102,6 +105,9 @@ class RunFrames:
         ee_parent: index of the joint carrying the EE frame.
         path_ee, path_des, path_uav: (P, 3) full-rate polylines (subsampled to <= 2000).
         name, method, robot: labels; ee_check_m: max |FK EE - CSV EE| over all rows, m.
+        q: (F, nq) the Pinocchio configuration of each frame.
+        collision: the collision shapes and closest pair per frame (a run whose scenario
+            has a ``collision:`` section, :mod:`uamqp.reports.animate_collision`), else None.
     """
 
     t: np.ndarray
@@ -118,6 +124,8 @@ class RunFrames:
     method: str
     robot: str
     ee_check_m: float
+    q: np.ndarray
+    collision: CollisionFrames | None = None
 
     @property
     def n_frames(self) -> int:
@@ -341,7 +349,7 @@ def sample_run(scenario, robot: RobotModel, table: dict[str, np.ndarray], fps: f
         ee_des=np.where(des_ok[idx, None], des[idx], ee_all[idx]), parents=par, ee_parent=ee_par,
         path_ee=_polyline(ee_all), path_des=_polyline(des[des_ok]) if des_ok.any() else
         _polyline(ee_all), path_uav=_polyline(uav_all[:, :3, 3]), name=scenario.name,
-        method=scenario.method.name, robot=robot.name, ee_check_m=check)
+        method=scenario.method.name, robot=robot.name, ee_check_m=check, q=Q[idx])
 
 
 # -- the scene ----------------------------------------------------------------------------------
@@ -479,6 +487,9 @@ def scene_objects(fr: RunFrames) -> list[tuple[str, object, np.ndarray | None]]:
                  None),
                 (f"/meshcat/paths/{view}/uav_cog", _tube(fr.path_uav, r, COLORS["path_uav"]),
                  None)]
+    if fr.collision is not None:
+        lo, hi = _ground_extent(fr)
+        out += ac.shape_objects(fr.collision, lo, hi)[0] + ac.marker_objects(s)
     return out
 
 
@@ -500,6 +511,8 @@ def animation_tracks(fr: RunFrames) -> dict[str, dict[str, list]]:
                                           "scale": [p[2] for p in poses]}
     tracks["/meshcat/ee"] = {"position": [list(p) for p in fr.ee]}
     tracks["/meshcat/ee_des"] = {"position": [list(p) for p in fr.ee_des]}
+    if fr.collision is not None:
+        tracks.update(ac.joint_tracks(fr.collision))
     return tracks
 
 
@@ -526,9 +539,32 @@ def _bounds(fr: RunFrames) -> tuple[np.ndarray, np.ndarray]:
     s = robot_scale_m(fr)
     B = fr.uav[:, :3, 3]
     rotors = np.array([0.55 * s, 0.55 * s, 0.05 * s])  # the UAV drawing's half extents
-    pts = np.concatenate([fr.path_ee, fr.path_des, fr.path_uav, fr.joints.reshape(-1, 3),
-                          B + rotors, B - rotors])
+    pts = [fr.path_ee, fr.path_des, fr.path_uav, fr.joints.reshape(-1, 3), B + rotors,
+           B - rotors]
+    if fr.collision is not None:  # every shape's bounding sphere (the ground left out)
+        cf = fr.collision
+        for sh in cf.model.shapes:
+            if sh.kind != ac.GROUND:
+                i = cf.joints.index(sh.joint)
+                c = cf.joint_pose[:, i, :3, :3] @ sh.center_local + cf.joint_pose[:, i, :3, 3]
+                pts += [c + sh.radius_m, c - sh.radius_m]
+    pts = np.concatenate(pts)
     return pts.min(axis=0), pts.max(axis=0)
+
+
+def _ground_z(fr: RunFrames) -> float | None:
+    """Height of the collision model's ground plane, m (None: no ground)."""
+    if fr.collision is None:
+        return None
+    zs = [float(sh.geometry.d) for sh in fr.collision.model.shapes if sh.kind == ac.GROUND]
+    return zs[0] if zs else None
+
+
+def _ground_extent(fr: RunFrames) -> tuple[np.ndarray, np.ndarray]:
+    """Corners (x, y) of the ground patch: the run's footprint with half its span around."""
+    lo, hi = _bounds(fr)
+    margin = 0.5 * float(np.max(hi[:2] - lo[:2])) + 0.1
+    return lo - margin, hi + margin
 
 
 def _ee_bounds(fr: RunFrames) -> tuple[np.ndarray, np.ndarray]:
@@ -538,8 +574,9 @@ def _ee_bounds(fr: RunFrames) -> tuple[np.ndarray, np.ndarray]:
 
 
 def floor_grid(fr: RunFrames):
-    """Grid of 0.1 m cells (0.5 m beyond 4 m) on a floor 0.2 s under the lowest point drawn,
-    covering the run's footprint with a margin: a scale reference."""
+    """Grid of 0.1 m cells (0.5 m beyond 4 m) on a floor 0.2 s under the lowest point drawn
+    (on the collision model's ground plane when it has one), covering the run's footprint
+    with a margin: a scale reference."""
     import meshcat.geometry as g
 
     lo, hi = _bounds(fr)
@@ -549,6 +586,8 @@ def floor_grid(fr: RunFrames):
     x0, x1 = (math.floor((lo[0] - margin) / cell) * cell, math.ceil((hi[0] + margin) / cell) * cell)
     y0, y1 = (math.floor((lo[1] - margin) / cell) * cell, math.ceil((hi[1] + margin) / cell) * cell)
     z = lo[2] - 0.2 * robot_scale_m(fr)  # a little below, so that nothing stands on it
+    if _ground_z(fr) is not None:  # on the collision model's ground plane
+        z = _ground_z(fr)
     segs = [[(x, y0, z), (x, y1, z)] for x in np.arange(x0, x1 + 0.5 * cell, cell)]
     segs += [[(x0, y, z), (x1, y, z)] for y in np.arange(y0, y1 + 0.5 * cell, cell)]
     verts = np.asarray(segs, dtype=np.float32).reshape(-1, 3)
@@ -652,7 +691,8 @@ CONTROL_IDS = {"play": "uamqp-play", "slider": "uamqp-slider", "time": "uamqp-ti
 """DOM ids of the page's own controls (play/pause, time slider, time, the two views) and of
 the magnified inset's frame."""
 INSET_MARGIN_PX = 10
-
+COLLISION_ELEMENT_ID = ac.COLLISION_ELEMENT_ID
+COLLISION_IDS = ac.COLLISION_IDS
 _PAGE = """<!DOCTYPE html>
 <html>
 <head>
@@ -688,12 +728,12 @@ body {{ margin: 0; }}
   aria-label="simulated time">
 <span>t = <span id="uamqp-time">0.00</span> s</span>
 <button id="uamqp-fit-uav" type="button">fit UAV</button>
-<button id="uamqp-fit-ee" type="button">fit EE</button>
-</div></div>
+<button id="uamqp-fit-ee" type="button">fit EE</button>{collision_button}
+</div>{collision_readout}</div>
 <script>
 {viewer_js}
 </script>
-<script type="application/json" id="{cmd_id}">{commands}</script>
+<script type="application/json" id="{cmd_id}">{commands}</script>{collision_json}
 <script>
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 var uamqpCommands = JSON.parse(document.getElementById("{cmd_id}").textContent);
@@ -786,7 +826,7 @@ uamqpHash.forEach(function (h) {{  // "#t=2.5": paused at 2.5 s
   uamqpPlay.textContent = uamqpAnim.playing ? "pause" : "play";
   requestAnimationFrame(clock);
 }})();
-document.body.setAttribute("data-uamqp-ready", String(uamqpCommands.length));
+{collision_script}document.body.setAttribute("data-uamqp-ready", String(uamqpCommands.length));
 </script>
 </body>
 </html>
@@ -821,7 +861,28 @@ def _legend(fr: RunFrames) -> str:
     return (f"<b>{e(fr.name)}</b> &middot; method {e(fr.method)}{robot}<br>"
             f"{fr.t[-1]:.2f} s simulated, {fr.n_frames} frames<br>"
             f"{sw('path_ee')}simulated EE path {sw('path_des')}desired EE path (white sleeve) "
-            f"{sw('path_uav')}UAV CoG path")
+            f"{sw('path_uav')}UAV CoG path" + _collision_legend(fr))
+
+
+def _collision_legend(fr: RunFrames) -> str:
+    """The shapes drawn (colour per kind, how many pairs are checked) and the closest pair's
+    colour scale (d_i, d_s in mm); empty without a collision section."""
+    cf = fr.collision
+    if cf is None:
+        return ""
+
+    def sw(color: int) -> str:
+        return f'<span class="sw" style="background:#{color:06x}"></span>'
+
+    kinds = {sh.kind for sh in cf.model.shapes}
+    names = {ac.ARM: "arm links", ac.UAV_BODY: "UAV body", ac.ROTOR: "rotors",
+             ac.GROUND: "ground"}
+    shapes = " ".join(f"{sw(ac.SHAPE_COLORS[k])}{names[k]}" for k in names if k in kinds)
+    c = ac.PAIR_COLORS
+    return (f"<br>collision shapes: {shapes} ({len(cf.model.pairs)} pairs checked, "
+            f"{len(cf.model.excluded)} excluded)<br>closest pair: {sw(c['clear'])}"
+            f"&gt; d<sub>i</sub> = {1e3 * cf.influence_m:.3g} mm {sw(c['influence'])}"
+            f"{sw(c['safety'])}&lt; d<sub>s</sub> = {1e3 * cf.safety_m:.3g} mm")
 
 
 def animation_html(fr: RunFrames, fps: float) -> str:
@@ -837,7 +898,40 @@ def animation_html(fr: RunFrames, fps: float) -> str:
                         legend=_legend(fr), viewer_js=viewer_bundle(), cmd_id=COMMANDS_ELEMENT_ID,
                         commands=json.dumps(payload), views=json.dumps(views),
                         duration=f"{float(fr.t[-1]):.6g}", step=f"{1.0 / fps:.6g}",
-                        magnification=f"&times;{mag:.3g}", inset_margin=INSET_MARGIN_PX)
+                        magnification=f"&times;{mag:.3g}", inset_margin=INSET_MARGIN_PX,
+                        **_collision_page(fr))
+
+
+def _collision_page(fr: RunFrames) -> dict[str, str]:
+    """The page's collision parts (:data:`COLLISION_IDS`): the shapes toggle, the closest
+    pair's readout, its per-frame data (JSON, :func:`~uamqp.reports.animate_collision.
+    collision_data`) and the script that places the marker; all empty without a collision
+    section, so that such a page is the one written before collisions were drawn."""
+    if fr.collision is None:
+        return dict.fromkeys(("collision_button", "collision_readout", "collision_json",
+                              "collision_script"), "")
+    lo, hi = _ground_extent(fr)
+    objs, undrawn = ac.shape_objects(fr.collision, lo, hi)
+    data = ac.collision_data(fr.collision, fr.t, [o[0] for o in objs], undrawn)
+    cartoon = [f"/meshcat/uav/{n}" for n, _, _ in _uav_parts(robot_scale_m(fr))]
+    has_uav = any(sh.kind in (ac.UAV_BODY, ac.ROTOR) for sh in fr.collision.model.shapes)
+    return {"collision_button": '\n<button id="uamqp-shapes" type="button" class="on">'
+                                "shapes</button>",
+            "collision_readout": ac.PAGE_READOUT,
+            "collision_json": (f'\n<script type="application/json" id="{COLLISION_ELEMENT_ID}">'
+                               f"{json.dumps(data, allow_nan=False)}</script>"),
+            "collision_script": ac.PAGE_SCRIPT.replace("@CARTOON@", json.dumps(
+                cartoon if has_uav else [])).replace("@DATA_ID@", COLLISION_ELEMENT_ID)}
+
+
+def collision_data_of(page: str) -> dict | None:
+    """The collision data embedded in a page written by :func:`animation_html` (None: the
+    run had no collision section)."""
+    start_tag = f'id="{COLLISION_ELEMENT_ID}">'
+    if start_tag not in page:
+        return None
+    i = page.index(start_tag) + len(start_tag)
+    return json.loads(page[i:page.index("</script>", i)])
 
 
 def decode_commands(page: str) -> list[dict]:
@@ -850,7 +944,8 @@ def decode_commands(page: str) -> list[dict]:
     return [umsgpack.unpackb(base64.b64decode(b)) for b in json.loads(page[i:j])]
 
 
-def animate_results(results_dir: Path | str, out: Path | str, fps: float = 30.0) -> RunFrames:
+def animate_results(results_dir: Path | str, out: Path | str, fps: float = 30.0,
+                    progress: Callable[[str, float], None] | None = None) -> RunFrames:
     """Write the animation of ``results_dir`` to the HTML file ``out``; returns the sampled
     frames.
 
@@ -858,6 +953,8 @@ def animate_results(results_dir: Path | str, out: Path | str, fps: float = 30.0)
         results_dir: a folder written by ``uamqp run`` (scenario.yaml, trajectory.csv).
         out: HTML file to write (its folder is created).
         fps: animation frames per second of simulated time, in (0, 240].
+        progress: ``progress(phase, fraction)``, called while the collision distances of a
+            run with a ``collision:`` section are computed, once they take more than 2 s.
 
     Raises:
         ResultsFolderError: not a results folder, a missing or malformed file (names the path);
@@ -867,6 +964,9 @@ def animate_results(results_dir: Path | str, out: Path | str, fps: float = 30.0)
     d = Path(results_dir)
     scenario, robot, table = load_results(d)
     fr = sample_run(scenario, robot, table, fps, d / "trajectory.csv")
+    model = ac.collision_model(scenario, robot)
+    if model is not None:
+        fr = replace(fr, collision=ac.closest_pairs(scenario, model, fr.q, progress))
     page = animation_html(fr, fps)
     out = Path(out)
     try:
