@@ -118,6 +118,7 @@ def test_every_shape_and_pair_is_in_the_page(strike):
     # 7 capsules, the body, 6 rotors (no ground in this scenario)
     assert len(data["shapes"]) == 7 + 1 + 6 and all(s["drawn"] for s in data["shapes"])
     assert data["pairs"] == [p.name for p in model.pairs]
+    assert data["pair_shapes"] == [[p.a, p.b] for p in model.pairs]
     assert [tuple(e) for e in data["excluded"]] == model.excluded
     assert data["influence_m"] == sc.collision.influence_m
     assert data["safety_m"] == sc.collision.safety_m
@@ -302,3 +303,16 @@ def test_progress_is_reported_once_it_takes_long(strike_dir, monkeypatch, tmp_pa
     animate_results(strike_dir, tmp_path / "b.html", fps=FPS,
                     progress=lambda phase, f: calls.append((phase, f)))
     assert calls == []
+
+
+def test_cli_names_the_closest_pair(strike, tmp_path, capsys):
+    from uamqp.cli import main
+
+    d, _, _, _, data = strike
+    assert main(["animate", str(d), "--out", str(tmp_path / "a.html")]) == 0
+    err = capsys.readouterr().err
+    dist = [np.inf if x is None else x for x in data["distance_m"]]
+    k = int(np.argmin(dist))
+    assert (f"closest pair over the frames: {data['pairs'][data['pair'][k]]} at "
+            f"{1e3 * dist[k]:.1f} mm") in err
+    assert collision_data_of((tmp_path / "a.html").read_text()) == data

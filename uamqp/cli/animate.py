@@ -35,6 +35,8 @@ def check_arguments(args: argparse.Namespace) -> Path:
 
 def cmd_animate(args: argparse.Namespace) -> int:
     out = check_arguments(args)
+    import numpy as np
+
     from uamqp.reports.animate import animate_results  # Pinocchio, after the checks
     from uamqp.reports.progress import Progress
 
@@ -43,4 +45,10 @@ def cmd_animate(args: argparse.Namespace) -> int:
     size_mb = out.stat().st_size / 1e6
     print(f"{fr.name} ({fr.method}): {fr.n_frames} frames over {fr.t[-1]:.2f} s -> {out} "
           f"({size_mb:.2f} MB)", file=sys.stderr)
+    cf = fr.collision
+    if cf is not None and (cf.pair >= 0).any():
+        k = int(np.argmin(np.where(cf.pair >= 0, cf.distance_m, np.inf)))
+        print(f"  closest pair over the frames: {cf.model.pairs[cf.pair[k]].name} at "
+              f"{1e3 * cf.distance_m[k]:.1f} mm (t = {fr.t[k]:.2f} s; {len(cf.model.shapes)} "
+              f"shapes, {len(cf.model.pairs)} pairs)", file=sys.stderr)
     return 0

@@ -31,6 +31,16 @@ position (x, y, z) and the root frame's quaternion (qx, qy, qz, qw). The root fr
 placed so that the frame ``uav_cog`` lands on B: oM_root = oM_B * (rootM_B)^-1. The FK EE is
 checked against the CSV's ``ee_*`` columns, so a scenario.yaml that does not describe the
 robot of the run is an error, not a wrong picture.
+
+Collisions (issue 18, item 5; :mod:`uamqp.reports.animate_collision`): when scenario.yaml has a
+``collision:`` section, the run's collision model is rebuilt from it and evaluated at every
+animation frame; the page then draws its shapes (semi-transparent, each under the animated
+node of its joint; the stylised UAV gives way to the UAV's own body and rotor shapes while
+they show), a "shapes" toggle (``#shapes=off`` in the address starts with them hidden), the
+closest pair per frame as a rod between its witness points coloured by distance (d_i, d_s of
+the section) and its names and distance (mm) under the controls. Its data (shapes, pairs,
+per-frame pair, distance and witness points) is the JSON block ``uamqp-collision``
+(:func:`collision_data_of`). A page without the section is the one written before.
 """
 
 from __future__ import annotations
@@ -882,7 +892,8 @@ def _collision_legend(fr: RunFrames) -> str:
     return (f"<br>collision shapes: {shapes} ({len(cf.model.pairs)} pairs checked, "
             f"{len(cf.model.excluded)} excluded)<br>closest pair: {sw(c['clear'])}"
             f"&gt; d<sub>i</sub> = {1e3 * cf.influence_m:.3g} mm {sw(c['influence'])}"
-            f"{sw(c['safety'])}&lt; d<sub>s</sub> = {1e3 * cf.safety_m:.3g} mm")
+            f"{1e3 * cf.safety_m:.3g}-{1e3 * cf.influence_m:.3g} mm {sw(c['safety'])}"
+            f"&lt; d<sub>s</sub> = {1e3 * cf.safety_m:.3g} mm")
 
 
 def animation_html(fr: RunFrames, fps: float) -> str:

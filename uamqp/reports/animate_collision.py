@@ -254,13 +254,15 @@ def _finite_or_none(values: np.ndarray) -> list:
 def collision_data(cf: CollisionFrames, t: np.ndarray, drawn: list[str], undrawn: list[str]
                    ) -> dict:
     """The page's collision data (JSON): the shapes (name, kind, joint, meshcat path), the
-    checked and excluded pairs, d_i and d_s, the colours, and per frame (``t`` s) the closest
-    pair's index (-1: none), distance (m, null: none) and witness points."""
+    checked pairs (names, their two shapes' indices) and the excluded ones, d_i and d_s, the
+    colours, and per frame (``t`` s) the closest pair's index (-1: none), distance (m, null:
+    none) and witness points."""
     m = cf.model
     shapes = [{"name": s.name, "kind": s.kind, "joint": int(s.joint),
                "path": shape_path(m, i), "drawn": s.name not in undrawn}
               for i, s in enumerate(m.shapes)]
     return {"shapes": shapes, "pairs": [p.name for p in m.pairs],
+            "pair_shapes": [[p.a, p.b] for p in m.pairs],
             "excluded": [list(e) for e in m.excluded], "undrawn": undrawn, "drawn": drawn,
             "influence_m": cf.influence_m, "safety_m": cf.safety_m,
             "colors": PAIR_COLORS, "t": [float(x) for x in t],
@@ -318,6 +320,7 @@ function uamqpColShow(t) {  // between two frames of one pair: interpolated, els
   if (c.pair[k1] !== c.pair[k]) { if (w >= 0.5) { k = k1; } w = 0; }
   var none = c.pair[k] < 0;
   uamqpMark.forEach(function (o) { o.visible = !none; });
+  if (none) { uamqpGlow([], 0); }
   document.getElementById("uamqp-closest-pair").textContent = none ? "none" : c.pairs[c.pair[k]];
   if (none) { document.getElementById("uamqp-closest-mm").textContent = "-"; return; }
   function at(v) { return v[k].map(function (x, i) { return x + w * (v[k1][i] - x); }); }
@@ -326,6 +329,7 @@ function uamqpColShow(t) {  // between two frames of one pair: interpolated, els
   var col = d < c.safety_m ? c.colors.safety : d <= c.influence_m ? c.colors.influence
     : c.colors.clear;
   uamqpMarkMesh.forEach(function (o) { o.material.color.setHex(col); });
+  uamqpGlow(c.pair_shapes[c.pair[k]], col);
   uamqpMark[1].position.set(a[0], a[1], a[2]);
   uamqpMark[2].position.set(b[0], b[1], b[2]);
   var rod = uamqpMark[0], dir = rod.position.clone().set(b[0] - a[0], b[1] - a[1], b[2] - a[2]);
@@ -339,6 +343,16 @@ function uamqpColShow(t) {  // between two frames of one pair: interpolated, els
   document.getElementById("uamqp-closest-mm").textContent = (1000 * d).toFixed(1);
   document.getElementById("uamqp-closest-sw").style.background =
     "#" + ("00000" + col.toString(16)).slice(-6);
+}
+var uamqpGlowing = [];  // the closest pair's two shapes glow in its colour
+function uamqpGlow(shapes, col) {
+  uamqpGlowing.forEach(function (o) { o.material.emissive.setHex(0); });
+  uamqpGlowing = (shapes || []).filter(function (i) { return uamqpCol.shapes[i].drawn; })
+    .map(function (i) { return uamqpNode(uamqpCol.shapes[i].path + "/<object>"); });
+  uamqpGlowing.forEach(function (o) {
+    o.material.emissive.setHex(col);
+    o.material.emissiveIntensity = 0.6;
+  });
 }
 var uamqpColTime = null;
 (function colClock() {
