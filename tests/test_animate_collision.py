@@ -249,7 +249,7 @@ def test_meshes_are_drawn_as_their_hulls(hextilt):
         hull = np.asarray(s.geometry.points(), dtype=float)
         # the drawn vertices are hull vertices (float32), never the raw mesh's
         gap = np.min(np.linalg.norm(drawn[:, None] - hull[None], axis=2), axis=1)
-        assert np.all(gap < 1e-6) and len(drawn) <= 6 * len(hull)
+        assert np.all(gap < 1e-6) and len(drawn) <= len(hull)
     ground = [s for s in data["shapes"] if s["kind"] == "ground"]
     assert len(ground) == 1 and ground[0]["path"] in objects
     assert out.stat().st_size < 4e6

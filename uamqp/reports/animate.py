@@ -657,6 +657,11 @@ def camera_views(fr: RunFrames) -> dict[str, dict[str, object]]:
                               for i in range(fr.joints.shape[1])})
         view["scale"].update({f"/meshcat/arm/{n}/rod": [ka, 1.0, ka] for n, _, _ in
                               _segments(fr)})
+        if fr.collision is not None:  # the closest pair's marker as the arm's spheres (the
+            # page places and stretches its nodes: the scale goes on their meshes)
+            mark = "/meshcat/collision/closest"
+            view["scale"].update({f"{mark}/rod/<object>": [ka, 1.0, ka],
+                                  f"{mark}/a/<object>": [ka] * 3, f"{mark}/b/<object>": [ka] * 3})
     return {"fit_uav": uav, "fit_ee": ee, "inset": inset}
 
 

@@ -11,9 +11,9 @@ placement of every joint that carries a shape.
 Drawing (:func:`shape_objects`): every shape as a semi-transparent triangle mesh in its own
 frame (coal's conventions: capsules, cylinders and cones along their local z), under one
 animated node per joint (``/meshcat/collision/shapes/j<joint>/<shape>``), the ground
-half-space as a square patch under the scene. The viewer computes the meshes' vertex normals:
-smooth on round shapes, one per face on boxes and convex hulls, whose vertices are repeated
-per triangle (a URDF mesh is drawn as the convex hull coal checks: its hull vertices only).
+half-space as a square patch under the scene. Round shapes are smooth (the viewer computes
+their vertex normals), boxes and convex hulls flat-shaded per face (a URDF mesh is drawn as
+the convex hull coal checks: its hull vertices and faces only).
 The closest pair is a rod between its witness points with a ball at each, placed and
 coloured by the page's script (:data:`PAGE_SCRIPT`) from the per-frame data
 (:func:`collision_data`): green above the influence distance d_i, amber between the safety
@@ -40,8 +40,8 @@ SHAPE_OPACITY = {ARM: 0.40, UAV_BODY: 0.35, ROTOR: 0.40, GROUND: 0.18}
 PAIR_COLORS = {"clear": 0x2ca02c, "influence": 0xffcc00, "safety": 0xff0000}
 """The closest pair's colour: d > d_i (clear, green), d_s <= d <= d_i (amber), d < d_s (red);
 amber and red set apart from the orange joints and the red EE path."""
-ROUND_SIDES = 24  # segments around a sphere, capsule, cylinder or cone
-ROUND_RINGS = 8  # latitude steps per hemisphere
+ROUND_SIDES = 16  # segments around a sphere, capsule, cylinder or cone
+ROUND_RINGS = 4  # latitude steps per hemisphere
 PROGRESS_AFTER_S = 2.0
 """Report progress only once the distances have taken this long."""
 MARKER_RADIUS = 0.008
@@ -146,8 +146,8 @@ def cylinder_mesh(radius: float, half_length: float, top_radius: float | None = 
 
 
 def hull_mesh(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The convex hull of ``points`` (P, 3), its triangles wound outward, its vertices
-    repeated per triangle (so that the viewer's vertex normals are the faces' normals)."""
+    """The convex hull of ``points`` (P, 3): its vertices and its triangles (indices into
+    them), wound outward (drawn flat-shaded, :func:`_lit_mesh`)."""
     from scipy.spatial import ConvexHull
 
     pts = np.asarray(points, dtype=float)
@@ -156,8 +156,10 @@ def hull_mesh(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = np.cross(pts[tri[:, 1]] - pts[tri[:, 0]], pts[tri[:, 2]] - pts[tri[:, 0]])
     flip = np.einsum("ij,ij->i", n, pts[tri[:, 0]] - pts[hull.vertices].mean(axis=0)) < 0
     tri[flip] = tri[flip][:, ::-1]
-    verts = pts[tri].reshape(-1, 3)
-    return verts, np.arange(verts.shape[0]).reshape(-1, 3)
+    used = np.unique(tri)
+    index = np.full(pts.shape[0], -1, dtype=int)
+    index[used] = np.arange(used.size)
+    return pts[used], index[tri]
 
 
 def shape_mesh(geom: coal.CollisionGeometry):
@@ -187,13 +189,19 @@ def ground_mesh(z_m: float, lo: np.ndarray, hi: np.ndarray):
     return verts, np.array([[0, 1, 2], [0, 2, 3]])
 
 
-def _lit_mesh(verts: np.ndarray, faces: np.ndarray, color: int, opacity: float):
-    """A meshcat mesh (the viewer computes its vertex normals) in a semi-transparent Lambert
-    material that does not hide what lies behind it (no depth write)."""
+def _lit_mesh(verts: np.ndarray, faces: np.ndarray, color: int, opacity: float,
+              flat: bool = False):
+    """A meshcat mesh in a semi-transparent material that does not hide what lies behind it
+    (no depth write): Lambert with the vertex normals the viewer computes (round shapes), or
+    ``flat``, Phong shaded per face (boxes, hulls: their vertices are shared by faces)."""
     import meshcat.geometry as g
 
-    return g.Mesh(g.TriangularMeshGeometry(verts, faces),
-                  g.MeshLambertMaterial(color=color, opacity=opacity, depthWrite=False))
+    if flat:
+        mat = g.MeshPhongMaterial(color=color, opacity=opacity, depthWrite=False,
+                                  flatShading=True, shininess=10)
+    else:
+        mat = g.MeshLambertMaterial(color=color, opacity=opacity, depthWrite=False)
+    return g.Mesh(g.TriangularMeshGeometry(verts, faces), mat)
 
 
 def shape_path(model: CollisionModel, i: int) -> str:
@@ -218,8 +226,9 @@ def shape_objects(cf: CollisionFrames, lo: np.ndarray, hi: np.ndarray
         if mesh is None:
             undrawn.append(s.name)
             continue
+        flat = isinstance(s.geometry, (coal.Box, coal.ConvexBase))
         out.append((shape_path(cf.model, i),
-                    _lit_mesh(*mesh, SHAPE_COLORS[s.kind], SHAPE_OPACITY[s.kind]), T))
+                    _lit_mesh(*mesh, SHAPE_COLORS[s.kind], SHAPE_OPACITY[s.kind], flat), T))
     return out, undrawn
 
 
