@@ -316,3 +316,55 @@ def test_cli_names_the_closest_pair(strike, tmp_path, capsys):
     assert (f"closest pair over the frames: {data['pairs'][data['pair'][k]]} at "
             f"{1e3 * dist[k]:.1f} mm") in err
     assert collision_data_of((tmp_path / "a.html").read_text()) == data
+
+
+# -- penetration: the arm sinks into the ground --------------------------------------------------
+@pytest.fixture(scope="module")
+def sinking(tmp_path_factory):
+    """The arm7_rotor_strike robot at its initial posture, its UAV lowered 0.15 m in 1 s onto a
+    ground 3.3 cm under its lowest link (a synthetic record): the arm ends 4.7 cm into it."""
+    data = load_scenario(ROOT / "scenarios/spatial/arm7_rotor_strike.yaml").resolved()
+    data["collision"]["ground_z_m"] = -0.68
+    sc = load_scenario(yaml.safe_dump(data, sort_keys=False))
+    robot = sc.build_robot()
+    th = sc.initial_theta(robot)
+    pdata = robot.model.createData()
+    rows = []
+    for tk in np.linspace(0.0, 1.0, 101):
+        q = robot.configuration(th, np.array([0.0, 0.0, -0.15 * tk, 0.0, 0.0, 0.0, 1.0]))
+        pin.framesForwardKinematics(robot.model, pdata, q)
+        B, ee = pdata.oMf[robot.uav_frame], pdata.oMf[robot.ee_frame].translation
+        rows.append([tk, *th, *B.translation, *pin.Quaternion(B.rotation).coeffs(), *ee, *ee])
+    names = (["t"] + [f"q{i}" for i in range(1, 8)] + ["x", "y", "z", "qx", "qy", "qz", "qw"]
+             + ["ee_x", "ee_y", "ee_z", "ee_des_x", "ee_des_y", "ee_des_z"])
+    d = _write(tmp_path_factory.mktemp("sinking"), sc, names, np.array(rows))
+    fr = animate_results(d, d / "anim.html", fps=FPS)
+    return d, sc, robot, fr, collision_data_of((d / "anim.html").read_text(encoding="utf-8"))
+
+
+def test_penetration_depth_is_the_capsules_lowest_point(sinking):
+    """Capsule against the half-space z <= z_g: d = min(z of the capsule's two ends) - r - z_g
+    (negative inside), the pair that of the lowest capsule; witness points on both sides."""
+    d, sc, robot, fr, data = sinking
+    model = _model(sc, robot)
+    z_g = sc.collision.ground_z_m
+    pdata = robot.model.createData()
+    for k, q in enumerate(fr.q):
+        pin.forwardKinematics(robot.model, pdata, q)
+        depth = {}
+        for s in model.shapes:
+            if s.kind == "arm":
+                W = pdata.oMi[s.joint] * s.placement
+                L, r = float(s.geometry.halfLength), float(s.geometry.radius)
+                ends = [W.act(np.array([0.0, 0.0, z]))[2] for z in (-L, L)]
+                depth[s.name] = min(ends) - r - z_g
+        lowest = min(depth, key=depth.get)
+        name = data["pairs"][data["pair"][k]]
+        # the lowest capsule's ground pair, unless another pair is closer still
+        assert data["distance_m"][k] <= depth[lowest] + 1e-9
+        if name.endswith("/ ground"):
+            assert name == f"{lowest} / ground"
+            assert data["distance_m"][k] == pytest.approx(depth[lowest], abs=1e-9)
+    assert data["distance_m"][0] > 0.03
+    assert data["distance_m"][-1] < -0.04 and data["pairs"][data["pair"][-1]].endswith("ground")
+    assert data["distance_m"][-1] < data["safety_m"]  # drawn red

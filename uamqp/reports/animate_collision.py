@@ -353,10 +353,11 @@ function uamqpColShow(t) {  // between two frames of one pair: interpolated, els
   document.getElementById("uamqp-closest-sw").style.background =
     "#" + ("00000" + col.toString(16)).slice(-6);
 }
-var uamqpGlowing = [];  // the closest pair's two shapes glow in its colour
+var uamqpGlowing = [];  // the closest pair's two shapes glow in its colour (not the ground)
 function uamqpGlow(shapes, col) {
   uamqpGlowing.forEach(function (o) { o.material.emissive.setHex(0); });
-  uamqpGlowing = (shapes || []).filter(function (i) { return uamqpCol.shapes[i].drawn; })
+  uamqpGlowing = (shapes || []).filter(function (i) {
+    return uamqpCol.shapes[i].drawn && uamqpCol.shapes[i].kind !== "ground"; })
     .map(function (i) { return uamqpNode(uamqpCol.shapes[i].path + "/<object>"); });
   uamqpGlowing.forEach(function (o) {
     o.material.emissive.setHex(col);
