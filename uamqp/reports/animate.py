@@ -551,13 +551,8 @@ def _bounds(fr: RunFrames) -> tuple[np.ndarray, np.ndarray]:
     rotors = np.array([0.55 * s, 0.55 * s, 0.05 * s])  # the UAV drawing's half extents
     pts = [fr.path_ee, fr.path_des, fr.path_uav, fr.joints.reshape(-1, 3), B + rotors,
            B - rotors]
-    if fr.collision is not None:  # every shape's bounding sphere (the ground left out)
-        cf = fr.collision
-        for sh in cf.model.shapes:
-            if sh.kind != ac.GROUND:
-                i = cf.joints.index(sh.joint)
-                c = cf.joint_pose[:, i, :3, :3] @ sh.center_local + cf.joint_pose[:, i, :3, 3]
-                pts += [c + sh.radius_m, c - sh.radius_m]
+    if fr.collision is not None:
+        pts += ac.shape_extent(fr.collision)
     pts = np.concatenate(pts)
     return pts.min(axis=0), pts.max(axis=0)
 

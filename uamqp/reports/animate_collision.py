@@ -204,6 +204,22 @@ def _lit_mesh(verts: np.ndarray, faces: np.ndarray, color: int, opacity: float,
     return g.Mesh(g.TriangularMeshGeometry(verts, faces), mat)
 
 
+def shape_extent(cf: CollisionFrames) -> list[np.ndarray]:
+    """Corners (K, 3) of every shape's bounding sphere over the frames, the ground left out
+    (for the views' bounds), m."""
+    out = []
+    for sh in cf.model.shapes:
+        if sh.kind == GROUND:
+            continue
+        if sh.joint == 0:  # fixed in the world
+            c = np.asarray(sh.center_local, dtype=float)[None]
+        else:
+            T = cf.joint_pose[:, cf.joints.index(sh.joint)]
+            c = T[:, :3, :3] @ sh.center_local + T[:, :3, 3]
+        out += [c + sh.radius_m, c - sh.radius_m]
+    return out
+
+
 def shape_path(model: CollisionModel, i: int) -> str:
     """meshcat path of shape ``i``: under its joint's animated node, the ground at the top."""
     s = model.shapes[i]
