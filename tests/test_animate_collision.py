@@ -368,3 +368,48 @@ def test_penetration_depth_is_the_capsules_lowest_point(sinking):
     assert data["distance_m"][0] > 0.03
     assert data["distance_m"][-1] < -0.04 and data["pairs"][data["pair"][-1]].endswith("ground")
     assert data["distance_m"][-1] < data["safety_m"]  # drawn red
+
+
+PLANAR = """\
+name: short_egj_line_collision
+model: {n_joints: 3}
+initial: {q_rad: [0.6, -1.7333]}
+trajectory: {type: line, displacement_m: [0.02, 0.01], half_duration_s: 0.3,
+             accel_time_s: 0.1}
+method: {name: egj}
+collision:
+  uav:
+    body: {type: box, size_m: [0.3, 0.3, 0.06]}
+    rotors:
+      - {xyz_m: [0.25, 0.0, 0.03], radius_m: 0.1}
+      - {xyz_m: [-0.25, 0.0, 0.03], radius_m: 0.1}
+  ground_z_m: -1.0
+"""
+
+
+def test_planar_run_with_a_box_body(tmp_path):
+    """The paper robot on its planar base, a box body, two rotors and a ground: every shape
+    drawn (the box flat-shaded), the closest pair min_distance at every frame and the run's
+    own figure where the CSV has it."""
+    from uamqp.reports.results import trajectory_columns
+    from uamqp.runner import run_scenario
+
+    sc = load_scenario(PLANAR)
+    d = _write(tmp_path / "run", sc, *trajectory_columns(run_scenario(sc)))
+    animate_results(d, tmp_path / "a.html", fps=FPS)
+    page = (tmp_path / "a.html").read_text(encoding="utf-8")
+    data, cmds = collision_data_of(page), decode_commands(page)
+    sc, robot, tab, idx, Q = _frames_q(d)
+    model = _model(sc, robot)
+    assert [s["kind"] for s in data["shapes"]] == ["arm"] * 3 + ["uav_body"] + ["rotor"] * 2 + [
+        "ground"]
+    box = [c for c in cmds if c["type"] == "set_object" and c["path"].endswith("/uav_body")][0]
+    assert box["object"]["materials"][0]["flatShading"] is True
+    pdata = robot.model.createData()
+    for k, q in enumerate(Q):
+        pin.forwardKinematics(robot.model, pdata, q)
+        dist, name = model.min_distance(pdata)
+        assert data["pairs"][data["pair"][k]] == name
+        assert abs(data["distance_m"][k] - dist) <= 1e-9
+        if math.isfinite(tab["min_collision_distance"][idx[k]]):
+            assert abs(dist - tab["min_collision_distance"][idx[k]]) < 1e-7

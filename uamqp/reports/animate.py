@@ -580,8 +580,8 @@ def _ee_bounds(fr: RunFrames) -> tuple[np.ndarray, np.ndarray]:
 
 def floor_grid(fr: RunFrames):
     """Grid of 0.1 m cells (0.5 m beyond 4 m) on a floor 0.2 s under the lowest point drawn
-    (on the collision model's ground plane when it has one), covering the run's footprint
-    with a margin: a scale reference."""
+    (on the collision model's ground plane when it has one, above or at most a robot scale
+    below that), covering the run's footprint with a margin: a scale reference."""
     import meshcat.geometry as g
 
     lo, hi = _bounds(fr)
@@ -591,8 +591,9 @@ def floor_grid(fr: RunFrames):
     x0, x1 = (math.floor((lo[0] - margin) / cell) * cell, math.ceil((hi[0] + margin) / cell) * cell)
     y0, y1 = (math.floor((lo[1] - margin) / cell) * cell, math.ceil((hi[1] + margin) / cell) * cell)
     z = lo[2] - 0.2 * robot_scale_m(fr)  # a little below, so that nothing stands on it
-    if _ground_z(fr) is not None:  # on the collision model's ground plane
-        z = _ground_z(fr)
+    zg = _ground_z(fr)
+    if zg is not None and zg >= z - robot_scale_m(fr):  # on the collision model's ground
+        z = zg  # plane, unless it lies far below
     segs = [[(x, y0, z), (x, y1, z)] for x in np.arange(x0, x1 + 0.5 * cell, cell)]
     segs += [[(x0, y, z), (x1, y, z)] for y in np.arange(y0, y1 + 0.5 * cell, cell)]
     verts = np.asarray(segs, dtype=np.float32).reshape(-1, 3)
