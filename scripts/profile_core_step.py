@@ -32,6 +32,7 @@ from uamqp.core.planner import PlanOptions, TaskCommand, integrate_configuration
 from uamqp.core.rows import RowBuilder, full_velocity
 from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.hover_pid import HoverPidParams
+from uamqp.kernel import kernel_name
 from uamqp.methods import make_method
 from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
 from uamqp.robot.state import RobotState
@@ -141,6 +142,7 @@ def scenario_loops(scenarios: list[str], methods: list[str], runs: int) -> None:
     from uamqp.scenarios.shipped import resolve_scenario
 
     have = set(available_methods())
+    print(f"step kernel: {kernel_name()} (UAMQP_KERNEL=numpy forces the numpy reference)")
     print(f"{'scenario':34s} {'method':9s} {'step':>8s} {'loop':>8s} {'loop/step':>9s}  status")
     for name in scenarios:
         base = load_scenario(resolve_scenario(name))
@@ -184,7 +186,8 @@ def main() -> None:
         scenario_loops(args.scenarios.split(","), args.methods.split(","), args.runs)
         return
     print(f"python {platform.python_version()}, pinocchio {pin.__version__}, numpy "
-          f"{np.__version__}, {platform.processor() or platform.machine()}")
+          f"{np.__version__}, {platform.processor() or platform.machine()}, step kernel "
+          f"{kernel_name()}")
     robot = seven_dof_robot()
     profile(robot, TaskSpec(), np.array([0.3, -0.5, 0.2, 0.8, -0.3, 0.6, 0.1]), args.repeats,
             [0.08, -0.05, 0.06])

@@ -145,8 +145,39 @@ class ExactMethod(IkMethod):
                 f"all; {QP_HINT}")
 
     def solve(self, state, h, v_task, k_arm_target):
+        if self._builder is None or self._state_id != id(state):
+            self._rows(state, h)
+        if self._builder.kernel is not None and self.n_rows <= self.n:
+            res = self._solve_compiled(state, h, v_task, k_arm_target)
+            if res is not None:
+                return res
+        return self.solve_reference(state, h, v_task, k_arm_target)
+
+    def _solve_compiled(self, state, h, v_task, k_arm_target) -> StepResult | None:
+        """The solved step by the compiled kernel (rows, rhs, SVD min-norm, residuals, base
+        rate in one call; its time is ``solve_time_s``, ``build_time_s`` 0); None when the
+        step is singular or not finite (the reference then gives its status and reason)."""
         t0 = time.perf_counter()
-        rows = self.rows = self._rows(state, h)
+        self.rows = self._builder.rows
+        dq, base, cond, r, _ = self._builder.kernel.exact(h, state.R_B, v_task, k_arm_target,
+                                                          self.uses_torque_rows)
+        t1 = time.perf_counter()
+        if not cond <= self.options.singular_condition:
+            return None
+        track, torque, info = row_residuals(r.tolist(), self.rows.n_ee, self._info_keys)
+        if not math.isfinite(track + (torque if self.uses_torque_rows else 0.0)):
+            return None
+        return self.rate_check.mark(StepResult(
+            dq=dq, base_rate=base, status=StepStatus.SOLVED, tracking_residual=track,
+            torque_residual=torque, build_time_s=0.0, solve_time_s=t1 - t0, condition=cond,
+            info=info, reason=""), self.name)
+
+    def solve_reference(self, state, h, v_task, k_arm_target):
+        """:meth:`solve` by the numpy reference."""
+        t0 = time.perf_counter()
+        if self._builder is None or self._state_id != id(state):
+            self._rows(state, h)
+        rows = self.rows = self._builder.build_reference(state, h)
         np.subtract(v_task, self._drift, out=self._rhs_ee)  # Eq. 26
         if self._rhs_tau.size:  # b of Eq. 34 (corrected); [J*; f] dq = rhs (Eq. 29)
             np.dot(rows.R_sel, k_arm_target, out=self._rhs_tau)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uamqp import kernel
 from uamqp.hover_pid import HoverPidParams, SpatialHover
 from uamqp.payload import Payload
 from uamqp.robot.model import RobotModel
@@ -83,6 +84,17 @@ class MomentumModel:
         self.g = robot.gravity_mps2
         self.hover = SpatialHover(hover, self.m_T, self.g, z_ref_m=z_ref_m, R_ref=R_ref)
         self.payload = payload
+        self._compiled, self._compiled_for = None, None  # the kernel of one state's rates
+
+    def _kernel_for(self, state: RobotState):
+        """The compiled rates of ``state`` (:mod:`uamqp.kernel`), built once per state."""
+        if self._compiled_for is not state.kernel_state:
+            hv, z = self.hover, self.hover.params.z
+            self._compiled = kernel.COMPILED.Rates(
+                state.kernel_state, self.m_T, self.g, hv.z_ref_m, hv.R_ref, hv.feedforward_N,
+                z.kp, z.kd, z.ki, hv.kp, hv.kd, hv.ki, hv.trim)
+            self._compiled_for = state.kernel_state
+        return self._compiled
 
     def load_force(self, state: RobotState, t: float, a_des: np.ndarray) -> np.ndarray:
         """F_load (3,) on the EE, N, world: Eqs. 35-36 at the desired EE acceleration."""
@@ -103,7 +115,18 @@ class MomentumModel:
         """:meth:`rates` written into ``out`` (RATE_SIZE,), laid out as DH, DINTEG, K_RATE,
         K_ARM, TAU, F_LOAD, THRUST (the first 13 entries are the rate of the planner's model
         state; no allocation but the hover PID's 3-vectors). 3-vector products are written
-        on Python floats (numpy's per-call overhead dominates at this size)."""
+        on Python floats (numpy's per-call overhead dominates at this size). With the
+        compiled kernel (``state.kernel_state``) the same equations run compiled."""
+        if state.kernel_state is not None:
+            F = None if self.payload is None else self.load_force(state, t, a_des)
+            self._kernel_for(state).rates(v, h, integ, F, state.R_B, state.r_B, state.ee, out)
+            return
+        self.rates_reference(state, v, h, integ, t, a_des, out)
+
+    def rates_reference(self, state: RobotState, v: np.ndarray, h: np.ndarray,
+                        integ: np.ndarray, t: float, a_des: np.ndarray, out: np.ndarray
+                        ) -> None:
+        """:meth:`rates_into` by the numpy reference."""
         R_B = state.R_B
         vx, vy, vz, wx, wy, wz = np.dot(state.J_B, v).tolist()  # (v_B, omega) at B, world
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_B.tolist()

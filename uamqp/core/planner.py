@@ -31,6 +31,7 @@ from typing import Literal, Protocol
 import numpy as np
 import pinocchio as pin
 
+from uamqp import kernel
 from uamqp.core.methods import IkMethod, StepResult
 from uamqp.core.momentum_model import K_ARM, K_RATE, RATE_SIZE, MomentumModel
 from uamqp.core.result import StepStatus
@@ -144,11 +145,16 @@ class ConfigurationIntegrator:
         self.ff = robot.base == "free_flyer"
         nq, nv = robot.model.nq, robot.model.nv
         self.additive = (nq - 7 == nv - 6) if self.ff else (nq == nv)
+        # a free flyer with additive joints: the compiled kernel's same steps (uamqp.kernel)
+        self._compiled = (kernel.COMPILED.integrate_free_flyer
+                          if kernel.COMPILED is not None and self.ff and self.additive else None)
 
     def __call__(self, q: np.ndarray, v: np.ndarray, dt: float,
                  R_root: np.ndarray | None = None) -> np.ndarray:
         """``R_root``: the free-flyer root's rotation at ``q`` if the caller holds it (else
         it is computed from q's quaternion)."""
+        if self._compiled is not None:
+            return self._compiled(q, v, dt, R_root)
         if not self.ff:
             return q + v * dt if self.additive else pin.integrate(self.model, q, v * dt)
         if self.additive:

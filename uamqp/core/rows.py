@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import lapack
 
+from uamqp import kernel
 from uamqp.core.tasks import TaskSpec
 from uamqp.robot.state import RobotState
 
@@ -122,12 +123,24 @@ class RowBuilder:
         self.rows = CoreRows(p_b=np.zeros(nb), X=self._W[:, :n], base_free=self._W[:, n],
                              A=np.zeros((m, n)), c=self._P[:, n], n_ee=n_ee,
                              R_sel=self._R_sel)
+        # the compiled kernel of these rows (uamqp.kernel), writing the same arrays; or None
+        self.kernel = None if state.kernel_state is None else kernel.COMPILED.Rows(
+            state.kernel_state, state.J_e, [int(i) for i in self.ee_rows],
+            [int(i) for i in self.torque_rows], self.rows.p_b, self._W, self.rows.A, self._P,
+            self._R_sel)
 
     def build(self, state: RobotState, h: np.ndarray) -> CoreRows:
         """Rows at the state's q for the system momentum ``h`` (6,) (module docstring).
         The arm's columns of v follow the base's (``RobotState`` guarantees it)."""
         if state is not self.state:
             raise ValueError("RowBuilder.build: a state other than the builder's own")
+        if self.kernel is not None:  # the same equations, compiled (uamqp.kernel)
+            self.kernel.build(h, state.R_B)
+            return self.rows
+        return self.build_reference(state, h)
+
+    def build_reference(self, state: RobotState, h: np.ndarray) -> CoreRows:
+        """:meth:`build` by the numpy reference."""
         rows, W, n = self.rows, self._W, self.n
         np.dot(state.J_Bb.T, h, out=rows.p_b)  # Eq. 23
         W[:, :n] = state.M_bm

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from uamqp import kernel
 from uamqp.robot.model import RobotModel
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -49,6 +50,9 @@ class RobotState:
         com_gravity_moment (3,): moment about B of the whole system's weight, N m, world.
         R_root (3, 3) or None: a free-flyer root's rotation (a view of Pinocchio's data, valid
             until the next ``update``); None on a planar base.
+        kernel_state: the compiled kernel's view of this state (:mod:`uamqp.kernel`), which
+            computes the derived quantities of ``update`` and which the rows and the momentum
+            model of this state use; None when the numpy reference runs.
     """
 
     def __init__(self, robot: RobotModel) -> None:
@@ -80,7 +84,18 @@ class RobotState:
             raise ValueError("RobotState expects the arm's velocity indices right after the "
                              "base (every model builder of uamqp.robot orders them so)")
         self._buffers(nb, nv)
+        self.kernel_state = self._compiled_state()
         self.update(self.q)
+
+    def _compiled_state(self):
+        """The compiled kernel bound to this state's arrays (zero-copy), or None."""
+        if kernel.COMPILED is None:
+            return None
+        self._grav = np.zeros(9)  # arm_com, arm_gravity_moment, com_gravity_moment
+        return kernel.COMPILED.State(
+            self.nb, self.nv, self._ff, self._SY, self._e_uB, self.total_mass_kg,
+            self.uav_mass_kg, self.gravity_mps2, self.data.Ag, self.J_B, self.A_B, self._M_b,
+            self.H_arm, self._com, self._r_B, self._R_u, self._grav)
 
     def _buffers(self, nb: int, nv: int) -> None:
         """Preallocate every per-state array and the views into them and into ``data``
@@ -127,6 +142,12 @@ class RobotState:
         self.J_B[...] = pin.getFrameJacobian(model, data, rb.uav_frame, _LWA)
         self.com, self.ee, self.R_e = self._com.copy(), self._ee.copy(), self._R_e.copy()
         self.r_B, self.R_B = self._r_B.copy(), self._R_B.copy()
+        if self.kernel_state is not None:  # the same equations, compiled (uamqp.kernel)
+            J_u = None if self._ff else pin.getJointJacobian(model, data, rb.uav_joint, _LOCAL)
+            self.kernel_state.update(J_u)
+            g = self._grav.copy()
+            self.arm_com, self.arm_gravity_moment, self.com_gravity_moment = g[:3], g[3:6], g[6:]
+            return self
         c0, c1, c2 = self.com.tolist()
         b0, b1, b2 = self.r_B.tolist()
         d0, d1, d2 = c0 - b0, c1 - b1, c2 - b2

@@ -1,0 +1,365 @@
+// uamqp.step_kernel: the compiled glue of one core IK step (Eigen only, no Pinocchio).
+//
+// The numpy code is the reference; this is a fast path of the same equations, pinned to it
+// at 1e-10 by tests/test_kernel.py. Pinocchio's calls stay in Python (the bindings): the
+// kernel reads their outputs (Pinocchio data views and RobotState's preallocated arrays,
+// bound once at construction, zero-copy) and writes RobotState's / RowBuilder's arrays in
+// place. Equations (docs/spatial.md, uamqp/robot/state.py, uamqp/core/rows.py,
+// uamqp/core/momentum_model.py):
+//   State: A_B = [[I,0],[[r_G-r_B]x,I]] A_G; [M_bb, M_bm] = J_Bb^T A_B (Eqs. 23-24);
+//          H_arm = A_B - the UAV body's own momentum matrix; the weight moments about B.
+//   Rows:  p_b = J_Bb^T h, W = M_bb^-1 [M_bm, p_b], G = [S J_e; S_tau R_B^T H_arm[3:]],
+//          [A, c] = [G_m - G_b X, G_b v_free] (Eqs. 25, 34 corrected); the min-norm solve
+//          by the SVD with cond_2 (Eqs. 8, 26, 29), the residuals and the base rate.
+//   Rates: the hover PID (uamqp/hover_pid.py SpatialHover) and Eqs. 27-28, 31.
+//   integrate_free_flyer: R^3 x SO(3) root, additive joints (uamqp/core/planner.py).
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <Eigen/SVD>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace py = pybind11;
+using Eigen::Index;
+using Mat = Eigen::MatrixXd;
+using Vec = Eigen::VectorXd;
+using Mat3 = Eigen::Matrix3d;
+using Vec3 = Eigen::Vector3d;
+using Strd = Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>;
+using MapM = Eigen::Map<Mat, 0, Strd>;
+
+namespace {
+
+// A float64 numpy array of a known shape, viewed by Eigen through its strides (any layout).
+struct View {
+  py::array keep;  // holds the array (and the Pinocchio data it may view) alive
+  double* p = nullptr;
+  Index r = 0, c = 0, rs = 0, cs = 0;
+  MapM m() const { return MapM(p, r, c, Strd(cs, rs)); }
+  double& operator()(Index i, Index j = 0) const { return p[i * rs + j * cs]; }
+};
+
+View view(const py::handle& obj, Index rows, Index cols, const char* name) {
+  if (!py::isinstance<py::array>(obj)) throw std::invalid_argument(std::string(name) + ": not a numpy array");
+  py::array a = py::reinterpret_borrow<py::array>(obj);
+  if (a.dtype().kind() != 'f' || a.itemsize() != 8)
+    throw std::invalid_argument(std::string(name) + ": dtype must be float64");
+  View v;
+  v.keep = a;
+  v.p = static_cast<double*>(a.mutable_data());
+  if (a.ndim() == 1) {
+    if (a.shape(0) != rows || cols != 1)
+      throw std::invalid_argument(std::string(name) + ": expected shape (" + std::to_string(rows) + ",)");
+    v.r = rows, v.c = 1, v.rs = a.strides(0) / 8, v.cs = rows * v.rs;
+  } else if (a.ndim() == 2) {
+    if (a.shape(0) != rows || a.shape(1) != cols)
+      throw std::invalid_argument(std::string(name) + ": expected shape (" + std::to_string(rows) + ", " +
+                                  std::to_string(cols) + ")");
+    v.r = rows, v.c = cols, v.rs = a.strides(0) / 8, v.cs = a.strides(1) / 8;
+  } else {
+    throw std::invalid_argument(std::string(name) + ": expected a 1-D or 2-D array");
+  }
+  return v;
+}
+
+Vec3 vec3(const py::handle& obj, const char* name) {
+  View v = view(obj, 3, 1, name);
+  return Vec3(v(0), v(1), v(2));
+}
+
+Mat3 skew(const Vec3& a) {
+  Mat3 S;
+  S << 0.0, -a[2], a[1], a[2], 0.0, -a[0], -a[1], a[0], 0.0;
+  return S;
+}
+
+py::array_t<double> new_vec(const Vec& x) {
+  py::array_t<double> out(x.size());
+  double* p = out.mutable_data();
+  for (Index i = 0; i < x.size(); ++i) p[i] = x[i];
+  return out;
+}
+
+// log3(R): the rotation vector of R (accurate near 0 and near pi, through the quaternion).
+Vec3 log3(const Mat3& R) {
+  Eigen::Quaterniond q(R);
+  q.normalize();
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  const double s = q.vec().norm();
+  if (s < 1e-12) return 2.0 * q.vec() / q.w();  // theta / sin(theta/2) -> 2 / cos(theta/2)
+  const double theta = 2.0 * std::atan2(s, q.w());
+  return (theta / s) * q.vec();
+}
+
+// RobotState's derived quantities (uamqp/robot/state.py, RobotState.update).
+struct State {
+  Index nb, nv;
+  bool ff;
+  Eigen::Matrix<double, 6, 6> SY;  // momentum about B (root-frame axes) per root twist
+  Vec3 e_uB;                        // UAV CoG - B, UAV joint frame
+  double m, mu, ma, g;
+  View Ag, J_B, A_B, M_b, H_arm, com, r_B, R_u, grav;  // grav (9,): arm_com, two moments
+
+  State(Index nb_, Index nv_, bool ff_, const py::handle& SY_, const py::handle& e_uB_, double m_,
+        double mu_, double g_, const py::handle& Ag_, const py::handle& J_B_, const py::handle& A_B_,
+        const py::handle& M_b_, const py::handle& H_arm_, const py::handle& com_,
+        const py::handle& r_B_, const py::handle& R_u_, const py::handle& grav_)
+      : nb(nb_), nv(nv_), ff(ff_), m(m_), mu(mu_), ma(m_ - mu_), g(g_) {
+    SY = view(SY_, 6, 6, "SY").m();
+    e_uB = vec3(e_uB_, "e_uB");
+    Ag = view(Ag_, 6, nv, "Ag");
+    J_B = view(J_B_, 6, nv, "J_B");
+    A_B = view(A_B_, 6, nv, "A_B");
+    M_b = view(M_b_, nb, nv, "M_b");
+    H_arm = view(H_arm_, 6, nv, "H_arm");
+    com = view(com_, 3, 1, "com");
+    r_B = view(r_B_, 3, 1, "r_B");
+    R_u = view(R_u_, 3, 3, "R_u");
+    grav = view(grav_, 9, 1, "grav");
+    if (ff && nb != 6) throw std::invalid_argument("State: a free flyer has nb = 6");
+  }
+
+  // J_u: the UAV joint's LOCAL Jacobian (6, nv) for a base that is not a free flyer, else None.
+  void update(const py::object& J_u) {
+    auto ag = Ag.m();
+    auto a_b = A_B.m();
+    Vec3 c(com(0), com(1), com(2)), rb(r_B(0), r_B(1), r_B(2));
+    Vec3 d = c - rb;
+    a_b.topRows(3) = ag.topRows(3);
+    a_b.bottomRows(3).noalias() = ag.bottomRows(3) + skew(d) * ag.topRows(3);  // K_B = K_G + d x L
+    M_b.m().noalias() = J_B.m().leftCols(nb).transpose() * a_b;                  // Eqs. 23-24
+    Mat3 Ru = R_u.m();
+    Eigen::Matrix<double, 6, 6> R6 = Eigen::Matrix<double, 6, 6>::Zero();
+    R6.topLeftCorner<3, 3>() = Ru;
+    R6.bottomRightCorner<3, 3>() = Ru;
+    Mat U;
+    if (ff) {
+      U = R6 * SY;
+    } else {
+      if (J_u.is_none()) throw std::invalid_argument("State.update: a non-free-flyer base needs J_u");
+      View ju = view(J_u, 6, nv, "J_u");
+      U = R6 * (SY * ju.m().leftCols(nb));
+    }
+    auto h = H_arm.m();
+    h = a_b;
+    h.leftCols(nb) -= U;
+    Vec3 a = Vec3::Zero();
+    if (ma > 0) a = (m * d - mu * (Ru * e_uB)) / ma;
+    const double wa = ma * g, wm = m * g;
+    const double out[9] = {rb[0] + a[0], rb[1] + a[1], rb[2] + a[2], -a[1] * wa, a[0] * wa, 0.0,
+                           -d[1] * wm, d[0] * wm, 0.0};
+    for (int i = 0; i < 9; ++i) grav(i) = out[i];
+  }
+};
+
+// RowBuilder.build (uamqp/core/rows.py) and ExactMethod's solve (uamqp/core/methods.py).
+struct Rows {
+  std::shared_ptr<State> st;
+  Index nb, n, n_ee, n_tau, m;
+  std::vector<Index> ee_sel, tau_sel;
+  View J_e, p_b, W, A, P, R_sel;
+  Mat G;
+  Vec rhs;
+
+  Rows(std::shared_ptr<State> s, const py::handle& J_e_, std::vector<Index> ee,
+       std::vector<Index> tau, const py::handle& p_b_, const py::handle& W_, const py::handle& A_,
+       const py::handle& P_, const py::handle& R_sel_)
+      : st(std::move(s)), ee_sel(std::move(ee)), tau_sel(std::move(tau)) {
+    nb = st->nb, n = st->nv - st->nb;
+    n_ee = (Index)ee_sel.size(), n_tau = (Index)tau_sel.size(), m = n_ee + n_tau;
+    for (Index i : ee_sel)
+      if (i < 0 || i >= 6) throw std::invalid_argument("Rows: an EE row index outside 0..5");
+    for (Index i : tau_sel)
+      if (i < 0 || i >= 3) throw std::invalid_argument("Rows: a torque row index outside 0..2");
+    J_e = view(J_e_, 6, st->nv, "J_e");
+    p_b = view(p_b_, nb, 1, "p_b");
+    W = view(W_, nb, n + 1, "W");
+    A = view(A_, m, n, "A");
+    P = view(P_, m, n + 1, "P");
+    R_sel = view(R_sel_, n_tau, 3, "R_sel");
+    G.resize(m, st->nv);
+    rhs.resize(m);
+  }
+
+  // Returns false if M_bb was not positive definite (then solved by LU).
+  bool build(const py::handle& h_, const py::handle& R_B_) {
+    View hv = view(h_, 6, 1, "h");
+    View R_B = view(R_B_, 3, 3, "R_B");
+    auto J_Bb = st->J_B.m().leftCols(nb);
+    auto pb = p_b.m();
+    pb.noalias() = J_Bb.transpose() * hv.m();  // Eq. 23
+    auto Mb = st->M_b.m();
+    Mat rhs_w(nb, n + 1);
+    rhs_w.leftCols(n) = Mb.rightCols(n);
+    rhs_w.col(n) = pb;
+    Eigen::LLT<Mat> llt(Mb.leftCols(nb));
+    bool pd = llt.info() == Eigen::Success;
+    auto w = W.m();
+    if (pd) {
+      w = llt.solve(rhs_w);  // Eq. 24
+    } else {
+      w = Eigen::PartialPivLU<Mat>(Mb.leftCols(nb)).solve(rhs_w);
+    }
+    auto je = J_e.m();
+    auto rs = R_sel.m();
+    for (Index i = 0; i < n_tau; ++i)
+      for (int j = 0; j < 3; ++j) rs(i, j) = R_B(j, tau_sel[i]);  // S_tau R_B^T
+    for (Index i = 0; i < n_ee; ++i) G.row(i) = je.row(ee_sel[i]);
+    if (n_tau) G.bottomRows(n_tau).noalias() = rs * st->H_arm.m().bottomRows(3);
+    auto p = P.m();
+    p.noalias() = G.leftCols(nb) * w;
+    A.m() = G.rightCols(n) - p.leftCols(n);  // Eq. 25, Eq. 34 corrected
+    return pd;
+  }
+
+  // build + rhs + min-norm solve (SVD) + residuals + base rate of gj (use_tau false) / egj.
+  // Returns (dq, base_rate, cond, residual (m,) of all rows, M_bb positive definite).
+  py::tuple exact(const py::handle& h, const py::handle& R_B, const py::handle& v_task_,
+                  const py::handle& k_target_, bool use_tau) {
+    bool pd = build(h, R_B);
+    View vt = view(v_task_, n_ee, 1, "v_task");
+    View kt = view(k_target_, 3, 1, "k_arm_target");
+    auto p = P.m();
+    auto c = p.col(n);
+    rhs.head(n_ee) = vt.m() - c.head(n_ee);  // Eq. 26
+    if (n_tau) rhs.tail(n_tau) = R_sel.m() * kt.m() - c.tail(n_tau);  // Eq. 34 corrected
+    const Index ms = use_tau ? m : n_ee;
+    auto a = A.m();
+    Vec dq = Vec::Zero(n);
+    double cond = std::numeric_limits<double>::quiet_NaN();
+    if (ms > n) throw std::invalid_argument("Rows.exact: more rows than arm DOF");
+    if (a.topRows(ms).allFinite() && rhs.head(ms).allFinite()) {
+      Eigen::JacobiSVD<Mat> svd(a.topRows(ms), Eigen::ComputeThinU | Eigen::ComputeThinV);
+      const Vec& s = svd.singularValues();
+      const double s0 = s[0], sm = s[s.size() - 1];
+      cond = sm > 0 ? s0 / sm : std::numeric_limits<double>::infinity();
+      if (std::isfinite(cond)) {
+        Vec y = (svd.matrixU().transpose() * rhs.head(ms)).cwiseQuotient(s);
+        dq.noalias() = svd.matrixV() * y;  // Eq. 8: the min-norm solution
+      }
+    }
+    Vec res = a * dq - rhs;
+    auto w = W.m();
+    Vec base = w.col(n) - w.leftCols(n) * dq;  // v_b = v_free - X dq (Eqs. 23-24)
+    return py::make_tuple(new_vec(dq), new_vec(base), cond, new_vec(res), pd);
+  }
+};
+
+// MomentumModel.rates_into (uamqp/core/momentum_model.py) with SpatialHover's PID.
+struct Rates {
+  std::shared_ptr<State> st;
+  double m_T, g, z_ref, ff_N, kpz, kdz, kiz;
+  Mat3 R_ref;
+  Vec3 kp, kd, ki, trim;
+
+  Rates(std::shared_ptr<State> s, double m_T_, double g_, double z_ref_, const py::handle& R_ref_, double ff_N_, double kpz_,
+        double kdz_, double kiz_, const py::handle& kp_, const py::handle& kd_, const py::handle& ki_,
+        const py::handle& trim_)
+      : st(std::move(s)), m_T(m_T_), g(g_), z_ref(z_ref_), ff_N(ff_N_), kpz(kpz_), kdz(kdz_), kiz(kiz_) {
+    R_ref = view(R_ref_, 3, 3, "R_ref").m();
+    kp = vec3(kp_, "kp"), kd = vec3(kd_, "kd"), ki = vec3(ki_, "ki"), trim = vec3(trim_, "trim");
+  }
+
+  // out (23,): DH, DINTEG, K_RATE, K_ARM, TAU, F_LOAD, THRUST (momentum_model.py's layout).
+  void rates(const py::handle& v_, const py::handle& h_, const py::handle& integ_,
+             const py::object& F_, const py::handle& R_B_, const py::handle& r_B_,
+             const py::handle& ee_, const py::handle& out_) {
+    View R_B = view(R_B_, 3, 3, "R_B"), r_B = view(r_B_, 3, 1, "r_B"), ee = view(ee_, 3, 1, "ee");
+    const Index nv = st->nv;
+    View v = view(v_, nv, 1, "v"), hv = view(h_, 6, 1, "h"), ig = view(integ_, 4, 1, "integ");
+    View out = view(out_, 23, 1, "out");
+    Eigen::Matrix<double, 6, 1> tw = st->J_B.m() * v.m();  // (v_B, omega) at B, world
+    Vec3 vB = tw.head<3>(), om = tw.tail<3>();
+    Mat3 R = R_B.m();
+    const double z_B = r_B(2);
+    const double U1 = ff_N - kpz * (z_B - z_ref) - kdz * vB[2] - kiz * ig(0);
+    Vec3 e_R = log3(R_ref.transpose() * R);
+    Vec3 w_body = R.transpose() * om;
+    Vec3 iR(ig(1), ig(2), ig(3));
+    Vec3 tau = trim - kp.cwiseProduct(e_R) - kd.cwiseProduct(w_body) - ki.cwiseProduct(iR);
+    Vec3 F = Vec3::Zero(), mom = Vec3::Zero();
+    if (!F_.is_none()) F = vec3(F_, "F_load");
+    if (F[0] != 0.0 || F[1] != 0.0 || F[2] != 0.0) {
+      Vec3 r = Vec3(ee(0), ee(1), ee(2)) - Vec3(r_B(0), r_B(1), r_B(2));
+      mom = r.cross(F);
+    }
+    Vec3 L(hv(0), hv(1), hv(2));
+    Vec3 cg(st->grav(6), st->grav(7), st->grav(8)), ag(st->grav(3), st->grav(4), st->grav(5));
+    Vec3 dL = U1 * R.col(2) + F;  // Eq. 27
+    dL[2] -= m_T * g;
+    Vec3 dK = R * tau + cg + mom - vB.cross(L);  // Eq. 28 (moving pole B)
+    Eigen::Matrix<double, 6, 1> arm = st->H_arm.m() * v.m();
+    Vec3 kr = ag + mom - vB.cross(arm.head<3>());  // Eq. 31
+    double o[23];
+    for (int i = 0; i < 3; ++i) {
+      o[i] = dL[i], o[3 + i] = dK[i], o[7 + i] = e_R[i], o[10 + i] = kr[i];
+      o[13 + i] = arm[3 + i], o[16 + i] = tau[i], o[19 + i] = F[i];
+    }
+    o[6] = z_B - z_ref;
+    o[22] = U1;
+    for (int i = 0; i < 23; ++i) out(i) = o[i];
+  }
+};
+
+// q (+) v dt of a free-flyer root with additive joints: p+ = p + R v_lin dt, quat+ = quat
+// exp3(w dt) (first-order renormalised, as Pinocchio's SO3 integrate), joints q + v dt.
+py::array_t<double> integrate_free_flyer(const py::handle& q_, const py::handle& v_, double dt,
+                                         const py::object& R_) {
+  if (!py::isinstance<py::array>(q_)) throw std::invalid_argument("q: not a numpy array");
+  const Index nq = py::reinterpret_borrow<py::array>(q_).shape(0), nv = nq - 1;
+  View q = view(q_, nq, 1, "q"), v = view(v_, nv, 1, "v");
+  py::array_t<double> out_a(nq);
+  double* o = out_a.mutable_data();
+  Eigen::Quaterniond q0(q(6), q(3), q(4), q(5));
+  Mat3 R = R_.is_none() ? q0.toRotationMatrix() : Mat3(view(R_, 3, 3, "R_root").m());
+  Vec3 p = Vec3(q(0), q(1), q(2)) + R * Vec3(v(0), v(1), v(2)) * dt;
+  for (int i = 0; i < 3; ++i) o[i] = p[i];
+  Vec3 w = Vec3(v(3), v(4), v(5)) * dt;
+  const double th2 = w.squaredNorm(), th = std::sqrt(th2);
+  double c, s;  // exp3 as a quaternion: (cos(th/2), sin(th/2)/th w)
+  if (th < 1e-4) {
+    c = 1.0 - th2 / 8.0 + th2 * th2 / 384.0;
+    s = 0.5 - th2 / 48.0 + th2 * th2 / 3840.0;
+  } else {
+    c = std::cos(0.5 * th), s = std::sin(0.5 * th) / th;
+  }
+  Eigen::Quaterniond dq(c, s * w[0], s * w[1], s * w[2]);
+  Eigen::Quaterniond r = q0 * dq;
+  const double n2 = r.squaredNorm();
+  r.coeffs() *= (3.0 - n2) / 2.0;  // first-order normalisation
+  o[3] = r.x(), o[4] = r.y(), o[5] = r.z(), o[6] = r.w();
+  for (Index i = 7; i < nq; ++i) o[i] = q(i) + v(i - 1) * dt;
+  return out_a;
+}
+
+}  // namespace
+
+PYBIND11_MODULE(step_kernel, mod) {
+  mod.doc() = "Compiled glue of one core IK step (Eigen); the numpy code is the reference.";
+  py::class_<State, std::shared_ptr<State>>(mod, "State")
+      .def(py::init<Index, Index, bool, py::handle, py::handle, double, double, double, py::handle,
+                    py::handle, py::handle, py::handle, py::handle, py::handle, py::handle, py::handle,
+                    py::handle>())
+      .def("update", &State::update, py::arg("J_u") = py::none());
+  py::class_<Rows>(mod, "Rows")
+      .def(py::init<std::shared_ptr<State>, py::handle, std::vector<Index>,
+                    std::vector<Index>, py::handle, py::handle, py::handle, py::handle, py::handle>())
+      .def("build", &Rows::build)
+      .def("exact", &Rows::exact);
+  py::class_<Rates>(mod, "Rates")
+      .def(py::init<std::shared_ptr<State>, double, double, double, py::handle, double, double, double, double, py::handle, py::handle, py::handle,
+                    py::handle>())
+      .def("rates", &Rates::rates);
+  mod.def("integrate_free_flyer", &integrate_free_flyer, py::arg("q"), py::arg("v"), py::arg("dt"),
+          py::arg("R_root") = py::none());
+}

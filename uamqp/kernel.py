@@ -1,0 +1,45 @@
+"""Which implementation of the core step's glue runs: the compiled kernel or the numpy
+reference.
+
+The numpy code of :mod:`uamqp.robot.state`, :mod:`uamqp.core.rows`,
+:mod:`uamqp.core.methods` (gj, egj), :mod:`uamqp.core.momentum_model` and the planner's
+configuration integrator is the reference. ``uamqp.step_kernel`` (C++/Eigen,
+src/kernel/step_kernel.cpp, built by ``pip install``) computes the same equations from the
+same Pinocchio outputs in one call per item; tests/test_kernel.py pins the two at 1e-10 on
+every shipped robot and over whole plans. The compiled kernel is used when it imports;
+``UAMQP_KERNEL=numpy`` forces the reference, ``UAMQP_KERNEL=compiled`` makes a missing
+build an error.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from types import ModuleType
+
+from uamqp.errors import ParameterError
+
+CHOICES = ("auto", "compiled", "numpy")
+
+
+def _load() -> ModuleType | None:
+    choice = os.environ.get("UAMQP_KERNEL", "auto").strip().lower() or "auto"
+    if choice not in CHOICES:
+        raise ParameterError("UAMQP_KERNEL", choice, "'auto', 'compiled' or 'numpy'")
+    if choice == "numpy":
+        return None
+    try:
+        return importlib.import_module("uamqp.step_kernel")
+    except ImportError:
+        if choice == "compiled":
+            raise
+        return None
+
+
+COMPILED: ModuleType | None = _load()
+"""The compiled kernel module, or None when the numpy reference runs."""
+
+
+def kernel_name() -> str:
+    """``compiled`` or ``numpy``: which implementation runs in this process."""
+    return "numpy" if COMPILED is None else "compiled"
