@@ -26,4 +26,4 @@ def eigen_include() -> str:
 
 setup(ext_modules=[Pybind11Extension(
     "uamqp.step_kernel", ["src/kernel/step_kernel.cpp"], include_dirs=[eigen_include()],
-    cxx_std=17, extra_compile_args=["-O3"], define_macros=[("EIGEN_MPL2_ONLY", None)])])
+    cxx_std=17, extra_compile_args=["-O3", "-g0"], define_macros=[("EIGEN_MPL2_ONLY", None)])])

@@ -168,8 +168,12 @@ struct Rows {
   Index nb, n, n_ee, n_tau, m;
   std::vector<Index> ee_sel, tau_sel;
   View J_e, p_b, W, A, P, R_sel;
-  Mat G;
-  Vec rhs;
+  // workspaces, allocated once (the step allocates nothing but its returned arrays)
+  Mat G, rhs_w, A_ee, A_all;
+  Vec rhs, y, dq, res, base;
+  Eigen::LLT<Mat> llt;
+  Eigen::PartialPivLU<Mat> lu;
+  Eigen::JacobiSVD<Mat> svd_ee, svd_all;
 
   Rows(std::shared_ptr<State> s, const py::handle& J_e_, std::vector<Index> ee,
        std::vector<Index> tau, const py::handle& p_b_, const py::handle& W_, const py::handle& A_,
@@ -188,7 +192,15 @@ struct Rows {
     P = view(P_, m, n + 1, "P");
     R_sel = view(R_sel_, n_tau, 3, "R_sel");
     G.resize(m, st->nv);
-    rhs.resize(m);
+    rhs_w.resize(nb, n + 1);
+    A_ee.resize(n_ee, n);
+    A_all.resize(m, n);
+    rhs.resize(m), y.resize(m), dq.resize(n), res.resize(m), base.resize(nb);
+    llt = Eigen::LLT<Mat>(nb);
+    lu = Eigen::PartialPivLU<Mat>(nb);
+    const unsigned thin = Eigen::ComputeThinU | Eigen::ComputeThinV;
+    if (n_ee <= n) svd_ee = Eigen::JacobiSVD<Mat>(n_ee, n, thin);
+    if (m <= n) svd_all = Eigen::JacobiSVD<Mat>(m, n, thin);
   }
 
   // Returns false if M_bb was not positive definite (then solved by LU).
@@ -199,17 +211,17 @@ struct Rows {
     auto pb = p_b.m();
     pb.noalias() = J_Bb.transpose() * hv.m();  // Eq. 23
     auto Mb = st->M_b.m();
-    Mat rhs_w(nb, n + 1);
     rhs_w.leftCols(n) = Mb.rightCols(n);
     rhs_w.col(n) = pb;
-    Eigen::LLT<Mat> llt(Mb.leftCols(nb));
+    llt.compute(Mb.leftCols(nb));
     bool pd = llt.info() == Eigen::Success;
-    auto w = W.m();
     if (pd) {
-      w = llt.solve(rhs_w);  // Eq. 24
+      llt.solveInPlace(rhs_w);  // Eq. 24
     } else {
-      w = Eigen::PartialPivLU<Mat>(Mb.leftCols(nb)).solve(rhs_w);
+      lu.compute(Mb.leftCols(nb));
+      rhs_w = lu.solve(rhs_w).eval();
     }
+    W.m() = rhs_w;
     auto je = J_e.m();
     auto rs = R_sel.m();
     for (Index i = 0; i < n_tau; ++i)
@@ -217,7 +229,7 @@ struct Rows {
     for (Index i = 0; i < n_ee; ++i) G.row(i) = je.row(ee_sel[i]);
     if (n_tau) G.bottomRows(n_tau).noalias() = rs * st->H_arm.m().bottomRows(3);
     auto p = P.m();
-    p.noalias() = G.leftCols(nb) * w;
+    p.noalias() = G.leftCols(nb) * rhs_w;
     A.m() = G.rightCols(n) - p.leftCols(n);  // Eq. 25, Eq. 34 corrected
     return pd;
   }
@@ -234,23 +246,32 @@ struct Rows {
     rhs.head(n_ee) = vt.m() - c.head(n_ee);  // Eq. 26
     if (n_tau) rhs.tail(n_tau) = R_sel.m() * kt.m() - c.tail(n_tau);  // Eq. 34 corrected
     const Index ms = use_tau ? m : n_ee;
-    auto a = A.m();
-    Vec dq = Vec::Zero(n);
-    double cond = std::numeric_limits<double>::quiet_NaN();
     if (ms > n) throw std::invalid_argument("Rows.exact: more rows than arm DOF");
-    if (a.topRows(ms).allFinite() && rhs.head(ms).allFinite()) {
-      Eigen::JacobiSVD<Mat> svd(a.topRows(ms), Eigen::ComputeThinU | Eigen::ComputeThinV);
+    A_all = A.m();
+    dq.setZero();
+    double cond = std::numeric_limits<double>::quiet_NaN();
+    if (A_all.topRows(ms).allFinite() && rhs.head(ms).allFinite()) {
+      Eigen::JacobiSVD<Mat>& svd = use_tau ? svd_all : svd_ee;
+      if (use_tau) {
+        svd.compute(A_all, Eigen::ComputeThinU | Eigen::ComputeThinV);
+      } else {
+        A_ee = A_all.topRows(n_ee);
+        svd.compute(A_ee, Eigen::ComputeThinU | Eigen::ComputeThinV);
+      }
       const Vec& s = svd.singularValues();
       const double s0 = s[0], sm = s[s.size() - 1];
       cond = sm > 0 ? s0 / sm : std::numeric_limits<double>::infinity();
       if (std::isfinite(cond)) {
-        Vec y = (svd.matrixU().transpose() * rhs.head(ms)).cwiseQuotient(s);
-        dq.noalias() = svd.matrixV() * y;  // Eq. 8: the min-norm solution
+        y.head(ms).noalias() = svd.matrixU().transpose() * rhs.head(ms);
+        y.head(ms).array() /= s.array();
+        dq.noalias() = svd.matrixV() * y.head(ms);  // Eq. 8: the min-norm solution
       }
     }
-    Vec res = a * dq - rhs;
+    res.noalias() = A_all * dq;
+    res -= rhs;
     auto w = W.m();
-    Vec base = w.col(n) - w.leftCols(n) * dq;  // v_b = v_free - X dq (Eqs. 23-24)
+    base = w.col(n);
+    base.noalias() -= w.leftCols(n) * dq;  // v_b = v_free - X dq (Eqs. 23-24)
     return py::make_tuple(new_vec(dq), new_vec(base), cond, new_vec(res), pd);
   }
 };
