@@ -167,8 +167,11 @@ def test_singular_and_non_finite_steps_keep_the_reference_status(reference):
         np.testing.assert_allclose(s1.dq, s0.dq, **TOL)
 
 
-SCENARIOS = ["paper/s6_egj_line", "paper/s7_egj_load", "spatial/arm7_egj_line",
-             "spatial/paper_egj_line_free_flyer", "spatial/arm7_qp_limits_circle"]
+SCENARIOS = ["paper/s6_egj_line"] + [  # one in the fast subset, the others full runs
+    pytest.param(s, marks=pytest.mark.slow) for s in (
+        "paper/s7_egj_load", "spatial/arm7_egj_line", "spatial/paper_egj_line_free_flyer",
+        "spatial/arm7_qp_limits_circle", "spatial/hextilt_gj_line", "spatial/borinot_gj_plane")]
+NEEDS_ROBOTS = {"spatial/hextilt_gj_line", "spatial/borinot_gj_plane"}
 
 
 def _plan(name):
@@ -189,6 +192,8 @@ def _plan(name):
 def test_whole_plans_equal_the_reference(name, reference):
     """A whole open-loop plan (every step: state, rows, solve, rates, integration) by the
     kernel equals the numpy reference's at 1e-10 (q, momentum, rates, residuals, status)."""
+    if name in NEEDS_ROBOTS and not robots_available():
+        pytest.skip("example-robot-data (the optional 'robots' extra) is not installed")
     p0, p1 = reference(_plan, name), _plan(name)
     assert p1.final_status == p0.final_status and p1.steps_completed == p0.steps_completed
     assert list(p1.status) == list(p0.status)

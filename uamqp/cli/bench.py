@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from uamqp.cli.cli_args import check_installed, check_int, parse_methods
+from uamqp.kernel import kernel_name
 from uamqp.method_names import known_method_names
 from uamqp.reports.output import check_output_file, check_output_folder
 from uamqp.scenarios.shipped import resolve_scenario, shipped_files
@@ -73,5 +74,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(f"  {r['scenario']:<18} {r['method']:<12} step {med} us  loop {loop} us"
               f"{total}  {r['status']}  [{r['conditions']}]"
               + (f"  x{r['ratio_to_paper']:.0f} vs paper" if r["ratio_to_paper"] else ""))
+    print(f"step kernel: {kernel_name()} (UAMQP_KERNEL=numpy forces the numpy reference)")
     print("wrote " + ", ".join(str(p) for p in written.values()))
     return 0
