@@ -10,7 +10,10 @@
 //          H_arm = A_B - the UAV body's own momentum matrix; the weight moments about B.
 //   Rows:  p_b = J_Bb^T h, W = M_bb^-1 [M_bm, p_b], G = [S J_e; S_tau R_B^T H_arm[3:]],
 //          [A, c] = [G_m - G_b X, G_b v_free] (Eqs. 25, 34 corrected); the min-norm solve
-//          by the SVD with cond_2 (Eqs. 8, 26, 29), the residuals and the base rate.
+//          (Eqs. 8, 26, 29) through a QR of A^T with cond_2 from R's singular values (the
+//          reference uses A's SVD: the same solution and condition number for a full-rank A;
+//          a rank-deficient or singular one goes back to the reference), the residuals and
+//          the base rate.
 //   Rates: the hover PID (uamqp/hover_pid.py SpatialHover) and Eqs. 27-28, 31.
 //   integrate_free_flyer: R^3 x SO(3) root, additive joints (uamqp/core/planner.py).
 #include <pybind11/numpy.h>
@@ -21,6 +24,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <Eigen/QR>
 #include <Eigen/SVD>
 #include <cmath>
 #include <limits>
@@ -173,7 +177,12 @@ struct Rows {
   Vec rhs, y, dq, res, base;
   Eigen::LLT<Mat> llt;
   Eigen::PartialPivLU<Mat> lu;
-  Eigen::JacobiSVD<Mat> svd_ee, svd_all;
+  // the min-norm solve: A^T = Q [R; 0] (Householder), x = Q [R^-T b; 0]; cond_2(A) from the
+  // singular values of the square R (the same as A's)
+  Mat At_ee, At_all, Rt;
+  Vec ypad;
+  Eigen::HouseholderQR<Mat> qr_ee, qr_all;
+  Eigen::JacobiSVD<Mat, Eigen::NoQRPreconditioner> sv_ee, sv_all;
 
   Rows(std::shared_ptr<State> s, const py::handle& J_e_, std::vector<Index> ee,
        std::vector<Index> tau, const py::handle& p_b_, const py::handle& W_, const py::handle& A_,
@@ -198,9 +207,11 @@ struct Rows {
     rhs.resize(m), y.resize(m), dq.resize(n), res.resize(m), base.resize(nb);
     llt = Eigen::LLT<Mat>(nb);
     lu = Eigen::PartialPivLU<Mat>(nb);
-    const unsigned thin = Eigen::ComputeThinU | Eigen::ComputeThinV;
-    if (n_ee <= n) svd_ee = Eigen::JacobiSVD<Mat>(n_ee, n, thin);
-    if (m <= n) svd_all = Eigen::JacobiSVD<Mat>(m, n, thin);
+    At_ee.resize(n, n_ee), At_all.resize(n, m), ypad.resize(n);
+    qr_ee = Eigen::HouseholderQR<Mat>(n, n_ee);
+    qr_all = Eigen::HouseholderQR<Mat>(n, m);
+    sv_ee = Eigen::JacobiSVD<Mat, Eigen::NoQRPreconditioner>(n_ee, n_ee, 0);
+    sv_all = Eigen::JacobiSVD<Mat, Eigen::NoQRPreconditioner>(m, m, 0);
   }
 
   // Returns false if M_bb was not positive definite (then solved by LU).
@@ -251,20 +262,20 @@ struct Rows {
     dq.setZero();
     double cond = std::numeric_limits<double>::quiet_NaN();
     if (A_all.topRows(ms).allFinite() && rhs.head(ms).allFinite()) {
-      Eigen::JacobiSVD<Mat>& svd = use_tau ? svd_all : svd_ee;
-      if (use_tau) {
-        svd.compute(A_all, Eigen::ComputeThinU | Eigen::ComputeThinV);
-      } else {
-        A_ee = A_all.topRows(n_ee);
-        svd.compute(A_ee, Eigen::ComputeThinU | Eigen::ComputeThinV);
-      }
-      const Vec& s = svd.singularValues();
+      Mat& At = use_tau ? At_all : At_ee;
+      Eigen::HouseholderQR<Mat>& qr = use_tau ? qr_all : qr_ee;
+      auto& sv = use_tau ? sv_all : sv_ee;
+      At = A_all.topRows(ms).transpose();
+      qr.compute(At);
+      Rt = qr.matrixQR().topRows(ms).triangularView<Eigen::Upper>();
+      sv.compute(Rt, 0);
+      const Vec& s = sv.singularValues();
       const double s0 = s[0], sm = s[s.size() - 1];
       cond = sm > 0 ? s0 / sm : std::numeric_limits<double>::infinity();
-      if (std::isfinite(cond)) {
-        y.head(ms).noalias() = svd.matrixU().transpose() * rhs.head(ms);
-        y.head(ms).array() /= s.array();
-        dq.noalias() = svd.matrixV() * y.head(ms);  // Eq. 8: the min-norm solution
+      if (std::isfinite(cond)) {  // A x = R^T Q^T x = b, x in range(Q): the min-norm x (Eq. 8)
+        ypad.setZero();
+        ypad.head(ms) = Rt.transpose().triangularView<Eigen::Lower>().solve(rhs.head(ms));
+        dq.noalias() = qr.householderQ() * ypad;
       }
     }
     res.noalias() = A_all * dq;
