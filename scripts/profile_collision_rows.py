@@ -1,13 +1,15 @@
-"""Cost of the collision rows per step beside the QP step without them (issue 18, item 6).
+"""Cost of the collision rows per step beside the QP step without them (issue 18, Performance).
 
-Plans a spatial scenario (default the 7-DOF line, qp-daqp) and, on every state the QP
-step sees, also computes the velocity-damper rows (uamqp.qp.collision.CollisionLimit:
-broad phase over every pair, GJK distance and Jacobian for the pairs within d_i) of a
-hexarotor body with six rotor disks (tests/test_collision.py's geometry), capsules of
-25 mm on the arm and a ground plane. Prints the median and p90 of each, in us, in one
-process (timings on a shared machine: only the ratio means anything).
+Plans a spatial scenario (default the 7-DOF line, qp-daqp) with the velocity-damper rows of
+a hexarotor body with six rotor disks (tests/test_collision.py's geometry), capsules of
+25 mm on the arm and a ground plane (uamqp.qp.collision.CollisionLimit as a row limit of the
+step), and on every state also runs the same QP step without them, the two back to back
+in alternating order (a change of the machine's load hits both). Records the wall time of
+the whole step (``method.solve``: rows, build and solve) of both and the time of the
+collision rows alone. Prints medians and p90 in us and the ratios of medians (timings on a
+shared machine: only the ratios mean anything).
 
-    python scripts/profile_collision_rows.py [--scenario S.yaml] [--method qp-daqp]
+    python scripts/profile_collision_rows.py [--scenario S.yaml] [--method qp-daqp] [--rounds 3]
 """
 
 from __future__ import annotations
@@ -31,41 +33,78 @@ UAV = {"body": {"type": "cylinder", "radius_m": 0.12, "length_m": 0.08},
                   for a in np.arange(6) * math.pi / 3]}
 
 
+def timed_plan(sc, robot, th0, traj, payload, plain, with_rows, plain_us: list,
+               with_us: list, status: list) -> None:
+    """Plan ``sc`` with ``with_rows`` driving; on every state the QP step sees, also the step
+    of ``plain`` (committed with the driver's dq, so both see the same history), the two
+    timed back to back in alternating order; appends wall times (us) and the statuses."""
+    solve_w, solve_p, commit_w = with_rows.solve, plain.solve, with_rows.commit
+
+    def timed(state, *rest):
+        first = len(with_us) % 2 == 0
+        if not first:
+            t0 = time.perf_counter()
+            solve_p(state, *rest)
+            plain_us.append((time.perf_counter() - t0) * 1e6)
+        t0 = time.perf_counter()
+        out = solve_w(state, *rest)
+        with_us.append((time.perf_counter() - t0) * 1e6)
+        if first:
+            t0 = time.perf_counter()
+            solve_p(state, *rest)
+            plain_us.append((time.perf_counter() - t0) * 1e6)
+        status.append(out.reason if out.reason else out.status.value)
+        return out
+
+    def commit(dq):
+        commit_w(dq)
+        plain.commit(dq)
+
+    with_rows.solve, with_rows.commit = timed, commit
+    plain.reset()
+    plan_open_loop(with_rows, robot, traj, th0, task=sc.task_spec(), options=sc.plan_options(),
+                   hover=hover_for(sc, robot, th0), payload=payload)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenario", default=str(ROOT / "scenarios/spatial/arm7_egj_line.yaml"))
     ap.add_argument("--method", default="qp-daqp")
     ap.add_argument("--influence-m", type=float, default=0.05)
+    ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args()
     sc = load_scenario(args.scenario, methods=known_method_names())
     robot, th0, traj, payload = prepare(sc)
+    case = (sc, robot, th0, traj, payload)
     cm = CollisionModel.from_robot(robot, q0=robot.configuration(th0), uav=UAV,
                                    link_radius_m=0.025, ground_z_m=-1.0)
     limit = CollisionLimit(cm, influence_m=args.influence_m, safety_m=0.01)
-    m = make_method(args.method, robot, sc.task_spec(), sc.ik.dt_s, {})
-    solve, qp_us, col_us, n_rows = m.solve, [], [], []
+    rows_fn, rows_us, n_rows = limit.compute_qp_inequalities, [], []
 
-    def timed(state, *rest):
-        out = solve(state, *rest)
-        qp_us.append((out.build_time_s + out.solve_time_s) * 1e6)
+    def rows_timed(*a, **k):
         t0 = time.perf_counter()
-        rows = limit.compute_qp_inequalities(state, m.rows, sc.ik.dt_s)
-        col_us.append((time.perf_counter() - t0) * 1e6)
-        n_rows.append(0 if rows is None else len(rows.h))
+        out = rows_fn(*a, **k)
+        rows_us.append((time.perf_counter() - t0) * 1e6)
+        n_rows.append(0 if out is None else len(out.h))
         return out
 
-    m.solve = timed
-    plan_open_loop(m, robot, traj, th0, task=sc.task_spec(), options=sc.plan_options(),
-                   hover=hover_for(sc, robot, th0), payload=payload)
-    qp, col = np.array(qp_us), np.array(col_us)
-    print(f"{sc.name}, {args.method}: {len(qp)} steps, {len(cm.pairs)} pairs checked, "
-          f"{len(cm.excluded)} excluded, rows per step median {int(np.median(n_rows))} "
-          f"(max {max(n_rows)})")
-    print(f"QP step (build + solve): median {np.median(qp):.1f} us, p90 "
-          f"{np.percentile(qp, 90):.1f} us")
-    ratio = np.median(col) / np.median(qp)
-    print(f"collision rows:          median {np.median(col):.1f} us, p90 "
-          f"{np.percentile(col, 90):.1f} us  (ratio of medians {ratio:.2f})")
+    limit.compute_qp_inequalities = rows_timed
+    plain_us, with_us, st_with = [], [], []
+    for _ in range(args.rounds):
+        timed_plan(*case, make_method(args.method, robot, sc.task_spec(), sc.ik.dt_s, {}),
+                   make_method(args.method, robot, sc.task_spec(), sc.ik.dt_s, {},
+                               row_limits=(limit,)), plain_us, with_us, st_with)
+    plain, with_, rows = (np.array(x) for x in (plain_us, with_us, rows_us))
+    named = sum("collision" in s for s in st_with)
+    print(f"{sc.name}, {args.method}: {args.rounds} x {len(plain) // args.rounds} steps each, "
+          f"{len(cm.pairs)} pairs checked, {len(cm.excluded)} excluded; collision rows per "
+          f"step median {int(np.median(n_rows))} (max {max(n_rows)}), steps naming a pair "
+          f"{named}")
+    for label, x in (("QP step without rows", plain), ("QP step with rows   ", with_),
+                     ("collision rows alone", rows)):
+        print(f"{label}: median {np.median(x):7.1f} us, p90 {np.percentile(x, 90):7.1f} us")
+    print(f"ratio of medians: step with / without rows {np.median(with_) / np.median(plain):.2f}"
+          f", rows alone / step without {np.median(rows) / np.median(plain):.2f}")
 
 
 if __name__ == "__main__":

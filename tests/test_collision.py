@@ -500,3 +500,74 @@ def test_sphere_cover_holds_every_capsule_point():
         for c, rho in cover:
             inside |= np.linalg.norm(pts - c, axis=1) <= rho + 1e-12
         assert inside.all(), (s.name, len(cover))
+
+
+# -- the screen (temporal broad phase) ---------------------------------------------------------
+def screen_models():
+    """The 7-DOF arm with the hexarotor and ground, and the Hextilt's hulls when installed."""
+    out = [arm7_collision()]
+    if robots_available():
+        robot = example_robot("hextilt_flying_arm_5")
+        out.append(CollisionModel.from_robot(robot, q0=robot.configuration(
+            np.array([0.2, -0.8, 0.6, 0.3, 0.0])), ground_z_m=-0.6))
+    return out
+
+
+def test_motion_bound_holds_between_any_two_configurations():
+    """|d(q') - d(q)| <= W |pin.difference(q, q')| for every pair (base moves included: the
+    ground pairs see them), over seeded random pairs of configurations near and far."""
+    rng = np.random.default_rng(11)
+    for cm in screen_models():
+        robot = cm.robot
+        q0 = robot.configuration(robot.arm_coordinates(pin.neutral(robot.model)))
+        W = cm.motion_bound_weights()
+        assert W.shape == (len(cm.pairs), robot.nv) and np.all(W >= 0)
+        ground = [k for k, p in enumerate(cm.pairs) if cm.shapes[p.b].kind == "ground"]
+        inner = [k for k in range(len(cm.pairs)) if k not in ground]
+        assert not W[inner][:, :robot.nb].any()  # a base motion moves arm and UAV rigidly
+        assert not ground or W[ground][:, :robot.nb].all()
+        data = robot.model.createData()
+        tight = 0.0
+        for i in range(30):
+            q = random_q(robot, q0, rng, scale=1.2)
+            q2 = pin.integrate(robot.model, q, rng.normal(size=robot.nv) * (
+                0.02 if i % 2 else 0.5))
+            d = []
+            for x in (q, q2):
+                pin.forwardKinematics(robot.model, data, x)
+                d.append(np.array([pd.distance_m for pd in cm.distances(data)]))
+            bound = W @ np.abs(pin.difference(robot.model, q, q2))
+            assert np.all(np.abs(d[1] - d[0]) <= bound + 1e-9)
+            tight = max(tight, float(np.max(np.abs(d[1] - d[0]) / np.maximum(bound, 1e-12))))
+        assert tight > 0.2  # the bound is not vacuous
+
+
+def test_screened_distances_find_every_pair_within_the_influence_distance():
+    """Along a seeded random walk (steps of 1 mrad to 0.3 rad, and a jump), the screen's
+    pairs within d_i are exactly those :meth:`distances` finds, with equal distances, while
+    it runs GJK on fewer pairs; after reset it checks every pair again. (Two GJK runs on a
+    hull at one state agree to GJK's accuracy, ~1e-9 m, not to the last bit: its support
+    search starts from the vertex it ended at.)"""
+    tol = 10 * GJK_TOLERANCE_M
+    rng = np.random.default_rng(12)
+    d_i = 0.05
+    for cm in screen_models():
+        robot = cm.robot
+        q = robot.configuration(robot.arm_coordinates(pin.neutral(robot.model)))
+        screen, data = cm.screen(), robot.model.createData()
+        checked = 0
+        for i in range(300):
+            scale = 0.3 if i % 50 == 0 else 1e-3 if i % 3 else 0.03
+            q = pin.integrate(robot.model, q, rng.normal(size=robot.nv) * scale)
+            pin.forwardKinematics(robot.model, data, q)
+            checked += int(np.sum(screen.lower_m < d_i))
+            ours = {pd.pair: pd.distance_m for pd in cm.screened_distances(screen, data, q, d_i)}
+            exact = {pd.pair: pd.distance_m for pd in cm.distances(data) if pd.distance_m < d_i}
+            assert ours.keys() == exact.keys()
+            for k, d in exact.items():
+                assert ours[k] == pytest.approx(d, abs=tol)
+            assert np.all(screen.lower_m <= np.array(
+                [pd.distance_m for pd in cm.distances(data)]) + tol)
+        assert checked < 0.5 * 300 * len(cm.pairs)  # most pairs skipped most of the time
+        screen.reset()
+        assert np.all(screen.lower_m == -math.inf) and screen.q is None

@@ -77,6 +77,11 @@ class CollisionLimit:
             raise ParameterError("collision.approach_speed_m_s", approach_speed_m_s,
                                  "a number > 0 (m/s)")
         self.model = model
+        self.screen = model.screen()
+        self._names = [p.name for p in model.pairs]
+        robot = model.robot
+        self._T = np.zeros((robot.nv, robot.n + 1))
+        self._T[robot.nb:, :-1] = -np.eye(robot.n)
         self.d_i, self.d_s, self.xi = float(influence_m), float(safety_m), float(
             approach_speed_m_s)
 
@@ -86,10 +91,12 @@ class CollisionLimit:
         return (gamma if gamma < 1.0 else 1.0) / dt
 
     def reset(self) -> None:
-        """Nothing kept between steps (the dampers read the state only)."""
+        """Forget the distance bounds of the previous run (the next state checks every
+        pair, :class:`~uamqp.robot.collision.DistanceScreen`)."""
+        self.screen.reset()
 
     def commit(self, dq: np.ndarray) -> None:
-        """Nothing kept between steps."""
+        """Nothing kept from the command (the bounds follow the states)."""
 
     def compute_qp_inequalities(self, state: RobotState, rows: CoreRows, dt: float,
                                 torque_rhs: np.ndarray | None = None) -> CollisionRows | None:
@@ -101,14 +108,17 @@ class CollisionLimit:
                 Jacobians current). rows: the step's :class:`CoreRows` (X, base_free).
             dt: the step, s.
         """
-        d_i, model, data = self.d_i, self.model, state.data
-        near = [pd for pd in model.distances(data, d_i) if pd.distance_m < d_i]
+        model, data = self.model, state.data
+        near = model.screened_distances(self.screen, data, state.q, self.d_i)
         if not near:
             return None
-        nb = state.nb
-        g = np.array([model.distance_jacobian(data, pd) for pd in near])
-        g_b = g[:, :nb]
-        J_d = g[:, nb:] - g_b @ rows.X
-        d = np.array([pd.distance_m for pd in near])
-        h = g_b @ rows.base_free + self.gain(dt) * (d - self.d_s)
-        return CollisionRows(-J_d, h, tuple(model.pairs[pd.pair].name for pd in near), d)
+        g = model.distance_jacobians(data, near)
+        nb, T = state.nb, self._T
+        T[:nb, :-1] = rows.X  # g [[X, v_free], [-I, 0]] = [-J_d, d_0]
+        T[:nb, -1] = rows.base_free
+        out = np.dot(g, T)
+        gain, d_s = self.gain(dt), self.d_s
+        d = [pd.distance_m for pd in near]
+        h = out[:, -1] + [gain * (x - d_s) for x in d]
+        return CollisionRows(out[:, :-1], h, tuple(self._names[pd.pair] for pd in near),
+                             np.array(d))

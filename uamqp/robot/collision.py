@@ -33,6 +33,7 @@ gives the rate of a distance over the generalised velocity from the witness poin
 from __future__ import annotations
 
 import math
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -51,6 +52,13 @@ ARM, UAV_BODY, ROTOR, GROUND = "arm", "uav_body", "rotor", "ground"
 # GJK's stopping tolerance (coal's default 1e-6 m is the size of the margin the damper keeps,
 # tests/test_collision.py: d >= d_s - 1e-6, and it shows in finite-difference Jacobians)
 GJK_TOLERANCE_M = 1e-9
+# joint types by how a point moves with their coordinate (CollisionModel._shape_motion)
+_REVOLUTE = frozenset({"JointModelRX", "JointModelRY", "JointModelRZ",
+                       "JointModelRevoluteUnaligned", "JointModelRUBX", "JointModelRUBY",
+                       "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned"})
+_PRISMATIC = frozenset({"JointModelPX", "JointModelPY", "JointModelPZ",
+                        "JointModelPrismaticUnaligned"})
+_UNBOUNDED = 1e12  # a weight no motion bound survives (finite: 0 * weight stays 0)
 
 
 # -- specs -------------------------------------------------------------------------------------
@@ -476,10 +484,12 @@ class CollisionModel:
                     candidates.append(pair)
         data = m.createData()
         pin.forwardKinematics(m, data, q0)
+        self.pairs = candidates
         self._prepare()
-        H = self._world(data)
-        for pair in candidates:
-            d = self._pair_distance(H, pair, -1).distance_m
+        pin.updateGeometryPlacements(m, data, self._gm, self._gd)
+        start = [self._pair_distance(k).distance_m for k in range(len(candidates))]
+        self.pairs = []
+        for pair, d in zip(candidates, start):
             if d <= 0:
                 self.excluded.append((pair.name, f"colliding at the start (d = {d:.4g} m)"))
             else:
@@ -487,21 +497,89 @@ class CollisionModel:
         self._prepare()
 
     def _prepare(self) -> None:
-        """Per-pair coal distance functors (they cache GJK's guess) and index arrays."""
-        self._tf = [coal.Transform3s() for _ in self.shapes]
-        self._fn = [coal.ComputeDistance(self.shapes[p.a].geometry, self.shapes[p.b].geometry)
-                    for p in self.pairs]
-        self._req = coal.DistanceRequest()
-        self._req.gjk_tolerance = GJK_TOLERANCE_M
-        self._res = coal.DistanceResult()
+        """Pinocchio's geometry model of the shapes and pairs (its C++ places every shape
+        and runs coal's GJK per pair), the joints' support masks, the per-pair motion
+        bounds (:meth:`motion_bound_weights`) and the broad phase's arrays."""
+        gm = pin.GeometryModel()
+        for s in self.shapes:
+            gm.addGeometryObject(pin.GeometryObject(s.name, s.joint, s.placement, s.geometry))
+        for p in self.pairs:
+            gm.addCollisionPair(pin.CollisionPair(p.a, p.b))
+        self._gm, self._gd = gm, pin.GeometryData(gm)
+        with warnings.catch_warnings():  # coal 3 deprecates the flag; no other switch yet
+            warnings.simplefilter("ignore", DeprecationWarning)
+            for req in self._gd.distanceRequests:
+                req.gjk_tolerance = GJK_TOLERANCE_M
+                # cold GJK starts: the witness points equal coal's on a fresh GeometryData
+                # (a guess cached from the last state moves them by up to 2e-5 m where they
+                # are ill-conditioned) and a state's answer does not depend on the history
+                req.enable_cached_gjk_guess = False
+        # Pinocchio may store a pair as (b, a): its witness points then come swapped
+        self._swap = [gm.collisionPairs[k].first != p.a for k, p in enumerate(self.pairs)]
+        m = self.robot.model
+        self._support = np.zeros((m.njoints, m.nv))  # row j: 1 on the v columns moving j
+        for j in range(1, m.njoints):
+            for k in list(m.supports[j])[1:]:
+                self._support[j, m.idx_vs[k]: m.idx_vs[k] + m.nvs[k]] = 1.0
+        # per pair (2, nv): +support of b's joint, -support of a's (d' = v(p_b) - v(p_a))
+        self._pair_masks = np.array([(self._support[self.shapes[p.b].joint],
+                                      -self._support[self.shapes[p.a].joint])
+                                     for p in self.pairs]).reshape(len(self.pairs), 2, m.nv)
+        self._bound_w = self.motion_bound_weights()
         self._joints = sorted({s.joint for s in self.shapes if s.kind != GROUND})
         where = {j: k for k, j in enumerate(self._joints)}
         # joint k + 1 of self._joints sits at self._H[k + 1]; self._H[0] = the world
         self._sj = np.array([where.get(s.joint, -1) + 1 for s in self.shapes], dtype=int)
         self._H = np.tile(np.eye(4), (len(self._joints) + 1, 1, 1))
-        self._Hl = np.array([s.placement.homogeneous for s in self.shapes]).reshape(-1, 4, 4)
-        self._radii = np.array([s.radius_m for s in self.shapes])
         self._prepare_spheres()
+
+    def _shape_motion(self, s: CollisionShape) -> np.ndarray:
+        """(nv,) w with: moving coordinate i of v alone by dv_i (``pin.difference``) moves no
+        point of shape s by more than w_i |dv_i| (m), at any configuration. Walking from
+        s's joint to the root, rho = the largest distance of a point of s from the current
+        joint's origin (|c| + r of its bounding sphere, then + each joint offset and a
+        prismatic joint's travel): a revolute joint moves a point by at most rho |dv| (the
+        chord of an arc of radius <= rho), a prismatic one by |dv|, a free flyer's local
+        twist (v, omega) by |v| + |omega| rho <= |v|_1 + rho |omega|_1. Any other joint
+        type (or an unbounded travel before a revolute joint): _UNBOUNDED."""
+        m = self.robot.model
+        w = np.zeros(m.nv)
+        if s.joint == 0:
+            return w
+        rho, k = float(np.linalg.norm(s.center_local)) + s.radius_m, s.joint
+        while k > 0:
+            jm = m.joints[k]
+            i, kind, travel = jm.idx_v, jm.shortname(), 0.0
+            if kind in _REVOLUTE:
+                w[i] = rho
+            elif kind in _PRISMATIC:
+                w[i] = 1.0
+                lo = float(m.lowerPositionLimit[jm.idx_q])
+                hi = float(m.upperPositionLimit[jm.idx_q])
+                travel = max(abs(lo), abs(hi)) if math.isfinite(lo + hi) else _UNBOUNDED
+            elif kind == "JointModelFreeFlyer":
+                w[i: i + 3], w[i + 3: i + 6], travel = 1.0, rho, _UNBOUNDED
+            else:
+                w[i: i + jm.nv] = _UNBOUNDED
+            rho = min(rho + float(np.linalg.norm(m.jointPlacements[k].translation)) + travel,
+                      _UNBOUNDED)
+            k = m.parents[k]
+        return w
+
+    def motion_bound_weights(self) -> np.ndarray:
+        """(n_pairs, nv) W: |d(q') - d(q)| <= W |pin.difference(q, q')| for every pair and
+        any two configurations (docs/qp.md, "Broad phase"). Move the joints one at a time:
+        a joint supporting both shapes moves them rigidly together (d unchanged), one
+        supporting one shape moves its points by at most that shape's weight times |dv_i|
+        (:meth:`_shape_motion`), and a distance between two sets changes by no more than
+        the largest displacement of their points."""
+        S = self._support
+        out = np.zeros((len(self.pairs), self.robot.nv))
+        for k, p in enumerate(self.pairs):
+            sa, sb = S[self.shapes[p.a].joint], S[self.shapes[p.b].joint]
+            wa, wb = self._shape_motion(self.shapes[p.a]), self._shape_motion(self.shapes[p.b])
+            out[k] = np.where(sa > sb, wa, 0.0) + np.where(sb > sa, wb, 0.0)
+        return out
 
     def _prepare_spheres(self) -> None:
         """The broad phase's sphere covers (:func:`sphere_cover`) and, per pair, the runs of
@@ -543,29 +621,28 @@ class CollisionModel:
             H[k] = oMi[j].homogeneous
         return H
 
-    def _pose(self, H: np.ndarray, i: int) -> coal.Transform3s:
-        """Shape i's pose in the world as the coal transform kept for it."""
-        W = H[self._sj[i]] @ self._Hl[i]
-        tf = self._tf[i]
-        tf.setTransform(W[:3, :3], W[:3, 3])
-        return tf
+    def place(self, data: pin.Data) -> None:
+        """Place every shape at the joint placements of ``data`` (``data.oMi`` current)."""
+        pin.updateGeometryPlacements(self.robot.model, data, self._gm, self._gd)
 
-    def _pair_distance(self, H: np.ndarray, pair: CollisionPair, k: int) -> PairDistance:
-        res = self._res
-        res.clear()
-        ta, tb = self._pose(H, pair.a), self._pose(H, pair.b)
-        if k >= 0:
-            d = self._fn[k](ta, tb, self._req, res)
-        else:
-            d = coal.distance(self.shapes[pair.a].geometry, ta, self.shapes[pair.b].geometry, tb,
-                              self._req, res)
+    def _pair_distance(self, k: int) -> PairDistance:
+        """Pair k's distance at the placement of the last :meth:`place`."""
+        res = pin.computeDistance(self._gm, self._gd, k)
+        return self._witness(k, res.min_distance, res)
+
+    def _witness(self, k: int, d: float, res) -> PairDistance:
         pa, pb = res.getNearestPoint1(), res.getNearestPoint2()
-        diff = pb - pa
-        nrm = math.sqrt(float(diff @ diff))
+        if self._swap[k]:
+            pa, pb = pb, pa
+        a0, a1, a2 = pa.tolist()
+        b0, b1, b2 = pb.tolist()
+        x, y, z = b0 - a0, b1 - a1, b2 - a2
+        nrm = math.sqrt(x * x + y * y + z * z)
         if nrm > 1e-9:
-            n = diff / nrm if d >= 0 else -diff / nrm  # penetrating: p_b lies inside a
+            s = 1.0 / nrm if d >= 0 else -1.0 / nrm  # penetrating: p_b lies inside a
+            n = np.array((x * s, y * s, z * s))
         else:
-            n = np.array(res.normal)
+            n = np.array(res.normal) * (-1.0 if self._swap[k] else 1.0)
         return PairDistance(k, float(d), pa, pb, n)
 
     def broad_phase(self, data: pin.Data, influence_m: float,
@@ -590,40 +667,90 @@ class CollisionModel:
 
     def distances(self, data: pin.Data, influence_m: float = math.inf) -> list[PairDistance]:
         """Distance and witness points of every pair the broad phase keeps within
-        ``influence_m`` (m), at the joint placements of ``data`` (``data.oMi`` current)."""
-        H = self._world(data)
-        return [self._pair_distance(H, self.pairs[k], int(k))
-                for k in self.broad_phase(data, influence_m, H)]
+        ``influence_m`` (m; every pair when infinite), at the joint placements of ``data``
+        (``data.oMi`` current)."""
+        kept = (range(len(self.pairs)) if math.isinf(influence_m)
+                else self.broad_phase(data, influence_m).tolist())
+        self.place(data)
+        return [self._pair_distance(k) for k in kept]
+
+    def screen(self) -> DistanceScreen:
+        """A :class:`DistanceScreen` over this model's pairs (one per planner run)."""
+        return DistanceScreen(np.full(len(self.pairs), -math.inf))
+
+    def screened_distances(self, screen: DistanceScreen, data: pin.Data, q: np.ndarray,
+                           influence_m: float) -> list[PairDistance]:
+        """The distances (with witness points) of every pair closer than ``influence_m`` at
+        ``q`` (``data.oMi`` at q), GJK only for the pairs ``screen`` cannot rule out.
+
+        After an exact distance d(q) a pair's bound is L = d(q); at the next state q',
+        L <- L - W |pin.difference(q, q')| (:meth:`motion_bound_weights`), which stays <=
+        d(q') for any q' (no speed limit assumed). Pairs with L >= d_i are skipped; the
+        others get GJK, and L becomes their distance (docs/qp.md, "Broad phase").
+        """
+        L, rm = screen.lower_m, self.robot.model
+        if screen.q is not None:
+            L -= self._bound_w @ np.abs(pin.difference(rm, screen.q, q))
+        screen.q = np.array(q, dtype=float)
+        cand = (L < influence_m).nonzero()[0].tolist()
+        if not cand:
+            return []
+        pin.updateGeometryPlacements(rm, data, self._gm, self._gd)
+        gm, gd, out = self._gm, self._gd, []
+        for k in cand:
+            res = pin.computeDistance(gm, gd, k)
+            d = L[k] = res.min_distance
+            if d < influence_m:
+                out.append(self._witness(k, d, res))
+        return out
+
+    def distance_jacobians(self, data: pin.Data, pds: Sequence[PairDistance]) -> np.ndarray:
+        """(m, nv) rows g with d' = g v, one per pair distance: n^T (J_b(p_b) - J_a(p_a)),
+        each J(p) the world velocity of the point p fixed to its shape's joint. With
+        Pinocchio's world-frame joint Jacobians ``data.J`` (current after
+        ``computeJointJacobians`` or ``computeCentroidalMap``), the spatial velocity at the
+        world origin (v_0; omega): n^T (v_0 + omega x p) = [n; p x n]^T J, over the columns
+        that support the shape's joint."""
+        w, ks = [], []
+        for pd in pds:
+            n0, n1, n2 = pd.normal.tolist()
+            for p in (pd.p_b, pd.p_a):
+                x, y, z = p.tolist()
+                w.append((n0, n1, n2, y * n2 - z * n1, z * n0 - x * n2, x * n1 - y * n0))
+            ks.append(pd.pair)
+        m, nv = len(ks), self.robot.nv
+        rates = np.dot(w, data.J).reshape(m, 2, nv)  # [n; p x n]^T J at p_b, p_a
+        return (rates * self._pair_masks[ks]).sum(axis=1)
 
     def distance_jacobian(self, data: pin.Data, pd: PairDistance) -> np.ndarray:
-        """(nv,) g with d' = g v: n^T (J_b(p_b) - J_a(p_a)), each J(p) the world velocity of
-        the point p fixed to its shape's joint (``data.J`` current, e.g. after
-        ``computeJointJacobians`` or ``computeCentroidalMap``)."""
-        pair = self.pairs[pd.pair]
-        g = self._point_row(data, self.shapes[pair.b].joint, pd.p_b, pd.normal)
-        g -= self._point_row(data, self.shapes[pair.a].joint, pd.p_a, pd.normal)
-        return g
-
-    def _point_row(self, data: pin.Data, joint: int, p: np.ndarray, n: np.ndarray
-                   ) -> np.ndarray:
-        """n^T J_p = n^T J_lin + ((p - o_j) x n)^T J_ang (LOCAL_WORLD_ALIGNED at o_j)."""
-        if joint == 0:
-            return np.zeros(self.robot.nv)
-        J = pin.getJointJacobian(self.robot.model, data, joint, _LWA)
-        r0, r1, r2 = (p - data.oMi[joint].translation).tolist()
-        n0, n1, n2 = n.tolist()
-        w = np.array([n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2,
-                      r0 * n1 - r1 * n0])  # [n; r x n] (np.cross costs ~10x here)
-        return w @ J
+        """(nv,) g with d' = g v for one pair distance (:meth:`distance_jacobians`)."""
+        return self.distance_jacobians(data, [pd])[0]
 
     def min_distance(self, data: pin.Data) -> tuple[float, str]:
         """(the smallest distance over every checked pair, m; that pair's name) at ``data``
         (inf and "" without pairs): for trajectory.csv / ``min_collision_distance_m``."""
-        best, name = math.inf, ""
-        for pd in self.distances(data, math.inf):
-            if pd.distance_m < best:
-                best, name = pd.distance_m, self.pairs[pd.pair].name
-        return best, name
+        if not self.pairs:
+            return math.inf, ""
+        self.place(data)
+        gm, gd = self._gm, self._gd
+        d = [pin.computeDistance(gm, gd, k).min_distance for k in range(len(self.pairs))]
+        k = int(np.argmin(d))
+        return float(d[k]), self.pairs[k].name
+
+
+@dataclass(eq=False)
+class DistanceScreen:
+    """Per-pair lower bounds of the distance carried from one state to the next
+    (:meth:`CollisionModel.screened_distances`): ``lower_m`` (n_pairs,) m, ``q`` the
+    configuration they hold at (None: no bound yet, every pair is checked)."""
+
+    lower_m: np.ndarray
+    q: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the bounds: the next state checks every pair."""
+        self.lower_m[:] = -math.inf
+        self.q = None
 
 
 def _uav_spec(robot: RobotModel, uav) -> UavGeometrySpec:
