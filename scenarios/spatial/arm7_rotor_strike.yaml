@@ -26,11 +26,14 @@ model:
     - {axis: [1, 0, 0], offset_xyz_m: [0, 0, -0.06], mass_kg: 0.08, com_xyz_m: [0, 0, -0.03], inertia_kgm2: [3.0e-5, 3.0e-5, 1.0e-5]}
   ee_xyz_m: [0.0, 0.0, -0.06]
 initial:
-  q_rad: [0.2, 0.6, 0.3, -1.4, 0.2, 1.0, 0.1]
-  balance_joints: [2, 3]
+  q_rad: [0.0059, -0.3066, -0.0026, -1.9259, 0.0729, 0.2584, 0.0177]
+hover_pid:
+  trim_initial_moment: true
+ik:
+  ee_feedback_gain_per_s: 20.0
 trajectory:
   type: line
-  displacement_m: [0.2012, -0.0104, 0.5965]
+  displacement_m: [0.0, 0.0, 0.21]
   half_duration_s: 2.5
   accel_time_s: 0.4
 task:
