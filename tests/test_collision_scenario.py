@@ -122,7 +122,8 @@ def test_no_collision_section_no_collision_record():
 
 
 def plan_distances(model, plan) -> np.ndarray:
-    """The smallest distance over every checked pair at every planned configuration."""
+    """The smallest distance over every checked pair at every planned configuration (the
+    start and the state after each completed step)."""
     data = model.robot.model.createData()
     out = []
     for q in plan.q[: plan.steps_completed + 1]:
@@ -145,15 +146,14 @@ def test_collision_scenario_keeps_the_margin_with_dampers_and_strikes_without(na
     d_s = on.collision.safety_m
     model = on.collision.build(run_on.robot, run_on.robot.configuration(run_on.theta0)).model
     d_plan = plan_distances(model, run_on.plan)
-    assert d_plan.size == run_on.plan.steps_completed + 1 and np.all(d_plan >= d_s - 1e-6)
+    assert d_plan.size == len(run_on.plan.q) and np.all(d_plan >= d_s - 1e-6)
     m = run_on.metrics()
     assert m["min_collision_distance_m"] >= d_s - 1e-6
     assert np.nanmin(run_on.collision.distance_m) == m["min_collision_distance_m"]
     assert m["step_status_counts"].get("tracking_relaxed", 0) > 0  # the dampers bind
     if name == NAME:
         plan = run_on.plan
-        K = plan.steps_completed
-        assert np.linalg.norm(plan.ee_model[K] - plan.ee_des[K]) < 1e-3
+        assert np.linalg.norm(plan.ee_model[-1] - plan.ee_des[-1]) < 1e-3
         assert run_on.sim.ee_error[-1] < 1e-3
 
     off = scenario(collision=False, name=name)

@@ -1,16 +1,15 @@
 name: arm7_rotor_strike
 description: >-
   The 7-DOF arm of arm7_egj_line under a hexarotor (body cylinder r 0.12 m, six rotor disks
-  r 0.12 m with hubs at 0.30 m, z 0.03 m) asked to drive its EE out to rotor 1's hub and
-  back (a 0.63 m line through the rotor's space). QP (qp-daqp, EE position as the equality,
-  zero torque as exact-penalty rows, ddq_max 100 rad/s^2). Without the collision section
-  link_7 strikes rotor_1 at t = 2.23 s, then the UAV body, and on the way back link_7
-  passes through link_1 (validated min distance -0.039 m at t = 3.15 s, 0.99 s of the run
-  below 0). With the dampers (d_i 0.05 m, d_s 0.01 m) the validated min distance stays
-  >= 0.0100 m: link_7 stops 11.5 mm from rotor_1 at the turn (tracking relaxed, 2474 of
-  5001 steps) - but on the return the velocity dampers, local by construction, hold link_7
-  10 mm from link_1 and the arm cannot pass it: the EE error grows to 0.86 m by the end
-  (the run is degraded, not a tracking case).
+  r 0.12 m with hubs at 0.30 m, z 0.03 m), started trimmed with its EE 0.18 m below rotor 1's
+  disk, asked to rise 0.21 m straight up into the disk and come back down the same way. QP
+  (qp-daqp, EE position as the equality, zero torque as exact-penalty rows, ddq_max 100
+  rad/s^2, EE feedback 20/s). Without the collision section link_7 strikes rotor_1
+  (validated min distance -0.0121 m, below 0 from t = 2.16 to 2.78 s; EE error <= 0.53 mm).
+  With the dampers (d_i 0.05 m, d_s 0.01 m) the validated min distance is 0.0100 m (plan
+  0.01002 m), link_7 / rotor_1 at t = 2.86 s: tracking relaxes on 888 steps (t = 1.97-2.86
+  s), each naming collision link_7 / rotor_1, the EE error peaks at 21 mm and is back to
+  0.52 mm at the end (the run tracks again after the obstacle).
 model:
   base: free_flyer
   uav_mass_kg: 4.5
