@@ -23,11 +23,17 @@ each other, every arm link against the ground. Pairs that are adjacent (one join
 parent, or the first arm link against the UAV body it is mounted on) or that collide at the
 start configuration are excluded and reported (:attr:`CollisionModel.excluded`).
 
-Per state, :meth:`CollisionModel.distances` runs a broad phase (bounding spheres: a pair is
-kept when the distance between their centres minus both radii is below the influence
-distance, a lower bound of the true distance, so no pair within it is dropped) and coal's GJK
-distance with witness points for the pairs kept; :meth:`CollisionModel.distance_jacobian`
-gives the rate of a distance over the generalised velocity from the witness points.
+Per state, :meth:`CollisionModel.screened_distances` (what the QP step runs) skips every pair
+whose distance bound, carried from the previous state, is still at or beyond the influence
+distance: after GJK the bound is the distance, and between two states it shrinks by
+W |pin.difference(q, q')| (:meth:`CollisionModel.motion_bound_weights`: no point of a shape
+moves farther than that, at any configuration), so no pair within the influence distance is
+skipped. :meth:`CollisionModel.distances` instead runs a spatial broad phase (bounding sphere
+covers: a pair is kept when their smallest gap is below the influence distance, a lower bound
+of the true distance). GJK (coal, through Pinocchio's GeometryModel: C++ placements and
+distance calls) gives the distance and witness points of the pairs kept;
+:meth:`CollisionModel.distance_jacobians` gives the rates of the distances over the
+generalised velocity from the witness points and Pinocchio's world-frame joint Jacobians.
 """
 
 from __future__ import annotations
