@@ -571,3 +571,34 @@ def test_screened_distances_find_every_pair_within_the_influence_distance():
         assert checked < 0.5 * 300 * len(cm.pairs)  # most pairs skipped most of the time
         screen.reset()
         assert np.all(screen.lower_m == -math.inf) and screen.q is None
+
+
+def test_damper_rows_with_the_screen_equal_rows_from_a_fresh_limit():
+    """Along a seeded walk of states (1 mrad to 0.1 rad steps), the limit's rows, computed
+    with the bounds it carries from state to state, equal those of a limit built afresh at
+    each state (every pair checked): same pairs, G and h to GJK's accuracy; after reset the
+    limit checks every pair again."""
+    cm = arm7_collision()
+    robot, q0 = arm7()
+    rng = np.random.default_rng(13)
+    st = RobotState(robot)
+    limit = CollisionLimit(cm, influence_m=0.08, safety_m=0.01)
+    builder, q, rows_seen = None, q0.copy(), 0
+    for i in range(120):
+        q = pin.integrate(robot.model, q, rng.normal(size=robot.nv) * (0.1 if i % 20 == 0
+                                                                      else 1e-3))
+        st.update(q)
+        builder = builder or RowBuilder(st, TaskSpec(zero_torque_axes=()))
+        rows = builder.build(st, np.zeros(6))
+        got = limit.compute_qp_inequalities(st, rows, 1e-3)
+        ref = CollisionLimit(cm, influence_m=0.08, safety_m=0.01).compute_qp_inequalities(
+            st, rows, 1e-3)
+        assert (got is None) == (ref is None)
+        if got is not None:
+            rows_seen += len(got.h)
+            assert got.pairs == ref.pairs
+            np.testing.assert_allclose(got.G, ref.G, atol=1e-7)
+            np.testing.assert_allclose(got.h, ref.h, atol=1e-7)
+    assert rows_seen > 0
+    limit.reset()
+    assert np.all(limit.screen.lower_m == -math.inf)
