@@ -137,7 +137,7 @@ def plan_distances(model, plan) -> np.ndarray:
 def test_collision_scenario_keeps_the_margin_with_dampers_and_strikes_without(name, tmp_path):
     """Every shipped collision scenario with and without its collision section: with it the
     planned model state keeps every pair at d >= safety_m - 1e-6 after every step (what the
-    dampers constrain) and so does every checked validated sample; without it the validated
+    dampers constrain) and so does every validated sample; without it the validated
     arm strikes (d < 0); the results files carry the distance only with the section. The
     7-DOF rotor strike also ends tracking again (sub-mm EE error, plan and validation)."""
     on = scenario(name=name)
@@ -150,6 +150,8 @@ def test_collision_scenario_keeps_the_margin_with_dampers_and_strikes_without(na
     m = run_on.metrics()
     assert m["min_collision_distance_m"] >= d_s - 1e-6
     assert np.nanmin(run_on.collision.distance_m) == m["min_collision_distance_m"]
+    every = collision_series(model, run_on.sim.theta, run_on.sim.q_base, stride=1)
+    assert np.all(np.isfinite(every.distance_m)) and np.all(every.distance_m >= d_s - 1e-6)
     assert m["step_status_counts"].get("tracking_relaxed", 0) > 0  # the dampers bind
     if name == NAME:
         plan = run_on.plan
