@@ -319,15 +319,30 @@ def test_cli_names_the_closest_pair(strike, tmp_path, capsys):
 
 
 # -- penetration: the arm sinks into the ground --------------------------------------------------
+def _lowest_link_z(sc, robot, th) -> float:
+    """The lowest point of the arm's capsules at the initial posture (ground far below)."""
+    model = _model(sc, robot)
+    pdata = robot.model.createData()
+    pin.forwardKinematics(robot.model, pdata, robot.configuration(th))
+    low = math.inf
+    for s in model.shapes:
+        if s.kind == "arm":
+            W = pdata.oMi[s.joint] * s.placement
+            L, r = float(s.geometry.halfLength), float(s.geometry.radius)
+            low = min(low, *(W.act(np.array([0.0, 0.0, z]))[2] - r for z in (-L, L)))
+    return low
+
+
 @pytest.fixture(scope="module")
 def sinking(tmp_path_factory):
     """The arm7_rotor_strike robot at its initial posture, its UAV lowered 0.15 m in 1 s onto a
-    ground 3.3 cm under its lowest link (a synthetic record): the arm ends 4.7 cm into it."""
+    ground 3.3 cm under its lowest link at the start (a synthetic record): the arm ends inside it."""
     data = load_scenario(ROOT / "scenarios/spatial/arm7_rotor_strike.yaml").resolved()
-    data["collision"]["ground_z_m"] = -0.68
     sc = load_scenario(yaml.safe_dump(data, sort_keys=False))
     robot = sc.build_robot()
     th = sc.initial_theta(robot)
+    data["collision"]["ground_z_m"] = float(_lowest_link_z(sc, robot, th)) - 0.033
+    sc = load_scenario(yaml.safe_dump(data, sort_keys=False))
     pdata = robot.model.createData()
     rows = []
     for tk in np.linspace(0.0, 1.0, 101):
