@@ -336,7 +336,8 @@ def _lowest_link_z(sc, robot, th) -> float:
 @pytest.fixture(scope="module")
 def sinking(tmp_path_factory):
     """The arm7_rotor_strike robot at its initial posture, its UAV lowered 0.15 m in 1 s onto a
-    ground 3.3 cm under its lowest link at the start (a synthetic record): the arm ends inside it."""
+    ground 3.3 cm under its lowest link at the start (a synthetic record): the arm ends inside
+    it."""
     data = load_scenario(ROOT / "scenarios/spatial/arm7_rotor_strike.yaml").resolved()
     sc = load_scenario(yaml.safe_dump(data, sort_keys=False))
     robot = sc.build_robot()
