@@ -67,6 +67,7 @@ nav:
       - Robustness sweeps: sweeps.md
       - Reproduction: reproduction.md
       - Benchmarks: benchmarks.md
+      - Compiled step: compiled-step.md
       - QP comparisons:
           - 3-DOF, same task: qp_results/qp_3dof_same_task/comparison.md
           - 4-DOF, zero torque: qp_results/qp_4dof_zero_torque/comparison.md

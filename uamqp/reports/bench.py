@@ -562,7 +562,10 @@ REALTIME_TEXT = [
     "case first as a plain process and then under those conditions, in the same run, and "
     "adds the side-by-side table above. On a shared virtual machine pinning cannot keep "
     "other tenants off the physical core: the tails (p99.9, max) shrink less than on a "
-    "dedicated, isolated core."]
+    "dedicated, isolated core.", "",
+    "Which step kernel ran (compiled or the numpy reference, `UAMQP_KERNEL`) is printed by "
+    "the command; what the compiled kernel covers and its own before/after figures: "
+    "[compiled-step.md](compiled-step.md)."]
 
 
 def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -> str:
