@@ -120,3 +120,67 @@ def test_a_torque_rate_bound_ramps_the_validated_reaction_torque():
         methods=known_method_names())).metrics()
     assert ramped["status"] in ("completed", "degraded")
     assert ramped["max_reaction_torque_rate_Nm_s"] < 0.25 * plain["max_reaction_torque_rate_Nm_s"]
+
+
+# -- the actuator rows: bounded rows with an exact-penalty slack (docs/actuators.md) ----------
+def _act_step(backend: str, n: int = 4, beta: float | None = None, fallback: bool = True):
+    from uamqp.qp.backends import NATIVE_BACKENDS
+    from uamqp.qp.formulation import Row, StepQp, backend_chain
+
+    rows = [Row("track", "hard", 1e6)] * 2 + [Row("torque", "hard", 1e4)]
+    if beta is not None:
+        rows.append(Row("actuator", "bounded", 1e8, beta=beta))
+    return StepQp(n, rows, np.ones(n), backend_chain(NATIVE_BACKENDS[backend], fallback))
+
+
+def _act_case():
+    rng = np.random.default_rng(1)
+    n = 4
+    A, r = rng.normal(size=(3, n)), 0.1 * rng.normal(size=3)
+    return n, A, r, 5.0 * rng.normal(size=(1, n)), np.full(n, -10.0), np.full(n, 10.0)
+
+
+@pytest.mark.parametrize("backend", ["daqp", "quadprog", "proxqp", "osqp"])
+def test_a_binding_actuator_row_is_the_hard_row_exactly(backend):
+    """An actuator row |a dq| <= beta that cuts the free answer (beta = half its value) is
+    held exactly (the exact penalty): the answer equals the hard G dq <= h one to 1e-9 and
+    the row sits on its bound; the hard version is solved by DAQP."""
+    if not _installed(backend):
+        pytest.skip(f"qp-{backend} not installed")
+    n, A, r, a, lo, hi = _act_case()
+    free = _act_step("daqp").solve(A, r, lo, hi, None)
+    beta = 0.5 * abs(float((a @ free.dq)[0]))
+    hard = _act_step("daqp").solve(A, r, lo, hi, None, np.vstack((a, -a)), np.array([beta] * 2))
+    ans = _act_step(backend, beta=beta).solve(np.vstack((A, a)), np.r_[r, 0.0], lo, hi, None)
+    assert ans.status is StepStatus.OPTIMAL, ans.reason
+    np.testing.assert_allclose(ans.dq, hard.dq, atol=1e-9)
+    assert abs(float((a @ ans.dq)[0])) == pytest.approx(beta, abs=1e-9)
+
+
+@pytest.mark.parametrize("backend", ["daqp", "quadprog", "proxqp", "osqp"])
+def test_an_actuator_row_against_the_box_relaxes_and_is_named(backend):
+    """The box forces dq_0 >= 1 and the row asks |2 dq_0| <= 1: as a hard G row the step is
+    infeasible (DAQP fails); as an actuator row the step is torque_relaxed by exactly 1 N m,
+    every backend gives the same answer (1e-9), never failed."""
+    if not _installed(backend):
+        pytest.skip(f"qp-{backend} not installed")
+    n, A, r, _, lo, hi = _act_case()
+    lo[0] = 1.0
+    a = np.zeros((1, n))
+    a[0, 0] = 2.0
+    hard = _act_step("daqp", fallback=False).solve(A, r, lo, hi, None, np.vstack((a, -a)),
+                                                   np.ones(2))
+    assert hard.status is StepStatus.FAILED
+    ref = _act_step("daqp", beta=1.0).solve(np.vstack((A, a)), np.r_[r, 0.0], lo, hi, None)
+    ans = _act_step(backend, beta=1.0).solve(np.vstack((A, a)), np.r_[r, 0.0], lo, hi, None)
+    assert ans.status is StepStatus.TORQUE_RELAXED
+    assert "actuator rows relaxed (excess 1 N m)" in ans.reason
+    assert ans.dq[0] == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose(ans.dq, ref.dq, atol=1e-9)
+    np.testing.assert_allclose(ans.residual[:3], 0.0, atol=1e-9)  # the other rows hold
+
+
+def _installed(backend: str) -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec({"proxqp": "proxsuite"}.get(backend, backend)) is not None

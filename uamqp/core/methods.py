@@ -98,6 +98,10 @@ class IkMethod(ABC):
     def commit(self, dq: np.ndarray) -> None:  # noqa: B027 - optional hook
         """Told the arm rates actually applied over the step just taken."""
 
+    def set_ee_force(self, F_N: np.ndarray | None) -> None:  # noqa: B027 - optional hook
+        """Told the load's force on the EE over the coming step, N, world (Eqs. 35-36; the
+        open-loop planner calls it after a grasp)."""
+
     @abstractmethod
     def solve(self, state: RobotState, h: np.ndarray, v_task: np.ndarray,
               k_arm_target: np.ndarray) -> StepResult:

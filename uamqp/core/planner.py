@@ -368,6 +368,8 @@ class _Loop:
         state = self.state
         state.update(q)
         p_des, v_task, a_des = self.command(t, state)
+        if self.model.payload is not None:  # the load's force, for limits that need it
+            self.method.set_ee_force(self.model.load_force(state, t, a_des))
         res = self.method.solve(state, x[H], v_task, x[K_TARGET])
         if res.status in _USABLE:
             v[: self._nb] = res.base_rate

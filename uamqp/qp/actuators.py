@@ -66,16 +66,37 @@ class ActuatorLimit(ABC):
     def commit(self, dq: np.ndarray) -> None:  # noqa: B027 - optional hook
         """Told the rate the step applied."""
 
+    row_names: tuple[str, ...] = ()  # one per band row (what a relaxed step names)
+
+    def band_half_width_Nm(self, dt: float) -> np.ndarray:
+        """(k,) beta of the band rows, N m (fixed for a run: the step QP's bounded rows)."""
+        raise NotImplementedError
+
     @abstractmethod
-    def compute_qp_inequalities(self, state: RobotState, rows: CoreRows, dt: float,
-                                torque_rhs: np.ndarray | None = None) -> Inequalities | None:
-        """(G (m, n), h (m,)) with G dq <= h in rad/s units, or None.
+    def compute_qp_band(self, state: RobotState, rows: CoreRows, dt: float,
+                        torque_rhs: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, np.ndarray] | None:
+        """(A (k, n), c (k,)) with the limit |A dq - c| <= beta (``band_half_width_Nm``) in
+        N m units, or None. The step QP takes these as bounded rows with an exact-penalty
+        slack (docs/actuators.md, "Feasible by construction").
 
         Args:
             state: the state at q_k (``RobotState.update`` done); rows: the step's rows at
                 that state and momentum; dt: the step, s; torque_rhs: (n_tau,) b of the
                 torque rows (Eq. 34), kg m^2/s (limits on the reaction torque need it).
         """
+
+    def compute_qp_inequalities(self, state: RobotState, rows: CoreRows, dt: float,
+                                torque_rhs: np.ndarray | None = None) -> Inequalities | None:
+        """The band as hard rows: (G (2k, n), h (2k,)) with G dq <= h in rad/s units
+        (G = dt [A; -A], h = dt [beta + c; beta - c]), or None."""
+        band = self.compute_qp_band(state, rows, dt, torque_rhs)
+        if band is None:
+            return None
+        A, c = band
+        beta = self.band_half_width_Nm(dt)
+        G = A * dt
+        return np.vstack((G, -G)), np.concatenate(((beta + c) * dt, (beta - c) * dt))
 
 
 class JointTorqueLimit(ActuatorLimit):
@@ -105,9 +126,12 @@ class JointTorqueLimit(ActuatorLimit):
         self.data = robot.model.createData()
         self.nb = robot.nb
         self.dq_prev = np.zeros(robot.n)
+        self.row_names = tuple(robot.arm_names[j] for j in self.active)
+        self.F_ee: np.ndarray | None = None
 
     def reset(self) -> None:
         self.dq_prev[:] = 0.0
+        self.F_ee = None
 
     def commit(self, dq: np.ndarray) -> None:
         self.dq_prev[:] = dq
@@ -115,23 +139,33 @@ class JointTorqueLimit(ActuatorLimit):
     def torque_affine(self, state: RobotState, rows: CoreRows, dt: float
                       ) -> tuple[np.ndarray, np.ndarray]:
         """(S / dt (n, n), tau_0 (n,)) with tau(dq) = S dq / dt + tau_0, N m (module
-        docstring; tau_0 = n_m(q, v_k) - S dq_prev / dt)."""
+        docstring; tau_0 = n_m(q, v_k) - S dq_prev / dt - J_m^T F_ee, the last term with a
+        load force set by :meth:`set_ee_force`)."""
         model, data, nb = self.robot.model, self.data, self.nb
         U = pin.crba(model, data, state.q)  # upper triangle
         M_mm = np.triu(U[nb:, nb:]) + np.triu(U[nb:, nb:], 1).T
         S = M_mm - U[:nb, nb:].T @ rows.X  # M_mm - M_mb M_bb^-1 M_bm
         v_k = full_velocity(state, rows.base_rate(self.dq_prev), self.dq_prev)
         n_m = pin.nonLinearEffects(model, data, state.q, v_k)[nb:]
-        return S / dt, n_m - S @ self.dq_prev / dt
+        tau0 = n_m - S @ self.dq_prev / dt
+        if self.F_ee is not None:  # the load on the EE: RNEA's -J^T f_ext, arm rows
+            tau0 -= state.J_em[:3].T @ self.F_ee
+        return S / dt, tau0
 
-    def compute_qp_inequalities(self, state, rows, dt, torque_rhs=None):
+    def set_ee_force(self, F_N: np.ndarray | None) -> None:
+        """The load's force on the EE for the coming step, N, world (Eqs. 35-36; None or 0:
+        none): its moment -J_m^T F enters tau_0."""
+        self.F_ee = None if F_N is None or not np.any(F_N) else np.array(F_N, dtype=float)
+
+    def band_half_width_Nm(self, dt: float) -> np.ndarray:
+        return self.effort[self.active]
+
+    def compute_qp_band(self, state, rows, dt, torque_rhs=None):
         if not self.active.size:
             return None
         Sd, tau0 = self.torque_affine(state, rows, dt)
         i = self.active
-        G = Sd[i] * dt
-        e, t0 = self.effort[i], tau0[i]
-        return np.vstack((G, -G)), np.concatenate(((e - t0) * dt, (e + t0) * dt))
+        return Sd[i], -tau0[i]
 
 
 class TorqueRateLimit(ActuatorLimit):
@@ -154,6 +188,7 @@ class TorqueRateLimit(ActuatorLimit):
         self._F: np.ndarray | None = None
         self._b: np.ndarray | None = None
         self._dt = 0.0
+        self._n_rows: int | None = None
 
     def reset(self) -> None:
         self.tau_prev = None
@@ -169,7 +204,20 @@ class TorqueRateLimit(ActuatorLimit):
         if self._F is not None:
             self.tau_prev = self.reaction_torque(dq)
 
-    def compute_qp_inequalities(self, state, rows, dt, torque_rhs=None):
+    def band_half_width_Nm(self, dt: float) -> np.ndarray:
+        if self._n_rows is None:
+            raise ValueError("the number of torque rows is not known yet (set_rows)")
+        return np.broadcast_to(self.rate, (self._n_rows,)) * dt
+
+    def set_rows(self, axes: Sequence[str]) -> None:
+        """The task's zero-torque axes (one band row each), checked against the rates."""
+        if self.rate.size not in (1, len(axes)):
+            raise ParameterError("tau_rate_max_Nm_s", self.rate.tolist(),
+                                 f"one number or {len(axes)} (one per torque row)")
+        self._n_rows = len(axes)
+        self.row_names = tuple(axes)
+
+    def compute_qp_band(self, state, rows, dt, torque_rhs=None):
         F = rows.F
         if not F.shape[0]:
             return None
@@ -182,10 +230,10 @@ class TorqueRateLimit(ActuatorLimit):
             raise ParameterError("tau_rate_max_Nm_s", self.rate.tolist(),
                                  f"one number or {F.shape[0]} (one per torque row)")
         self._F, self._b, self._dt = F.copy(), np.array(torque_rhs, dtype=float), dt
+        if self._n_rows is None:
+            self._n_rows = F.shape[0]
         prev = np.zeros(F.shape[0]) if self.tau_prev is None else self.tau_prev
-        mid = self._b + dt * prev
-        width = dt * dt * rate
-        return np.vstack((F, -F)), np.concatenate((mid + width, -mid + width))
+        return F / dt, self._b / dt + prev
 
 
 def reaction_torque_bound(rotors: RotorSet, total_mass_kg: float, gravity_mps2: float

@@ -21,11 +21,19 @@ gives row i, the optimum has s_i = 0 and equals that problem's answer exactly; w
 rows cannot all hold, the answer moves continuously into the least violation, tracking
 last. P is constant (diagonal), so the persistent backends never refactor it.
 
+Actuator rows (joint effort, reaction-torque rate; :mod:`uamqp.qp.actuators`) enter as
+bounded rows |a_i dq - c_i| <= beta_i in N m with the L1 weight
+w_act = ``ACTUATOR_PENALTY_FACTOR`` w_track: above tracking, so tracking gives way first
+and the rows hold wherever the box allows; relaxed only where the hard box (a braking
+bound) leaves no rate inside them, so such a step is ``torque_relaxed`` (or
+``tracking_relaxed``), never failed (docs/actuators.md).
+
 Every answer is checked: finite, in the box to ``BOX_TOL``, rows as claimed (a dq - s+ + s-
 in the row's range) to ``ROW_TOL``; the status follows from the residuals e_i = a_i dq - r_i.
-Extra rows G dq <= h can be passed per step (hard, like the box). The iterative backends
-(ProxQP, OSQP) solve the step as the hierarchy of :mod:`uamqp.qp.hierarchy` and their answer
-is polished into this QP's KKT point; ``QP_SOURCES`` names who answered (docs/qp.md).
+Extra rows G dq <= h can be passed per step (hard, like the box: the collision dampers).
+The iterative backends (ProxQP, OSQP) solve the step as the hierarchy of
+:mod:`uamqp.qp.hierarchy` and their answer is polished into this QP's KKT point;
+``QP_SOURCES`` names who answered (docs/qp.md).
 """
 
 from __future__ import annotations
@@ -50,6 +58,7 @@ LEVEL_POLISH_TOLS = (1e-9, 1e-7, 1e-4)  # the same for the hierarchy's answer (1
 REFINE_TOL = 1e-9  # rad/s, row units: the active set of an exact backend's answer
 STATUS_TOL = 1e-8  # row units (m/s, kg m^2/s): a residual above this is a relaxed row
 INF = math.inf
+ACTUATOR_PENALTY_FACTOR = 1e2  # w_act / w_track of the actuator rows (module docstring)
 QP_SOURCES = ("shortcut", "backend", "polish", "fallback")
 """Who answered a step (``QpAnswer.source`` and a QP step's ``info["qp_source"]`` index this):
 the KKT shortcut (no backend called), the named backend's own checked answer, its iterate
@@ -62,9 +71,10 @@ class Row:
     """One row of the step.
 
     Attributes:
-        kind: ``track`` or ``torque``; mode: ``hard``, ``soft`` or ``bounded``
-        (tracking rows are ``hard``); l1: exact-penalty weight w_i (0 for soft rows);
-        quad: soft weight q_i; beta: half-width of a bounded row (row units, >= 0).
+        kind: ``track``, ``torque`` or ``actuator`` (bounded, N m); mode: ``hard``,
+        ``soft`` or ``bounded`` (tracking rows are ``hard``); l1: exact-penalty weight w_i
+        (0 for soft rows); quad: soft weight q_i; beta: half-width of a bounded row (row
+        units, >= 0).
     """
 
     kind: str
@@ -113,6 +123,18 @@ def step_rows(options, n_track: int, axes: Sequence[str], dt: float) -> list[Row
             rows.append(Row("torque", "bounded", options.torque_penalty,
                             beta=options.axis("tau_max_Nm", axis) * dt))
     return rows
+
+
+def actuator_rows(options, half_widths_Nm: Sequence[float]) -> list[Row]:
+    """One bounded ``actuator`` row per half-width beta_i > 0 (N m) with the exact-penalty
+    weight ``ACTUATOR_PENALTY_FACTOR`` times the tracking weight (module docstring)."""
+    w = ACTUATOR_PENALTY_FACTOR * options.tracking_penalty
+    out = []
+    for b in half_widths_Nm:
+        if not (b > 0.0 and math.isfinite(b)):
+            raise ParameterError("actuator row half-width", b, "a finite number > 0 (N m)")
+        out.append(Row("actuator", "bounded", w, beta=float(b)))
+    return out
 
 
 def torque_axes_on(options, axes: Sequence[str]) -> list[str]:
@@ -187,7 +209,7 @@ class StepQp:
         self._soft_m = np.array([r.mode == "soft" for r in self.rows], bool)
         self._eye = np.eye(n)
         self._kind_c = [1 if r.kind == "track" else 2 if (r.kind == "torque" and r.mode != "soft")
-                        else 0 for r in self.rows]
+                        else 3 if r.kind == "actuator" else 0 for r in self.rows]
         self._all_eq = self._eq.size == m and list(self._eq) == list(range(m))
         self._l1_eq_list = self._l1_eq.tolist()
         self._hier = None  # the iterative backends solve the hierarchy (uamqp.qp.hierarchy)
@@ -595,17 +617,23 @@ class StepQp:
         return float(max(0.0, np.max(self._G @ dq - h))) / (1.0 + (hf.max() if hf.size else 0.0))
 
     def _status(self, res: np.ndarray) -> tuple[StepStatus, str]:
-        """From the residuals (m,): tracking relaxed beats torque relaxed beats optimal."""
-        worst_t = worst_tau = 0.0
+        """From the residuals (m,): tracking relaxed beats torque relaxed (the reaction-torque
+        or an actuator row) beats optimal; the reason names the relaxed tracking or torque
+        rows, and relaxed actuator rows in either case."""
+        worst = [0.0, 0.0, 0.0, 0.0]  # by kind: soft (unused), track, torque, actuator
         for e, b, kind in zip(res.tolist(), self._beta_c, self._kind_c):
             x = abs(e) - b
-            if kind == 1 and x > worst_t:
-                worst_t = x
-            elif kind == 2 and x > worst_tau:
-                worst_tau = x
-        if worst_t > STATUS_TOL:
-            return StepStatus.TRACKING_RELAXED, f"tracking relaxed (residual {worst_t:.3g})"
-        if worst_tau > STATUS_TOL:
-            return StepStatus.TORQUE_RELAXED, (f"torque rows relaxed (excess {worst_tau:.3g} "
-                                               "kg m^2/s)")
-        return StepStatus.OPTIMAL, ""
+            if x > worst[kind]:
+                worst[kind] = x
+        why = []
+        if worst[1] > STATUS_TOL:
+            why.append(f"tracking relaxed (residual {worst[1]:.3g})")
+        if worst[3] > STATUS_TOL:
+            why.append(f"actuator rows relaxed (excess {worst[3]:.3g} N m)")
+        if worst[2] > STATUS_TOL and worst[1] <= STATUS_TOL:  # as before: the top kind
+            why.append(f"torque rows relaxed (excess {worst[2]:.3g} kg m^2/s)")
+        if not why:
+            return StepStatus.OPTIMAL, ""
+        status = (StepStatus.TRACKING_RELAXED if worst[1] > STATUS_TOL
+                  else StepStatus.TORQUE_RELAXED)
+        return status, "; ".join(why)

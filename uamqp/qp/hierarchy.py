@@ -132,7 +132,8 @@ class HierarchyQp:
 
     Args:
         n: arm DOF; beta: (m,) half-widths of the rows (0: equality); kinds: (m,) 1
-        tracking, 2 hard/bounded torque, 0 soft; quad: (m,) soft weights q_i; weights:
+        tracking, 2 hard/bounded torque, 3 actuator (bounded, weighted above tracking:
+        their own first level), 0 soft; quad: (m,) soft weights q_i; weights:
         (n,) diag(W); eps: slack regularisation; factory: the backend; max_iter; max_ineq:
         room for G rows.
     """
@@ -145,6 +146,7 @@ class HierarchyQp:
         kinds = list(kinds)
         self.track = [i for i, k in enumerate(kinds) if k == 1]
         self.torque = [i for i, k in enumerate(kinds) if k == 2]
+        self.actuator = [i for i, k in enumerate(kinds) if k == 3]  # a level before tracking
         self.soft = np.array([i for i, k in enumerate(kinds) if k == 0], int)
         self.q2 = 2.0 * np.asarray(quad, float)[self.soft] if self.soft.size else np.zeros(0)
         self.W = np.diag(np.asarray(weights, float))
@@ -159,7 +161,7 @@ class HierarchyQp:
             return
         self.max_ineq = max_ineq
         levels, prior = [], []
-        for own in (self.track, self.torque):
+        for own in (self.actuator, self.track, self.torque):
             if own:
                 levels.append(_Level(self.n, own, list(prior), self.beta, self.eps, self.mu,
                                      max_ineq, self.factory, self.max_iter))

@@ -5,9 +5,11 @@ Per step, from :class:`~uamqp.core.rows.CoreRows` at the state:
     tracking   J* dq = v_task - drift                     exact penalty w_track   (Eqs. 25-26)
     torque     f_a dq = b_a per UAV body axis a           hard / soft / bounded / off (Eq. 34)
     limits     the viable box of uamqp.qp.viability (position, velocity, acceleration)
-    rows       G dq <= h of the limit objects (hard, like the box): joint effort and
-               reaction-torque rate (uamqp.qp.actuators, from the options), collision
-               dampers (uamqp.qp.collision, given by the caller)
+    actuator   |a_i dq - c_i| <= beta_i, N m: joint effort and reaction-torque rate
+               (uamqp.qp.actuators, from the options), bounded rows with an exact-penalty
+               slack weighted above tracking (feasible by construction, docs/actuators.md)
+    rows       G dq <= h of the caller's limit objects (hard, like the box): collision
+               dampers (uamqp.qp.collision)
     objective  1/2 (dq - dq_0)^T W (dq - dq_0),  dq_0 = -k (q - q_rest)             (Eqs. 5, 7)
 
 solved by :class:`~uamqp.qp.formulation.StepQp`.
@@ -32,7 +34,9 @@ from uamqp.core.tasks import TaskSpec
 from uamqp.qp.actuators import JointTorqueLimit, TorqueRateLimit
 from uamqp.qp.formulation import (
     FALLBACK,
+    STATUS_TOL,
     StepQp,
+    actuator_rows,
     backend_chain,
     step_rows,
     torque_axes_on,
@@ -52,8 +56,8 @@ class QpMethod(IkMethod):
             ``(problem, max_iter) -> QpBackend``; name: the registry name.
         row_limits: more limit objects (e.g. :class:`~uamqp.qp.collision.CollisionLimit`),
             each with ``compute_qp_inequalities(state, rows, dt, torque_rhs=None)``
-            returning ``(G, h)`` or None, ``reset()`` and ``commit(dq)``; the options add
-            the actuator limits.
+            returning ``(G, h)`` or None, ``reset()`` and ``commit(dq)`` (hard rows); the
+            options add the actuator limits (soft rows, :attr:`band_limits`).
     """
 
     uses_torque_rows = True
@@ -75,6 +79,10 @@ class QpMethod(IkMethod):
         self._all_rows = len(axes) == task.n_torque
         self.w = options.weight_vector(n)
         rows = step_rows(options, task.n_ee, axes, self.dt_s)
+        self.band_limits = self._actuator_limits(options)
+        self._n_task_rows = len(rows)
+        self._act_beta = [lim.band_half_width_Nm(self.dt_s) for lim in self.band_limits]
+        rows += actuator_rows(options, np.concatenate([np.zeros(0)] + self._act_beta))
         self.qp = StepQp(n, rows, self.w, backend_chain(backend, fallback), options.max_iter,
                          options.slack_regularization, options.kkt_shortcut)
         self.lower, self.upper, self.c = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -87,7 +95,9 @@ class QpMethod(IkMethod):
         self.rows: CoreRows | None = None
         self._info_keys = ([f"track_{k}" for k in task.ee_row_names]
                            + [f"torque_{k}" for k in task.zero_torque_axes])
-        self.row_limits = list(row_limits) + self._actuator_limits(options)
+        self.row_limits = list(row_limits)
+        self._act_A = np.zeros((len(rows) - self._n_task_rows, n))
+        self._act_c = np.zeros(len(rows) - self._n_task_rows)
         self._ineq: list[tuple[Any, Any]] = []  # (limit, its rows) of the step
         self._arm_iq = [j.idx_q for j in robot.arm]  # theta = q[_arm_iq] without continuous
         self._continuous = any(j.kind == "continuous" for j in robot.arm)
@@ -113,8 +123,17 @@ class QpMethod(IkMethod):
         if options.joint_effort_limits:
             out.append(JointTorqueLimit(self.robot))
         if options.tau_rate_max_Nm_s is not None:
-            out.append(TorqueRateLimit(options.tau_rate_max_Nm_s))
+            rate = TorqueRateLimit(options.tau_rate_max_Nm_s)
+            rate.set_rows(self.task.zero_torque_axes)
+            out.append(rate)
         return out
+
+    def set_ee_force(self, F_N: np.ndarray | None) -> None:
+        """The load's force on the EE for the coming step, N, world (Eqs. 35-36): the
+        joint-effort rows include its moment -J_m^T F (the planner sets it after a grasp)."""
+        for lim in self.band_limits:
+            if isinstance(lim, JointTorqueLimit):
+                lim.set_ee_force(F_N)
 
     def reset(self) -> None:
         self.dq_prev[:] = 0.0  # every run starts at rest
@@ -122,13 +141,13 @@ class QpMethod(IkMethod):
         self._q_rest = (None if self.options.rest_q_rad is None
                         else np.array(self.options.rest_q_rad, dtype=float))
         self.qp.reset()
-        for lim in self.row_limits:
+        for lim in self.row_limits + self.band_limits:
             lim.reset()
 
     def commit(self, dq: np.ndarray) -> None:
         self.dq_prev[:] = dq
         self._dq_prev = self.dq_prev.tolist()
-        for lim in self.row_limits:
+        for lim in self.row_limits + self.band_limits:
             lim.commit(dq)
 
     def _inequalities(self, state: RobotState, rows: CoreRows, b_tau: np.ndarray
@@ -155,6 +174,38 @@ class QpMethod(IkMethod):
                 G, h = got
                 if np.any(G @ dq - h >= -tol):
                     names.append(getattr(lim, "label", type(lim).__name__))
+        return names
+
+    def _with_actuator_rows(self, state, rows, A, r):
+        """(A, r) of the step with the actuator limits' band rows appended (N m; their
+        half-widths are the StepQp's bounded rows'), and '' or why the rows are unusable."""
+        o = 0
+        for lim, beta in zip(self.band_limits, self._act_beta):
+            band = lim.compute_qp_band(state, rows, self.dt_s, torque_rhs=self._rhs_tau)
+            k = beta.size
+            if band is None and k:
+                return A, r, f"{self.name}: {lim.label} gave no rows ({k} expected)"
+            if k:
+                self._act_A[o:o + k] = band[0]
+                self._act_c[o:o + k] = band[1]
+            o += k
+        if not (np.isfinite(self._act_A).all() and np.isfinite(self._act_c).all()):
+            return A, r, f"{self.name}: non-finite actuator rows (the state or the load)"
+        return (np.vstack((A, self._act_A)), np.concatenate((r, self._act_c)), "")
+
+    def _actuator_binding(self, residual: np.ndarray, tol: float = 1e-7) -> list[str]:
+        """The actuator rows at their bound (``joint torque joint_2``) or relaxed past it
+        (``joint torque joint_2 relaxed by 0.012 N m``), from the step's residuals."""
+        names: list[str] = []
+        o = self._n_task_rows
+        for lim, beta in zip(self.band_limits, self._act_beta):
+            e = np.abs(residual[o:o + beta.size]) - beta
+            o += beta.size
+            for name, x in zip(lim.row_names, e.tolist()):
+                if x > STATUS_TOL:
+                    names.append(f"{lim.label} {name} relaxed by {x:.3g} N m")
+                elif x >= -tol * (1.0 + float(beta.max())):
+                    names.append(f"{lim.label} {name}")
         return names
 
     def _posture(self, theta: np.ndarray) -> np.ndarray | None:
@@ -215,14 +266,23 @@ class QpMethod(IkMethod):
             return out
         G, h_ineq = (self._inequalities(state, rows, self._rhs_tau)
                      if self.row_limits else (None, None))
+        if self.band_limits:
+            A, r, why = self._with_actuator_rows(state, rows, A, r)
+            if why:
+                out = self._result(rows, None, rhs, StepStatus.FAILED, why, t0, t1, 0.0)
+                out.info.update(qp_shortcut=0.0, qp_fallback=0.0, qp_source=math.nan,
+                                qp_iterations=math.nan)
+                return out
         ans = self.qp.solve(A, r, self.lower, self.upper, c, G, h_ineq)
         reason = ans.reason if ans.dq is None else ""
-        if G is not None and ans.dq is not None and ans.status in (
-                StepStatus.TRACKING_RELAXED, StepStatus.TORQUE_RELAXED):
-            held = self._binding(ans.dq)
+        if ((G is not None or self.band_limits) and ans.dq is not None and ans.status in (
+                StepStatus.TRACKING_RELAXED, StepStatus.TORQUE_RELAXED)):
+            held = self._binding(ans.dq) + self._actuator_binding(ans.residual)
             reason = f"{ans.status.value}: {', '.join(held)}" if held else ""
+        res_task = (ans.residual[:self._n_task_rows] if self._all_rows and ans.dq is not None
+                    else None)
         out = self._result(rows, ans.dq, rhs, ans.status, reason, t0, t1, ans.solve_time_s,
-                           ans.residual if self._all_rows and ans.dq is not None else None)
+                           res_task)
         info = out.info
         info["qp_shortcut"] = float(ans.shortcut)
         info["qp_fallback"] = float(ans.source == FALLBACK)

@@ -29,7 +29,12 @@ def trajectory_columns(run: RunResult) -> tuple[list[str], np.ndarray]:
     validated configuration; < 0: penetrating) and min_collision_pair (that pair's index
     into summary.json's ``collision_pairs``), computed on every
     ``collision_sample_stride``-th sample (10, :data:`~uamqp.run_metrics.COLLISION_SAMPLE_STRIDE`)
-    and the last, nan between. On a planar base y, roll, yaw
+    and the last, nan between, then the validated joint torques, one column per arm joint
+    named with its unit: tau_<joint>_Nm (force_<joint>_N for a prismatic joint), the arm
+    rows of the equations of motion at the validated state and accelerations (ideal
+    actuators: the torques the imposed motion takes, by inverse dynamics; servos: the servo
+    torques; docs/actuators.md); summary.json's max_joint_torque_ratio is their largest
+    |tau_j| / effort_j. On a planar base y, roll, yaw
     and tau_x, tau_z are 0 and the paper's phi is -pitch (phi-sense torque -tau_y)."""
     s = run.sim
     N, n = s.t.size, s.theta.shape[1]
@@ -49,7 +54,16 @@ def trajectory_columns(run: RunResult) -> tuple[list[str], np.ndarray]:
     if run.collision is not None:
         names += ["min_collision_distance", "min_collision_pair"]
         cols += [run.collision.distance_m[:N, None], run.collision.pair[:N, None]]
+    if s.joint_torque is not None:
+        names += joint_torque_columns(run.simulated or run.robot)
+        cols.append(s.joint_torque)
     return names, np.hstack(cols)
+
+
+def joint_torque_columns(robot) -> list[str]:
+    """trajectory.csv's joint-torque column names (:func:`trajectory_columns`)."""
+    return [f"force_{j.name}_N" if j.kind == "prismatic" else f"tau_{j.name}_Nm"
+            for j in robot.arm]
 
 
 def steps_csv_rows(run: RunResult) -> tuple[list[str], list[list[Any]]]:

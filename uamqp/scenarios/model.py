@@ -250,8 +250,10 @@ class ModelSpec(_Spec):
             p.append(("ee_frame", "only used with urdf, uav_urdf or example_robot"))
         if src != "arm" and self.ee_xyz_m is not None:
             p.append(("ee_xyz_m", "only used with a parametric 'arm'"))
-        if src == "table1" and self.joint_limits is not None:
-            p.append(("joint_limits", "the Table 1 model takes its limits from links"))
+        for name, lim in (self.joint_limits or {}).items() if src == "table1" else ():
+            if set(lim.overrides()) - {"effort_Nm"}:  # efforts only: Table 1 has none
+                p.append((f"joint_limits.{name}", "the Table 1 model takes its position and "
+                          "rate limits from links; only effort_Nm here"))
         if src in ("urdf", "uav_urdf", "example_robot"):
             for k in ("uav_mass_kg", "uav_inertia_kgm2", "uav_inertia_matrix_kgm2"):
                 if k in self.model_fields_set:
