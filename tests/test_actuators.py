@@ -80,6 +80,81 @@ def test_joint_torque_row_is_rnea_on_the_next_state(path):
         np.testing.assert_allclose(tau[:nb], nle[:nb], rtol=1e-8, atol=1e-8)
 
 
+@pytest.mark.parametrize("path", [ARM7, LIMITS3], ids=["arm7_free_flyer", "paper_planar"])
+def test_joint_torque_row_with_a_load_is_rnea_with_the_external_force(path):
+    """After the grasp the load's force F (Eqs. 35-36) acts on the EE: tau(dq) equals the arm
+    rows of RNEA with F as an external force at the EE point (-J_m^T F), on seeded random
+    states, rates and forces; without the force the row is the unloaded one again."""
+    sc, robot, th0, _, _ = _scenario(path)
+    rng = np.random.default_rng(11)
+    state = RobotState(robot)
+    builder = RowBuilder(state, sc.task_spec())
+    lim = JointTorqueLimit(robot)
+    dt, nb, n = 1e-3, robot.nb, robot.n
+    model, data = robot.model, robot.model.createData()
+    frame = model.frames[robot.ee_frame]
+    parent = frame.parentJoint
+    for _ in range(5):
+        theta = th0 + rng.uniform(-0.3, 0.3, n)
+        state.update(robot.configuration(theta))
+        rows = builder.build(state, rng.normal(0.0, 0.05, 6))
+        dq_prev, dq = rng.normal(0.0, 0.5, n), rng.normal(0.0, 0.5, n)
+        F = rng.normal(0.0, 3.0, 3)
+        if robot.nb == 3:  # planar base: the force in the arm's plane (x, z)
+            F[1] = 0.0
+        lim.commit(dq_prev)
+        lim.set_ee_force(F)
+        Sd, tau0 = lim.torque_affine(state, rows, dt)
+        v_k = full_velocity(state, rows.base_rate(dq_prev), dq_prev)
+        v_next = full_velocity(state, rows.base_rate(dq), dq)
+        pin.forwardKinematics(model, data, state.q)
+        p_ee = (data.oMi[parent] * frame.placement).translation
+        fext = [pin.Force.Zero() for _ in range(model.njoints)]
+        fext[parent] = data.oMi[parent].actInv(pin.Force(F, np.cross(p_ee, F)))  # at 0, world
+        tau = pin.rnea(model, data, state.q, v_k, (v_next - v_k) / dt, fext)
+        np.testing.assert_allclose(Sd @ dq + tau0, tau[nb:], rtol=1e-9, atol=1e-9)
+        lim.set_ee_force(None)
+        _, tau00 = lim.torque_affine(state, rows, dt)
+        np.testing.assert_allclose(tau00 - tau0, state.J_em[:3].T @ F, atol=1e-12)
+        assert np.abs(state.J_em[:3].T @ F).max() > 1e-2  # the load's moment is not negligible
+
+
+@pytest.mark.parametrize("path", [ARM7, LIMITS3], ids=["arm7_free_flyer", "paper_planar"])
+def test_static_torque_row_is_the_weight_torque_at_the_next_configuration(path):
+    """The static row's A dq - c is g(q_{k+1}) (RNEA at rest at the configuration the step
+    reaches) to first order in dt: within 1e-5 N m at dt = 1 ms, the error shrinking ~dt^2
+    (< 1/50 at dt / 10); a load force F adds its moment -J_m^T F at q_k (held over the
+    step)."""
+    from uamqp.qp.actuators import StaticTorqueLimit
+
+    sc, robot, th0, _, _ = _scenario(path)
+    rng = np.random.default_rng(13)
+    state = RobotState(robot)
+    builder = RowBuilder(state, sc.task_spec())
+    lim = JointTorqueLimit(robot, np.full(robot.n, 1.0))
+    static = StaticTorqueLimit(lim)
+    model, data, nb = robot.model, robot.model.createData(), robot.nb
+    np.testing.assert_allclose(static.band_half_width_Nm(1e-3), 0.9)
+    for _ in range(4):
+        state.update(robot.configuration(th0 + rng.uniform(-0.3, 0.3, robot.n)))
+        rows = builder.build(state, rng.normal(0.0, 0.05, 6))
+        dq, F = rng.normal(0.0, 0.5, robot.n), rng.normal(0.0, 3.0, 3)
+        if nb == 3:
+            F[1] = 0.0
+        err = []
+        for dt in (1e-3, 1e-4):
+            lim.set_ee_force(None)
+            A, c = static.compute_qp_band(state, rows, dt)
+            q1 = pin.integrate(model, state.q, full_velocity(state, rows.base_rate(dq), dq) * dt)
+            g1 = pin.computeGeneralizedGravity(model, data, q1)[nb:]
+            err.append(np.abs(A @ dq - c - g1).max())
+            lim.set_ee_force(F)
+            A_F, c_F = static.compute_qp_band(state, rows, dt)
+            np.testing.assert_allclose((A_F @ dq - c_F) - (A @ dq - c),
+                                       -state.J_em[:3].T @ F, atol=1e-12)
+        assert err[0] < 1e-5 and err[1] < err[0] / 50
+
+
 def test_joint_torque_rows_bound_the_rnea_torque():
     """G dq <= h holds exactly when |tau_j| <= effort_j (two rows per finite effort)."""
     sc, robot, th0, _, _ = _scenario(ARM7)

@@ -168,6 +168,53 @@ class JointTorqueLimit(ActuatorLimit):
         return Sd[i], -tau0[i]
 
 
+class StaticTorqueLimit(ActuatorLimit):
+    """|g_j(q_{k+1}) - (J_m^T F_ee)_j| <= fraction e_j: the torque that holds the arm and
+    the load still at the *next* configuration stays inside a fraction of the effort
+    (module docstring, "static row"). The one-step effort row bounds the torque of the step;
+    alone it lets the arm walk into configurations whose weight (with the load's) exceeds
+    the effort, where no rate can hold it (the arm then sags in the task's null space, a
+    fall that grows every step); this row keeps those configurations out, the way the
+    viable braking bound keeps the joint ranges (tracking relaxes at the boundary).
+
+        g(q_{k+1}) ~ g(q_k) + dt (dg/dq_b v_b(dq) + dg/dq_m dq),   v_b(dq) = v_free - X dq,
+
+    with dg/dq Pinocchio's ``computeGeneralizedGravityDerivatives`` (tangent space) and
+    the load's moment held at its value at q_k.
+
+    Args:
+        torque_limit: the step's :class:`JointTorqueLimit` (robot, efforts, load force);
+        fraction: of the effort the static torque may take (the rest is for the motion).
+    """
+
+    label = "static joint torque"
+
+    def __init__(self, torque_limit: JointTorqueLimit, fraction: float = 0.9) -> None:
+        if not (0.0 < fraction <= 1.0):
+            raise ParameterError("static torque fraction", fraction, "a number in (0, 1]")
+        self.lim, self.fraction = torque_limit, fraction
+        self.row_names = torque_limit.row_names
+        self.data = torque_limit.robot.model.createData()
+
+    def band_half_width_Nm(self, dt: float) -> np.ndarray:
+        return self.fraction * self.lim.effort[self.lim.active]
+
+    def compute_qp_band(self, state, rows, dt, torque_rhs=None):
+        lim = self.lim
+        if not lim.active.size:
+            return None
+        model, nb = lim.robot.model, lim.nb
+        g = pin.computeGeneralizedGravity(model, self.data, state.q)[nb:]
+        D = pin.computeGeneralizedGravityDerivatives(model, self.data, state.q)[nb:]
+        if lim.F_ee is not None:
+            g = g - state.J_em[:3].T @ lim.F_ee
+        Db, Dm = D[:, :nb], D[:, nb:]
+        i = lim.active
+        A = dt * (Dm - Db @ rows.X)
+        c = -(g + dt * Db @ rows.base_free)
+        return A[i], c[i]
+
+
 class TorqueRateLimit(ActuatorLimit):
     """|tau_R,a(k) - tau_R,a(k-1)| <= rate_max_a dt on the task's reaction-torque rows
     (module docstring).

@@ -31,7 +31,7 @@ from uamqp.core.methods import IkMethod, row_residuals
 from uamqp.core.result import StepResult, StepStatus
 from uamqp.core.rows import CoreRows, RowBuilder
 from uamqp.core.tasks import TaskSpec
-from uamqp.qp.actuators import JointTorqueLimit, TorqueRateLimit
+from uamqp.qp.actuators import JointTorqueLimit, StaticTorqueLimit, TorqueRateLimit
 from uamqp.qp.formulation import (
     FALLBACK,
     STATUS_TOL,
@@ -121,7 +121,8 @@ class QpMethod(IkMethod):
     def _actuator_limits(self, options: QpOptions) -> list:
         out: list = []
         if options.joint_effort_limits:
-            out.append(JointTorqueLimit(self.robot))
+            effort = JointTorqueLimit(self.robot)
+            out += [effort, StaticTorqueLimit(effort)]
         if options.tau_rate_max_Nm_s is not None:
             rate = TorqueRateLimit(options.tau_rate_max_Nm_s)
             rate.set_rows(self.task.zero_torque_axes)
