@@ -59,8 +59,8 @@ def main() -> None:
                                         / "actuators.md"))
     a = p.parse_args()
     doc = Path(a.doc)
+    block = table(a.ideal, a.real)  # the runs first, then the page as it is now
     text = doc.read_text()
-    block = table(a.ideal, a.real)
     if BEGIN in text and END in text:
         head, rest = text.split(BEGIN, 1)
         text = head + block + rest.split(END, 1)[1]

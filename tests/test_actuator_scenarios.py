@@ -134,13 +134,13 @@ def test_servos_and_rotors_beside_the_ideal_twin():
     assert math.isfinite(real["max_ee_error_m"])
 
 
-HEAVY = "qp/qp_load_picking_heavy"
+HEAVY = "spatial/paper_load_picking_heavy"
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("method,ratio", [("gj", 1.11), ("egj", 1.16)])
 def test_the_exact_methods_exceed_the_servo_effort_with_the_heavy_load(method, ratio):
-    """qp_load_picking_heavy run by gj / egj: the validated joint torques exceed the
+    """paper_load_picking_heavy run by gj / egj: the validated joint torques exceed the
     efforts (max_joint_torque_ratio as its description says), the EE on the path."""
     def by(d):
         d["method"] = {"name": method}
@@ -153,7 +153,7 @@ def test_the_exact_methods_exceed_the_servo_effort_with_the_heavy_load(method, r
 
 @pytest.mark.slow
 def test_the_qp_keeps_the_servo_effort_with_the_heavy_load():
-    """qp_load_picking_heavy as shipped (the QP with joint_effort_limits): the validated
+    """paper_load_picking_heavy as shipped (the QP with joint_effort_limits): the validated
     max_joint_torque_ratio <= 1 (+1e-2: the rows hold the IK's torque model exactly; the
     validation's base dynamics differ), tracking kept to 0.5 mm, no step failed, the zero
     torque given where the efforts need it (torque_relaxed steps)."""

@@ -2,7 +2,8 @@
 joint-torque row is RNEA on the next state, the rotors' torque margin is the hand-computed one
 of a quadrotor (X) and a hexarotor, the torque-rate and effort rows hold on every step of a
 QP run that adds them (a test harness: the step QP as a weighted least squares + box + G, h
-on quadprog, until StepQp takes extra rows), bad input is named."""
+on quadprog, the hard-row reference of docs/actuators.md's measurements; the step QP's own
+soft rows are tested in tests/test_qp_limit_rows.py), bad input is named."""
 
 from __future__ import annotations
 

@@ -184,3 +184,25 @@ def _installed(backend: str) -> bool:
     import importlib.util
 
     return importlib.util.find_spec({"proxqp": "proxsuite"}.get(backend, backend)) is not None
+
+
+def test_backends_agree_where_the_actuator_rows_bind():
+    """qp_egj_limits_3dof_rate and paper_load_picking_heavy cut short, every installed backend
+    on DAQP's steps (tests/test_qp_backends_agree.py): no step fails, same statuses, rates
+    within 1e-6 rad/s, and the actuator rows really bind (the relaxed steps name them)."""
+    from test_qp_backends_agree import _agreement
+    from test_qp_backends_agree import _scenario as shipped
+
+    tee = _agreement(shipped("qp/qp_egj_limits_3dof_rate", half_duration_s=1.2))
+    assert any("torque rate" in w for w in tee.reason["qp-daqp"])
+
+
+@pytest.mark.slow
+def test_backends_agree_where_the_effort_rows_bind():
+    """paper_load_picking_heavy to 7.8 s (past the lift-off, where joint 2 holds the load at
+    its static-torque row): every backend agrees with DAQP as above; the rows bind."""
+    from test_qp_backends_agree import _agreement
+    from test_qp_backends_agree import _scenario as shipped
+
+    tee = _agreement(shipped("spatial/paper_load_picking_heavy", end_s=7.8))
+    assert any("static joint torque joint_2" in w for w in tee.reason["qp-daqp"])

@@ -5,8 +5,13 @@ description: >-
   commanded rate, gravity compensated, torque saturated at 0.7 N m per joint) and the hover
   controller's thrust and torques pass through a hexarotor's allocation (6 rotors on a
   0.3 m arm, 0..15 N each). `python scripts/compare_actuators.py` validates both and writes
-  the side-by-side table into docs/actuators.md (EE error, max_joint_torque_ratio,
-  actuator_saturation_s, reaction-torque rate).
+  the side-by-side table into docs/actuators.md. Measured: the plan asks up to 0.76 N m of
+  a joint (ideal validation: 1.09 times the servos' 0.7 N m), so here the servos saturate
+  for 1.2 s in all (actuator_saturation_s; the rotors never do) and the EE leaves the
+  circle by up to 73 mm (ideal: 0.36 mm); the servos' lag smooths the reaction torque's
+  rate (94 N m/s instead of 400) but its peak grows (0.77 N m instead of 0.36). The QP's
+  plan is only as good as the actuators that follow it: joint_effort_limits in the QP is
+  the remedy (docs/actuators.md).
 model:
   base: free_flyer
   uav_mass_kg: 4.5

@@ -1,12 +1,17 @@
-"""Actuator limits of the QP step as linear inequalities G dq <= h (docs/actuators.md).
+"""Actuator limits of the QP step as bands |A dq - c| <= beta in N m (docs/actuators.md).
 
-Each limit is an object with ``compute_qp_inequalities(state, rows, dt, torque_rhs=None)
--> (G, h) | None`` over the step's unknowns dq (n,) (the commanded arm rates, rad/s), in the
-manner of pink's limits; ``reset()`` before a run and ``commit(dq)`` after every step (the
-rate the step applied), as :class:`~uamqp.core.methods.IkMethod`.
+Each limit is an object with ``compute_qp_band(state, rows, dt, torque_rhs=None) -> (A, c)
+| None`` over the step's unknowns dq (n,) (the commanded arm rates, rad/s) and a fixed
+half-width ``band_half_width_Nm(dt)``; the step QP takes them as bounded rows with an
+exact-penalty slack (:func:`uamqp.qp.formulation.actuator_rows`). The same limit as hard
+rows G dq <= h is ``compute_qp_inequalities`` (pink's interface). ``reset()`` before a run
+and ``commit(dq)`` after every step (the rate the step applied), as
+:class:`~uamqp.core.methods.IkMethod`.
 
-* :class:`JointTorqueLimit`: |tau_j| <= effort_j, tau = RNEA(q, v_k, a) with the
-  acceleration the step implies, affine in dq (below).
+* :class:`JointTorqueLimit`: |tau_j| <= effort_j, tau = RNEA(q, v_k, a, f_ext) with the
+  acceleration the step implies, affine in dq (below), and the load's force on the EE.
+* :class:`StaticTorqueLimit`: the weight torque at the next configuration within a
+  fraction of the effort (the overloads the one-step row cannot recover from kept out).
 * :class:`TorqueRateLimit`: |tau_R(k) - tau_R(k-1)| <= tau_rate_max dt on the reaction-torque
   rows (Eq. 34, tau_R = (f dq - b)/dt).
 * :func:`reaction_torque_bound`: the ``bounded`` torque mode's tau_max from the rotors'
@@ -28,7 +33,9 @@ with n_m (Coriolis, centrifugal, gravity on the joints) at the state's velocity.
 own acceleration from the net external wrench, M_bb^-1 (Q_b - n_b) (thrust minus weight,
 the PID torque), is left out: it is zero at the hover equilibrium, and ~1e-2 of the arm
 terms in the shipped cases. |tau_j| <= e_j is then two rows per joint with a finite effort,
-scaled by dt (rad/s units): +-S_j dq <= dt (e_j -+ n_j) +- S_j dq_prev.
+scaled by dt (rad/s units): +-S_j dq <= dt (e_j -+ n_j) +- S_j dq_prev. After a grasp the
+load's force F on the EE (Eqs. 35-36, :meth:`JointTorqueLimit.set_ee_force`) adds RNEA's
+-J_m^T F to tau_0.
 
 **Torque-rate rows.** With tau_R(dq) = (F dq - b)/dt (F = ``rows.F``, b the torque rows'
 right-hand side, ``torque_rhs``) and tau_R,prev the reaction torque of the step committed

@@ -33,10 +33,11 @@ kkt_shortcut               true       KKT shortcut: take the equality-constraine
                                       (then it is the QP's optimum, no backend call); false:
                                       the backend solves every step
 joint_effort_limits        false      |tau_j| <= effort_j per arm joint (the URDF's ``effort``
-                                      or ``model.joint_limits.NAME.effort_Nm``), hard rows of
-                                      uamqp.qp.actuators.JointTorqueLimit
+                                      or ``model.joint_limits.NAME.effort_Nm``) and the
+                                      static-torque rows (JointTorqueLimit, StaticTorqueLimit),
+                                      soft: exact penalty above tracking (docs/actuators.md)
 tau_rate_max_Nm_s          null       |tau_R(k) - tau_R(k-1)| <= rate dt on the reaction-torque
-                                      rows, N m/s, hard (TorqueRateLimit); null = off
+                                      rows, N m/s, soft as above (TorqueRateLimit); null = off
 =========================  =========  ==========================================================
 
 Upper bounds (so that a typo such as 1e308 is named here, not by a solver): every weight

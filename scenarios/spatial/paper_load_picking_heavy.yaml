@@ -1,7 +1,7 @@
-name: qp_load_picking_heavy
+name: paper_load_picking_heavy
 description: >-
-  Sec. 7.2's load picking (scenarios/paper/s7_egj_load.yaml) with a heavier load, 0.3 kg
-  instead of 0.2 kg, and servo efforts on the paper robot's joints 2 and 3 (1.9 and 0.9 N m;
+  Sec. 7.2's load picking (scenarios/paper/s7_egj_load.yaml: the Table 1 robot, planar
+  base) with a heavier load, 0.3 kg instead of 0.2 kg, and servo efforts on its joints 2 and 3 (1.9 and 0.9 N m;
   joint 1 unlimited). Validated with the hover PID (ideal actuators), measured: the exact
   methods ask more than the servos have, gj max_joint_torque_ratio 1.11 (joint 3, 1.00 N m)
   and egj 1.16 (joint 2, 2.00 N m, holding the lifted load; joint 3 1.04 N m), both with
