@@ -133,6 +133,7 @@ class JointTorqueLimit(ActuatorLimit):
         self.data = robot.model.createData()
         self.nb = robot.nb
         self.dq_prev = np.zeros(robot.n)
+        self._upper = np.triu(np.ones((robot.n, robot.n), dtype=bool))
         self.row_names = tuple(robot.arm_names[j] for j in self.active)
         self.F_ee: np.ndarray | None = None
 
@@ -150,7 +151,8 @@ class JointTorqueLimit(ActuatorLimit):
         load force set by :meth:`set_ee_force`)."""
         model, data, nb = self.robot.model, self.data, self.nb
         U = pin.crba(model, data, state.q)  # upper triangle
-        M_mm = np.triu(U[nb:, nb:]) + np.triu(U[nb:, nb:], 1).T
+        Mu = U[nb:, nb:]
+        M_mm = np.where(self._upper, Mu, Mu.T)  # symmetric from the upper triangle
         S = M_mm - U[:nb, nb:].T @ rows.X  # M_mm - M_mb M_bb^-1 M_bm
         v_k = full_velocity(state, rows.base_rate(self.dq_prev), self.dq_prev)
         n_m = pin.nonLinearEffects(model, data, state.q, v_k)[nb:]
