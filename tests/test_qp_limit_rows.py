@@ -206,3 +206,39 @@ def test_backends_agree_where_the_effort_rows_bind():
 
     tee = _agreement(shipped("spatial/paper_load_picking_heavy", end_s=7.8))
     assert any("static joint torque joint_2" in w for w in tee.reason["qp-daqp"])
+
+
+def test_an_effort_below_the_braking_torque_is_kept_and_named():
+    """qp_egj_limits_3dof (joint 3 brakes at its limit; joint 1's torque peaks at 0.76 N m
+    in the plain run) with joint 1's effort at 0.4 N m: every step is usable, the IK's
+    joint-1 torque (RNEA on the next state, JointTorqueLimit.torque_affine) stays within
+    0.4 N m + 1e-9 and reaches it, and the relaxed steps name the joint's rows."""
+    from uamqp.core.planner import plan_open_loop
+    from uamqp.qp.actuators import JointTorqueLimit
+    from uamqp.runner import hover_for
+
+    data = _scenario("qp/qp_egj_limits_3dof", joint_effort_limits=True)
+    data["method"]["name"] = "qp-daqp"
+    data["model"]["joint_limits"] = {"joint_1": {"effort_Nm": 0.4}}
+    sc = load_scenario(yaml.safe_dump(data), methods=known_method_names())
+    robot, th0, traj, payload = prepare(sc)
+    method, _ = make_method_for(sc, "qp-daqp", robot, sc.task_spec())
+    probe = JointTorqueLimit(robot)
+    tau, reasons = [], []
+    solve = method.solve
+
+    def spy(state, h, v, k):
+        res = solve(state, h, v, k)
+        probe.dq_prev[:] = method.dq_prev
+        Sd, tau0 = probe.torque_affine(state, method.rows, method.dt_s)
+        tau.append(float((Sd @ res.dq + tau0)[0]))
+        reasons.append(res.reason)
+        return res
+
+    method.solve = spy
+    plan = plan_open_loop(method, robot, traj, th0, options=sc.plan_options(),
+                          hover=hover_for(sc, robot, th0), payload=payload)
+    assert plan.final_status == "completed", plan.reason
+    assert max(abs(t) for t in tau) == pytest.approx(0.4, abs=1e-9)
+    named = [w for w in reasons if w]
+    assert named and all("joint_1" in w for w in named)
