@@ -202,11 +202,10 @@ class QpMethod(IkMethod):
         for lim, beta in zip(self.band_limits, self._act_beta):
             e = np.abs(residual[o:o + beta.size]) - beta
             o += beta.size
-            for name, x in zip(lim.row_names, e.tolist()):
-                if x > STATUS_TOL:
-                    names.append(f"{lim.label} {name} relaxed by {x:.3g} N m")
-                elif x >= -tol * (1.0 + float(beta.max())):
-                    names.append(f"{lim.label} {name}")
+            for j in np.flatnonzero(e >= -tol * (1.0 + beta)).tolist():  # at or past the bound
+                x = float(e[j])
+                names.append(f"{lim.label} {lim.row_names[j]}"
+                              + (f" relaxed by {x:.3g} N m" if x > STATUS_TOL else ""))
         return names
 
     def _posture(self, theta: np.ndarray) -> np.ndarray | None:
