@@ -101,7 +101,7 @@ def test_the_rate_scenario_bounds_the_validated_reaction_torque_rate():
     """qp_egj_limits_3dof_rate: the validated reaction-torque rate stays below 60 N m/s
     (its description: 58.5; the shipped qp_egj_limits_3dof: 656), every step usable, the EE
     within 7 mm of the line."""
-    sc = _load("qp/qp_egj_limits_3dof_rate")
+    sc = _load("spatial/qp_egj_limits_3dof_rate")
     assert sc.method.options["tau_rate_max_Nm_s"] == 20.0
     run = run_scenario(sc)
     m = run.metrics()

@@ -193,7 +193,7 @@ def test_backends_agree_where_the_actuator_rows_bind():
     from test_qp_backends_agree import _agreement
     from test_qp_backends_agree import _scenario as shipped
 
-    tee = _agreement(shipped("qp/qp_egj_limits_3dof_rate", half_duration_s=1.2))
+    tee = _agreement(shipped("spatial/qp_egj_limits_3dof_rate", half_duration_s=1.2))
     assert any("torque rate" in w for w in tee.reason["qp-daqp"])
 
 

@@ -1,6 +1,7 @@
 name: qp_egj_limits_3dof_rate
 description: >-
-  qp_egj_limits_3dof (the Sec. 6.2 line, joint 3 limited to +-2.0 rad, ddq_max 20 rad/s^2)
+  qp/qp_egj_limits_3dof (the Table 1 robot, planar base, on the Sec. 6.2 line, joint 3
+  limited to +-2.0 rad, ddq_max 20 rad/s^2)
   with a reaction-torque rate bound |tau(k) - tau(k-1)| <= 20 N m/s dt (an attitude loop's
   bandwidth; docs/actuators.md). Where joint 3 brakes at its limit the shipped case's
   validated reaction torque steps by 0.66 N m in 1 ms (656 N m/s); here the QP ramps it:
