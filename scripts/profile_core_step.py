@@ -34,6 +34,7 @@ from uamqp.core.tasks import PLANAR_TASK, TaskSpec
 from uamqp.hover_pid import HoverPidParams
 from uamqp.kernel import kernel_name
 from uamqp.methods import make_method
+from uamqp.robot.initial import balance_joints
 from uamqp.robot.parametric import LinkSpec3D, ParametricUam, build_parametric, paper_robot
 from uamqp.robot.state import RobotState
 
@@ -189,8 +190,11 @@ def main() -> None:
           f"{np.__version__}, {platform.processor() or platform.machine()}, step kernel "
           f"{kernel_name()}")
     robot = seven_dof_robot()
-    profile(robot, TaskSpec(), np.array([0.3, -0.5, 0.2, 0.8, -0.3, 0.6, 0.1]), args.repeats,
-            [0.08, -0.05, 0.06])
+    # balanced (arm CoG under B, no weight moment about B): zero reaction torque is then
+    # holdable; from an unbalanced posture egj's arm must keep accelerating (Eq. 31) and
+    # the loop stops `diverged` after a few steps
+    theta0 = balance_joints(robot, np.array([0.3, -0.5, 0.2, 0.8, -0.3, 0.6, 0.1]), [1, 2])
+    profile(robot, TaskSpec(), theta0, args.repeats, [0.08, -0.05, 0.06])
     if args.planar:
         for base in ("planar", "free_flyer"):
             profile(paper_robot(base=base), PLANAR_TASK, np.array([0.6, -1.7333, 1.0273]),
