@@ -8,7 +8,7 @@ backend        persistent  warm start  tolerances
 =============  ==========  ==========  ==================================================
 proxqp         yes         yes         eps_abs 1e-12, eps_rel 0, max_iter = max_iter,
                                        eps_primal_inf = eps_dual_inf = 1e-12
-osqp           yes         yes         eps_abs = eps_rel = 1e-6, polishing, max_iter 2 x
+osqp           yes         yes         eps_abs = eps_rel = 1e-5, polishing, max_iter 2 x
 daqp           no (dense)  no          primal_tol 1e-10 (active set: exact to round-off)
 quadprog       no (dense)  no          Goldfarb-Idnani (exact to round-off)
 qpsolvers:<s>  no          no          the solver's defaults through qpsolvers.solve_problem
@@ -130,7 +130,7 @@ class OsqpBackend(QpBackend):
     iterative = True
     hierarchy = True
 
-    setup_settings = {"eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True,
+    setup_settings = {"eps_abs": 1e-5, "eps_rel": 1e-5, "polishing": True,
                       "polish_refine_iter": 5, "warm_starting": True}
     settings = {"solver": "osqp", **setup_settings, "max_iter": "2 x max_iter"}
 

@@ -196,7 +196,7 @@ class StepQp:
 
             self._hier = HierarchyQp(n, self._beta_c, self._kind_c,
                                      [r.quad for r in self.rows], self._wdq, eps, backends[0],
-                                     max_iter, max_ineq)
+                                     max_iter, max_ineq, l1=[r.l1 for r in self.rows])
 
     def _build(self, w: np.ndarray, eps: float, max_ineq: int) -> None:
         """The fixed-size problem (room for ``max_ineq`` rows G dq <= h after the bounded

@@ -2,22 +2,29 @@
 (ProxQP, OSQP; docs/qp.md, "The hierarchy"). Same rows, box, G rows and statuses as the
 single exact-penalty QP of :mod:`uamqp.qp.formulation`, solved level by level:
 
-    level 1  tracking rows        min  sum_i (|e_i| + eps/2 e_i^2) + mu f(dq)
-    level 2  hard/bounded torque  min  sum_i (|e_i - clip(e_i, +-beta_i)| + eps/2 (.)^2) + mu f(dq)
+    level 1  tracking rows        min  sum_i (|e_i| + eps/2 e_i^2) + f(dq) / w_track
+    level 2  hard/bounded torque  min  sum_i (|e_i - clip(e_i, +-beta_i)| + eps/2 (.)^2)
+                                       + f(dq) / w_tau
              (tracking rows kept within their level-1 residual)
     level 3  regularisation       min  f(dq) = 1/2 dq^T W dq + c^T dq + sum_soft q_i e_i^2
              (tracking and torque rows kept within their level-1 / level-2 residuals)
 
-every level subject to the viable box and G dq <= h (level 3 only where level 2's answer,
-exact where the mu f penalty is, is not certified by the caller); e_i = a_i dq - r_i,
-written with one pair of slacks per row (e_i = s+ - s-, s+- >= 0). A row of an earlier level
-is kept as the two-sided row |a_i dq - r_i| <= rho_i, rho_i = max(|e_i(dq_L)|, beta_i) +
-SLAB_TOL, with e_i(dq_L) computed at that level's own (box-projected) answer: that answer
-satisfies it, so every level is feasible by construction, whatever the backend's accuracy.
-The level objectives carry weights of order 1 (multipliers of order 1, mu = ``MU`` on f), so
-an ADMM or proximal method converges in a few iterations, where the single QP's 1e6 / 1e4
-weights next to a unit dq block needed hundreds (docs/qp.md).
-"""
+every level subject to the viable box and G dq <= h (level 3 only where level 2's answer is
+not certified by the caller); e_i = a_i dq - r_i, written with one pair of slacks per row
+(e_i = s+ - s-, s+- >= 0). A row of an earlier level is kept as the two-sided row
+|a_i dq - r_i| <= rho_i, rho_i = max(|e_i(dq_L)|, beta_i) + SLAB_TOL, with e_i(dq_L)
+computed at that level's own (box-projected) answer: that answer satisfies it, so every
+level is feasible by construction, whatever the backend's accuracy.
+
+A row level is the one QP divided by its rows' L1 weight w_L (rows of other weights keep
+their ratio to w_L), with the later levels' rows left out and the earlier ones as slabs:
+its weights are of order 1 (slacks: 1 and eps, dq: W / w_L), and the last row level *is*
+the one QP wherever the tracking optimum does not depend on the torque rows (w_track
+exact against w_tau), so its answer's active set is the one QP's (the caller certifies it).
+A weight of f not tied to w_L (the earlier 1e-3 min|a_i| / max W) changes which rows relax
+where f trades against a row, and with it the active set: on ``spatial/hextilt_qp_line``
+ProxQP's certificate then failed on 576 of 2904 steps (DAQP fallback), against 1 here
+(docs/qp.md)."""
 
 from __future__ import annotations
 
@@ -29,7 +36,6 @@ import numpy as np
 from uamqp.qp.backends import QpBackend
 from uamqp.qp.problem import QpProblem
 
-MU = 1e-3  # weight of f(dq) in levels 1 and 2 (well below the rows' unit L1 weight)
 SLAB_TOL = 1e-10  # relative (1 + |r_i|): how much an earlier level's residual may grow
 INF = math.inf
 
@@ -39,9 +45,10 @@ class _Level:
     (room ``max_ineq``), over a fixed-size :class:`QpProblem` with one persistent backend."""
 
     def __init__(self, n: int, own: Sequence[int], prior: Sequence[int], beta: np.ndarray,
-                 eps: float, mu: float, max_ineq: int,
+                 l1: np.ndarray, eps: float, mu: float, max_ineq: int,
                  factory: Callable[[QpProblem, int], QpBackend], max_iter: int) -> None:
-        self.n, self.own, self.prior, self.mu = n, list(own), list(prior), mu
+        self.n, self.own, self.prior = n, list(own), list(prior)
+        self.mu = mu  # f's weight: 1 / w_L (the one QP divided by w_L, docs/qp.md), 1 last
         k = len(self.own)
         self.eq = [i for i in self.own if beta[i] == 0.0]
         self.bnd = [i for i in self.own if beta[i] > 0.0]
@@ -57,10 +64,12 @@ class _Level:
             p.Ad[j, n + k + j] = 1.0
         p.lower[n:] = 0.0
         p.upper[n:] = INF
+        # the own rows' L1 weights relative to the level's largest (all 1 in practice)
+        rel = l1[self.eq + self.bnd] / l1[self.own].max() if k else np.ones(0)
         self.diag = np.zeros(n + 2 * k)
-        self.diag[n:] = eps
+        self.diag[n:] = eps * np.tile(rel, 2)
         self.c = np.zeros(n + 2 * k)
-        self.c[n:] = 1.0
+        self.c[n:] = np.tile(rel, 2)
         self._o_prior = len(self.bnd)
         self._o_g = self._o_prior + len(self.prior)
         p.l[self._o_g:] = -INF
@@ -75,9 +84,6 @@ class _Level:
         """The step's numbers; rho: (m,) half-widths of the earlier levels' rows."""
         p, n = self.problem, self.n
         mu = self.mu
-        if self.own:  # mu scaled by the smallest row norm (the multiplier bound, docs/qp.md)
-            mu *= float(np.sqrt(np.min(np.einsum("ij,ij->i", *(A[self.own_i],) * 2)))
-                        / P_dq.max())
         if P_dq is not self._P_of or mu != self._mu_of:  # in place (the slack block is fixed)
             if self._P_of is None:
                 p.set_objective(np.diag(self.diag).ravel(), self.c)
@@ -134,14 +140,16 @@ class HierarchyQp:
         n: arm DOF; beta: (m,) half-widths of the rows (0: equality); kinds: (m,) 1
         tracking, 2 hard/bounded torque, 0 soft; quad: (m,) soft weights q_i; weights:
         (n,) diag(W); eps: slack regularisation; factory: the backend; max_iter; max_ineq:
-        room for G rows.
+        room for G rows; l1: (m,) the rows' exact-penalty weights w_i (> 0 on tracking and
+        hard/bounded torque rows; a level's f weight is 1 / max of its rows' w_i).
     """
 
     def __init__(self, n: int, beta: Sequence[float], kinds: Sequence[int],
                  quad: Sequence[float], weights: np.ndarray, eps: float,
                  factory: Callable[[QpProblem, int], QpBackend], max_iter: int,
-                 max_ineq: int = 0) -> None:
+                 max_ineq: int = 0, *, l1: Sequence[float]) -> None:
         self.n, self.beta = n, np.asarray(beta, float)
+        self.l1 = np.asarray(l1, float)
         kinds = list(kinds)
         self.track = [i for i, k in enumerate(kinds) if k == 1]
         self.torque = [i for i, k in enumerate(kinds) if k == 2]
@@ -150,7 +158,6 @@ class HierarchyQp:
         self.W = np.diag(np.asarray(weights, float))
         self.eps, self.factory, self.max_iter = eps, factory, max_iter
         self.max_ineq = -1
-        self.mu = MU
         self.resize(max_ineq)
 
     def resize(self, max_ineq: int) -> None:
@@ -161,10 +168,11 @@ class HierarchyQp:
         levels, prior = [], []
         for own in (self.track, self.torque):
             if own:
-                levels.append(_Level(self.n, own, list(prior), self.beta, self.eps, self.mu,
-                                     max_ineq, self.factory, self.max_iter))
+                levels.append(_Level(self.n, own, list(prior), self.beta, self.l1, self.eps,
+                                     1.0 / float(self.l1[own].max()), max_ineq, self.factory,
+                                     self.max_iter))
                 prior += own
-        levels.append(_Level(self.n, [], prior, self.beta, self.eps, 1.0, max_ineq,
+        levels.append(_Level(self.n, [], prior, self.beta, self.l1, self.eps, 1.0, max_ineq,
                              self.factory, self.max_iter))
         self.levels = levels
 

@@ -1,0 +1,77 @@
+"""The hierarchy's levels (uamqp/qp/hierarchy.py) against the one exact-penalty QP
+(uamqp/qp/formulation.py), both solved by the exact DAQP: the last row level is the one QP
+restricted, so where the torque rows must relax (the tracking rows still hold) its answer is
+the one QP's optimum, to round-off; and a level's f weight is 1 / its rows' L1 weight."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uamqp.qp.formulation import Row, StepQp
+
+daqp = pytest.importorskip("daqp")
+from uamqp.qp.backends import DaqpBackend  # noqa: E402
+from uamqp.qp.hierarchy import HierarchyQp  # noqa: E402
+
+W_TRACK, W_TAU, EPS = 1e6, 1e4, 1e-4
+
+
+def _rows() -> list[Row]:
+    return [Row("track", "hard", W_TRACK), Row("track", "hard", W_TRACK),
+            Row("torque", "hard", W_TAU), Row("torque", "bounded", W_TAU, beta=2e-3)]
+
+
+def _problem(seed: int):
+    """n = 4: two tracking rows and two torque rows that cannot all hold with them."""
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(4, 4))
+    A[2:] *= 5e-3  # torque rows |f_a| ~ 5e-3 kg m^2 (the planar arms' scale)
+    A[3] = A[2] + 1e-3 * rng.normal(size=4)  # nearly parallel: both cannot hold
+    r = np.concatenate([0.1 * rng.normal(size=2), [1e-3, -2e-3]])
+    lower, upper = -np.full(4, 0.8), np.full(4, 0.8)
+    c_dq = -0.2 * rng.normal(size=4)  # c = -W dq_0
+    return A, r, lower, upper, c_dq
+
+
+def _hierarchy(rows, w):
+    kinds = [1 if r.kind == "track" else 2 for r in rows]
+    return HierarchyQp(4, [r.beta for r in rows], kinds, [r.quad for r in rows], w, EPS,
+                       DaqpBackend, 200, 0, l1=[r.l1 for r in rows])
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_last_row_level_is_the_one_qp(seed):
+    rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
+    A, r, lower, upper, c_dq = _problem(seed)
+    one = StepQp(4, rows, w, [DaqpBackend], eps=EPS, shortcut=False)
+    ans = one.solve(A, r, lower, upper, c_dq)
+    assert ans.dq is not None, ans.reason
+    h = _hierarchy(rows, w)
+    dq, why = h.solve(A, r, lower, upper, c_dq, None, None)
+    assert dq is not None, why
+    e_track = np.abs(ans.residual[:2])
+    if e_track.max() > 1e-8:  # tracking relaxed: the torque rows may move it (not exact)
+        pytest.skip("tracking relaxed on this draw")
+    assert np.max(np.abs(dq - ans.dq)) <= 1e-9, (dq, ans.dq, ans.status)
+
+
+def test_some_draws_relax_torque():
+    """The draws above exercise the case that matters: torque rows relaxed (a row level
+    whose f weight is not 1 / w_tau answers differently there)."""
+    rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
+    relaxed = 0
+    for seed in range(12):
+        A, r, lower, upper, c_dq = _problem(seed)
+        ans = StepQp(4, rows, w, [DaqpBackend], eps=EPS, shortcut=False).solve(
+            A, r, lower, upper, c_dq)
+        relaxed += ans.status.value == "torque_relaxed"
+    assert relaxed >= 6
+
+
+def test_level_weights():
+    rows, w = _rows(), np.ones(4)
+    h = _hierarchy(rows, w)
+    assert [lv.mu for lv in h.levels] == [1.0 / W_TRACK, 1.0 / W_TAU, 1.0]
+    lv = h.levels[1]  # torque rows: slack costs 1 and eps (relative weight 1)
+    assert np.allclose(lv.c[4:], 1.0) and np.allclose(lv.diag[4:], EPS)
