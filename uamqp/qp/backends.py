@@ -7,7 +7,7 @@ first call and only update numbers afterwards, warm-starting from the previous s
 backend        persistent  warm start  tolerances
 =============  ==========  ==========  ==================================================
 proxqp         yes         yes         eps_abs 1e-12, eps_rel 0, max_iter = max_iter,
-                                       eps_primal_inf = eps_dual_inf = 1e-12, rho 1e-10,
+                                       eps_primal_inf = eps_dual_inf = 1e-12, rho 1e-9,
                                        no preconditioner
 osqp           yes         yes         eps_abs = eps_rel = 1e-5, polishing, max_iter 2 x
 daqp           no (dense)  no          primal_tol 1e-10 (active set: exact to round-off)
@@ -69,7 +69,7 @@ class ProxQpBackend(QpBackend):
 
     settings = {"solver": "proxsuite.proxqp.dense", "eps_abs": 1e-12, "eps_rel": 0.0,
                 "eps_primal_inf": 1e-12, "eps_dual_inf": 1e-12, "warm_start": True,
-                "default_rho": 1e-10, "compute_preconditioner": False}
+                "default_rho": 1e-9, "compute_preconditioner": False}
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         super().__init__(problem, max_iter)
@@ -100,11 +100,11 @@ class ProxQpBackend(QpBackend):
             s.verbose = False
             s.eps_primal_inf = 1e-12  # the default 1e-4 calls near-empty level-1 sets
             s.eps_dual_inf = 1e-12    # infeasible that daqp/quadprog/osqp solve
-            # the proximal step rho 1e-10 (default 1e-6) and no Ruiz preconditioner (it is
+            # the proximal step rho 1e-9 (default 1e-6) and no Ruiz preconditioner (it is
             # computed once, on the first step's numbers, and kept: stale for later rows):
-            # on spatial/arm7_qp_load_picking's torque level 43 instead of 955 of 4000
+            # on spatial/arm7_qp_load_picking's torque level 60 instead of 955 of 4000
             # steps over 100 iterations, on hextilt_qp_line 0 instead of 19 (docs/qp.md)
-            s.default_rho = 1e-10
+            s.default_rho = 1e-9
             # proxsuite 0.8.0 crashes if the guess mode changes between init() and the
             # first solve(): set it before init().
             s.initial_guess = px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
