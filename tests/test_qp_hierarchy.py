@@ -75,3 +75,27 @@ def test_level_weights():
     assert [lv.mu for lv in h.levels] == [1.0 / W_TRACK, 1.0 / W_TAU, 1.0]
     lv = h.levels[1]  # torque rows: slack costs 1 and eps (relative weight 1)
     assert np.allclose(lv.c[4:], 1.0) and np.allclose(lv.diag[4:], EPS)
+
+
+def test_tracking_level_skipped_only_where_the_tracking_rows_provably_hold():
+    """After a step whose tracking rows held, the next step runs the torque level with them
+    held (no level 1): the same answer as the full levels where they can hold; where they
+    cannot (a box too small), that attempt is infeasible and the full levels run."""
+    rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
+    found = False
+    for seed in range(12):
+        A, r, lower, upper, c_dq = _problem(seed)
+        full = _hierarchy(rows, w)
+        ref, _ = full.solve(A, r, lower, upper, c_dq, None, None)
+        if not full._held:
+            continue
+        found = True
+        dq, why = full.solve(A, r, lower, upper, c_dq, None, None)  # skips level 1
+        assert not full.levels[0].solved and full.levels[1].solved, why
+        np.testing.assert_allclose(dq, ref, atol=1e-12)
+        tight = (-np.full(4, 1e-3), np.full(4, 1e-3))  # tracking cannot hold here
+        dq, why = full.solve(A, 10 * r, *tight, c_dq, None, None)
+        fresh, _ = _hierarchy(rows, w).solve(A, 10 * r, *tight, c_dq, None, None)
+        assert full.levels[0].solved and not full._held, why
+        np.testing.assert_allclose(dq, fresh, atol=1e-12)
+    assert found

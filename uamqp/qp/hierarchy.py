@@ -158,6 +158,8 @@ class HierarchyQp:
         self.W = np.diag(np.asarray(weights, float))
         self.eps, self.factory, self.max_iter = eps, factory, max_iter
         self.max_ineq = -1
+        self._held = False  # the last step's tracking rows held (level 1 may be skipped)
+        self._extra_its = 0.0
         self.resize(max_ineq)
 
     def resize(self, max_ineq: int) -> None:
@@ -179,11 +181,13 @@ class HierarchyQp:
     def reset(self) -> None:
         for lv in self.levels:
             lv.backend.reset()
+        self._held = False
 
     @property
     def iterations(self) -> float:
-        """The levels' iterations of the last solve, summed."""
-        return float(sum(lv.backend.iterations for lv in self.levels if lv.solved))
+        """The levels' iterations of the last solve, summed (a skipping attempt's too)."""
+        return self._extra_its + float(sum(lv.backend.iterations for lv in self.levels
+                                           if lv.solved))
 
     def solve(self, A, r, lower, upper, c_dq, G, h) -> tuple[np.ndarray | None, str]:
         """dq (n,) of the levels with rows (their mu f term makes it the lexicographic
@@ -196,14 +200,39 @@ class HierarchyQp:
             c = c_dq - As.T @ (self.q2 * r[self.soft])
         self._step = (A, r, lower, upper, P_dq, c, G, h)
         self._rho = np.zeros(A.shape[0])
+        self._extra_its = 0.0
         for lv in self.levels:
             lv.solved = False
+        if self._held and self.track and self.torque:
+            dq = self._skip_tracking_level(r)
+            if dq is not None:
+                return dq, "solved"
+            self._rho[:] = 0.0
         dq = np.minimum(np.maximum(-c / np.diag(P_dq), lower), upper)  # no rows: f's box min
         for j, lv in enumerate(self.levels[:-1]):
             dq, why = self._level(j, lv)
             if dq is None:
                 return None, why
+            if j == 0 and self.track:
+                t = self.levels[0].own_i
+                self._held = bool(np.all(self._rho[t] <= 2.0 * SLAB_TOL * (1.0 + np.abs(r[t]))))
         return dq, "solved"
+
+    def _skip_tracking_level(self, r) -> np.ndarray | None:
+        """The torque level with the tracking rows held (|e_i| <= SLAB_TOL (1 + |r_i|)),
+        where they held on the last step: if the backend solves it, e* = 0 is proven (phi >=
+        0 is met at 0) and it is the torque level that level 1 would have led to; else None
+        (the levels then run in full, its iterations counted)."""
+        t = self.levels[0].own_i
+        self._rho[t] = self.beta[t] + SLAB_TOL * (1.0 + np.abs(r[t]))
+        lv = self.levels[1]
+        dq, why = self._level(1, lv)
+        if dq is not None and why == "solved":
+            return dq
+        self._extra_its = float(lv.backend.iterations)
+        lv.solved = False
+        self._held = False
+        return None
 
     def finish(self) -> tuple[np.ndarray | None, str]:
         """The last level (min f within every row's level residual) of the last step."""
