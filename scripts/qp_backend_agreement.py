@@ -1,7 +1,8 @@
 """Every QP backend on every shipped QP scenario, in one process per call: per backend the
-final status, failed steps, the per-step solve time (median / p99 / max, us) and how many
-steps exceed the 1 ms budget, who answered each step (``info["qp_source"]``: shortcut,
-backend, polish, fallback), the backend's iterations (median / p99 over the steps it was
+final status, failed steps, the per-step solve time (median, median over the steps the KKT
+shortcut did not answer, p99, max; us) and how many steps exceed the 1 ms budget, who
+answered each step (``info["qp_source"]``: shortcut, backend, polish, fallback), the
+backend's iterations (median / p99 over the steps it was
 called on) and the agreement with DAQP's run (largest |dq - dq_daqp| in rad/s over the
 common steps, and how many per-step statuses differ).
 
@@ -84,8 +85,10 @@ def row(method: str, r: dict, ref: dict | None) -> str:
         mism = sum(a != b for a, b in zip(r["status"][:k], ref["status"][:k]))
         agree = f"{d:.1e} {mism}"
     srcs = " ".join(f"{k[:4]}={v}" for k, v in sorted(src.items()))
+    called = np.array([_source(i) != "shortcut" for i in r["infos"]], bool)
+    med_q = f"{np.median(s[called]):7.1f}" if called.any() else "      -"
     return (f"  {method:12s} {r['plan'].final_status:10s} {r['K']:5d} {n_failed:3d} "
-            f"{np.median(s):7.1f} {np.percentile(s, 99):7.1f} {s.max():7.1f} "
+            f"{np.median(s):7.1f} {med_q} {np.percentile(s, 99):7.1f} {s.max():7.1f} "
             f"{int(np.sum(s > 1000.0)):5d}  {it_txt}  {agree:12s} {srcs}")
 
 
@@ -99,10 +102,10 @@ def main() -> None:
              (kv.split("=", 1) for kv in a.options.split(",") if kv)}
     print(f"{platform.processor() or platform.machine()}, python {platform.python_version()}"
           f"{', options ' + str(extra) if extra else ''}")
-    print(f"  {'method':12s} {'final':10s} {'steps':>5s} {'bad':>3s} {'med':>7s} {'p99':>7s} "
-          f"{'max':>7s} {'>1ms':>5s}  {'itmed':>5s} {'it99':>5s}  {'vs daqp':12s} sources"
-          "   (solve us per step; bad = failed steps; vs daqp = max |dq diff| rad/s and "
-          "status mismatches)")
+    print(f"  {'method':12s} {'final':10s} {'steps':>5s} {'bad':>3s} {'med':>7s} {'medQP':>7s} "
+          f"{'p99':>7s} {'max':>7s} {'>1ms':>5s}  {'itmed':>5s} {'it99':>5s}  {'vs daqp':12s} "
+          "sources   (solve us per step; medQP: median over the steps the shortcut did not "
+          "answer; bad = failed steps; vs daqp = max |dq diff| rad/s and status mismatches)")
     methods = [m for m in a.methods.split(",") if m in available_methods()]
     for name in a.scenarios.split(","):
         print(name)
