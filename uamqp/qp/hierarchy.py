@@ -158,7 +158,7 @@ class HierarchyQp:
         self.W = np.diag(np.asarray(weights, float))
         self.eps, self.factory, self.max_iter = eps, factory, max_iter
         self.max_ineq = -1
-        self._held = False  # the last step's tracking rows held (level 1 may be skipped)
+        self._held = False  # the last step's earlier row levels held (they may be skipped)
         self._extra_its = 0.0
         self.resize(max_ineq)
 
@@ -203,30 +203,36 @@ class HierarchyQp:
         self._extra_its = 0.0
         for lv in self.levels:
             lv.solved = False
-        if self._held and self.track and self.torque:
-            dq = self._skip_tracking_level(r)
+        last = len(self.levels) - 2  # the last row level
+        if self._held and last > 0:
+            dq = self._skip_to_last_row_level(r, last)
             if dq is not None:
                 return dq, "solved"
             self._rho[:] = 0.0
         dq = np.minimum(np.maximum(-c / np.diag(P_dq), lower), upper)  # no rows: f's box min
+        held = True
         for j, lv in enumerate(self.levels[:-1]):
             dq, why = self._level(j, lv)
             if dq is None:
                 return None, why
-            if j == 0 and self.track:
-                t = self.levels[0].own_i
-                self._held = bool(np.all(self._rho[t] <= 2.0 * SLAB_TOL * (1.0 + np.abs(r[t]))))
+            if j < last:  # held: |e_i| <= beta_i (its slab at beta_i + SLAB_TOL (1 + |r_i|))
+                o = lv.own_i
+                held &= bool(np.all(self._rho[o] <= self.beta[o]
+                                    + 2.0 * SLAB_TOL * (1.0 + np.abs(r[o]))))
+        self._held = held
         return dq, "solved"
 
-    def _skip_tracking_level(self, r) -> np.ndarray | None:
-        """The torque level with the tracking rows held (|e_i| <= SLAB_TOL (1 + |r_i|)),
-        where they held on the last step: if the backend solves it, e* = 0 is proven (phi >=
-        0 is met at 0) and it is the torque level that level 1 would have led to; else None
-        (the levels then run in full, its iterations counted)."""
-        t = self.levels[0].own_i
-        self._rho[t] = self.beta[t] + SLAB_TOL * (1.0 + np.abs(r[t]))
-        lv = self.levels[1]
-        dq, why = self._level(1, lv)
+    def _skip_to_last_row_level(self, r, last: int) -> np.ndarray | None:
+        """The last row level with every earlier level's rows held (|e_i| <= beta_i + SLAB_TOL
+        (1 + |r_i|)), where they held on the last step: if the backend solves it, each earlier
+        level's least violation phi = 0 is proven (this answer meets it) and the slabs are the
+        ones the earlier levels would have given; else None (the levels then run in full,
+        this attempt's iterations counted)."""
+        for lv in self.levels[:last]:
+            o = lv.own_i
+            self._rho[o] = self.beta[o] + SLAB_TOL * (1.0 + np.abs(r[o]))
+        lv = self.levels[last]
+        dq, why = self._level(last, lv)
         if dq is not None and why == "solved":
             return dq
         self._extra_its = float(lv.backend.iterations)
