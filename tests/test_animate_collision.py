@@ -135,18 +135,24 @@ def test_every_shape_and_pair_is_in_the_page(strike):
         assert f'id="{element_id}"' in page
 
 
-def test_closest_pair_is_min_distance_at_each_frame(strike):
-    """Per frame: the distance and pair CollisionModel.min_distance gives at the frame's
-    configuration (1e-9), witness points |p_b - p_a| = d apart."""
-    d, _, _, _, data = strike
-    sc, robot, _, _, Q = _frames_q(d)
-    model = _model(sc, robot)
+def _frame_distances(model, robot, Q, data):
+    """(frame, distance) of CollisionModel.min_distance at every frame's configuration,
+    after asserting the page's pair and distance (1e-9) at that frame are the same."""
     pdata = robot.model.createData()
     for k, q in enumerate(Q):
         pin.forwardKinematics(robot.model, pdata, q)
         dist, name = model.min_distance(pdata)
         assert data["pairs"][data["pair"][k]] == name
         assert abs(data["distance_m"][k] - dist) <= 1e-9
+        yield k, dist
+
+
+def test_closest_pair_is_min_distance_at_each_frame(strike):
+    """Per frame: the distance and pair CollisionModel.min_distance gives at the frame's
+    configuration (1e-9), witness points |p_b - p_a| = d apart."""
+    d, _, _, _, data = strike
+    sc, robot, _, _, Q = _frames_q(d)
+    for k, dist in _frame_distances(_model(sc, robot), robot, Q, data):
         gap = np.linalg.norm(np.subtract(data["p_b"][k], data["p_a"][k]))
         assert gap == pytest.approx(abs(dist), abs=1e-9)
 
@@ -421,11 +427,6 @@ def test_planar_run_with_a_box_body(tmp_path):
         "ground"]
     box = [c for c in cmds if c["type"] == "set_object" and c["path"].endswith("/uav_body")][0]
     assert box["object"]["materials"][0]["flatShading"] is True
-    pdata = robot.model.createData()
-    for k, q in enumerate(Q):
-        pin.forwardKinematics(robot.model, pdata, q)
-        dist, name = model.min_distance(pdata)
-        assert data["pairs"][data["pair"][k]] == name
-        assert abs(data["distance_m"][k] - dist) <= 1e-9
+    for k, dist in _frame_distances(model, robot, Q, data):
         if math.isfinite(tab["min_collision_distance"][idx[k]]):
             assert abs(dist - tab["min_collision_distance"][idx[k]]) < 1e-7
