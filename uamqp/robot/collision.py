@@ -281,6 +281,45 @@ def hull_of(geom: coal.CollisionGeometry) -> coal.CollisionGeometry:
     return coal.ConvexBase.convexHull(pts, False, None)
 
 
+ARM_SHAPES = ("hull", "capsule")
+
+
+def fitted_capsule(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """(a, b, r): a capsule (the points within r of the segment a-b) that contains every
+    point of ``points`` (k, 3), m.
+
+    Fit: the segment lies on the line through the points' mean c along their principal
+    axis u (the eigenvector of the largest eigenvalue of their covariance). With t_i =
+    u . (p_i - c) and the radial distance r_i = |p_i - c - t_i u|, no capsule on that line
+    holds every point with a radius below max r_i, so r = max r_i. Point i is within r of the
+    segment [t_lo, t_hi] iff the segment meets [t_i - s_i, t_i + s_i], s_i = sqrt(r^2 -
+    r_i^2); the shortest segment meeting every such interval runs from min (t_i + s_i) to
+    max (t_i - s_i) (a single point, their midpoint, when the first exceeds the second).
+    So the capsule holds every point, its radius is the smallest on that line, and some
+    point lies on its surface (the one of largest r_i: max_i dist(p_i, segment) = r).
+    """
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    c = P.mean(axis=0)
+    X = P - c
+    u = np.linalg.eigh(X.T @ X)[1][:, -1]
+    t = X @ u
+    radial = np.linalg.norm(X - np.outer(t, u), axis=1)
+    r = float(radial.max())
+    s = np.sqrt(np.maximum(r * r - radial * radial, 0.0))
+    right, left = float((t + s).min()), float((t - s).max())
+    lo, hi = (right, left) if right <= left else ((right + left) / 2,) * 2
+    return c + lo * u, c + hi * u, r
+
+
+def _hull_points(geom: coal.CollisionGeometry) -> np.ndarray:
+    """The vertices of a mesh's convex hull (k, 3), in the geometry's frame."""
+    hull = hull_of(geom)
+    if not isinstance(hull, coal.ConvexBase):
+        raise ModelError("collision.arm_shapes", f"a capsule is fitted to a mesh; this arm "
+                         f"shape is a {type(geom).__name__}")
+    return np.array([hull.point(i) for i in range(hull.num_points)], dtype=float)
+
+
 def _capsule(name: str, joint: int, a: np.ndarray, b: np.ndarray, r: float) -> CollisionShape:
     """The capsule of radius r from a to b (joint frame); a sphere when a == b."""
     length = float(np.linalg.norm(b - a))
@@ -377,9 +416,11 @@ def _pair_geometry(robot: RobotModel, package_dirs: Sequence[str]
     return gm, su + sa
 
 
-def _urdf_shapes(robot: RobotModel, replace_body: bool, package_dirs: Sequence[str]
-                 ) -> tuple[list[CollisionShape], list[str]]:
-    """The URDF's collision elements as shapes (meshes as hulls), and the skipped ones."""
+def _urdf_shapes(robot: RobotModel, replace_body: bool, package_dirs: Sequence[str],
+                 arm_shapes: str = "hull") -> tuple[list[CollisionShape], list[str]]:
+    """The URDF's collision elements as shapes (meshes as hulls; with ``arm_shapes =
+    "capsule"`` each arm mesh as the capsule :func:`fitted_capsule` fits to its hull), and
+    the skipped ones."""
     if "arm_prefix" in robot.meta:
         gm, skipped = _pair_geometry(robot, package_dirs)
     else:
@@ -391,6 +432,11 @@ def _urdf_shapes(robot: RobotModel, replace_body: bool, package_dirs: Sequence[s
         if on_uav and replace_body and o.name.rsplit("_", 1)[0] == root:
             continue
         kind = UAV_BODY if on_uav else ARM
+        if kind == ARM and arm_shapes == "capsule" and isinstance(o.geometry,
+                                                                  coal.BVHModelBase):
+            pts = np.array([o.placement.act(p) for p in _hull_points(o.geometry)])
+            shapes.append(_capsule(o.name, o.parentJoint, *fitted_capsule(pts)))
+            continue
         shapes.append(_shape(o.name, kind, o.parentJoint, hull_of(o.geometry), o.placement))
     return shapes, skipped
 
@@ -439,7 +485,8 @@ class CollisionModel:
                    uav: UavGeometrySpec | Mapping | None = None,
                    link_radius_m: float | Sequence[float] = 0.02,
                    ground_z_m: float | None = None,
-                   package_dirs: Sequence[str] = ()) -> CollisionModel:
+                   package_dirs: Sequence[str] = (),
+                   arm_shapes: str | None = None) -> CollisionModel:
         """The collision model of ``robot`` (module docstring).
 
         Args:
@@ -449,14 +496,20 @@ class CollisionModel:
                 :data:`EXAMPLE_ROTORS` for the robot's name, else none.
             link_radius_m: capsule radius of a parametric arm's links (one, or one per link).
             ground_z_m: the ground plane's height in the world, or None for no ground.
+            arm_shapes: a URDF arm's link shapes, ``"hull"`` (the default: each mesh's
+                convex hull) or ``"capsule"`` (the capsule :func:`fitted_capsule` fits to
+                it: smooth, so a damper row's Jacobian does not jump where a polytope's
+                closest vertex switches, docs/qp.md); a parametric arm is capsules anyway
+                (None or ``"capsule"``).
 
         Raises:
-            ParameterError: a bad spec value (naming ``uav.<key>``, ``link_radius_m``, ...).
+            ParameterError: a bad spec value (naming ``uav.<key>``, ``link_radius_m``,
+                ``arm_shapes``, ...).
             ModelError: a URDF whose collision geometry Pinocchio cannot read (naming
                 ``model.urdf``, ``model.uav_urdf`` or ``model.arm_urdf``).
         """
         spec = _uav_spec(robot, uav)
-        shapes, skipped = _arm_and_body(robot, spec, link_radius_m, package_dirs)
+        shapes, skipped = _arm_and_body(robot, spec, link_radius_m, package_dirs, arm_shapes)
         shapes += _uav_shapes(robot, spec)
         if ground_z_m is not None:
             if isinstance(ground_z_m, bool) or not isinstance(ground_z_m, (int, float)) or (
@@ -767,10 +820,15 @@ def _uav_spec(robot: RobotModel, uav) -> UavGeometrySpec:
     return UavGeometrySpec.from_mapping(uav)
 
 
-def _arm_and_body(robot: RobotModel, spec: UavGeometrySpec, link_radius_m, package_dirs
-                  ) -> tuple[list[CollisionShape], list[str]]:
-    if robot.source != "parametric":
-        return _urdf_shapes(robot, spec.body is not None, package_dirs)
+def _arm_and_body(robot: RobotModel, spec: UavGeometrySpec, link_radius_m, package_dirs,
+                  arm_shapes: str | None = None) -> tuple[list[CollisionShape], list[str]]:
+    parametric = robot.source == "parametric"
+    allowed = ("capsule",) if parametric else ARM_SHAPES
+    if arm_shapes is not None and arm_shapes not in allowed:
+        raise ParameterError("arm_shapes", arm_shapes, " or ".join(map(repr, allowed)) + (
+            " (a parametric arm's links are capsules)" if parametric else ""))
+    if not parametric:
+        return _urdf_shapes(robot, spec.body is not None, package_dirs, arm_shapes or "hull")
     radius = np.broadcast_to(np.asarray(link_radius_m, dtype=float), (robot.n,)) if np.ndim(
         link_radius_m) == 0 else np.asarray(link_radius_m, dtype=float)
     if radius.shape != (robot.n,):

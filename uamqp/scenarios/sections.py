@@ -12,6 +12,7 @@ from pydantic import (
     Field,
     JsonValue,
     field_validator,
+    model_serializer,
     model_validator,
 )
 
@@ -439,8 +440,8 @@ class UavBodySection(_Spec):
 
 
 class CollisionSection(_Spec):
-    """``collision:`` the geometry (``uav`` body and rotors, the arm's capsule radius, the
-    ground) and the velocity dampers (d_i, d_s, xi) of docs/qp.md, "Collision avoidance"."""
+    """``collision:`` the geometry (``uav`` body and rotors, the arm's capsule radius, a URDF
+    arm's ``arm_shapes``: ``hull`` or ``capsule``, the ground) and the velocity dampers (d_i, d_s, xi) of docs/qp.md, "Collision avoidance"."""
 
     uav: dict[str, Any] | None = None
     link_radius_m: Length | tuple[Length, ...] = 0.02
@@ -448,6 +449,15 @@ class CollisionSection(_Spec):
     influence_m: Length = 0.05
     safety_m: NonNegative = 0.01
     approach_speed_m_s: Annotated[Finite, Field(gt=0.0, le=100.0)] = 0.5
+    # a URDF arm's link shapes (unset: hulls; a parametric arm: capsules anyway)
+    arm_shapes: Literal["hull", "capsule"] | None = None
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: Any) -> dict[str, Any]:
+        out = handler(self)  # unset arm_shapes stays out: earlier files keep their digest
+        if self.arm_shapes is None:
+            out.pop("arm_shapes", None)
+        return out
 
     @field_validator("uav", mode="before")
     @classmethod
@@ -480,5 +490,6 @@ class CollisionSection(_Spec):
 
         model = CollisionModel.from_robot(robot, q0=q0, uav=self.uav,
                                           link_radius_m=self.link_radius_m,
-                                          ground_z_m=self.ground_z_m)
+                                          ground_z_m=self.ground_z_m,
+                                          arm_shapes=self.arm_shapes)
         return CollisionLimit(model, self.influence_m, self.safety_m, self.approach_speed_m_s)
