@@ -25,6 +25,7 @@ from uamqp.robot.collision import (
     EXAMPLE_ROTORS,
     GJK_TOLERANCE_M,
     CollisionModel,
+    fitted_capsule,
 )
 from uamqp.robot.library import example_robot, robots_available
 from uamqp.robot.state import RobotState
@@ -602,3 +603,130 @@ def test_damper_rows_with_the_screen_equal_rows_from_a_fresh_limit():
     assert rows_seen > 0
     limit.reset()
     assert np.all(limit.screen.lower_m == -math.inf)
+
+
+# -- capsules fitted to a URDF arm's mesh hulls (collision.arm_shapes: capsule) ------------------
+def segment_distances(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of each point of P (k, 3) to the segment a-b."""
+    ab = b - a
+    t = np.clip((P - a) @ ab / (ab @ ab), 0.0, 1.0) if ab @ ab > 0 else np.zeros(len(P))
+    return np.linalg.norm(P - a - np.outer(t, ab), axis=1)
+
+
+def capsule_surface(r: float, half: float) -> np.ndarray:
+    """Points on the surface of the capsule of radius r along z from -half to half: 12
+    azimuths of the cylinder at 11 heights and of each hemisphere at 6 polar angles, and the
+    two poles (symmetric: their principal axis is z)."""
+    az = np.arange(12) * math.pi / 6
+    ring = np.column_stack([np.cos(az), np.sin(az), np.zeros(12)])
+    side = [r * ring + [0.0, 0.0, z] for z in np.linspace(-half, half, 11)]
+    caps = [r * math.sin(p) * ring + [0.0, 0.0, sz * (half + r * math.cos(p))]
+            for p in np.linspace(0.25, math.pi / 2, 6) for sz in (-1.0, 1.0)]
+    return np.vstack(side + caps + [[[0.0, 0.0, half + r], [0.0, 0.0, -half - r]]])
+
+
+def test_fitted_capsule_holds_every_point_and_its_radius_is_the_one_needed():
+    """On seeded clouds (boxes, a rod, a single point) every point is within r + 1e-12 of
+    the fitted segment and one lies on the surface (max distance = r to 1e-12: the segment
+    holds no slack); on points of a known capsule's surface the fit returns that capsule
+    (radius and end points to 1e-9 m: no larger than needed)."""
+    rng = np.random.default_rng(18)
+    clouds = [rng.uniform(-1, 1, (200, 3)) * s for s in ([0.1, 0.03, 0.02], [0.02, 0.02, 0.02],
+                                                         [0.005, 0.3, 0.01])]
+    clouds.append(np.array([[0.1, -0.2, 0.3]]))
+    for P in clouds:
+        a, b, r = fitted_capsule(P)
+        d = segment_distances(P, a, b)
+        assert np.all(d <= r + 1e-12) and d.max() >= r - 1e-12
+    r0, half = 0.03, 0.1
+    a, b, r = fitted_capsule(capsule_surface(r0, half))
+    assert abs(r - r0) < 1e-9
+    ends = sorted([a, b], key=lambda p: p[2])
+    np.testing.assert_allclose(ends, [[0, 0, -half], [0, 0, half]], atol=1e-9)
+
+
+def hextilt_models():
+    robot = example_robot("hextilt_flying_arm_5")
+    q0 = robot.configuration(np.array([-0.273, 1.0, 0.8, -0.094, 0.206]))
+    return robot, {a: CollisionModel.from_robot(robot, q0=q0, arm_shapes=a)
+                   for a in ("hull", "capsule")}
+
+
+@needs_robots
+def test_hextilt_arm_capsules_contain_every_vertex_of_their_hulls():
+    """arm_shapes capsule: each Hextilt arm link is a capsule on the hull's joint whose
+    segment is within r + 1e-12 of every hull vertex (joint frame) and touches one (max
+    distance >= r - 1e-12); the UAV body stays its hull, the rotors their disks."""
+    _, cms = hextilt_models()
+    hulls = {s.name: s for s in cms["hull"].shapes}
+    arm = [s for s in cms["capsule"].shapes if s.kind == "arm"]
+    assert len(arm) == 5
+    for s in arm:
+        h = hulls[s.name]
+        assert isinstance(s.geometry, coal.Capsule) and s.joint == h.joint
+        V = np.array([h.placement.act(h.geometry.point(i))
+                      for i in range(h.geometry.num_points)])
+        L = float(s.geometry.halfLength)
+        a, b = (s.placement.act(np.array([0.0, 0.0, z])) for z in (-L, L))
+        d = segment_distances(V, a, b)
+        r = float(s.geometry.radius)
+        assert np.all(d <= r + 1e-12) and d.max() >= r - 1e-12
+    others = [s for s in cms["capsule"].shapes if s.kind != "arm"]
+    assert [type(s.geometry) for s in others] == [type(hulls[s.name].geometry) for s in others]
+
+
+@needs_robots
+def test_capsule_damper_rows_do_not_jump_where_the_hull_rows_do():
+    """link_5 under the Hextilt's body hull (a configuration of the shipped
+    hextilt_rotor_strike plan, joint 2 near its limit), joint 5 turned through 1.2 rad in
+    1 mrad steps: the hull row g (d' = g v) of link_5 / body jumps (its closest vertex
+    switches: a step change > 100 x the median step change, 0.05 against |g| 0.19 per
+    unit v); the capsule's row changes by no more than 1e-5 per step (smooth, ~1e-6
+    each) and its largest change is < 1e-3 of the hull's."""
+    robot, cms = hextilt_models()
+    m = robot.model
+    data = m.createData()
+    theta = np.array([-0.3231, 1.6208, 0.8472, -0.0913, -0.4695])
+    jumps = {}
+    for kind, cm in cms.items():
+        k = [p.name for p in cm.pairs].index("flying_arm_5__link_5_0 / hextilt__base_link_0")
+        rows, ds = [], []
+        for t5 in theta[4] + np.linspace(-0.6, 0.6, 1201):
+            q = robot.configuration(np.append(theta[:4], t5))
+            pin.forwardKinematics(m, data, q)
+            pin.computeJointJacobians(m, data, q)
+            cm.place(data)
+            pd = cm.distances(data)[k]
+            ds.append(pd.distance_m)
+            rows.append(cm.distance_jacobian(data, pd))
+        assert min(ds) > 0
+        jumps[kind] = np.linalg.norm(np.diff(rows, axis=0), axis=1)
+    assert jumps["hull"].max() > 100 * np.median(jumps["hull"])
+    assert jumps["capsule"].max() < 1e-5
+    assert jumps["capsule"].max() < 1e-3 * jumps["hull"].max()
+
+
+def test_arm_shapes_is_checked_where_it_is_given():
+    """arm_shapes: 'hull' or 'capsule' on a URDF arm, only 'capsule' on a parametric one
+    (ParameterError naming it); the scenario section rejects any other value by name and
+    leaves an unset arm_shapes out of the resolved scenario."""
+    from pydantic import ValidationError
+
+    from uamqp.scenarios.sections import CollisionSection
+
+    robot, q0 = arm7()
+    with pytest.raises(ParameterError) as e:
+        CollisionModel.from_robot(robot, q0=q0, uav=UAV, arm_shapes="hull")
+    assert e.value.field == "arm_shapes" and "capsule" in e.value.allowed
+    cm = CollisionModel.from_robot(robot, q0=q0, uav=UAV, arm_shapes="capsule")
+    assert len(cm.pairs) == len(CollisionModel.from_robot(robot, q0=q0, uav=UAV).pairs)
+    with pytest.raises(ValidationError, match="arm_shapes"):
+        CollisionSection.model_validate({"arm_shapes": "sphere"})
+    assert "arm_shapes" not in CollisionSection.model_validate({}).model_dump(mode="json")
+    sec = CollisionSection.model_validate({"arm_shapes": "capsule"})
+    assert sec.model_dump(mode="json")["arm_shapes"] == "capsule"
+    if robots_available():
+        hextilt = example_robot("hextilt_flying_arm_5")
+        with pytest.raises(ParameterError) as e:
+            CollisionModel.from_robot(hextilt, arm_shapes="cone")
+        assert e.value.field == "arm_shapes" and "'hull' or 'capsule'" in e.value.allowed

@@ -168,13 +168,14 @@ def test_collision_scenario_keeps_the_margin_with_dampers_and_strikes_without(na
     summary = json.loads(paths["summary"].read_text())
     assert summary["min_collision_distance_m"] == pytest.approx(m["min_collision_distance_m"])
     rows = list(csv.reader(open(paths["trajectory"], newline="", encoding="utf-8")))
-    head = rows[0]
-    assert head[-2:] == ["min_collision_distance", "min_collision_pair"]
-    d = [float(r[-2]) for r in rows[1:]]
+    head = rows[0]  # the joint torques follow the distance where the URDF has efforts
+    c = head.index("min_collision_distance")
+    assert head[c: c + 2] == ["min_collision_distance", "min_collision_pair"]
+    d = [float(r[c]) for r in rows[1:]]
     assert min(x for x in d if math.isfinite(x)) == pytest.approx(
         summary["min_collision_distance_m"], rel=1e-9)
-    assert summary["collision_pairs"][int(float(rows[1][-1]))]
+    assert summary["collision_pairs"][int(float(rows[1][c + 1]))]
     plain = write_results(run_off, tmp_path / "off", plots=False)
     off_head = next(csv.reader(open(plain["trajectory"], newline="", encoding="utf-8")))
-    assert off_head == head[:-2]
+    assert off_head == head[:c] + head[c + 2:]
     assert not [k for k in json.loads(plain["summary"].read_text()) if "collision" in k]

@@ -320,6 +320,17 @@ def _hull_points(geom: coal.CollisionGeometry) -> np.ndarray:
     return np.array([hull.point(i) for i in range(hull.num_points)], dtype=float)
 
 
+def _fitted_capsule_shape(name: str, joint: int, a: np.ndarray, b: np.ndarray, r: float
+                          ) -> CollisionShape:
+    """The arm shape of radius r whose segment runs from a to b (joint frame): a capsule,
+    ``coal.Capsule(radius, lz)`` taking the full segment length lz, or a sphere at a == b."""
+    length = float(np.linalg.norm(b - a))
+    if length < 1e-12:
+        return _shape(name, ARM, joint, coal.Sphere(r), pin.SE3(np.eye(3), (a + b) / 2))
+    R = _rotation_z_to((b - a) / length)
+    return _shape(name, ARM, joint, coal.Capsule(r, length), pin.SE3(R, (a + b) / 2))
+
+
 def _capsule(name: str, joint: int, a: np.ndarray, b: np.ndarray, r: float) -> CollisionShape:
     """The capsule of radius r from a to b (joint frame); a sphere when a == b."""
     length = float(np.linalg.norm(b - a))
@@ -435,7 +446,7 @@ def _urdf_shapes(robot: RobotModel, replace_body: bool, package_dirs: Sequence[s
         if kind == ARM and arm_shapes == "capsule" and isinstance(o.geometry,
                                                                   coal.BVHModelBase):
             pts = np.array([o.placement.act(p) for p in _hull_points(o.geometry)])
-            shapes.append(_capsule(o.name, o.parentJoint, *fitted_capsule(pts)))
+            shapes.append(_fitted_capsule_shape(o.name, o.parentJoint, *fitted_capsule(pts)))
             continue
         shapes.append(_shape(o.name, kind, o.parentJoint, hull_of(o.geometry), o.placement))
     return shapes, skipped
