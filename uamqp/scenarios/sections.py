@@ -441,7 +441,8 @@ class UavBodySection(_Spec):
 
 class CollisionSection(_Spec):
     """``collision:`` the geometry (``uav`` body and rotors, the arm's capsule radius, a URDF
-    arm's ``arm_shapes``: ``hull`` or ``capsule``, the ground) and the velocity dampers (d_i, d_s, xi) of docs/qp.md, "Collision avoidance"."""
+    arm's ``arm_shapes``: ``hull`` or ``capsule``, the ground) and the velocity dampers (d_i,
+    d_s, xi) of docs/qp.md, "Collision avoidance"."""
 
     uav: dict[str, Any] | None = None
     link_radius_m: Length | tuple[Length, ...] = 0.02
