@@ -140,7 +140,7 @@ class UavBodySpec:
             return coal.Sphere(_positive(f"{where}.radius_m", self.radius_m))
         if self.type == "cylinder":
             return coal.Cylinder(_positive(f"{where}.radius_m", self.radius_m),
-                                 _positive(f"{where}.length_m", self.length_m) / 2)
+                                 _positive(f"{where}.length_m", self.length_m))  # full length
         raise ParameterError(f"{where}.type", self.type, "'box', 'sphere' or 'cylinder'")
 
 
@@ -337,7 +337,9 @@ def _capsule(name: str, joint: int, a: np.ndarray, b: np.ndarray, r: float) -> C
     if length < 1e-9:
         return _shape(name, ARM, joint, coal.Sphere(r), pin.SE3(np.eye(3), a))
     R = _rotation_z_to((b - a) / length)
-    return _shape(name, ARM, joint, coal.Capsule(r, length / 2), pin.SE3(R, (a + b) / 2))
+    # coal.Capsule(radius, lz) and coal.Cylinder(radius, lz) take the FULL length lz
+    # (halfLength = lz / 2)
+    return _shape(name, ARM, joint, coal.Capsule(r, length), pin.SE3(R, (a + b) / 2))
 
 
 def _parametric_arm(robot: RobotModel, radius: Sequence[float]) -> list[CollisionShape]:
@@ -461,7 +463,7 @@ def _uav_shapes(robot: RobotModel, spec: UavGeometrySpec) -> list[CollisionShape
         r = r.validated(f"uav.rotors.{i}")
         place = pin.SE3(_rotation_z_to(np.array(r.axis)), np.array(r.xyz_m))
         out.append(_shape(f"rotor_{i + 1}", ROTOR, robot.uav_joint,
-                          coal.Cylinder(r.radius_m, r.thickness_m / 2), place))
+                          coal.Cylinder(r.radius_m, r.thickness_m), place))
     return out
 
 
