@@ -10,8 +10,10 @@ description: >-
   for 1.2 s in all (actuator_saturation_s; the rotors never do) and the EE leaves the
   circle by up to 73 mm (ideal: 0.36 mm); the servos' lag smooths the reaction torque's
   rate (94 N m/s instead of 400) but its peak grows (0.77 N m instead of 0.36). The QP's
-  plan is only as good as the actuators that follow it: joint_effort_limits in the QP is
-  the remedy (docs/actuators.md).
+  plan is only as good as the actuators that follow it. Planned with joint_effort_limits at
+  the servos' 0.7 N m (the script's third column) the EE error falls to 29 mm, but the
+  servos still saturate for 0.65 s and the zero-torque rows give way (reaction torque up to
+  7.3 N m): docs/actuators.md says why.
 model:
   base: free_flyer
   uav_mass_kg: 4.5
