@@ -26,4 +26,7 @@ def eigen_include() -> str:
 
 setup(ext_modules=[Pybind11Extension(
     "uamqp.step_kernel", ["src/kernel/step_kernel.cpp"], include_dirs=[eigen_include()],
-    cxx_std=17, extra_compile_args=["-O3", "-g0"], define_macros=[("EIGEN_MPL2_ONLY", None)])])
+    cxx_std=17, extra_compile_args=["-O3", "-g0"], define_macros=[("EIGEN_MPL2_ONLY", None)],
+    # a machine without a C++17 compiler still installs: the numpy reference then runs
+    # (uamqp.kernel logs it; tests/test_kernel.py fails there unless UAMQP_KERNEL=numpy)
+    optional=True)])

@@ -14,6 +14,7 @@ build an error.
 from __future__ import annotations
 
 import importlib
+import logging
 import os
 from types import ModuleType
 
@@ -30,9 +31,12 @@ def _load() -> ModuleType | None:
         return None
     try:
         return importlib.import_module("uamqp.step_kernel")
-    except ImportError:
+    except ImportError as e:
         if choice == "compiled":
             raise
+        logging.getLogger(__name__).info(
+            "the compiled step kernel is not built (%s): the numpy reference runs; reinstall "
+            "with a C++17 compiler on the machine (pip install -e .) for the fast step", e)
         return None
 
 
