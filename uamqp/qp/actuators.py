@@ -130,6 +130,7 @@ class JointTorqueLimit(ActuatorLimit):
                                      "a number > 0 (N m; inf: no limit)")
         self.robot, self.effort = robot, e
         self.active = np.flatnonzero(np.isfinite(e))
+        self.all_active = self.active.size == robot.n  # rows of every joint: no row selection
         self.data = robot.model.createData()
         self.nb = robot.nb
         self.dq_prev = np.zeros(robot.n)
@@ -173,6 +174,8 @@ class JointTorqueLimit(ActuatorLimit):
         if not self.active.size:
             return None
         Sd, tau0 = self.torque_affine(state, rows, dt)
+        if self.all_active:
+            return Sd, -tau0
         i = self.active
         return Sd[i], -tau0[i]
 
@@ -221,6 +224,8 @@ class StaticTorqueLimit(ActuatorLimit):
         i = lim.active
         A = dt * (Dm - Db @ rows.X)
         c = -(g + dt * Db @ rows.base_free)
+        if lim.all_active:
+            return A, c
         return A[i], c[i]
 
 
@@ -241,6 +246,7 @@ class TorqueRateLimit(ActuatorLimit):
                                  "a finite number > 0 (N m/s) or one per torque axis")
         self.rate = r
         self.tau_prev: np.ndarray | None = None
+        self._rate_k: np.ndarray | None = None  # the rate per row, for _n_rows rows
         self._F: np.ndarray | None = None
         self._b: np.ndarray | None = None
         self._dt = 0.0
@@ -281,10 +287,14 @@ class TorqueRateLimit(ActuatorLimit):
             raise ParameterError("torque_rhs", None if torque_rhs is None
                                  else np.ravel(torque_rhs).tolist(),
                                  f"the {F.shape[0]} torque rows' right-hand side (kg m^2/s)")
-        rate = np.broadcast_to(self.rate, (F.shape[0],)) if self.rate.size == 1 else self.rate
-        if rate.shape != (F.shape[0],):
-            raise ParameterError("tau_rate_max_Nm_s", self.rate.tolist(),
-                                 f"one number or {F.shape[0]} (one per torque row)")
+        rate = self._rate_k
+        if rate is None or rate.shape != (F.shape[0],):  # once per row count
+            rate = (np.broadcast_to(self.rate, (F.shape[0],)) if self.rate.size == 1
+                    else self.rate)
+            if rate.shape != (F.shape[0],):
+                raise ParameterError("tau_rate_max_Nm_s", self.rate.tolist(),
+                                     f"one number or {F.shape[0]} (one per torque row)")
+            self._rate_k = rate
         self._F, self._b, self._dt = F.copy(), np.array(torque_rhs, dtype=float), dt
         if self._n_rows is None:
             self._n_rows = F.shape[0]

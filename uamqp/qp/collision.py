@@ -117,8 +117,7 @@ class CollisionLimit:
         T[:nb, :-1] = rows.X  # g [[X, v_free], [-I, 0]] = [-J_d, d_0]
         T[:nb, -1] = rows.base_free
         out = np.dot(g, T)
-        gain, d_s = self.gain(dt), self.d_s
-        d = [pd.distance_m for pd in near]
-        h = out[:, -1] + [gain * (x - d_s) for x in d]
-        return CollisionRows(out[:, :-1], h, tuple(self._names[pd.pair] for pd in near),
-                             np.array(d))
+        d = np.array([pd.distance_m for pd in near])
+        h = out[:, -1] + self.gain(dt) * (d - self.d_s)
+        names = self._names
+        return CollisionRows(out[:, :-1], h, tuple([names[pd.pair] for pd in near]), d)

@@ -326,7 +326,7 @@ class StepQp:
                 return None
         if self._bnd.size and np.any(np.abs(A[self._bnd] @ x - r[self._bnd]) > self._beta_b):
             return None
-        if self._G is not None and np.any(self._G @ x > self._h):  # inactive rows: mu = 0
+        if self._G is not None and (self._G @ x > self._h).any():  # inactive rows: mu = 0
             return None
         return x
 
@@ -420,13 +420,18 @@ class StepQp:
         """G, h checked (None or k = 0: none); room made for k rows if there is none."""
         if G is None and h is None:
             return None, None
-        G = np.atleast_2d(np.asarray(G, dtype=float)) if G is not None else None
-        h = np.atleast_1d(np.asarray(h, dtype=float)) if h is not None else None
+        if not (type(G) is np.ndarray and G.dtype == np.float64 and G.ndim == 2):
+            G = np.atleast_2d(np.asarray(G, dtype=float)) if G is not None else None
+        if not (type(h) is np.ndarray and h.dtype == np.float64 and h.ndim == 1):
+            h = np.atleast_1d(np.asarray(h, dtype=float)) if h is not None else None
         if G is None or h is None or G.shape != (h.size, self.n):
             raise ParameterError("qp.G, qp.h", (None if G is None else G.shape,
                                                 None if h is None else h.shape),
                                  f"G of shape (k, {self.n}) and h of shape (k,), both or none")
-        if not (np.isfinite(G).all() and not np.isnan(h).any()):
+        # a sum is finite only if every entry is (NaN propagates), so the exact test runs
+        # only when the sum is not (an entry is not, or the sum overflowed)
+        if ((not math.isfinite(G.sum()) and not np.isfinite(G).all())
+                or (math.isnan(h.sum()) and np.isnan(h).any())):
             raise ParameterError("qp.G, qp.h", "non-finite entries",
                                  "finite G and h (h may be +inf for an unused row)")
         if h.size == 0:

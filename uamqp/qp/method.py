@@ -96,8 +96,10 @@ class QpMethod(IkMethod):
         self._info_keys = ([f"track_{k}" for k in task.ee_row_names]
                            + [f"torque_{k}" for k in task.zero_torque_axes])
         self.row_limits = list(row_limits)
-        self._act_A = np.zeros((len(rows) - self._n_task_rows, n))
-        self._act_c = np.zeros(len(rows) - self._n_task_rows)
+        # the step's rows with the actuator rows after the task's, preallocated (views)
+        self._A_all, self._r_all = np.zeros((len(rows), n)), np.zeros(len(rows))
+        self._act_A = self._A_all[self._n_task_rows:]
+        self._act_c = self._r_all[self._n_task_rows:]
         self._ineq: list[tuple[Any, Any]] = []  # (limit, its rows) of the step
         self._arm_iq = [j.idx_q for j in robot.arm]  # theta = q[_arm_iq] without continuous
         self._continuous = any(j.kind == "continuous" for j in robot.arm)
@@ -161,6 +163,9 @@ class QpMethod(IkMethod):
                 self._ineq.append((lim, got))
         if not self._ineq:
             return None, None
+        if len(self._ineq) == 1:  # one limit (the collision dampers): its rows as they are
+            G, h = self._ineq[0][1]
+            return G, h
         Gs, hs = zip(*(tuple(g) for _, g in self._ineq))  # every limit's rows unpack as (G, h)
         return np.vstack(Gs), np.concatenate(hs)
 
@@ -190,9 +195,14 @@ class QpMethod(IkMethod):
                 self._act_A[o:o + k] = band[0]
                 self._act_c[o:o + k] = band[1]
             o += k
-        if not (np.isfinite(self._act_A).all() and np.isfinite(self._act_c).all()):
+        # a sum is finite only if every entry is; the exact test only if it is not
+        if not math.isfinite(self._act_A.sum() + self._act_c.sum()) and not (
+                np.isfinite(self._act_A).all() and np.isfinite(self._act_c).all()):
             return A, r, f"{self.name}: non-finite actuator rows (the state or the load)"
-        return (np.vstack((A, self._act_A)), np.concatenate((r, self._act_c)), "")
+        k = self._n_task_rows
+        self._A_all[:k] = A
+        self._r_all[:k] = r
+        return self._A_all, self._r_all, ""
 
     def _actuator_binding(self, residual: np.ndarray, tol: float = 1e-7) -> list[str]:
         """The actuator rows at their bound (``joint torque joint_2``) or relaxed past it
