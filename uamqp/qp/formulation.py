@@ -108,6 +108,13 @@ class QpAnswer:
 BackendFactory = Callable[[QpProblem, int], QpBackend]
 
 
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """``index`` as a slice when it is a run of consecutive rows (a view, no copy)."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
+
+
 def step_rows(options, n_track: int, axes: Sequence[str], dt: float) -> list[Row]:
     """The rows of a step from validated :class:`~uamqp.qp.options.QpOptions`: ``n_track``
     tracking rows, then one torque row per axis in ``axes`` whose mode is not ``off``
@@ -211,6 +218,7 @@ class StepQp:
         self._kind_c = [1 if r.kind == "track" else 2 if (r.kind == "torque" and r.mode != "soft")
                         else 3 if r.kind == "actuator" else 0 for r in self.rows]
         self._all_eq = self._eq.size == m and list(self._eq) == list(range(m))
+        self._eq_sl, self._bnd_sl = _as_slice(self._eq), _as_slice(self._bnd)
         self._l1_eq_list = self._l1_eq.tolist()
         self._hier = None  # the iterative backends solve the hierarchy (uamqp.qp.hierarchy)
         if getattr(backends[0], "hierarchy", False):
@@ -294,7 +302,10 @@ class StepQp:
         w_i +- lambda_i >= 0); the QP being strictly convex, it is then *the* optimum.
         """
         w = self._wdq
-        Ae = A if self._all_eq else A[self._eq]
+        # a block of consecutive rows of a C-ordered A is a view with the copy's layout
+        eq, bnd = ((self._eq_sl, self._bnd_sl) if A.flags.c_contiguous
+                   else (self._eq, self._bnd))
+        Ae = A if self._all_eq else A[eq]
         if self._soft.size:
             As = A[self._soft]
             P = np.diag(w) + (As.T * self._q2) @ As
@@ -311,7 +322,7 @@ class StepQp:
         if me:
             if me > self.n:
                 return None
-            re = r if self._all_eq else r[self._eq]
+            re = r if self._all_eq else r[eq]
             _, lam, info = lapack.dposv(Ae @ Y, re - Ae @ x0)
             if info != 0:
                 return None
@@ -324,7 +335,7 @@ class StepQp:
         for xj, lj, uj in zip(x.tolist(), lower.tolist(), upper.tolist()):
             if not lj <= xj <= uj:  # also catches NaN
                 return None
-        if self._bnd.size and np.any(np.abs(A[self._bnd] @ x - r[self._bnd]) > self._beta_b):
+        if self._bnd.size and (np.abs(A[bnd] @ x - r[bnd]) > self._beta_b).any():
             return None
         if self._G is not None and (self._G @ x > self._h).any():  # inactive rows: mu = 0
             return None
@@ -605,7 +616,7 @@ class StepQp:
             s = s_c
         if self._bnd.size:
             err = np.abs(res - s)
-            b = self._bnd
+            b = self._bnd_sl  # elementwise: a slice where the rows are consecutive
             err[b] = np.maximum(np.abs(res[b]) - self._beta_b - np.abs(s[b]), 0.0)
             worst = float(err.max())
         else:
