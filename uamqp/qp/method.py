@@ -82,7 +82,10 @@ class QpMethod(IkMethod):
         self.band_limits = self._actuator_limits(options)
         self._n_task_rows = len(rows)
         self._act_beta = [lim.band_half_width_Nm(self.dt_s) for lim in self.band_limits]
-        rows += actuator_rows(options, np.concatenate([np.zeros(0)] + self._act_beta))
+        self._act_beta_all = np.concatenate([np.zeros(0)] + self._act_beta)
+        self._act_row_of = [(lim, i) for lim, beta in zip(self.band_limits, self._act_beta)
+                            for i in range(beta.size)]  # actuator row -> (limit, its row)
+        rows += actuator_rows(options, self._act_beta_all)
         self.qp = StepQp(n, rows, self.w, backend_chain(backend, fallback), options.max_iter,
                          options.slack_regularization, options.kkt_shortcut)
         self.lower, self.upper, self.c = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -208,14 +211,13 @@ class QpMethod(IkMethod):
         """The actuator rows at their bound (``joint torque joint_2``) or relaxed past it
         (``joint torque joint_2 relaxed by 0.012 N m``), from the step's residuals."""
         names: list[str] = []
-        o = self._n_task_rows
-        for lim, beta in zip(self.band_limits, self._act_beta):
-            e = np.abs(residual[o:o + beta.size]) - beta
-            o += beta.size
-            for j in np.flatnonzero(e >= -tol * (1.0 + beta)).tolist():  # at or past the bound
-                x = float(e[j])
-                names.append(f"{lim.label} {lim.row_names[j]}"
-                              + (f" relaxed by {x:.3g} N m" if x > STATUS_TOL else ""))
+        beta = self._act_beta_all
+        e = np.abs(residual[self._n_task_rows:]) - beta  # every actuator row at once
+        hit = np.flatnonzero(e >= -tol * (1.0 + beta)).tolist()  # at or past the bound
+        for j, x in zip(hit, e[hit].tolist()):
+            lim, i = self._act_row_of[j]
+            names.append(f"{lim.label} {lim.row_names[i]}"
+                         + (f" relaxed by {x:.3g} N m" if x > STATUS_TOL else ""))
         return names
 
     def _posture(self, theta: np.ndarray) -> np.ndarray | None:
