@@ -3,10 +3,10 @@
 Plans a spatial scenario (default the 7-DOF arm's limited circle with servos, qp-daqp) with
 the actuator rows of the QP (``joint_effort_limits``: the joint-effort and the static-torque
 rows, and with ``--tau-rate`` the reaction-torque rate rows; uamqp.qp.actuators), the
-efforts ``--effort-Nm`` on every arm joint (where the model gives none), and on every state
-also runs the same QP step without them, the two back to back in alternating order
-(scripts/profile_collision_rows.py's timing). Prints medians and p90 in us and the ratio of
-medians (timings on a shared machine: only the ratio means anything).
+efforts ``--effort-Nm`` on every arm joint the model gives none (0: the model's only), and
+on every state also runs the same QP step without them, the two back to back in alternating
+order (scripts/profile_collision_rows.py's timing). Prints medians and p90 in us and the
+ratio of medians (timings on a shared machine: only the ratio means anything).
 
     python scripts/profile_actuator_rows.py [--scenario S.yaml] [--effort-Nm 0.7]
         [--tau-rate 20] [--rounds 3]
@@ -32,14 +32,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenario",
                     default=str(ROOT / "scenarios/spatial/arm7_qp_limits_circle_servos.yaml"))
-    ap.add_argument("--effort-Nm", type=float, default=0.7)
+    ap.add_argument("--effort-Nm", type=float, default=0.7,
+                    help="effort of every joint the model gives none (0: the model's only)")
     ap.add_argument("--tau-rate", type=float, default=None, help="tau_rate_max_Nm_s")
     ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args()
     sc = load_scenario(args.scenario, methods=known_method_names())
     robot, th0, traj, payload = prepare(sc)
-    robot = robot.with_limits({j.name: {"effort_Nm": args.effort_Nm} for j in robot.arm
-                               if not math.isfinite(j.effort_Nm)})
+    if args.effort_Nm > 0:  # 0: the model's efforts only
+        robot = robot.with_limits({j.name: {"effort_Nm": args.effort_Nm} for j in robot.arm
+                                   if not math.isfinite(j.effort_Nm)})
     base = {k: v for k, v in dict(sc.method.options).items()
             if k not in ("joint_effort_limits", "tau_rate_max_Nm_s")}
     rows = dict(base, joint_effort_limits=True)
