@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -50,9 +51,12 @@ def main() -> None:
     name, task, dt = sc.method.name, sc.task_spec(), sc.ik.dt_s
     case = (sc, robot, th0, traj, payload)
     plain_us, with_us, st_with = [], [], []
+    backend_us = {"plain": [0.0], "with": [0.0]}
     for _ in range(args.rounds):
-        timed_plan(*case, make_method(name, robot, task, dt, base),
-                   make_method(name, robot, task, dt, rows), plain_us, with_us, st_with)
+        plain_m, with_m = (make_method(name, robot, task, dt, o) for o in (base, rows))
+        for key, m in (("plain", plain_m), ("with", with_m)):
+            timed_backend(m, backend_us[key])
+        timed_plan(*case, plain_m, with_m, plain_us, with_us, st_with)
     plain, with_ = np.array(plain_us), np.array(with_us)
     named = sum(("joint torque" in s) or ("torque rate" in s) for s in st_with)
     print(f"{sc.name}, {name}: {args.rounds} x {len(plain) // args.rounds} steps each, "
@@ -61,6 +65,25 @@ def main() -> None:
     for label, x in (("QP step without rows", plain), ("QP step with rows   ", with_)):
         print(f"{label}: median {np.median(x):7.1f} us, p90 {np.percentile(x, 90):7.1f} us")
     print(f"ratio of medians: step with / without rows {np.median(with_) / np.median(plain):.2f}")
+    extra = (with_.sum() - plain.sum()) / len(plain)
+    back = (backend_us["with"][0] - backend_us["plain"][0]) / len(plain)
+    print(f"mean extra per step {extra:.1f} us, of which the backend solving the larger QP "
+          f"{back:.1f} us ({backend_us['with'][0] / len(with_):.1f} vs "
+          f"{backend_us['plain'][0] / len(plain):.1f} us per step)")
+
+
+def timed_backend(method, total_us: list) -> None:
+    """Adds the wall time of every call of ``method``'s first backend to ``total_us[0]``."""
+    be = method.qp.backends[0]
+    solve = be.solve
+
+    def timed():
+        t0 = time.perf_counter()
+        out = solve()
+        total_us[0] += (time.perf_counter() - t0) * 1e6
+        return out
+
+    be.solve = timed
 
 
 if __name__ == "__main__":
