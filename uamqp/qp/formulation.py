@@ -108,6 +108,13 @@ class QpAnswer:
 BackendFactory = Callable[[QpProblem, int], QpBackend]
 
 
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """``index`` as a slice when it is a run of consecutive rows (a view, no copy)."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
+
+
 def step_rows(options, n_track: int, axes: Sequence[str], dt: float) -> list[Row]:
     """The rows of a step from validated :class:`~uamqp.qp.options.QpOptions`: ``n_track``
     tracking rows, then one torque row per axis in ``axes`` whose mode is not ``off``
@@ -211,6 +218,7 @@ class StepQp:
         self._kind_c = [1 if r.kind == "track" else 2 if (r.kind == "torque" and r.mode != "soft")
                         else 3 if r.kind == "actuator" else 0 for r in self.rows]
         self._all_eq = self._eq.size == m and list(self._eq) == list(range(m))
+        self._eq_sl, self._bnd_sl = _as_slice(self._eq), _as_slice(self._bnd)
         self._l1_eq_list = self._l1_eq.tolist()
         self._hier = None  # the iterative backends solve the hierarchy (uamqp.qp.hierarchy)
         if getattr(backends[0], "hierarchy", False):
@@ -294,7 +302,10 @@ class StepQp:
         w_i +- lambda_i >= 0); the QP being strictly convex, it is then *the* optimum.
         """
         w = self._wdq
-        Ae = A if self._all_eq else A[self._eq]
+        # a block of consecutive rows of a C-ordered A is a view with the copy's layout
+        eq, bnd = ((self._eq_sl, self._bnd_sl) if A.flags.c_contiguous
+                   else (self._eq, self._bnd))
+        Ae = A if self._all_eq else A[eq]
         if self._soft.size:
             As = A[self._soft]
             P = np.diag(w) + (As.T * self._q2) @ As
@@ -311,7 +322,7 @@ class StepQp:
         if me:
             if me > self.n:
                 return None
-            re = r if self._all_eq else r[self._eq]
+            re = r if self._all_eq else r[eq]
             _, lam, info = lapack.dposv(Ae @ Y, re - Ae @ x0)
             if info != 0:
                 return None
@@ -324,9 +335,9 @@ class StepQp:
         for xj, lj, uj in zip(x.tolist(), lower.tolist(), upper.tolist()):
             if not lj <= xj <= uj:  # also catches NaN
                 return None
-        if self._bnd.size and np.any(np.abs(A[self._bnd] @ x - r[self._bnd]) > self._beta_b):
+        if self._bnd.size and (np.abs(A[bnd] @ x - r[bnd]) > self._beta_b).any():
             return None
-        if self._G is not None and np.any(self._G @ x > self._h):  # inactive rows: mu = 0
+        if self._G is not None and (self._G @ x > self._h).any():  # inactive rows: mu = 0
             return None
         return x
 
@@ -420,13 +431,18 @@ class StepQp:
         """G, h checked (None or k = 0: none); room made for k rows if there is none."""
         if G is None and h is None:
             return None, None
-        G = np.atleast_2d(np.asarray(G, dtype=float)) if G is not None else None
-        h = np.atleast_1d(np.asarray(h, dtype=float)) if h is not None else None
+        if not (type(G) is np.ndarray and G.dtype == np.float64 and G.ndim == 2):
+            G = np.atleast_2d(np.asarray(G, dtype=float)) if G is not None else None
+        if not (type(h) is np.ndarray and h.dtype == np.float64 and h.ndim == 1):
+            h = np.atleast_1d(np.asarray(h, dtype=float)) if h is not None else None
         if G is None or h is None or G.shape != (h.size, self.n):
             raise ParameterError("qp.G, qp.h", (None if G is None else G.shape,
                                                 None if h is None else h.shape),
                                  f"G of shape (k, {self.n}) and h of shape (k,), both or none")
-        if not (np.isfinite(G).all() and not np.isnan(h).any()):
+        # a sum is finite only if every entry is (NaN propagates), so the exact test runs
+        # only when the sum is not (an entry is not, or the sum overflowed)
+        if ((not math.isfinite(G.sum()) and not np.isfinite(G).all())
+                or (math.isnan(h.sum()) and np.isnan(h).any())):
             raise ParameterError("qp.G, qp.h", "non-finite entries",
                                  "finite G and h (h may be +inf for an unused row)")
         if h.size == 0:
@@ -600,7 +616,7 @@ class StepQp:
             s = s_c
         if self._bnd.size:
             err = np.abs(res - s)
-            b = self._bnd
+            b = self._bnd_sl  # elementwise: a slice where the rows are consecutive
             err[b] = np.maximum(np.abs(res[b]) - self._beta_b - np.abs(s[b]), 0.0)
             worst = float(err.max())
         else:
