@@ -332,3 +332,19 @@ def test_planner_records_the_step_answer_source(tmp_path, info, source, iteratio
         assert iters.size == 0
     else:
         assert iters.size == plan.steps_completed and (iters == iterations).all()
+
+
+def test_the_plot_goes_beside_the_doc_by_default(tmp_path, monkeypatch):
+    """Without --plot, the figure is written to figures/ beside --doc (docs/figures/ for the
+    default docs/benchmarks.md), never into another folder of the working directory."""
+    monkeypatch.chdir(tmp_path)
+    sc = tmp_path / "short_line.yaml"
+    sc.write_text(SHORT)
+    doc = tmp_path / "elsewhere" / "b.md"
+    rc = main(["bench", str(sc), "--methods", "gj", "--repeats", "1", "--warmup", "0",
+               "--out", str(tmp_path / "out"), "--doc", str(doc), "--no-validation",
+               "--no-placo", "--quiet"])
+    assert rc == 0
+    assert (tmp_path / "elsewhere" / "figures" / "bench_step_times.png").is_file()
+    assert not (tmp_path / "docs").exists()
+    assert "figures/bench_step_times.png" in doc.read_text()

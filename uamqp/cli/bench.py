@@ -50,7 +50,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     paths = [resolve_scenario(p) for p in args.scenarios]
     out = check_output_folder(Path(args.out), "bench")
     doc = check_output_file(Path(args.doc)) if args.doc else None
-    plot = check_output_file(Path(args.plot) if args.plot else out / "bench_step_times.png")
+    if args.plot is None:  # beside the report (docs/figures/ for docs/benchmarks.md)
+        plot_path = (doc.parent / "figures" if doc else out) / "bench_step_times.png"
+    else:
+        plot_path = Path(args.plot) if args.plot else out / "bench_step_times.png"
+    plot = check_output_file(plot_path)
     from uamqp.scenarios.loader import load_scenario  # the schema first, then the robot
 
     scenarios = [load_scenario(p, methods=known_method_names())

@@ -88,8 +88,9 @@ def _bench_arguments(b: argparse.ArgumentParser) -> None:
     b.add_argument("--out", default="results/bench", help="folder of bench.json")
     b.add_argument("--doc", default="docs/benchmarks.md",
                    help="Markdown report to write ('' for none)")
-    b.add_argument("--plot", default="docs/figures/bench_step_times.png",
-                   help="step-time plot ('' for DIR/bench_step_times.png)")
+    b.add_argument("--plot", default=None,
+                   help="step-time plot (default: figures/bench_step_times.png beside --doc, "
+                   "or in --out without a doc; '' for OUT/bench_step_times.png)")
     b.add_argument("--no-validation", action="store_true",
                    help="skip the validation-simulator timing")
     b.add_argument("--pin-cpu", type=int, metavar="N",
