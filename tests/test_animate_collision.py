@@ -339,12 +339,17 @@ def _lowest_link_z(sc, robot, th) -> float:
     return low
 
 
+SINK_LINK_RADIUS_M = 0.01
+
+
 @pytest.fixture(scope="module")
 def sinking(tmp_path_factory):
     """The arm7_rotor_strike robot at its initial posture, its UAV lowered 0.15 m in 1 s onto a
     ground 3.3 cm under its lowest link at the start (a synthetic record): the arm ends inside
-    it."""
+    it. Link capsules r = 0.01 m: the nearest self pair (link_5 / link_7, across link 6's
+    0.06 m) then stays at 0.04 m, so the ground pair is the nearest on every frame."""
     data = load_scenario(ROOT / "scenarios/spatial/arm7_rotor_strike.yaml").resolved()
+    data["collision"]["link_radius_m"] = SINK_LINK_RADIUS_M
     sc = load_scenario(yaml.safe_dump(data, sort_keys=False))
     robot = sc.build_robot()
     th = sc.initial_theta(robot)
@@ -366,9 +371,15 @@ def sinking(tmp_path_factory):
 
 def test_penetration_depth_is_the_capsules_lowest_point(sinking):
     """Capsule against the half-space z <= z_g: d = min(z of the capsule's two ends) - r - z_g
-    (negative inside), the pair that of the lowest capsule; witness points on both sides."""
+    (negative inside), the pair that of the lowest capsule on every frame (the other pairs,
+    arm-arm and arm-UAV, fixed with the posture, stay farther: checked)."""
     d, sc, robot, fr, data = sinking
     model = _model(sc, robot)
+    pdata = robot.model.createData()
+    pin.forwardKinematics(robot.model, pdata, fr.q[0])
+    internal = [pd.distance_m for pd in model.distances(pdata)
+                if not model.pairs[pd.pair].name.endswith("/ ground")]
+    assert min(internal) > 0.034  # the ground pair (0.033 m at the start) is nearer
     z_g = sc.collision.ground_z_m
     pdata = robot.model.createData()
     for k, q in enumerate(fr.q):
@@ -382,12 +393,9 @@ def test_penetration_depth_is_the_capsules_lowest_point(sinking):
                 depth[s.name] = min(ends) - r - z_g
         lowest = min(depth, key=depth.get)
         name = data["pairs"][data["pair"][k]]
-        # the lowest capsule's ground pair, unless another pair is closer still
-        assert data["distance_m"][k] <= depth[lowest] + 1e-9
-        if name.endswith("/ ground"):
-            assert name == f"{lowest} / ground"
-            assert data["distance_m"][k] == pytest.approx(depth[lowest], abs=1e-9)
-    assert data["distance_m"][0] > 0.03
+        assert name == f"{lowest} / ground"
+        assert data["distance_m"][k] == pytest.approx(depth[lowest], abs=1e-9)
+    assert data["distance_m"][0] == pytest.approx(0.033, abs=1e-9)
     assert data["distance_m"][-1] < -0.04 and data["pairs"][data["pair"][-1]].endswith("ground")
     assert data["distance_m"][-1] < data["safety_m"]  # drawn red
 

@@ -125,6 +125,60 @@ def test_shapes_pairs_and_excluded_pairs_are_reported():
     assert "link_3 / rotor_1" not in {p.name for p in cm2.pairs}
 
 
+def test_shapes_have_their_full_lengths():
+    """coal.Capsule(radius, lz) and coal.Cylinder(radius, lz) take the FULL length lz
+    (halfLength = lz / 2): each parametric link capsule's segment ends,
+    placement.act(+-halfLength e_z) in the world, are its joint's origin and its child joint's
+    (the EE frame for the last link); a uav.body cylinder of length_m L has halfLength L / 2,
+    a rotor disk of thickness_m t has t / 2 (the fix of e164641: they were half size)."""
+    robot, q0 = arm7()
+    uav = {"body": {"type": "cylinder", "radius_m": 0.12, "length_m": 0.08},
+           "rotors": [{"xyz_m": [0.3, 0.0, 0.03], "radius_m": 0.12, "thickness_m": 0.02}]}
+    cm = CollisionModel.from_robot(robot, q0=q0, uav=uav, link_radius_m=0.025)
+    shape = {s.name: s for s in cm.shapes}
+    assert shape["uav_body"].geometry.halfLength == pytest.approx(0.04, abs=1e-15)
+    assert shape["rotor_1"].geometry.halfLength == pytest.approx(0.01, abs=1e-15)
+    data = robot.model.createData()
+    rng = np.random.default_rng(11)
+    for q in (q0, random_q(robot, q0, rng)):
+        pin.framesForwardKinematics(robot.model, data, q)
+        ends = [data.oMi[j.joint_id].translation for j in robot.arm]
+        ends.append(data.oMf[robot.ee_frame].translation)
+        for i, j in enumerate(robot.arm):
+            s = shape[f"link_{i + 1}"]
+            assert isinstance(s.geometry, coal.Capsule) and s.joint == j.joint_id
+            W, L = data.oMi[s.joint] * s.placement, float(s.geometry.halfLength)
+            got = [W.act(np.array([0.0, 0.0, z])) for z in (-L, L)]
+            want = [ends[i], ends[i + 1]]
+            if np.linalg.norm(got[0] - want[0]) > np.linalg.norm(got[0] - want[1]):
+                got.reverse()
+            assert np.allclose(got, want, atol=1e-12), s.name
+
+
+def test_distances_of_a_hanging_arm_by_hand():
+    """The 7-DOF arm straight down (theta = 0, UAV at the origin): joint 1 at z = -0.08 (the
+    mount), the links 0.06, 0.12, 0.10, 0.12, 0.08, 0.06 and 0.06 m (to the EE at z = -0.68),
+    capsule radius r = 0.025. A ground at z_g = -0.75: link_7 / ground = -0.68 - r - z_g; the
+    body cylinder (length 0.08 about z = 0) over link 2 (from z = -0.14): -0.04 + 0.14 - r; a
+    rotor disk of thickness 0.02 centred at z = 0.03 on the axis over link 1 (from z = -0.08):
+    0.03 - 0.01 + 0.08 - r; link_5 (ends at joint 6) / link_7 (starts at joint 7): link 6's
+    0.06 - 2 r. Half-size shapes miss each of these by 5 mm or more."""
+    robot, _ = arm7()
+    q = robot.configuration(np.zeros(robot.n))
+    r, z_g = 0.025, -0.75
+    uav = {"body": {"type": "cylinder", "radius_m": 0.12, "length_m": 0.08},
+           "rotors": [{"xyz_m": [0.0, 0.0, 0.03], "radius_m": 0.12, "thickness_m": 0.02}]}
+    cm = CollisionModel.from_robot(robot, q0=q, uav=uav, link_radius_m=r, ground_z_m=z_g)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    assert data.oMf[robot.ee_frame].translation == pytest.approx([0.0, 0.0, -0.68], abs=1e-12)
+    d = {cm.pairs[pd.pair].name: pd.distance_m for pd in cm.distances(data)}
+    want = {"link_7 / ground": -0.68 - r - z_g, "link_2 / uav_body": -0.04 + 0.14 - r,
+            "link_1 / rotor_1": 0.03 - 0.01 + 0.08 - r, "link_5 / link_7": 0.06 - 2 * r}
+    for name, value in want.items():
+        assert d[name] == pytest.approx(value, abs=1e-6), name
+
+
 def test_broad_phase_keeps_every_pair_within_the_influence_distance():
     cm = arm7_collision()
     robot, q0 = arm7()

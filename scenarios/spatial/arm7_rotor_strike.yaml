@@ -1,15 +1,17 @@
 name: arm7_rotor_strike
 description: >-
-  The 7-DOF arm of arm7_egj_line under a hexarotor (body cylinder r 0.12 m, six rotor disks
-  r 0.12 m with hubs at 0.30 m, z 0.03 m), started trimmed with its EE 0.18 m below rotor 1's
-  disk, asked to rise 0.21 m straight up into the disk and come back down the same way. QP
-  (qp-daqp, EE position as the equality, zero torque as exact-penalty rows, ddq_max 100
-  rad/s^2, EE feedback 20/s). Without the collision section link_7 strikes rotor_1
-  (validated min distance -0.0121 m, below 0 from t = 2.16 to 2.78 s; EE error <= 0.53 mm).
-  With the dampers (d_i 0.05 m, d_s 0.01 m) the validated min distance is 0.0100 m (plan
-  0.01002 m), link_7 / rotor_1 at t = 2.86 s: tracking relaxes on 888 steps (t = 1.97-2.86
-  s), each naming collision link_7 / rotor_1, the EE error peaks at 21 mm and is back to
-  0.52 mm at the end (the run tracks again after the obstacle).
+  The 7-DOF arm of arm7_egj_line (link capsules r 0.015 m) under a hexarotor (body cylinder
+  r 0.12 m, length 0.08 m; six rotor disks r 0.12 m, 0.01 m thick, hubs at 0.30 m, z 0.03 m),
+  started trimmed with its EE 0.18 m below rotor 1's disk, asked to rise 0.21 m straight up
+  into the disk and come back down the same way. QP (qp-daqp, EE position as the equality,
+  zero torque as exact-penalty rows, ddq_max 100 rad/s^2, EE feedback 20/s). Without the
+  collision section link_7 strikes rotor_1 (validated min distance -0.0190 m at t = 2.43 s,
+  below 0 from t = 2.09 to 2.85 s, no other pair below 0; EE error <= 0.53 mm). With the
+  dampers (d_i 0.05 m, d_s 0.01 m) the validated min distance is 0.01001 m (plan 0.01001 m),
+  link_7 / rotor_1 at t = 2.78 s: tracking relaxes on 1025 steps (t = 1.91-2.93 s), each
+  naming collision link_7 / rotor_1 and no other pair (the nearest self pair, link_5 /
+  link_7, starts at 0.030 m and never binds), the EE error peaks at 28 mm and is back to
+  0.53 mm at the end (the run tracks again after the obstacle).
 model:
   base: free_flyer
   uav_mass_kg: 4.5
@@ -56,7 +58,7 @@ collision:
       - {xyz_m: [-0.30, 0.0, 0.03], radius_m: 0.12}
       - {xyz_m: [-0.15, -0.259808, 0.03], radius_m: 0.12}
       - {xyz_m: [0.15, -0.259808, 0.03], radius_m: 0.12}
-  link_radius_m: 0.025
+  link_radius_m: 0.015
   influence_m: 0.05
   safety_m: 0.01
   approach_speed_m_s: 0.5
