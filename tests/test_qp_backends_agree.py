@@ -26,9 +26,19 @@ from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import shipped_dir
 
 NATIVE = ["qp-daqp", "qp-quadprog", "qp-proxqp", "qp-osqp"]
-SCENARIOS = sorted(f"{p.parent.name}/{p.stem}" for p in
-                   [*(shipped_dir() / "qp").glob("*.yaml"),
-                    *(shipped_dir() / "spatial").glob("*qp*.yaml")])
+def _qp_scenarios() -> list[str]:
+    """Every shipped scenario whose own method is a QP (``method.name: qp-...``), whatever
+    its file name: the collision and actuator cases included."""
+    out = []
+    for folder in ("qp", "spatial"):
+        for p in (shipped_dir() / folder).glob("*.yaml"):
+            method = (yaml.safe_load(p.read_text()) or {}).get("method") or {}
+            if str(method.get("name", "")).startswith("qp-"):
+                out.append(f"{folder}/{p.stem}")
+    return sorted(out)
+
+
+SCENARIOS = _qp_scenarios()
 AGREE_RAD_S = 1e-6
 
 
