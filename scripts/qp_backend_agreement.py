@@ -8,6 +8,12 @@ common steps, and how many per-step statuses differ).
 
     python scripts/qp_backend_agreement.py [--scenarios qp/qp_egj_limits_3dof,...]
         [--methods qp-daqp,qp-quadprog,qp-proxqp,qp-osqp] [--options key=value,...]
+        [--save-dq DIR] [--compare-dq DIR]
+
+``--save-dq DIR`` writes each run's per-step dq to DIR/<scenario>__<method>.npy;
+``--compare-dq DIR`` reads them back (saved by another tree, e.g. main before a speed-up
+that must not change any answer) and prints per run whether the dq are bitwise the same
+and the largest |dq - dq_saved|.
 
 Each backend plans the scenario on its own (open loop, the scenario's method options),
 so a failed step ends that backend's run; timings are noisy on a shared machine, compare
@@ -19,6 +25,7 @@ from __future__ import annotations
 import argparse
 import platform
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import yaml
@@ -92,11 +99,30 @@ def row(method: str, r: dict, ref: dict | None) -> str:
             f"{int(np.sum(s > 1000.0)):5d}  {it_txt}  {agree:12s} {srcs}")
 
 
+def _dq_file(folder: str, name: str, method: str) -> Path:
+    return Path(folder) / f"{name.replace('/', '+')}__{method}.npy"
+
+
+def compare_dq(folder: str, name: str, method: str, dq: np.ndarray) -> str:
+    """Whether ``dq`` is bitwise the saved run's (``--compare-dq``), and the largest diff."""
+    path = _dq_file(folder, name, method)
+    if not path.exists():
+        return f"    dq vs {path}: no saved run"
+    ref = np.load(path)
+    if ref.shape != dq.shape:
+        return f"    dq vs saved: shapes differ {ref.shape} != {dq.shape}"
+    same = ref.tobytes() == dq.tobytes()
+    return (f"    dq vs saved: bitwise {'same' if same else 'DIFFERENT'}, max |diff| "
+            f"{float(np.max(np.abs(ref - dq))) if dq.size else 0.0:.1e} rad/s")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", default=",".join(SCENARIOS))
     ap.add_argument("--methods", default="qp-daqp,qp-quadprog,qp-proxqp,qp-osqp")
     ap.add_argument("--options", default="", help="extra method options, key=yaml,...")
+    ap.add_argument("--save-dq", default="", help="folder: save each run's per-step dq")
+    ap.add_argument("--compare-dq", default="", help="folder: compare with saved dq")
     a = ap.parse_args()
     extra = {k: yaml.safe_load(v) for k, v in
              (kv.split("=", 1) for kv in a.options.split(",") if kv)}
@@ -113,6 +139,11 @@ def main() -> None:
         ref = runs.get("qp-daqp")
         for m, r in runs.items():
             print(row(m, r, ref), flush=True)
+            if a.save_dq:
+                Path(a.save_dq).mkdir(parents=True, exist_ok=True)
+                np.save(_dq_file(a.save_dq, name, m), r["dq"])
+            if a.compare_dq:
+                print(compare_dq(a.compare_dq, name, m, r["dq"]), flush=True)
 
 
 if __name__ == "__main__":

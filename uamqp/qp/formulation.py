@@ -214,6 +214,9 @@ class StepQp:
         self._l1_a = np.array([r.l1 for r in self.rows], float)
         self._k2_a = np.array([2.0 * (r.quad + 0.5 * eps * r.l1) for r in self.rows], float)
         self._soft_m = np.array([r.mode == "soft" for r in self.rows], bool)
+        self._soft_c = self._soft_m.tolist()  # the polish's per-row numbers as lists
+        self._l1_c, self._k2_c = self._l1_a.tolist(), self._k2_a.tolist()
+        self._neg_k2_c = (-self._k2_a).tolist()
         self._eye = np.eye(n)
         self._kind_c = [1 if r.kind == "track" else 2 if (r.kind == "torque" and r.mode != "soft")
                         else 3 if r.kind == "actuator" else 0 for r in self.rows]
@@ -419,8 +422,10 @@ class StepQp:
         if self._G is not None and self._g_violation(dq) > ROW_TOL:
             return None
         e = A @ dq - r
-        sl = np.sign(e) * np.maximum(np.abs(e) - self._beta_a, 0.0)  # the rows' slacks
-        tried: set[bytes] = set()
+        # the rows' slacks sign(e) max(|e| - beta, 0), per element as numpy would
+        sl = [(1.0 if v > 0.0 else -1.0 if v < 0.0 else 0.0 if v == 0.0 else v)
+              * max(abs(v) - b, 0.0) for v, b in zip(e.tolist(), self._beta_c)]
+        tried: set[tuple] = set()
         for tol in LEVEL_POLISH_TOLS:
             xp = self._polish_dq(dq, sl, e, A, r, lower, upper, tol, tried)
             if xp is not None:
@@ -502,62 +507,106 @@ class StepQp:
         (e = a dq - r - sigma beta); soft rows enter as q e^2. The equality-constrained QP
         on that set (held rows, held G rows, fixed joints: M x = t) is solved exactly (one
         LU solve of its KKT system), then accepted only if it is a KKT point of the full QP
-        (:meth:`_is_kkt`). Whole-array numpy, no loop over rows.
+        (:meth:`_is_kkt`). The masks and the per-row numbers are Python lists (m and n are
+        a handful: a numpy call per mask costs more than the loop); every float is computed
+        with the same IEEE operations as the whole-array form, so the answer is the same.
         """
-        act = self._active_set(dq, sl, e, lower, upper, tol)
-        held, up_edge, relaxed, sig_s, inactive, lo_fix, hi_fix, g_held, key = act
+        act = self._active_set(dq, sl, e, lower, upper, tol, tried)
+        if act is None:
+            return None
+        codes, lo_fix, hi_fix, g_held = act
+        n, m = self.n, self.m
+        lin, wk = self._cost_terms(codes, r.tolist())
+        H = (A.T * np.array(wk)) @ A  # soft and relaxed rows: k2/2 e^2
+        H.flat[::n + 1] += self._wdq
+        g = self._c_dq + A.T @ np.array(lin)
+        lo_l, up_l = lower.tolist(), upper.tolist()
+        fix = [j for j in range(n) if lo_fix[j] or hi_fix[j]]
+        xb = [lo_l[j] if lo_fix[j] else up_l[j] for j in fix]
+        held = [i for i in range(m) if 2 <= codes[i] <= 3]
+        rl, bl = r.tolist(), self._beta_c
+        t = [rl[i] + (bl[i] if codes[i] == 3 else -bl[i]) for i in held]
+        gi = [] if g_held is None else [i for i, v in enumerate(g_held) if v]
+        if gi:
+            hl = self._h.tolist()
+            t += [hl[i] for i in gi]
+            M = np.concatenate((A[held], self._G[gi], self._eye[fix]))
+        else:
+            M = np.concatenate((A[held], self._eye[fix]))
+        x, lam = self._kkt_solve(H, g, M, t + xb)
+        if x is None:
+            return None
+        if fix:
+            x[fix] = xb  # exactly at the bound
+        scale = 1e-9 * (1.0 + float(np.abs(g).max()))
+        if not self._multipliers_ok(lam.tolist(), codes, held, len(gi), fix, lo_fix, hi_fix,
+                                    scale):
+            return None
+        return x if self._is_kkt(x, codes, A, r, lower, upper) else None
+
+    def _cost_terms(self, codes, rl):
+        """The linear term (m,) and the e^2 weights (m,) of the rows in the polish's cost:
+        soft rows (code 0) -k2 r and k2, relaxed rows (code 4: below, 5: above their range)
+        l1 sigma - k2 (r + sigma beta) and k2, the others 0."""
+        lin, wk = [0.0] * self.m, [0.0] * self.m
+        for i, c in enumerate(codes):
+            if c == 0:
+                lin[i], wk[i] = self._neg_k2_c[i] * rl[i], self._k2_c[i]
+            elif c >= 4:
+                s = 1.0 if c == 5 else -1.0
+                k2 = self._k2_c[i]
+                lin[i], wk[i] = self._l1_c[i] * s - k2 * (rl[i] + s * self._beta_c[i]), k2
+        return lin, wk
+
+    def _multipliers_ok(self, lam, codes, held, n_g, fix, lo_fix, hi_fix, scale) -> bool:
+        """The multiplier intervals: held rows |lambda| <= w (one-sided at a bounded row's
+        edge), G rows lambda = -mu <= 0, fixed joints nu >= 0 at lower, <= 0 at upper (to
+        ``scale``). A NaN fails every comparison, as in the whole-array test."""
+        l1, beta = self._l1_c, self._beta_c
+        for k, i in enumerate(held):
+            lo = 0.0 if (beta[i] > 0.0 and codes[i] != 3) else -l1[i]
+            hi = 0.0 if codes[i] == 3 else l1[i]
+            if not (lam[k] >= lo and lam[k] <= hi):
+                return False
+        o = len(held)
+        for k in range(o, o + n_g):
+            if not (lam[k] >= -INF and lam[k] <= 0.0):
+                return False
+        o += n_g
+        for k, j in enumerate(fix):
+            v = lam[o + k]
+            if not (v >= (-scale if lo_fix[j] else -INF) and v <= (scale if hi_fix[j] else INF)):
+                return False
+        return True
+
+    def _active_set(self, dq, sl, e, lower, upper, tol, tried):
+        """The active set of :meth:`_polish_dq` as (row codes, joints at their lower bound,
+        at their upper bound, G rows held or None), or None if ``tried`` (not None) holds it
+        already (it is then added). Row codes: 0 soft, 1 an inactive bounded row (inside its
+        range by tol), 2 held (at its lower edge if bounded), 3 held at a bounded row's upper
+        edge, 4 relaxed below, 5 relaxed above."""
+        tl = tol
+        sll = sl.tolist() if isinstance(sl, np.ndarray) else sl
+        codes = []
+        for v, s, b, soft in zip(e.tolist(), sll, self._beta_c, self._soft_c):
+            if soft:
+                codes.append(0)
+            elif b > 0.0 and abs(v) < b - tl:
+                codes.append(1)
+            elif abs(s) <= tl:
+                codes.append(3 if (b > 0.0 and v > 0) else 2)
+            else:
+                codes.append(5 if s > 0 else 4)
+        lo_fix = [d <= lo + tl for d, lo in zip(dq.tolist(), lower.tolist())]
+        hi_fix = [d >= up - tl for d, up in zip(dq.tolist(), upper.tolist())]
+        g_held = None if self._G is None else (self._G @ dq >= self._h - tl).tolist()
         if tried is not None:
+            key = (tuple(codes), tuple(lo_fix), tuple(hi_fix),
+                   None if g_held is None else tuple(g_held))
             if key in tried:
                 return None
             tried.add(key)
-        n, beta, k2, l1, soft = self.n, self._beta_a, self._k2_a, self._l1_a, self._soft_m
-        lin = np.where(soft, -k2 * r, 0.0)
-        lin = np.where(relaxed, l1 * sig_s - k2 * (r + sig_s * beta), lin)
-        H = (A.T * np.where(soft | relaxed, k2, 0.0)) @ A  # soft and relaxed rows: k2/2 e^2
-        H.flat[::n + 1] += self._wdq
-        g = self._c_dq + A.T @ lin
-        fixed = lo_fix | hi_fix
-        xb = np.where(lo_fix, lower, upper)
-        dn_edge = (beta > 0.0) & ~up_edge
-        # multiplier intervals: held rows |lambda| <= w (one-sided at a bounded row's edge),
-        # G rows lambda = -mu <= 0, fixed joints nu >= 0 at lower, <= 0 at upper (to scale)
-        scale = 1e-9 * (1.0 + float(np.abs(g).max()))
-        parts = [(A[held], r[held] + np.where(up_edge, beta, -beta)[held],
-                  np.where(dn_edge, 0.0, -l1)[held], np.where(up_edge, 0.0, l1)[held])]
-        if g_held is not None and g_held.any():
-            ng = int(g_held.sum())
-            parts.append((self._G[g_held], self._h[g_held], np.full(ng, -INF), np.zeros(ng)))
-        parts.append((self._eye[fixed], xb[fixed], np.where(lo_fix, -scale, -INF)[fixed],
-                      np.where(hi_fix, scale, INF)[fixed]))
-        M, t, lam_lo, lam_hi = (np.concatenate(z) for z in zip(*parts))
-        x, lam = self._kkt_solve(H, g, M, t)
-        if x is None:
-            return None
-        np.copyto(x, xb, where=fixed)  # exactly at the bound
-        if not np.all((lam >= lam_lo) & (lam <= lam_hi)):
-            return None
-        return x if self._is_kkt(x, relaxed, sig_s, inactive, A, r, lower, upper) else None
-
-    def _active_set(self, dq, sl, e, lower, upper, tol):
-        """The masks of :meth:`_polish_dq` (rows held, held at the upper edge of a bounded
-        row, relaxed (with sign), inactive bounded; joints at their bounds; G rows held) and a
-        key naming the set."""
-        hard = ~self._soft_m
-        bnd = self._beta_a > 0.0
-        pos_e = e > 0
-        inactive = hard & bnd & (np.abs(e) < self._beta_a - tol)  # inside its range
-        rest = hard & ~inactive
-        held = rest & (np.abs(sl) <= tol)
-        relaxed = rest & ~held
-        pos_s = sl > 0
-        up_edge = held & bnd & pos_e
-        lo_fix = dq <= lower + tol
-        hi_fix = dq >= upper - tol
-        g_held = None if self._G is None else self._G @ dq >= self._h - tol
-        key = np.concatenate((held, up_edge, relaxed, relaxed & pos_s, inactive, lo_fix, hi_fix)
-                             + (() if g_held is None else (g_held,))).tobytes()
-        return (held, up_edge, relaxed, np.where(pos_s, 1.0, -1.0), inactive, lo_fix, hi_fix,
-                g_held, key)
+        return codes, lo_fix, hi_fix, g_held
 
     def _kkt_solve(self, H, g, M, t):
         """(x, lambda) of min 1/2 x^T H x + g^T x s.t. M x = t (H x + g = M^T lambda): one LU
@@ -569,24 +618,29 @@ class StepQp:
         K[:n, :n] = H
         K[:n, n:] = -M.T
         K[n:, :n] = M
-        _, _, sol, info = lapack.dgesv(K, np.concatenate((-g, t)))
+        rhs = np.empty(n + na)
+        np.negative(g, out=rhs[:n])
+        rhs[n:] = t
+        _, _, sol, info = lapack.dgesv(K, rhs)
         if info != 0:
             return None, None
         return sol[:n], sol[n:]
 
-    def _is_kkt(self, x, relaxed, sig_s, inactive, A, r, lower, upper) -> bool:
+    def _is_kkt(self, x, codes, A, r, lower, upper) -> bool:
         """The rest of the KKT test of a polished point (the multipliers are tested in
         :meth:`_polish_dq`): finite, in the box, G dq <= h, relaxed rows on the side
         assumed, inactive bounded rows inside their range."""
-        if not (np.isfinite(x).all() and np.all(x >= lower) and np.all(x <= upper)):
-            return False
+        for v, lo, up in zip(x.tolist(), lower.tolist(), upper.tolist()):
+            if not (math.isfinite(v) and v >= lo and v <= up):
+                return False
         if self._G is not None and self._g_violation(x) > ROW_TOL:
             return False
-        e = A @ x - r
-        beta = self._beta_a
-        if np.any(relaxed & (sig_s * e < beta)):  # must violate on the side assumed
-            return False
-        return not np.any(inactive & (np.abs(e) > beta))
+        for v, b, c in zip((A @ x - r).tolist(), self._beta_c, codes):
+            if c >= 4 and (1.0 if c == 5 else -1.0) * v < b:  # on the side assumed
+                return False
+            if c == 1 and abs(v) > b:
+                return False
+        return True
 
     def _check(self, x: np.ndarray, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
                upper: np.ndarray) -> tuple[np.ndarray, np.ndarray] | str:
