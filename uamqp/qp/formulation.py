@@ -52,6 +52,8 @@ from uamqp.qp.backends import QpBackend
 from uamqp.qp.problem import QpProblem
 
 BOX_TOL = 1e-9  # rad/s: accepted box violation (the answer is then projected onto the box)
+G_ROW_NORM_MIN = 1e-9  # relative to the largest G row (inf-norm): below, a G row is never held
+KKT_RCOND_MIN = 1e-13  # the polish's KKT system with a smaller reciprocal condition: rejected
 ROW_TOL = 1e-9  # relative (to 1 + |a||dq| + |r|): accepted row error of a checked answer
 POLISH_TOLS = (1e-7, 1e-4)  # rad/s, row units: active-set guesses from an iterative answer
 LEVEL_POLISH_TOLS = (1e-9, 1e-7, 1e-4)  # the same for the hierarchy's answer (1e-10 slabs)
@@ -599,7 +601,12 @@ class StepQp:
                 codes.append(5 if s > 0 else 4)
         lo_fix = [d <= lo + tl for d, lo in zip(dq.tolist(), lower.tolist())]
         hi_fix = [d >= up - tl for d, up in zip(dq.tolist(), upper.tolist())]
-        g_held = None if self._G is None else (self._G @ dq >= self._h - tl).tolist()
+        g_held = None
+        if self._G is not None:  # a row of vanishing norm (a damper whose distance does not
+            # move with dq) is never read as held: it would make the KKT system singular
+            norm = np.abs(self._G).max(axis=1)
+            g_held = ((self._G @ dq >= self._h - tl)
+                      & (norm > G_ROW_NORM_MIN * max(1.0, float(norm.max())))).tolist()
         if tried is not None:
             key = (tuple(codes), tuple(lo_fix), tuple(hi_fix),
                    None if g_held is None else tuple(g_held))
@@ -621,7 +628,14 @@ class StepQp:
         rhs = np.empty(n + na)
         np.negative(g, out=rhs[:n])
         rhs[n:] = t
-        _, _, sol, info = lapack.dgesv(K, rhs)
+        anorm = float(np.abs(K).sum(axis=0).max())  # the 1-norm, for the condition estimate
+        lu, piv, info = lapack.dgetrf(K, overwrite_a=1)
+        if info != 0:
+            return None, None
+        rcond, info = lapack.dgecon(lu, anorm)
+        if info != 0 or not rcond > KKT_RCOND_MIN:  # numerically singular: LAPACK's answer
+            return None, None  # would be a point off the optimum (tests/test_qp_polish.py)
+        sol, info = lapack.dgetrs(lu, piv, rhs)
         if info != 0:
             return None, None
         return sol[:n], sol[n:]
