@@ -34,11 +34,9 @@ from uamqp.core.planner import plan_open_loop
 from uamqp.methods import available_methods
 from uamqp.runner import hover_for, make_method_for, prepare
 from uamqp.scenarios import load_scenario
-from uamqp.scenarios.shipped import shipped_dir
+from uamqp.scenarios.shipped import shipped_dir, shipped_qp_names
 
-SCENARIOS = ("qp/qp_3dof_same_task", "qp/qp_4dof_zero_torque", "qp/qp_egj_limits_3dof",
-             "qp/qp_load_limits", "spatial/arm7_qp_limits_circle",
-             "spatial/arm7_qp_load_picking", "spatial/hextilt_qp_line")
+SCENARIOS = tuple(shipped_qp_names())  # every shipped scenario whose method is a QP
 SOURCES = ("shortcut", "backend", "polish", "fallback")
 
 

@@ -23,22 +23,10 @@ from uamqp.qp.formulation import QP_SOURCES, Row, StepQp, backend_chain
 from uamqp.robot.library import robots_available
 from uamqp.runner import hover_for, make_method_for, prepare
 from uamqp.scenarios import load_scenario
-from uamqp.scenarios.shipped import shipped_dir
+from uamqp.scenarios.shipped import shipped_dir, shipped_qp_names
 
 NATIVE = ["qp-daqp", "qp-quadprog", "qp-proxqp", "qp-osqp"]
-def _qp_scenarios() -> list[str]:
-    """Every shipped scenario whose own method is a QP (``method.name: qp-...``), whatever
-    its file name: the collision and actuator cases included."""
-    out = []
-    for folder in ("qp", "spatial"):
-        for p in (shipped_dir() / folder).glob("*.yaml"):
-            method = (yaml.safe_load(p.read_text()) or {}).get("method") or {}
-            if str(method.get("name", "")).startswith("qp-"):
-                out.append(f"{folder}/{p.stem}")
-    return sorted(out)
-
-
-SCENARIOS = _qp_scenarios()
+SCENARIOS = shipped_qp_names()
 AGREE_RAD_S = 1e-6
 
 

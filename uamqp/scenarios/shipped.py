@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import yaml
+
 from uamqp.errors import ScenarioError
 
 _PACKAGE = Path(__file__).resolve().parents[1]  # the uamqp package folder
@@ -41,6 +43,17 @@ def shipped_names() -> list[str]:
     """Names such as ``paper/s6_egj_line`` that :func:`resolve_scenario` accepts."""
     root = shipped_dir()
     return [p.relative_to(root).with_suffix("").as_posix() for p in shipped_files()]
+
+
+def shipped_qp_names() -> list[str]:
+    """The shipped scenarios whose own method is a QP (``method.name: qp-...``), e.g. for
+    checking every QP backend on each (the collision and actuator cases included)."""
+    root, out = shipped_dir(), []
+    for p in shipped_files():
+        method = (yaml.safe_load(p.read_text()) or {}).get("method") or {}
+        if str(method.get("name", "")).startswith("qp-"):
+            out.append(p.relative_to(root).with_suffix("").as_posix())
+    return out
 
 
 def resolve_scenario(arg: str | Path) -> Path:
