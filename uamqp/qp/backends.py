@@ -57,6 +57,9 @@ class QpBackend(ABC):
         """Solve the current numbers of ``self.problem``; sets :attr:`iterations`."""
 
 
+PROXQP_MAX_ITER_IN = 10  # ProxQP's inner iterations per outer one (proxsuite's default 1500)
+
+
 class ProxQpBackend(QpBackend):
     """proxsuite.proxqp.dense.QP built once (box constraints on), ``update`` each step with
     only the changed data (H only when P was rewritten)."""
@@ -97,6 +100,10 @@ class ProxQpBackend(QpBackend):
             s.eps_abs = 1e-12
             s.eps_rel = 0.0
             s.max_iter = self.max_iter
+            # the inner (semi-smooth Newton) loop too: its default 1500 per outer iteration let
+            # one step take 4 s on the collision and effort-row cases (10: 62 ms; the polish or the
+            # fallback answers a step that stops early)
+            s.max_iter_in = PROXQP_MAX_ITER_IN
             s.verbose = False
             s.eps_primal_inf = 1e-12  # the default 1e-4 calls near-empty level-1 sets
             s.eps_dual_inf = 1e-12    # infeasible that daqp/quadprog/osqp solve
