@@ -125,8 +125,8 @@ def test_servos_and_rotors_beside_the_ideal_twin():
 
     sc = _load("spatial/arm7_qp_limits_circle_servos")
     effort = np.array(sc.validation.actuators.servo.effort_Nm)
-    ideal = figures("spatial/arm7_qp_limits_circle", effort)
-    real = figures("spatial/arm7_qp_limits_circle_servos")
+    ideal = figures(_load("spatial/arm7_qp_limits_circle"), effort)
+    real = figures(sc)
     assert ideal["max_joint_torque_ratio"] > 1.0
     assert real["max_joint_torque_ratio"] <= 1.0 + 1e-9
     assert real["actuator_saturation_s"] > 0.0

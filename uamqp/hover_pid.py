@@ -90,9 +90,9 @@ class SpatialHover:
         self.feedforward_N = total_mass_kg * gravity_mps2 if params.gravity_feedforward else 0.0
         self._kz = (params.z.kp, params.z.kd, params.z.ki)
         att = params.attitude_gains()
-        self.kp = np.array([g.kp for g in att])
-        self.kd = np.array([g.kd for g in att])
-        self.ki = np.array([g.ki for g in att])
+        self.kp = np.array([g.kp for g in att], dtype=float)
+        self.kd = np.array([g.kd for g in att], dtype=float)
+        self.ki = np.array([g.ki for g in att], dtype=float)
         self.trim = np.array(params.torque_trim_Nm, dtype=float)
 
     def thrust(self, z: float, dz: float, int_z: float) -> float:

@@ -73,10 +73,11 @@ class Row:
     """One row of the step.
 
     Attributes:
-        kind: ``track``, ``torque`` or ``actuator`` (bounded, N m); mode: ``hard``,
-        ``soft`` or ``bounded`` (tracking rows are ``hard``); l1: exact-penalty weight w_i
-        (0 for soft rows); quad: soft weight q_i; beta: half-width of a bounded row (row
-        units, >= 0).
+        kind: ``track``, ``torque`` or ``actuator`` (bounded, N m).
+        mode: ``hard``, ``soft`` or ``bounded`` (tracking rows are ``hard``).
+        l1: exact-penalty weight w_i (0 for soft rows).
+        quad: soft weight q_i.
+        beta: half-width of a bounded row, in the row's units (at least 0).
     """
 
     kind: str
