@@ -214,11 +214,20 @@ class OsqpBackend(QpBackend):
 
 class DaqpBackend(QpBackend):
     """daqp.solve on the problem's packed arrays as they are (simple bounds first, then
-    [A; C] with sense 5 on the equality rows); stateless, no copies, no qpsolvers."""
+    [A; C] with sense 5 on the equality rows); no copies, no qpsolvers.
+
+    Warm start: the previous step's multipliers (``dual_start``) give DAQP its initial
+    active set, so a step whose active set did not change takes one iteration instead of
+    ~30 (spatial/arm7_qp_limits_circle); a warm solve that fails is repeated cold, and
+    :meth:`reset` drops them. DAQP's equality elimination is off (``eq_reduction`` -1): on
+    these problems (6-9 equality rows over 15-50 unknowns) it costs more than it saves
+    (docs/qp.md, "DAQP")."""
 
     name = "daqp"
+    warm_start = True
 
-    settings = {"solver": "daqp", "primal_tol": 1e-10}
+    settings = {"solver": "daqp", "primal_tol": 1e-10, "eq_reduction": -1,
+                "warm_start": "dual_start from the previous step's multipliers"}
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         super().__init__(problem, max_iter)
@@ -228,14 +237,35 @@ class DaqpBackend(QpBackend):
         n, me, mi = problem.n, problem.m_eq, problem.m_in
         self.sense = np.zeros(n + me + mi, dtype=np.int32)
         self.sense[n:n + me] = 5
+        self._lam: np.ndarray | None = None  # the last optimum's multipliers
+
+    def reset(self) -> None:
+        self._lam = None
 
     def solve(self):
         p = self.problem
+        if self._lam is not None:
+            x, _, flag, info = self._solve(p.P, p.c, p.Ad, p.bu, p.bl, self.sense,
+                                           primal_tol=1e-10, eq_reduction=-1,
+                                           dual_start=self._lam)
+            if flag == 1:
+                return self._done(x, info)
+            warm = float(info["iterations"])
+        else:
+            warm = 0.0
         x, _, flag, info = self._solve(p.P, p.c, p.Ad, p.bu, p.bl, self.sense,
-                                       primal_tol=1e-10)
-        self.iterations = float(info["iterations"])
+                                       primal_tol=1e-10, eq_reduction=-1)
         if flag != 1:
+            self._lam = None
+            self.iterations = warm + float(info["iterations"])
             return None, f"exitflag {flag}"
+        out = self._done(x, info)
+        self.iterations += warm
+        return out
+
+    def _done(self, x, info):
+        self.iterations = float(info["iterations"])
+        self._lam = np.array(info["lam"], dtype=float)
         return x, "solved"
 
 
