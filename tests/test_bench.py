@@ -76,6 +76,9 @@ def test_report_schema(report):
             assert isinstance(r[k], NUM) and math.isfinite(r[k]), k
         assert r["median_us"] <= r["p99_us"] <= r["p999_us"] <= r["max_us"]
         assert r["loop_median_us"] <= r["loop_p99_us"] <= r["loop_p999_us"] <= r["loop_max_us"]
+        # the closed-loop controller, fed the plan's states, ran every step
+        assert r["ctrl_steps"] == r["steps"]
+        assert 0 < r["ctrl_median_us"] <= r["ctrl_p99_us"] <= r["ctrl_p999_us"] <= r["ctrl_max_us"]
         assert r["conditions"] == "default"
         assert isinstance(r["options"], dict)
     assert recs[0]["qp_sources"] is None and recs[1]["qp_sources"] is None  # exact methods
@@ -103,6 +106,9 @@ def test_markdown_page(report):
                 "answered by shortcut/backend/polish/fallback", "iterations median, p99"):
         assert col in header, col
     assert "## Running the loop in real-time conditions" in doc
+    ctrl = doc[doc.index("## Closed-loop controller step"):]
+    for m in ("gj", "egj", "qp-daqp:max_iter=50"):
+        assert f"| short_line | {m} |" in ctrl, m
     for how in ("gc.freeze()", "gc.disable()", "taskset -c 1", "os.sched_setaffinity",
                 "--pin-cpu", "--gc-off", "compare only within one run"):
         assert how in doc, how

@@ -74,8 +74,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     for r in report["records"]:
         med = "-" if r["median_us"] is None else f"{r['median_us']:.3g}"
         loop = "-" if r["loop_median_us"] is None else f"{r['loop_median_us']:.3g}"
+        c = r.get("ctrl_median_us")
+        ctrl = "" if c is None else f"  controller {c:.3g} us"
         total = "" if r["total_s"] is None else f"  total {r['total_s']:.3g} s"
-        print(f"  {r['scenario']:<18} {r['method']:<12} step {med} us  loop {loop} us"
+        print(f"  {r['scenario']:<18} {r['method']:<12} step {med} us  loop {loop} us{ctrl}"
               f"{total}  {r['status']}  [{r['conditions']}]"
               + (f"  x{r['ratio_to_paper']:.0f} vs paper" if r["ratio_to_paper"] else ""))
     print(f"step kernel: {kernel_name()} (UAMQP_KERNEL=numpy forces the numpy reference)")

@@ -28,8 +28,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 import yaml
 
+from uamqp.core.closed_loop import ClosedLoopController
 from uamqp.core.planner import Plan, plan_open_loop
 from uamqp.errors import ParameterError
 from uamqp.methods import available_methods, options_for
@@ -51,13 +53,14 @@ Log = Callable[[str], None]
 
 RECORD_KEYS = ("scenario", "method", "n_joints", "status", "conditions", "steps", "repeats",
                "median_us", "p95_us", "p99_us", "p999_us", "max_us", "loop_median_us",
-               "loop_p99_us", "loop_p999_us", "loop_max_us", "build_median_us",
+               "loop_p99_us", "loop_p999_us", "loop_max_us", "ctrl_median_us", "ctrl_p99_us",
+               "ctrl_p999_us", "ctrl_max_us", "ctrl_steps", "build_median_us",
                "solve_median_us", "qp_sources", "qp_iterations_median", "qp_iterations_p99",
                "total_s", "total_min_s", "total_max_s", "task_duration_s", "real_time_factor",
                "paper_s", "ratio_to_paper", "paper_per_step_us", "options", "note")
 """Every key of a record (``uamqp bench``'s bench.json "records"); times in us per step."""
 STEP_STATS = ("median", "p99", "p999", "max")
-"""The per-step statistics reported for the step and for the whole loop."""
+"""The per-step statistics reported for the step, the whole loop and the controller step."""
 
 
 def _stderr(msg: str) -> None:
@@ -163,6 +166,39 @@ def planner_for(scenario: Scenario, name: str, method_options: dict[str, Any]):
     return make, plan, trajectory, robot.n
 
 
+def controller_for(scenario: Scenario):
+    """``time(method, plan) -> (per-step us, steps)``: the closed-loop controller's whole step
+    (:class:`~uamqp.core.closed_loop.ClosedLoopController.step`: measured q, v in, state
+    update, momentum and target, rows, solve, rates out) with a fresh ``method``, fed the
+    plan's own states as the measurement: q_k and the velocity that brought it there,
+    v_k = (q_k (-) q_{k-1}) / dt (v_0 = 0, at rest), computed before the timing. Stops at
+    the first step that is not usable."""
+    robot, _, trajectory, payload = prepare(scenario)
+    task, opts = scenario.task_spec(), scenario.plan_options()
+    dt = opts.dt_s
+
+    def time_it(method, plan: Plan) -> tuple[np.ndarray, int]:
+        K = plan.steps_completed
+        q = plan.q[:K]
+        v = np.zeros((K, robot.nv))
+        for k in range(1, K):
+            v[k] = pin.difference(robot.model, q[k - 1], q[k]) / dt
+        ctrl = ClosedLoopController(robot, method, trajectory, task=task, dt_s=dt,
+                                    ee_feedback_gain_per_s=opts.ee_feedback_gain_per_s,
+                                    payload=payload)
+        ctrl.reset()
+        out = np.full(K, np.nan)
+        clock, step = time.perf_counter, ctrl.step
+        for k in range(K):
+            t0 = clock()
+            res = step(k * dt, q[k], v[k])
+            out[k] = clock() - t0
+            if not res.status.usable:
+                return out[:k + 1] * 1e6, k + 1
+        return out * 1e6, K
+    return time_it
+
+
 def per_step_stats(samples_us: np.ndarray, prefix: str) -> dict[str, float | None]:
     """``<prefix>median_us``, ``p99``, ``p999`` (p99.9) and ``max`` of the finite samples (us);
     None when there is none."""
@@ -249,6 +285,9 @@ def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup
     make, run_plan, trajectory, n_joints = planner_for(scenario, name, method_options)
     runs = _time_runs(make, run_plan, repeats, warmup, gc_off)
     plan0, method0 = runs[0]
+    time_ctrl = controller_for(scenario)
+    with gc_frozen(gc_off):
+        ctrl, ctrl_steps = time_ctrl(make(), plan0)
     K = plan0.steps_completed
     cat = np.concatenate
     build = cat([p.build_time_s[:p.steps_completed] for p, _ in runs]) * 1e6
@@ -274,7 +313,8 @@ def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup
         "status": plan0.final_status, "conditions": conditions, "steps": K,
         "repeats": repeats, **per_step_stats(st, ""),
         "p95_us": stat(st, lambda a: np.percentile(a, 95)),
-        **per_step_stats(loop, "loop_"),
+        **per_step_stats(loop, "loop_"), **per_step_stats(ctrl, "ctrl_"),
+        "ctrl_steps": ctrl_steps,
         "build_median_us": stat(build, np.median), "solve_median_us": stat(solve, np.median),
         "qp_sources": counts,
         "qp_iterations_median": stat(iters, np.median) if counts else None,
@@ -512,6 +552,35 @@ def _ik_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
     return lines
 
 
+def _ratio(a: float | None, b: float | None) -> str:
+    return f"{a / b:.1f}x" if (a is not None and b) else "–"
+
+
+def _controller_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The closed-loop controller's step next to the planner's loop, and pink's ÷ ours."""
+    pink = {r["scenario"]: r for r in records if r["method"] == "pink"}
+    lines = [
+        "", "## Closed-loop controller step", "",
+        "`ClosedLoopController.step` timed per call (measured q and v in, state update, "
+        "momentum and zero-torque target, rows, solve, the arm rates out: what a robot's "
+        "1 kHz loop calls), fed the plan's own states (q_k and the velocity that reached it), "
+        "with a fresh method; next to the planner's whole loop, in µs. pink ÷ ours: pink's "
+        "median over ours in the same run (pink runs through the same loop and controller).",
+        "",
+        "| scenario | method | controller median | p99 | p99.9 | max | steps | loop median | "
+        "pink ÷ ours, loop | pink ÷ ours, controller |",
+        "|---|---|" + "---:|" * 8]
+    for r in records:
+        if r.get("ctrl_steps") is None:
+            continue
+        pk = pink.get(r["scenario"])
+        lo = (_ratio(pk["loop_median_us"], r["loop_median_us"]) if pk and r is not pk else "–")
+        ct = (_ratio(pk["ctrl_median_us"], r["ctrl_median_us"]) if pk and r is not pk else "–")
+        lines.append(f"| {r['scenario']} | {r['method']} | {_stats(r, 'ctrl_')} | "
+                     f"{r['ctrl_steps']} | {_f(r['loop_median_us'])} | {lo} | {ct} |")
+    return lines
+
+
 def _conditions_table(records: Sequence[Mapping[str, Any]], label: str) -> list[str]:
     """The whole loop per step under the default conditions and under ``label``."""
     default = {(r["scenario"], r["method"]): r for r in records
@@ -608,6 +677,7 @@ def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -
         "(`uamqp/reports/placo_worker.py`), pinned and with its collector off like ours "
         "under `--pin-cpu`/`--gc-off`.", "",
         *_ik_table(records),
+        *_controller_table(records),
     ]
     opts = {}
     for r in records:
