@@ -374,6 +374,287 @@ py::array_t<double> integrate_free_flyer(const py::handle& q_, const py::handle&
   return out_a;
 }
 
+
+// ---- The QP step's glue (uamqp/qp/viability.py, uamqp/qp/formulation.py) ----------------
+constexpr double INF = std::numeric_limits<double>::infinity();
+
+// n floats from a Python list (the per-step path's type) or a float64 1-D array.
+void read_seq(const py::handle& obj, Index n, double* out, const char* name) {
+  PyObject* o = obj.ptr();
+  if (PyList_Check(o)) {
+    if (PyList_GET_SIZE(o) != n)
+      throw std::invalid_argument(std::string(name) + ": expected " + std::to_string(n) + " values");
+    for (Index i = 0; i < n; ++i) {
+      const double v = PyFloat_AsDouble(PyList_GET_ITEM(o, i));
+      if (v == -1.0 && PyErr_Occurred()) throw py::error_already_set();
+      out[i] = v;
+    }
+    return;
+  }
+  View v = view(obj, n, 1, name);
+  for (Index i = 0; i < n; ++i) out[i] = v(i);
+}
+
+// braking_rate (viability.py): the largest rate that brakes at u per step within gain d.
+double braking_rate(double d, double u, double dt, double gain) {
+  const double gd = gain * d;
+  if (!(gd > 0.0)) return 0.0;
+  if (std::isinf(gd)) return INF;
+  if (std::isinf(u)) return gd / dt;
+  double m = std::floor((std::sqrt(1.0 + 8.0 * gd / (u * dt)) - 1.0) / 2.0);
+  while (m > 0 && dt * u * m * (m + 1.0) / 2.0 > gd) m -= 1.0;  // the same IEEE operations
+  while (dt * u * (m + 1.0) * (m + 2.0) / 2.0 <= gd) m += 1.0;
+  return gd / ((m + 1.0) * dt) + u * m / 2.0;
+}
+
+// ViabilityBounds.box / step_violation (viability.py), the viable path: box() returns false
+// at the first joint that is not viable (the caller re-runs the reference for the recovery
+// box and the reason); lower/upper are then partly written.
+struct Viability {
+  Index n;
+  double dt, gain, u, round_tol;
+  std::vector<double> lo, hi, vm, far, qmin, qmax, qa, pa, da;
+
+  Viability(double dt_, double gain_, double u_, double round_tol_, std::vector<double> lo_,
+            std::vector<double> hi_, std::vector<double> vm_, std::vector<double> far_,
+            std::vector<double> qmin_, std::vector<double> qmax_)
+      : n((Index)lo_.size()), dt(dt_), gain(gain_), u(u_), round_tol(round_tol_),
+        lo(std::move(lo_)), hi(std::move(hi_)), vm(std::move(vm_)), far(std::move(far_)),
+        qmin(std::move(qmin_)), qmax(std::move(qmax_)), qa(n), pa(n), da(n) {
+    for (auto* v : {&hi, &vm, &far, &qmin, &qmax})
+      if ((Index)v->size() != n) throw std::invalid_argument("Viability: one value per joint");
+  }
+
+  bool box(const py::handle& q_, const py::handle& p_, const py::handle& lower_,
+           const py::handle& upper_) {
+    read_seq(q_, n, qa.data(), "q");
+    read_seq(p_, n, pa.data(), "dq_prev");
+    View L = view(lower_, n, 1, "lower"), U = view(upper_, n, 1, "upper");
+    for (Index j = 0; j < n; ++j) {
+      const double qj = qa[j], pj = pa[j], v = vm[j];
+      double d = hi[j] - qj;
+      const double hi_b = d >= far[j] ? INF : braking_rate(d, u, dt, gain);
+      d = qj - lo[j];
+      const double lo_b = d >= far[j] ? -INF : -braking_rate(d, u, dt, gain);
+      double lj = -v, a = pj - u;  // max/min as Python's builtins compare
+      if (a > lj) lj = a;
+      if (lo_b > lj) lj = lo_b;
+      double hj = v;
+      a = pj + u;
+      if (a < hj) hj = a;
+      if (hi_b < hj) hj = hi_b;
+      if (!(lo[j] - round_tol <= qj && qj <= hi[j] + round_tol)) return false;
+      if (lj > hj) {
+        if (!(lj - hj <= round_tol)) return false;
+        double c = 0.5 * (lj + hj);
+        if (-v > c) c = -v;
+        if (v < c) c = v;
+        lj = hj = c;
+      }
+      L(j) = lj;
+      U(j) = hj;
+    }
+    return true;
+  }
+
+  double step_violation(const py::handle& q_, const py::handle& dq_, const py::handle& p_) {
+    read_seq(q_, n, qa.data(), "q");
+    read_seq(dq_, n, da.data(), "dq");
+    read_seq(p_, n, pa.data(), "dq_prev");
+    double v = 0.0;
+    for (Index j = 0; j < n; ++j) {
+      const double d = da[j], qn = qa[j] + d * dt;
+      double a = qn - qmax[j];
+      if (a > v) v = a;
+      a = qmin[j] - qn;
+      if (a > v) v = a;
+      a = std::fabs(d) - vm[j];
+      if (a > v) v = a;
+      a = std::fabs(d - pa[j]) - u;
+      if (a > v) v = a;
+    }
+    return v;
+  }
+};
+
+bool all_finite(const View& v) {
+  for (Index i = 0; i < v.r; ++i)
+    for (Index j = 0; j < v.c; ++j)
+      if (!std::isfinite(v(i, j))) return false;
+  return true;
+}
+
+bool any_nan(const View& v) {
+  for (Index i = 0; i < v.r; ++i)
+    if (std::isnan(v(i))) return true;
+  return false;
+}
+
+// StepQp's per-step tests (formulation.py): the KKT shortcut (_equality_optimum), the check
+// of a backend's answer (_check) and the status residuals (_status). Every function returns
+// None where the reference must decide (non-finite inputs, a rejected answer whose reason
+// the reference words); rows are in the caller's order.
+struct StepQpKernel {
+  Index n, m;
+  std::vector<Index> eq, soft, bnd, order;
+  std::vector<int> kind;  // 0 soft, 1 track, 2 torque, 3 actuator (_status)
+  Vec w, l1_eq, q2, beta_b, beta;
+  double box_tol, row_tol, status_tol;
+  bool bnd_any;
+  std::vector<char> is_bnd;
+  Mat Ae, As, P, Y, K;
+  Vec x0, g, lam, rhs, xv;
+  Eigen::LLT<Mat> llt_P, llt_K;
+
+  StepQpKernel(Index n_, std::vector<Index> eq_, std::vector<Index> soft_, std::vector<Index> bnd_,
+               std::vector<Index> order_, std::vector<int> kind_, std::vector<double> w_,
+               std::vector<double> l1_eq_, std::vector<double> q2_, std::vector<double> beta_,
+               double box_tol_, double row_tol_, double status_tol_)
+      : n(n_), m((Index)order_.size()), eq(std::move(eq_)), soft(std::move(soft_)),
+        bnd(std::move(bnd_)), order(std::move(order_)), kind(std::move(kind_)),
+        box_tol(box_tol_), row_tol(row_tol_), status_tol(status_tol_) {
+    auto vec = [](const std::vector<double>& v) { return Eigen::Map<const Vec>(v.data(), (Index)v.size()); };
+    w = vec(w_), l1_eq = vec(l1_eq_), q2 = vec(q2_), beta = vec(beta_);
+    if (w.size() != n || beta.size() != m || (Index)kind.size() != m ||
+        l1_eq.size() != (Index)eq.size() || q2.size() != (Index)soft.size())
+      throw std::invalid_argument("StepQpKernel: inconsistent sizes");
+    for (auto* s : {&eq, &soft, &bnd, &order})
+      for (Index i : *s)
+        if (i < 0 || i >= m) throw std::invalid_argument("StepQpKernel: a row index outside 0..m-1");
+    beta_b.resize((Index)bnd.size());
+    is_bnd.assign(m, 0);
+    for (size_t k = 0; k < bnd.size(); ++k) beta_b[k] = beta[bnd[k]], is_bnd[bnd[k]] = 1;
+    bnd_any = !bnd.empty();
+    const Index me = (Index)eq.size(), ns = (Index)soft.size();
+    Ae.resize(me, n), As.resize(ns, n), P.resize(n, n), Y.resize(n, me), K.resize(me, me);
+    x0.resize(n), g.resize(n), lam.resize(me), rhs.resize(me), xv.resize(n);
+    llt_P = Eigen::LLT<Mat>(n);
+    llt_K = Eigen::LLT<Mat>(me);
+  }
+
+  // _equality_optimum: (x, A x - r) if accepted, False if rejected, None: the reference.
+  py::object shortcut(const py::handle& A_, const py::handle& r_, const py::handle& lower_,
+                      const py::handle& upper_, const py::handle& c_, const py::object& G_,
+                      const py::object& h_) {
+    View A = view(A_, m, n, "A"), r = view(r_, m, 1, "r"), lo = view(lower_, n, 1, "lower");
+    View up = view(upper_, n, 1, "upper"), c = view(c_, n, 1, "c_dq");
+    if (!all_finite(A) || !all_finite(r) || !all_finite(c) || any_nan(lo) || any_nan(up))
+      return py::none();
+    const Index me = (Index)eq.size(), ns = (Index)soft.size();
+    for (Index k = 0; k < me; ++k) Ae.row(k) = A.m().row(eq[k]);
+    if (ns) {
+      for (Index k = 0; k < ns; ++k) As.row(k) = A.m().row(soft[k]);
+      P.setZero();
+      P.diagonal() = w;
+      P.noalias() += As.transpose() * q2.asDiagonal() * As;
+      g = c.m();
+      for (Index k = 0; k < ns; ++k) g.noalias() -= As.row(k).transpose() * (q2[k] * r(soft[k]));
+      llt_P.compute(P);
+      if (llt_P.info() != Eigen::Success) return py::bool_(false);
+      x0 = llt_P.solve(-g);
+      if (me) Y = llt_P.solve(Ae.transpose());
+    } else {
+      x0 = -c.m().col(0).cwiseQuotient(w);
+      Y = Ae.transpose();
+      for (Index j = 0; j < n; ++j) Y.row(j) /= w[j];
+    }
+    if (me) {
+      if (me > n) return py::bool_(false);
+      K.noalias() = Ae * Y;
+      for (Index k = 0; k < me; ++k) rhs[k] = r(eq[k]);
+      rhs.noalias() -= Ae * x0;
+      llt_K.compute(K);
+      if (llt_K.info() != Eigen::Success) return py::bool_(false);
+      lam = llt_K.solve(rhs);
+      for (Index k = 0; k < me; ++k)
+        if (!(std::fabs(lam[k]) < l1_eq[k])) return py::bool_(false);  // also NaN
+      xv = x0;
+      xv.noalias() += Y * lam;
+    } else {
+      xv = x0;
+    }
+    for (Index j = 0; j < n; ++j)
+      if (!(lo(j) <= xv[j] && xv[j] <= up(j))) return py::bool_(false);
+    for (size_t k = 0; k < bnd.size(); ++k)
+      if (std::fabs(A.m().row(bnd[k]).dot(xv) - r(bnd[k])) > beta_b[k]) return py::bool_(false);
+    if (!G_.is_none()) {
+      if (!py::isinstance<py::array>(G_)) return py::none();
+      const Index k = py::reinterpret_borrow<py::array>(G_).shape(0);
+      View G = view(G_, k, n, "G"), h = view(h_, k, 1, "h");
+      for (Index i = 0; i < k; ++i)
+        if (G.m().row(i).dot(xv) > h(i)) return py::bool_(false);
+    }
+    py::array_t<double> x_out(n), res_out(m);
+    double* xo = x_out.mutable_data();
+    double* ro = res_out.mutable_data();
+    for (Index j = 0; j < n; ++j) xo[j] = xv[j];
+    for (Index i = 0; i < m; ++i) ro[i] = A.m().row(i).dot(xv) - r(i);
+    return py::make_tuple(x_out, res_out);
+  }
+
+  // _check: (dq on the box, A dq - r) if the answer x = [dq; s+; s-] (solver order) passes,
+  // None otherwise (the reference then says why) or on non-finite inputs.
+  py::object check(const py::handle& x_, const py::handle& A_, const py::handle& r_,
+                   const py::handle& lower_, const py::handle& upper_, const py::object& G_,
+                   const py::object& h_) {
+    if (!py::isinstance<py::array>(x_)) return py::none();
+    py::array xa = py::reinterpret_borrow<py::array>(x_);
+    if (xa.ndim() != 1 || xa.shape(0) != n + 2 * m || xa.dtype().kind() != 'f' || xa.itemsize() != 8)
+      return py::none();
+    View x = view(x_, n + 2 * m, 1, "x"), A = view(A_, m, n, "A"), r = view(r_, m, 1, "r");
+    View lo = view(lower_, n, 1, "lower"), up = view(upper_, n, 1, "upper");
+    if (!all_finite(x) || !all_finite(A) || !all_finite(r) || any_nan(lo) || any_nan(up))
+      return py::none();
+    double out = 0.0;
+    for (Index j = 0; j < n; ++j) out = std::max({out, x(j) - up(j), lo(j) - x(j)});
+    for (Index i = n; i < n + 2 * m; ++i) out = std::max(out, -x(i));
+    if (out > box_tol) return py::none();
+    py::array_t<double> dq_out(n), res_out(m);
+    double* dq = dq_out.mutable_data();
+    for (Index j = 0; j < n; ++j) dq[j] = out > 0.0 ? std::min(std::max(x(j), lo(j)), up(j)) : x(j);
+    Eigen::Map<Vec> dqv(dq, n);
+    if (!G_.is_none()) {
+      if (!py::isinstance<py::array>(G_)) return py::none();
+      const Index k = py::reinterpret_borrow<py::array>(G_).shape(0);
+      View G = view(G_, k, n, "G"), h = view(h_, k, 1, "h");
+      if (!all_finite(G) || any_nan(h)) return py::none();
+      double worst = 0.0, hmax = 0.0;
+      for (Index i = 0; i < k; ++i) {
+        worst = std::max(worst, G.m().row(i).dot(dqv) - h(i));
+        if (std::isfinite(h(i))) hmax = std::max(hmax, std::fabs(h(i)));
+      }
+      if (worst / (1.0 + hmax) > row_tol) return py::none();
+    }
+    double* res = res_out.mutable_data();
+    double worst = 0.0, rmax = 0.0;
+    for (Index k = 0; k < m; ++k) {
+      const Index i = order[k];  // solver row k is caller row i
+      const double e = A.m().row(i).dot(dqv) - r(i), s = x(n + k) - x(n + m + k);
+      res[i] = e;
+      const double err = is_bnd[i] ? std::max(std::fabs(e) - beta[i] - std::fabs(s), 0.0)
+                                   : std::fabs(e - s);
+      worst = std::max(worst, err);
+      rmax = std::max(rmax, std::fabs(r(i)));
+    }
+    if (m && worst / (1.0 + rmax) > row_tol) return py::none();
+    return py::make_tuple(dq_out, res_out);
+  }
+
+  // _status: None if no row is relaxed beyond STATUS_TOL, else the worst excess by kind
+  // (track, torque, actuator) for the reference's wording.
+  py::object status(const py::handle& res_) {
+    View res = view(res_, m, 1, "residual");
+    double worst[4] = {0.0, 0.0, 0.0, 0.0};
+    for (Index i = 0; i < m; ++i) {
+      const double x = std::fabs(res(i)) - beta[i];
+      if (x > worst[kind[i]]) worst[kind[i]] = x;
+    }
+    if (!(worst[1] > status_tol) && !(worst[2] > status_tol) && !(worst[3] > status_tol))
+      return py::none();
+    return py::make_tuple(worst[1], worst[2], worst[3]);
+  }
+};
+
 }  // namespace
 
 PYBIND11_MODULE(step_kernel, mod) {
@@ -392,6 +673,19 @@ PYBIND11_MODULE(step_kernel, mod) {
       .def(py::init<std::shared_ptr<State>, double, double, double, py::handle, double, double, double, double, py::handle, py::handle, py::handle,
                     py::handle>())
       .def("rates", &Rates::rates);
+  py::class_<Viability>(mod, "Viability")
+      .def(py::init<double, double, double, double, std::vector<double>, std::vector<double>,
+                    std::vector<double>, std::vector<double>, std::vector<double>,
+                    std::vector<double>>())
+      .def("box", &Viability::box)
+      .def("step_violation", &Viability::step_violation);
+  py::class_<StepQpKernel>(mod, "StepQpKernel")
+      .def(py::init<Index, std::vector<Index>, std::vector<Index>, std::vector<Index>,
+                    std::vector<Index>, std::vector<int>, std::vector<double>, std::vector<double>,
+                    std::vector<double>, std::vector<double>, double, double, double>())
+      .def("shortcut", &StepQpKernel::shortcut)
+      .def("check", &StepQpKernel::check)
+      .def("status", &StepQpKernel::status);
   mod.def("integrate_free_flyer", &integrate_free_flyer, py::arg("q"), py::arg("v"), py::arg("dt"),
           py::arg("R_root") = py::none());
 }

@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import lapack
 
+from uamqp import kernel
 from uamqp.core.result import StepStatus
 from uamqp.errors import ParameterError
 from uamqp.qp.backends import QpBackend
@@ -226,6 +227,11 @@ class StepQp:
         self._all_eq = self._eq.size == m and list(self._eq) == list(range(m))
         self._eq_sl, self._bnd_sl = _as_slice(self._eq), _as_slice(self._bnd)
         self._l1_eq_list = self._l1_eq.tolist()
+        # the compiled shortcut, check and status (uamqp.kernel; tests/test_kernel_qp.py)
+        self._k = None if kernel.COMPILED is None else kernel.COMPILED.StepQpKernel(
+            n, self._eq.tolist(), self._soft.tolist(), self._bnd.tolist(), self.order.tolist(),
+            self._kind_c, self._wdq.tolist(), self._l1_eq_list, self._q2.tolist(),
+            self._beta_c, BOX_TOL, ROW_TOL, STATUS_TOL)
         self._hier = None  # the iterative backends solve the hierarchy (uamqp.qp.hierarchy)
         if getattr(backends[0], "hierarchy", False):
             from uamqp.qp.hierarchy import HierarchyQp
@@ -295,6 +301,17 @@ class StepQp:
         p.upper[:n] = upper
         p.lower[:n] = lower
         p.c[:n] = 0.0 if c_dq is None else c_dq
+
+    def _shortcut(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray] | None:
+        """(x, A x - r) of :meth:`_equality_optimum`, or None: by the compiled kernel when
+        built (the same decisions; non-finite inputs go to the reference)."""
+        if self._k is not None:
+            ans = self._k.shortcut(A, r, lower, upper, self._c_dq, self._G, self._h)
+            if ans is not None:
+                return ans or None  # False: rejected
+        x = self._equality_optimum(A, r, lower, upper)
+        return None if x is None else (x, A @ x - r)
 
     def _equality_optimum(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
                           upper: np.ndarray) -> np.ndarray | None:
@@ -367,9 +384,9 @@ class StepQp:
         else:
             self._c_dq[:] = c_dq
         if self.shortcut:
-            x = self._equality_optimum(A, r, lower, upper)
-            if x is not None:  # every row but the soft ones holds by construction: optimal
-                return QpAnswer(x, A @ x - r, StepStatus.OPTIMAL, "", "kkt",
+            ans = self._shortcut(A, r, lower, upper)
+            if ans is not None:  # every row but the soft ones holds by construction: optimal
+                return QpAnswer(ans[0], ans[1], StepStatus.OPTIMAL, "", "kkt",
                                 time.perf_counter() - t0, True)
         reasons = []
         iterations = math.nan
@@ -661,7 +678,18 @@ class StepQp:
                upper: np.ndarray) -> tuple[np.ndarray, np.ndarray] | str:
         """(dq projected on the box, residual A dq - r) if ``x`` is finite, in the box to
         BOX_TOL and its rows hold as claimed (a dq - r = s+ - s-, or within +-beta) to
-        ROW_TOL (1 + max|r|); else why not."""
+        ROW_TOL (1 + max|r|); else why not. The compiled kernel (when built) accepts the
+        same answers; what it does not accept, the reference below decides and words."""
+        if self._k is not None:
+            ans = self._k.check(x, A, r, lower, upper, self._G, self._h)
+            if ans is not None:
+                return ans
+        return self._check_reference(x, A, r, lower, upper)
+
+    def _check_reference(self, x: np.ndarray, A: np.ndarray, r: np.ndarray,
+                         lower: np.ndarray, upper: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray] | str:
+        """:meth:`_check` in numpy (the reference)."""
         n, m = self.n, self.m
         if x.shape != (n + 2 * m,) or not math.isfinite(float(x.sum())):
             return "not finite"
@@ -705,11 +733,20 @@ class StepQp:
         """From the residuals (m,): tracking relaxed beats torque relaxed (the reaction-torque
         or an actuator row) beats optimal; the reason names the relaxed tracking or torque
         rows, and relaxed actuator rows in either case."""
+        if self._k is not None:  # compiled: None when no row is relaxed
+            w = self._k.status(res)
+            return (StepStatus.OPTIMAL, "") if w is None else self._status_of(*w)
         worst = [0.0, 0.0, 0.0, 0.0]  # by kind: soft (unused), track, torque, actuator
         for e, b, kind in zip(res.tolist(), self._beta_c, self._kind_c):
             x = abs(e) - b
             if x > worst[kind]:
                 worst[kind] = x
+        return self._status_of(worst[1], worst[2], worst[3])
+
+    @staticmethod
+    def _status_of(track: float, torque: float, actuator: float) -> tuple[StepStatus, str]:
+        """The status and reason of :meth:`_status` from the worst excess per row kind."""
+        worst = (0.0, track, torque, actuator)
         why = []
         if worst[1] > STATUS_TOL:
             why.append(f"tracking relaxed (residual {worst[1]:.3g})")

@@ -37,6 +37,7 @@ import math
 
 import numpy as np
 
+from uamqp import kernel
 from uamqp.errors import ParameterError
 
 ROUND_TOL = 1e-12  # rad/s: a box emptied by rounding alone is collapsed, not called empty
@@ -108,18 +109,29 @@ class ViabilityBounds:
         self._far = [braking_distance(v, self.u, self.dt) / self.gain for v in self.vmax]
         self._joints = list(zip(self.lo, self.hi, self.vmax, self._far))  # per joint, box()
         self._steps = list(zip(self._qmin, self._qmax, self.vmax))  # per joint, step_violation
+        # the compiled box and step_violation (uamqp.kernel; pinned by tests/test_kernel_qp.py)
+        self._k = None if kernel.COMPILED is None else kernel.COMPILED.Viability(
+            self.dt, self.gain, self.u, ROUND_TOL, self.lo, self.hi, self.vmax, self._far,
+            self._qmin, self._qmax)
 
     def box(self, q: list[float], dq_prev: list[float], lower: np.ndarray,
             upper: np.ndarray) -> tuple[bool, str]:
         """Write the box of this step into ``lower``/``upper`` (n,) (module docstring).
 
         Args:
-            q: (n,) joint positions, rad; dq_prev: (n,) the rates of the previous step.
+            q: (n,) joint positions, rad; dq_prev: (n,) the rates of the previous step
+                (lists, or float64 arrays); lower, upper: (n,) float64 arrays, written.
         Returns:
             (viable, reason). A joint that is not viable gets the box that keeps its
             velocity and acceleration limits and brakes towards the range as hard as they
             allow; ``reason`` names it, its position, rate and range.
+
+        The loop below is the reference; the compiled kernel (when built) writes the same
+        box of a viable state, and hands a state that is not viable (rare) to the loop,
+        which writes the recovery box and words the reason.
         """
+        if self._k is not None and self._k.box(q, dq_prev, lower, upper):
+            return True, ""
         dt, g, u = self.dt, self.gain, self.u
         viable, reason = True, ""
         lows, highs = [], []
@@ -178,7 +190,10 @@ class ViabilityBounds:
         return self.box(q, dq_prev, lo, hi)[0]
 
     def step_violation(self, q: list[float], dq: list[float], dq_prev: list[float]) -> float:
-        """:meth:`violation` of the step q -> q + dq dt, on lists (the per-step path)."""
+        """:meth:`violation` of the step q -> q + dq dt, on lists (the per-step path; the
+        loop below is the reference; the compiled kernel, when built, gives the same number)."""
+        if self._k is not None:
+            return self._k.step_violation(q, dq, dq_prev)
         v, u, dt = 0.0, self.u, self.dt
         for qj, d, p, (lo, hi, vm) in zip(q, dq, dq_prev, self._steps):
             qn = qj + d * dt  # v = max(v, qn - hi, lo - qn, |d| - vm, |d - p| - u), inlined
