@@ -166,9 +166,10 @@ def _same_answer(a1, a0, A):
 def test_the_shortcut_check_and_status_equal_the_reference(rows, reference):
     """Random steps per row set (unit and non-unit W, c_dq, G rows active and inactive, the
     box active, rows that cannot all hold): the KKT shortcut takes the same decision on every
-    step, with dq and the residual to 1e-12; where it declines, DAQP's answer passes the same
-    check with the same dq and gets the same status and reason. Both decisions and a relaxed
-    status occur."""
+    step, with dq and the residual to 1e-12; where it declines, the same problem arrays are
+    written for DAQP (set_step, G rows of 2, 3 and no rows in turn), whose answer passes the
+    same check with the same dq and gets the same status and reason. Both decisions and a
+    relaxed status occur."""
     if "qp-daqp" not in available_methods():
         pytest.skip("daqp is not installed")
     rng = np.random.default_rng(len(rows))
@@ -186,6 +187,8 @@ def test_the_shortcut_check_and_status_equal_the_reference(rows, reference):
             a0 = ref.solve(A, r, lo, hi, c, G, h)
             a1 = fast.solve(A, r, lo, hi, c, G, h)
             _same_answer(a1, a0, A)
+            for a in ("Ad_flat", "bu", "bl", "c", "P_flat"):  # set_step: the same numbers
+                np.testing.assert_array_equal(getattr(fast.problem, a), getattr(ref.problem, a))
             seen[a0.shortcut] += 1
             statuses[a0.status] += 1
     assert seen[True] >= 20 and seen[False] >= 20, seen

@@ -46,30 +46,40 @@ namespace {
 
 // A float64 numpy array of a known shape, viewed by Eigen through its strides (any layout).
 struct View {
-  py::array keep;  // holds the array (and the Pinocchio data it may view) alive
+  py::object keep;  // holds the array (and the Pinocchio data it may view) alive (a default
+                   // py::array would allocate an empty numpy array: ~0.3 us per View)
   double* p = nullptr;
   Index r = 0, c = 0, rs = 0, cs = 0;
   MapM m() const { return MapM(p, r, c, Strd(cs, rs)); }
   double& operator()(Index i, Index j = 0) const { return p[i * rs + j * cs]; }
 };
 
+// Through the numpy C struct (pybind11's proxies): py::array's dtype()/itemsize() cost
+// ~0.3 us per array (a Python attribute lookup), more than the work of most calls here.
 View view(const py::handle& obj, Index rows, Index cols, const char* name) {
-  if (!py::isinstance<py::array>(obj)) throw std::invalid_argument(std::string(name) + ": not a numpy array");
-  py::array a = py::reinterpret_borrow<py::array>(obj);
-  if (a.dtype().kind() != 'f' || a.itemsize() != 8)
+  PyObject* o = obj.ptr();
+  if (!py::detail::npy_api::get().PyArray_Check_(o))
+    throw std::invalid_argument(std::string(name) + ": not a numpy array");
+  auto* ap = py::detail::array_proxy(o);
+  auto* d = py::detail::array_descriptor_proxy(ap->descr);
+  if (d->type_num != py::detail::npy_api::NPY_DOUBLE_ || d->byteorder == '>')
     throw std::invalid_argument(std::string(name) + ": dtype must be float64");
+  if (!(ap->flags & py::detail::npy_api::NPY_ARRAY_WRITEABLE_))
+    throw std::invalid_argument(std::string(name) + ": the array is not writeable");
   View v;
-  v.keep = a;
-  v.p = static_cast<double*>(a.mutable_data());
-  if (a.ndim() == 1) {
-    if (a.shape(0) != rows || cols != 1)
+  v.keep = py::reinterpret_borrow<py::object>(obj);
+  v.p = reinterpret_cast<double*>(ap->data);
+  const Py_intptr_t* shape = ap->dimensions;
+  const Py_intptr_t* strides = ap->strides;
+  if (ap->nd == 1) {
+    if (shape[0] != rows || cols != 1)
       throw std::invalid_argument(std::string(name) + ": expected shape (" + std::to_string(rows) + ",)");
-    v.r = rows, v.c = 1, v.rs = a.strides(0) / 8, v.cs = rows * v.rs;
-  } else if (a.ndim() == 2) {
-    if (a.shape(0) != rows || a.shape(1) != cols)
+    v.r = rows, v.c = 1, v.rs = strides[0] / 8, v.cs = rows * v.rs;
+  } else if (ap->nd == 2) {
+    if (shape[0] != rows || shape[1] != cols)
       throw std::invalid_argument(std::string(name) + ": expected shape (" + std::to_string(rows) + ", " +
                                   std::to_string(cols) + ")");
-    v.r = rows, v.c = cols, v.rs = a.strides(0) / 8, v.cs = a.strides(1) / 8;
+    v.r = rows, v.c = cols, v.rs = strides[0] / 8, v.cs = strides[1] / 8;
   } else {
     throw std::invalid_argument(std::string(name) + ": expected a 1-D or 2-D array");
   }
@@ -477,6 +487,16 @@ struct Viability {
   }
 };
 
+// Whether obj is a writeable float64 numpy array of shape (size,) (view() would accept it).
+bool is_f64_vector(const py::handle& obj, Index size) {
+  PyObject* o = obj.ptr();
+  if (!py::detail::npy_api::get().PyArray_Check_(o)) return false;
+  auto* ap = py::detail::array_proxy(o);
+  auto* d = py::detail::array_descriptor_proxy(ap->descr);
+  return ap->nd == 1 && ap->dimensions[0] == size && d->type_num == py::detail::npy_api::NPY_DOUBLE_ &&
+         d->byteorder != '>' && (ap->flags & py::detail::npy_api::NPY_ARRAY_WRITEABLE_);
+}
+
 bool all_finite(const View& v) {
   for (Index i = 0; i < v.r; ++i)
     for (Index j = 0; j < v.c; ++j)
@@ -597,10 +617,7 @@ struct StepQpKernel {
   py::object check(const py::handle& x_, const py::handle& A_, const py::handle& r_,
                    const py::handle& lower_, const py::handle& upper_, const py::object& G_,
                    const py::object& h_) {
-    if (!py::isinstance<py::array>(x_)) return py::none();
-    py::array xa = py::reinterpret_borrow<py::array>(x_);
-    if (xa.ndim() != 1 || xa.shape(0) != n + 2 * m || xa.dtype().kind() != 'f' || xa.itemsize() != 8)
-      return py::none();
+    if (!is_f64_vector(x_, n + 2 * m)) return py::none();
     View x = view(x_, n + 2 * m, 1, "x"), A = view(A_, m, n, "A"), r = view(r_, m, 1, "r");
     View lo = view(lower_, n, 1, "lower"), up = view(upper_, n, 1, "upper");
     if (!all_finite(x) || !all_finite(A) || !all_finite(r) || any_nan(lo) || any_nan(up))
@@ -638,6 +655,60 @@ struct StepQpKernel {
     }
     if (m && worst / (1.0 + rmax) > row_tol) return py::none();
     return py::make_tuple(dq_out, res_out);
+  }
+
+  // set_step: the step's numbers into the packed QpProblem arrays (uamqp/qp/problem.py):
+  // Ad (m_eq + m_in, N) = [A; C] in solver order, bu = [upper; b; u], bl = [lower; b; l]
+  // (N = n + 2m unknowns), c (N,). ``g_rows`` rows of G written at the last step are
+  // cleared; returns the number written now.
+  Index set_step(const py::handle& A_, const py::handle& r_, const py::handle& lower_,
+                 const py::handle& upper_, const py::object& c_, const py::object& G_,
+                 const py::object& h_, const py::handle& Ad_, const py::handle& bu_,
+                 const py::handle& bl_, const py::handle& cp_, Index me, Index g_rows) {
+    const Index N = n + 2 * m;
+    if (!py::isinstance<py::array>(Ad_)) throw std::invalid_argument("Ad: not a numpy array");
+    const Index rows = py::reinterpret_borrow<py::array>(Ad_).shape(0), mi = rows - me;
+    if (me < 0 || me > m || mi < m - me) throw std::invalid_argument("set_step: m_eq");
+    View A = view(A_, m, n, "A"), r = view(r_, m, 1, "r"), lo = view(lower_, n, 1, "lower");
+    View up = view(upper_, n, 1, "upper"), Ad = view(Ad_, rows, N, "Ad");
+    View bu = view(bu_, N + rows, 1, "bu"), bl = view(bl_, N + rows, 1, "bl");
+    View cp = view(cp_, N, 1, "c");
+    for (Index k = 0; k < m; ++k) {
+      const Index i = order[k];
+      for (Index j = 0; j < n; ++j) Ad(k, j) = A(i, j);
+      const double ri = r(i);
+      if (k < me) {
+        bu(N + k) = ri, bl(N + k) = ri;  // b in both halves
+      } else {
+        bu(N + k) = ri + beta[i], bl(N + k) = ri - beta[i];
+      }
+    }
+    Index k_new = 0;
+    View G, h;
+    if (!G_.is_none()) {
+      if (!py::isinstance<py::array>(G_)) throw std::invalid_argument("G: not a numpy array");
+      k_new = py::reinterpret_borrow<py::array>(G_).shape(0);
+      if (m + k_new > rows) throw std::invalid_argument("set_step: more G rows than max_ineq");
+      G = view(G_, k_new, n, "G"), h = view(h_, k_new, 1, "h");
+    }
+    if (k_new || g_rows) {
+      for (Index i = 0; i < g_rows; ++i) {  // last step's rows, now unused
+        for (Index j = 0; j < n; ++j) Ad(m + i, j) = 0.0;
+        bu(N + m + i) = INF;
+      }
+      for (Index i = 0; i < k_new; ++i) {
+        for (Index j = 0; j < n; ++j) Ad(m + i, j) = G(i, j);
+        bu(N + m + i) = h(i);
+      }
+    }
+    for (Index j = 0; j < n; ++j) bu(j) = up(j), bl(j) = lo(j);
+    if (c_.is_none()) {
+      for (Index j = 0; j < n; ++j) cp(j) = 0.0;
+    } else {
+      View c = view(c_, n, 1, "c_dq");
+      for (Index j = 0; j < n; ++j) cp(j) = c(j);
+    }
+    return k_new;
   }
 
   // _status: None if no row is relaxed beyond STATUS_TOL, else the worst excess by kind
@@ -685,6 +756,7 @@ PYBIND11_MODULE(step_kernel, mod) {
                     std::vector<double>, std::vector<double>, double, double, double>())
       .def("shortcut", &StepQpKernel::shortcut)
       .def("check", &StepQpKernel::check)
+      .def("set_step", &StepQpKernel::set_step)
       .def("status", &StepQpKernel::status);
   mod.def("integrate_free_flyer", &integrate_free_flyer, py::arg("q"), py::arg("v"), py::arg("dt"),
           py::arg("R_root") = py::none());

@@ -278,8 +278,13 @@ class StepQp:
                  h: np.ndarray | None = None) -> None:
         """Write the step's numbers: rows A (m, n) and r (m,) in the caller's order, the box
         (n,) rad/s, the dq part of the linear term c = -W dq_0 (None: zero), the general
-        inequality rows G (k, n) dq <= h (k,) (None: none; k <= ``max_ineq``)."""
+        inequality rows G (k, n) dq <= h (k,) (None: none; k <= ``max_ineq``). The compiled
+        kernel (when built) writes the same numbers; the code below is the reference."""
         p, n, m = self.problem, self.n, self.m
+        if self._k is not None:
+            self._g_rows = self._k.set_step(A, r, lower, upper, c_dq, G, h, p.Ad, p.bu, p.bl,
+                                            p.c, p.m_eq, self._g_rows)
+            return
         if self._perm is not None:
             A, r = A[self._perm], r[self._perm]
         me, N = p.m_eq, p.n
