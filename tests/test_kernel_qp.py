@@ -92,11 +92,23 @@ def test_the_viable_box_and_violation_equal_the_reference_bit_for_bit(reference)
     assert seen[True] > 300 and seen[False] > 300, seen
 
 
-def test_the_compiled_box_rejects_a_wrong_length():
+def test_the_compiled_box_rejects_wrong_arrays_by_name():
+    """The kernel reads arrays through numpy's C struct: a wrong length, dtype, byte order
+    or a read-only output is a ValueError naming the argument, never a silent misread."""
     fast = ViabilityBounds([-1.0, -1.0], [1.0, 1.0], [1.0, 1.0], 1e-3)
     lo, hi = np.zeros(2), np.zeros(2)
     with pytest.raises(ValueError, match="q: expected 2"):
         fast.box([0.0], [0.0, 0.0], lo, hi)
+    with pytest.raises(ValueError, match="lower: dtype must be float64"):
+        fast.box([0.0, 0.0], [0.0, 0.0], np.zeros(2, int), hi)
+    with pytest.raises(ValueError, match="upper: dtype must be float64"):
+        fast.box([0.0, 0.0], [0.0, 0.0], lo, np.zeros(2, ">f8"))
+    ro = np.zeros(2)
+    ro.flags.writeable = False
+    with pytest.raises(ValueError, match="upper: the array is not writeable"):
+        fast.box([0.0, 0.0], [0.0, 0.0], lo, ro)
+    with pytest.raises(ValueError, match="lower: expected shape"):
+        fast.box([0.0, 0.0], [0.0, 0.0], np.zeros(3), hi)
 
 
 ROW_SETS = {

@@ -16,6 +16,11 @@
 //          the base rate.
 //   Rates: the hover PID (uamqp/hover_pid.py SpatialHover) and Eqs. 27-28, 31.
 //   integrate_free_flyer: R^3 x SO(3) root, additive joints (uamqp/core/planner.py).
+//   Viability: the viable joint box and the step's limit violation (uamqp/qp/viability.py).
+//   StepQpKernel: the QP step's KKT shortcut, problem arrays, answer check and status
+//          (uamqp/qp/formulation.py); pinned by tests/test_kernel_qp.py. Whatever the
+//          reference words (a state that is not viable, a rejected answer) or decides on
+//          non-finite numbers is handed back to it (the functions return None / false).
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
