@@ -259,7 +259,7 @@ def test_the_compiled_check_declines_what_the_reference_declines(reference):
     assert good1[0][0] == 1.0
     bad = [_set(x, 1, 2.0),  # outside the box
            _set(x, n + 1, x[n + 1] + 1e-3),  # a row not as claimed
-           _set(x, n, -1e-3),  # a negative slack
+           _set(_set(x, n, -x[n + m] - 1e-3), n + m, -x[n] - 1e-3),  # s+, s- < 0, s kept
            _set(x, 2, np.inf), x[:-1]]
     for y in bad:
         why0, why1 = ref._check(y, A, r, lo, hi), fast._check(y, A, r, lo, hi)
