@@ -3,7 +3,8 @@
 A :class:`Trajectory` maps a time t (s) to the desired end-effector position (m), velocity
 (m/s) and acceleration (m/s^2). Before t = 0 it holds its start point, after ``duration_s``
 its final point, both at rest. :meth:`Trajectory.sample` is meant for one call per 1 ms
-control step (plain float maths, three small arrays); :meth:`Trajectory.sample_many`
+control step (plain float maths, three small arrays; :meth:`Trajectory.state6` the same
+six floats without arrays); :meth:`Trajectory.sample_many`
 evaluates a whole time grid with numpy.
 """
 
@@ -73,8 +74,10 @@ class Trajectory(ABC):
     def _eval_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(P, V, A), each (N, 2), at the times ``t`` (N,); holds are applied by the caller."""
 
-    def sample(self, t: float) -> TrajectorySample:
-        """Desired EE position (m), velocity (m/s) and acceleration (m/s^2) at time t (s).
+    def state6(self, t: float) -> State6:
+        """(px, pz, vx, vz, ax, az) at time t (s) as plain floats (m, m/s, m/s^2), the holds
+        outside [0, duration_s] included: :meth:`sample` without its arrays (the 1 ms path
+        of :class:`~uamqp.trajectories.spatial.SpatialTrajectory`).
 
         Raises:
             ParameterError: if t is NaN.
@@ -83,12 +86,22 @@ class Trajectory(ABC):
         if t <= 0.0:
             if math.isnan(t):
                 raise ParameterError("t", t, "a time in s (not NaN)")
-            return TrajectorySample(self.start.copy(), np.zeros(2), np.zeros(2))
+            px, pz = self.start.tolist()
+            return px, pz, 0.0, 0.0, 0.0, 0.0
         if t >= self.duration_s:
-            return TrajectorySample(self.end_point.copy(), np.zeros(2), np.zeros(2))
+            px, pz = self.end_point.tolist()
+            return px, pz, 0.0, 0.0, 0.0, 0.0
         if math.isnan(t):  # NaN fails both comparisons above
             raise ParameterError("t", t, "a time in s (not NaN)")
-        px, pz, vx, vz, ax, az = self._eval(t)
+        return self._eval(t)
+
+    def sample(self, t: float) -> TrajectorySample:
+        """Desired EE position (m), velocity (m/s) and acceleration (m/s^2) at time t (s).
+
+        Raises:
+            ParameterError: if t is NaN.
+        """
+        px, pz, vx, vz, ax, az = self.state6(t)
         return TrajectorySample(np.array((px, pz)), np.array((vx, vz)), np.array((ax, az)))
 
     def sample_many(self, ts: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

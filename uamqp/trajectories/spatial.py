@@ -67,16 +67,25 @@ class SpatialTrajectory:
         self.start = s
         self.E = E
         self._p2_0 = np.array(planar.start, dtype=float)
+        # the same numbers as floats, for the 1 ms path of :meth:`sample`
+        self._floats = (tuple(s.tolist()), tuple(E.ravel().tolist()), tuple(self._p2_0.tolist()))
 
     @property
     def duration_s(self) -> float:
         return self.planar.duration_s
 
     def sample(self, t: float) -> SpatialSample:
-        """p, v, a at time t (s); held at the ends like the planar path."""
-        s = self.planar.sample(t)
-        E = self.E
-        return SpatialSample(self.start + E @ (s.p - self._p2_0), E @ s.v, E @ s.a)
+        """p, v, a at time t (s); held at the ends like the planar path. Written on the planar
+        path's six floats (:meth:`~uamqp.trajectories.base.Trajectory.state6`): at this size
+        numpy's per-call overhead is the whole cost (p, v, a are views of one new array)."""
+        px, pz, vx, vz, ax, az = self.planar.state6(t)
+        (s0, s1, s2), (e00, e01, e10, e11, e20, e21), (o0, o1) = self._floats
+        dx, dz = px - o0, pz - o1
+        out = np.array((s0 + (e00 * dx + e01 * dz), s1 + (e10 * dx + e11 * dz),
+                        s2 + (e20 * dx + e21 * dz),
+                        e00 * vx + e01 * vz, e10 * vx + e11 * vz, e20 * vx + e21 * vz,
+                        e00 * ax + e01 * az, e10 * ax + e11 * az, e20 * ax + e21 * az))
+        return SpatialSample(out[0:3], out[3:6], out[6:9])
 
     def sample_many(self, ts: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(P, V, A), each (N, 3), at the times ``ts`` (N,)."""
