@@ -202,8 +202,10 @@ class _Record:
         self.ee = np.full((K, 3), nan)
         self.des = np.full((K, 3), nan)
         self.status = np.array([StepStatus.FAILED.value] * K, dtype=object)
-        # tracking residual, torque residual, condition, build, solve, loop time per step
-        self.scalars = np.full((K, 6), nan)
+        # per step: (tracking residual, torque residual, condition, build, solve) as a tuple
+        # of floats (rows 0..k stored in order; numpy at the end), and the loop time
+        self.steps: list[tuple[float, float, float, float, float]] = []
+        self.loop_time = [nan] * K
         self.qp_source, self.qp_iter = np.full(K, nan), np.full(K, nan)
 
     def store_qp(self, k: int, info: dict[str, float], add: bool = False) -> None:
@@ -220,18 +222,30 @@ class _Record:
 
     def store(self, k: int, state: RobotState, h: np.ndarray,
               p_des: np.ndarray, res: StepResult) -> None:
+        """Step k's record (steps are stored in order, 0, 1, ..., each once)."""
         self.q[k] = state.q
         self.h[k] = h
         self.ee[k] = state.ee
         self.des[k] = p_des
         self.status[k] = res.status.value
-        self.scalars[k, :5] = (res.tracking_residual, res.torque_residual, res.condition,
-                               res.build_time_s, res.solve_time_s)
+        self.steps.append((res.tracking_residual, res.torque_residual, res.condition,
+                           res.build_time_s, res.solve_time_s))
         if res.info:
             self.store_qp(k, res.info)
 
-    def column(self, j: int) -> np.ndarray:
-        return np.ascontiguousarray(self.scalars[:, j])
+    def add_times(self, k: int, res: StepResult) -> None:
+        """Add a second solve's build and solve times to step k's (Heun)."""
+        tr, tau, cond, build, solve = self.steps[k]
+        self.steps[k] = (tr, tau, cond, build + res.build_time_s, solve + res.solve_time_s)
+
+    def columns(self) -> np.ndarray:
+        """(6, K): the five per-step scalars of ``steps`` and the loop time (NaN past the
+        last step stored), each row contiguous."""
+        out = np.full((6, len(self.loop_time)), np.nan)
+        if self.steps:
+            out[:5, : len(self.steps)] = np.array(self.steps).T
+        out[5] = self.loop_time
+        return out
 
 
 class TaskCommand:
@@ -311,7 +325,7 @@ def plan_open_loop(method: IkMethod, robot: RobotModel, trajectory: Trajectory3,
     final, reason, completed = "completed", "", 0
     report = max(1, n_steps // 50)
     method.reset()
-    loop_time = rec.scalars[:, 5]
+    loop_time = rec.loop_time
     clock = time.perf_counter
     t_start = t_prev = clock()
     for k in range(K):
@@ -337,11 +351,11 @@ def plan_open_loop(method: IkMethod, robot: RobotModel, trajectory: Trajectory3,
         progress(1.0)
     for k in range(completed if completed == K else completed + 1):
         rec.theta[k] = robot.arm_coordinates(rec.q[k])
+    track, torque, cond, build, solve, loop = rec.columns()
     return Plan(t=dt * np.arange(K), q=rec.q, theta=rec.theta, dtheta=rec.dtheta, h=rec.h,
                 ee_model=rec.ee, ee_des=rec.des, status=rec.status,
-                tracking_residual=rec.column(0), torque_residual=rec.column(1),
-                condition=rec.column(2), build_time_s=rec.column(3),
-                solve_time_s=rec.column(4), loop_time_s=rec.column(5),
+                tracking_residual=track, torque_residual=torque, condition=cond,
+                build_time_s=build, solve_time_s=solve, loop_time_s=loop,
                 qp_source=rec.qp_source, qp_iterations=rec.qp_iter,
                 steps_completed=completed, final_status=final, reason=reason,
                 ik_time_s=ik_time)
@@ -368,28 +382,33 @@ class _Loop:
         self._nb = nb
 
     def _stage(self, t: float, q: np.ndarray, x: np.ndarray, v: np.ndarray,
-               rates: np.ndarray) -> tuple[StepResult, np.ndarray]:
+               rates: np.ndarray) -> tuple[StepResult, np.ndarray, bool]:
         """Solve at (q, X, t): v (nv,) and the model's rates written into ``v`` and
-        ``rates`` if the step is usable."""
+        ``rates`` if the step is usable (the third value)."""
         state = self.state
         state.update(q)
         p_des, v_task, a_des = self.command(t, state)
         if self.model.payload is not None:  # the load's force, for limits that need it
             self.method.set_ee_force(self.model.load_force(state, t, a_des))
-        res = self.method.solve(state, x[H], v_task, x[K_TARGET])
-        if res.status in _USABLE:
+        h = x[H]
+        res = self.method.solve(state, h, v_task, x[K_TARGET])
+        usable = res.status in _USABLE
+        if usable:
             v[: self._nb] = res.base_rate
             v[self._nb:] = res.dq
-            self.model.rates_into(state, v, x[H], x[INTEG], t, a_des, rates)
-        return res, p_des
+            self.model.rates_into(state, v, h, x[INTEG], t, a_des, rates)
+        return res, p_des, usable
 
     @staticmethod
     def _advance(x: np.ndarray, rates: np.ndarray, dt: float) -> np.ndarray:
-        """X + X' dt; K_target+ = K_arm + K_arm' dt (Eq. 33)."""
-        nxt = rates[:STATE_SIZE] * dt
-        nxt[:10] += x[:10]
-        nxt[K_TARGET] += rates[K_ARM]
-        return nxt
+        """X + X' dt; K_target+ = K_arm + K_arm' dt (Eq. 33). On Python floats (13 products
+        and sums: numpy's per-call overhead is the whole cost at this size), a new array."""
+        r, xs = rates.tolist(), x.tolist()
+        return np.array([r[0] * dt + xs[0], r[1] * dt + xs[1], r[2] * dt + xs[2],
+                         r[3] * dt + xs[3], r[4] * dt + xs[4], r[5] * dt + xs[5],
+                         r[6] * dt + xs[6], r[7] * dt + xs[7], r[8] * dt + xs[8],
+                         r[9] * dt + xs[9],  # h, integ
+                         r[10] * dt + r[13], r[11] * dt + r[14], r[12] * dt + r[15]])  # Eq. 33
 
     def step(self, k: int, q: np.ndarray, x: np.ndarray, rec: _Record, last: bool):
         """Record step k; returns the next (q, X), None after the last sample, or the status
@@ -397,36 +416,35 @@ class _Loop:
         dt, robot = self.dt, self.robot
         t = k * dt
         v, rates = self._v, self._rates
-        res, p_des = self._stage(t, q, x, v, rates)
+        res, p_des, usable = self._stage(t, q, x, v, rates)
         rec.store(k, self.state, x[H], p_des, res)
-        if res.status not in _USABLE:
+        if not usable:
             self.reason = res.reason
             return res.status.value
         if last:  # nothing follows: hold the last applied rate
             rec.dtheta[k] = rec.dtheta[k - 1] if k > 0 else res.dq
             return None
         if not self.heun:
-            rec.dtheta[k] = res.dq
+            rec.dtheta[k] = dq = res.dq
             q_next = self.integrate(q, v, dt, self.state.R_root)
             x_next = self._advance(x, rates, dt)
         else:
             q1 = self.integrate(q, v, dt)
-            res1, _ = self._stage(t + dt, q1, self._advance(x, rates, dt), self._v1,
-                                  self._rates1)
-            if res1.status not in _USABLE:
+            res1, _, usable1 = self._stage(t + dt, q1, self._advance(x, rates, dt),
+                                           self._v1, self._rates1)
+            if not usable1:
                 rec.status[k] = res1.status.value
                 self.reason = res1.reason
                 return res1.status.value
-            rec.scalars[k, 3] += res1.build_time_s
-            rec.scalars[k, 4] += res1.solve_time_s
+            rec.add_times(k, res1)
             if res1.info:
                 rec.store_qp(k, res1.info, add=True)
             vm = 0.5 * (v + transport_velocity(robot, q, q1, self._v1))
-            rec.dtheta[k] = vm[self.state.iv_arm]
+            rec.dtheta[k] = dq = vm[self.state.iv_arm]
             q_next = self.integrate(q, vm, dt)
             x_next = self._advance(x, 0.5 * (rates + self._rates1), dt)
             x_next[K_TARGET] = rates[K_ARM] + 0.5 * (rates[K_RATE] + self._rates1[K_RATE]) * dt
-        self.method.commit(rec.dtheta[k])
+        self.method.commit(dq)
         # finite check through two dot products (inf or NaN anywhere makes them non-finite)
         hn = x_next[H]
         if not math.isfinite(float(np.dot(q_next, q_next)) + float(np.dot(hn, hn))):
