@@ -260,14 +260,17 @@ class TaskCommand:
         self._pos = (slice(i[0], i[-1] + 1) if i and i == list(range(i[0], i[-1] + 1))
                      else self.pos)
         self._plain = not task.orientation and not self.gain  # v_task = S v_d (the paper)
+        self._all3 = i == [0, 1, 2]  # S = I: v_task is v_d itself
 
     def __call__(self, t: float, state: RobotState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(p_d (3,), v_task (n_ee,), a_d (3,)) at time t (s)."""
+        """(p_d (3,), v_task (n_ee,), a_d (3,)) at time t (s); the sample's float arrays
+        themselves (or views of them) in the paper's case (no gain, no orientation rows)."""
         s = self.trajectory.sample(t)
+        if self._plain:
+            v = s.v
+            return s.p, (v if self._all3 else v[self._pos]), s.a
         p_d, a_d = np.asarray(s.p, dtype=float), np.asarray(s.a, dtype=float)
         v = np.asarray(s.v, dtype=float)
-        if self._plain:
-            return p_d, v[self._pos], a_d
         if self.gain:
             v = v + self.gain * (p_d - state.ee)
         parts = [v[self._pos]]
