@@ -109,13 +109,15 @@ class RateCheck:
                 best, arg = r, i
         return best, arg
 
-    def mark(self, res: StepResult, method: str) -> StepResult:
+    def mark(self, res: StepResult, method: str, dq_list: list[float] | None = None
+             ) -> StepResult:
         """``res`` with ``rate_ratio`` set and, on a usable step, the status
         ``rate_limit_exceeded`` (dq kept) or ``diverged`` (dq = 0) when the rates call for it
-        (in place; returned for chaining)."""
+        (in place; returned for chaining). ``dq_list``: ``res.dq.tolist()`` if the caller
+        has it."""
         if not res.status.usable:
             return res
-        dq = res.dq.tolist()
+        dq = res.dq.tolist() if dq_list is None else dq_list
         if not math.isfinite(math.fsum(dq)):
             bad = next(i for i, x in enumerate(dq) if not math.isfinite(x))
             return self._diverged(res, f"{method}: the rate of joint {self.names[bad]} is "

@@ -112,16 +112,18 @@ class QpMethod(IkMethod):
     def _workspaces(self, m: int, m_sel: int) -> None:
         """Per-step buffers: the full right-hand side [v_task - drift; b] (m,), and the
         used rows [A, r] (m_sel rows) in one contiguous buffer, so that one dot product with
-        ones checks them all for a NaN or inf (it propagates through the sum)."""
+        ones checks them all for a NaN or inf (it propagates through the sum). When every
+        row is used the right-hand side is that buffer's r (written in place, no copy)."""
         n = self.n
-        self._rhs = np.zeros(m)
-        n_ee = self.task.n_ee
-        self._rhs_ee, self._rhs_tau = self._rhs[:n_ee], self._rhs[n_ee:]
-        self._res = np.zeros(m)
         self._Ar = np.zeros(m_sel * n + m_sel)
         self._A_use = self._Ar[: m_sel * n].reshape(m_sel, n)
         self._r_use = self._Ar[m_sel * n:]
+        self._rhs = self._r_use if self._all_rows else np.zeros(m)
+        n_ee = self.task.n_ee
+        self._rhs_ee, self._rhs_tau = self._rhs[:n_ee], self._rhs[n_ee:]
+        self._res = np.zeros(m)
         self._ones = np.ones(self._Ar.size)
+        self._rows_c: tuple[Any, np.ndarray, np.ndarray] = (None, self._res, self._res)
 
     def _actuator_limits(self, options: QpOptions) -> list:
         out: list = []
@@ -250,12 +252,14 @@ class QpMethod(IkMethod):
         """The rows of the step and its rhs (Eqs. 26, 34) into the persistent buffers; the
         used rows (``_A_use``, ``_r_use``) copied into one buffer; whether they are finite."""
         rows = self.rows = self._rows(state, h)
-        np.subtract(v_task, rows.c[: rows.n_ee], out=self._rhs_ee)  # Eq. 26
+        held, drift, k_free = self._rows_c
+        if held is not rows:  # views of the builder's persistent c (once per builder)
+            held, drift, k_free = self._rows_c = rows, rows.c[: rows.n_ee], rows.c[rows.n_ee:]
+        np.subtract(v_task, drift, out=self._rhs_ee)  # Eq. 26
         np.dot(rows.R_sel, k_arm_target, out=self._rhs_tau)  # Eq. 34, corrected
-        np.subtract(self._rhs_tau, rows.c[rows.n_ee:], out=self._rhs_tau)
-        if self._all_rows:
+        np.subtract(self._rhs_tau, k_free, out=self._rhs_tau)
+        if self._all_rows:  # the rhs is _r_use already
             np.copyto(self._A_use, rows.A)
-            np.copyto(self._r_use, self._rhs)
         else:
             np.take(rows.A, self.sel, axis=0, out=self._A_use)
             np.take(self._rhs, self.sel, out=self._r_use)
@@ -314,12 +318,14 @@ class QpMethod(IkMethod):
             np.subtract(residual, rhs, out=residual)
         # every task row, used or not
         track, torque, info = row_residuals(residual.tolist(), rows.n_ee, self._info_keys)
+        dq_list = dq.tolist()
         return self.rate_check.mark(StepResult(
             dq=dq, base_rate=rows.base_rate(dq), status=status,
             tracking_residual=track, torque_residual=torque,
-            limit_violation=(self.limits.step_violation(self._theta, dq.tolist(),
-                                                        self._dq_prev) if status.usable else 0.0),
-            build_time_s=t1 - t0, solve_time_s=solve, info=info, reason=reason), self.name)
+            limit_violation=(self.limits.step_violation(self._theta, dq_list, self._dq_prev)
+                             if status.usable else 0.0),
+            build_time_s=t1 - t0, solve_time_s=solve, info=info, reason=reason), self.name,
+            dq_list)
 
 
 def qp_factory(backend, name: str):
