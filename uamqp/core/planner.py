@@ -131,6 +131,7 @@ class Plan:
 
 _SO3 = pin.liegroups.SO3()
 _USABLE = frozenset(s for s in StepStatus if s.usable)
+_VALUE = {s: s.value for s in StepStatus}  # a dict lookup is 5x faster than Enum.value
 
 
 class ConfigurationIntegrator:
@@ -227,7 +228,7 @@ class _Record:
         self.h[k] = h
         self.ee[k] = state.ee
         self.des[k] = p_des
-        self.status[k] = res.status.value
+        self.status[k] = _VALUE[res.status]
         self.steps.append((res.tracking_residual, res.torque_residual, res.condition,
                            res.build_time_s, res.solve_time_s))
         if res.info:

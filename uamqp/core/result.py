@@ -115,7 +115,7 @@ class RateCheck:
         ``rate_limit_exceeded`` (dq kept) or ``diverged`` (dq = 0) when the rates call for it
         (in place; returned for chaining). ``dq_list``: ``res.dq.tolist()`` if the caller
         has it."""
-        if not res.status.usable:
+        if res.status in _UNUSABLE:
             return res
         dq = res.dq.tolist() if dq_list is None else dq_list
         if not math.isfinite(math.fsum(dq)):

@@ -105,6 +105,9 @@ class QpMethod(IkMethod):
         self._act_c = self._r_all[self._n_task_rows:]
         self._ineq: list[tuple[Any, Any]] = []  # (limit, its rows) of the step
         self._arm_iq = [j.idx_q for j in robot.arm]  # theta = q[_arm_iq] without continuous
+        i = self._arm_iq  # a run of indices: theta is a slice of q
+        self._arm_run = (slice(i[0], i[-1] + 1) if i and i == list(range(i[0], i[-1] + 1))
+                         else None)
         self._continuous = any(j.kind == "continuous" for j in robot.arm)
         self._theta_arr = np.zeros(n)
         self._workspaces(task.n_ee + task.n_torque, len(self.sel))
@@ -242,6 +245,10 @@ class QpMethod(IkMethod):
         if self._continuous:
             self._theta_arr[:] = self.robot.arm_coordinates(q)
             self._theta = self._theta_arr.tolist()
+        elif self._arm_run is not None:
+            theta = q[self._arm_run]
+            self._theta = theta.tolist()
+            self._theta_arr[:] = theta
         else:
             ql = q.tolist()
             self._theta = [ql[i] for i in self._arm_iq]

@@ -18,8 +18,7 @@ x-z convention is E = [e_x e_z]: a 2-vector keeps meaning the x-z plane.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -36,9 +35,9 @@ def _unit(field: str, value: Any) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-@dataclass(frozen=True)
-class SpatialSample:
-    """Desired EE state at one instant: p (3,) m, v (3,) m/s, a (3,) m/s^2 (world)."""
+class SpatialSample(NamedTuple):
+    """Desired EE state at one instant: p (3,) m, v (3,) m/s, a (3,) m/s^2 (world).
+    (A named tuple: immutable like a frozen dataclass, built in half its time.)"""
 
     p: np.ndarray
     v: np.ndarray
