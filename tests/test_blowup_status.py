@@ -73,6 +73,18 @@ def test_an_unusable_step_is_left_as_it_is():
     assert RateCheck([1.0, 1.0], ["a", "b"]).mark(res, "gj").status is StepStatus.SINGULAR
 
 
+@pytest.mark.parametrize("dq", [[1.0, -3.0], [1.0, -6.0], [30.0, 0.0], [0.1, math.nan]])
+def test_a_callers_rate_list_marks_like_the_rates_themselves(dq):
+    """mark(res, name, dq_list) with the caller's res.dq.tolist() (the QP's per-step path)
+    sets the same status, ratio and reason as mark(res, name)."""
+    check = RateCheck([2.0, 4.0], ["shoulder", "elbow"])
+    plain, given = check.mark(result(dq), "gj"), result(dq)
+    given = check.mark(given, "gj", given.dq.tolist())
+    assert (given.status, given.reason) == (plain.status, plain.reason)
+    assert given.rate_ratio == plain.rate_ratio or math.isnan(plain.rate_ratio)
+    np.testing.assert_array_equal(given.dq, plain.dq)
+
+
 def test_the_qp_tolerance_does_not_flag_a_rate_on_its_limit():
     res = RateCheck([4.0], ["a"]).mark(result([4.0 * (1 + 1e-9)]), "qp-daqp")
     assert res.status is StepStatus.SOLVED

@@ -237,6 +237,11 @@ def test_plan_stops_on_insufficient_dof():
     assert plan.final_status == StepStatus.INSUFFICIENT_DOF.value
     assert plan.steps_completed == 0 and "QP" in plan.reason
     assert plan.status[0] == "insufficient_dof"
+    # the stopped step's scalars are recorded, every later sample's are NaN
+    assert np.isfinite(plan.build_time_s[0]) and np.isfinite(plan.solve_time_s[0])
+    for col in (plan.tracking_residual, plan.torque_residual, plan.condition,
+                plan.build_time_s, plan.solve_time_s, plan.loop_time_s):
+        assert col.shape == plan.t.shape and np.isnan(col[1:]).all()
 
 
 def test_closed_loop_free_flyer_equals_the_planar_base():
@@ -297,3 +302,29 @@ def test_simulator_reaction_torque_is_the_rows_prediction():
                               options=PlanOptions(integrator="heun"))
     res = sim.run(egj.t, egj.theta)
     assert res.tau_norm.max() < 1e-5  # N m, ~1e-7 against GJ's ~0.85
+
+
+@pytest.mark.parametrize("integrator, solves", [("euler", 1), ("heun", 2)])
+def test_step_times_sum_the_solves_of_the_step(integrator, solves):
+    """build_time_s and solve_time_s of a step are its solves' sums (Heun: predictor and
+    corrector; the last sample has one solve), here of a method whose solves take 1 + 2 s."""
+    import test_core_rows as rows_tests
+
+    robot = build_parametric(rows_tests.seven_dof_spec(n=7), "free_flyer")
+    theta0 = np.full(7, 0.3)
+    state = RobotState(robot).update(robot.configuration(theta0))
+    method = make_method("gj", robot, TaskSpec())
+    solve = method.solve
+
+    def timed(*args):
+        res = solve(*args)
+        res.build_time_s, res.solve_time_s = 1.0, 2.0
+        return res
+
+    method.solve = timed
+    plan = plan_open_loop(method, robot, Line3(state.ee, [0.02, 0, 0], 0.05), theta0,
+                          options=PlanOptions(integrator=integrator))
+    assert plan.final_status == "completed"
+    np.testing.assert_array_equal(plan.build_time_s[:-1], 1.0 * solves)
+    np.testing.assert_array_equal(plan.solve_time_s[:-1], 2.0 * solves)
+    assert (plan.build_time_s[-1], plan.solve_time_s[-1]) == (1.0, 2.0)

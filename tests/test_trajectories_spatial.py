@@ -82,3 +82,39 @@ def test_bad_input_names_the_field(call, field):
     with pytest.raises(ParameterError) as e:
         call()
     assert e.value.field == field
+
+
+@pytest.mark.parametrize("make", [
+    lambda: line_3d(START, (0.1, -0.05, 0.06), **LINE_TIMING),
+    lambda: circle_3d(START, normal=(0.3, -1.0, 0.4), direction=(1.0, 0.2, 0.0), **CIRCLE),
+    lambda: load_picking_3d(START, (0.05, 0.06, -0.1), **LOAD_TIMING),
+    lambda: circle_3d(START, **CIRCLE),
+])
+def test_sample_is_the_embedding_of_the_planar_sample(make):
+    """sample(t) (the 1 ms path, on floats) = start + E (p2 - p2(0)), E v2, E a2 of the planar
+    sample, holds included, to rounding; it agrees with sample_many; each sample owns its
+    arrays; a NaN time is refused."""
+    tr = make()
+    ts = np.concatenate((np.linspace(-0.5, tr.duration_s + 0.5, 401), [0.0, tr.duration_s]))
+    P, V, A = tr.sample_many(ts)
+    p2_0 = np.asarray(tr.planar.start)
+    for k, t in enumerate(ts):
+        s, s2 = tr.sample(t), tr.planar.sample(t)
+        assert s.p.shape == s.v.shape == s.a.shape == (3,)
+        np.testing.assert_allclose(s.p, START + tr.E @ (s2.p - p2_0), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(s.v, tr.E @ s2.v, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(s.a, tr.E @ s2.a, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(np.concatenate([s.p, s.v, s.a]),
+                                   np.concatenate([P[k], V[k], A[k]]), rtol=0, atol=1e-15)
+        assert tr.planar.state6(t) == (*s2.p.tolist(), *s2.v.tolist(), *s2.a.tolist())
+    first = tr.sample(0.0)
+    np.testing.assert_array_equal(first.p, START)
+    first.p[:] = 99.0
+    first.v[:] = 99.0
+    np.testing.assert_array_equal(tr.sample(0.0).p, START)
+    np.testing.assert_array_equal(tr.sample(0.0).v, 0.0)
+    np.testing.assert_array_equal(tr.start, START)
+    with pytest.raises(ParameterError):
+        tr.sample(float("nan"))
+    with pytest.raises(ParameterError):
+        tr.planar.state6(float("nan"))
