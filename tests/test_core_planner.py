@@ -328,3 +328,32 @@ def test_step_times_sum_the_solves_of_the_step(integrator, solves):
     np.testing.assert_array_equal(plan.build_time_s[:-1], 1.0 * solves)
     np.testing.assert_array_equal(plan.solve_time_s[:-1], 2.0 * solves)
     assert (plan.build_time_s[-1], plan.solve_time_s[-1]) == (1.0, 2.0)
+
+
+def test_a_non_finite_model_state_stops_the_run_failed():
+    """A usable step whose base rate is not finite (a method defect the rate check cannot
+    see) makes the next model state non-finite: the run stops there, status ``failed``, the
+    reason naming the step, the samples after it NaN."""
+    import test_core_rows as rows_tests
+
+    robot = build_parametric(rows_tests.seven_dof_spec(n=7), "free_flyer")
+    theta0 = np.full(7, 0.3)
+    state = RobotState(robot).update(robot.configuration(theta0))
+    method = make_method("gj", robot, TaskSpec())
+    solve = method.solve
+    calls = []
+
+    def broken(*args):
+        res = solve(*args)
+        calls.append(1)
+        if len(calls) == 4:
+            res.base_rate = res.base_rate.copy()
+            res.base_rate[0] = np.inf
+        return res
+
+    method.solve = broken
+    plan = plan_open_loop(method, robot, Line3(state.ee, [0.02, 0, 0], 0.05), theta0)
+    assert plan.final_status == StepStatus.FAILED.value
+    assert "not finite after step 3" in plan.reason
+    assert plan.steps_completed == 3 and plan.status[3] == "failed"
+    assert np.isfinite(plan.q[:4]).all() and np.isnan(plan.q[4:]).all()

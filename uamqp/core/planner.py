@@ -337,7 +337,7 @@ def plan_open_loop(method: IkMethod, robot: RobotModel, trajectory: Trajectory3,
         if k:
             loop_time[k - 1] = t_now - t_prev
         t_prev = t_now
-        out = loop.step(k, q, x, rec, last=(k == n_steps))
+        out = loop.step(k, q, x, rec, k == n_steps)
         if isinstance(out, str):  # the step could not be used
             final, reason = out, loop.reason
             break
@@ -449,9 +449,9 @@ class _Loop:
             x_next = self._advance(x, 0.5 * (rates + self._rates1), dt)
             x_next[K_TARGET] = rates[K_ARM] + 0.5 * (rates[K_RATE] + self._rates1[K_RATE]) * dt
         self.method.commit(dq)
-        # finite check through two dot products (inf or NaN anywhere makes them non-finite)
-        hn = x_next[H]
-        if not math.isfinite(float(np.dot(q_next, q_next)) + float(np.dot(hn, hn))):
+        # finite check of q and the whole model state X through two dot products (inf or NaN
+        # anywhere makes them non-finite)
+        if not math.isfinite(np.dot(q_next, q_next) + np.dot(x_next, x_next)):
             rec.status[k] = StepStatus.FAILED.value
             self.reason = f"the model state is not finite after step {k} (t = {t:g} s)"
             return StepStatus.FAILED.value
