@@ -1,7 +1,8 @@
 """The hierarchy's levels (uamqp/qp/hierarchy.py) against the one exact-penalty QP
 (uamqp/qp/formulation.py), both solved by the exact DAQP: the last row level is the one QP
 restricted, so where the torque rows must relax (the tracking rows still hold) its answer is
-the one QP's optimum, to round-off; and a level's f weight is 1 / its rows' L1 weight."""
+the one QP's optimum, to round-off; a level's f weight is 1 / its rows' L1 weight; the
+one-QP mode is the one QP on every draw; the modes alternate as :meth:`finish` says."""
 
 from __future__ import annotations
 
@@ -32,6 +33,14 @@ def _problem(seed: int):
     lower, upper = -np.full(4, 0.8), np.full(4, 0.8)
     c_dq = -0.2 * rng.normal(size=4)  # c = -W dq_0
     return A, r, lower, upper, c_dq
+
+
+def _strong(seed: int):
+    """The same with torque rows 900x stronger (|a| ~ 4.5, the effort rows' scale in N m)
+    and a box of 0.03 rad/s: tracking relaxes and trades against the torque rows."""
+    A, r, lower, upper, c_dq = _problem(seed)
+    A[2:] *= 900.0
+    return A, r, -np.full(4, 0.03), np.full(4, 0.03), c_dq
 
 
 def _hierarchy(rows, w):
@@ -72,9 +81,92 @@ def test_some_draws_relax_torque():
 def test_level_weights():
     rows, w = _rows(), np.ones(4)
     h = _hierarchy(rows, w)
-    assert [lv.mu for lv in h.levels] == [1.0 / W_TRACK, 1.0 / W_TAU, 1.0]
+    assert [lv.mu for lv in h.levels] == [1.0 / W_TRACK, 1.0 / W_TAU]
     lv = h.levels[1]  # torque rows: slack costs 1 and eps (relative weight 1)
     assert np.allclose(lv.c[4:], 1.0) and np.allclose(lv.diag[4:], EPS)
+    one = h.one  # every row: the one QP / w_track (torque slacks at w_tau / w_track)
+    assert one.mu == 1.0 / W_TRACK and one.prior == []
+    rel = np.array([1.0, 1.0, W_TAU / W_TRACK, W_TAU / W_TRACK])
+    assert np.allclose(one.c[4:], np.tile(rel, 2)) and np.allclose(one.diag[4:],
+                                                                      EPS * np.tile(rel, 2))
+
+
+@pytest.mark.parametrize("draw", [_problem, _strong])
+@pytest.mark.parametrize("seed", range(12))
+def test_one_qp_mode_is_the_one_qp(seed, draw):
+    """The one-QP mode (every row in one level, divided by w_track) is the one QP on every
+    draw, tracking relaxed or not (where the row levels are not: the torque rows move the
+    relaxed tracking residual)."""
+    rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
+    A, r, lower, upper, c_dq = draw(seed)
+    ans = StepQp(4, rows, w, [DaqpBackend], eps=EPS, shortcut=False).solve(
+        A, r, lower, upper, c_dq)
+    h = _hierarchy(rows, w)
+    h.mode = "one"
+    dq, why = h.solve(A, r, lower, upper, c_dq, None, None)
+    assert dq is not None, why
+    assert h.one.solved and not any(lv.solved for lv in h.levels)
+    assert np.max(np.abs(dq - ans.dq)) <= 1e-9, (dq, ans.dq, ans.status)
+
+
+def test_some_draws_relax_tracking_where_the_row_levels_differ():
+    """The draws above include steps where tracking relaxes and the row levels' answer is not
+    the one QP's (the case the one-QP mode exists for)."""
+    rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
+    differ = 0
+    for seed in range(12):
+        A, r, lower, upper, c_dq = _strong(seed)
+        ans = StepQp(4, rows, w, [DaqpBackend], eps=EPS, shortcut=False).solve(
+            A, r, lower, upper, c_dq)
+        dq, _ = _hierarchy(rows, w).solve(A, r, lower, upper, c_dq, None, None)
+        differ += bool(np.max(np.abs(dq - ans.dq)) > 1e-6)
+    assert differ >= 1
+
+
+def test_finish_tries_the_other_mode_once_and_keeps_it():
+    rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
+    A, r, lower, upper, c_dq = _problem(0)
+    h = _hierarchy(rows, w)
+    assert h.mode == "levels"
+    h.solve(A, r, lower, upper, c_dq, None, None)
+    assert all(lv.solved for lv in h.levels) and not h.one.solved
+    dq, _ = h.finish()  # the step's answer was not certified: the one QP, kept as the mode
+    assert dq is not None and h.one.solved and h.mode == "one"
+    dq, why = h.finish()  # both tried on this step
+    assert dq is None and "both" in why
+    h.solve(A, r, lower, upper, c_dq, None, None)  # the next step starts with the one QP
+    assert h.one.solved and not any(lv.solved for lv in h.levels)
+    h.reset()
+    assert h.mode == "levels"
+
+
+class _NanOnce(DaqpBackend):
+    """DAQP whose first answer (over all its instances) is NaN, as ProxQP's iterate can be;
+    counts the resets."""
+
+    resets = calls = 0
+
+    def reset(self):
+        type(self).resets += 1
+
+    def solve(self):
+        type(self).calls += 1
+        x, why = super().solve()
+        return (np.full_like(x, np.nan), why) if type(self).calls == 1 else (x, why)
+
+
+def test_non_finite_level_resets_its_workspace_and_the_other_mode_answers():
+    rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
+    A, r, lower, upper, c_dq = _problem(1)
+    _NanOnce.resets = _NanOnce.calls = 0
+    kinds = [1 if r_.kind == "track" else 2 for r_ in rows]
+    h = HierarchyQp(4, [r_.beta for r_ in rows], kinds, [r_.quad for r_ in rows], w, EPS,
+                    _NanOnce, 200, 0, l1=[r_.l1 for r_ in rows])
+    dq, why = h.solve(A, r, lower, upper, c_dq, None, None)  # level 1 NaN: the one QP answers
+    assert _NanOnce.resets == 1 and h.mode == "one" and h.one.solved, why
+    ans = StepQp(4, rows, w, [DaqpBackend], eps=EPS, shortcut=False).solve(
+        A, r, lower, upper, c_dq)
+    assert np.max(np.abs(dq - ans.dq)) <= 1e-9
 
 
 def test_tracking_level_skipped_only_where_the_tracking_rows_provably_hold():

@@ -1,30 +1,32 @@
-"""The step's QP as a strict hierarchy of small well-scaled QPs, for the iterative backends
-(ProxQP, OSQP; docs/qp.md, "The hierarchy"). Same rows, box, G rows and statuses as the
-single exact-penalty QP of :mod:`uamqp.qp.formulation`, solved level by level:
+"""The step's QP for the iterative backends (ProxQP, OSQP; docs/qp.md, "The hierarchy"),
+in two modes over the same rows, box, G rows and statuses as the single exact-penalty QP of
+:mod:`uamqp.qp.formulation`. Mode ``levels``, the strict row levels:
 
+    actuator rows (if any), then
     level 1  tracking rows        min  sum_i (|e_i| + eps/2 e_i^2) + f(dq) / w_track
     level 2  hard/bounded torque  min  sum_i (|e_i - clip(e_i, +-beta_i)| + eps/2 (.)^2)
                                        + f(dq) / w_tau
              (tracking rows kept within their level-1 residual)
-    level 3  regularisation       min  f(dq) = 1/2 dq^T W dq + c^T dq + sum_soft q_i e_i^2
-             (tracking and torque rows kept within their level-1 / level-2 residuals)
 
-every level subject to the viable box and G dq <= h (level 3 only where level 2's answer is
-not certified by the caller); e_i = a_i dq - r_i, written with one pair of slacks per row
-(e_i = s+ - s-, s+- >= 0). A row of an earlier level is kept as the two-sided row
-|a_i dq - r_i| <= rho_i, rho_i = max(|e_i(dq_L)|, beta_i) + SLAB_TOL, with e_i(dq_L)
-computed at that level's own (box-projected) answer: that answer satisfies it, so every
-level is feasible by construction, whatever the backend's accuracy.
+with f(dq) = 1/2 dq^T W dq + c^T dq + sum_soft q_i e_i^2; mode ``one``: every row in one
+level, i.e. the one QP divided by its largest row weight (slacks 1 and w_i / w_max, dq
+W / w_max). Every level is subject to the viable box and G dq <= h; e_i = a_i dq - r_i,
+written with one pair of slacks per row (e_i = s+ - s-, s+- >= 0). A row of an earlier
+level is kept as the two-sided row |a_i dq - r_i| <= rho_i, rho_i = max(|e_i(dq_L)|,
+beta_i) + SLAB_TOL, with e_i(dq_L) computed at that level's own (box-projected) answer: that
+answer satisfies it, so every level is feasible by construction, whatever the backend's
+accuracy.
 
 A row level is the one QP divided by its rows' L1 weight w_L (rows of other weights keep
 their ratio to w_L), with the later levels' rows left out and the earlier ones as slabs:
 its weights are of order 1 (slacks: 1 and eps, dq: W / w_L), and the last row level *is*
 the one QP wherever the tracking optimum does not depend on the torque rows (w_track
 exact against w_tau), so its answer's active set is the one QP's (the caller certifies it).
-A weight of f not tied to w_L (the earlier 1e-3 min|a_i| / max W) changes which rows relax
-where f trades against a row, and with it the active set: on ``spatial/hextilt_qp_line``
-ProxQP's certificate then failed on 576 of 2904 steps (DAQP fallback), against 1 here
-(docs/qp.md)."""
+Where tracking relaxes and trades against strong torque or effort rows (a collision damper
+binds on ``spatial/arm7_rotor_strike``: |a| of the torque rows ~ 100x the tracking ones
+against w_tau / w_track = 1e-2) the lexicographic answer is another point (0.1 rad/s away,
+another active set): the caller's certificate fails, and the one-QP mode answers that step
+and the following ones (:meth:`HierarchyQp.finish`; docs/qp.md for the figures)."""
 
 from __future__ import annotations
 
@@ -38,6 +40,7 @@ from uamqp.qp.problem import QpProblem
 
 SLAB_TOL = 1e-10  # relative (1 + |r_i|): how much an earlier level's residual may grow
 INF = math.inf
+LEVELS, ONE = "levels", "one"  # HierarchyQp.mode: the strict row levels, or the one QP
 
 
 class _Level:
@@ -128,13 +131,16 @@ class _Level:
             return None, why
         x = np.asarray(x, dtype=float)
         dq = x[:self.n]
-        if not np.isfinite(x).all():
+        if not np.isfinite(x).all():  # a NaN iterate would seed every later warm start:
+            self.backend.reset()         # the workspace is rebuilt on the next solve
             return None, "not finite"
         return np.minimum(np.maximum(dq, lower), upper), why  # the slabs are taken here
 
 
 class HierarchyQp:
-    """The three levels of the module docstring for one row layout.
+    """The two modes of the module docstring for one row layout: :attr:`levels` (the row
+    levels, in order) and :attr:`one` (the one QP as one level), each level with its own
+    persistent backend; :attr:`mode` is tried first on each step (the last certified one).
 
     Args:
         n: arm DOF; beta: (m,) half-widths of the rows (0: equality); kinds: (m,) 1
@@ -162,6 +168,7 @@ class HierarchyQp:
         self.max_ineq = -1
         self._held = False  # the last step's earlier row levels held (they may be skipped)
         self._extra_its = 0.0
+        self.mode = LEVELS  # the first try of a step (the last step's certified mode)
         self.resize(max_ineq)
 
     def resize(self, max_ineq: int) -> None:
@@ -172,48 +179,83 @@ class HierarchyQp:
         levels, prior = [], []
         for own in (self.actuator, self.track, self.torque):
             if own:
-                levels.append(_Level(self.n, own, list(prior), self.beta, self.l1, self.eps,
-                                     1.0 / float(self.l1[own].max()), max_ineq, self.factory,
-                                     self.max_iter))
+                levels.append(self._new_level(own, list(prior)))
                 prior += own
-        levels.append(_Level(self.n, [], prior, self.beta, self.l1, self.eps, 1.0, max_ineq,
-                             self.factory, self.max_iter))
         self.levels = levels
+        rows = sorted(prior)
+        self.one = self._new_level(rows, [])  # the one QP divided by its largest w_i
+        self._tried: list[str] = []
+
+    def _new_level(self, own: list[int], prior: list[int]) -> _Level:
+        mu = 1.0 / float(self.l1[own].max()) if own else 1.0
+        return _Level(self.n, own, prior, self.beta, self.l1, self.eps, mu, self.max_ineq,
+                      self.factory, self.max_iter)
 
     def reset(self) -> None:
-        for lv in self.levels:
+        for lv in [*self.levels, self.one]:
             lv.backend.reset()
         self._held = False
+        self.mode = LEVELS
 
     @property
     def iterations(self) -> float:
         """The levels' iterations of the last solve, summed (a skipping attempt's too)."""
-        return self._extra_its + float(sum(lv.backend.iterations for lv in self.levels
-                                           if lv.solved))
+        return self._extra_its + float(sum(lv.backend.iterations
+                                           for lv in [*self.levels, self.one] if lv.solved))
 
     def solve(self, A, r, lower, upper, c_dq, G, h) -> tuple[np.ndarray | None, str]:
-        """dq (n,) of the levels with rows (their mu f term makes it the lexicographic
-        answer where the penalty is exact), or None and which level failed and why;
-        :meth:`finish` then runs the regularisation level on the same step."""
+        """dq (n,) of the current mode (:attr:`mode`: the row levels, or the one QP as one
+        level), or, where that mode gives none, of the other; None and why if neither does.
+        :meth:`finish` then answers the same step by the mode not tried yet."""
         P_dq, c = self.W, c_dq
         if self.soft.size:  # f's soft rows: q (a dq - r)^2
             As = A[self.soft]
             P_dq = self.W + (As.T * self.q2) @ As
             c = c_dq - As.T @ (self.q2 * r[self.soft])
         self._step = (A, r, lower, upper, P_dq, c, G, h)
-        self._rho = np.zeros(A.shape[0])
         self._extra_its = 0.0
-        for lv in self.levels:
+        for lv in [*self.levels, self.one]:
             lv.solved = False
-        last = len(self.levels) - 2  # the last row level
+        self._tried = []
+        dq, why = self._run(self.mode)
+        if dq is None:
+            first = why
+            dq, why = self.finish()
+            if dq is None:
+                return None, f"{first}; {why}"
+        return dq, why
+
+    def finish(self) -> tuple[np.ndarray | None, str]:
+        """The same step by the mode not tried yet (the answer of the tried one was not a KKT
+        point of the one QP, or there was none); that mode becomes :attr:`mode`, the next
+        steps' first try. None and why if both were tried."""
+        rest = [m for m in (LEVELS, ONE) if m not in self._tried]
+        if not rest:
+            return None, "both the row levels and the one QP were tried"
+        self.mode = rest[0]
+        return self._run(rest[0])
+
+    def _run(self, mode: str) -> tuple[np.ndarray | None, str]:
+        self._tried.append(mode)
+        if not self.levels:  # no row levels: the one QP is the only mode
+            self._tried.append(ONE)
+        if mode == ONE or not self.levels:
+            self._rho = np.zeros(self._step[0].shape[0])
+            return self._level(-1, self.one)
+        return self._row_levels()
+
+    def _row_levels(self) -> tuple[np.ndarray | None, str]:
+        """The strict chain: each row level with the earlier ones' rows as slabs."""
+        r = self._step[1]
+        self._rho = np.zeros(r.shape[0])
+        last = len(self.levels) - 1  # the last row level
         if self._held and last > 0:
             dq = self._skip_to_last_row_level(r, last)
             if dq is not None:
                 return dq, "solved"
             self._rho[:] = 0.0
-        dq = np.minimum(np.maximum(-c / np.diag(P_dq), lower), upper)  # no rows: f's box min
         held = True
-        for j, lv in enumerate(self.levels[:-1]):
+        for j, lv in enumerate(self.levels):
             dq, why = self._level(j, lv)
             if dq is None:
                 return None, why
@@ -242,17 +284,14 @@ class HierarchyQp:
         self._held = False
         return None
 
-    def finish(self) -> tuple[np.ndarray | None, str]:
-        """The last level (min f within every row's level residual) of the last step."""
-        return self._level(len(self.levels) - 1, self.levels[-1])
-
     def _level(self, j: int, lv: _Level) -> tuple[np.ndarray | None, str]:
         A, r, lower, upper, P_dq, c, G, h = self._step
         lv.write(A, r, lower, upper, P_dq, c, self._rho, G, h)
         dq, why = lv.solve(lower, upper)
         lv.solved = True
         if dq is None:
-            return None, f"level {j + 1} of {len(self.levels)}: {why}"
+            where = "the one QP" if j < 0 else f"row level {j + 1} of {len(self.levels)}"
+            return None, f"{where}: {why}"
         if lv.own:
             o = lv.own_i
             ro = r[o]
