@@ -9,7 +9,7 @@ backend        persistent  warm start  tolerances
 proxqp         yes         yes         eps_abs 1e-12, eps_rel 0, max_iter = max_iter,
                                        eps_primal_inf = eps_dual_inf = 1e-12, rho 1e-9,
                                        no preconditioner
-osqp           yes         yes         eps_abs = eps_rel = 1e-5, polishing, max_iter 2 x
+osqp           yes         yes         eps_abs = eps_rel = 1e-4, polishing, max_iter 2 x
 daqp           no (dense)  no          primal_tol 1e-10 (active set: exact to round-off)
 quadprog       no (dense)  no          Goldfarb-Idnani (exact to round-off)
 qpsolvers:<s>  no          no          the solver's defaults through qpsolvers.solve_problem
@@ -145,7 +145,10 @@ class OsqpBackend(QpBackend):
     iterative = True
     hierarchy = True
 
-    setup_settings = {"eps_abs": 1e-5, "eps_rel": 1e-5, "polishing": True,
+    # eps 1e-4 (was 1e-5): the answer is only the active-set guess that the formulation's
+    # certificate solves exactly; fallbacks over the twelve QP scenarios 1e-5 -> 1e-4, e.g.
+    # qp_3dof_same_task 391 -> 57, arm7_qp_load_picking 8663 -> 2954 (docs/qp.md)
+    setup_settings = {"eps_abs": 1e-4, "eps_rel": 1e-4, "polishing": True,
                       "polish_refine_iter": 5, "warm_starting": True}
     settings = {"solver": "osqp", **setup_settings, "max_iter": "2 x max_iter"}
 
