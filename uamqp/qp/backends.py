@@ -10,7 +10,7 @@ proxqp         yes         yes         eps_abs 1e-12, eps_rel 0, max_iter = max_
                                        eps_primal_inf = eps_dual_inf = 1e-12, rho 1e-9,
                                        no preconditioner
 osqp           yes         yes         eps_abs = eps_rel = 1e-4, polishing, max_iter 2 x
-daqp           no (dense)  no          primal_tol 1e-10 (active set: exact to round-off)
+daqp           no (dense)  multipliers primal_tol 1e-10, no equality elimination (exact)
 quadprog       no (dense)  no          Goldfarb-Idnani (exact to round-off)
 qpsolvers:<s>  no          no          the solver's defaults through qpsolvers.solve_problem
 =============  ==========  ==========  ==================================================
