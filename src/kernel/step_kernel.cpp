@@ -17,8 +17,8 @@
 //   Rates: the hover PID (uamqp/hover_pid.py SpatialHover) and Eqs. 27-28, 31.
 //   integrate_free_flyer: R^3 x SO(3) root, additive joints (uamqp/core/planner.py).
 //   Viability: the viable joint box and the step's limit violation (uamqp/qp/viability.py).
-//   StepQpKernel: the QP step's KKT shortcut, problem arrays, answer check and status
-//          (uamqp/qp/formulation.py); pinned by tests/test_kernel_qp.py. Whatever the
+//   StepQpKernel: the QP step's KKT shortcut, problem arrays, answer check, status and
+//          the polish on an active set (uamqp/qp/formulation.py); pinned by tests/test_kernel_qp.py. Whatever the
 //          reference words (a state that is not viable, a rejected answer) or decides on
 //          non-finite numbers is handed back to it (the functions return None / false).
 #include <pybind11/numpy.h>
@@ -716,6 +716,214 @@ struct StepQpKernel {
     return k_new;
   }
 
+  // ---- the polish (formulation.py StepQp._polish_dq and the functions it calls) ----------
+  // Per-row numbers in the caller's order: l1 w_i, k2 = 2 (q_i + eps/2 w_i), soft flags.
+  Vec l1_a, k2_a;
+  std::vector<char> soft_a;
+  double rcond_min = 0.0, g_norm_min = 0.0;
+  bool polish_ready = false;
+  std::vector<int> codes;
+  std::vector<char> lo_fix, hi_fix, g_held;
+  std::vector<Index> fix, held, gi;
+  std::string key;
+  Vec dq_p, sl_p, e_p, lin, wk, gv, xk, tv;
+  Mat H, KK;
+  Eigen::PartialPivLU<Mat> plu;
+
+  void set_polish(std::vector<double> l1_, std::vector<double> k2_, std::vector<bool> soft_,
+                  double rcond_min_, double g_norm_min_) {
+    if ((Index)l1_.size() != m || (Index)k2_.size() != m || (Index)soft_.size() != m)
+      throw std::invalid_argument("StepQpKernel.set_polish: one value per row");
+    l1_a = Eigen::Map<const Vec>(l1_.data(), m), k2_a = Eigen::Map<const Vec>(k2_.data(), m);
+    soft_a.assign(soft_.begin(), soft_.end());
+    rcond_min = rcond_min_, g_norm_min = g_norm_min_;
+    codes.resize(m), lo_fix.resize(n), hi_fix.resize(n);
+    dq_p.resize(n), sl_p.resize(m), e_p.resize(m), lin.resize(m), wk.resize(m), gv.resize(n);
+    xk.resize(n), H.resize(n, n);
+    polish_ready = true;
+  }
+
+  // _polish_dq on x = [dq; s+; s-] (solver order; _polish): sl and e = A dq - r computed here.
+  py::object polish_x(const py::handle& x_, const py::handle& A_, const py::handle& r_,
+                      const py::handle& lower_, const py::handle& upper_, const py::handle& c_,
+                      double tol, const py::object& tried, const py::object& G_,
+                      const py::object& h_) {
+    if (!is_f64_vector(x_, n + 2 * m)) return py::none();
+    View x = view(x_, n + 2 * m, 1, "x"), A = view(A_, m, n, "A"), r = view(r_, m, 1, "r");
+    if (!all_finite(x) || !all_finite(A) || !all_finite(r)) return py::none();
+    for (Index j = 0; j < n; ++j) dq_p[j] = x(j);
+    for (Index k = 0; k < m; ++k) sl_p[order[k]] = x(n + k) - x(n + m + k);
+    for (Index i = 0; i < m; ++i) e_p[i] = A.m().row(i).dot(dq_p) - r(i);
+    return polish_core(A, r, lower_, upper_, c_, tol, tried, G_, h_);
+  }
+
+  // _polish_dq(dq, sl, e, ...): dq (n,) array, sl (m,) list or array, e (m,) array.
+  py::object polish_dq(const py::handle& dq_, const py::handle& sl_, const py::handle& e_,
+                       const py::handle& A_, const py::handle& r_, const py::handle& lower_,
+                       const py::handle& upper_, const py::handle& c_, double tol,
+                       const py::object& tried, const py::object& G_, const py::object& h_) {
+    if (!is_f64_vector(dq_, n) || !is_f64_vector(e_, m)) return py::none();
+    read_seq(dq_, n, dq_p.data(), "dq");
+    read_seq(sl_, m, sl_p.data(), "sl");
+    read_seq(e_, m, e_p.data(), "e");
+    View A = view(A_, m, n, "A"), r = view(r_, m, 1, "r");
+    if (!dq_p.allFinite() || !sl_p.allFinite() || !e_p.allFinite() || !all_finite(A) ||
+        !all_finite(r))
+      return py::none();
+    return polish_core(A, r, lower_, upper_, c_, tol, tried, G_, h_);
+  }
+
+  // The decision of _polish_dq from dq_p, sl_p, e_p: the polished x (n,) array, False if it is
+  // not a KKT point (or its active set is in ``tried``), None: the reference decides
+  // (non-finite inputs; nothing is added to ``tried`` then).
+  py::object polish_core(const View& A, const View& r, const py::handle& lower_,
+                         const py::handle& upper_, const py::handle& c_, double tol,
+                         const py::object& tried, const py::object& G_, const py::object& h_) {
+    if (!polish_ready) throw std::runtime_error("StepQpKernel: set_polish was not called");
+    View lo = view(lower_, n, 1, "lower"), up = view(upper_, n, 1, "upper");
+    View c = view(c_, n, 1, "c_dq");
+    if (any_nan(lo) || any_nan(up) || !all_finite(c) || !std::isfinite(tol)) return py::none();
+    const bool has_g = !G_.is_none();
+    View G, h;
+    Index kg = 0;
+    if (has_g) {
+      if (!py::isinstance<py::array>(G_)) return py::none();
+      kg = py::reinterpret_borrow<py::array>(G_).shape(0);
+      G = view(G_, kg, n, "G"), h = view(h_, kg, 1, "h");
+      if (!all_finite(G) || any_nan(h)) return py::none();
+    }
+    active_set(lo, up, tol, has_g, G, h, kg);
+    if (!tried.is_none()) {  // the same active set is not solved twice (_active_set)
+      if (!PySet_Check(tried.ptr())) throw std::invalid_argument("tried: not a set");
+      py::bytes k(key);
+      const int in = PySet_Contains(tried.ptr(), k.ptr());
+      if (in < 0) throw py::error_already_set();
+      if (in) return py::bool_(false);
+      if (PySet_Add(tried.ptr(), k.ptr()) < 0) throw py::error_already_set();
+    }
+    if (!kkt_point(A, r, lo, up, c, G, h, kg)) return py::bool_(false);
+    return new_vec(xk);
+  }
+
+  // _active_set: the row codes (0 soft, 1 inactive bounded, 2 held (lower edge), 3 held at
+  // a bounded row's upper edge, 4 relaxed below, 5 above), the fixed joints, the held G rows
+  // and the key of the set (one byte per entry).
+  void active_set(const View& lo, const View& up, double tl, bool has_g, const View& G,
+                  const View& h, Index kg) {
+    key.clear();
+    for (Index i = 0; i < m; ++i) {
+      const double v = e_p[i], s = sl_p[i], b = beta[i];
+      int code;
+      if (soft_a[i]) code = 0;
+      else if (b > 0.0 && std::fabs(v) < b - tl) code = 1;
+      else if (std::fabs(s) <= tl) code = (b > 0.0 && v > 0) ? 3 : 2;
+      else code = s > 0 ? 5 : 4;
+      codes[i] = code;
+      key.push_back((char)('0' + code));
+    }
+    for (Index j = 0; j < n; ++j) {
+      lo_fix[j] = dq_p[j] <= lo(j) + tl, hi_fix[j] = dq_p[j] >= up(j) - tl;
+      key.push_back((char)('0' + lo_fix[j] + 2 * hi_fix[j]));
+    }
+    g_held.assign(kg, 0);
+    if (!has_g) return;
+    key.push_back('G');
+    double nmax = 1.0;
+    for (Index i = 0; i < kg; ++i) nmax = std::max(nmax, G.m().row(i).cwiseAbs().maxCoeff());
+    for (Index i = 0; i < kg; ++i) {
+      const double norm = G.m().row(i).cwiseAbs().maxCoeff();
+      g_held[i] = G.m().row(i).dot(dq_p) >= h(i) - tl && norm > g_norm_min * nmax;
+      key.push_back((char)('0' + g_held[i]));
+    }
+  }
+
+  // _cost_terms, the KKT system and its LU (_kkt_solve), _multipliers_ok and _is_kkt: true
+  // if xk is the KKT point of the full QP on the active set.
+  bool kkt_point(const View& A, const View& r, const View& lo, const View& up, const View& c,
+                 const View& G, const View& h, Index kg) {
+    for (Index i = 0; i < m; ++i) {
+      const int cd = codes[i];
+      lin[i] = 0.0, wk[i] = 0.0;
+      if (cd == 0) {
+        lin[i] = -k2_a[i] * r(i), wk[i] = k2_a[i];
+      } else if (cd >= 4) {
+        const double s = cd == 5 ? 1.0 : -1.0;
+        lin[i] = l1_a[i] * s - k2_a[i] * (r(i) + s * beta[i]), wk[i] = k2_a[i];
+      }
+    }
+    H.noalias() = A.m().transpose() * wk.asDiagonal() * A.m();
+    H.diagonal() += w;
+    gv = c.m();
+    gv.noalias() += A.m().transpose() * lin;
+    fix.clear(), held.clear(), gi.clear();
+    for (Index j = 0; j < n; ++j)
+      if (lo_fix[j] || hi_fix[j]) fix.push_back(j);
+    for (Index i = 0; i < m; ++i)
+      if (codes[i] == 2 || codes[i] == 3) held.push_back(i);
+    for (Index i = 0; i < kg; ++i)
+      if (g_held[i]) gi.push_back(i);
+    const Index nh = (Index)held.size(), ng = (Index)gi.size(), na = nh + ng + (Index)fix.size();
+    if (na > n) return false;
+    KK.setZero(n + na, n + na);
+    tv.resize(n + na);
+    KK.topLeftCorner(n, n) = H;
+    tv.head(n) = -gv;
+    for (Index k = 0; k < nh; ++k) {
+      const Index i = held[k];
+      KK.block(n + k, 0, 1, n) = A.m().row(i);
+      tv[n + k] = r(i) + (codes[i] == 3 ? beta[i] : -beta[i]);
+    }
+    for (Index k = 0; k < ng; ++k) {
+      KK.block(n + nh + k, 0, 1, n) = G.m().row(gi[k]);
+      tv[n + nh + k] = h(gi[k]);
+    }
+    for (size_t k = 0; k < fix.size(); ++k) {
+      const Index j = fix[k];
+      KK(n + nh + ng + (Index)k, j) = 1.0;
+      tv[n + nh + ng + (Index)k] = lo_fix[j] ? lo(j) : up(j);
+    }
+    KK.topRightCorner(n, na) = -KK.bottomLeftCorner(na, n).transpose();
+    plu.compute(KK);
+    const auto& U = plu.matrixLU();
+    for (Index k = 0; k < n + na; ++k)  // dgetrf's info > 0: an exactly zero pivot
+      if (U(k, k) == 0.0) return false;
+    if (!(plu.rcond() > rcond_min)) return false;  // dgecon's estimate (docs/compiled-step.md)
+    Vec sol = plu.solve(tv);
+    xk = sol.head(n);
+    for (size_t k = 0; k < fix.size(); ++k) xk[fix[k]] = tv[n + nh + ng + (Index)k];
+    const double scale = 1e-9 * (1.0 + gv.cwiseAbs().maxCoeff());
+    for (Index k = 0; k < nh; ++k) {  // _multipliers_ok (NaN fails every comparison)
+      const Index i = held[k];
+      const double lam = sol[n + k];
+      const double lo_l = (beta[i] > 0.0 && codes[i] != 3) ? 0.0 : -l1_a[i];
+      const double hi_l = codes[i] == 3 ? 0.0 : l1_a[i];
+      if (!(lam >= lo_l && lam <= hi_l)) return false;
+    }
+    for (Index k = 0; k < ng; ++k)
+      if (!(sol[n + nh + k] <= 0.0)) return false;
+    for (size_t k = 0; k < fix.size(); ++k) {
+      const Index j = fix[k];
+      const double v = sol[n + nh + ng + (Index)k];
+      if (!(v >= (lo_fix[j] ? -scale : -INF) && v <= (hi_fix[j] ? scale : INF))) return false;
+    }
+    for (Index j = 0; j < n; ++j)  // _is_kkt
+      if (!(std::isfinite(xk[j]) && xk[j] >= lo(j) && xk[j] <= up(j))) return false;
+    if (kg) {
+      double worst = 0.0, hmax = 0.0;
+      for (Index i = 0; i < kg; ++i) {
+        worst = std::max(worst, G.m().row(i).dot(xk) - h(i));
+        if (std::isfinite(h(i))) hmax = std::max(hmax, std::fabs(h(i)));
+      }
+      if (worst / (1.0 + hmax) > row_tol) return false;
+    }
+    for (Index i = 0; i < m; ++i) {
+      const double v = A.m().row(i).dot(xk) - r(i);
+      if (codes[i] >= 4 && (codes[i] == 5 ? 1.0 : -1.0) * v < beta[i]) return false;
+      if (codes[i] == 1 && std::fabs(v) > beta[i]) return false;
+    }
+    return true;
+  }
+
   // _status: None if no row is relaxed beyond STATUS_TOL, else the worst excess by kind
   // (track, torque, actuator) for the reference's wording.
   py::object status(const py::handle& res_) {
@@ -762,7 +970,10 @@ PYBIND11_MODULE(step_kernel, mod) {
       .def("shortcut", &StepQpKernel::shortcut)
       .def("check", &StepQpKernel::check)
       .def("set_step", &StepQpKernel::set_step)
-      .def("status", &StepQpKernel::status);
+      .def("status", &StepQpKernel::status)
+      .def("set_polish", &StepQpKernel::set_polish)
+      .def("polish_x", &StepQpKernel::polish_x)
+      .def("polish_dq", &StepQpKernel::polish_dq);
   mod.def("integrate_free_flyer", &integrate_free_flyer, py::arg("q"), py::arg("v"), py::arg("dt"),
           py::arg("R_root") = py::none());
 }

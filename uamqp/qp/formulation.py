@@ -232,6 +232,9 @@ class StepQp:
             n, self._eq.tolist(), self._soft.tolist(), self._bnd.tolist(), self.order.tolist(),
             self._kind_c, self._wdq.tolist(), self._l1_eq_list, self._q2.tolist(),
             self._beta_c, BOX_TOL, ROW_TOL, STATUS_TOL)
+        if self._k is not None:  # and the polish (tests/test_kernel_polish.py)
+            self._k.set_polish(self._l1_c, self._k2_c, self._soft_c, KKT_RCOND_MIN,
+                               G_ROW_NORM_MIN)
         self._hier = None  # the iterative backends solve the hierarchy (uamqp.qp.hierarchy)
         if getattr(backends[0], "hierarchy", False):
             from uamqp.qp.hierarchy import HierarchyQp
@@ -514,7 +517,13 @@ class StepQp:
                 tried: set[bytes] | None = None) -> np.ndarray | None:
         """The exact optimum on the active set read from an approximate answer ``x`` =
         [dq; s+; s-] (an iterative backend's), or None if that active set does not satisfy
-        the KKT conditions (:meth:`_polish_dq`)."""
+        the KKT conditions (:meth:`_polish_dq`). The compiled kernel (when built) takes the
+        same decision (non-finite inputs: the reference below)."""
+        if self._k is not None:
+            ans = self._k.polish_x(x, A, r, lower, upper, self._c_dq, tol, tried, self._G,
+                                   self._h)
+            if ans is not None:
+                return None if ans is False else ans
         n, m = self.n, self.m
         dq = x[:n]
         sl = np.empty(m)
@@ -535,7 +544,16 @@ class StepQp:
         (:meth:`_is_kkt`). The masks and the per-row numbers are Python lists (m and n are
         a handful: a numpy call per mask costs more than the loop); every float is computed
         with the same IEEE operations as the whole-array form, so the answer is the same.
+
+        The compiled kernel (when built) takes the same decision (its ``tried`` keys are
+        bytes, not these tuples; docs/compiled-step.md); on non-finite inputs it hands the
+        call, ``tried`` untouched, to the reference below.
         """
+        if self._k is not None:
+            ans = self._k.polish_dq(dq, sl, e, A, r, lower, upper, self._c_dq, tol, tried,
+                                    self._G, self._h)
+            if ans is not None:
+                return None if ans is False else ans
         act = self._active_set(dq, sl, e, lower, upper, tol, tried)
         if act is None:
             return None
