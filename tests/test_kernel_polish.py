@@ -115,7 +115,6 @@ def _compare(fast, ref, cond, args, stats):
     if p0 is not None:
         atol = 1e-12 * (1.0 + np.abs(p0).max()) + cond.bound
         np.testing.assert_allclose(p1, p0, rtol=0, atol=atol)
-        stats["rcond near the threshold"] += 1.0 / cond.last < 1e-11
 
 
 @pytest.mark.parametrize("rows", ROW_SETS)
@@ -124,9 +123,10 @@ def test_the_compiled_polish_decides_as_the_reference(rows, monkeypatch):
     dependent rows, binding and vanishing G rows; unit and non-unit W, c_dq): DAQP's exact
     answer read at every tolerance of the polish (accepted), the same answer perturbed by
     1e-8 .. 1e-2 (wrong active sets: rejected, or accepted when the set is still right), as
-    x (``_polish``) and as dq with the slacks as a list or an array (``_certify``'s call):
-    the compiled polish takes the reference's decision on every call, with dq to 1e-12.
-    Both decisions occur often."""
+    x (``_polish``) and as dq with the slacks as a list or an array (``_certify``'s call),
+    and the whole ``_certify`` (every level tolerance, one tried set): the compiled polish
+    takes the reference's decision on every call, with dq to 1e-12 (+ the rounding bound of
+    :class:`_Cond`). Both decisions occur often."""
     if "qp-daqp" not in available_methods():
         pytest.skip("daqp is not installed")
     cond = _Cond(monkeypatch)
@@ -156,7 +156,15 @@ def test_the_compiled_polish_decides_as_the_reference(rows, monkeypatch):
                 for tol in sorted(set(POLISH_TOLS + LEVEL_POLISH_TOLS)):
                     how = ("x", "list", "array")[int(rng.integers(3))]
                     _compare(fast, ref, cond, (y, A, r, lo, hi, tol, how), stats)
-    assert stats[True] >= 200 and stats[False] >= 200, stats
+                dq = np.clip(y[:n], lo, hi)  # _certify: every level tolerance, tried sets
+                cond.bound = 0.0  # the last KKT solve is the accepted one's
+                c0, c1 = ref._certify(dq, A, r, lo, hi), fast._certify(dq, A, r, lo, hi)
+                assert (c1 is None) == (c0 is None)
+                stats["certified"] += c0 is not None
+                if c0 is not None:
+                    atol = 1e-12 * (1.0 + np.abs(c0).max()) + cond.bound
+                    np.testing.assert_allclose(c1, c0, rtol=0, atol=atol)
+    assert stats[True] >= 200 and stats[False] >= 200 and stats["certified"] >= 100, stats
 
 
 def test_the_compiled_polish_rejects_what_lapack_finds_singular(monkeypatch):

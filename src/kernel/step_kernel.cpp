@@ -31,6 +31,7 @@
 #include <Eigen/LU>
 #include <Eigen/QR>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -773,26 +774,38 @@ struct StepQpKernel {
     return polish_core(A, r, lower_, upper_, c_, tol, tried, G_, h_);
   }
 
+  // The per-step arrays of the polish (box, c_dq, G rows), read once per call; false on
+  // non-finite entries (the reference decides then).
+  struct Step {
+    View lo, up, c, G, h;
+    Index kg = 0;
+    bool has_g = false;
+  };
+  bool load(Step& st, const py::handle& lower_, const py::handle& upper_, const py::handle& c_,
+            const py::object& G_, const py::object& h_) {
+    if (!polish_ready) throw std::runtime_error("StepQpKernel: set_polish was not called");
+    st.lo = view(lower_, n, 1, "lower"), st.up = view(upper_, n, 1, "upper");
+    st.c = view(c_, n, 1, "c_dq");
+    if (any_nan(st.lo) || any_nan(st.up) || !all_finite(st.c)) return false;
+    st.has_g = !G_.is_none();
+    if (st.has_g) {
+      if (!py::isinstance<py::array>(G_)) return false;
+      st.kg = py::reinterpret_borrow<py::array>(G_).shape(0);
+      st.G = view(G_, st.kg, n, "G"), st.h = view(h_, st.kg, 1, "h");
+      if (!all_finite(st.G) || any_nan(st.h)) return false;
+    }
+    return true;
+  }
+
   // The decision of _polish_dq from dq_p, sl_p, e_p: the polished x (n,) array, False if it is
   // not a KKT point (or its active set is in ``tried``), None: the reference decides
   // (non-finite inputs; nothing is added to ``tried`` then).
   py::object polish_core(const View& A, const View& r, const py::handle& lower_,
                          const py::handle& upper_, const py::handle& c_, double tol,
                          const py::object& tried, const py::object& G_, const py::object& h_) {
-    if (!polish_ready) throw std::runtime_error("StepQpKernel: set_polish was not called");
-    View lo = view(lower_, n, 1, "lower"), up = view(upper_, n, 1, "upper");
-    View c = view(c_, n, 1, "c_dq");
-    if (any_nan(lo) || any_nan(up) || !all_finite(c) || !std::isfinite(tol)) return py::none();
-    const bool has_g = !G_.is_none();
-    View G, h;
-    Index kg = 0;
-    if (has_g) {
-      if (!py::isinstance<py::array>(G_)) return py::none();
-      kg = py::reinterpret_borrow<py::array>(G_).shape(0);
-      G = view(G_, kg, n, "G"), h = view(h_, kg, 1, "h");
-      if (!all_finite(G) || any_nan(h)) return py::none();
-    }
-    active_set(lo, up, tol, has_g, G, h, kg);
+    Step st;
+    if (!load(st, lower_, upper_, c_, G_, h_) || !std::isfinite(tol)) return py::none();
+    active_set(st.lo, st.up, tol, st.has_g, st.G, st.h, st.kg);
     if (!tried.is_none()) {  // the same active set is not solved twice (_active_set)
       if (!PySet_Check(tried.ptr())) throw std::invalid_argument("tried: not a set");
       py::bytes k(key);
@@ -801,8 +814,49 @@ struct StepQpKernel {
       if (in) return py::bool_(false);
       if (PySet_Add(tried.ptr(), k.ptr()) < 0) throw py::error_already_set();
     }
-    if (!kkt_point(A, r, lo, up, c, G, h, kg)) return py::bool_(false);
+    if (!kkt_point(A, r, st.lo, st.up, st.c, st.G, st.h, st.kg)) return py::bool_(false);
     return new_vec(xk);
+  }
+
+  // _certify: the one QP's optimum on the active set of the levels' answer dq (n,) read at
+  // each of ``tols`` (an active set already tried is not solved again), False if none is a
+  // KKT point or dq breaks G dq <= h (relative ROW_TOL), None: the reference decides.
+  py::object certify(const py::handle& dq_, const py::handle& A_, const py::handle& r_,
+                     const py::handle& lower_, const py::handle& upper_, const py::handle& c_,
+                     const std::vector<double>& tols, const py::object& G_, const py::object& h_) {
+    if (!is_f64_vector(dq_, n)) return py::none();
+    read_seq(dq_, n, dq_p.data(), "dq");
+    View A = view(A_, m, n, "A"), r = view(r_, m, 1, "r");
+    Step st;
+    if (!dq_p.allFinite() || !all_finite(A) || !all_finite(r) ||
+        !load(st, lower_, upper_, c_, G_, h_))
+      return py::none();
+    for (double t : tols)
+      if (!std::isfinite(t)) return py::none();
+    if (st.kg && g_violation(st.G, st.h, st.kg, dq_p) > row_tol) return py::bool_(false);
+    for (Index i = 0; i < m; ++i) {  // the rows' slacks sign(e) max(|e| - beta, 0)
+      const double e = A.m().row(i).dot(dq_p) - r(i);
+      const double sg = e > 0.0 ? 1.0 : e < 0.0 ? -1.0 : 0.0;
+      e_p[i] = e, sl_p[i] = sg * std::max(std::fabs(e) - beta[i], 0.0);
+    }
+    std::vector<std::string> seen;
+    for (double tol : tols) {
+      active_set(st.lo, st.up, tol, st.has_g, st.G, st.h, st.kg);
+      if (std::find(seen.begin(), seen.end(), key) != seen.end()) continue;
+      seen.push_back(key);
+      if (kkt_point(A, r, st.lo, st.up, st.c, st.G, st.h, st.kg)) return new_vec(xk);
+    }
+    return py::bool_(false);
+  }
+
+  // _g_violation: the largest (G x - h)_+ relative to 1 + max |h| (finite entries).
+  static double g_violation(const View& G, const View& h, Index kg, const Vec& x) {
+    double worst = 0.0, hmax = 0.0;
+    for (Index i = 0; i < kg; ++i) {
+      worst = std::max(worst, G.m().row(i).dot(x) - h(i));
+      if (std::isfinite(h(i))) hmax = std::max(hmax, std::fabs(h(i)));
+    }
+    return worst / (1.0 + hmax);
   }
 
   // _active_set: the row codes (0 soft, 1 inactive bounded, 2 held (lower edge), 3 held at
@@ -908,14 +962,7 @@ struct StepQpKernel {
     }
     for (Index j = 0; j < n; ++j)  // _is_kkt
       if (!(std::isfinite(xk[j]) && xk[j] >= lo(j) && xk[j] <= up(j))) return false;
-    if (kg) {
-      double worst = 0.0, hmax = 0.0;
-      for (Index i = 0; i < kg; ++i) {
-        worst = std::max(worst, G.m().row(i).dot(xk) - h(i));
-        if (std::isfinite(h(i))) hmax = std::max(hmax, std::fabs(h(i)));
-      }
-      if (worst / (1.0 + hmax) > row_tol) return false;
-    }
+    if (kg && g_violation(G, h, kg, xk) > row_tol) return false;
     for (Index i = 0; i < m; ++i) {
       const double v = A.m().row(i).dot(xk) - r(i);
       if (codes[i] >= 4 && (codes[i] == 5 ? 1.0 : -1.0) * v < beta[i]) return false;
@@ -973,7 +1020,8 @@ PYBIND11_MODULE(step_kernel, mod) {
       .def("status", &StepQpKernel::status)
       .def("set_polish", &StepQpKernel::set_polish)
       .def("polish_x", &StepQpKernel::polish_x)
-      .def("polish_dq", &StepQpKernel::polish_dq);
+      .def("polish_dq", &StepQpKernel::polish_dq)
+      .def("certify", &StepQpKernel::certify);
   mod.def("integrate_free_flyer", &integrate_free_flyer, py::arg("q"), py::arg("v"), py::arg("dt"),
           py::arg("R_root") = py::none());
 }

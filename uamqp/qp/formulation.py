@@ -446,7 +446,13 @@ class StepQp:
     def _certify(self, dq, A, r, lower, upper) -> np.ndarray | None:
         """The one QP's optimum on the active set of the levels' answer ``dq`` (read at
         LEVEL_POLISH_TOLS; a KKT point, G rows kept), or None. An active set read at a
-        looser tolerance that equals one already tried is not solved again."""
+        looser tolerance that equals one already tried is not solved again. The compiled
+        kernel (when built) takes the same decision (non-finite inputs: the reference)."""
+        if self._k is not None:
+            ans = self._k.certify(dq, A, r, lower, upper, self._c_dq, LEVEL_POLISH_TOLS,
+                                  self._G, self._h)
+            if ans is not None:
+                return None if ans is False else ans
         if self._G is not None and self._g_violation(dq) > ROW_TOL:
             return None
         e = A @ dq - r
