@@ -229,3 +229,43 @@ def test_non_finite_inputs_go_to_the_reference_with_tried_untouched():
     r_nan[0] = np.nan
     assert fast._k.polish_x(np.zeros(n + 2 * m), A, r_nan, *args[2:]) is None and not tried
     assert fast._polish(x, A, r, lo, hi, 1e-7, tried) is None
+
+
+@pytest.mark.parametrize("method", ["qp-quadprog",
+                                    pytest.param("qp-proxqp", marks=pytest.mark.slow)])
+def test_every_polish_call_of_a_whole_plan_decides_as_the_reference(method, monkeypatch):
+    """On a whole plan (``spatial/arm7_qp_limits_circle``: limits active, tracking relaxed on
+    some steps), each call of ``_polish`` (quadprog's refinement) and ``_certify`` (the
+    iterative backends' certificate) is made by the kernel and by the reference on the same
+    inputs: the same decision on every call, dq to 1e-10 relative (7e-12 observed, where a
+    relaxed row's 1e6 weight cancels in g; docs/compiled-step.md)."""
+    from uamqp.core.planner import plan_open_loop
+    from uamqp.runner import hover_for, make_method_for, prepare
+    from uamqp.scenarios import load_scenario
+    from uamqp.scenarios.shipped import resolve_scenario
+
+    if method not in available_methods():
+        pytest.skip(f"{method} is not installed")
+    seen = Counter()
+
+    def both(orig):
+        def f(qp, *a):
+            k, qp._k = qp._k, None
+            ref = orig(qp, *a)
+            qp._k = k
+            got = orig(qp, *a)
+            assert (got is None) == (ref is None)
+            if ref is not None:
+                np.testing.assert_allclose(got, ref, rtol=0, atol=1e-10 * (1 + np.abs(ref).max()))
+            seen[ref is not None] += 1
+            return got
+        return f
+    monkeypatch.setattr(StepQp, "_certify", both(StepQp._certify))
+    monkeypatch.setattr(StepQp, "_polish", both(StepQp._polish))
+    sc = load_scenario(resolve_scenario("spatial/arm7_qp_limits_circle"))
+    robot, th0, trajectory, payload = prepare(sc)
+    task = sc.task_spec()
+    qp_method = make_method_for(sc, method, robot, task)[0]
+    plan_open_loop(qp_method, robot, trajectory, th0, task=task, options=sc.plan_options(),
+                   hover=hover_for(sc, robot, th0), payload=payload)
+    assert seen[True] >= 1000, seen

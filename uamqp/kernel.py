@@ -6,10 +6,12 @@ The numpy code of :mod:`uamqp.robot.state`, :mod:`uamqp.core.rows`,
 configuration integrator is the reference, and so is the QP step's glue in
 :mod:`uamqp.qp.viability` (the viable box, the step's limit violation) and
 :mod:`uamqp.qp.formulation` (the KKT shortcut, the problem arrays, the check of a backend's
-answer, the status). ``uamqp.step_kernel`` (C++/Eigen, src/kernel/step_kernel.cpp, built by
-``pip install``) computes the same equations from the same Pinocchio outputs in one call per
-item; tests/test_kernel.py pins the two at 1e-10 on every shipped robot and over whole plans,
-tests/test_kernel_qp.py the QP glue (the same boxes and decisions bit for bit, x to 1e-12).
+answer, the status, and the polish / certificate on an active set). ``uamqp.step_kernel``
+(C++/Eigen, src/kernel/step_kernel.cpp, built by ``pip install``) computes the same
+equations from the same Pinocchio outputs in one call per item; tests/test_kernel.py pins
+the two at 1e-10 on every shipped robot and over whole plans, tests/test_kernel_qp.py the QP
+glue (the same boxes and decisions bit for bit, x to 1e-12), tests/test_kernel_polish.py the
+polish (the same decisions, dq to its rounding bound).
 The compiled kernel is used when it imports;
 ``UAMQP_KERNEL=numpy`` forces the reference, ``UAMQP_KERNEL=compiled`` makes a missing
 build an error.
