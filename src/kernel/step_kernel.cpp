@@ -517,7 +517,8 @@ bool any_nan(const View& v) {
 }
 
 // StepQp's per-step tests (formulation.py): the KKT shortcut (_equality_optimum), the check
-// of a backend's answer (_check) and the status residuals (_status). Every function returns
+// of a backend's answer (_check), the status residuals (_status) and the polish on an active
+// set (_polish, _polish_dq, _certify; pinned by tests/test_kernel_polish.py). Every function returns
 // None where the reference must decide (non-finite inputs, a rejected answer whose reason
 // the reference words); rows are in the caller's order.
 struct StepQpKernel {
