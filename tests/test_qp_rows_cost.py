@@ -87,6 +87,8 @@ def test_one_limit_passed_as_is_equals_the_stacked_rows():
     np.testing.assert_array_equal(G2, G)
     np.testing.assert_array_equal(h2, h)
     qp = _qp()
-    a1, a2 = qp.solve(A, R, LO, UP, None, G1, h1), qp.solve(A, R, LO, UP, None, G2, h2)
+    a1 = qp.solve(A, R, LO, UP, None, G1, h1)
+    qp.reset()  # a cold DAQP again (a warm start would only agree to round-off)
+    a2 = qp.solve(A, R, LO, UP, None, G2, h2)
     assert G1[0] @ a1.dq == pytest.approx(h[0], abs=1e-12)  # the row binds
     np.testing.assert_array_equal(a1.dq, a2.dq)
