@@ -6,6 +6,10 @@ one-QP mode is the one QP on every draw; the modes alternate as :meth:`finish` s
 
 from __future__ import annotations
 
+import json
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -191,3 +195,114 @@ def test_tracking_level_skipped_only_where_the_tracking_rows_provably_hold():
         assert full.levels[0].solved and not full._held, why
         np.testing.assert_allclose(dq, fresh, atol=1e-12)
     assert found
+
+
+# --- the glue pinned bitwise: a saved sequence of hierarchy calls -----------------------------
+# tests/data/hierarchy_replay.npz holds sequences of HierarchyQp calls (solve with the step's
+# arrays, finish, reset; windows of spatial/arm7_rotor_strike, spatial/hextilt_rotor_strike and
+# spatial/paper_load_picking_heavy around their mode switches and G resizes, recorded from the
+# planner, and a synthetic layout with soft, actuator and interleaved rows) and the answers of
+# the hierarchy before its glue was rewritten in place (main at 67d5703), with DAQP and OSQP on
+# the levels. A change of the glue must give the same bits; re-record (``python
+# tests/test_qp_hierarchy.py --record``) only for a change that is meant to change answers.
+
+REPLAY = Path(__file__).parent / "data" / "hierarchy_replay.npz"
+REPLAY_CASES = ("arm7_rotor_strike", "hextilt_rotor_strike", "paper_load_picking_heavy",
+                "synthetic")
+SOLVE, FINISH, RESET = 0, 1, 2
+
+
+def _replay(data, case: str, factory, cls=HierarchyQp) -> dict[str, np.ndarray]:
+    """Run the saved calls of ``case``: per call dq (NaN where none), why, mode, iterations."""
+    a = json.loads(str(data[f"{case}.init"]))
+    h = cls(a["n"], a["beta"], a["kinds"], a["quad"], np.array(a["weights"]), a["eps"],
+            factory, a["max_iter"], a["max_ineq"], l1=a["l1"])
+    ops, g = data[f"{case}.ops"], data[f"{case}.g"]
+    N = ops.size
+    out = {"dq": np.full((N, a["n"]), np.nan), "why": [], "mode": [], "its": np.zeros(N)}
+    for i in range(N):
+        dq, why = None, "reset"
+        if ops[i] == SOLVE:
+            h.resize(int(data[f"{case}.max_ineq"][i]))
+            G = h_ = None
+            if g[i] > 0:
+                G, h_ = data[f"{case}.G"][i, :g[i]], data[f"{case}.h"][i, :g[i]]
+            dq, why = h.solve(*(data[f"{case}.{k}"][i] for k in ("A", "r", "lower", "upper",
+                                                                   "c_dq")), G, h_)
+        elif ops[i] == FINISH:
+            dq, why = h.finish()
+        else:
+            h.reset()
+        if dq is not None:
+            out["dq"][i] = dq
+        out["why"].append(why)
+        out["mode"].append(h.mode)
+        out["its"][i] = h.iterations
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+def _replay_backends():
+    from uamqp.qp.backends import OsqpBackend
+
+    yield "daqp", DaqpBackend
+    try:
+        import osqp  # noqa: F401
+    except ImportError:
+        return
+    yield "osqp", OsqpBackend
+
+
+@pytest.mark.parametrize("case", REPLAY_CASES)
+def test_glue_gives_the_saved_answers_bitwise(case):
+    """The saved sequence, replayed: every dq bit, reason, mode and iteration count as saved
+    (DAQP, and OSQP where its version is the recorded one: both deterministic)."""
+    data = np.load(REPLAY)
+    ran = 0
+    for name, factory in _replay_backends():
+        key = f"{case}.{name}"
+        if name == "osqp":
+            import osqp
+
+            if str(data[f"{key}.version"]) != osqp.__version__:
+                continue
+        got = _replay(data, case, factory)
+        ran += 1
+        assert got["dq"].tobytes() == data[f"{key}.dq"].tobytes(), name
+        assert got["why"].tolist() == data[f"{key}.why"].tolist(), name
+        assert got["mode"].tolist() == data[f"{key}.mode"].tolist(), name
+        np.testing.assert_array_equal(got["its"], data[f"{key}.its"])
+    assert ran >= 1
+
+
+def test_saved_sequence_exercises_the_glue():
+    """The saved calls reach what the glue does: mode switches both ways, a skipped tracking
+    level, G rows growing and shrinking, a resize, failures named."""
+    data = np.load(REPLAY)
+    modes, g_rows, resized = set(), set(), False
+    for case in REPLAY_CASES:
+        modes |= set(data[f"{case}.daqp.mode"].tolist())
+        g = data[f"{case}.g"]
+        g_rows |= set(g[g >= 0].tolist())
+        mi = data[f"{case}.max_ineq"]
+        resized |= len(set(mi[mi >= 0].tolist())) > 1
+    assert modes == {"levels", "one"} and len(g_rows) >= 3 and resized
+    assert any("both" in w for w in data["synthetic.daqp.why"].tolist())
+
+
+def _record(cls=HierarchyQp) -> None:
+    """Rewrite the saved answers of REPLAY with ``cls`` (inputs kept)."""
+    data = dict(np.load(REPLAY))
+    for case in REPLAY_CASES:
+        for name, factory in _replay_backends():
+            got = _replay(data, case, factory, cls)
+            for k, v in got.items():
+                data[f"{case}.{name}.{k}"] = v
+            if name == "osqp":
+                import osqp
+
+                data[f"{case}.{name}.version"] = np.array(osqp.__version__)
+    np.savez_compressed(REPLAY, **data)
+
+
+if __name__ == "__main__" and "--record" in sys.argv:
+    _record()
