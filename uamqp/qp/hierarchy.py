@@ -43,9 +43,19 @@ INF = math.inf
 LEVELS, ONE = "levels", "one"  # HierarchyQp.mode: the strict row levels, or the one QP
 
 
+def _index(rows: Sequence[int]) -> slice | np.ndarray:
+    """``rows`` as a slice where they are consecutive (a view, no copy), else an index array."""
+    rows = list(rows)
+    if rows and rows == list(range(rows[0], rows[0] + len(rows))):
+        return slice(rows[0], rows[0] + len(rows))
+    return np.array(rows, dtype=np.intp)
+
+
 class _Level:
     """One level: its own rows (with slacks), the earlier levels' rows as slabs, the G rows
-    (room ``max_ineq``), over a fixed-size :class:`QpProblem` with one persistent backend."""
+    (room ``max_ineq``), over a fixed-size :class:`QpProblem` with one persistent backend.
+    Every step's numbers are written in place into views fixed here (no per-step arrays
+    but the row copies numpy makes for a non-consecutive row index)."""
 
     def __init__(self, n: int, own: Sequence[int], prior: Sequence[int], beta: np.ndarray,
                  l1: np.ndarray, eps: float, mu: float, max_ineq: int,
@@ -59,9 +69,10 @@ class _Level:
         self.problem = p = QpProblem(n + 2 * k, len(self.eq),
                                      len(self.bnd) + len(self.prior) + max_ineq)
         self.beta_b = beta[self.bnd]
-        # index arrays once (a list index is converted on every use)
+        # the rows as slices where consecutive (a list index is converted on every use)
         self.own_i, self.eq_i, self.bnd_i, self.prior_i = (
-            np.array(v, dtype=np.intp) for v in (self.own, self.eq, self.bnd, self.prior))
+            _index(v) for v in (self.own, self.eq, self.bnd, self.prior))
+        self.beta_o = beta[self.own_i].copy()
         for j in range(k):  # slack columns of the own rows (eq, then bnd): a dq - s+ + s-
             p.Ad[j, n + j] = -1.0
             p.Ad[j, n + k + j] = 1.0
@@ -73,10 +84,18 @@ class _Level:
         self.diag[n:] = eps * np.tile(rel, 2)
         self.c = np.zeros(n + 2 * k)
         self.c[n:] = np.tile(rel, 2)
-        self._o_prior = len(self.bnd)
-        self._o_g = self._o_prior + len(self.prior)
-        p.l[self._o_g:] = -INF
-        p.u[self._o_g:] = INF
+        me, nb, o_g = len(self.eq), len(self.bnd), len(self.bnd) + len(self.prior)
+        self._o_g = o_g
+        p.l[o_g:] = -INF
+        p.u[o_g:] = INF
+        # the views the step writes into
+        self._me, self._nb, self._np = me, nb, len(self.prior)
+        self._P_dq, self._c_dq = p.P[:n, :n], p.c[:n]
+        self._A_eq, self._b_lo = p.Ad[:me, :n], p.bl[p.n:p.n + me]
+        self._C_b, self._u_b, self._l_b = p.C[:nb, :n], p.u[:nb], p.l[:nb]
+        self._C_p, self._u_p, self._l_p = p.C[nb:o_g, :n], p.u[nb:o_g], p.l[nb:o_g]
+        self._C_g, self._u_g = p.C[o_g:, :n], p.u[o_g:]
+        self._up, self._lo = p.upper[:n], p.lower[:n]
         self._g_rows = 0
         self._P_of = None  # the P_dq and mu last written (P is rewritten only if they change)
         self._mu_of = math.nan
@@ -85,41 +104,39 @@ class _Level:
 
     def write(self, A, r, lower, upper, P_dq, c_dq, rho, G, h) -> None:
         """The step's numbers; rho: (m,) half-widths of the earlier levels' rows."""
-        p, n = self.problem, self.n
-        mu = self.mu
+        p, mu = self.problem, self.mu
         if P_dq is not self._P_of or mu != self._mu_of:  # in place (the slack block is fixed)
             if self._P_of is None:
                 p.set_objective(np.diag(self.diag).ravel(), self.c)
-            np.multiply(P_dq, mu, out=p.P[:n, :n])
+            np.multiply(P_dq, mu, out=self._P_dq)
             p.P_version += 1
             self._P_of, self._mu_of = P_dq, mu
-        p.c[:n] = mu * c_dq
-        me = len(self.eq)
-        if me:
-            p.Ad[:me, :n] = A[self.eq_i]
+        np.multiply(c_dq, mu, out=self._c_dq)
+        if self._me:
+            self._A_eq[:] = A[self.eq_i]
             p.b[:] = r[self.eq_i]
-            p.bl[p.n:p.n + me] = p.b
-        if self.bnd:
+            self._b_lo[:] = p.b
+        if self._nb:
             rb = r[self.bnd_i]
-            p.C[:len(self.bnd), :n] = A[self.bnd_i]
-            p.u[:len(self.bnd)] = rb + self.beta_b
-            p.l[:len(self.bnd)] = rb - self.beta_b
-        o = self._o_prior
-        if self.prior:
+            self._C_b[:] = A[self.bnd_i]
+            np.add(rb, self.beta_b, out=self._u_b)
+            np.subtract(rb, self.beta_b, out=self._l_b)
+        if self._np:
             q = self.prior_i
             rq, hq = r[q], rho[q]
-            p.C[o:o + len(q), :n] = A[q]
-            p.u[o:o + len(q)] = rq + hq
-            p.l[o:o + len(q)] = rq - hq
-        o = self._o_g
-        p.C[o:o + self._g_rows, :n] = 0.0
-        p.u[o:o + self._g_rows] = INF
-        self._g_rows = 0 if G is None else G.shape[0]
-        if self._g_rows:
-            p.C[o:o + self._g_rows, :n] = G
-            p.u[o:o + self._g_rows] = h
-        p.upper[:n] = upper
-        p.lower[:n] = lower
+            self._C_p[:] = A[q]
+            np.add(rq, hq, out=self._u_p)
+            np.subtract(rq, hq, out=self._l_p)
+        g = 0 if G is None else G.shape[0]
+        if g:
+            self._C_g[:g] = G
+            self._u_g[:g] = h
+        if g < self._g_rows:  # the rows of the last step's G not written now: 0 <= inf
+            self._C_g[g:self._g_rows] = 0.0
+            self._u_g[g:self._g_rows] = INF
+        self._g_rows = g
+        self._up[:] = upper
+        self._lo[:] = lower
 
     def solve(self, lower, upper) -> tuple[np.ndarray | None, str]:
         """The level's dq (projected on the box) or None and why. An iterate the backend
@@ -130,11 +147,12 @@ class _Level:
         if x is None:
             return None, why
         x = np.asarray(x, dtype=float)
-        dq = x[:self.n]
         if not np.isfinite(x).all():  # a NaN iterate would seed every later warm start:
             self.backend.reset()         # the workspace is rebuilt on the next solve
             return None, "not finite"
-        return np.minimum(np.maximum(dq, lower), upper), why  # the slabs are taken here
+        dq = np.maximum(x[:self.n], lower)  # the slabs are taken here
+        np.minimum(dq, upper, out=dq)
+        return dq, why
 
 
 class HierarchyQp:
@@ -164,6 +182,7 @@ class HierarchyQp:
         self.soft = np.array([i for i, k in enumerate(kinds) if k == 0], int)
         self.q2 = 2.0 * np.asarray(quad, float)[self.soft] if self.soft.size else np.zeros(0)
         self.W = np.diag(np.asarray(weights, float))
+        self._rho = np.zeros(self.beta.size)  # the row half-widths of the earlier levels
         self.eps, self.factory, self.max_iter = eps, factory, max_iter
         self.max_ineq = -1
         self._held = False  # the last step's earlier row levels held (they may be skipped)
@@ -184,6 +203,7 @@ class HierarchyQp:
         self.levels = levels
         rows = sorted(prior)
         self.one = self._new_level(rows, [])  # the one QP divided by its largest w_i
+        self._all = (*levels, self.one)
         self._tried: list[str] = []
 
     def _new_level(self, own: list[int], prior: list[int]) -> _Level:
@@ -192,7 +212,7 @@ class HierarchyQp:
                       self.factory, self.max_iter)
 
     def reset(self) -> None:
-        for lv in [*self.levels, self.one]:
+        for lv in self._all:
             lv.backend.reset()
         self._held = False
         self.mode = LEVELS
@@ -201,7 +221,7 @@ class HierarchyQp:
     def iterations(self) -> float:
         """The levels' iterations of the last solve, summed (a skipping attempt's too)."""
         return self._extra_its + float(sum(lv.backend.iterations
-                                           for lv in [*self.levels, self.one] if lv.solved))
+                                           for lv in self._all if lv.solved))
 
     def solve(self, A, r, lower, upper, c_dq, G, h) -> tuple[np.ndarray | None, str]:
         """dq (n,) of the current mode (:attr:`mode`: the row levels, or the one QP as one
@@ -213,8 +233,9 @@ class HierarchyQp:
             P_dq = self.W + (As.T * self.q2) @ As
             c = c_dq - As.T @ (self.q2 * r[self.soft])
         self._step = (A, r, lower, upper, P_dq, c, G, h)
+        self._tol = SLAB_TOL * (1.0 + np.abs(r))  # how much a kept row's residual may grow
         self._extra_its = 0.0
-        for lv in [*self.levels, self.one]:
+        for lv in self._all:
             lv.solved = False
         self._tried = []
         dq, why = self._run(self.mode)
@@ -240,33 +261,28 @@ class HierarchyQp:
         if not self.levels:  # no row levels: the one QP is the only mode
             self._tried.append(ONE)
         if mode == ONE or not self.levels:
-            self._rho = np.zeros(self._step[0].shape[0])
             return self._level(-1, self.one)
         return self._row_levels()
 
     def _row_levels(self) -> tuple[np.ndarray | None, str]:
         """The strict chain: each row level with the earlier ones' rows as slabs."""
-        r = self._step[1]
-        self._rho = np.zeros(r.shape[0])
         last = len(self.levels) - 1  # the last row level
         if self._held and last > 0:
-            dq = self._skip_to_last_row_level(r, last)
+            dq = self._skip_to_last_row_level(last)
             if dq is not None:
                 return dq, "solved"
-            self._rho[:] = 0.0
-        held = True
+        held, rho, tol = True, self._rho, self._tol
         for j, lv in enumerate(self.levels):
             dq, why = self._level(j, lv)
             if dq is None:
                 return None, why
             if j < last:  # held: |e_i| <= beta_i (its slab at beta_i + SLAB_TOL (1 + |r_i|))
                 o = lv.own_i
-                held &= bool(np.all(self._rho[o] <= self.beta[o]
-                                    + 2.0 * SLAB_TOL * (1.0 + np.abs(r[o]))))
+                held = held and bool((rho[o] <= lv.beta_o + 2.0 * tol[o]).all())
         self._held = held
         return dq, "solved"
 
-    def _skip_to_last_row_level(self, r, last: int) -> np.ndarray | None:
+    def _skip_to_last_row_level(self, last: int) -> np.ndarray | None:
         """The last row level with every earlier level's rows held (|e_i| <= beta_i + SLAB_TOL
         (1 + |r_i|)), where they held on the last step: if the backend solves it, each earlier
         level's least violation phi = 0 is proven (this answer meets it) and the slabs are the
@@ -274,7 +290,7 @@ class HierarchyQp:
         this attempt's iterations counted)."""
         for lv in self.levels[:last]:
             o = lv.own_i
-            self._rho[o] = self.beta[o] + SLAB_TOL * (1.0 + np.abs(r[o]))
+            self._rho[o] = lv.beta_o + self._tol[o]
         lv = self.levels[last]
         dq, why = self._level(last, lv)
         if dq is not None and why == "solved":
@@ -292,9 +308,12 @@ class HierarchyQp:
         if dq is None:
             where = "the one QP" if j < 0 else f"row level {j + 1} of {len(self.levels)}"
             return None, f"{where}: {why}"
-        if lv.own:
+        if lv.k:  # the level's own rows are kept at its answer's residuals
             o = lv.own_i
-            ro = r[o]
-            e = np.abs(A[o] @ dq - ro)
-            self._rho[o] = np.maximum(e, self.beta[o]) + SLAB_TOL * (1.0 + np.abs(ro))
+            e = A[o] @ dq
+            e -= r[o]
+            np.abs(e, out=e)
+            np.maximum(e, lv.beta_o, out=e)
+            e += self._tol[o]
+            self._rho[o] = e
         return dq, why
