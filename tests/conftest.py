@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import settings
 
+from uamqp import kernel
 from uamqp.robot import paper_robot
 from uamqp.robot.table1 import UamParams
 
@@ -63,3 +64,14 @@ def unlimited():
         method.rate_check = RateCheck(np.full(method.n, np.inf), method.robot.arm_names)
         return method
     return strip
+
+
+@pytest.fixture
+def reference(monkeypatch):
+    """A callable that builds objects of the numpy reference (the compiled kernel disabled
+    while they are made: tests/test_kernel*.py)."""
+    def build(factory, *args, **kw):
+        with monkeypatch.context() as m:
+            m.setattr(kernel, "COMPILED", None)
+            return factory(*args, **kw)
+    return build

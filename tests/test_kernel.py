@@ -81,16 +81,6 @@ def _task(robot):
     return TaskSpec(position_axes="xz", zero_torque_axes=("pitch",))
 
 
-@pytest.fixture
-def reference(monkeypatch):
-    """A callable that builds objects of the numpy reference (kernel disabled)."""
-    def build(factory, *args, **kw):
-        with monkeypatch.context() as m:
-            m.setattr(kernel, "COMPILED", None)
-            return factory(*args, **kw)
-    return build
-
-
 def _random(robot, rng):
     q = pin.randomConfiguration(robot.model, -np.ones(robot.nq), np.ones(robot.nq))
     if robot.base == "free_flyer":

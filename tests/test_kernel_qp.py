@@ -15,7 +15,6 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from uamqp import kernel
 from uamqp.core.result import StepStatus
 from uamqp.methods import available_methods
 from uamqp.qp.backends import NATIVE_BACKENDS
@@ -24,16 +23,6 @@ from uamqp.qp.viability import ViabilityBounds
 
 FORCED_NUMPY = os.environ.get("UAMQP_KERNEL", "").strip().lower() == "numpy"
 pytestmark = pytest.mark.skipif(FORCED_NUMPY, reason="UAMQP_KERNEL=numpy forces the reference")
-
-
-@pytest.fixture
-def reference(monkeypatch):
-    """A callable that builds objects of the numpy reference (kernel disabled)."""
-    def build(factory, *args, **kw):
-        with monkeypatch.context() as m:
-            m.setattr(kernel, "COMPILED", None)
-            return factory(*args, **kw)
-    return build
 
 
 def _bounds(rng, n):

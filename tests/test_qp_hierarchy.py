@@ -69,15 +69,20 @@ def test_last_row_level_is_the_one_qp(seed):
     assert np.max(np.abs(dq - ans.dq)) <= 1e-9, (dq, ans.dq, ans.status)
 
 
+def _one_qp(rows, w, problem):
+    """(the problem, the one exact-penalty QP's answer by DAQP) of a draw."""
+    A, r, lower, upper, c_dq = problem
+    return problem, StepQp(4, rows, w, [DaqpBackend], eps=EPS, shortcut=False).solve(
+        A, r, lower, upper, c_dq)
+
+
 def test_some_draws_relax_torque():
     """The draws above exercise the case that matters: torque rows relaxed (a row level
     whose f weight is not 1 / w_tau answers differently there)."""
     rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
     relaxed = 0
     for seed in range(12):
-        A, r, lower, upper, c_dq = _problem(seed)
-        ans = StepQp(4, rows, w, [DaqpBackend], eps=EPS, shortcut=False).solve(
-            A, r, lower, upper, c_dq)
+        _, ans = _one_qp(rows, w, _problem(seed))
         relaxed += ans.status.value == "torque_relaxed"
     assert relaxed >= 6
 
@@ -102,9 +107,7 @@ def test_one_qp_mode_is_the_one_qp(seed, draw):
     draw, tracking relaxed or not (where the row levels are not: the torque rows move the
     relaxed tracking residual)."""
     rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
-    A, r, lower, upper, c_dq = draw(seed)
-    ans = StepQp(4, rows, w, [DaqpBackend], eps=EPS, shortcut=False).solve(
-        A, r, lower, upper, c_dq)
+    (A, r, lower, upper, c_dq), ans = _one_qp(rows, w, draw(seed))
     h = _hierarchy(rows, w)
     h.mode = "one"
     dq, why = h.solve(A, r, lower, upper, c_dq, None, None)
@@ -119,9 +122,7 @@ def test_some_draws_relax_tracking_where_the_row_levels_differ():
     rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
     differ = 0
     for seed in range(12):
-        A, r, lower, upper, c_dq = _strong(seed)
-        ans = StepQp(4, rows, w, [DaqpBackend], eps=EPS, shortcut=False).solve(
-            A, r, lower, upper, c_dq)
+        (A, r, lower, upper, c_dq), ans = _one_qp(rows, w, _strong(seed))
         dq, _ = _hierarchy(rows, w).solve(A, r, lower, upper, c_dq, None, None)
         differ += bool(np.max(np.abs(dq - ans.dq)) > 1e-6)
     assert differ >= 1
