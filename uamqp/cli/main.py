@@ -110,8 +110,11 @@ def _bench_arguments(b: argparse.ArgumentParser) -> None:
 def _spatial_arguments(s: argparse.ArgumentParser) -> None:
     """The arguments of ``uamqp spatial``."""
     s.add_argument("--out", default="results/spatial", help="results root folder")
-    s.add_argument("--doc", default="docs/spatial.md",
-                   help="Markdown file with the spatial-results markers ('' for none)")
+    s.add_argument("--doc", default="",
+                   help="Markdown file with the spatial-results markers to write the table "
+                        "into (default: OUT/report.md)")
+    s.add_argument("--docs", action="store_true",
+                   help="write the table into the checkout's docs/spatial.md")
     s.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="worker processes, one scenario each (default: all cores)")
     s.add_argument("--no-plots", action="store_true", help="skip the figures")
@@ -169,8 +172,8 @@ COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None]]] = {
     "compare": ("run one scenario with several methods, side by side", _compare_arguments),
     "bench": ("time the IK step per method and the validation simulator; regenerate "
               "docs/benchmarks.md", _bench_arguments),
-    "spatial": ("run every spatial scenario on the core and regenerate the results table of "
-                "docs/spatial.md", _spatial_arguments),
+    "spatial": ("run every spatial scenario on the core: the results table in OUT/report.md "
+                "(--docs: the checkout's docs/spatial.md)", _spatial_arguments),
     "animate": ("write a self-contained 3-D HTML animation of a results folder (UAV, arm, "
                 "desired and simulated EE paths)", _animate_arguments),
     "sweep": ("run a scenario over a grid or Monte Carlo samples of its fields (model "

@@ -1,5 +1,7 @@
-"""``uamqp spatial [--out DIR] [--doc docs/spatial.md] [--jobs N]``: every spatial scenario on
-the core, validated in 3-D, as the results table of docs/spatial.md."""
+"""``uamqp spatial [--out DIR] [--doc FILE | --docs] [--jobs N]``: every spatial scenario on
+the core, validated in 3-D, as a results table: ``OUT/report.md`` by default (the checkout is
+left untouched), the table between the markers of ``--doc FILE``, or the repository's
+docs/spatial.md with ``--docs``."""
 
 from __future__ import annotations
 
@@ -8,22 +10,47 @@ import sys
 from pathlib import Path
 
 from uamqp.cli.cli_args import check_int
-from uamqp.reports.output import check_output_file, check_output_folder
+from uamqp.errors import ParameterError
+from uamqp.reports.output import (
+    SPATIAL_CMP_MARKERS,
+    SPATIAL_MARKERS,
+    check_marked_file,
+    check_output_file,
+    check_output_folder,
+)
 from uamqp.scenarios.shipped import shipped_dir
+
+
+def _doc_path(args: argparse.Namespace) -> tuple[Path | None, str]:
+    """(the page to write the table into or None for OUT/report.md, the command to name)."""
+    if args.doc and args.docs:
+        raise ParameterError("--docs", True, "either --doc FILE or --docs, not both")
+    if args.doc:
+        return Path(args.doc), f"uamqp spatial --doc {args.doc}"
+    if args.docs:
+        root = shipped_dir().parent
+        if not (root / "pyproject.toml").is_file() or not (root / "docs").is_dir():
+            raise ParameterError("--docs", True, "a run from a checkout of the repository "
+                                 "(its docs/ folder); give --doc FILE elsewhere")
+        return root / "docs" / "spatial.md", "uamqp spatial --docs"
+    return None, "uamqp spatial"
 
 
 def cmd_spatial(args: argparse.Namespace) -> int:
     check_int("--jobs", args.jobs, 1)
     out = check_output_folder(Path(args.out), "spatial")
-    doc = check_output_file(Path(args.doc)) if args.doc else None
+    doc, command = _doc_path(args)
+    if doc is not None:
+        marks = list(SPATIAL_MARKERS) + ([] if args.no_compare else list(SPATIAL_CMP_MARKERS))
+        doc = check_marked_file("--doc", check_output_file(doc), marks)
     from uamqp.reports.spatial_report import spatial_report  # the pipeline, after the checks
 
     rows = spatial_report(shipped_dir() / "spatial", out_dir=out, doc_path=doc,
                           plots=not args.no_plots, jobs=args.jobs, quiet=args.quiet,
-                          compare_peers=not args.no_compare)
+                          compare_peers=not args.no_compare, command=command)
     bad = [r["scenario"] for r in rows if r.get("status") not in ("completed", "skipped")]
-    print(f"{len(rows)} spatial scenarios -> {out}" + (f", {doc}" if doc else ""),
-          file=sys.stderr)
+    page = doc if doc is not None else out / "report.md"
+    print(f"{len(rows)} spatial scenarios -> {out}/, {page}", file=sys.stderr)
     if bad:
         print(f"stopped or degraded (see the table): {', '.join(bad)}", file=sys.stderr)
     return 0

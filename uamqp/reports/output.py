@@ -26,7 +26,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from uamqp.errors import OutputError
+from uamqp.errors import OutputError, ParameterError
 
 logger = logging.getLogger(__name__)
 
@@ -143,6 +143,29 @@ def check_output_file(path: Path | str) -> Path:
         raise OutputError(str(path), "no permission to overwrite it")
     _writable_parent(path, str(path))
     return path
+
+
+SPATIAL_MARKERS = ("<!-- spatial-results:begin -->", "<!-- spatial-results:end -->")
+SPATIAL_CMP_MARKERS = ("<!-- spatial-comparisons:begin -->", "<!-- spatial-comparisons:end -->")
+"""The comment pairs that ``uamqp spatial`` writes its table and comparisons between."""
+
+
+def check_marked_file(field: str, path: Path | str, markers: list[str]) -> Path:
+    """``path`` if it is an existing text file holding every string of ``markers`` (the
+    comment pairs a generated block goes between), checked before computing.
+
+    Raises:
+        ParameterError: naming ``field``, the path, and the markers it needs or lacks.
+    """
+    need = "an existing Markdown file with the markers " + ", ".join(markers)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ParameterError(field, str(path), f"{need} ({e.__class__.__name__})") from e
+    missing = [m for m in markers if m not in text]
+    if missing:
+        raise ParameterError(field, str(path), f"{need} (missing: {', '.join(missing)})")
+    return Path(path)
 
 
 @contextmanager

@@ -19,7 +19,12 @@ from uamqp.methods import known_method_names
 from uamqp.provenance import machine, package_versions
 from uamqp.reports.compare import compare, markdown_table
 from uamqp.reports.formatting import fmt
-from uamqp.reports.output import results_folder, write_text_file
+from uamqp.reports.output import (
+    SPATIAL_CMP_MARKERS,
+    SPATIAL_MARKERS,
+    results_folder,
+    write_text_file,
+)
 from uamqp.reports.results import write_results
 from uamqp.robot.library import robots_available
 from uamqp.runner import run_scenario
@@ -27,8 +32,8 @@ from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import resolve_scenario
 from uamqp.workers import bounded_jobs, stop_pool, worker_pool
 
-BEGIN, END = "<!-- spatial-results:begin -->", "<!-- spatial-results:end -->"
-CMP_BEGIN, CMP_END = "<!-- spatial-comparisons:begin -->", "<!-- spatial-comparisons:end -->"
+BEGIN, END = SPATIAL_MARKERS
+CMP_BEGIN, CMP_END = SPATIAL_CMP_MARKERS
 PEERS = "fixed-base,pink,gj,egj,qp-daqp,qp-proxqp"
 COMPARISONS = ("spatial/hextilt_qp_line", "spatial/arm7_qp_limits_circle",
                "spatial/arm7_qp_load_picking", "spatial/arm7_egj_line", "paper/s6_egj_line")
@@ -144,30 +149,45 @@ def comparisons(out_dir: Path, fig_dir: Path | None, methods: str = PEERS,
 
 def spatial_report(scenario_dir: Path, *, out_dir: Path, doc_path: Path | None,
                    plots: bool = True, jobs: int = 1, quiet: bool = False,
-                   compare_peers: bool = True) -> list[dict[str, Any]]:
-    """Run every scenario of ``scenario_dir``, write the results folders under ``out_dir``
-    and the table into ``doc_path`` (when given); with ``compare_peers`` also the side-by-side
-    comparisons of :data:`COMPARISONS`."""
+                   compare_peers: bool = True, command: str = "uamqp spatial"
+                   ) -> list[dict[str, Any]]:
+    """Run every scenario of ``scenario_dir`` and write the results folders under ``out_dir``;
+    the table (and with ``compare_peers`` the side-by-side comparisons of
+    :data:`COMPARISONS`) goes between the markers of ``doc_path`` when given, else into
+    ``out_dir/report.md`` with its figures in ``out_dir/figures/spatial``. ``command`` is
+    named in the table as what generated it."""
     t0 = time.perf_counter()
     files = sorted(Path(scenario_dir).glob("*.yaml"))
     if not files:
         raise ScenarioError(str(scenario_dir), [("<file>", "no scenario files (*.yaml)")])
-    fig_dir = (doc_path.parent / "figures" / "spatial") if doc_path else out_dir / "figures"
     with results_folder(out_dir, "spatial") as tmp:
+        # figures beside the page that links them (figures/spatial/...): the docs' folder,
+        # or the results folder being written (it replaces out_dir at the end)
+        fig_dir = (doc_path.parent if doc_path is not None else tmp) / "figures" / "spatial"
         rows = _run_all(files, tmp, fig_dir, plots, jobs, quiet, t0)
         (tmp / "spatial.json").write_text(json.dumps(rows, indent=2, default=str),
                                           encoding="utf-8")
         cmp_block = (comparisons(tmp / "compare", fig_dir if plots else None, quiet=quiet)
                      if compare_peers else None)
+        cmd = command + (f" --jobs {jobs}" if jobs > 1 else "")
+        block = render(rows, cmd, "figures/spatial" if plots else None,
+                       time.perf_counter() - t0)
+        if doc_path is None:
+            write_text_file(tmp / "report.md", _report_page(block, cmp_block))
     if doc_path is not None:
-        cmd = "uamqp spatial" + (f" --jobs {jobs}" if jobs > 1 else "")
-        rel = "figures/spatial" if plots else None
-        block = render(rows, cmd, rel, time.perf_counter() - t0)
         doc = insert(doc_path.read_text(encoding="utf-8"), block)
         if cmp_block is not None:
             doc = insert(doc, cmp_block, CMP_BEGIN, CMP_END)
         write_text_file(doc_path, doc)
     return rows
+
+
+def _report_page(block: str, cmp_block: str | None) -> str:
+    """The standalone page of a run without ``--doc``: the table, then the comparisons."""
+    parts = ["# Spatial scenarios", "", BEGIN, block, END]
+    if cmp_block is not None:
+        parts += ["", "## Side by side", "", CMP_BEGIN, cmp_block, CMP_END]
+    return "\n".join(parts) + "\n"
 
 
 def _run_all(files: list[Path], out: Path, fig_dir: Path, plots: bool, jobs: int,
