@@ -354,3 +354,18 @@ def test_the_plot_goes_beside_the_doc_by_default(tmp_path, monkeypatch):
     assert (tmp_path / "elsewhere" / "figures" / "bench_step_times.png").is_file()
     assert not (tmp_path / "docs").exists()
     assert "figures/bench_step_times.png" in doc.read_text()
+
+
+def test_without_a_doc_the_page_and_plot_go_into_the_results(tmp_path, monkeypatch):
+    """No --doc: OUT/benchmarks.md with the plot beside it; nothing else in the working
+    directory (a checkout's docs/benchmarks.md is rewritten only with --docs)."""
+    monkeypatch.chdir(tmp_path)
+    sc = tmp_path / "short_line.yaml"
+    sc.write_text(SHORT)
+    out = tmp_path / "out"
+    rc = main(["bench", str(sc), "--methods", "gj", "--repeats", "1", "--warmup", "0",
+               "--out", str(out), "--no-validation", "--no-placo", "--quiet"])
+    assert rc == 0
+    page = (out / "benchmarks.md").read_text()
+    assert "](bench_step_times.png)" in page and (out / "bench_step_times.png").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "short_line.yaml"]

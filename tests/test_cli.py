@@ -163,6 +163,7 @@ BAD_INPUTS = {
     "bench: method not installed": (["bench", "paper/s6_egj_line", "--methods",
                                      "qp-gurobi:max_iter=5"], "pip install gurobipy"),
     "bench: bad option": (["bench", "--repeats", "0"], "--repeats"),
+    "bench: two report paths": (["bench", "--doc", "b.md", "--docs"], "--docs"),
     "spatial: bad option": (["spatial", "--jobs", "0"], "--jobs"),
     "spatial: two report paths": (["spatial", "--doc", "s.md", "--docs"], "--docs"),
     "spatial: a page without the markers": (["spatial", "--doc", "{bad}"],

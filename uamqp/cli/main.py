@@ -86,11 +86,13 @@ def _bench_arguments(b: argparse.ArgumentParser) -> None:
     b.add_argument("--repeats", type=int, default=5, help="timed repeats per case (default 5)")
     b.add_argument("--warmup", type=int, default=1, help="untimed warm-up runs (default 1)")
     b.add_argument("--out", default="results/bench", help="folder of bench.json")
-    b.add_argument("--doc", default="docs/benchmarks.md",
-                   help="Markdown report to write ('' for none)")
+    b.add_argument("--doc", default=None,
+                   help="Markdown report to write (default OUT/benchmarks.md; '' for none)")
+    b.add_argument("--docs", action="store_true",
+                   help="write the report into the checkout's docs/benchmarks.md")
     b.add_argument("--plot", default=None,
-                   help="step-time plot (default: figures/bench_step_times.png beside --doc, "
-                   "or in --out without a doc; '' for OUT/bench_step_times.png)")
+                   help="step-time plot (default: figures/bench_step_times.png beside a --doc "
+                   "elsewhere, OUT/bench_step_times.png otherwise; '' for the latter)")
     b.add_argument("--no-validation", action="store_true",
                    help="skip the validation-simulator timing")
     b.add_argument("--pin-cpu", type=int, metavar="N",
