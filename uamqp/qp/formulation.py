@@ -430,7 +430,7 @@ class StepQp:
         """The step from the hierarchy's levels (the named backend on each), or why not."""
         dq, why = self._hier.solve(A, r, lower, upper, self._c_dq, self._G, self._h)
         xp = None if dq is None else self._certify(dq, A, r, lower, upper)
-        if xp is None and dq is not None:  # the regularisation level, then again
+        if xp is None and dq is not None:  # the hierarchy's other mode, then again
             dq, why = self._hier.finish()
             xp = None if dq is None else self._certify(dq, A, r, lower, upper)
         if dq is None:
