@@ -11,12 +11,11 @@ import shlex
 import sys
 from pathlib import Path
 
-from uamqp.cli.cli_args import check_installed, check_int, parse_methods
-from uamqp.errors import ParameterError
+from uamqp.cli.cli_args import check_installed, check_int, parse_methods, report_page
 from uamqp.kernel import kernel_name
 from uamqp.method_names import known_method_names
 from uamqp.reports.output import check_output_file, check_output_folder
-from uamqp.scenarios.shipped import resolve_scenario, shipped_dir, shipped_files
+from uamqp.scenarios.shipped import resolve_scenario, shipped_files
 
 
 def default_scenarios() -> list[Path]:
@@ -41,22 +40,6 @@ def _check_specs(methods: list[str], scenarios: list) -> None:
             check_method_options(name, {**own, **overrides}, sc.n_joints)
 
 
-def _doc_path(args: argparse.Namespace, out: Path) -> Path | None:
-    """The Markdown page: ``--doc FILE`` ('' for none), the checkout's docs/benchmarks.md
-    (``--docs``), else OUT/benchmarks.md (the checkout is left untouched)."""
-    if args.doc is not None and args.docs:
-        raise ParameterError("--docs", True, "either --doc FILE or --docs, not both")
-    if args.doc is not None:
-        return Path(args.doc) if args.doc else None
-    if args.docs:
-        root = shipped_dir().parent
-        if not (root / "pyproject.toml").is_file() or not (root / "docs").is_dir():
-            raise ParameterError("--docs", True, "a run from a checkout of the repository "
-                                 "(its docs/ folder); give --doc FILE elsewhere")
-        return root / "docs" / "benchmarks.md"
-    return out / "benchmarks.md"
-
-
 def cmd_bench(args: argparse.Namespace) -> int:
     check_int("--repeats", args.repeats, 1)
     check_int("--warmup", args.warmup, 0)
@@ -66,8 +49,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
         check_installed("--methods", args.methods, methods)  # before any method runs
     paths = [resolve_scenario(p) for p in args.scenarios]
     out = check_output_folder(Path(args.out), "bench")
-    doc = _doc_path(args, out)
-    doc = check_output_file(doc) if doc is not None else None
+    # --doc '': no page; else --doc FILE, the checkout's page (--docs) or OUT/benchmarks.md
+    doc = (None if args.doc == "" else check_output_file(
+        report_page(args.doc, args.docs, "benchmarks.md") or out / "benchmarks.md"))
     if args.plot is None:  # beside the report (docs/figures/ for docs/benchmarks.md)
         inside = doc is None or doc.parent.resolve() == out.resolve()
         plot_path = (out if inside else doc.parent / "figures") / "bench_step_times.png"

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import difflib
 from collections.abc import Sequence
+from pathlib import Path
 
 from uamqp.errors import ParameterError
 from uamqp.method_names import install_hint, missing_methods
+from uamqp.scenarios.shipped import shipped_dir
 
 __all__ = ["EXIT_CODES", "check_installed", "check_int", "exit_code", "parse_methods"]
 
@@ -90,3 +92,24 @@ def check_installed(flag: str, text: str, methods: Sequence[str]) -> list[str]:
                           for m in missing)
         raise ParameterError(flag, text, f"installed methods only ({hints})")
     return list(methods)
+
+
+def report_page(doc: str | None, docs: bool, page: str) -> Path | None:
+    """The Markdown page a report command writes: ``--doc FILE``, the checkout's
+    ``docs/<page>`` (``--docs``), or None for the command's own default (in its results
+    folder: the checkout is left untouched).
+
+    Raises:
+        ParameterError: both given, or ``--docs`` outside a checkout of the repository.
+    """
+    if doc and docs:
+        raise ParameterError("--docs", True, "either --doc FILE or --docs, not both")
+    if doc:
+        return Path(doc)
+    if not docs:
+        return None
+    root = shipped_dir().parent
+    if not (root / "pyproject.toml").is_file() or not (root / "docs").is_dir():
+        raise ParameterError("--docs", True, "a run from a checkout of the repository "
+                             "(its docs/ folder); give --doc FILE elsewhere")
+    return root / "docs" / page

@@ -7,32 +7,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uamqp.cli.cli_args import check_int, exit_code
-from uamqp.errors import ParameterError
+from uamqp.cli.cli_args import check_int, exit_code, report_page
 from uamqp.reports.output import check_output_file, check_output_folder
 from uamqp.scenarios.shipped import shipped_dir
-
-
-def _doc_path(args: argparse.Namespace) -> Path:
-    """The report's path: ``--doc``, the checkout's docs/reproduction.md (``--docs``), else
-    report.md inside the results folder."""
-    if args.doc and args.docs:
-        raise ParameterError("--docs", True, "either --doc FILE or --docs, not both")
-    if args.doc:
-        return Path(args.doc)
-    if args.docs:
-        docs = shipped_dir().parent / "docs"
-        if not (shipped_dir().parent / "pyproject.toml").is_file() or not docs.is_dir():
-            raise ParameterError("--docs", True, "a run from a checkout of the repository "
-                                 "(its docs/ folder); give --doc FILE elsewhere")
-        return docs / "reproduction.md"
-    return Path(args.out) / "report.md"
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     check_int("--jobs", args.jobs, 1)
     out = check_output_folder(Path(args.out), "reproduce")
-    doc = check_output_file(_doc_path(args))
+    doc = check_output_file(report_page(args.doc, args.docs, "reproduction.md")
+                            or out / "report.md")
     if not args.no_plots:  # figures are replaced one file at a time beside the report
         check_output_file(doc.parent / "figures" / "s4_trolley_ideal_strobe.png")
     from uamqp.reports.reproduction import reproduce  # the pipeline, after the checks

@@ -9,8 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from uamqp.cli.cli_args import check_int
-from uamqp.errors import ParameterError
+from uamqp.cli.cli_args import check_int, report_page
 from uamqp.reports.output import (
     SPATIAL_CMP_MARKERS,
     SPATIAL_MARKERS,
@@ -21,25 +20,12 @@ from uamqp.reports.output import (
 from uamqp.scenarios.shipped import shipped_dir
 
 
-def _doc_path(args: argparse.Namespace) -> tuple[Path | None, str]:
-    """(the page to write the table into or None for OUT/report.md, the command to name)."""
-    if args.doc and args.docs:
-        raise ParameterError("--docs", True, "either --doc FILE or --docs, not both")
-    if args.doc:
-        return Path(args.doc), f"uamqp spatial --doc {args.doc}"
-    if args.docs:
-        root = shipped_dir().parent
-        if not (root / "pyproject.toml").is_file() or not (root / "docs").is_dir():
-            raise ParameterError("--docs", True, "a run from a checkout of the repository "
-                                 "(its docs/ folder); give --doc FILE elsewhere")
-        return root / "docs" / "spatial.md", "uamqp spatial --docs"
-    return None, "uamqp spatial"
-
-
 def cmd_spatial(args: argparse.Namespace) -> int:
     check_int("--jobs", args.jobs, 1)
     out = check_output_folder(Path(args.out), "spatial")
-    doc, command = _doc_path(args)
+    doc = report_page(args.doc, args.docs, "spatial.md")
+    command = ("uamqp spatial --docs" if args.docs else
+               f"uamqp spatial --doc {args.doc}" if args.doc else "uamqp spatial")
     if doc is not None:
         marks = list(SPATIAL_MARKERS) + ([] if args.no_compare else list(SPATIAL_CMP_MARKERS))
         doc = check_marked_file("--doc", check_output_file(doc), marks)
