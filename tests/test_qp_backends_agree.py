@@ -28,6 +28,7 @@ from uamqp.scenarios.shipped import shipped_dir, shipped_qp_names
 NATIVE = ["qp-daqp", "qp-quadprog", "qp-proxqp", "qp-osqp"]
 SCENARIOS = shipped_qp_names()
 AGREE_RAD_S = 1e-6
+LIMIT_TOL = 1e-8  # rad, rad/s: the viable box is held to BOX_TOL (1e-9) rad/s
 
 
 def _installed() -> list[str]:
@@ -44,6 +45,7 @@ class _Tee(Tee):
         super().__init__(lead, others)
         self.source: dict[str, list[float]] = {k: [] for k in others}
         self.reason: dict[str, list[str]] = {k: [] for k in others}
+        self.violation: dict[str, list[float]] = {k: [] for k in others}
 
     def solve(self, state, h, v_task, k_arm_target):
         res = self.lead.solve(state, h, v_task, k_arm_target)
@@ -53,6 +55,7 @@ class _Tee(Tee):
             self.status[k].append(r.status)
             self.source[k].append(r.info["qp_source"])
             self.reason[k].append(r.reason)
+            self.violation[k].append(r.limit_violation)
         return res
 
 
@@ -85,6 +88,9 @@ def _agreement(sc) -> _Tee:
         diff = float(np.max(np.abs(np.array(tee.dq[name]) - ref)))
         assert diff <= AGREE_RAD_S, f"{name} differs from qp-daqp by {diff:.3e} rad/s"
         assert all(math.isfinite(s) and 0 <= s < len(QP_SOURCES) for s in tee.source[name])
+        # position, velocity and acceleration limits of the commanded rates, every step
+        worst = max(tee.violation[name])
+        assert worst <= LIMIT_TOL, f"{name}: a step exceeds a joint limit by {worst:.3e}"
     return tee
 
 
