@@ -4,15 +4,17 @@ the paper's Table 1 robot (3-DOF, PLANAR_TASK rows) on its planar base and on a 
 
     python scripts/profile_core_step.py [--repeats N] [--planar]
     python scripts/profile_core_step.py --scenarios paper/s6_egj_line,spatial/arm7_egj_line \
-        --methods egj,qp-daqp,pink [--runs 3]
+        --methods egj,qp-daqp,pink [--runs 3] [--routes whole,step]
 
 Times (median and p90 over N calls, us) of: RobotState.update, the rows (RowBuilder.build:
 Eqs. 23-25, 34), the solve alone (SVD min-norm), the method's whole solve (rows + solve +
 residuals), the momentum model rates (Eqs. 27-28, 31), the Lie-group integration, and the
 whole open-loop IK step (plan_open_loop's wall time / steps, Euler). With ``--scenarios``:
 per shipped scenario and method, the step (build + solve) and the whole loop per step
-(``Plan.loop_time_s``) medians over ``--runs`` runs after one warm-up, every method in the
-same process, so the ratios (ours / pink, loop / step) compare like with like. Results go
+(``Plan.loop_time_s``) median, mean, p90 and p99 over ``--runs`` runs after one warm-up,
+every method in the same process, so the ratios (ours / pink, loop / step) compare like with
+like; ``--routes whole,step`` adds the step-by-step route (``fast_path=False``) beside the
+compiled whole step. Results go
 to stdout; nothing is asserted.
 """
 
@@ -135,8 +137,12 @@ def profile(robot, task, theta0, repeats: int, disp) -> None:
               f"{loop:7.1f} us/step; method part median {step:.1f} us")
 
 
-def scenario_loops(scenarios: list[str], methods: list[str], runs: int) -> None:
-    """Step and loop medians (us) of every (scenario, method), pooled over ``runs`` runs."""
+def scenario_loops(scenarios: list[str], methods: list[str], runs: int,
+                   routes: list[str]) -> None:
+    """Step and loop statistics (us) of every (scenario, method, route), pooled over
+    ``runs`` runs after one warm-up; ``routes``: ``whole`` (the compiled whole step where it
+    applies, plan_open_loop's default) and/or ``step`` (``fast_path=False``), run one after
+    the other per method in the same process."""
     from uamqp.methods import available_methods, options_for
     from uamqp.runner import hover_for, make_method_for, prepare
     from uamqp.scenarios import load_scenario
@@ -144,33 +150,42 @@ def scenario_loops(scenarios: list[str], methods: list[str], runs: int) -> None:
 
     have = set(available_methods())
     print(f"step kernel: {kernel_name()} (UAMQP_KERNEL=numpy forces the numpy reference)")
-    print(f"{'scenario':34s} {'method':9s} {'step':>8s} {'loop':>8s} {'loop/step':>9s}  status")
+    print(f"{'scenario':34s} {'method':11s} {'route':5s} {'step':>7s} {'loop':>7s} "
+          f"{'mean':>7s} {'p90':>7s} {'p99':>7s}  status")
     for name in scenarios:
         base = load_scenario(resolve_scenario(name))
         robot, th0, trajectory, payload = prepare(base)
         task, hover = base.task_spec(), hover_for(base, robot, th0)
         for m in methods:
             if m not in have:
-                print(f"{name:34s} {m:9s} not installed")
+                print(f"{name:34s} {m:11s} not installed")
                 continue
             own = base.method.model_copy(update={
                 "name": m, "options": options_for(m, base.method.name, base.method.options)})
             sc = base.model_copy(update={"method": own})
-            plans = [plan_open_loop(make_method_for(sc, m, robot, task)[0], robot, trajectory,
-                                    th0, task=task, options=sc.plan_options(), hover=hover,
-                                    payload=payload) for _ in range(runs + 1)][1:]
-            K = [p.steps_completed for p in plans]
-            step = np.concatenate([(p.build_time_s + p.solve_time_s)[:k]
-                                   for p, k in zip(plans, K)]) * 1e6
-            loop = np.concatenate([p.loop_time_s[:k] for p, k in zip(plans, K)]) * 1e6
-            step, loop = step[np.isfinite(step)], loop[np.isfinite(loop)]
-            if not step.size:
-                print(f"{name:34s} {m:9s} {'-':>8s} {'-':>8s} {'-':>9s}  "
-                      f"{plans[-1].final_status}")
-                continue
-            s, lo = float(np.median(step)), float(np.median(loop))
-            print(f"{name:34s} {m:9s} {s:8.1f} {lo:8.1f} {lo / s:9.2f}  {plans[-1].final_status}",
-                  flush=True)
+            for route in routes:
+                plans = [plan_open_loop(make_method_for(sc, m, robot, task)[0], robot,
+                                        trajectory, th0, task=task, options=sc.plan_options(),
+                                        hover=hover, payload=payload,
+                                        fast_path=route == "whole")
+                         for _ in range(runs + 1)][1:]
+                _print_route(name, m, route, plans)
+
+
+def _print_route(name: str, method: str, route: str, plans: list) -> None:
+    K = [p.steps_completed for p in plans]
+    step = np.concatenate([(p.build_time_s + p.solve_time_s)[:k]
+                           for p, k in zip(plans, K)]) * 1e6
+    loop = np.concatenate([p.loop_time_s[:k] for p, k in zip(plans, K)]) * 1e6
+    step, loop = step[np.isfinite(step)], loop[np.isfinite(loop)]
+    head = f"{name:34s} {method:11s} {route:5s}"
+    if not step.size:
+        print(f"{head} {'-':>7s} {'-':>7s} {'-':>7s} {'-':>7s} {'-':>7s}  "
+              f"{plans[-1].final_status}")
+        return
+    p90, p99 = np.percentile(loop, [90, 99])
+    print(f"{head} {np.median(step):7.1f} {np.median(loop):7.1f} {loop.mean():7.1f} "
+          f"{p90:7.1f} {p99:7.1f}  {plans[-1].final_status}", flush=True)
 
 
 def main() -> None:
@@ -182,9 +197,15 @@ def main() -> None:
                     "step and whole-loop medians per method instead of the item profile")
     ap.add_argument("--methods", default="egj,qp-daqp,pink")
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--routes", default="whole",
+                    help="with --scenarios: comma-separated 'whole' (the compiled whole step "
+                    "where it applies) and/or 'step' (the step-by-step route)")
     args = ap.parse_args()
     if args.scenarios:
-        scenario_loops(args.scenarios.split(","), args.methods.split(","), args.runs)
+        routes = args.routes.split(",")
+        if not routes or set(routes) - {"whole", "step"}:
+            ap.error(f"--routes {args.routes!r}: 'whole' and/or 'step', comma-separated")
+        scenario_loops(args.scenarios.split(","), args.methods.split(","), args.runs, routes)
         return
     print(f"python {platform.python_version()}, pinocchio {pin.__version__}, numpy "
           f"{np.__version__}, {platform.processor() or platform.machine()}, step kernel "

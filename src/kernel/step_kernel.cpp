@@ -21,6 +21,9 @@
 //          the polish on an active set (uamqp/qp/formulation.py); pinned by tests/test_kernel_qp.py. Whatever the
 //          reference words (a state that is not viable, a rejected answer) or decides on
 //          non-finite numbers is handed back to it (the functions return None / false).
+//   PlanLoop (ExactStep, QpStep): the planner's whole Euler step composed from the above,
+//          one call per run of steps (uamqp/core/planner.py compiled_loop); pinned to the
+//          step-by-step route by tests/test_fast_path.py.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -32,6 +35,7 @@
 #include <Eigen/QR>
 #include <Eigen/SVD>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -151,6 +155,13 @@ struct State {
 
   // J_u: the UAV joint's LOCAL Jacobian (6, nv) for a base that is not a free flyer, else None.
   void update(const py::object& J_u) {
+    if (ff) return update_core(nullptr);
+    if (J_u.is_none()) throw std::invalid_argument("State.update: a non-free-flyer base needs J_u");
+    View ju = view(J_u, 6, nv, "J_u");
+    update_core(&ju);
+  }
+
+  void update_core(const View* ju) {
     auto ag = Ag.m();
     auto a_b = A_B.m();
     Vec3 c(com(0), com(1), com(2)), rb(r_B(0), r_B(1), r_B(2));
@@ -166,9 +177,7 @@ struct State {
     if (ff) {
       U = R6 * SY;
     } else {
-      if (J_u.is_none()) throw std::invalid_argument("State.update: a non-free-flyer base needs J_u");
-      View ju = view(J_u, 6, nv, "J_u");
-      U = R6 * (SY * ju.m().leftCols(nb));
+      U = R6 * (SY * ju->m().leftCols(nb));
     }
     auto h = H_arm.m();
     h = a_b;
@@ -234,9 +243,16 @@ struct Rows {
   bool build(const py::handle& h_, const py::handle& R_B_) {
     View hv = view(h_, 6, 1, "h");
     View R_B = view(R_B_, 3, 3, "R_B");
+    return build_core(hv.p, hv.rs, R_B.m());
+  }
+
+  // h: 6 entries at stride hs.
+  bool build_core(const double* h, Index hs, const Mat3& R_B) {
     auto J_Bb = st->J_B.m().leftCols(nb);
     auto pb = p_b.m();
-    pb.noalias() = J_Bb.transpose() * hv.m();  // Eq. 23
+    Eigen::Matrix<double, 6, 1> hv;
+    for (int i = 0; i < 6; ++i) hv[i] = h[i * hs];
+    pb.noalias() = J_Bb.transpose() * hv;  // Eq. 23
     auto Mb = st->M_b.m();
     rhs_w.leftCols(n) = Mb.rightCols(n);
     rhs_w.col(n) = pb;
@@ -263,15 +279,25 @@ struct Rows {
 
   // build + rhs + min-norm solve (SVD) + residuals + base rate of gj (use_tau false) / egj.
   // Returns (dq, base_rate, cond, residual (m,) of all rows, M_bb positive definite).
-  py::tuple exact(const py::handle& h, const py::handle& R_B, const py::handle& v_task_,
+  py::tuple exact(const py::handle& h_, const py::handle& R_B_, const py::handle& v_task_,
                   const py::handle& k_target_, bool use_tau) {
-    bool pd = build(h, R_B);
+    View hv = view(h_, 6, 1, "h");
+    View R_B = view(R_B_, 3, 3, "R_B");
     View vt = view(v_task_, n_ee, 1, "v_task");
     View kt = view(k_target_, 3, 1, "k_arm_target");
+    Vec v = vt.m();
+    const bool pd = build_core(hv.p, hv.rs, R_B.m());
+    const double cond = exact_core(v, Vec3(kt(0), kt(1), kt(2)), use_tau);
+    return py::make_tuple(new_vec(dq), new_vec(base), cond, new_vec(res), pd);
+  }
+
+  // After build_core: the rhs, the min-norm dq, the residuals (res) and the base rate
+  // (base) of gj (use_tau false) / egj; returns cond_2 (NaN: rows not finite).
+  double exact_core(const Vec& v_task, const Vec3& k_target, bool use_tau) {
     auto p = P.m();
     auto c = p.col(n);
-    rhs.head(n_ee) = vt.m() - c.head(n_ee);  // Eq. 26
-    if (n_tau) rhs.tail(n_tau) = R_sel.m() * kt.m() - c.tail(n_tau);  // Eq. 34 corrected
+    rhs.head(n_ee) = v_task - c.head(n_ee);  // Eq. 26
+    if (n_tau) rhs.tail(n_tau) = R_sel.m() * k_target - c.tail(n_tau);  // Eq. 34 corrected
     const Index ms = use_tau ? m : n_ee;
     if (ms > n) throw std::invalid_argument("Rows.exact: more rows than arm DOF");
     A_all = A.m();
@@ -299,7 +325,7 @@ struct Rows {
     auto w = W.m();
     base = w.col(n);
     base.noalias() -= w.leftCols(n) * dq;  // v_b = v_free - X dq (Eqs. 23-24)
-    return py::make_tuple(new_vec(dq), new_vec(base), cond, new_vec(res), pd);
+    return cond;
   }
 };
 
@@ -326,53 +352,52 @@ struct Rates {
     const Index nv = st->nv;
     View v = view(v_, nv, 1, "v"), hv = view(h_, 6, 1, "h"), ig = view(integ_, 4, 1, "integ");
     View out = view(out_, 23, 1, "out");
-    Eigen::Matrix<double, 6, 1> tw = st->J_B.m() * v.m();  // (v_B, omega) at B, world
+    Vec3 F = Vec3::Zero();
+    if (!F_.is_none()) F = vec3(F_, "F_load");
+    double h[6], g4[4], o[23];
+    for (int i = 0; i < 6; ++i) h[i] = hv(i);
+    for (int i = 0; i < 4; ++i) g4[i] = ig(i);
+    rates_core(Vec(v.m()), h, g4, F, R_B.m(), Vec3(r_B(0), r_B(1), r_B(2)),
+               Vec3(ee(0), ee(1), ee(2)), o);
+    for (int i = 0; i < 23; ++i) out(i) = o[i];
+  }
+
+  void rates_core(const Vec& v, const double* hv, const double* ig, const Vec3& F,
+                  const Mat3& R, const Vec3& rB, const Vec3& ee, double* o) const {
+    Eigen::Matrix<double, 6, 1> tw = st->J_B.m() * v;  // (v_B, omega) at B, world
     Vec3 vB = tw.head<3>(), om = tw.tail<3>();
-    Mat3 R = R_B.m();
-    const double z_B = r_B(2);
-    const double U1 = ff_N - kpz * (z_B - z_ref) - kdz * vB[2] - kiz * ig(0);
+    const double z_B = rB[2];
+    const double U1 = ff_N - kpz * (z_B - z_ref) - kdz * vB[2] - kiz * ig[0];
     Vec3 e_R = log3(R_ref.transpose() * R);
     Vec3 w_body = R.transpose() * om;
-    Vec3 iR(ig(1), ig(2), ig(3));
+    Vec3 iR(ig[1], ig[2], ig[3]);
     Vec3 tau = trim - kp.cwiseProduct(e_R) - kd.cwiseProduct(w_body) - ki.cwiseProduct(iR);
-    Vec3 F = Vec3::Zero(), mom = Vec3::Zero();
-    if (!F_.is_none()) F = vec3(F_, "F_load");
-    if (F[0] != 0.0 || F[1] != 0.0 || F[2] != 0.0) {
-      Vec3 r = Vec3(ee(0), ee(1), ee(2)) - Vec3(r_B(0), r_B(1), r_B(2));
-      mom = r.cross(F);
-    }
-    Vec3 L(hv(0), hv(1), hv(2));
+    Vec3 mom = Vec3::Zero();
+    if (F[0] != 0.0 || F[1] != 0.0 || F[2] != 0.0) mom = (ee - rB).cross(F);
+    Vec3 L(hv[0], hv[1], hv[2]);
     Vec3 cg(st->grav(6), st->grav(7), st->grav(8)), ag(st->grav(3), st->grav(4), st->grav(5));
     Vec3 dL = U1 * R.col(2) + F;  // Eq. 27
     dL[2] -= m_T * g;
     Vec3 dK = R * tau + cg + mom - vB.cross(L);  // Eq. 28 (moving pole B)
-    Eigen::Matrix<double, 6, 1> arm = st->H_arm.m() * v.m();
+    Eigen::Matrix<double, 6, 1> arm = st->H_arm.m() * v;
     Vec3 kr = ag + mom - vB.cross(arm.head<3>());  // Eq. 31
-    double o[23];
     for (int i = 0; i < 3; ++i) {
       o[i] = dL[i], o[3 + i] = dK[i], o[7 + i] = e_R[i], o[10 + i] = kr[i];
       o[13 + i] = arm[3 + i], o[16 + i] = tau[i], o[19 + i] = F[i];
     }
     o[6] = z_B - z_ref;
     o[22] = U1;
-    for (int i = 0; i < 23; ++i) out(i) = o[i];
   }
 };
 
 // q (+) v dt of a free-flyer root with additive joints: p+ = p + R v_lin dt, quat+ = quat
 // exp3(w dt) (first-order renormalised, as Pinocchio's SO3 integrate), joints q + v dt.
-py::array_t<double> integrate_free_flyer(const py::handle& q_, const py::handle& v_, double dt,
-                                         const py::object& R_) {
-  if (!py::isinstance<py::array>(q_)) throw std::invalid_argument("q: not a numpy array");
-  const Index nq = py::reinterpret_borrow<py::array>(q_).shape(0), nv = nq - 1;
-  View q = view(q_, nq, 1, "q"), v = view(v_, nv, 1, "v");
-  py::array_t<double> out_a(nq);
-  double* o = out_a.mutable_data();
-  Eigen::Quaterniond q0(q(6), q(3), q(4), q(5));
-  Mat3 R = R_.is_none() ? q0.toRotationMatrix() : Mat3(view(R_, 3, 3, "R_root").m());
-  Vec3 p = Vec3(q(0), q(1), q(2)) + R * Vec3(v(0), v(1), v(2)) * dt;
-  for (int i = 0; i < 3; ++i) o[i] = p[i];
-  Vec3 w = Vec3(v(3), v(4), v(5)) * dt;
+// out (nq,) may alias q.
+void integrate_ff_core(const double* q, Index nq, const double* v, double dt, const Mat3& R,
+                       double* o) {
+  Eigen::Quaterniond q0(q[6], q[3], q[4], q[5]);
+  Vec3 p = Vec3(q[0], q[1], q[2]) + R * Vec3(v[0], v[1], v[2]) * dt;
+  Vec3 w = Vec3(v[3], v[4], v[5]) * dt;
   const double th2 = w.squaredNorm(), th = std::sqrt(th2);
   double c, s;  // exp3 as a quaternion: (cos(th/2), sin(th/2)/th w)
   if (th < 1e-4) {
@@ -385,8 +410,23 @@ py::array_t<double> integrate_free_flyer(const py::handle& q_, const py::handle&
   Eigen::Quaterniond r = q0 * dq;
   const double n2 = r.squaredNorm();
   r.coeffs() *= (3.0 - n2) / 2.0;  // first-order normalisation
+  for (int i = 0; i < 3; ++i) o[i] = p[i];
   o[3] = r.x(), o[4] = r.y(), o[5] = r.z(), o[6] = r.w();
-  for (Index i = 7; i < nq; ++i) o[i] = q(i) + v(i - 1) * dt;
+  for (Index i = 7; i < nq; ++i) o[i] = q[i] + v[i - 1] * dt;
+}
+
+py::array_t<double> integrate_free_flyer(const py::handle& q_, const py::handle& v_, double dt,
+                                         const py::object& R_) {
+  if (!py::isinstance<py::array>(q_)) throw std::invalid_argument("q: not a numpy array");
+  const Index nq = py::reinterpret_borrow<py::array>(q_).shape(0), nv = nq - 1;
+  View q = view(q_, nq, 1, "q"), v = view(v_, nv, 1, "v");
+  Vec qc(nq), vc(nv);
+  for (Index i = 0; i < nq; ++i) qc[i] = q(i);
+  for (Index i = 0; i < nv; ++i) vc[i] = v(i);
+  Eigen::Quaterniond q0(qc[6], qc[3], qc[4], qc[5]);
+  Mat3 R = R_.is_none() ? q0.toRotationMatrix() : Mat3(view(R_, 3, 3, "R_root").m());
+  py::array_t<double> out_a(nq);
+  integrate_ff_core(qc.data(), nq, vc.data(), dt, R, out_a.mutable_data());
   return out_a;
 }
 
@@ -446,8 +486,12 @@ struct Viability {
     read_seq(q_, n, qa.data(), "q");
     read_seq(p_, n, pa.data(), "dq_prev");
     View L = view(lower_, n, 1, "lower"), U = view(upper_, n, 1, "upper");
+    return box_core(qa.data(), pa.data(), L, U);
+  }
+
+  bool box_core(const double* qv, const double* pv, const View& L, const View& U) const {
     for (Index j = 0; j < n; ++j) {
-      const double qj = qa[j], pj = pa[j], v = vm[j];
+      const double qj = qv[j], pj = pv[j], v = vm[j];
       double d = hi[j] - qj;
       const double hi_b = d >= far[j] ? INF : braking_rate(d, u, dt, gain);
       d = qj - lo[j];
@@ -565,8 +609,24 @@ struct StepQpKernel {
                       const py::object& h_) {
     View A = view(A_, m, n, "A"), r = view(r_, m, 1, "r"), lo = view(lower_, n, 1, "lower");
     View up = view(upper_, n, 1, "upper"), c = view(c_, n, 1, "c_dq");
+    const int got = shortcut_core(A, r, lo, up, c, G_, h_);
+    if (got == REFERENCE) return py::none();
+    if (got == REJECTED) return py::bool_(false);
+    py::array_t<double> x_out(n), res_out(m);
+    double* xo = x_out.mutable_data();
+    double* ro = res_out.mutable_data();
+    for (Index j = 0; j < n; ++j) xo[j] = xv[j];
+    for (Index i = 0; i < m; ++i) ro[i] = A.m().row(i).dot(xv) - r(i);
+    return py::make_tuple(x_out, res_out);
+  }
+
+  enum { ACCEPTED = 0, REJECTED = 1, REFERENCE = 2 };
+
+  // The decision of ``shortcut`` (x in xv when ACCEPTED); REFERENCE: non-finite inputs.
+  int shortcut_core(const View& A, const View& r, const View& lo, const View& up, const View& c,
+                    const py::object& G_, const py::object& h_) {
     if (!all_finite(A) || !all_finite(r) || !all_finite(c) || any_nan(lo) || any_nan(up))
-      return py::none();
+      return REFERENCE;
     const Index me = (Index)eq.size(), ns = (Index)soft.size();
     for (Index k = 0; k < me; ++k) Ae.row(k) = A.m().row(eq[k]);
     if (ns) {
@@ -577,7 +637,7 @@ struct StepQpKernel {
       g = c.m();
       for (Index k = 0; k < ns; ++k) g.noalias() -= As.row(k).transpose() * (q2[k] * r(soft[k]));
       llt_P.compute(P);
-      if (llt_P.info() != Eigen::Success) return py::bool_(false);
+      if (llt_P.info() != Eigen::Success) return REJECTED;
       x0 = llt_P.solve(-g);
       if (me) Y = llt_P.solve(Ae.transpose());
     } else {
@@ -586,37 +646,32 @@ struct StepQpKernel {
       for (Index j = 0; j < n; ++j) Y.row(j) /= w[j];
     }
     if (me) {
-      if (me > n) return py::bool_(false);
+      if (me > n) return REJECTED;
       K.noalias() = Ae * Y;
       for (Index k = 0; k < me; ++k) rhs[k] = r(eq[k]);
       rhs.noalias() -= Ae * x0;
       llt_K.compute(K);
-      if (llt_K.info() != Eigen::Success) return py::bool_(false);
+      if (llt_K.info() != Eigen::Success) return REJECTED;
       lam = llt_K.solve(rhs);
       for (Index k = 0; k < me; ++k)
-        if (!(std::fabs(lam[k]) < l1_eq[k])) return py::bool_(false);  // also NaN
+        if (!(std::fabs(lam[k]) < l1_eq[k])) return REJECTED;  // also NaN
       xv = x0;
       xv.noalias() += Y * lam;
     } else {
       xv = x0;
     }
     for (Index j = 0; j < n; ++j)
-      if (!(lo(j) <= xv[j] && xv[j] <= up(j))) return py::bool_(false);
+      if (!(lo(j) <= xv[j] && xv[j] <= up(j))) return REJECTED;
     for (size_t k = 0; k < bnd.size(); ++k)
-      if (std::fabs(A.m().row(bnd[k]).dot(xv) - r(bnd[k])) > beta_b[k]) return py::bool_(false);
+      if (std::fabs(A.m().row(bnd[k]).dot(xv) - r(bnd[k])) > beta_b[k]) return REJECTED;
     if (!G_.is_none()) {
-      if (!py::isinstance<py::array>(G_)) return py::none();
+      if (!py::isinstance<py::array>(G_)) return REFERENCE;
       const Index k = py::reinterpret_borrow<py::array>(G_).shape(0);
       View G = view(G_, k, n, "G"), h = view(h_, k, 1, "h");
       for (Index i = 0; i < k; ++i)
-        if (G.m().row(i).dot(xv) > h(i)) return py::bool_(false);
+        if (G.m().row(i).dot(xv) > h(i)) return REJECTED;
     }
-    py::array_t<double> x_out(n), res_out(m);
-    double* xo = x_out.mutable_data();
-    double* ro = res_out.mutable_data();
-    for (Index j = 0; j < n; ++j) xo[j] = xv[j];
-    for (Index i = 0; i < m; ++i) ro[i] = A.m().row(i).dot(xv) - r(i);
-    return py::make_tuple(x_out, res_out);
+    return ACCEPTED;
   }
 
   // _check: (dq on the box, A dq - r) if the answer x = [dq; s+; s-] (solver order) passes,
@@ -987,6 +1042,375 @@ struct StepQpKernel {
   }
 };
 
+
+// ---- The planner's whole step (uamqp/core/planner.py, _Loop.step; compiled_loop) ----------
+// One Euler step composed from the pieces above, exactly as the planner composes them in
+// Python: State (after Pinocchio's calls, made by the caller), the task command
+// v_task = S (v_d + K (p_d - p)), the method's step (MethodStep: gj / egj's rows and min-norm
+// solve; the QP's rows, viable box, KKT shortcut and, past it, the Python StepQp.solve), the
+// rate check (uamqp/core/result.py RateCheck), Rates, the integration and X + X' dt (Eq. 33).
+// A step that is not plainly taken (singular, non-finite, not viable, failed, a rate past its
+// limit, a state that is not finite after it) writes nothing: the planner's Python route then
+// takes that step and words its status.
+
+// What a method's step gives the loop.
+struct StepOut {
+  Vec dq, base;
+  double track = 0, torque = 0, cond = 0, build_s = 0, solve_s = 0, source = 0, iters = 0;
+  PyObject* status = nullptr;  // a StepStatus value (str), borrowed from the step
+};
+
+struct MethodStep {
+  std::shared_ptr<State> st;
+  py::object rows_obj;
+  Rows* rows = nullptr;
+  Index n = 0;
+  std::vector<double> inv;  // 1 / dq_max per joint (0: no limit)
+  double rate_tol = 0;
+
+  MethodStep(std::shared_ptr<State> s, py::object rows_, std::vector<double> inv_, double tol)
+      : st(std::move(s)), rows_obj(std::move(rows_)), inv(std::move(inv_)), rate_tol(tol) {
+    rows = rows_obj.cast<Rows*>();
+    if (rows->st != st) throw std::invalid_argument("MethodStep: the rows of another state");
+    n = st->nv - st->nb;
+    if ((Index)inv.size() != n) throw std::invalid_argument("MethodStep: one limit per joint");
+  }
+  virtual ~MethodStep() = default;
+
+  // Step from v_task, X (13,), R_B and q (nq,); false: not plainly taken (nothing committed).
+  virtual bool solve(const Vec& vt, const double* xs, const Mat3& RB, const double* q,
+                     StepOut& out) = 0;
+  virtual void commit(const Vec& dq) { (void)dq; }
+
+  // RateCheck.mark: finite rates within 1 + tol of every limit.
+  bool rates_ok(const Vec& dq) const {
+    double ratio = 0.0;
+    for (Index i = 0; i < n; ++i) {
+      if (!std::isfinite(dq[i])) return false;
+      ratio = std::max(ratio, std::fabs(dq[i]) * inv[(size_t)i]);
+    }
+    return ratio <= 1.0 + rate_tol;
+  }
+
+  // The task rows' residual norms (row_residuals): EE rows, then the torque rows (NaN: none).
+  void norms(const Vec& res, StepOut& out) const {
+    const Index ne = rows->n_ee, nt = res.size() - ne;
+    out.track = res.head(ne).norm();
+    out.torque = nt ? res.tail(nt).norm() : std::numeric_limits<double>::quiet_NaN();
+  }
+};
+
+// gj / egj (ExactMethod.solve with the compiled rows).
+struct ExactStep : MethodStep {
+  bool use_tau;
+  double singular;
+  py::object solved;
+
+  ExactStep(std::shared_ptr<State> s, py::object rows_, bool use_tau_, double singular_,
+            std::vector<double> inv_, double tol, py::object solved_)
+      : MethodStep(std::move(s), std::move(rows_), std::move(inv_), tol), use_tau(use_tau_),
+        singular(singular_), solved(std::move(solved_)) {
+    if ((use_tau ? rows->m : rows->n_ee) > n)
+      throw std::invalid_argument("ExactStep: more rows than arm DOF");
+  }
+
+  bool solve(const Vec& vt, const double* xs, const Mat3& RB, const double* q,
+             StepOut& out) override {
+    (void)q;
+    auto t0 = std::chrono::steady_clock::now();
+    rows->build_core(xs, 1, RB);
+    const double cond = rows->exact_core(vt, Vec3(xs[10], xs[11], xs[12]), use_tau);
+    auto t1 = std::chrono::steady_clock::now();
+    if (!(cond <= singular)) return false;
+    norms(rows->res, out);
+    if (!std::isfinite(out.track + (use_tau ? out.torque : 0.0))) return false;
+    if (!rates_ok(rows->dq)) return false;
+    out.dq = rows->dq, out.base = rows->base, out.cond = cond, out.build_s = 0.0;
+    out.solve_s = std::chrono::duration<double>(t1 - t0).count();
+    out.source = out.iters = std::numeric_limits<double>::quiet_NaN();
+    out.status = solved.ptr();
+    return true;
+  }
+};
+
+// The QP step without limit objects or a posture term (QpMethod.solve): the rows and their
+// rhs (Eqs. 26, 34), the viable box, the KKT shortcut, and past a declined shortcut the
+// Python StepQp.solve_declined (``qp_solve(A, r, lower, upper)`` -> QpAnswer: its backends,
+// hierarchy, polish and fallback as they are; StepQp.solve when the shortcut is off); then
+// the base rate and residuals.
+struct QpStep : MethodStep {
+  py::object via_obj, qpk_obj, qp_solve, optimal;
+  Viability* via;
+  StepQpKernel* qpk;
+  std::vector<Index> sel, arm_iq;
+  bool all_rows, use_shortcut;
+  std::vector<PyObject*> usable;  // the usable StepStatus values (borrowed, held by usable_)
+  py::list usable_;
+  py::array_t<double> A_arr, r_arr, lo_arr, up_arr, c_arr;
+  View A_use, r_use, lo, up, c0, dq_prev;
+  Vec rhs, theta, res, dqv;
+  Index ms;
+
+  QpStep(std::shared_ptr<State> s, py::object rows_, py::object via_, py::object qpk_,
+         std::vector<Index> sel_, std::vector<Index> arm_iq_, const py::handle& dq_prev_,
+         std::vector<double> inv_, double tol, bool use_shortcut_, py::object qp_solve_,
+         py::object optimal_, py::list usable_values)
+      : MethodStep(std::move(s), std::move(rows_), std::move(inv_), tol), via_obj(std::move(via_)),
+        qpk_obj(std::move(qpk_)), qp_solve(std::move(qp_solve_)), optimal(std::move(optimal_)),
+        sel(std::move(sel_)), arm_iq(std::move(arm_iq_)), use_shortcut(use_shortcut_),
+        usable_(std::move(usable_values)) {
+    via = via_obj.cast<Viability*>();
+    qpk = qpk_obj.cast<StepQpKernel*>();
+    ms = (Index)sel.size();
+    if (via->n != n || qpk->n != n || qpk->m != ms || (Index)arm_iq.size() != n)
+      throw std::invalid_argument("QpStep: sizes of the box, the QP and the rows differ");
+    for (Index i : sel)
+      if (i < 0 || i >= rows->m) throw std::invalid_argument("QpStep: a row outside the task's");
+    all_rows = ms == rows->m;
+    for (Index i = 0; all_rows && i < ms; ++i) all_rows = sel[(size_t)i] == i;
+    for (auto h : usable_) usable.push_back(h.ptr());
+    A_arr = py::array_t<double>({ms, n}), r_arr = py::array_t<double>(ms);
+    lo_arr = py::array_t<double>(n), up_arr = py::array_t<double>(n), c_arr = py::array_t<double>(n);
+    A_use = view(A_arr, ms, n, "A"), r_use = view(r_arr, ms, 1, "r");
+    lo = view(lo_arr, n, 1, "lower"), up = view(up_arr, n, 1, "upper"), c0 = view(c_arr, n, 1, "c");
+    for (Index j = 0; j < n; ++j) c0(j) = 0.0;
+    dq_prev = view(dq_prev_, n, 1, "dq_prev");
+    rhs.resize(rows->m), theta.resize(n), res.resize(rows->m), dqv.resize(n);
+  }
+
+  bool solve(const Vec& vt, const double* xs, const Mat3& RB, const double* q,
+             StepOut& out) override {
+    auto t0 = std::chrono::steady_clock::now();
+    rows->build_core(xs, 1, RB);
+    auto c = rows->P.m().col(n);
+    const Index ne = rows->n_ee, nt = rows->n_tau;
+    rhs.head(ne) = vt - c.head(ne);  // Eq. 26
+    if (nt) rhs.tail(nt) = rows->R_sel.m() * Vec3(xs[10], xs[11], xs[12]) - c.tail(nt);  // Eq. 34
+    auto A = rows->A.m();
+    double sum = 0.0;
+    for (Index i = 0; i < ms; ++i) {
+      const Index k = sel[(size_t)i];
+      for (Index j = 0; j < n; ++j) sum += (A_use(i, j) = A(k, j));
+      sum += (r_use(i) = rhs[k]);
+    }
+    if (!std::isfinite(sum)) return false;  // the reference words it
+    double pv[64];
+    std::vector<double> pbig;
+    double* p = pv;
+    if (n > 64) pbig.resize(n), p = pbig.data();
+    for (Index j = 0; j < n; ++j) theta[j] = q[arm_iq[(size_t)j]], p[j] = dq_prev(j);
+    if (!via->box_core(theta.data(), p, lo, up)) return false;
+    auto t1 = std::chrono::steady_clock::now();
+    py::object ans;  // the Python answer past a declined shortcut
+    if (use_shortcut) {
+      const int got = qpk->shortcut_core(A_use, r_use, lo, up, c0, py::none(), py::none());
+      if (got == StepQpKernel::REFERENCE) return false;
+      if (got == StepQpKernel::ACCEPTED) {
+        dqv = qpk->xv;
+        out.status = optimal.ptr();
+        out.source = 0.0;  // SHORTCUT
+        out.iters = std::numeric_limits<double>::quiet_NaN();
+      }
+      if (got == StepQpKernel::REJECTED) ans = qp_solve(A_arr, r_arr, lo_arr, up_arr);
+    } else {
+      ans = qp_solve(A_arr, r_arr, lo_arr, up_arr);
+    }
+    // the solve's time: the shortcut and, past it, the Python solve (StepQp.solve's measure)
+    out.solve_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    if (ans) {
+      py::object dq_o = ans.attr("dq");
+      if (dq_o.is_none()) return false;
+      py::object status_v = ans.attr("status").attr("value");
+      PyObject* sv = nullptr;
+      for (PyObject* u : usable)
+        if (PyObject_RichCompareBool(status_v.ptr(), u, Py_EQ) == 1) sv = u;
+      if (!sv) return false;
+      using Arr = py::array_t<double, py::array::c_style | py::array::forcecast>;
+      auto d = dq_o.cast<Arr>();
+      if (d.ndim() != 1 || d.shape(0) != n) throw std::invalid_argument("QpStep: the answer's dq is not (n,)");
+      for (Index j = 0; j < n; ++j) dqv[j] = d.data()[j];
+      out.status = sv;
+      const double src = ans.attr("source").cast<double>();
+      out.source = src >= 0 ? src : std::numeric_limits<double>::quiet_NaN();
+      out.iters = ans.attr("iterations").cast<double>();
+      if (all_rows) {
+        auto rr = ans.attr("residual").cast<Arr>();
+        if (rr.ndim() != 1 || rr.shape(0) != ms) throw std::invalid_argument("QpStep: the answer's residual is not (m,)");
+        for (Index i = 0; i < ms; ++i) res[i] = rr.data()[i];
+      }
+    }
+    if (!ans || !all_rows) {  // the shortcut's residual A x - r, row by row as the kernel's
+      if (all_rows) {
+        for (Index i = 0; i < ms; ++i) res[i] = A_use.m().row(i).dot(dqv) - r_use(i);
+      } else {
+        res.noalias() = A * dqv;
+        res -= rhs;
+      }
+    }
+    norms(res, out);
+    if (!rates_ok(dqv)) return false;
+    auto w = rows->W.m();
+    out.base = w.col(n);
+    out.base.noalias() -= w.leftCols(n) * dqv;  // v_b = v_free - X dq (Eqs. 23-24)
+    out.dq = dqv;
+    out.cond = std::numeric_limits<double>::quiet_NaN();
+    out.build_s = std::chrono::duration<double>(t1 - t0).count();
+    return true;
+  }
+
+  void commit(const Vec& dq) override {
+    for (Index j = 0; j < n; ++j) dq_prev(j) = dq[j];
+  }
+};
+
+struct PlanLoop {
+  std::shared_ptr<State> st;
+  std::shared_ptr<MethodStep> step;
+  py::object rates_obj;
+  Rates* rates;
+  bool ff, use_R_root;
+  double dt, gain;
+  std::vector<Index> pos;
+  View R_B, r_B, ee;
+  Index nq, nv, nb, n;
+  py::array_t<double> q_next, x_next;
+  Vec qc, qn, v, vt;
+  StepOut out;
+
+  PlanLoop(std::shared_ptr<State> s, std::shared_ptr<MethodStep> step_, py::object rates_,
+           double dt_, double gain_, std::vector<Index> pos_, bool use_R_root_,
+           const py::handle& R_B_, const py::handle& r_B_, const py::handle& ee_, Index nq_)
+      : st(std::move(s)), step(std::move(step_)), rates_obj(std::move(rates_)),
+        use_R_root(use_R_root_), dt(dt_), gain(gain_), pos(std::move(pos_)) {
+    rates = rates_obj.cast<Rates*>();
+    if (step->st != st || rates->st != st)
+      throw std::invalid_argument("PlanLoop: the step and rates of another state");
+    ff = st->ff, nv = st->nv, nb = st->nb, n = nv - nb, nq = nq_;
+    if (nq != (ff ? nv + 1 : nv)) throw std::invalid_argument("PlanLoop: nq is not the state's");
+    if ((Index)pos.size() != step->rows->n_ee) throw std::invalid_argument("PlanLoop: pos != n_ee rows");
+    for (Index i : pos)
+      if (i < 0 || i >= 3) throw std::invalid_argument("PlanLoop: a position row outside 0..2");
+    R_B = view(R_B_, 3, 3, "R_B"), r_B = view(r_B_, 3, 1, "r_B"), ee = view(ee_, 3, 1, "ee");
+    q_next = py::array_t<double>(nq), x_next = py::array_t<double>(13);
+    qc.resize(nq), qn.resize(nq), v.resize(nv), vt.resize((Index)pos.size());
+  }
+
+  struct Record {
+    View q, h, ee, des, dtheta, source, iters;
+    PyObject** status;
+  };
+
+  // Step k from (q, X) and the sample (p_d, v_d): q_next / x_next and the record written;
+  // false if the step is not plainly taken (nothing written).
+  bool step_core(Index k, const View& q, const View& x, const View* ju, const double* pd,
+                 const double* vd, Record& rec) {
+    st->update_core(ju);
+    Vec3 e(ee(0), ee(1), ee(2));
+    for (size_t i = 0; i < pos.size(); ++i) {
+      const Index j = pos[i];
+      vt[(Index)i] = gain != 0.0 ? vd[j] + gain * (pd[j] - e[j]) : vd[j];
+    }
+    double xs[13];
+    for (int i = 0; i < 13; ++i) xs[i] = x(i);
+    for (Index i = 0; i < nq; ++i) qc[i] = q(i);
+    const Mat3 RB = R_B.m();
+    if (!step->solve(vt, xs, RB, qc.data(), out)) return false;
+    v.head(nb) = out.base;
+    v.tail(n) = out.dq;
+    double r[23];
+    rates->rates_core(v, xs, xs + 6, Vec3::Zero(), RB, Vec3(r_B(0), r_B(1), r_B(2)), e, r);
+    if (ff) {
+      Mat3 Rr = use_R_root ? Mat3(st->R_u.m())
+                           : Eigen::Quaterniond(qc[6], qc[3], qc[4], qc[5]).toRotationMatrix();
+      integrate_ff_core(qc.data(), nq, v.data(), dt, Rr, qn.data());
+    } else {
+      for (Index i = 0; i < nq; ++i) qn[i] = qc[i] + v[i] * dt;
+    }
+    double xn[13];
+    for (int i = 0; i < 10; ++i) xn[i] = r[i] * dt + xs[i];
+    for (int i = 0; i < 3; ++i) xn[10 + i] = r[10 + i] * dt + r[13 + i];  // Eq. 33
+    double fin = qn.squaredNorm();
+    for (int i = 0; i < 13; ++i) fin += xn[i] * xn[i];
+    if (!std::isfinite(fin)) return false;
+    step->commit(out.dq);
+    for (Index i = 0; i < nq; ++i) rec.q(k, i) = qc[i];
+    for (int i = 0; i < 6; ++i) rec.h(k, i) = xs[i];
+    for (int i = 0; i < 3; ++i) rec.ee(k, i) = e[i], rec.des(k, i) = pd[i];
+    for (Index i = 0; i < n; ++i) rec.dtheta(k, i) = out.dq[i];
+    rec.source(k) = out.source, rec.iters(k) = out.iters;
+    PyObject* old = rec.status[k];
+    Py_INCREF(out.status);
+    rec.status[k] = out.status;
+    Py_XDECREF(old);
+    double* qd = q_next.mutable_data();
+    double* xd = x_next.mutable_data();
+    for (Index i = 0; i < nq; ++i) qd[i] = qn[i];
+    for (int i = 0; i < 13; ++i) xd[i] = xn[i];
+    return true;
+  }
+
+  static double seconds(std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(t.time_since_epoch()).count();
+  }
+
+  static PyObject** object_column(const py::handle& a, Index K) {
+    PyObject* o = a.ptr();
+    if (!py::detail::npy_api::get().PyArray_Check_(o)) throw std::invalid_argument("rec status: not a numpy array");
+    auto* ap = py::detail::array_proxy(o);
+    auto* d = py::detail::array_descriptor_proxy(ap->descr);
+    if (d->type_num != 17 /* NPY_OBJECT */ || ap->nd != 1 || ap->dimensions[0] != K ||
+        ap->strides[0] != (Py_intptr_t)sizeof(PyObject*))
+      throw std::invalid_argument("rec status: a contiguous (K,) object array");
+    return reinterpret_cast<PyObject**>(ap->data);
+  }
+
+  // Steps k0, k0 + 1, ... < k_end from (q, X) while each is plainly taken, as the planner's
+  // loop runs them, recorded into the plan's arrays rec = (q, h, ee, ee_des, dtheta, status,
+  // qp_source, qp_iterations): kin(q) makes Pinocchio's calls (RobotState.compute_kinematics),
+  // jac() gives J_u on a base that is not a free flyer; samples (K, 9): (p_d, v_d, a_d) per
+  // step; each step's (tracking, torque, cond, build s, solve s) appended to ``steps``, its
+  // loop time (s, from its start to the next's) into ``loop_time``; progress(k / n_steps)
+  // every ``report`` steps (None: never). t0: step k0's start on perf_counter's clock
+  // (CLOCK_MONOTONIC, as steady_clock here). Returns (the first step not taken, its start
+  // time): k_end when every step ran (then the time the run ended).
+  py::tuple run(Index k0, Index k_end, const py::handle& q0, const py::handle& x0,
+                const py::handle& samples, py::tuple rec_, py::list steps, py::list loop_time,
+                const py::object& kin, const py::object& jac, const py::object& progress,
+                Index report, Index n_steps, double t0) {
+    if (rec_.size() != 8) throw std::invalid_argument("PlanLoop.run: rec has 8 arrays");
+    if (!py::isinstance<py::array>(rec_[0])) throw std::invalid_argument("rec q: not a numpy array");
+    const Index K = py::reinterpret_borrow<py::array>(rec_[0]).shape(0);
+    Record rec{view(rec_[0], K, nq, "rec q"), view(rec_[1], K, 6, "rec h"),
+               view(rec_[2], K, 3, "rec ee"), view(rec_[3], K, 3, "rec ee_des"),
+               view(rec_[4], K, n, "rec dtheta"), view(rec_[6], K, 1, "rec qp_source"),
+               view(rec_[7], K, 1, "rec qp_iterations"), object_column(rec_[5], K)};
+    if (k0 < 0 || k_end > K || k0 > k_end) throw std::invalid_argument("PlanLoop.run: steps outside the record");
+    if (report < 1) throw std::invalid_argument("PlanLoop.run: report < 1");
+    if ((Index)py::len(loop_time) < K) throw std::invalid_argument("PlanLoop.run: loop_time shorter than the record");
+    View S = view(samples, K, 9, "samples");
+    py::object q = py::reinterpret_borrow<py::object>(q0), x = py::reinterpret_borrow<py::object>(x0);
+    const double denom = (double)std::max<Index>(n_steps, 1);
+    double t_prev = t0;
+    for (Index k = k0; k < k_end; ++k) {
+      const double t_start = k > k0 ? seconds(std::chrono::steady_clock::now()) : t0;
+      if (k > k0) loop_time[(size_t)(k - 1)] = t_start - t_prev;
+      t_prev = t_start;
+      kin(q);
+      View qv = view(q, nq, 1, "q"), xv = view(x, 13, 1, "x");
+      View ju;
+      if (!ff) ju = view(jac(), 6, nv, "J_u");
+      double pd[3] = {S(k, 0), S(k, 1), S(k, 2)}, vd[3] = {S(k, 3), S(k, 4), S(k, 5)};
+      if (!step_core(k, qv, xv, ff ? nullptr : &ju, pd, vd, rec)) return py::make_tuple(k, t_start);
+      steps.append(py::make_tuple(out.track, out.torque, out.cond, out.build_s, out.solve_s));
+      q = q_next, x = x_next;
+      if (!progress.is_none() && k % report == 0) progress((double)k / denom);
+    }
+    const double t_end = seconds(std::chrono::steady_clock::now());
+    if (k_end > k0) loop_time[(size_t)(k_end - 1)] = t_end - t_prev;
+    return py::make_tuple(k_end, t_end);
+  }
+};
+
 }  // namespace
 
 PYBIND11_MODULE(step_kernel, mod) {
@@ -1023,6 +1447,20 @@ PYBIND11_MODULE(step_kernel, mod) {
       .def("polish_x", &StepQpKernel::polish_x)
       .def("polish_dq", &StepQpKernel::polish_dq)
       .def("certify", &StepQpKernel::certify);
+  py::class_<MethodStep, std::shared_ptr<MethodStep>>(mod, "MethodStep");
+  py::class_<ExactStep, MethodStep, std::shared_ptr<ExactStep>>(mod, "ExactStep")
+      .def(py::init<std::shared_ptr<State>, py::object, bool, double, std::vector<double>, double,
+                    py::object>());
+  py::class_<QpStep, MethodStep, std::shared_ptr<QpStep>>(mod, "QpStep")
+      .def(py::init<std::shared_ptr<State>, py::object, py::object, py::object, std::vector<Index>,
+                    std::vector<Index>, py::handle, std::vector<double>, double, bool, py::object,
+                    py::object, py::list>());
+  py::class_<PlanLoop>(mod, "PlanLoop")
+      .def(py::init<std::shared_ptr<State>, std::shared_ptr<MethodStep>, py::object, double, double,
+                    std::vector<Index>, bool, py::handle, py::handle, py::handle, Index>())
+      .def("run", &PlanLoop::run)
+      .def_readonly("q_next", &PlanLoop::q_next)
+      .def_readonly("x_next", &PlanLoop::x_next);
   mod.def("integrate_free_flyer", &integrate_free_flyer, py::arg("q"), py::arg("v"), py::arg("dt"),
           py::arg("R_root") = py::none());
 }

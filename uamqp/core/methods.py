@@ -30,7 +30,8 @@ from typing import Any
 import numpy as np
 from scipy.linalg import lapack
 
-from uamqp.core.result import RateCheck, StepResult, StepStatus
+from uamqp import kernel
+from uamqp.core.result import RATE_TOLERANCE, RateCheck, StepResult, StepStatus
 from uamqp.core.rows import CoreRows, RowBuilder
 from uamqp.core.tasks import TaskSpec
 from uamqp.errors import ParameterError
@@ -98,6 +99,12 @@ class IkMethod(ABC):
     def commit(self, dq: np.ndarray) -> None:  # noqa: B027 - optional hook
         """Told the arm rates actually applied over the step just taken."""
 
+    def compiled_step(self, state: RobotState):
+        """This method's step on ``state`` as a ``kernel.COMPILED.MethodStep`` for the
+        planner's compiled whole step, or None (the default: the planner calls :meth:`solve`
+        step by step)."""
+        return None
+
     def set_ee_force(self, F_N: np.ndarray | None) -> None:  # noqa: B027 - optional hook
         """Told the load's force on the EE over the coming step, N, world (Eqs. 35-36; the
         open-loop planner calls it after a grasp)."""
@@ -130,6 +137,24 @@ class ExactMethod(IkMethod):
             self._builder, self._state_id = RowBuilder(state, self.task), id(state)
             self._views(self._builder.rows)
         return self._builder.build(state, h)
+
+    def compiled_step(self, state: RobotState):
+        """This method's step on ``state`` for the planner's compiled whole step
+        (``kernel.COMPILED.ExactStep``: the compiled rows and min-norm solve this method's
+        :meth:`solve` uses), or None when the numpy reference runs, the method has more
+        equality rows than the arm has DOF, or :meth:`solve` is not this class's own (a
+        subclass's such as ``trolley``, or one replaced on the instance)."""
+        if getattr(self.solve, "__func__", None) is not ExactMethod.solve:
+            return None
+        if self._builder is None or self._state_id != id(state):
+            self._rows(state, np.zeros(6))
+        rows = self._builder.kernel
+        if rows is None or self.n_rows > self.n:
+            return None
+        return kernel.COMPILED.ExactStep(
+            state.kernel_state, rows, self.uses_torque_rows,
+            float(self.options.singular_condition), self.rate_check.inverse_limits,
+            RATE_TOLERANCE, StepStatus.SOLVED.value)
 
     def _views(self, rows: CoreRows) -> None:
         """Workspaces of the solve and views into the builder's (persistent) rows."""

@@ -86,6 +86,14 @@ class MomentumModel:
         self.payload = payload
         self._compiled, self._compiled_for = None, None  # the kernel of one state's rates
 
+    def compiled_rates(self, state: RobotState):
+        """The compiled rates of ``state`` (``kernel.COMPILED.Rates``) without a payload, or
+        None (numpy reference, or a load whose force the kernel's whole step does not take):
+        for the planner's compiled whole step."""
+        if state.kernel_state is None or self.payload is not None:
+            return None
+        return self._kernel_for(state)
+
     def _kernel_for(self, state: RobotState):
         """The compiled rates of ``state`` (:mod:`uamqp.kernel`), built once per state."""
         if self._compiled_for is not state.kernel_state:

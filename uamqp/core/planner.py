@@ -104,7 +104,9 @@ class Plan:
             shortcut answered; Heun: the later source of its two solves, their summed
             iterations).
         steps_completed, final_status, reason, ik_time_s: the steps done; ``completed`` or
-            the status that stopped the run; why it stopped (else ""); the IK's time, s.
+            the status that stopped the run; why it stopped (else ""); the IK loop's wall
+            time, s (the sum of ``loop_time_s``; its set-up, such as the compiled step's
+            vectorised sampling of the whole path, is not in it).
     """
 
     t: np.ndarray
@@ -300,13 +302,17 @@ def plan_open_loop(method: IkMethod, robot: RobotModel, trajectory: Trajectory3,
                         options: PlanOptions | None = None,
                         hover: HoverPidParams | None = None, payload: Payload | None = None,
                         base0: np.ndarray | None = None,
-                        progress: Callable[[float], None] | None = None) -> Plan:
+                        progress: Callable[[float], None] | None = None,
+                        fast_path: bool = True) -> Plan:
     """Run ``method`` over ``trajectory`` on its internal momentum model (module docstring).
 
     Args:
         theta0: (n,) initial arm coordinates; base0: base pose (see
             :meth:`RobotModel.base_configuration`); hover: gains (Table 2 by default);
         payload: the load (its force from the grasp on); progress: called with a fraction.
+        fast_path: let the compiled kernel take each whole Euler step where it can
+            (:func:`compiled_loop`); False keeps the step-by-step route, the reference that
+            tests/test_fast_path.py pins it to.
 
     Stops at the first step whose status is not usable, or whose state is not finite
     (``failed``), with ``final_status`` and ``reason`` naming why.
@@ -321,38 +327,15 @@ def plan_open_loop(method: IkMethod, robot: RobotModel, trajectory: Trajectory3,
     model = MomentumModel(robot, hover or HoverPidParams(), payload,
                               z_ref_m=float(state.r_B[2]), R_ref=state.R_B)
     command = TaskCommand(task, trajectory, opts.ee_feedback_gain_per_s, state.R_e)
-    loop = _Loop(method, robot, state, model, command, dt, opts.integrator == "heun")
     K = n_steps + 1
     rec = _Record(K, robot.nq, robot.n)
+    loop = _Loop(method, robot, state, model, command, dt, opts.integrator == "heun")
+    if fast_path:
+        loop.fast = compiled_loop(method, state, model, command, opts)
     x = np.zeros(STATE_SIZE)  # X = (h, integ, K_target) (module docstring)
     x[K_TARGET] = state.arm_gravity_moment * dt  # at rest: K_arm,-1 = 0 (Eq. 33)
-    final, reason, completed = "completed", "", 0
-    report = max(1, n_steps // 50)
     method.reset()
-    loop_time = rec.loop_time
-    clock = time.perf_counter
-    t_start = t_prev = clock()
-    for k in range(K):
-        t_now = clock()
-        if k:
-            loop_time[k - 1] = t_now - t_prev
-        t_prev = t_now
-        out = loop.step(k, q, x, rec, k == n_steps)
-        if isinstance(out, str):  # the step could not be used
-            final, reason = out, loop.reason
-            break
-        if out is None:  # last sample recorded
-            completed = K
-            break
-        q, x = out
-        completed = k + 1
-        if progress is not None and k % report == 0:
-            progress(k / max(n_steps, 1))
-    t_end = clock()
-    loop_time[min(completed, K - 1)] = t_end - t_prev
-    ik_time = t_end - t_start
-    if progress is not None:
-        progress(1.0)
+    final, reason, completed, ik_time = _drive(loop, rec, q, x, n_steps, progress)
     for k in range(completed if completed == K else completed + 1):
         rec.theta[k] = robot.arm_coordinates(rec.q[k])
     track, torque, cond, build, solve, loop = rec.columns()
@@ -365,14 +348,109 @@ def plan_open_loop(method: IkMethod, robot: RobotModel, trajectory: Trajectory3,
                 ik_time_s=ik_time)
 
 
+def _drive(loop: _Loop, rec: _Record, q: np.ndarray, x: np.ndarray, n_steps: int,
+           progress: Callable[[float], None] | None) -> tuple[str, str, int, float]:
+    """Steps 0..n_steps of ``loop`` from (q, X), the compiled whole step (``loop.fast``) taking
+    every run of steps it can and the Python route the others (a step the kernel declined,
+    the last one). Each step's loop time runs from its start to the next's (the last one's
+    to the end). Returns (final status, reason, steps completed, wall time s)."""
+    K = n_steps + 1
+    final, reason, completed = "completed", "", 0
+    report = max(1, n_steps // 50)
+    loop_time = rec.loop_time
+    clock = time.perf_counter
+    fast, declined, samples = loop.fast, -1, None
+    if fast is not None:  # the whole path at once, vectorised: set-up, before the loop
+        samples = command_samples(loop.command.trajectory, loop.dt, K)
+        kin, jac = loop.state.compute_kinematics, loop.state.uav_joint_jacobian
+        arrays = (rec.q, rec.h, rec.ee, rec.des, rec.dtheta, rec.status, rec.qp_source,
+                  rec.qp_iter)
+    t_start = t_k = clock()  # t_k: the start of step k
+    k = 0
+    while k < K:
+        if fast is not None and k < n_steps and k != declined:
+            k_next, t_k = fast.run(k, n_steps, q, x, samples, arrays, rec.steps, loop_time,
+                                   kin, jac, progress, report, n_steps, t_k)
+            if k_next > k:  # the method told the last rate applied (QP: dq_prev)
+                loop.method.commit(rec.dtheta[k_next - 1])
+                q, x = fast.q_next, fast.x_next
+                completed = k_next
+            k = declined = k_next  # the Python route takes step k_next
+            continue
+        out = loop.step(k, q, x, rec, k == n_steps)
+        if isinstance(out, str):  # the step could not be used
+            final, reason = out, loop.reason
+            break
+        if out is None:  # last sample recorded
+            completed = K
+            break
+        q, x = out
+        completed = k + 1
+        if progress is not None and k % report == 0:
+            progress(k / max(n_steps, 1))
+        t_now = clock()
+        loop_time[k] = t_now - t_k
+        t_k = t_now
+        k += 1
+    t_end = clock()
+    loop_time[min(completed, K - 1)] = t_end - t_k
+    if progress is not None:
+        progress(1.0)
+    return final, reason, completed, t_end - t_start
+
+
+def command_samples(trajectory: Trajectory3, dt: float, K: int) -> np.ndarray:
+    """(K, 9): (p_d, v_d, a_d) of ``trajectory`` at t = k dt, k = 0..K-1, through its
+    ``sample_many`` where it has one (vectorised; equal to ``sample`` to rounding), else
+    ``sample`` per step."""
+    t = dt * np.arange(K)
+    many = getattr(trajectory, "sample_many", None)
+    if many is not None:
+        P, V, A = many(t)
+        return np.ascontiguousarray(np.hstack((P, V, A)), dtype=float)
+    out = np.empty((K, 9))
+    for k, tk in enumerate(t.tolist()):
+        s = trajectory.sample(tk)
+        out[k, :3], out[k, 3:6], out[k, 6:] = s.p, s.v, s.a
+    return out
+
+
 # the planner's model state X = (h (6), hover integrators (4), K_arm target (3)); its rate is
 # the first STATE_SIZE entries of a MomentumModel.rates_into buffer (same layout)
 STATE_SIZE = 13
 H, INTEG, K_TARGET = slice(0, 6), slice(6, 10), slice(10, 13)
 
 
+def compiled_loop(method: IkMethod, state: RobotState, model: MomentumModel,
+                  command: TaskCommand, options: PlanOptions):
+    """The compiled whole Euler step (``kernel.COMPILED.PlanLoop``, src/kernel/step_kernel.cpp)
+    of ``method`` bound to this run's state and model, or None where it does not apply: the
+    numpy reference, a method without a compiled step (``method.compiled_step``: gj and egj,
+    and the QPs without limit objects or a posture term), Heun, a payload, orientation rows,
+    or a joint whose q is not additive. It composes the same compiled pieces the
+    step-by-step route calls (State, the method's rows and solve, the rate check, Rates, the
+    integrator, Eq. 33), Pinocchio's calls made in Python (``state.compute_kinematics``) and,
+    for a QP past a rejected KKT shortcut, the method's own ``StepQp.solve``: one kernel call
+    per run of steps instead of some twenty Python calls per step. A step it does not
+    plainly take it leaves to the step-by-step route."""
+    robot = state.robot
+    if (kernel.COMPILED is None or options.integrator != "euler" or command.task.orientation
+            or not ConfigurationIntegrator(robot).additive):
+        return None
+    step, rates = method.compiled_step(state), model.compiled_rates(state)
+    if step is None or rates is None:
+        return None
+    data = state.data
+    return kernel.COMPILED.PlanLoop(
+        state.kernel_state, step, rates, float(options.dt_s), command.gain,
+        [int(i) for i in command.pos], state.R_root is not None,
+        data.oMf[robot.uav_frame].rotation, data.oMf[robot.uav_frame].translation,
+        data.oMf[robot.ee_frame].translation, robot.nq)
+
+
 class _Loop:
-    """One step of the open-loop IK (Euler or Heun); every workspace built once."""
+    """One step of the open-loop IK (Euler or Heun); every workspace built once. ``fast``:
+    the compiled whole step (:func:`compiled_loop`), tried first, or None."""
 
     def __init__(self, method: IkMethod, robot: RobotModel, state: RobotState,
                  model: MomentumModel, command: TaskCommand, dt: float, heun: bool) -> None:
@@ -384,6 +462,7 @@ class _Loop:
         self._v, self._v1 = np.zeros(robot.nv), np.zeros(robot.nv)
         self._rates, self._rates1 = np.zeros(RATE_SIZE), np.zeros(RATE_SIZE)
         self._nb = nb
+        self.fast = None
 
     def _stage(self, t: float, q: np.ndarray, x: np.ndarray, v: np.ndarray,
                rates: np.ndarray) -> tuple[StepResult, np.ndarray, bool]:

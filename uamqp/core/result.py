@@ -97,13 +97,14 @@ class RateCheck:
         lim = [float(x) for x in np.asarray(dq_max, dtype=float).ravel()]
         self.names = [str(x) for x in names]
         self.dq_max = lim
-        self._inv = [1.0 / x if (math.isfinite(x) and x > 0) else 0.0 for x in lim]
-        self._limited = any(self._inv)
+        self.inverse_limits = [1.0 / x if (math.isfinite(x) and x > 0) else 0.0 for x in lim]
+        """1 / dq_max_i per joint, 0 for a joint without a limit (the compiled step's copy)."""
+        self._limited = any(self.inverse_limits)
 
     def ratio(self, dq: list[float]) -> tuple[float, int]:
         """(max_i |dq_i| / dq_max_i, its joint index), over the limited joints."""
         best, arg = 0.0, -1
-        for i, (x, inv) in enumerate(zip(dq, self._inv)):
+        for i, (x, inv) in enumerate(zip(dq, self.inverse_limits)):
             r = abs(x) * inv
             if r > best:
                 best, arg = r, i

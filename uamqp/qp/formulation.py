@@ -270,6 +270,12 @@ class StepQp:
         p.lower[n:] = 0.0
         p.upper[n:] = INF
 
+    @property
+    def compiled_kernel(self):
+        """The compiled shortcut, answer check and polish (``kernel.COMPILED.StepQpKernel``)
+        or None (numpy reference)."""
+        return self._k
+
     def reset(self) -> None:
         for be in self.backends:
             be.reset()
@@ -396,6 +402,21 @@ class StepQp:
             if ans is not None:  # every row but the soft ones holds by construction: optimal
                 return QpAnswer(ans[0], ans[1], StepStatus.OPTIMAL, "", "kkt",
                                 time.perf_counter() - t0, True)
+        return self._backends(A, r, lower, upper, t0)
+
+    def solve_declined(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
+                       upper: np.ndarray) -> QpAnswer:
+        """:meth:`solve` of a step without G rows or linear term whose KKT shortcut has
+        already declined (the compiled whole step's call, ``QpStep``): the backends, as
+        :meth:`solve` continues. ``solve_time_s`` counts from this call."""
+        t0 = time.perf_counter()
+        self._G = self._h = None
+        self._c_dq[:] = 0.0
+        return self._backends(A, r, lower, upper, t0)
+
+    def _backends(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                  t0: float) -> QpAnswer:
+        """The step past the shortcut: the hierarchy (if any), then each backend in turn."""
         reasons = []
         iterations = math.nan
         first = 0

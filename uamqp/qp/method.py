@@ -27,8 +27,9 @@ from typing import Any
 
 import numpy as np
 
+from uamqp import kernel
 from uamqp.core.methods import IkMethod, row_residuals
-from uamqp.core.result import StepResult, StepStatus
+from uamqp.core.result import RATE_TOLERANCE, StepResult, StepStatus
 from uamqp.core.rows import CoreRows, RowBuilder
 from uamqp.core.tasks import TaskSpec
 from uamqp.qp.actuators import JointTorqueLimit, StaticTorqueLimit, TorqueRateLimit
@@ -154,6 +155,32 @@ class QpMethod(IkMethod):
         self.qp.reset()
         for lim in self.row_limits + self.band_limits:
             lim.reset()
+
+    def compiled_step(self, state: RobotState):
+        """This method's step on ``state`` for the planner's compiled whole step
+        (``kernel.COMPILED.QpStep``: the compiled rows, viable box and KKT shortcut, and past
+        a declined shortcut this method's own ``StepQp.solve_declined``), or None: the numpy
+        reference, limit objects (collision, actuator rows), a posture term, continuous
+        joints, or a solve or QP other than this class's own (a subclass's, or one replaced
+        on the instance): then :meth:`solve` runs step by step. The step writes ``dq_prev`` as
+        :meth:`commit` would; the caller commits the last rate after a run of steps."""
+        if (getattr(self.solve, "__func__", None) is not QpMethod.solve
+                or not isinstance(self.qp, StepQp)):  # a solve or a QP of one's own
+            return None
+        qpk, via = self.qp.compiled_kernel, self.limits.compiled_kernel
+        if (qpk is None or via is None or self.row_limits or self.band_limits
+                or self.options.posture_gain_per_s > 0 or self._continuous):
+            return None
+        self._rows(state, np.zeros(6))  # the builder of this state
+        rows = self._builder.kernel
+        if rows is None:
+            return None
+        return kernel.COMPILED.QpStep(
+            state.kernel_state, rows, via, qpk, [int(i) for i in self.sel],
+            [int(i) for i in self._arm_iq], self.dq_prev, self.rate_check.inverse_limits,
+            RATE_TOLERANCE, bool(self.qp.shortcut),
+            self.qp.solve_declined if self.qp.shortcut else self.qp.solve,
+            StepStatus.OPTIMAL.value, [s.value for s in StepStatus if s.usable])
 
     def commit(self, dq: np.ndarray) -> None:
         self.dq_prev[:] = dq

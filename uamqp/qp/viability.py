@@ -114,6 +114,11 @@ class ViabilityBounds:
             self.dt, self.gain, self.u, ROUND_TOL, self.lo, self.hi, self.vmax, self._far,
             self._qmin, self._qmax)
 
+    @property
+    def compiled_kernel(self):
+        """The compiled box (``kernel.COMPILED.Viability``) or None (numpy reference)."""
+        return self._k
+
     def box(self, q: list[float], dq_prev: list[float], lower: np.ndarray,
             upper: np.ndarray) -> tuple[bool, str]:
         """Write the box of this step into ``lower``/``upper`` (n,) (module docstring).

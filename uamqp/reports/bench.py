@@ -52,14 +52,15 @@ except ImportError:  # before the formulation named them (Plan.qp_source maps th
 Log = Callable[[str], None]
 
 RECORD_KEYS = ("scenario", "method", "n_joints", "status", "conditions", "steps", "repeats",
-               "median_us", "p95_us", "p99_us", "p999_us", "max_us", "loop_median_us",
-               "loop_p99_us", "loop_p999_us", "loop_max_us", "ctrl_median_us", "ctrl_p99_us",
-               "ctrl_p999_us", "ctrl_max_us", "ctrl_steps", "build_median_us",
+               "median_us", "mean_us", "p95_us", "p99_us", "p999_us", "max_us",
+               "loop_median_us", "loop_mean_us", "loop_p99_us", "loop_p999_us", "loop_max_us",
+               "ctrl_median_us", "ctrl_mean_us", "ctrl_p99_us", "ctrl_p999_us", "ctrl_max_us",
+               "ctrl_steps", "build_median_us",
                "solve_median_us", "qp_sources", "qp_iterations_median", "qp_iterations_p99",
                "total_s", "total_min_s", "total_max_s", "task_duration_s", "real_time_factor",
                "paper_s", "ratio_to_paper", "paper_per_step_us", "options", "note")
 """Every key of a record (``uamqp bench``'s bench.json "records"); times in us per step."""
-STEP_STATS = ("median", "p99", "p999", "max")
+STEP_STATS = ("median", "mean", "p99", "p999", "max")
 """The per-step statistics reported for the step, the whole loop and the controller step."""
 
 
@@ -200,10 +201,10 @@ def controller_for(scenario: Scenario):
 
 
 def per_step_stats(samples_us: np.ndarray, prefix: str) -> dict[str, float | None]:
-    """``<prefix>median_us``, ``p99``, ``p999`` (p99.9) and ``max`` of the finite samples (us);
-    None when there is none."""
+    """``<prefix>median_us``, ``mean``, ``p99``, ``p999`` (p99.9) and ``max`` of the finite
+    samples (us); None when there is none."""
     a = samples_us[np.isfinite(samples_us)]
-    fns = {"median": np.median, "p99": lambda x: np.percentile(x, 99),
+    fns = {"median": np.median, "mean": np.mean, "p99": lambda x: np.percentile(x, 99),
            "p999": lambda x: np.percentile(x, 99.9), "max": np.max}
     return {f"{prefix}{k}_us": (float(fns[k](a)) if a.size else None) for k in STEP_STATS}
 
@@ -534,10 +535,10 @@ def _stats(r: Mapping[str, Any], prefix: str) -> str:
 
 def _ik_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
     lines = [
-        "| scenario | method | step median | p99 | p99.9 | max | loop median | p99 | p99.9 | "
-        "max | build | solve | answered by " + "/".join(QP_SOURCES) + " | iterations "
-        "median, p99 | total s [min–max] | RTF | ×paper |",
-        "|---|---|" + "---:|" * 12 + "---|---:|---:|"]
+        "| scenario | method | step median | mean | p99 | p99.9 | max | loop median | mean | "
+        "p99 | p99.9 | max | build | solve | answered by " + "/".join(QP_SOURCES) + " | "
+        "iterations median, p99 | total s [min–max] | RTF | ×paper |",
+        "|---|---|" + "---:|" * 14 + "---|---:|---:|"]
     for r in records:
         status = "" if r["status"] == "completed" else f" ({r['status']})"
         its = ("–" if r.get("qp_iterations_median") is None else
@@ -567,9 +568,9 @@ def _controller_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
         "with a fresh method; next to the planner's whole loop, in µs. pink ÷ ours: pink's "
         "median over ours in the same run (pink runs through the same loop and controller).",
         "",
-        "| scenario | method | controller median | p99 | p99.9 | max | steps | loop median | "
-        "pink ÷ ours, loop | pink ÷ ours, controller |",
-        "|---|---|" + "---:|" * 8]
+        "| scenario | method | controller median | mean | p99 | p99.9 | max | steps | "
+        "loop median | pink ÷ ours, loop | pink ÷ ours, controller |",
+        "|---|---|" + "---:|" * 9]
     for r in records:
         if r.get("ctrl_steps") is None:
             continue
@@ -589,9 +590,10 @@ def _conditions_table(records: Sequence[Mapping[str, Any]], label: str) -> list[
              "The same cases timed one after the other in this run: first as a plain process "
              f"(default), then {label} (see *Running the loop in real-time conditions*). Whole "
              "loop per step, µs.", "",
-             "| scenario | method | loop median default | " + label + " | p99 default | "
-             + label + " | p99.9 default | " + label + " | max default | " + label + " |",
-             "|---|---|" + "---:|" * 8]
+             "| scenario | method | loop median default | " + label + " | mean default | "
+             + label + " | p99 default | " + label + " | p99.9 default | " + label
+             + " | max default | " + label + " |",
+             "|---|---|" + "---:|" * 10]
     for r in records:
         d = default.get((r["scenario"], r["method"]))
         if r.get("conditions") != label or d is None:
@@ -658,7 +660,13 @@ def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -
         "Step = build + solve of one control step as recorded by the method; loop = the whole "
         "planner loop per step, from one step's start to the next's (state update, rows, "
         "solve, momentum model, integration, recording): what a real-time loop pays per "
-        "step. Median, p99, p99.9 and max over every step of every timed repeat, in µs. "
+        "step. For gj, egj and the QP methods without limit objects the loop is the compiled "
+        "whole step (one kernel call per run of steps; a QP step the KKT shortcut declines "
+        "calls the method's Python StepQp.solve and its backend: docs/compiled-step.md, *The "
+        "whole step*); pink's loop is the step-by-step route around pink's solve, so it "
+        "includes uamqp's Python glue as well. The mean is shown because the QP loop is "
+        "bimodal (shortcut steps and backend steps). Median, mean, p99, p99.9 and max over "
+        "every step of every timed repeat, in µs. "
         "Answered by: the steps of one run whose answer came from the KKT shortcut, the named "
         "backend itself, a polish of its iterate, or the fallback backend (a step answered by "
         "the fallback is never counted as the named backend's); iterations: the named "

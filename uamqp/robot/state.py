@@ -133,18 +133,14 @@ class RobotState:
         keep it past the next ``update``; the small vectors and rotations (ee, R_e, r_B,
         R_B, com, arm_com, the weight moments) are new arrays at every update.
         """
-        model, data, rb = self.model, self.data, self.robot
         self.q = q = np.array(q, dtype=float)
         if v is not None:
             self.v = np.array(v, dtype=float)
-        Ag = pin.computeCentroidalMap(model, data, q)
-        self.J_e[...] = pin.getFrameJacobian(model, data, rb.ee_frame, _LWA)
-        self.J_B[...] = pin.getFrameJacobian(model, data, rb.uav_frame, _LWA)
+        Ag = self.compute_kinematics(q)
         self.com, self.ee, self.R_e = self._com.copy(), self._ee.copy(), self._R_e.copy()
         self.r_B, self.R_B = self._r_B.copy(), self._R_B.copy()
         if self.kernel_state is not None:  # the same equations, compiled (uamqp.kernel)
-            J_u = None if self._ff else pin.getJointJacobian(model, data, rb.uav_joint, _LOCAL)
-            self.kernel_state.update(J_u)
+            self.kernel_state.update(self.uav_joint_jacobian())
             g = self._grav.copy()
             self.arm_com, self.arm_gravity_moment, self.com_gravity_moment = g[:3], g[3:6], g[6:]
             return self
@@ -159,6 +155,25 @@ class RobotState:
         np.subtract(self._A_b, self._uav_momentum_matrix(), out=self._H_b)
         self._gravity(d0, d1, d2, b0, b1, b2)
         return self
+
+    def compute_kinematics(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's calls of :meth:`update` alone, at ``q`` (nq,) float64: the centroidal
+        map (kinematics, joint Jacobians, CoG, A_G) and the two frame Jacobians, written into
+        ``data``, ``J_e`` and ``J_B``; returns A_G (a view of ``data``). Nothing derived is
+        refreshed and ``self.q`` is not set: the planner's compiled whole step
+        (``kernel.COMPILED.ExactLoop``) derives the rest itself."""
+        model, data, rb = self.model, self.data, self.robot
+        Ag = pin.computeCentroidalMap(model, data, q)
+        self.J_e[...] = pin.getFrameJacobian(model, data, rb.ee_frame, _LWA)
+        self.J_B[...] = pin.getFrameJacobian(model, data, rb.uav_frame, _LWA)
+        return Ag
+
+    def uav_joint_jacobian(self) -> np.ndarray | None:
+        """The UAV joint's LOCAL Jacobian (6, nv) at the last computed kinematics on a base
+        that is not a free flyer (a new array); None on a free flyer (it is I6 there)."""
+        if self._ff:
+            return None
+        return pin.getJointJacobian(self.model, self.data, self.robot.uav_joint, _LOCAL)
 
     def _gravity(self, d0: float, d1: float, d2: float, b0: float, b1: float, b2: float
                  ) -> None:
@@ -188,7 +203,7 @@ class RobotState:
         self._R6b[...] = self._R_u
         if self._ff:
             return np.dot(R6, self._SY, out=self._U)
-        J = pin.getJointJacobian(self.model, self.data, self.robot.uav_joint, _LOCAL)
+        J = self.uav_joint_jacobian()
         return np.dot(R6, self._SY @ J[:, : self.nb], out=self._U)
 
     # -- derived quantities (allocate; not for the 1 ms path of a specialised method) --------
