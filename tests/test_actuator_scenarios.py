@@ -28,11 +28,12 @@ def _load(name: str, edit=None):
     return load_scenario(yaml.safe_dump(data), methods=known_method_names())
 
 
-def _plan(sc, method: str):
+def _plan(sc, method: str, fast_path: bool = True):
     robot, th0, traj, payload = prepare(sc)
     m, _ = make_method_for(sc, method, robot, sc.task_spec())
     return plan_open_loop(m, robot, traj, th0, options=sc.plan_options(),
-                          hover=hover_for(sc, robot, th0), payload=payload), m
+                          hover=hover_for(sc, robot, th0), payload=payload,
+                          fast_path=fast_path), m
 
 
 @pytest.mark.parametrize("method,tol", [
@@ -51,8 +52,10 @@ def test_inactive_actuator_rows_change_no_answer(method, tol):
         d["model"]["joint_limits"] = {f"joint_{i}": {"effort_Nm": 1e4} for i in (1, 2, 3)}
         d["method"]["options"].update(joint_effort_limits=True, tau_rate_max_Nm_s=1e6)
 
-    plain, _ = _plan(_load("qp/qp_egj_limits_3dof", cut), method)
-    rows, m = _plan(_load("qp/qp_egj_limits_3dof", loose), method)
+    # both step by step: a QP with actuator rows has no compiled whole step, and the two
+    # routes round the base rate differently (tests/test_fast_path.py)
+    plain, _ = _plan(_load("qp/qp_egj_limits_3dof", cut), method, fast_path=False)
+    rows, m = _plan(_load("qp/qp_egj_limits_3dof", loose), method, fast_path=False)
     assert len(m.band_limits) == 3 and m.qp.m == 2 + 1 + 3 + 3 + 1  # the rows are there
     assert plain.final_status == rows.final_status == "completed"
     assert (plain.status == "torque_relaxed").any()  # not vacuous: the QP is really solved
