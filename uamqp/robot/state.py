@@ -161,7 +161,7 @@ class RobotState:
         map (kinematics, joint Jacobians, CoG, A_G) and the two frame Jacobians, written into
         ``data``, ``J_e`` and ``J_B``; returns A_G (a view of ``data``). Nothing derived is
         refreshed and ``self.q`` is not set: the planner's compiled whole step
-        (``kernel.COMPILED.ExactLoop``) derives the rest itself."""
+        (``kernel.COMPILED.PlanLoop``) derives the rest itself."""
         model, data, rb = self.model, self.data, self.robot
         Ag = pin.computeCentroidalMap(model, data, q)
         self.J_e[...] = pin.getFrameJacobian(model, data, rb.ee_frame, _LWA)
