@@ -79,6 +79,9 @@ def test_every_shipped_plan_equals_the_step_by_step_route(name):
     run, compiled, method = _setup(name)
     fast, ref = run(True), run(False)
     assert_same_plan(fast, ref, QP_TOL if method.startswith("qp-") else TOL)
+    if method in ("qp-daqp", "qp-quadprog"):  # exact backends, the same warm starts
+        k = fast.steps_completed
+        np.testing.assert_array_equal(fast.qp_iterations[:k], ref.qp_iterations[:k])
     if compiled() and fast.steps_completed > 1:  # the kernel ran (its loop is faster)
         assert np.nanmedian(fast.loop_time_s) < np.nanmedian(ref.loop_time_s)
 

@@ -146,13 +146,13 @@ def _qp(rows, n, w, backend="daqp", shortcut=True, max_ineq=0):
 
 
 def _same_answer(a1, a0, A):
-    """The same decision, status and reason; dq and the residual to 1e-12 (a backend's
-    answer: the same DAQP call) or, for the shortcut's Cholesky of the normal matrix
-    A_e W^-1 A_e^T, to 1e-12 + eps kappa(A)^2 (both implementations are backward stable;
-    their rounding differs by the squared condition number)."""
-    tol = 1e-12
-    if a0.shortcut:
-        tol += 1e-16 * np.linalg.cond(A) ** 2
+    """The same decision, status and reason; dq and the residual to 1e-12 + eps kappa(A)
+    for a backend's answer (DAQP 0.11.0 compiled into the kernel against the daqp wheel's
+    build of the same sources: their rounding differs, 2.5e-10 at kappa 5e7) or, for the
+    shortcut's Cholesky of the normal matrix A_e W^-1 A_e^T, to 1e-12 + eps kappa(A)^2 (both
+    implementations are backward stable; their rounding differs by the squared condition
+    number)."""
+    tol = 1e-12 + 1e-16 * np.linalg.cond(A) ** (2 if a0.shortcut else 1)
     assert (a1.shortcut, a1.status, a1.reason, a1.backend, a1.source) == (
         a0.shortcut, a0.status, a0.reason, a0.backend, a0.source)
     if a0.dq is None:

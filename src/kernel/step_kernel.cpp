@@ -28,6 +28,10 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+extern "C" {
+#include "api.h"  // DAQP 0.11.0 (src/kernel/daqp)
+}
+
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -684,27 +688,39 @@ struct StepQpKernel {
     View lo = view(lower_, n, 1, "lower"), up = view(upper_, n, 1, "upper");
     if (!all_finite(x) || !all_finite(A) || !all_finite(r) || any_nan(lo) || any_nan(up))
       return py::none();
-    double out = 0.0;
-    for (Index j = 0; j < n; ++j) out = std::max({out, x(j) - up(j), lo(j) - x(j)});
-    for (Index i = n; i < n + 2 * m; ++i) out = std::max(out, -x(i));
-    if (out > box_tol) return py::none();
-    py::array_t<double> dq_out(n), res_out(m);
-    double* dq = dq_out.mutable_data();
-    for (Index j = 0; j < n; ++j) dq[j] = out > 0.0 ? std::min(std::max(x(j), lo(j)), up(j)) : x(j);
-    Eigen::Map<Vec> dqv(dq, n);
+    View G, h;
+    const View* Gp = nullptr;
     if (!G_.is_none()) {
       if (!py::isinstance<py::array>(G_)) return py::none();
       const Index k = py::reinterpret_borrow<py::array>(G_).shape(0);
-      View G = view(G_, k, n, "G"), h = view(h_, k, 1, "h");
+      G = view(G_, k, n, "G"), h = view(h_, k, 1, "h");
       if (!all_finite(G) || any_nan(h)) return py::none();
-      double worst = 0.0, hmax = 0.0;
-      for (Index i = 0; i < k; ++i) {
-        worst = std::max(worst, G.m().row(i).dot(dqv) - h(i));
-        if (std::isfinite(h(i))) hmax = std::max(hmax, std::fabs(h(i)));
-      }
-      if (worst / (1.0 + hmax) > row_tol) return py::none();
+      Gp = &G;
     }
-    double* res = res_out.mutable_data();
+    py::array_t<double> dq_out(n), res_out(m);
+    if (!check_core(x, A, r, lo, up, Gp, &h, dq_out.mutable_data(), res_out.mutable_data()))
+      return py::none();
+    return py::make_tuple(dq_out, res_out);
+  }
+
+  // The decision of ``check`` on finite inputs (G: none or its rows, with h): true, dq (n) and
+  // res (m) written, if the answer passes.
+  bool check_core(const View& x, const View& A, const View& r, const View& lo, const View& up,
+                  const View* G, const View* h, double* dq, double* res) const {
+    double out = 0.0;
+    for (Index j = 0; j < n; ++j) out = std::max({out, x(j) - up(j), lo(j) - x(j)});
+    for (Index i = n; i < n + 2 * m; ++i) out = std::max(out, -x(i));
+    if (out > box_tol) return false;
+    for (Index j = 0; j < n; ++j) dq[j] = out > 0.0 ? std::min(std::max(x(j), lo(j)), up(j)) : x(j);
+    Eigen::Map<const Vec> dqv(dq, n);
+    if (G) {
+      double worst = 0.0, hmax = 0.0;
+      for (Index i = 0; i < G->r; ++i) {
+        worst = std::max(worst, G->m().row(i).dot(dqv) - (*h)(i));
+        if (std::isfinite((*h)(i))) hmax = std::max(hmax, std::fabs((*h)(i)));
+      }
+      if (worst / (1.0 + hmax) > row_tol) return false;
+    }
     double worst = 0.0, rmax = 0.0;
     for (Index k = 0; k < m; ++k) {
       const Index i = order[k];  // solver row k is caller row i
@@ -715,8 +731,7 @@ struct StepQpKernel {
       worst = std::max(worst, err);
       rmax = std::max(rmax, std::fabs(r(i)));
     }
-    if (m && worst / (1.0 + rmax) > row_tol) return py::none();
-    return py::make_tuple(dq_out, res_out);
+    return !(m && worst / (1.0 + rmax) > row_tol);
   }
 
   // set_step: the step's numbers into the packed QpProblem arrays (uamqp/qp/problem.py):
@@ -734,7 +749,25 @@ struct StepQpKernel {
     View A = view(A_, m, n, "A"), r = view(r_, m, 1, "r"), lo = view(lower_, n, 1, "lower");
     View up = view(upper_, n, 1, "upper"), Ad = view(Ad_, rows, N, "Ad");
     View bu = view(bu_, N + rows, 1, "bu"), bl = view(bl_, N + rows, 1, "bl");
-    View cp = view(cp_, N, 1, "c");
+    View cp = view(cp_, N, 1, "c"), c, G, h;
+    if (!c_.is_none()) c = view(c_, n, 1, "c_dq");
+    Index k_new = 0;
+    if (!G_.is_none()) {
+      if (!py::isinstance<py::array>(G_)) throw std::invalid_argument("G: not a numpy array");
+      k_new = py::reinterpret_borrow<py::array>(G_).shape(0);
+      if (m + k_new > rows) throw std::invalid_argument("set_step: more G rows than max_ineq");
+      G = view(G_, k_new, n, "G"), h = view(h_, k_new, 1, "h");
+    }
+    set_step_core(A, r, lo, up, c_.is_none() ? nullptr : &c, G, h, k_new, Ad, bu, bl, cp, me,
+                  g_rows);
+    return k_new;
+  }
+
+  // The writes of ``set_step`` (c: none or the dq part of c; G, h: k_new rows; sizes checked).
+  void set_step_core(const View& A, const View& r, const View& lo, const View& up, const View* c,
+                     const View& G, const View& h, Index k_new, const View& Ad, const View& bu,
+                     const View& bl, const View& cp, Index me, Index g_rows) const {
+    const Index N = n + 2 * m;
     for (Index k = 0; k < m; ++k) {
       const Index i = order[k];
       for (Index j = 0; j < n; ++j) Ad(k, j) = A(i, j);
@@ -744,14 +777,6 @@ struct StepQpKernel {
       } else {
         bu(N + k) = ri + beta[i], bl(N + k) = ri - beta[i];
       }
-    }
-    Index k_new = 0;
-    View G, h;
-    if (!G_.is_none()) {
-      if (!py::isinstance<py::array>(G_)) throw std::invalid_argument("G: not a numpy array");
-      k_new = py::reinterpret_borrow<py::array>(G_).shape(0);
-      if (m + k_new > rows) throw std::invalid_argument("set_step: more G rows than max_ineq");
-      G = view(G_, k_new, n, "G"), h = view(h_, k_new, 1, "h");
     }
     if (k_new || g_rows) {
       for (Index i = 0; i < g_rows; ++i) {  // last step's rows, now unused
@@ -764,13 +789,7 @@ struct StepQpKernel {
       }
     }
     for (Index j = 0; j < n; ++j) bu(j) = up(j), bl(j) = lo(j);
-    if (c_.is_none()) {
-      for (Index j = 0; j < n; ++j) cp(j) = 0.0;
-    } else {
-      View c = view(c_, n, 1, "c_dq");
-      for (Index j = 0; j < n; ++j) cp(j) = c(j);
-    }
-    return k_new;
+    for (Index j = 0; j < n; ++j) cp(j) = c ? (*c)(j) : 0.0;
   }
 
   // ---- the polish (formulation.py StepQp._polish_dq and the functions it calls) ----------
@@ -1031,14 +1050,113 @@ struct StepQpKernel {
   // (track, torque, actuator) for the reference's wording.
   py::object status(const py::handle& res_) {
     View res = view(res_, m, 1, "residual");
-    double worst[4] = {0.0, 0.0, 0.0, 0.0};
+    double worst[4];
+    if (status_core(res, worst) == 0) return py::none();
+    return py::make_tuple(worst[1], worst[2], worst[3]);
+  }
+
+  // _status's decision: 0 optimal, 1 torque relaxed, 2 tracking relaxed (worst excess per
+  // kind in ``worst``: soft, track, torque, actuator).
+  int status_core(const View& res, double* worst) const {
+    for (int k = 0; k < 4; ++k) worst[k] = 0.0;
     for (Index i = 0; i < m; ++i) {
       const double x = std::fabs(res(i)) - beta[i];
       if (x > worst[kind[i]]) worst[kind[i]] = x;
     }
-    if (!(worst[1] > status_tol) && !(worst[2] > status_tol) && !(worst[3] > status_tol))
-      return py::none();
-    return py::make_tuple(worst[1], worst[2], worst[3]);
+    if (worst[1] > status_tol) return 2;
+    return worst[2] > status_tol || worst[3] > status_tol ? 1 : 0;
+  }
+};
+
+
+// ---- DAQP in the kernel (uamqp/qp/backends.py DaqpBackend; src/kernel/daqp) -------------
+// DAQP 0.11.0 (the daqp wheel's own C sources, vendored) on one QpProblem's packed arrays,
+// called as DaqpBackend calls the wheel's daqp.solve: the simple bounds first, then [A; C],
+// sense 5 on the equality rows, primal_tol 1e-10, eq_reduction -1, the other settings DAQP's
+// defaults; warm-started from the last optimum's multipliers (daqp_dual_init_active on a copy
+// of the sense, then daqp_quadprog: the wheel's dual_start), a failed warm solve repeated
+// cold. The wheel's Python wrapper costs ~16 us a call on a 17-variable problem, the solve
+// ~3 us (docs/compiled-step.md); tests/test_kernel_daqp.py pins this build to the wheel.
+struct DaqpSolver {
+  py::object P_o, c_o, Ad_o, bu_o, bl_o;  // the problem's arrays, held
+  View P, c, Ad, bu, bl;
+  int N, me, mi, m;
+  std::vector<int> sense0, sense;
+  Vec x, lam, lam_new;
+  bool has_lam = false;
+  double iterations = std::numeric_limits<double>::quiet_NaN();
+  DAQPSettings settings;
+
+  DaqpSolver(Index N_, Index me_, Index mi_, py::object P_, py::object c_, py::object Ad_,
+             py::object bu_, py::object bl_, double primal_tol, int eq_reduction)
+      : P_o(std::move(P_)), c_o(std::move(c_)), Ad_o(std::move(Ad_)), bu_o(std::move(bu_)),
+        bl_o(std::move(bl_)), N((int)N_), me((int)me_), mi((int)mi_), m((int)(N_ + me_ + mi_)) {
+    if (N_ <= 0 || me_ < 0 || mi_ < 0) throw std::invalid_argument("DaqpSolver: sizes");
+    P = view(P_o, N, N, "P"), c = view(c_o, N, 1, "c"), Ad = view(Ad_o, me + mi, N, "Ad");
+    bu = view(bu_o, m, 1, "bu"), bl = view(bl_o, m, 1, "bl");
+    // DAQP reads row-major H and A with unit strides: the QpProblem's own layout
+    if (P.cs != 1 || P.rs != N || c.rs != 1 || (me + mi && (Ad.cs != 1 || Ad.rs != N)) ||
+        bu.rs != 1 || bl.rs != 1)
+      throw std::invalid_argument("DaqpSolver: the arrays are not C-contiguous");
+    sense0.assign(m, 0);
+    for (int i = N; i < N + me; ++i) sense0[i] = 5;  // equality rows (DAQP_ACTIVE + IMMUTABLE)
+    sense = sense0;
+    x.resize(N), lam.resize(m), lam_new.resize(m);
+    daqp_default_settings(&settings);
+    settings.primal_tol = primal_tol;
+    settings.eq_reduction = eq_reduction;
+  }
+
+  // One daqp_quadprog from the sense in ``sense``: x and lam_new; (exitflag, iterations).
+  std::pair<int, int> run() {
+    DAQPProblem qp = {N, m, N, P.p, c.p, me + mi ? Ad.p : nullptr, bu.p, bl.p, sense.data(),
+                      nullptr, 0, 0};
+    DAQPResult res = {x.data(), lam_new.data(), 0, 0, 0, 0, 0, 0, 0};
+    daqp_quadprog(&res, &qp, &settings);
+    return {res.exitflag, res.iter};
+  }
+
+  // DaqpBackend.solve without its state change: exitflag (1: x, lam_new and iterations are
+  // the optimum's); the warm-start multipliers untouched (``commit`` / ``drop``).
+  int solve_core() {
+    double warm = 0.0;
+    if (has_lam) {
+      sense = sense0;
+      DAQPProblem qp = {N, m, N, P.p, c.p, nullptr, bu.p, bl.p, sense.data(), nullptr, 0, 0};
+      daqp_dual_init_active(&qp, lam.data());
+      auto [flag, it] = run();
+      if (flag == 1) {
+        iterations = it;
+        return 1;
+      }
+      warm = it;
+    }
+    sense = sense0;
+    auto [flag, it] = run();
+    iterations = warm + it;
+    return flag;
+  }
+  void commit() { lam = lam_new, has_lam = true; }
+  void drop() { has_lam = false; }
+
+  // DaqpBackend.solve: (x copy or None, exitflag, iterations); the multipliers kept on an
+  // optimum, dropped on a failure.
+  py::tuple solve() {
+    const int flag = solve_core();
+    if (flag != 1) {
+      drop();
+      return py::make_tuple(py::none(), flag, iterations);
+    }
+    commit();
+    py::array_t<double> xo(N);
+    std::copy(x.data(), x.data() + N, xo.mutable_data());
+    return py::make_tuple(xo, flag, iterations);
+  }
+  py::object multipliers() const {
+    if (!has_lam) return py::none();
+    py::array_t<double> out(m);
+    std::copy(lam.data(), lam.data() + m, out.mutable_data());
+    return out;
   }
 };
 
@@ -1148,22 +1266,37 @@ struct QpStep : MethodStep {
   py::list usable_;
   py::array_t<double> A_arr, r_arr, lo_arr, up_arr, c_arr;
   View A_use, r_use, lo, up, c0, dq_prev;
-  Vec rhs, theta, res, dqv;
+  Vec rhs, theta, res, dqv, res_qp;
   Index ms;
+  // DAQP in the kernel past a declined shortcut (None: the Python solve), the status values
+  // of its answers (optimal, torque relaxed, tracking relaxed), the one to commit
+  py::object daqp_obj;
+  DaqpSolver* daqp = nullptr;
+  PyObject* by_status[3] = {nullptr, nullptr, nullptr};
+  py::tuple by_status_;
+  bool daqp_pending = false;
 
   QpStep(std::shared_ptr<State> s, py::object rows_, py::object via_, py::object qpk_,
          std::vector<Index> sel_, std::vector<Index> arm_iq_, const py::handle& dq_prev_,
          std::vector<double> inv_, double tol, bool use_shortcut_, py::object qp_solve_,
-         py::object optimal_, py::list usable_values)
+         py::object optimal_, py::list usable_values, py::object daqp_, py::tuple statuses)
       : MethodStep(std::move(s), std::move(rows_), std::move(inv_), tol), via_obj(std::move(via_)),
         qpk_obj(std::move(qpk_)), qp_solve(std::move(qp_solve_)), optimal(std::move(optimal_)),
         sel(std::move(sel_)), arm_iq(std::move(arm_iq_)), use_shortcut(use_shortcut_),
-        usable_(std::move(usable_values)) {
+        usable_(std::move(usable_values)), daqp_obj(std::move(daqp_)),
+        by_status_(std::move(statuses)) {
     via = via_obj.cast<Viability*>();
     qpk = qpk_obj.cast<StepQpKernel*>();
     ms = (Index)sel.size();
     if (via->n != n || qpk->n != n || qpk->m != ms || (Index)arm_iq.size() != n)
       throw std::invalid_argument("QpStep: sizes of the box, the QP and the rows differ");
+    if (!daqp_obj.is_none()) {
+      daqp = daqp_obj.cast<DaqpSolver*>();
+      if (daqp->N != n + 2 * ms || daqp->me + daqp->mi < ms || py::len(by_status_) != 3)
+        throw std::invalid_argument("QpStep: DAQP's problem is not this QP's");
+      for (int i = 0; i < 3; ++i)  // None: not usable (the Python route words the stop)
+        by_status[i] = by_status_[i].is_none() ? nullptr : by_status_[i].ptr();
+    }
     for (Index i : sel)
       if (i < 0 || i >= rows->m) throw std::invalid_argument("QpStep: a row outside the task's");
     all_rows = ms == rows->m;
@@ -1175,12 +1308,13 @@ struct QpStep : MethodStep {
     lo = view(lo_arr, n, 1, "lower"), up = view(up_arr, n, 1, "upper"), c0 = view(c_arr, n, 1, "c");
     for (Index j = 0; j < n; ++j) c0(j) = 0.0;
     dq_prev = view(dq_prev_, n, 1, "dq_prev");
-    rhs.resize(rows->m), theta.resize(n), res.resize(rows->m), dqv.resize(n);
+    rhs.resize(rows->m), theta.resize(n), res.resize(rows->m), dqv.resize(n), res_qp.resize(ms);
   }
 
   bool solve(const Vec& vt, const double* xs, const Mat3& RB, const double* q,
              StepOut& out) override {
     auto t0 = std::chrono::steady_clock::now();
+    daqp_pending = false;
     rows->build_core(xs, 1, RB);
     auto c = rows->P.m().col(n);
     const Index ne = rows->n_ee, nt = rows->n_tau;
@@ -1211,7 +1345,8 @@ struct QpStep : MethodStep {
         out.source = 0.0;  // SHORTCUT
         out.iters = std::numeric_limits<double>::quiet_NaN();
       }
-      if (got == StepQpKernel::REJECTED) ans = qp_solve(A_arr, r_arr, lo_arr, up_arr);
+      if (got == StepQpKernel::REJECTED && !(daqp && daqp_step(out)))
+        ans = qp_solve(A_arr, r_arr, lo_arr, up_arr);
     } else {
       ans = qp_solve(A_arr, r_arr, lo_arr, up_arr);
     }
@@ -1239,7 +1374,9 @@ struct QpStep : MethodStep {
         for (Index i = 0; i < ms; ++i) res[i] = rr.data()[i];
       }
     }
-    if (!ans || !all_rows) {  // the shortcut's residual A x - r, row by row as the kernel's
+    if (daqp_pending && all_rows) {
+      res = res_qp;  // StepQp._check's residual
+    } else if (!ans || !all_rows) {  // the shortcut's residual A x - r, row by row as the kernel's
       if (all_rows) {
         for (Index i = 0; i < ms; ++i) res[i] = A_use.m().row(i).dot(dqv) - r_use(i);
       } else {
@@ -1258,8 +1395,33 @@ struct QpStep : MethodStep {
     return true;
   }
 
+  // StepQp._backends for DAQP as the QP's backend, in the kernel: the problem's numbers
+  // (set_step), DAQP, the answer's check and status; true: the step's dq in dqv, res_qp.
+  // false (DAQP failed, or the check did not pass): StepQp.solve_declined then runs the step
+  // from the same warm start (the multipliers change only when the step is taken: commit).
+  bool daqp_step(StepOut& out) {
+    qpk->set_step_core(A_use, r_use, lo, up, nullptr, View(), View(), 0, daqp->Ad, daqp->bu,
+                       daqp->bl, daqp->c, daqp->me, 0);
+    if (daqp->solve_core() != 1) return false;
+    View x;
+    x.p = daqp->x.data(), x.r = daqp->N, x.c = 1, x.rs = 1, x.cs = 1;
+    if (!all_finite(x)) return false;
+    if (!qpk->check_core(x, A_use, r_use, lo, up, nullptr, nullptr, dqv.data(), res_qp.data()))
+      return false;
+    View rq;
+    rq.p = res_qp.data(), rq.r = ms, rq.c = 1, rq.rs = 1, rq.cs = 1;
+    double worst[4];
+    out.status = by_status[qpk->status_core(rq, worst)];
+    if (!out.status) return false;
+    out.source = 1.0;  // BACKEND
+    out.iters = daqp->iterations;
+    daqp_pending = true;
+    return true;
+  }
+
   void commit(const Vec& dq) override {
     for (Index j = 0; j < n; ++j) dq_prev(j) = dq[j];
+    if (daqp_pending) daqp->commit(), daqp_pending = false;
   }
 };
 
@@ -1454,7 +1616,13 @@ PYBIND11_MODULE(step_kernel, mod) {
   py::class_<QpStep, MethodStep, std::shared_ptr<QpStep>>(mod, "QpStep")
       .def(py::init<std::shared_ptr<State>, py::object, py::object, py::object, std::vector<Index>,
                     std::vector<Index>, py::handle, std::vector<double>, double, bool, py::object,
-                    py::object, py::list>());
+                    py::object, py::list, py::object, py::tuple>());
+  py::class_<DaqpSolver>(mod, "DaqpSolver")
+      .def(py::init<Index, Index, Index, py::object, py::object, py::object, py::object,
+                    py::object, double, int>())
+      .def("solve", &DaqpSolver::solve)
+      .def("reset", &DaqpSolver::drop)
+      .def_property_readonly("multipliers", &DaqpSolver::multipliers);
   py::class_<PlanLoop>(mod, "PlanLoop")
       .def(py::init<std::shared_ptr<State>, std::shared_ptr<MethodStep>, py::object, double, double,
                     std::vector<Index>, bool, py::handle, py::handle, py::handle, Index>())

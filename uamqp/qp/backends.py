@@ -10,7 +10,8 @@ proxqp         yes         yes         eps_abs 1e-12, eps_rel 0, max_iter = max_
                                        eps_primal_inf = eps_dual_inf = 1e-12, rho 1e-9,
                                        no preconditioner
 osqp           yes         yes         eps_abs = eps_rel = 1e-4, polishing, max_iter 2 x
-daqp           no (dense)  multipliers primal_tol 1e-10, no equality elimination (exact)
+daqp           no (dense)  multipliers primal_tol 1e-10, no equality elimination (exact);
+                                       in the compiled kernel when built
 quadprog       no (dense)  no          Goldfarb-Idnani (exact to round-off)
 qpsolvers:<s>  no          no          the solver's defaults through qpsolvers.solve_problem
 =============  ==========  ==========  ==================================================
@@ -26,6 +27,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from uamqp import kernel
 from uamqp.qp.problem import QpProblem
 
 _BIG = 1e20  # stands for an infinite bound where a backend needs finite numbers
@@ -216,8 +218,11 @@ class OsqpBackend(QpBackend):
 
 
 class DaqpBackend(QpBackend):
-    """daqp.solve on the problem's packed arrays as they are (simple bounds first, then
-    [A; C] with sense 5 on the equality rows); no copies, no qpsolvers.
+    """DAQP on the problem's packed arrays as they are (simple bounds first, then [A; C]
+    with sense 5 on the equality rows); no copies, no qpsolvers. With the compiled kernel,
+    DAQP 0.11.0 compiled into it (``kernel.COMPILED.DaqpSolver``, src/kernel/daqp: the daqp
+    wheel's own C sources) is called directly, its Python wrapper's ~13 us a call saved;
+    without it, the wheel's ``daqp.solve`` (tests/test_kernel_daqp.py pins the two).
 
     Warm start: the previous step's multipliers (``dual_start``) give DAQP its initial
     active set, so a step whose active set did not change takes one iteration instead of
@@ -234,18 +239,32 @@ class DaqpBackend(QpBackend):
 
     def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
         super().__init__(problem, max_iter)
-        import daqp
+        p = problem
+        n, me, mi = p.n, p.m_eq, p.m_in
+        self.compiled = None if kernel.COMPILED is None else kernel.COMPILED.DaqpSolver(
+            n, me, mi, p.P, p.c, p.Ad, p.bu, p.bl, 1e-10, -1)
+        if self.compiled is None:
+            import daqp
 
-        self._solve = daqp.solve
-        n, me, mi = problem.n, problem.m_eq, problem.m_in
+            self._solve = daqp.solve
         self.sense = np.zeros(n + me + mi, dtype=np.int32)
         self.sense[n:n + me] = 5
-        self._lam: np.ndarray | None = None  # the last optimum's multipliers
+        self._lam: np.ndarray | None = None  # the last optimum's multipliers (the wheel's)
 
     def reset(self) -> None:
         self._lam = None
+        if self.compiled is not None:
+            self.compiled.reset()
+
+    @property
+    def multipliers(self) -> np.ndarray | None:
+        """The last optimum's multipliers (the next warm start), None after a failure."""
+        return self.compiled.multipliers if self.compiled is not None else self._lam
 
     def solve(self):
+        if self.compiled is not None:
+            x, flag, self.iterations = self.compiled.solve()
+            return (x, "solved") if flag == 1 else (None, f"exitflag {flag}")
         p = self.problem
         if self._lam is not None:
             x, _, flag, info = self._solve(p.P, p.c, p.Ad, p.bu, p.bl, self.sense,

@@ -49,7 +49,7 @@ from scipy.linalg import lapack
 from uamqp import kernel
 from uamqp.core.result import StepStatus
 from uamqp.errors import ParameterError
-from uamqp.qp.backends import QpBackend
+from uamqp.qp.backends import DaqpBackend, QpBackend, QuadprogBackend
 from uamqp.qp.problem import QpProblem
 
 BOX_TOL = 1e-9  # rad/s: accepted box violation (the answer is then projected onto the box)
@@ -165,8 +165,6 @@ def backend_chain(primary: BackendFactory, fallback: bool = True) -> list[Backen
         return chain
     import importlib.util
 
-    from uamqp.qp.backends import DaqpBackend, QuadprogBackend
-
     for cls, mod in ((DaqpBackend, "daqp"), (QuadprogBackend, "quadprog")):
         if primary is not cls and importlib.util.find_spec(mod) is not None:
             chain.append(cls)
@@ -275,6 +273,17 @@ class StepQp:
         """The compiled shortcut, answer check and polish (``kernel.COMPILED.StepQpKernel``)
         or None (numpy reference)."""
         return self._k
+
+    @property
+    def compiled_daqp(self):
+        """The compiled DAQP of the first backend (``kernel.COMPILED.DaqpSolver``) where the
+        step past a declined shortcut is that backend alone: a :class:`DaqpBackend` of this
+        class's own (no hierarchy, no refinement); else None. The compiled whole step then
+        calls it and checks its answer in C++ (``QpStep``), the rest in :meth:`solve_declined`."""
+        be = self.backends[0]
+        if self._hier is not None or type(be) is not DaqpBackend:
+            return None
+        return be.compiled
 
     def reset(self) -> None:
         for be in self.backends:

@@ -180,7 +180,10 @@ class QpMethod(IkMethod):
             [int(i) for i in self._arm_iq], self.dq_prev, self.rate_check.inverse_limits,
             RATE_TOLERANCE, bool(self.qp.shortcut),
             self.qp.solve_declined if self.qp.shortcut else self.qp.solve,
-            StepStatus.OPTIMAL.value, [s.value for s in StepStatus if s.usable])
+            StepStatus.OPTIMAL.value, [s.value for s in StepStatus if s.usable],
+            self.qp.compiled_daqp if self.qp.shortcut else None,
+            tuple(s.value if s.usable else None for s in (
+                StepStatus.OPTIMAL, StepStatus.TORQUE_RELAXED, StepStatus.TRACKING_RELAXED)))
 
     def commit(self, dq: np.ndarray) -> None:
         self.dq_prev[:] = dq
