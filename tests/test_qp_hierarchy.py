@@ -6,6 +6,7 @@ one-QP mode is the one QP on every draw; the modes alternate as :meth:`finish` s
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 from pathlib import Path
@@ -245,7 +246,9 @@ def _replay(data, case: str, factory, cls=HierarchyQp) -> dict[str, np.ndarray]:
 def _replay_backends():
     from uamqp.qp.backends import OsqpBackend
 
-    yield "daqp", DaqpBackend
+    # recorded with the daqp wheel: the kernel's build of DAQP rounds differently
+    # (tests/test_kernel_daqp.py pins the two)
+    yield "daqp", functools.partial(DaqpBackend, compiled=False)
     try:
         import osqp  # noqa: F401
     except ImportError:

@@ -1176,6 +1176,7 @@ struct StepOut {
   Vec dq, base;
   double track = 0, torque = 0, cond = 0, build_s = 0, solve_s = 0, source = 0, iters = 0;
   PyObject* status = nullptr;  // a StepStatus value (str), borrowed from the step
+  const Vec* res = nullptr;    // the task rows' residuals A dq - rhs (the step's own vector)
 };
 
 struct MethodStep {
@@ -1244,6 +1245,7 @@ struct ExactStep : MethodStep {
     if (!std::isfinite(out.track + (use_tau ? out.torque : 0.0))) return false;
     if (!rates_ok(rows->dq)) return false;
     out.dq = rows->dq, out.base = rows->base, out.cond = cond, out.build_s = 0.0;
+    out.res = &rows->res;
     out.solve_s = std::chrono::duration<double>(t1 - t0).count();
     out.source = out.iters = std::numeric_limits<double>::quiet_NaN();
     out.status = solved.ptr();
@@ -1390,6 +1392,7 @@ struct QpStep : MethodStep {
     out.base = w.col(n);
     out.base.noalias() -= w.leftCols(n) * dqv;  // v_b = v_free - X dq (Eqs. 23-24)
     out.dq = dqv;
+    out.res = &res;
     out.cond = std::numeric_limits<double>::quiet_NaN();
     out.build_s = std::chrono::duration<double>(t1 - t0).count();
     return true;
@@ -1573,6 +1576,81 @@ struct PlanLoop {
   }
 };
 
+// ---- The closed-loop controller's step (uamqp/core/closed_loop.py) -----------------------
+// ClosedLoopController.step on the measured (q, v), without a held payload or orientation
+// rows: Pinocchio's calls (made by the caller's ``kin`` / ``jac``), the state, the measured
+// momentum h = A_B v, Eq. 31's dK_arm/dt = tau_arm,B - v_B x L_arm, the zero-torque target
+// K*_k = K*_{k-1} + dK dt (Eq. 33; K*_0 the measured K_arm), v_task = S (v_d + K (p_d - p))
+// and the method's step (MethodStep). A step it does not plainly take changes nothing (the
+// target and the method's warm starts untouched): the Python step then takes it and words
+// its status.
+struct ControlStep {
+  std::shared_ptr<State> st;
+  std::shared_ptr<MethodStep> step;
+  double dt, gain;
+  std::vector<Index> pos, iv_arm;
+  View R_B, ee;
+  Index nq, nv, nb, n;
+  Vec vv, vt, qc;
+  StepOut out;
+
+  ControlStep(std::shared_ptr<State> s, std::shared_ptr<MethodStep> step_, double dt_,
+              double gain_, std::vector<Index> pos_, std::vector<Index> iv_arm_,
+              const py::handle& R_B_, const py::handle& ee_, Index nq_)
+      : st(std::move(s)), step(std::move(step_)), dt(dt_), gain(gain_), pos(std::move(pos_)),
+        iv_arm(std::move(iv_arm_)), nq(nq_) {
+    if (step->st != st) throw std::invalid_argument("ControlStep: the step of another state");
+    nv = st->nv, nb = st->nb, n = nv - nb;
+    if (nq != (st->ff ? nv + 1 : nv)) throw std::invalid_argument("ControlStep: nq is not the state's");
+    if ((Index)pos.size() != step->rows->n_ee) throw std::invalid_argument("ControlStep: pos != n_ee rows");
+    for (Index i : pos)
+      if (i < 0 || i >= 3) throw std::invalid_argument("ControlStep: a position row outside 0..2");
+    if ((Index)iv_arm.size() != n) throw std::invalid_argument("ControlStep: one v index per joint");
+    for (Index i : iv_arm)
+      if (i < 0 || i >= nv) throw std::invalid_argument("ControlStep: an arm index outside v");
+    R_B = view(R_B_, 3, 3, "R_B"), ee = view(ee_, 3, 1, "ee");
+    vv.resize(nv), vt.resize((Index)pos.size()), qc.resize(nq);
+  }
+
+  // (dq, base rate, residuals, status, condition, build s, solve s, source, iterations),
+  // ``target`` (3,) advanced (set first from the measured K_arm when ``has_target`` is
+  // false) and the step committed to the method; None: not plainly taken, nothing changed.
+  py::object run(const py::handle& q_, const py::handle& v_, const py::object& dtheta_,
+                 const py::handle& pd_, const py::handle& vd_, const py::handle& target_,
+                 bool has_target, const py::object& kin, const py::object& jac) {
+    View q = view(q_, nq, 1, "q"), v = view(v_, nv, 1, "v"), pd = view(pd_, 3, 1, "p_d");
+    View vd = view(vd_, 3, 1, "v_d"), target = view(target_, 3, 1, "target");
+    for (Index i = 0; i < nv; ++i) vv[i] = v(i);
+    if (!dtheta_.is_none()) {
+      View dth = view(dtheta_, n, 1, "dtheta_applied");
+      for (Index j = 0; j < n; ++j) vv[iv_arm[(size_t)j]] = dth(j);
+    }
+    kin(q_);
+    View ju;
+    if (!st->ff) ju = view(jac(), 6, nv, "J_u");
+    st->update_core(st->ff ? nullptr : &ju);
+    double xs[13] = {0.0};
+    Eigen::Map<Vec> h(xs, 6);
+    h.noalias() = st->A_B.m() * vv;  // the measured momentum [L; K_B]
+    const Vec3 v_B = st->J_B.m().topRows(3) * vv, L_arm = st->H_arm.m().topRows(3) * vv;
+    const Vec3 rate = Vec3(st->grav(3), st->grav(4), st->grav(5)) - v_B.cross(L_arm);  // Eq. 31
+    Vec3 k0(target(0), target(1), target(2));
+    if (!has_target) k0 = st->H_arm.m().bottomRows(3) * vv;
+    for (int i = 0; i < 3; ++i) xs[10 + i] = k0[i] + rate[i] * dt;  // Eq. 33, integrated
+    for (size_t i = 0; i < pos.size(); ++i) {
+      const Index j = pos[i];
+      vt[(Index)i] = gain != 0.0 ? vd(j) + gain * (pd(j) - ee(j)) : vd(j);
+    }
+    for (Index i = 0; i < nq; ++i) qc[i] = q(i);
+    if (!step->solve(vt, xs, R_B.m(), qc.data(), out)) return py::none();
+    step->commit(out.dq);
+    for (int i = 0; i < 3; ++i) target(i) = xs[10 + i];
+    return py::make_tuple(new_vec(out.dq), new_vec(out.base), new_vec(*out.res),
+                          py::reinterpret_borrow<py::object>(out.status), out.cond, out.build_s,
+                          out.solve_s, out.source, out.iters);
+  }
+};
+
 }  // namespace
 
 PYBIND11_MODULE(step_kernel, mod) {
@@ -1623,6 +1701,10 @@ PYBIND11_MODULE(step_kernel, mod) {
       .def("solve", &DaqpSolver::solve)
       .def("reset", &DaqpSolver::drop)
       .def_property_readonly("multipliers", &DaqpSolver::multipliers);
+  py::class_<ControlStep>(mod, "ControlStep")
+      .def(py::init<std::shared_ptr<State>, std::shared_ptr<MethodStep>, double, double,
+                    std::vector<Index>, std::vector<Index>, py::handle, py::handle, Index>())
+      .def("run", &ControlStep::run);
   py::class_<PlanLoop>(mod, "PlanLoop")
       .def(py::init<std::shared_ptr<State>, std::shared_ptr<MethodStep>, py::object, double, double,
                     std::vector<Index>, bool, py::handle, py::handle, py::handle, Index>())

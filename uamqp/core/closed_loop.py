@@ -21,6 +21,11 @@ the previous held rate, and resetting to it lets each hold interval's momentum d
 as a net reaction torque (docs/methods.md, "Closing the loop"). After the payload's grasp
 the controller's model holds it as a point mass at the EE; only the support spring
 (Eq. 36) is external.
+
+With the compiled kernel, a method with a compiled step (gj, egj, the QPs without limit
+objects) runs each step as one kernel call (``ControlStep``: the state, the momentum, Eq. 31,
+the target, v_task and the method's step), without orientation rows and before a grasp;
+a step it does not plainly take is the Python step's (docs/compiled-step.md).
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ import math
 
 import numpy as np
 
+from uamqp import kernel
 from uamqp.core.methods import IkMethod
 from uamqp.core.momentum_model import arm_momentum_rate
 from uamqp.core.planner import TaskCommand, Trajectory3
@@ -69,16 +75,36 @@ class ClosedLoopController:
         self._loaded = (RobotState(robot.with_payload(payload.params.mass_kg))
                         if payload is not None else None)
         self._command: TaskCommand | None = None
-        self._target: np.ndarray | None = None
         self._vv = np.zeros(robot.nv)  # the step's velocity, arm rates replaced
         self._h = np.zeros(6)  # the measured momentum of the step
         self._dK = np.zeros(3)  # the target's increment of the step
+        self._target = np.zeros(3)  # the zero-torque target K* (set at the first step)
+        self._has_target = False
         self.stopped: StepResult | None = None  # the diverged step that stopped the run
+        self._fast = self._compiled()
+
+    def _compiled(self):
+        """The compiled control step (``kernel.COMPILED.ControlStep``) of this method on the
+        unloaded state, or None: the numpy reference, orientation rows, or a method without a
+        compiled step (:meth:`IkMethod.compiled_step`). It takes every step it plainly can
+        before the grasp; the Python step takes the others (tests/test_fast_control.py pins
+        the two)."""
+        if kernel.COMPILED is None or self.task.orientation:
+            return None
+        state = self._free
+        step = self.method.compiled_step(state)
+        if step is None:
+            return None
+        data, rb = state.data, self.robot
+        return kernel.COMPILED.ControlStep(
+            state.kernel_state, step, self.dt_s, self.gain,
+            [int(i) for i in self.task.position_rows], [int(i) for i in state.iv_arm],
+            data.oMf[rb.uav_frame].rotation, data.oMf[rb.ee_frame].translation, rb.nq)
 
     def reset(self) -> None:
         """Start a new run: the zero-torque target restarts from the measured momentum and
         the held orientation from the next measured EE orientation."""
-        self._target = None
+        self._has_target = False
         self._command = None
         self.stopped = None
         self.method.reset()
@@ -111,14 +137,19 @@ class ClosedLoopController:
         """
         if self.stopped is not None:
             return self._still_stopped(t)
+        if self._fast is not None and not (self._loaded is not None and self.payload.attached(t)):
+            res = self._fast_step(t, q, v, dtheta_applied)
+            if res is not None:
+                return res
         state, vv, held = self._measure(t, q, v, dtheta_applied)
         h = np.dot(state.A_B, vv, out=self._h)  # measured momentum [L; K_B]
         f_ee = None
         if held:  # the spring on the held load (its weight is in the loaded model)
             f_ee = np.array([0.0, 0.0, self.payload.contact_force_z(float(state.ee[2]))])
         rate = arm_momentum_rate(state, vv, f_ee)  # Eq. 31 on the measured state
-        if self._target is None:
-            self._target = state.H_arm[3:] @ vv
+        if not self._has_target:
+            np.dot(state.H_arm[3:], vv, out=self._target)
+            self._has_target = True
         np.multiply(rate, self.dt_s, out=self._dK)
         np.add(self._target, self._dK, out=self._target)  # Eq. 33, integrated (docstring)
         if self._command is None:
@@ -130,6 +161,29 @@ class ClosedLoopController:
         elif res.status is StepStatus.DIVERGED:
             self.stopped = res
             res.info["stopped_at_s"] = float(t)
+        return res
+
+    def _fast_step(self, t: float, q, v, dtheta) -> StepResult | None:
+        """:meth:`step` by the compiled control step, or None where it does not plainly take
+        the step (nothing changed then: the Python step takes it)."""
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        if v.shape != self._vv.shape or q.shape != (self.robot.nq,):
+            raise ParameterError("state", (q.shape, v.shape),
+                                 f"q ({self.robot.nq},) and v ({self.robot.nv},)")
+        if dtheta is not None:
+            dtheta = np.asarray(dtheta, dtype=float)
+            if dtheta.shape != (self.robot.n,):
+                return None  # the Python step says what is wrong with it
+        s = self.trajectory.sample(t)
+        state = self._free
+        got = self._fast.run(q, v, dtheta, np.asarray(s.p, dtype=float),
+                             np.asarray(s.v, dtype=float), self._target, self._has_target,
+                             state.compute_kinematics, state.uav_joint_jacobian)
+        if got is None:
+            return None
+        self._has_target = True
+        res = self.method.compiled_result(q, *got)
+        self.method.commit(res.dq)
         return res
 
     def _still_stopped(self, t: float) -> StepResult:

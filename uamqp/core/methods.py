@@ -105,6 +105,14 @@ class IkMethod(ABC):
         step by step)."""
         return None
 
+    def compiled_result(self, q, dq, base, residual, status, cond, build_s, solve_s, source,
+                        iterations) -> StepResult:
+        """The :class:`StepResult` of a step that :meth:`compiled_step` took outside the
+        planner (the closed-loop controller's ``kernel.COMPILED.ControlStep``): q (nq,) the
+        step's configuration, dq (n,), base (nb,), residual (task rows), the status value,
+        the condition, build and solve times (s), the QP source and iterations."""
+        raise NotImplementedError(f"{self.name}: no compiled step")
+
     def set_ee_force(self, F_N: np.ndarray | None) -> None:  # noqa: B027 - optional hook
         """Told the load's force on the EE over the coming step, N, world (Eqs. 35-36; the
         open-loop planner calls it after a grasp)."""
@@ -193,13 +201,25 @@ class ExactMethod(IkMethod):
         t1 = time.perf_counter()
         if not cond <= self.options.singular_condition:
             return None
+        return self._solved(dq, base, r, cond, t1 - t0)
+
+    def _solved(self, dq, base, r, cond: float, solve_s: float) -> StepResult | None:
+        """The solved step's result from the compiled solve's dq, base rate and residuals r;
+        None if a residual is not finite."""
         track, torque, info = row_residuals(r.tolist(), self.rows.n_ee, self._info_keys)
         if not math.isfinite(track + (torque if self.uses_torque_rows else 0.0)):
             return None
         return self.rate_check.mark(StepResult(
             dq=dq, base_rate=base, status=StepStatus.SOLVED, tracking_residual=track,
-            torque_residual=torque, build_time_s=0.0, solve_time_s=t1 - t0, condition=cond,
+            torque_residual=torque, build_time_s=0.0, solve_time_s=solve_s, condition=cond,
             info=info, reason=""), self.name)
+
+    def compiled_result(self, q, dq, base, residual, status, cond, build_s, solve_s, source,
+                        iterations) -> StepResult:
+        """The result of a step taken by :meth:`compiled_step` outside the planner (the
+        closed-loop controller's ``kernel.COMPILED.ControlStep``), as :meth:`solve` gives it."""
+        self.rows = self._builder.rows
+        return self._solved(dq, base, residual, cond, solve_s)
 
     def solve_reference(self, state, h, v_task, k_arm_target):
         """:meth:`solve` by the numpy reference."""

@@ -237,12 +237,15 @@ class DaqpBackend(QpBackend):
     settings = {"solver": "daqp", "primal_tol": 1e-10, "eq_reduction": -1,
                 "warm_start": "dual_start from the previous step's multipliers"}
 
-    def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
+    def __init__(self, problem: QpProblem, max_iter: int = 200, *,
+                 compiled: bool = True) -> None:
+        """``compiled`` False: the wheel's ``daqp.solve`` even where the kernel is built (the
+        answers recorded with it, tests/test_qp_hierarchy.py)."""
         super().__init__(problem, max_iter)
         p = problem
         n, me, mi = p.n, p.m_eq, p.m_in
-        self.compiled = None if kernel.COMPILED is None else kernel.COMPILED.DaqpSolver(
-            n, me, mi, p.P, p.c, p.Ad, p.bu, p.bl, 1e-10, -1)
+        self.compiled = None if kernel.COMPILED is None or not compiled else (
+            kernel.COMPILED.DaqpSolver(n, me, mi, p.P, p.c, p.Ad, p.bu, p.bl, 1e-10, -1))
         if self.compiled is None:
             import daqp
 

@@ -35,6 +35,7 @@ from uamqp.core.tasks import TaskSpec
 from uamqp.qp.actuators import JointTorqueLimit, StaticTorqueLimit, TorqueRateLimit
 from uamqp.qp.formulation import (
     FALLBACK,
+    SHORTCUT,
     STATUS_TOL,
     StepQp,
     actuator_rows,
@@ -353,16 +354,32 @@ class QpMethod(IkMethod):
         if residual is None:
             residual = np.dot(rows.A, dq, out=self._res)
             np.subtract(residual, rhs, out=residual)
-        # every task row, used or not
-        track, torque, info = row_residuals(residual.tolist(), rows.n_ee, self._info_keys)
+        return self._assemble(dq, rows.base_rate(dq), residual, rows.n_ee, status, reason,
+                              t1 - t0, solve)
+
+    def _assemble(self, dq: np.ndarray, base: np.ndarray, residual: np.ndarray, n_ee: int,
+                  status: StepStatus, reason: str, build_s: float, solve_s: float
+                  ) -> StepResult:
+        """The step's result: the residuals of every task row, used or not, the step's limit
+        violation (this step's arm coordinates and the previous rate) and the rate check."""
+        track, torque, info = row_residuals(residual.tolist(), n_ee, self._info_keys)
         dq_list = dq.tolist()
         return self.rate_check.mark(StepResult(
-            dq=dq, base_rate=rows.base_rate(dq), status=status,
+            dq=dq, base_rate=base, status=status,
             tracking_residual=track, torque_residual=torque,
             limit_violation=(self.limits.step_violation(self._theta, dq_list, self._dq_prev)
                              if status.usable else 0.0),
-            build_time_s=t1 - t0, solve_time_s=solve, info=info, reason=reason), self.name,
+            build_time_s=build_s, solve_time_s=solve_s, info=info, reason=reason), self.name,
             dq_list)
+
+    def compiled_result(self, q, dq, base, residual, status, cond, build_s, solve_s, source,
+                        iterations) -> StepResult:
+        self._arm_theta(q)  # self._theta: the step's arm coordinates (the limit violation)
+        out = self._assemble(dq, base, residual, self.task.n_ee, StepStatus(status), "",
+                             build_s, solve_s)
+        out.info.update(qp_shortcut=float(source == SHORTCUT), qp_fallback=float(
+            source == FALLBACK), qp_source=float(source), qp_iterations=iterations)
+        return out
 
 
 def qp_factory(backend, name: str):
