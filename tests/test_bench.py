@@ -76,6 +76,8 @@ def test_report_schema(report):
             assert isinstance(r[k], NUM) and math.isfinite(r[k]), k
         assert r["median_us"] <= r["p99_us"] <= r["p999_us"] <= r["max_us"]
         assert r["loop_median_us"] <= r["loop_p99_us"] <= r["loop_p999_us"] <= r["loop_max_us"]
+        for k in ("over_1ms", "loop_over_1ms", "ctrl_over_1ms"):  # steps over a 1 kHz budget
+            assert isinstance(r[k], int) and 0 <= r[k] <= r["steps"] * r["repeats"], k
         # the closed-loop controller, fed the plan's states, ran every step
         assert r["ctrl_steps"] == r["steps"]
         assert 0 < r["ctrl_median_us"] <= r["ctrl_p99_us"] <= r["ctrl_p999_us"] <= r["ctrl_max_us"]
@@ -102,7 +104,7 @@ def test_markdown_page(report):
     assert "How to read these numbers" in doc
     assert "Validation simulator" in doc
     header = next(line for line in doc.splitlines() if line.startswith("| scenario | method"))
-    for col in ("step median", "loop median", "p99.9", "max",
+    for col in ("step median", "loop median", "p99.9", "max", "loop > 1 ms",
                 "answered by shortcut/backend/polish/fallback", "iterations median, p99"):
         assert col in header, col
     assert "## Running the loop in real-time conditions" in doc
@@ -369,3 +371,11 @@ def test_without_a_doc_the_page_and_plot_go_into_the_results(tmp_path, monkeypat
     page = (out / "benchmarks.md").read_text()
     assert "](bench_step_times.png)" in page and (out / "bench_step_times.png").is_file()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "short_line.yaml"]
+
+
+def test_the_steps_over_a_1ms_budget_are_counted():
+    from uamqp.reports.bench import per_step_stats
+
+    got = per_step_stats(np.array([1.0, 999.0, 1000.0, 1000.5, np.nan, 5000.0]), "loop_")
+    assert got["loop_over_1ms"] == 2 and got["loop_max_us"] == 5000.0
+    assert per_step_stats(np.array([np.nan]), "")["over_1ms"] is None

@@ -52,10 +52,11 @@ except ImportError:  # before the formulation named them (Plan.qp_source maps th
 Log = Callable[[str], None]
 
 RECORD_KEYS = ("scenario", "method", "n_joints", "status", "conditions", "steps", "repeats",
-               "median_us", "mean_us", "p95_us", "p99_us", "p999_us", "max_us",
+               "median_us", "mean_us", "p95_us", "p99_us", "p999_us", "max_us", "over_1ms",
                "loop_median_us", "loop_mean_us", "loop_p99_us", "loop_p999_us", "loop_max_us",
+               "loop_over_1ms",
                "ctrl_median_us", "ctrl_mean_us", "ctrl_p99_us", "ctrl_p999_us", "ctrl_max_us",
-               "ctrl_steps", "build_median_us",
+               "ctrl_over_1ms", "ctrl_steps", "build_median_us",
                "solve_median_us", "qp_sources", "qp_iterations_median", "qp_iterations_p99",
                "total_s", "total_min_s", "total_max_s", "task_duration_s", "real_time_factor",
                "paper_s", "ratio_to_paper", "paper_per_step_us", "options", "note")
@@ -202,11 +203,14 @@ def controller_for(scenario: Scenario):
 
 def per_step_stats(samples_us: np.ndarray, prefix: str) -> dict[str, float | None]:
     """``<prefix>median_us``, ``mean``, ``p99``, ``p999`` (p99.9) and ``max`` of the finite
-    samples (us); None when there is none."""
+    samples (us), None when there is none; ``<prefix>over_1ms``: how many exceed 1 ms (a
+    1 kHz loop's budget)."""
     a = samples_us[np.isfinite(samples_us)]
     fns = {"median": np.median, "mean": np.mean, "p99": lambda x: np.percentile(x, 99),
            "p999": lambda x: np.percentile(x, 99.9), "max": np.max}
-    return {f"{prefix}{k}_us": (float(fns[k](a)) if a.size else None) for k in STEP_STATS}
+    out = {f"{prefix}{k}_us": (float(fns[k](a)) if a.size else None) for k in STEP_STATS}
+    out[f"{prefix}over_1ms"] = int((a > 1000.0).sum()) if a.size else None
+    return out
 
 
 def qp_counts(plan: Plan) -> tuple[dict[str, int] | None, np.ndarray]:
@@ -533,12 +537,19 @@ def _stats(r: Mapping[str, Any], prefix: str) -> str:
     return " | ".join(_f(r.get(f"{prefix}{k}_us")) for k in STEP_STATS)
 
 
+def _count(r: Mapping[str, Any], prefix: str) -> str:
+    """``<prefix>over_1ms`` of the samples of ``<prefix>``: a count, or – ."""
+    n = r.get(f"{prefix}over_1ms")
+    return "–" if n is None else str(n)
+
+
 def _ik_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
     lines = [
         "| scenario | method | step median | mean | p99 | p99.9 | max | loop median | mean | "
-        "p99 | p99.9 | max | build | solve | answered by " + "/".join(QP_SOURCES) + " | "
-        "iterations median, p99 | total s [min–max] | RTF | ×paper |",
-        "|---|---|" + "---:|" * 14 + "---|---:|---:|"]
+        "p99 | p99.9 | max | loop > 1 ms | build | solve | answered by "
+        + "/".join(QP_SOURCES) + " | iterations median, p99 | total s [min–max] | RTF | "
+        "×paper |",
+        "|---|---|" + "---:|" * 15 + "---|---:|---:|"]
     for r in records:
         status = "" if r["status"] == "completed" else f" ({r['status']})"
         its = ("–" if r.get("qp_iterations_median") is None else
@@ -547,7 +558,7 @@ def _ik_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
                  f"{_f(r['total_s'])} [{_f(r['total_min_s'])}–{_f(r['total_max_s'])}]")
         lines.append(
             f"| {r['scenario']} | {r['method']}{status} | {_stats(r, '')} | "
-            f"{_stats(r, 'loop_')} | {_f(r['build_median_us'])} | "
+            f"{_stats(r, 'loop_')} | {_count(r, 'loop_')} | {_f(r['build_median_us'])} | "
             f"{_f(r['solve_median_us'])} | {_sources(r)} | {its} | {total} | "
             f"{_f(r['real_time_factor'], '.1f')} | {_f(r['ratio_to_paper'], '.1f')} |")
     return lines
@@ -571,9 +582,9 @@ def _controller_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
         "(docs/compiled-step.md, *The closed-loop controller's step*). pink ÷ ours: pink's "
         "median over ours in the same run (pink runs through the same loop and controller).",
         "",
-        "| scenario | method | controller median | mean | p99 | p99.9 | max | steps | "
+        "| scenario | method | controller median | mean | p99 | p99.9 | max | > 1 ms | steps | "
         "loop median | pink ÷ ours, loop | pink ÷ ours, controller |",
-        "|---|---|" + "---:|" * 9]
+        "|---|---|" + "---:|" * 10]
     for r in records:
         if r.get("ctrl_steps") is None:
             continue
@@ -581,7 +592,8 @@ def _controller_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
         lo = (_ratio(pk["loop_median_us"], r["loop_median_us"]) if pk and r is not pk else "–")
         ct = (_ratio(pk["ctrl_median_us"], r["ctrl_median_us"]) if pk and r is not pk else "–")
         lines.append(f"| {r['scenario']} | {r['method']} | {_stats(r, 'ctrl_')} | "
-                     f"{r['ctrl_steps']} | {_f(r['loop_median_us'])} | {lo} | {ct} |")
+                     f"{_count(r, 'ctrl_')} | {r['ctrl_steps']} | {_f(r['loop_median_us'])} | "
+                     f"{lo} | {ct} |")
     return lines
 
 
@@ -670,7 +682,8 @@ def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -
         "docs/compiled-step.md, *The whole step* and *DAQP in the kernel*); pink's loop is "
         "the step-by-step route around pink's solve, so it includes uamqp's Python glue as "
         "well. The mean is shown because the QP loop is bimodal (shortcut steps and backend "
-        "steps). Median, mean, p99, p99.9 and max over "
+        "steps). Loop > 1 ms: how many loop steps of the timed repeats took longer than a "
+        "1 kHz budget (preemption included). Median, mean, p99, p99.9 and max over "
         "every step of every timed repeat, in µs. "
         "Answered by: the steps of one run whose answer came from the KKT shortcut, the named "
         "backend itself, a polish of its iterate, or the fallback backend (a step answered by "
