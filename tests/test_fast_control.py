@@ -210,3 +210,19 @@ def test_where_the_compiled_step_does_not_apply_the_python_step_runs():
             assert ctrl._fast is not None and ctrl.payload is not None
         else:  # limit objects (the collision dampers): no compiled step
             assert ctrl._fast is None
+
+
+def test_read_only_lists_and_strided_inputs_give_the_python_steps_results():
+    """The measurement as a read-only array, a list, or a strided view: the compiled step
+    reads it (copying what it cannot view) and gives the Python step's results."""
+    make, q, v, method = _setup("spatial/arm7_qp_limits_circle")
+    fast, ref = make(True), make(False)
+    wide = np.zeros((len(q), 2 * q.shape[1]))
+    wide[:, ::2] = q
+    for k in range(300):
+        qk, vk = q[k].copy(), v[k].copy()
+        qk.flags.writeable = vk.flags.writeable = False
+        inputs = [(qk, vk), (q[k].tolist(), v[k].tolist()), (wide[k, ::2], v[k])][k % 3]
+        a = fast.step(k * fast.dt_s, *inputs)
+        b = ref.step(k * ref.dt_s, q[k], v[k])
+        assert_same_result(a, b, QP_TOL, method, k)

@@ -166,19 +166,19 @@ class ClosedLoopController:
     def _fast_step(self, t: float, q, v, dtheta) -> StepResult | None:
         """:meth:`step` by the compiled control step, or None where it does not plainly take
         the step (nothing changed then: the Python step takes it)."""
-        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        q, v = _f64(q), _f64(v)
         if v.shape != self._vv.shape or q.shape != (self.robot.nq,):
             raise ParameterError("state", (q.shape, v.shape),
                                  f"q ({self.robot.nq},) and v ({self.robot.nv},)")
         if dtheta is not None:
-            dtheta = np.asarray(dtheta, dtype=float)
+            dtheta = _f64(dtheta)
             if dtheta.shape != (self.robot.n,):
                 return None  # the Python step says what is wrong with it
         s = self.trajectory.sample(t)
         state = self._free
-        got = self._fast.run(q, v, dtheta, np.asarray(s.p, dtype=float),
-                             np.asarray(s.v, dtype=float), self._target, self._has_target,
-                             state.compute_kinematics, state.uav_joint_jacobian)
+        got = self._fast.run(q, v, dtheta, _f64(s.p), _f64(s.v), self._target,
+                             self._has_target, state.compute_kinematics,
+                             state.uav_joint_jacobian)
         if got is None:
             return None
         self._has_target = True
@@ -193,3 +193,10 @@ class ClosedLoopController:
                           reason=(f"stopped at t = {first.info['stopped_at_s']:.4g} s: "
                                   f"{first.reason} (reset() to start a new run)"),
                           info={"stopped_at_s": first.info["stopped_at_s"]})
+
+
+def _f64(x) -> np.ndarray:
+    """``x`` as a float64 array the kernel can view (a copy only if it is not one already,
+    or is read-only)."""
+    a = np.asarray(x, dtype=float)
+    return a if a.flags.writeable else a.copy()
