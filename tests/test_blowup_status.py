@@ -11,24 +11,11 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from zero_g_arm import LIMIT, arm3, past_the_reach
 
 import uamqp
 from uamqp.core.result import DIVERGENCE_FACTOR, RateCheck, StepResult, StepStatus
 from uamqp.robot.state import RobotState
-
-LIMIT = 3.0  # rad/s, every joint
-
-
-def arm3(base: str = "free_flyer") -> uamqp.RobotModel:
-    axes = ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (0.0, -1.0, 0.0))  # yaw, then pitch, pitch
-    links = tuple(uamqp.LinkSpec3D(axis=axis, offset_xyz_m=(0.0, 0.0, -length), mass_kg=0.3,
-                                   com_xyz_m=(0.0, 0.0, -0.06), inertia_kgm2=(2e-4,) * 3,
-                                   dq_max=LIMIT)
-                  for axis, length in zip(axes, (0.0, 0.15, 0.15)))
-    spec = uamqp.ParametricUam(links=links, ee_xyz_m=(0.0, 0.0, -0.12), uav_mass_kg=2.0,
-                               uav_inertia_kgm2=(0.05, 0.05, 0.08), gravity_mps2=0.0,
-                               name="arm3_zero_g")
-    return uamqp.build_parametric(spec, base)
 
 
 def result(dq) -> StepResult:
@@ -114,9 +101,7 @@ def user_loop(method_name: str, steps: int = 3000):
     robot = arm3()
     task = uamqp.TaskSpec.default_for(robot.base)
     dt = 1e-3
-    q = robot.configuration(np.array([0.3, -0.6, 0.5]))
-    ee0 = RobotState(robot).update(q).ee
-    path = uamqp.line_3d(ee0, (0.6, 0.0, 0.3), half_duration_s=1.5, accel_time_s=0.3)
+    q, path = past_the_reach(robot)
     method = uamqp.make_method(method_name, robot, task, dt)
     ctrl = uamqp.ClosedLoopController(robot, method, path, task=task, dt_s=dt)
     ctrl.reset()

@@ -14,13 +14,13 @@ import os
 import numpy as np
 import pinocchio as pin
 import pytest
+from zero_g_arm import arm3, past_the_reach
 
 import uamqp
 from uamqp import kernel
 from uamqp.core.closed_loop import ClosedLoopController
 from uamqp.core.result import StepStatus
 from uamqp.robot.library import robots_available
-from uamqp.robot.state import RobotState
 
 pytestmark = pytest.mark.skipif(
     kernel.COMPILED is None or os.environ.get("UAMQP_KERNEL", "").strip().lower() == "numpy",
@@ -147,30 +147,15 @@ def test_the_applied_arm_rates_enter_as_in_the_python_step(name):
     assert np.abs(a.dq - b.dq).max() > 1e-6
 
 
-def _arm3():
-    """A UAV + 3-joint arm, 3 rad/s limits, zero gravity (tests/test_blowup_status.py)."""
-    axes = ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (0.0, -1.0, 0.0))
-    links = tuple(uamqp.LinkSpec3D(axis=a, offset_xyz_m=(0.0, 0.0, -length), mass_kg=0.3,
-                                   com_xyz_m=(0.0, 0.0, -0.06), inertia_kgm2=(2e-4,) * 3,
-                                   dq_max=3.0)
-                  for a, length in zip(axes, (0.0, 0.15, 0.15)))
-    spec = uamqp.ParametricUam(links=links, ee_xyz_m=(0.0, 0.0, -0.12), uav_mass_kg=2.0,
-                               uav_inertia_kgm2=(0.05, 0.05, 0.08), gravity_mps2=0.0,
-                               name="arm3_zero_g")
-    return uamqp.build_parametric(spec, "free_flyer")
-
-
 @pytest.mark.parametrize("method_name", ["gj", "qp-daqp"])  # egj: 6 rows > 3 joints
 def test_a_user_loop_past_the_reach_stops_as_the_python_step_stops(method_name):
     """The user's loop of tests/test_blowup_status.py (a zero-gravity kinematic plant that
     integrates the command, the path 0.6 m past the arm's reach): the same results step by
     step, the compiled step handing back the steps past the rate limits, the same stop."""
-    robot = _arm3()
+    robot = arm3()
     task = uamqp.TaskSpec.default_for(robot.base)
     dt = 1e-3
-    q = robot.configuration(np.array([0.3, -0.6, 0.5]))
-    ee0 = RobotState(robot).update(q).ee
-    path = uamqp.line_3d(ee0, (0.6, 0.0, 0.3), half_duration_s=1.5, accel_time_s=0.3)
+    q, path = past_the_reach(robot)
     ctrls = []
     for compiled in (True, False):
         ctrl = ClosedLoopController(robot, uamqp.make_method(method_name, robot, task, dt),

@@ -13,6 +13,7 @@ import os
 
 import numpy as np
 import pytest
+from zero_g_arm import THETA0, arm3, past_the_reach
 
 import uamqp
 from uamqp import kernel
@@ -103,29 +104,15 @@ def test_the_progress_calls_are_the_same():
     assert seen[True][-1] == 1.0 and len(seen[True]) > 40
 
 
-def _arm3():
-    """A UAV + 3-joint arm, 3 rad/s limits, zero gravity (tests/test_blowup_status.py)."""
-    axes = ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (0.0, -1.0, 0.0))
-    links = tuple(uamqp.LinkSpec3D(axis=a, offset_xyz_m=(0.0, 0.0, -length), mass_kg=0.3,
-                                   com_xyz_m=(0.0, 0.0, -0.06), inertia_kgm2=(2e-4,) * 3,
-                                   dq_max=3.0)
-                  for a, length in zip(axes, (0.0, 0.15, 0.15)))
-    spec = uamqp.ParametricUam(links=links, ee_xyz_m=(0.0, 0.0, -0.12), uav_mass_kg=2.0,
-                               uav_inertia_kgm2=(0.05, 0.05, 0.08), gravity_mps2=0.0,
-                               name="arm3_zero_g")
-    return uamqp.build_parametric(spec, "free_flyer")
-
-
 @pytest.mark.parametrize("method_name", ["gj", "egj"])
 def test_steps_the_kernel_hands_back_get_the_step_by_step_status(method_name):
     """A path 0.6 m past the arm's reach: solved steps, then rates past the 3 rad/s limits
     (rate_limit_exceeded, usable: the plan goes on, the kernel takes the next steps again),
     until the posture is singular or the rates blow up. Same statuses, reasons, numbers."""
-    robot = _arm3()
+    robot = arm3()
     task = uamqp.TaskSpec(position_axes="xz", zero_torque_axes=("pitch",))
-    th0 = np.array([0.3, -0.6, 0.5])
-    ee0 = RobotState(robot).update(robot.configuration(th0)).ee
-    path = uamqp.line_3d(ee0, (0.6, 0.0, 0.3), half_duration_s=1.5, accel_time_s=0.3)
+    th0 = np.array(THETA0)
+    _, path = past_the_reach(robot)
     plans = [plan_open_loop(uamqp.make_method(method_name, robot, task, 1e-3), robot, path,
                             th0, fast_path=fast) for fast in (True, False)]
     assert_same_plan(*plans)
