@@ -1428,6 +1428,15 @@ struct QpStep : MethodStep {
   }
 };
 
+// TaskCommand's v_task of the position rows ``pos``: v_d + K (p_d - p), K = ``gain`` (1/s).
+void task_velocity(const std::vector<Index>& pos, double gain, const double* pd,
+                   const double* vd, const Vec3& ee, Vec& vt) {
+  for (size_t i = 0; i < pos.size(); ++i) {
+    const Index j = pos[i];
+    vt[(Index)i] = gain != 0.0 ? vd[j] + gain * (pd[j] - ee[j]) : vd[j];
+  }
+}
+
 struct PlanLoop {
   std::shared_ptr<State> st;
   std::shared_ptr<MethodStep> step;
@@ -1471,10 +1480,7 @@ struct PlanLoop {
                  const double* vd, Record& rec) {
     st->update_core(ju);
     Vec3 e(ee(0), ee(1), ee(2));
-    for (size_t i = 0; i < pos.size(); ++i) {
-      const Index j = pos[i];
-      vt[(Index)i] = gain != 0.0 ? vd[j] + gain * (pd[j] - e[j]) : vd[j];
-    }
+    task_velocity(pos, gain, pd, vd, e, vt);
     double xs[13];
     for (int i = 0; i < 13; ++i) xs[i] = x(i);
     for (Index i = 0; i < nq; ++i) qc[i] = q(i);
@@ -1637,10 +1643,8 @@ struct ControlStep {
     Vec3 k0(target(0), target(1), target(2));
     if (!has_target) k0 = st->H_arm.m().bottomRows(3) * vv;
     for (int i = 0; i < 3; ++i) xs[10 + i] = k0[i] + rate[i] * dt;  // Eq. 33, integrated
-    for (size_t i = 0; i < pos.size(); ++i) {
-      const Index j = pos[i];
-      vt[(Index)i] = gain != 0.0 ? vd(j) + gain * (pd(j) - ee(j)) : vd(j);
-    }
+    const double pdv[3] = {pd(0), pd(1), pd(2)}, vdv[3] = {vd(0), vd(1), vd(2)};  // any strides
+    task_velocity(pos, gain, pdv, vdv, Vec3(ee(0), ee(1), ee(2)), vt);
     for (Index i = 0; i < nq; ++i) qc[i] = q(i);
     if (!step->solve(vt, xs, R_B.m(), qc.data(), out)) return py::none();
     step->commit(out.dq);
