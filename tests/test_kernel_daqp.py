@@ -29,19 +29,16 @@ QP_SCENARIOS = ("qp/qp_3dof_same_task", "qp/qp_egj_limits_3dof",
                 "spatial/hextilt_qp_line", "spatial/qp_egj_limits_3dof_rate")
 
 
+SOLVE = DaqpBackend.solve
+
+
 def wheel_solve(p: QpProblem, lam: np.ndarray | None):
-    """DaqpBackend's call of the wheel: (x, exitflag, iterations, multipliers)."""
-    sense = np.zeros(p.n + p.m_eq + p.m_in, dtype=np.int32)
-    sense[p.n:p.n + p.m_eq] = 5
-    args = (p.P, p.c, p.Ad, p.bu, p.bl, sense)
-    warm = 0
-    if lam is not None:
-        x, _, flag, info = daqp.solve(*args, primal_tol=1e-10, eq_reduction=-1, dual_start=lam)
-        if flag == 1:
-            return x, flag, info["iterations"], info["lam"]
-        warm = info["iterations"]
-    x, _, flag, info = daqp.solve(*args, primal_tol=1e-10, eq_reduction=-1)
-    return x, flag, warm + info["iterations"], info["lam"]
+    """DaqpBackend's call of the wheel (``compiled=False``) from the multipliers ``lam``:
+    (x, exitflag, iterations, multipliers)."""
+    ref = DaqpBackend(p, compiled=False)
+    ref._lam = lam
+    x, why = SOLVE(ref)  # the class's own, also where a test has wrapped it
+    return x, 1 if why == "solved" else int(why.split()[-1]), ref.iterations, ref.multipliers
 
 
 def assert_same_call(p: QpProblem, lam_before, x, flag, iterations, lam_after, calls):

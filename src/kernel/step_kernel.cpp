@@ -68,6 +68,13 @@ struct View {
   double& operator()(Index i, Index j = 0) const { return p[i * rs + j * cs]; }
 };
 
+// A contiguous vector of the kernel's own (n,) as a View (nothing held).
+View column(double* p, Index n) {
+  View v;
+  v.p = p, v.r = n, v.c = 1, v.rs = 1, v.cs = n;
+  return v;
+}
+
 // Through the numpy C struct (pybind11's proxies): py::array's dtype()/itemsize() cost
 // ~0.3 us per array (a Python attribute lookup), more than the work of most calls here.
 View view(const py::handle& obj, Index rows, Index cols, const char* name) {
@@ -1107,10 +1114,14 @@ struct DaqpSolver {
     settings.eq_reduction = eq_reduction;
   }
 
+  // The problem as DAQP reads it, with the sense in ``sense``.
+  DAQPProblem problem() {
+    return {N, m, N, P.p, c.p, me + mi ? Ad.p : nullptr, bu.p, bl.p, sense.data(), nullptr, 0, 0};
+  }
+
   // One daqp_quadprog from the sense in ``sense``: x and lam_new; (exitflag, iterations).
   std::pair<int, int> run() {
-    DAQPProblem qp = {N, m, N, P.p, c.p, me + mi ? Ad.p : nullptr, bu.p, bl.p, sense.data(),
-                      nullptr, 0, 0};
+    DAQPProblem qp = problem();
     DAQPResult res = {x.data(), lam_new.data(), 0, 0, 0, 0, 0, 0, 0};
     daqp_quadprog(&res, &qp, &settings);
     return {res.exitflag, res.iter};
@@ -1122,7 +1133,7 @@ struct DaqpSolver {
     double warm = 0.0;
     if (has_lam) {
       sense = sense0;
-      DAQPProblem qp = {N, m, N, P.p, c.p, nullptr, bu.p, bl.p, sense.data(), nullptr, 0, 0};
+      DAQPProblem qp = problem();
       daqp_dual_init_active(&qp, lam.data());
       auto [flag, it] = run();
       if (flag == 1) {
@@ -1406,15 +1417,12 @@ struct QpStep : MethodStep {
     qpk->set_step_core(A_use, r_use, lo, up, nullptr, View(), View(), 0, daqp->Ad, daqp->bu,
                        daqp->bl, daqp->c, daqp->me, 0);
     if (daqp->solve_core() != 1) return false;
-    View x;
-    x.p = daqp->x.data(), x.r = daqp->N, x.c = 1, x.rs = 1, x.cs = 1;
+    const View x = column(daqp->x.data(), daqp->N);
     if (!all_finite(x)) return false;
     if (!qpk->check_core(x, A_use, r_use, lo, up, nullptr, nullptr, dqv.data(), res_qp.data()))
       return false;
-    View rq;
-    rq.p = res_qp.data(), rq.r = ms, rq.c = 1, rq.rs = 1, rq.cs = 1;
     double worst[4];
-    out.status = by_status[qpk->status_core(rq, worst)];
+    out.status = by_status[qpk->status_core(column(res_qp.data(), ms), worst)];
     if (!out.status) return false;
     out.source = 1.0;  // BACKEND
     out.iters = daqp->iterations;

@@ -109,14 +109,17 @@ class ClosedLoopController:
         self.stopped = None
         self.method.reset()
 
+    def _check_shapes(self, q, v) -> None:
+        if np.shape(v) != self._vv.shape or np.shape(q) != (self.robot.nq,):
+            raise ParameterError("state", (np.shape(q), np.shape(v)),
+                                 f"q ({self.robot.nq},) and v ({self.robot.nv},)")
+
     def _measure(self, t: float, q: np.ndarray, v: np.ndarray,
                  dtheta: np.ndarray | None) -> tuple[RobotState, np.ndarray, bool]:
         held = self._loaded is not None and self.payload.attached(t)
         state = self._loaded if held else self._free
         vv = self._vv  # state.update copies it
-        if np.shape(v) != vv.shape or np.shape(q) != (self.robot.nq,):
-            raise ParameterError("state", (np.shape(q), np.shape(v)),
-                                 f"q ({self.robot.nq},) and v ({self.robot.nv},)")
+        self._check_shapes(q, v)
         vv[:] = v
         if dtheta is not None:
             vv[state.iv_arm] = dtheta
@@ -167,9 +170,7 @@ class ClosedLoopController:
         """:meth:`step` by the compiled control step, or None where it does not plainly take
         the step (nothing changed then: the Python step takes it)."""
         q, v = _f64(q), _f64(v)
-        if v.shape != self._vv.shape or q.shape != (self.robot.nq,):
-            raise ParameterError("state", (q.shape, v.shape),
-                                 f"q ({self.robot.nq},) and v ({self.robot.nv},)")
+        self._check_shapes(q, v)
         if dtheta is not None:
             dtheta = _f64(dtheta)
             if dtheta.shape != (self.robot.n,):

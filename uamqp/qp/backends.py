@@ -246,12 +246,12 @@ class DaqpBackend(QpBackend):
         n, me, mi = p.n, p.m_eq, p.m_in
         self.compiled = None if kernel.COMPILED is None or not compiled else (
             kernel.COMPILED.DaqpSolver(n, me, mi, p.P, p.c, p.Ad, p.bu, p.bl, 1e-10, -1))
-        if self.compiled is None:
+        if self.compiled is None:  # the wheel: its call's arrays
             import daqp
 
             self._solve = daqp.solve
-        self.sense = np.zeros(n + me + mi, dtype=np.int32)
-        self.sense[n:n + me] = 5
+            self.sense = np.zeros(n + me + mi, dtype=np.int32)
+            self.sense[n:n + me] = 5
         self._lam: np.ndarray | None = None  # the last optimum's multipliers (the wheel's)
 
     def reset(self) -> None:
