@@ -1,7 +1,8 @@
 """Every QP backend on every shipped QP scenario, in one process per call: per backend the
-final status, failed steps, the per-step solve time (median, median over the steps the KKT
-shortcut did not answer, p99, max; us) and how many steps exceed the 1 ms budget, who
-answered each step (``info["qp_source"]``: shortcut, backend, polish, fallback), the
+final status, failed steps, the per-step solve time (median and p99 over every step, median
+and p99 over the steps a backend was called on, max; us) and how many steps exceed the 1 ms
+budget, who
+answered each step (``info["qp_source"]``: shortcut, warm set, backend, polish, fallback), the
 backend's iterations (median / p99 over the steps it was
 called on) and the agreement with DAQP's run (largest |dq - dq_daqp| in rad/s over the
 common steps, and how many per-step statuses differ).
@@ -32,12 +33,12 @@ import yaml
 
 from uamqp.core.planner import plan_open_loop
 from uamqp.methods import available_methods
+from uamqp.qp.formulation import QP_SOURCES as SOURCES
 from uamqp.runner import hover_for, make_method_for, prepare
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import shipped_dir, shipped_qp_names
 
 SCENARIOS = tuple(shipped_qp_names())  # every shipped scenario whose method is a QP
-SOURCES = ("shortcut", "backend", "polish", "fallback")
 
 
 def run(name: str, method: str, extra: dict) -> dict:
@@ -90,10 +91,11 @@ def row(method: str, r: dict, ref: dict | None) -> str:
         mism = sum(a != b for a, b in zip(r["status"][:k], ref["status"][:k]))
         agree = f"{d:.1e} {mism}"
     srcs = " ".join(f"{k[:4]}={v}" for k, v in sorted(src.items()))
-    called = np.array([_source(i) != "shortcut" for i in r["infos"]], bool)
-    med_q = f"{np.median(s[called]):7.1f}" if called.any() else "      -"
+    called = np.array([_source(i) not in ("shortcut", "warm_set") for i in r["infos"]], bool)
+    be = (f"{np.median(s[called]):7.1f} {np.percentile(s[called], 99):7.1f}" if called.any()
+          else "      -       -")
     return (f"  {method:12s} {r['plan'].final_status:10s} {r['K']:5d} {n_failed:3d} "
-            f"{np.median(s):7.1f} {med_q} {np.percentile(s, 99):7.1f} {s.max():7.1f} "
+            f"{np.median(s):7.1f} {np.percentile(s, 99):7.1f} {be} {s.max():7.1f} "
             f"{int(np.sum(s > 1000.0)):5d}  {it_txt}  {agree:12s} {srcs}")
 
 
@@ -126,10 +128,11 @@ def main() -> None:
              (kv.split("=", 1) for kv in a.options.split(",") if kv)}
     print(f"{platform.processor() or platform.machine()}, python {platform.python_version()}"
           f"{', options ' + str(extra) if extra else ''}")
-    print(f"  {'method':12s} {'final':10s} {'steps':>5s} {'bad':>3s} {'med':>7s} {'medQP':>7s} "
-          f"{'p99':>7s} {'max':>7s} {'>1ms':>5s}  {'itmed':>5s} {'it99':>5s}  {'vs daqp':12s} "
-          "sources   (solve us per step; medQP: median over the steps the shortcut did not "
-          "answer; bad = failed steps; vs daqp = max |dq diff| rad/s and status mismatches)")
+    print(f"  {'method':12s} {'final':10s} {'steps':>5s} {'bad':>3s} {'med':>7s} {'p99':>7s} "
+          f"{'medBE':>7s} {'p99BE':>7s} {'max':>7s} {'>1ms':>5s}  {'itmed':>5s} {'it99':>5s}  "
+          f"{'vs daqp':12s} sources   (solve us per step; medBE, p99BE: over the steps a "
+          "backend was called, i.e. neither the shortcut nor the warm set answered; bad = "
+          "failed steps; vs daqp = max |dq diff| rad/s and status mismatches)")
     methods = [m for m in a.methods.split(",") if m in available_methods()]
     for name in a.scenarios.split(","):
         print(name)

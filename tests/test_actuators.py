@@ -267,6 +267,9 @@ class _HarnessQp:
     def reset(self) -> None:
         pass
 
+    def commit(self) -> None:  # no warm set
+        pass
+
     def solve(self, A, r, lower, upper, c=None, G=None, h=None):  # G, h: none passed
         import quadprog
 

@@ -85,8 +85,13 @@ def test_report_schema(report):
         assert isinstance(r["options"], dict)
     assert recs[0]["qp_sources"] is None and recs[1]["qp_sources"] is None  # exact methods
     qp = recs[2]["qp_sources"]
-    assert set(qp) >= {"shortcut", "backend", "polish", "fallback"}
+    assert set(qp) >= {"shortcut", "warm_set", "backend", "polish", "fallback"}
     assert sum(qp.values()) == recs[2]["steps"]  # every step answered by exactly one
+    # the loop over the steps that called the backend: those of every timed repeat
+    called = recs[2]["called_steps"]
+    assert isinstance(called, int) and called <= recs[2]["steps"] * recs[2]["repeats"]
+    assert (recs[2]["called_max_us"] is None) == (called == 0)
+    assert recs[0]["called_steps"] is None  # an exact method has no backend
     gj, egj = recs[:2]
     # The paper figure belongs to the scenario's own method only.
     assert gj["paper_s"] is None and gj["ratio_to_paper"] is None
@@ -105,9 +110,11 @@ def test_markdown_page(report):
     assert "Validation simulator" in doc
     header = next(line for line in doc.splitlines() if line.startswith("| scenario | method"))
     for col in ("step median", "loop median", "p99.9", "max", "loop > 1 ms",
-                "answered by shortcut/backend/polish/fallback", "iterations median, p99"):
+                "answered by shortcut/warm_set/backend/polish/fallback", "iterations median, p99"):
         assert col in header, col
     assert "## Running the loop in real-time conditions" in doc
+    backends = doc[doc.index("## The QP backends"):doc.index("## Closed-loop controller step")]
+    assert "| short_line | qp-daqp:max_iter=50 |" in backends and "p99 ÷ DAQP's" in backends
     ctrl = doc[doc.index("## Closed-loop controller step"):]
     for m in ("gj", "egj", "qp-daqp:max_iter=50"):
         assert f"| short_line | {m} |" in ctrl, m
@@ -312,7 +319,8 @@ def test_bad_timing_options_are_refused(tmp_path, capsys, monkeypatch, extra, fl
 
 
 @pytest.mark.parametrize("info,source,iterations", [
-    ({"qp_source": 2.0, "qp_iterations": 7.0}, "polish", 7.0),  # the formulation's keys
+    ({"qp_source": 3.0, "qp_iterations": 7.0}, "polish", 7.0),  # the formulation's keys
+    ({"qp_source": 1.0, "qp_iterations": float("nan")}, "warm_set", None),
     ({"qp_shortcut": 0.0, "qp_fallback": 1.0}, "fallback", None),  # the keys before them
     ({"qp_shortcut": 1.0, "qp_fallback": 0.0}, "shortcut", None),
 ])

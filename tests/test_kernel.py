@@ -30,6 +30,13 @@ from uamqp.robot.urdf import load_urdf
 FORCED_NUMPY = os.environ.get("UAMQP_KERNEL", "").strip().lower() == "numpy"
 needs_kernel = pytest.mark.skipif(FORCED_NUMPY, reason="UAMQP_KERNEL=numpy forces the reference")
 TOL = dict(rtol=1e-10, atol=1e-10)
+# A QP plan past its first active bound: most steps are answered on the warm set, one LU
+# solve of a KKT system whose right-hand side holds the relaxed rows' 1e6 weights; LAPACK's
+# and Eigen's LUs differ there by ~1e-12 rad/s per step, and the open-loop plan carries the
+# difference on (it grows smoothly, through shortcut-only stretches too: 3.8e-10 rad/s
+# after 4000 steps on spatial/arm7_qp_limits_circle). Per call the two decide alike
+# (tests/test_qp_warm_set.py).
+QP_PLAN_TOL = dict(rtol=1e-9, atol=1e-9)
 
 
 def test_the_compiled_kernel_is_built_unless_numpy_is_forced():
@@ -181,14 +188,17 @@ def _plan(name):
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_whole_plans_equal_the_reference(name, reference):
     """A whole open-loop plan (every step: state, rows, solve, rates, integration) by the
-    kernel equals the numpy reference's at 1e-10 (q, momentum, rates, residuals, status)."""
+    kernel equals the numpy reference's at 1e-10 (q, momentum, rates, residuals, status;
+    a QP plan 1e-9: QP_PLAN_TOL) with the same QP source on every step."""
     if name in NEEDS_ROBOTS and not robots_available():
         pytest.skip("example-robot-data (the optional 'robots' extra) is not installed")
     p0, p1 = reference(_plan, name), _plan(name)
     assert p1.final_status == p0.final_status and p1.steps_completed == p0.steps_completed
     assert list(p1.status) == list(p0.status)
     k = p0.steps_completed
+    tol = QP_PLAN_TOL if "qp" in name else TOL
     for a in ("q", "h", "dtheta", "ee_model"):
-        np.testing.assert_allclose(getattr(p1, a)[:k], getattr(p0, a)[:k], **TOL, err_msg=a)
+        np.testing.assert_allclose(getattr(p1, a)[:k], getattr(p0, a)[:k], **tol, err_msg=a)
+    np.testing.assert_array_equal(p1.qp_source[:k], p0.qp_source[:k])  # the same answerer
     np.testing.assert_allclose(p1.tracking_residual[:k], p0.tracking_residual[:k], rtol=1e-6,
                                atol=1e-10)

@@ -15,6 +15,7 @@ from collections import Counter
 
 import numpy as np
 import pytest
+import yaml
 
 from uamqp import kernel
 from uamqp.methods import available_methods
@@ -262,7 +263,10 @@ def test_every_polish_call_of_a_whole_plan_decides_as_the_reference(method, monk
         return f
     monkeypatch.setattr(StepQp, "_certify", both(StepQp._certify))
     monkeypatch.setattr(StepQp, "_polish", both(StepQp._polish))
-    sc = load_scenario(resolve_scenario("spatial/arm7_qp_limits_circle"))
+    # the shortcut and the warm set off: every step calls the backend (with them, 37 do)
+    raw = yaml.safe_load(resolve_scenario("spatial/arm7_qp_limits_circle").read_text())
+    raw["method"].setdefault("options", {})["kkt_shortcut"] = False
+    sc = load_scenario(yaml.safe_dump(raw))
     robot, th0, trajectory, payload = prepare(sc)
     task = sc.task_spec()
     qp_method = make_method_for(sc, method, robot, task)[0]

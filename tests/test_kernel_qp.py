@@ -265,7 +265,8 @@ def test_the_compiled_check_declines_what_the_reference_declines(reference):
     "spatial/hextilt_qp_line", marks=pytest.mark.slow)])
 def test_whole_qp_plans_equal_the_reference(name, reference):
     """A whole qp-daqp plan (box, shortcut, check, status every step) with the compiled QP
-    glue equals the numpy reference's: the same statuses, shortcut steps and rates."""
+    glue equals the numpy reference's: the same statuses, the same source (shortcut, warm
+    set, backend) on every step, and the rates."""
     from uamqp.core.planner import plan_open_loop
     from uamqp.robot.library import robots_available
     from uamqp.runner import hover_for, make_method_for, prepare
@@ -289,6 +290,8 @@ def test_whole_qp_plans_equal_the_reference(name, reference):
     assert p1.final_status == p0.final_status and p1.steps_completed == p0.steps_completed
     assert list(p1.status) == list(p0.status)
     k = p0.steps_completed
-    for a in ("q", "dtheta"):
+    np.testing.assert_array_equal(p1.qp_source[:k], p0.qp_source[:k])
+    for a in ("q", "dtheta"):  # atol: the warm set's LUs differ by ~1e-12 per step, and the
+        # open-loop plan carries it on (tests/test_kernel.py QP_PLAN_TOL)
         np.testing.assert_allclose(getattr(p1, a)[:k], getattr(p0, a)[:k], rtol=1e-9,
-                                   atol=1e-10, err_msg=a)
+                                   atol=1e-9, err_msg=a)

@@ -18,6 +18,7 @@ from uamqp.core.tasks import TaskSpec
 from uamqp.errors import ParameterError
 from uamqp.methods import known_method_names, make_method
 from uamqp.qp.collision import CollisionLimit
+from uamqp.qp.formulation import STATUS_TOL
 from uamqp.robot.state import RobotState
 from uamqp.runner import make_method_for, prepare, run_scenario
 from uamqp.scenarios import load_scenario
@@ -212,7 +213,11 @@ def test_an_effort_below_the_braking_torque_is_kept_and_named():
     """qp_egj_limits_3dof (joint 3 brakes at its limit; joint 1's torque peaks at 0.76 N m
     in the plain run) with joint 1's effort at 0.4 N m: every step is usable, the IK's
     joint-1 torque (RNEA on the next state, JointTorqueLimit.torque_affine) stays within
-    0.4 N m + 1e-9 and reaches it, and the relaxed steps name the joint's rows."""
+    0.4 N m + STATUS_TOL (1e-8 N m: an actuator row held, by the status's definition) and
+    reaches it to 1e-9, and the relaxed steps name the joint's rows. (DAQP alone held it to
+    4e-14; the warm set's certified answers, as the polish's, are KKT points to the
+    certificate's tolerances: 3.2e-9 N m over on the steps after the row relaxed, 6.7e-10
+    rad/s from DAQP's.)"""
     from uamqp.core.planner import plan_open_loop
     from uamqp.qp.actuators import JointTorqueLimit
     from uamqp.runner import hover_for
@@ -239,6 +244,6 @@ def test_an_effort_below_the_braking_torque_is_kept_and_named():
     plan = plan_open_loop(method, robot, traj, th0, options=sc.plan_options(),
                           hover=hover_for(sc, robot, th0), payload=payload)
     assert plan.final_status == "completed", plan.reason
-    assert max(abs(t) for t in tau) == pytest.approx(0.4, abs=1e-9)
+    assert 0.4 - 1e-9 <= max(abs(t) for t in tau) <= 0.4 + STATUS_TOL
     named = [w for w in reasons if w]
     assert named and all("joint_1" in w for w in named)

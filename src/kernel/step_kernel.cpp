@@ -814,12 +814,12 @@ struct StepQpKernel {
   Eigen::PartialPivLU<Mat> plu;
 
   void set_polish(std::vector<double> l1_, std::vector<double> k2_, std::vector<bool> soft_,
-                  double rcond_min_, double g_norm_min_) {
+                  double rcond_min_, double g_norm_min_, double warm_tol_) {
     if ((Index)l1_.size() != m || (Index)k2_.size() != m || (Index)soft_.size() != m)
       throw std::invalid_argument("StepQpKernel.set_polish: one value per row");
     l1_a = Eigen::Map<const Vec>(l1_.data(), m), k2_a = Eigen::Map<const Vec>(k2_.data(), m);
     soft_a.assign(soft_.begin(), soft_.end());
-    rcond_min = rcond_min_, g_norm_min = g_norm_min_;
+    rcond_min = rcond_min_, g_norm_min = g_norm_min_, warm_tol = warm_tol_;
     codes.resize(m), lo_fix.resize(n), hi_fix.resize(n);
     dq_p.resize(n), sl_p.resize(m), e_p.resize(m), lin.resize(m), wk.resize(m), gv.resize(n);
     xk.resize(n), H.resize(n, n);
@@ -929,6 +929,107 @@ struct StepQpKernel {
       if (kkt_point(A, r, st.lo, st.up, st.c, st.G, st.h, st.kg)) return new_vec(xk);
     }
     return py::bool_(false);
+  }
+
+  // ---- the warm set (formulation.py StepQp._warm, _remember, commit) ---------------------
+  // The active set of the last committed answer (warm_*) and of the last answer (pend_*),
+  // read at warm_tol; state NONE (nothing to try), EMPTY (the shortcut's set: the shortcut
+  // tried it already) or SET. A step taken makes the pending set the warm one (commit_set).
+  enum { NONE = 0, EMPTY = 1, SET = 2 };
+  double warm_tol = 0.0;
+  int warm_state = NONE, pend_state = NONE;
+  std::vector<int> warm_codes, pend_codes;
+  std::vector<char> warm_lo, warm_hi, warm_g, pend_lo, pend_hi, pend_g;
+
+  // _remember(dq): the active set of the answer dq on the step's numbers, pending; a
+  // non-finite answer leaves none.
+  void remember_core(const Vec& dq, const View& A, const View& r, const View& lo, const View& up,
+                     const View& G, const View& h, Index kg) {
+    pend_state = NONE;
+    if (!polish_ready || !dq.allFinite()) return;
+    dq_p = dq;
+    for (Index i = 0; i < m; ++i) {  // the rows' slacks sign(e) max(|e| - beta, 0) (_slacks)
+      const double e = A.m().row(i).dot(dq_p) - r(i);
+      const double sg = e > 0.0 ? 1.0 : e < 0.0 ? -1.0 : 0.0;
+      e_p[i] = e, sl_p[i] = sg * std::max(std::fabs(e) - beta[i], 0.0);
+    }
+    active_set(lo, up, warm_tol, kg > 0, G, h, kg);
+    bool empty = true;  // _is_empty: no joint fixed, no G row held, no row relaxed or at an edge
+    for (Index j = 0; j < n && empty; ++j) empty = !lo_fix[j] && !hi_fix[j];
+    for (Index i = 0; i < kg && empty; ++i) empty = !g_held[i];
+    for (Index i = 0; i < m && empty; ++i)
+      empty = codes[i] <= 1 || (codes[i] == 2 && beta[i] == 0.0);
+    pend_codes = codes, pend_lo = lo_fix, pend_hi = hi_fix, pend_g = g_held;
+    pend_state = empty ? EMPTY : SET;
+  }
+
+  // remember(dq | None, A, r, lower, upper, G, h): dq None is the shortcut's answer.
+  void remember(const py::object& dq_, const py::handle& A_, const py::handle& r_,
+                const py::handle& lower_, const py::handle& upper_, const py::object& G_,
+                const py::object& h_) {
+    if (dq_.is_none()) {
+      pend_state = EMPTY;
+      return;
+    }
+    pend_state = NONE;
+    if (!is_f64_vector(dq_, n)) return;
+    Vec dq(n);
+    read_seq(dq_, n, dq.data(), "dq");
+    View A = view(A_, m, n, "A"), r = view(r_, m, 1, "r");
+    View lo = view(lower_, n, 1, "lower"), up = view(upper_, n, 1, "upper"), G, h;
+    if (!all_finite(A) || !all_finite(r) || any_nan(lo) || any_nan(up)) return;
+    Index kg = 0;
+    if (!G_.is_none()) {
+      if (!py::isinstance<py::array>(G_)) return;
+      kg = py::reinterpret_borrow<py::array>(G_).shape(0);
+      G = view(G_, kg, n, "G"), h = view(h_, kg, 1, "h");
+      if (!all_finite(G) || any_nan(h)) return;
+    }
+    remember_core(dq, A, r, lo, up, G, h, kg);
+  }
+
+  void commit_set() {
+    warm_state = pend_state;
+    if (pend_state == SET)
+      warm_codes = pend_codes, warm_lo = pend_lo, warm_hi = pend_hi, warm_g = pend_g;
+  }
+
+  void reset_set() { warm_state = pend_state = NONE; }
+  void forget() { pend_state = NONE; }  // a failed step: no set pending
+
+  // _warm's decision on finite inputs: ACCEPTED (x in xk) if the warm set gives a KKT point
+  // of this step's QP, REJECTED if not or there is no set to try (none, the shortcut's, or
+  // one that held a G row of a step with another number of G rows: rows of another step
+  // with none held are tried as none held).
+  int warm_core(const View& A, const View& r, const View& lo, const View& up, const View& c,
+                const View& G, const View& h, Index kg) {
+    if (warm_state != SET) return REJECTED;
+    if ((Index)warm_g.size() != kg) {
+      for (char v : warm_g)
+        if (v) return REJECTED;
+      g_held.assign(kg, 0);
+    } else {
+      g_held = warm_g;
+    }
+    codes = warm_codes, lo_fix = warm_lo, hi_fix = warm_hi;
+    return kkt_point(A, r, lo, up, c, G, h, kg) ? ACCEPTED : REJECTED;
+  }
+
+  // warm(A, r, lower, upper, c_dq, G, h): (x, A x - r) if accepted, False if not, None: the
+  // reference decides (non-finite inputs).
+  py::object warm(const py::handle& A_, const py::handle& r_, const py::handle& lower_,
+                  const py::handle& upper_, const py::handle& c_, const py::object& G_,
+                  const py::object& h_) {
+    View A = view(A_, m, n, "A"), r = view(r_, m, 1, "r");
+    Step st;
+    if (!all_finite(A) || !all_finite(r) || !load(st, lower_, upper_, c_, G_, h_))
+      return py::none();
+    if (warm_core(A, r, st.lo, st.up, st.c, st.G, st.h, st.kg) != ACCEPTED)
+      return py::bool_(false);
+    py::array_t<double> res_out(m);
+    double* ro = res_out.mutable_data();
+    for (Index i = 0; i < m; ++i) ro[i] = A.m().row(i).dot(xk) - r(i);
+    return py::make_tuple(new_vec(xk), res_out);
   }
 
   // _g_violation: the largest (G x - h)_+ relative to 1 + max |h| (finite entries).
@@ -1287,7 +1388,7 @@ struct QpStep : MethodStep {
   DaqpSolver* daqp = nullptr;
   PyObject* by_status[3] = {nullptr, nullptr, nullptr};
   py::tuple by_status_;
-  bool daqp_pending = false;
+  bool daqp_pending = false, res_from_qp = false;
 
   QpStep(std::shared_ptr<State> s, py::object rows_, py::object via_, py::object qpk_,
          std::vector<Index> sel_, std::vector<Index> arm_iq_, const py::handle& dq_prev_,
@@ -1303,12 +1404,14 @@ struct QpStep : MethodStep {
     ms = (Index)sel.size();
     if (via->n != n || qpk->n != n || qpk->m != ms || (Index)arm_iq.size() != n)
       throw std::invalid_argument("QpStep: sizes of the box, the QP and the rows differ");
+    if (py::len(by_status_) != 3)
+      throw std::invalid_argument("QpStep: three status values (optimal, torque, tracking relaxed)");
+    for (int i = 0; i < 3; ++i)  // None: not usable (the Python route words the stop)
+      by_status[i] = by_status_[i].is_none() ? nullptr : by_status_[i].ptr();
     if (!daqp_obj.is_none()) {
       daqp = daqp_obj.cast<DaqpSolver*>();
-      if (daqp->N != n + 2 * ms || daqp->me + daqp->mi < ms || py::len(by_status_) != 3)
+      if (daqp->N != n + 2 * ms || daqp->me + daqp->mi < ms)
         throw std::invalid_argument("QpStep: DAQP's problem is not this QP's");
-      for (int i = 0; i < 3; ++i)  // None: not usable (the Python route words the stop)
-        by_status[i] = by_status_[i].is_none() ? nullptr : by_status_[i].ptr();
     }
     for (Index i : sel)
       if (i < 0 || i >= rows->m) throw std::invalid_argument("QpStep: a row outside the task's");
@@ -1327,7 +1430,7 @@ struct QpStep : MethodStep {
   bool solve(const Vec& vt, const double* xs, const Mat3& RB, const double* q,
              StepOut& out) override {
     auto t0 = std::chrono::steady_clock::now();
-    daqp_pending = false;
+    daqp_pending = res_from_qp = false;
     rows->build_core(xs, 1, RB);
     auto c = rows->P.m().col(n);
     const Index ne = rows->n_ee, nt = rows->n_tau;
@@ -1357,9 +1460,13 @@ struct QpStep : MethodStep {
         out.status = optimal.ptr();
         out.source = 0.0;  // SHORTCUT
         out.iters = std::numeric_limits<double>::quiet_NaN();
+        qpk->pend_state = StepQpKernel::EMPTY;
       }
-      if (got == StepQpKernel::REJECTED && !(daqp && daqp_step(out)))
-        ans = qp_solve(A_arr, r_arr, lo_arr, up_arr);
+      if (got == StepQpKernel::REJECTED && !warm_step(out) && !(daqp && daqp_step(out)))
+        ans = qp_solve(A_arr, r_arr, lo_arr, up_arr);  // it leaves its answer's set pending
+      if (res_from_qp && !out.status) return false;  // the Python route words the stop
+      if (res_from_qp)
+        qpk->remember_core(dqv, A_use, r_use, lo, up, View(), View(), 0);
     } else {
       ans = qp_solve(A_arr, r_arr, lo_arr, up_arr);
     }
@@ -1387,8 +1494,8 @@ struct QpStep : MethodStep {
         for (Index i = 0; i < ms; ++i) res[i] = rr.data()[i];
       }
     }
-    if (daqp_pending && all_rows) {
-      res = res_qp;  // StepQp._check's residual
+    if (res_from_qp && all_rows) {
+      res = res_qp;  // StepQp._check's (DAQP) or _warm's residual
     } else if (!ans || !all_rows) {  // the shortcut's residual A x - r, row by row as the kernel's
       if (all_rows) {
         for (Index i = 0; i < ms; ++i) res[i] = A_use.m().row(i).dot(dqv) - r_use(i);
@@ -1413,6 +1520,21 @@ struct QpStep : MethodStep {
   // (set_step), DAQP, the answer's check and status; true: the step's dq in dqv, res_qp.
   // false (DAQP failed, or the check did not pass): StepQp.solve_declined then runs the step
   // from the same warm start (the multipliers change only when the step is taken: commit).
+  // StepQp._warm in the kernel: the last committed step's active set, solved exactly and
+  // certified; true: the step's dq in dqv, res_qp (source WARM_SET, no backend called).
+  bool warm_step(StepOut& out) {
+    if (qpk->warm_core(A_use, r_use, lo, up, c0, View(), View(), 0) != StepQpKernel::ACCEPTED)
+      return false;
+    for (Index i = 0; i < ms; ++i) res_qp[i] = A_use.m().row(i).dot(qpk->xk) - r_use(i);
+    double worst[4];
+    out.status = by_status[qpk->status_core(column(res_qp.data(), ms), worst)];  // null: unusable
+    dqv = qpk->xk;
+    out.source = 1.0;  // WARM_SET
+    out.iters = std::numeric_limits<double>::quiet_NaN();
+    res_from_qp = true;
+    return true;
+  }
+
   bool daqp_step(StepOut& out) {
     qpk->set_step_core(A_use, r_use, lo, up, nullptr, View(), View(), 0, daqp->Ad, daqp->bu,
                        daqp->bl, daqp->c, daqp->me, 0);
@@ -1424,15 +1546,16 @@ struct QpStep : MethodStep {
     double worst[4];
     out.status = by_status[qpk->status_core(column(res_qp.data(), ms), worst)];
     if (!out.status) return false;
-    out.source = 1.0;  // BACKEND
+    out.source = 2.0;  // BACKEND
     out.iters = daqp->iterations;
-    daqp_pending = true;
+    daqp_pending = res_from_qp = true;
     return true;
   }
 
   void commit(const Vec& dq) override {
     for (Index j = 0; j < n; ++j) dq_prev(j) = dq[j];
     if (daqp_pending) daqp->commit(), daqp_pending = false;
+    qpk->commit_set();
   }
 };
 
@@ -1698,7 +1821,12 @@ PYBIND11_MODULE(step_kernel, mod) {
       .def("set_polish", &StepQpKernel::set_polish)
       .def("polish_x", &StepQpKernel::polish_x)
       .def("polish_dq", &StepQpKernel::polish_dq)
-      .def("certify", &StepQpKernel::certify);
+      .def("certify", &StepQpKernel::certify)
+      .def("remember", &StepQpKernel::remember)
+      .def("commit_set", &StepQpKernel::commit_set)
+      .def("reset_set", &StepQpKernel::reset_set)
+      .def("forget", &StepQpKernel::forget)
+      .def("warm", &StepQpKernel::warm);
   py::class_<MethodStep, std::shared_ptr<MethodStep>>(mod, "MethodStep");
   py::class_<ExactStep, MethodStep, std::shared_ptr<ExactStep>>(mod, "ExactStep")
       .def(py::init<std::shared_ptr<State>, py::object, bool, double, std::vector<double>, double,

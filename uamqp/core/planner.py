@@ -99,7 +99,7 @@ class Plan:
         loop_time_s: (K,) the whole loop per step, s (perf_counter from one step's start to
             the next's, the last step's until the loop ends; NaN past the last step run).
         qp_source, qp_iterations: (K,) the index into ``uamqp.qp.formulation.QP_SOURCES``
-            (shortcut, backend, polish, fallback) of the step's answer and the backend's
+            (shortcut, warm set, backend, polish, fallback) of the step's answer and the backend's
             iterations (both NaN for a method that is not a QP, iterations NaN when the
             shortcut answered; Heun: the later source of its two solves, their summed
             iterations).
@@ -215,7 +215,8 @@ class _Record:
         """The QP answer's source and iterations of step k (``add``: a second solve)."""
         src = info.get("qp_source")
         if src is None and "qp_shortcut" in info:  # the keys before QP_SOURCES existed
-            src = 0.0 if info["qp_shortcut"] else (3.0 if info["qp_fallback"] else 1.0)
+            # (indices of uamqp.qp.formulation.QP_SOURCES: shortcut 0, backend 2, fallback 4)
+            src = 0.0 if info["qp_shortcut"] else (4.0 if info["qp_fallback"] else 2.0)
         if src is None:
             return
         it = info.get("qp_iterations", math.nan)

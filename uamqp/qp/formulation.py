@@ -62,11 +62,14 @@ REFINE_TOL = 1e-9  # rad/s, row units: the active set of an exact backend's answ
 STATUS_TOL = 1e-8  # row units (m/s, kg m^2/s): a residual above this is a relaxed row
 INF = math.inf
 ACTUATOR_PENALTY_FACTOR = 1e2  # w_act / w_track of the actuator rows (module docstring)
-QP_SOURCES = ("shortcut", "backend", "polish", "fallback")
+QP_SOURCES = ("shortcut", "warm_set", "backend", "polish", "fallback")
 """Who answered a step (``QpAnswer.source`` and a QP step's ``info["qp_source"]`` index this):
-the KKT shortcut (no backend called), the named backend's own checked answer, its iterate
-polished on its active set, or another backend of the chain (directly or polished)."""
-SHORTCUT, BACKEND, POLISH, FALLBACK = range(4)
+the KKT shortcut (no backend called), the last step's active set solved exactly (the warm
+set, no backend called), the named backend's own checked answer, its iterate polished on its
+active set, or another backend of the chain (directly or polished). In this order a later
+source did more work (a step of two solves records the larger index)."""
+SHORTCUT, WARM_SET, BACKEND, POLISH, FALLBACK = range(5)
+_EMPTY = "empty"  # the warm set that is the shortcut's: no joint fixed, no row relaxed
 
 
 @dataclass(frozen=True)
@@ -232,7 +235,11 @@ class StepQp:
             self._beta_c, BOX_TOL, ROW_TOL, STATUS_TOL)
         if self._k is not None:  # and the polish (tests/test_kernel_polish.py)
             self._k.set_polish(self._l1_c, self._k2_c, self._soft_c, KKT_RCOND_MIN,
-                               G_ROW_NORM_MIN)
+                               G_ROW_NORM_MIN, REFINE_TOL)
+        # the warm set (numpy reference; the compiled kernel keeps its own): the active set
+        # of the last committed answer and of the last answer (_remember, commit)
+        self._warm_set: tuple | str | None = None
+        self._pending_set: tuple | str | None = None
         self._hier = None  # the iterative backends solve the hierarchy (uamqp.qp.hierarchy)
         if getattr(backends[0], "hierarchy", False):
             from uamqp.qp.hierarchy import HierarchyQp
@@ -290,6 +297,17 @@ class StepQp:
             be.reset()
         if self._hier is not None:
             self._hier.reset()
+        self._warm_set = self._pending_set = None
+        if self._k is not None:
+            self._k.reset_set()
+
+    def commit(self) -> None:
+        """The step of the last answer is taken: its active set is the next step's warm set
+        (:meth:`_warm`). A step answered and not taken leaves the warm set as it was."""
+        if self._k is not None:
+            self._k.commit_set()
+        else:
+            self._warm_set = self._pending_set
 
     def set_step(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                  c_dq: np.ndarray | None, G: np.ndarray | None = None,
@@ -409,19 +427,99 @@ class StepQp:
         if self.shortcut:
             ans = self._shortcut(A, r, lower, upper)
             if ans is not None:  # every row but the soft ones holds by construction: optimal
+                self._remember(None, A, r, lower, upper)
                 return QpAnswer(ans[0], ans[1], StepStatus.OPTIMAL, "", "kkt",
                                 time.perf_counter() - t0, True)
-        return self._backends(A, r, lower, upper, t0)
+            ans = self._warm(A, r, lower, upper)
+            if ans is not None:
+                self._remember(ans[0], A, r, lower, upper)
+                status, why = self._status(ans[1])
+                return QpAnswer(ans[0], ans[1], status, why, "warm set",
+                                time.perf_counter() - t0, source=WARM_SET)
+        out = self._backends(A, r, lower, upper, t0)
+        self._remember_answer(out, A, r, lower, upper)
+        return out
 
     def solve_declined(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray,
                        upper: np.ndarray) -> QpAnswer:
-        """:meth:`solve` of a step without G rows or linear term whose KKT shortcut has
-        already declined (the compiled whole step's call, ``QpStep``): the backends, as
-        :meth:`solve` continues. ``solve_time_s`` counts from this call."""
+        """:meth:`solve` of a step without G rows or linear term whose KKT shortcut and warm
+        set have already declined (the compiled whole step's call, ``QpStep``): the backends,
+        as :meth:`solve` continues. ``solve_time_s`` counts from this call."""
         t0 = time.perf_counter()
         self._G = self._h = None
         self._c_dq[:] = 0.0
-        return self._backends(A, r, lower, upper, t0)
+        out = self._backends(A, r, lower, upper, t0)
+        self._remember_answer(out, A, r, lower, upper)
+        return out
+
+    def _warm(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray] | None:
+        """(x, A x - r) on the warm set, or None.
+
+        The warm set is the active set of the last step taken (:meth:`commit`), read from
+        its answer at REFINE_TOL: the joints at a bound, the rows relaxed (and on which
+        side), the bounded rows at an edge, the G rows held. Consecutive control steps rarely
+        change it, so the equality-constrained QP on that set (:meth:`_on_set`: one KKT
+        solve) is usually this step's optimum; it is accepted only as a KKT point of the
+        full QP, i.e. as *the* optimum of this strictly convex QP, the same point any backend
+        reaches (to round-off). None: no set to try (none yet, the shortcut's, which has
+        declined already, or one that held a G row of a step with another number of G rows;
+        with none held, the new step's G rows are tried as none held) or it is not a KKT
+        point: then
+        the backend solves the step. DAQP's warm start (its last multipliers) is the same
+        idea inside one solver; this one serves every backend. The compiled kernel (when
+        built) keeps the sets and takes the same decision (non-finite inputs: the reference).
+        """
+        if self._k is not None:
+            ans = self._k.warm(A, r, lower, upper, self._c_dq, self._G, self._h)
+            if ans is not None:
+                return ans or None  # False: rejected
+        act = self._warm_set
+        if act is None or act == _EMPTY:
+            return None
+        g_held, k = act[3] or [], 0 if self._G is None else self._h.size
+        if len(g_held) != k:  # G rows of another step: tried as none held, if none was
+            if any(g_held):
+                return None
+            g_held = [False] * k
+        act = (*act[:3], g_held if k else None)
+        x = self._on_set(act, A, r, lower, upper)
+        return None if x is None else (x, A @ x - r)
+
+    def _remember(self, dq: np.ndarray | None, A: np.ndarray, r: np.ndarray,
+                  lower: np.ndarray, upper: np.ndarray) -> None:
+        """The active set of the answer ``dq`` on this step's numbers (None: the shortcut's
+        answer), pending until :meth:`commit`. A non-finite answer leaves none."""
+        if self._k is not None:
+            self._k.remember(dq, A, r, lower, upper, self._G, self._h)
+            return
+        self._pending_set = None
+        if dq is None:
+            self._pending_set = _EMPTY
+            return
+        if not (np.isfinite(dq).all() and np.isfinite(A).all() and np.isfinite(r).all()):
+            return
+        e = A @ dq - r
+        act = self._active_set(dq, self._slacks(e), e, lower, upper, REFINE_TOL, None)
+        codes, lo_fix, hi_fix, g_held = act
+        empty = (not any(lo_fix) and not any(hi_fix) and not any(g_held or ())
+                 and all(c <= 1 or (c == 2 and b == 0.0) for c, b in zip(codes, self._beta_c)))
+        self._pending_set = _EMPTY if empty else act
+
+    def _remember_answer(self, out: QpAnswer, A, r, lower, upper) -> None:
+        """:meth:`_remember` of a backend's answer; a failed step leaves no set pending."""
+        if out.dq is not None:
+            self._remember(out.dq, A, r, lower, upper)
+        elif self._k is not None:
+            self._k.forget()
+        else:
+            self._pending_set = None
+
+    def _slacks(self, e: np.ndarray) -> list[float]:
+        """The rows' slacks sign(e) max(|e| - beta, 0) of residuals e (m,), per element as
+        numpy would."""
+        return [(1.0 if v > 0.0 else -1.0 if v < 0.0 else 0.0 if v == 0.0 else v)
+                * max(abs(v) - b, 0.0) for v, b in zip(e.tolist(), self._beta_c)]
 
     def _backends(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                   t0: float) -> QpAnswer:
@@ -486,9 +584,7 @@ class StepQp:
         if self._G is not None and self._g_violation(dq) > ROW_TOL:
             return None
         e = A @ dq - r
-        # the rows' slacks sign(e) max(|e| - beta, 0), per element as numpy would
-        sl = [(1.0 if v > 0.0 else -1.0 if v < 0.0 else 0.0 if v == 0.0 else v)
-              * max(abs(v) - b, 0.0) for v, b in zip(e.tolist(), self._beta_c)]
+        sl = self._slacks(e)
         tried: set[tuple] = set()
         for tol in LEVEL_POLISH_TOLS:
             xp = self._polish_dq(dq, sl, e, A, r, lower, upper, tol, tried)
@@ -591,8 +687,11 @@ class StepQp:
             if ans is not None:
                 return None if ans is False else ans
         act = self._active_set(dq, sl, e, lower, upper, tol, tried)
-        if act is None:
-            return None
+        return None if act is None else self._on_set(act, A, r, lower, upper)
+
+    def _on_set(self, act, A, r, lower, upper) -> np.ndarray | None:
+        """The exact optimum on the active set ``act`` (:meth:`_active_set`'s tuple) if it is
+        a KKT point of the full QP, else None (:meth:`_polish_dq`)."""
         codes, lo_fix, hi_fix, g_held = act
         n, m = self.n, self.m
         lin, wk = self._cost_terms(codes, r.tolist())

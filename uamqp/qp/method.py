@@ -189,6 +189,7 @@ class QpMethod(IkMethod):
     def commit(self, dq: np.ndarray) -> None:
         self.dq_prev[:] = dq
         self._dq_prev = self.dq_prev.tolist()
+        self.qp.commit()  # the step's active set: the next step's warm set
         for lim in self.row_limits + self.band_limits:
             lim.commit(dq)
 

@@ -30,8 +30,10 @@ max_iter                   200        iteration cap of the iterative backends (p
                                       of their hierarchy, uamqp.qp.hierarchy; OSQP: 2 x)
 kkt_shortcut               true       KKT shortcut: take the equality-constrained solution when
                                       it is in the box with multipliers below the penalties
-                                      (then it is the QP's optimum, no backend call); false:
-                                      the backend solves every step
+                                      (then it is the QP's optimum, no backend call), then the
+                                      warm set (the last step's active set, solved and
+                                      certified the same way); false: the backend solves
+                                      every step
 joint_effort_limits        false      |tau_j| <= effort_j per arm joint (the URDF's ``effort``
                                       or ``model.joint_limits.NAME.effort_Nm``) and the
                                       static-torque rows (JointTorqueLimit, StaticTorqueLimit),

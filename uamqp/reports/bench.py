@@ -36,6 +36,7 @@ from uamqp.core.planner import Plan, plan_open_loop
 from uamqp.errors import ParameterError
 from uamqp.methods import available_methods, options_for
 from uamqp.provenance import machine, package_versions
+from uamqp.qp.formulation import BACKEND, QP_SOURCES
 from uamqp.reports import placo_reference
 from uamqp.reports.output import results_folder, write_text_file
 from uamqp.reports.plots import plot_step_times
@@ -44,11 +45,6 @@ from uamqp.scenarios import Scenario
 from uamqp.scenarios.loader import parse_yaml
 from uamqp.simulation import ValidationSimulator
 
-try:
-    from uamqp.qp.formulation import QP_SOURCES
-except ImportError:  # before the formulation named them (Plan.qp_source maps the old keys)
-    QP_SOURCES = ("shortcut", "backend", "polish", "fallback")
-
 Log = Callable[[str], None]
 
 RECORD_KEYS = ("scenario", "method", "n_joints", "status", "conditions", "steps", "repeats",
@@ -56,7 +52,9 @@ RECORD_KEYS = ("scenario", "method", "n_joints", "status", "conditions", "steps"
                "loop_median_us", "loop_mean_us", "loop_p99_us", "loop_p999_us", "loop_max_us",
                "loop_over_1ms",
                "ctrl_median_us", "ctrl_mean_us", "ctrl_p99_us", "ctrl_p999_us", "ctrl_max_us",
-               "ctrl_over_1ms", "ctrl_steps", "build_median_us",
+               "ctrl_over_1ms", "ctrl_steps",
+               "called_median_us", "called_mean_us", "called_p99_us", "called_p999_us",
+               "called_max_us", "called_over_1ms", "called_steps", "build_median_us",
                "solve_median_us", "qp_sources", "qp_iterations_median", "qp_iterations_p99",
                "total_s", "total_min_s", "total_max_s", "task_duration_s", "real_time_factor",
                "paper_s", "ratio_to_paper", "paper_per_step_us", "options", "note")
@@ -298,6 +296,9 @@ def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup
     build = cat([p.build_time_s[:p.steps_completed] for p, _ in runs]) * 1e6
     solve = cat([p.solve_time_s[:p.steps_completed] for p, _ in runs]) * 1e6
     loop = cat([p.loop_time_s[:p.steps_completed] for p, _ in runs]) * 1e6
+    # the loop's steps that called a backend (neither the shortcut nor the warm set answered)
+    called = cat([p.loop_time_s[:p.steps_completed][p.qp_source[:p.steps_completed] >= BACKEND]
+                  for p, _ in runs]) * 1e6
     st = build + solve
     st = st[np.isfinite(st)]
     totals = [p.ik_time_s for p, _ in runs]
@@ -319,7 +320,8 @@ def bench_case(scenario: Scenario, method_name: str, *, repeats: int = 5, warmup
         "repeats": repeats, **per_step_stats(st, ""),
         "p95_us": stat(st, lambda a: np.percentile(a, 95)),
         **per_step_stats(loop, "loop_"), **per_step_stats(ctrl, "ctrl_"),
-        "ctrl_steps": ctrl_steps,
+        "ctrl_steps": ctrl_steps, **per_step_stats(called, "called_"),
+        "called_steps": int(called.size) if counts else None,
         "build_median_us": stat(build, np.median), "solve_median_us": stat(solve, np.median),
         "qp_sources": counts,
         "qp_iterations_median": stat(iters, np.median) if counts else None,
@@ -525,7 +527,7 @@ def _f(v: Any, fmt: str = ".3g") -> str:
 
 
 def _sources(r: Mapping[str, Any]) -> str:
-    """``shortcut/backend/polish/fallback`` step counts of a QP record."""
+    """``shortcut/warm_set/backend/polish/fallback`` step counts of a QP record."""
     c = r.get("qp_sources")
     if not c:
         return "no momentum rows" if r["method"] == placo_reference.LABEL else "–"
@@ -566,6 +568,38 @@ def _ik_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
 
 def _ratio(a: float | None, b: float | None) -> str:
     return f"{a / b:.1f}x" if (a is not None and b) else "–"
+
+
+def _backend_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Per QP record: the loop's p99 over DAQP's (same scenario, same conditions), and the
+    loop over the steps that called the backend (past the shortcut and the warm set)."""
+    daqp = {(r["scenario"], r.get("conditions")): r for r in records
+            if r["method"] == "qp-daqp"}
+    lines = [
+        "", "## The QP backends: every step, and the steps that called the backend", "",
+        "Whole loop per step, µs, of the runs above. A step past the KKT shortcut is first "
+        "tried on the warm set (the last step's active set, solved exactly and certified as "
+        "the step's optimum: docs/qp.md, *The warm set*); a backend is called only where that "
+        "fails, i.e. where the active set changes. p99 ÷ DAQP's: the loop's p99 over qp-daqp's "
+        "on the same scenario (the issue's target: at most 2x). The "
+        "columns after it are the loop over the steps that called the backend (its own cost "
+        "and its fallback's, for the named backend; DAQP's for qp-daqp): how a real-time "
+        "loop fares on the steps where the active set changes.", "",
+        "| scenario | method | loop p99 | p99 ÷ DAQP's | max | backend steps (all repeats) | "
+        "their loop median | p99 | max | > 1 ms | their p99 ÷ DAQP's |",
+        "|---|---|" + "---:|" * 9]
+    for r in records:
+        if not r.get("qp_sources"):
+            continue
+        d = daqp.get((r["scenario"], r.get("conditions")))
+        lines.append(
+            f"| {r['scenario']} | {r['method']} | {_f(r['loop_p99_us'])} | "
+            f"{_ratio(r['loop_p99_us'], d and d['loop_p99_us'])} | "
+            f"{_f(r['loop_max_us'])} | {r.get('called_steps')} | "
+            f"{_f(r.get('called_median_us'))} | {_f(r.get('called_p99_us'))} | "
+            f"{_f(r.get('called_max_us'))} | {_count(r, 'called_')} | "
+            f"{_ratio(r.get('called_p99_us'), d and d.get('called_p99_us'))} |")
+    return lines
 
 
 def _controller_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
@@ -685,7 +719,8 @@ def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -
         "steps). Loop > 1 ms: how many loop steps of the timed repeats took longer than a "
         "1 kHz budget (preemption included). Median, mean, p99, p99.9 and max over "
         "every step of every timed repeat, in µs. "
-        "Answered by: the steps of one run whose answer came from the KKT shortcut, the named "
+        "Answered by: the steps of one run whose answer came from the KKT shortcut, the warm "
+        "set (the last step's active set solved exactly, no backend called), the named "
         "backend itself, a polish of its iterate, or the fallback backend (a step answered by "
         "the fallback is never counted as the named backend's); iterations: the named "
         "backend's, over the steps it was called on. Total = median IK wall time of a repeat "
@@ -703,6 +738,7 @@ def markdown(report: Mapping[str, Any], command: str, plot: str | None = None) -
         "(`uamqp/reports/placo_worker.py`), pinned and with its collector off like ours "
         "under `--pin-cpu`/`--gc-off`.", "",
         *_ik_table(records),
+        *_backend_table(records),
         *_controller_table(records),
     ]
     opts = {}
