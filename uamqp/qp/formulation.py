@@ -465,10 +465,10 @@ class StepQp:
         reaches (to round-off). None: no set to try (none yet, the shortcut's, which has
         declined already, or one that held a G row of a step with another number of G rows;
         with none held, the new step's G rows are tried as none held) or it is not a KKT
-        point: then
-        the backend solves the step. DAQP's warm start (its last multipliers) is the same
-        idea inside one solver; this one serves every backend. The compiled kernel (when
-        built) keeps the sets and takes the same decision (non-finite inputs: the reference).
+        point: then the backend solves the step. DAQP's warm start (its last multipliers) is
+        the same idea inside one solver; this one serves every backend. The compiled kernel
+        (when built) keeps the sets and takes the same decision (non-finite inputs: the
+        reference).
         """
         if self._k is not None:
             ans = self._k.warm(A, r, lower, upper, self._c_dq, self._G, self._h)
