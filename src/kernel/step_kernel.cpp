@@ -916,11 +916,7 @@ struct StepQpKernel {
     for (double t : tols)
       if (!std::isfinite(t)) return py::none();
     if (st.kg && g_violation(st.G, st.h, st.kg, dq_p) > row_tol) return py::bool_(false);
-    for (Index i = 0; i < m; ++i) {  // the rows' slacks sign(e) max(|e| - beta, 0)
-      const double e = A.m().row(i).dot(dq_p) - r(i);
-      const double sg = e > 0.0 ? 1.0 : e < 0.0 ? -1.0 : 0.0;
-      e_p[i] = e, sl_p[i] = sg * std::max(std::fabs(e) - beta[i], 0.0);
-    }
+    residuals_of_dq(A, r);
     std::vector<std::string> seen;
     for (double tol : tols) {
       active_set(st.lo, st.up, tol, st.has_g, st.G, st.h, st.kg);
@@ -948,11 +944,7 @@ struct StepQpKernel {
     pend_state = NONE;
     if (!polish_ready || !dq.allFinite()) return;
     dq_p = dq;
-    for (Index i = 0; i < m; ++i) {  // the rows' slacks sign(e) max(|e| - beta, 0) (_slacks)
-      const double e = A.m().row(i).dot(dq_p) - r(i);
-      const double sg = e > 0.0 ? 1.0 : e < 0.0 ? -1.0 : 0.0;
-      e_p[i] = e, sl_p[i] = sg * std::max(std::fabs(e) - beta[i], 0.0);
-    }
+    residuals_of_dq(A, r);
     active_set(lo, up, warm_tol, kg > 0, G, h, kg);
     bool empty = true;  // _is_empty: no joint fixed, no G row held, no row relaxed or at an edge
     for (Index j = 0; j < n && empty; ++j) empty = !lo_fix[j] && !hi_fix[j];
@@ -1030,6 +1022,15 @@ struct StepQpKernel {
     double* ro = res_out.mutable_data();
     for (Index i = 0; i < m; ++i) ro[i] = A.m().row(i).dot(xk) - r(i);
     return py::make_tuple(new_vec(xk), res_out);
+  }
+
+  // e_p = A dq_p - r and the rows' slacks sl_p = sign(e) max(|e| - beta, 0) (_slacks).
+  void residuals_of_dq(const View& A, const View& r) {
+    for (Index i = 0; i < m; ++i) {
+      const double e = A.m().row(i).dot(dq_p) - r(i);
+      const double sg = e > 0.0 ? 1.0 : e < 0.0 ? -1.0 : 0.0;
+      e_p[i] = e, sl_p[i] = sg * std::max(std::fabs(e) - beta[i], 0.0);
+    }
   }
 
   // _g_violation: the largest (G x - h)_+ relative to 1 + max |h| (finite entries).
