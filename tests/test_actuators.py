@@ -270,7 +270,7 @@ class _HarnessQp:
     def commit(self) -> None:  # no warm set
         pass
 
-    def solve(self, A, r, lower, upper, c=None, G=None, h=None):  # G, h: none passed
+    def solve(self, A, r, lower, upper, c=None, G=None, h=None, g_keys=None):  # none passed
         import quadprog
 
         m, n = self.m, A.shape[1]

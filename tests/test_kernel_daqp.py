@@ -65,12 +65,6 @@ def test_every_daqp_call_of_a_shipped_scenario_equals_the_wheel(name, monkeypatc
     if "hextilt" in name and not robots_available():
         pytest.skip("example-robot-data (the optional 'robots' extra) is not installed")
     base = load_scenario(resolve_scenario(name))
-    own = base.method.model_copy(update={
-        "name": "qp-daqp", "options": options_for("qp-daqp", base.method.name,
-                                                  base.method.options)})
-    sc = base.model_copy(update={"method": own})
-    robot, th0, trajectory, payload = prepare(sc)
-    task = sc.task_spec()
     calls = {"n": 0, "failed": 0}
     solve = DaqpBackend.solve
 
@@ -87,10 +81,21 @@ def test_every_daqp_call_of_a_shipped_scenario_equals_the_wheel(name, monkeypatc
     # the step-by-step route: every DAQP call goes through DaqpBackend.solve (the compiled
     # whole step calls the same solver from C++: tests/test_fast_path.py pins the routes)
     monkeypatch.setattr(DaqpBackend, "solve", checked)
-    method = make_method_for(sc, "qp-daqp", robot, task)[0]
-    plan = plan_open_loop(method, robot, trajectory, th0, task=task, options=sc.plan_options(),
-                          hover=hover_for(sc, robot, th0), payload=payload, fast_path=False)
-    assert plan.steps_completed > 100
+    # where the shortcut and the warm set answer every step, DAQP on every step instead
+    for extra in ({}, {"kkt_shortcut": False}):
+        own = base.method.model_copy(update={
+            "name": "qp-daqp", "options": {**options_for("qp-daqp", base.method.name,
+                                                         base.method.options), **extra}})
+        sc = base.model_copy(update={"method": own})
+        robot, th0, trajectory, payload = prepare(sc)
+        task = sc.task_spec()
+        method = make_method_for(sc, "qp-daqp", robot, task)[0]
+        plan = plan_open_loop(method, robot, trajectory, th0, task=task,
+                              options=sc.plan_options(), hover=hover_for(sc, robot, th0),
+                              payload=payload, fast_path=False)
+        assert plan.steps_completed > 100
+        if calls["n"]:
+            break
     assert calls["n"] > 0, "DAQP was never called"
 
 

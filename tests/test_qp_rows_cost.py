@@ -80,10 +80,12 @@ def test_one_limit_passed_as_is_equals_the_stacked_rows():
 
     m = QpMethod.__new__(QpMethod)  # only the stacking of _inequalities is used
     m.dt_s, m.row_limits = 1e-3, [Fixed(G, h)]
-    G1, h1 = m._inequalities(None, None, None)
+    G1, h1, k1 = m._inequalities(None, None, None)
     assert G1 is G and h1 is h
+    assert k1 == [(0, 0), (0, 1)]  # keyed by limit and row (g_keys; no pair names here)
     m.row_limits = [Fixed(G[:1], h[:1]), Fixed(G[1:], h[1:])]
-    G2, h2 = m._inequalities(None, None, None)
+    G2, h2, k2 = m._inequalities(None, None, None)
+    assert k2 == [(0, 0), (1, 0)]
     np.testing.assert_array_equal(G2, G)
     np.testing.assert_array_equal(h2, h)
     qp = _qp()

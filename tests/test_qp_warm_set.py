@@ -21,6 +21,8 @@ import pytest
 
 from uamqp import kernel
 from uamqp.core.result import StepStatus
+from uamqp.errors import ParameterError
+from uamqp.qp import formulation
 from uamqp.qp.backends import NATIVE_BACKENDS
 from uamqp.qp.formulation import BACKEND, SHORTCUT, WARM_SET, Row, StepQp, backend_chain
 
@@ -33,13 +35,20 @@ ROW_SETS = {
 N = 6
 
 
-def _qp(rows, shortcut=True, compiled=True, monkeypatch=None, max_ineq=0):
+def _qp(rows, shortcut=True, compiled=True, monkeypatch=None, max_ineq=0, exchanges=None):
+    """A StepQp with DAQP alone; ``exchanges``: WARM_EXCHANGES for it (None: the default)."""
+    keep = formulation.WARM_EXCHANGES
+    if exchanges is not None:
+        formulation.WARM_EXCHANGES = exchanges
     if not compiled:
         monkeypatch.setattr(kernel, "COMPILED", None)
-    q = StepQp(N, rows, np.ones(N), backend_chain(NATIVE_BACKENDS["daqp"], fallback=False),
-               shortcut=shortcut, max_ineq=max_ineq)
-    if not compiled:
-        monkeypatch.undo()
+    try:
+        q = StepQp(N, rows, np.ones(N), backend_chain(NATIVE_BACKENDS["daqp"], fallback=False),
+                   shortcut=shortcut, max_ineq=max_ineq)
+    finally:
+        formulation.WARM_EXCHANGES = keep
+        if not compiled:
+            monkeypatch.undo()
     return q
 
 
@@ -131,7 +140,8 @@ def _two_sets():
 def test_only_a_taken_step_sets_the_warm_set(compiled, monkeypatch):
     if compiled and kernel.COMPILED is None:
         pytest.skip("the compiled kernel is not built")
-    q = _qp([Row("track", "hard", 1e6)], compiled=compiled, monkeypatch=monkeypatch)
+    q = _qp([Row("track", "hard", 1e6)], compiled=compiled, monkeypatch=monkeypatch,
+            exchanges=0)  # the set as it was remembered, not exchanged (below)
     p1, p2 = _two_sets()
     first = q.solve(*p1)
     assert first.source == BACKEND
@@ -162,3 +172,102 @@ def test_no_warm_set_without_the_shortcut(compiled, monkeypatch):
     for _ in range(3):
         assert q.solve(*p1).source == BACKEND
         q.commit()
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_the_exchange_moves_the_set_to_the_new_optimum(compiled, monkeypatch):
+    """From the first step's set (joint 1 at its upper bound) the second step's optimum (joint
+    2 there instead) is two primal-dual exchanges away: joint 1, fixed at its new bound 1.0,
+    has a multiplier of the wrong sign (freed; joint 2 is inside the box then), and on the
+    set with no joint fixed joint 2 leaves the box (fixed). With fewer exchanges allowed the
+    backend answers. From the shortcut's set it is one exchange."""
+    if compiled and kernel.COMPILED is None:
+        pytest.skip("the compiled kernel is not built")
+    p1, p2 = _two_sets()
+    ref = _qp([Row("track", "hard", 1e6)], shortcut=False, compiled=compiled,
+              monkeypatch=monkeypatch).solve(*p2)
+    for k in (0, 1, 2):
+        q = _qp([Row("track", "hard", 1e6)], compiled=compiled, monkeypatch=monkeypatch,
+                exchanges=k)
+        assert q.solve(*p1).source == BACKEND  # no set yet
+        q.commit()
+        ans = q.solve(*p2)
+        assert ans.source == (WARM_SET if k == 2 else BACKEND), k
+        np.testing.assert_allclose(ans.dq, ref.dq, rtol=0, atol=1e-12)
+        assert ans.dq[1] == 0.1 and abs(ans.dq[0] - 0.45) < 1e-9
+    q = _qp([Row("track", "hard", 1e6)], compiled=compiled, monkeypatch=monkeypatch)
+    A, r, lo, _ = p1
+    assert q.solve(A, 0.1 * r, lo, p1[3]).source == SHORTCUT  # inside the box: the shortcut
+    q.commit()
+    ans = q.solve(*p2)  # joint 2 reaches its bound: from the shortcut's set, one exchange
+    assert ans.source == WARM_SET
+    np.testing.assert_allclose(ans.dq, ref.dq, rtol=0, atol=1e-12)
+
+
+def test_exchanges_change_who_answers_not_the_answer():
+    """With and without the exchanges every step is the same optimum (1e-9 rad/s) with the
+    same status; the exchanges answer some of the steps the backend answered without them
+    (none more: a rejected exchange leaves the step to the backend)."""
+    calls = {}
+    for rows in sorted(ROW_SETS):
+        m = len(ROW_SETS[rows])
+        for seed in (5, 6):
+            steps = list(_steps(seed, m, with_g=True))
+            a = _run(_qp(ROW_SETS[rows], max_ineq=2), steps)
+            b = _run(_qp(ROW_SETS[rows], max_ineq=2, exchanges=0), steps)
+            for k, (x, y) in enumerate(zip(a, b)):
+                assert x.status == y.status, (rows, seed, k)
+                np.testing.assert_allclose(x.dq, y.dq, rtol=0, atol=1e-9,
+                                           err_msg=f"{rows} {seed} step {k}")
+            calls[rows, seed] = ([x.source for x in a].count(BACKEND),
+                                 [x.source for x in b].count(BACKEND))
+    assert all(n_a <= n_b for n_a, n_b in calls.values()), calls
+    assert sum(n_a for n_a, _ in calls.values()) < 0.8 * sum(n_b for _, n_b in calls.values())
+
+
+def _moving_g_row():
+    """Two steps whose binding G row (dq_1 <= 0.05, at index 0) comes back at index 1 behind a
+    new, far row: the same limit at another index."""
+    A = np.zeros((1, N))
+    A[0, :3] = 1.0
+    r, lo, up = np.array([0.3]), np.full(N, -1.0), np.ones(N)
+    g = np.zeros(N)
+    g[0] = 1.0
+    far = np.zeros(N)
+    far[3] = 1.0
+    return ((A, r, lo, up, None, g[None, :], np.array([0.05])),
+            (A, r, lo, up, None, np.vstack([far, g]), np.array([10.0, 0.05])))
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_g_keys_carry_a_held_row_to_its_new_index(compiled, monkeypatch):
+    """With keys the held row is found at its new index and the set is the optimum at once
+    (no exchange needed); without them (and without exchanges) there is no set to try."""
+    if compiled and kernel.COMPILED is None:
+        pytest.skip("the compiled kernel is not built")
+    s1, s2 = _moving_g_row()
+    ref = _qp([Row("track", "hard", 1e6)], shortcut=False, max_ineq=2, compiled=compiled,
+              monkeypatch=monkeypatch).solve(*s2)
+    q = _qp([Row("track", "hard", 1e6)], max_ineq=2, compiled=compiled,
+            monkeypatch=monkeypatch, exchanges=0)
+    first = q.solve(*s1, g_keys=("g",))
+    assert first.source == BACKEND and abs(first.dq[0] - 0.05) < 1e-12
+    q.commit()
+    ans = q.solve(*s2, g_keys=("far", "g"))
+    assert ans.source == WARM_SET
+    np.testing.assert_allclose(ans.dq, ref.dq, rtol=0, atol=1e-12)
+    q = _qp([Row("track", "hard", 1e6)], max_ineq=2, compiled=compiled,
+            monkeypatch=monkeypatch, exchanges=0)
+    q.solve(*s1)
+    q.commit()
+    assert q.solve(*s2).source == BACKEND  # rows by index, another count: no set
+
+
+def test_g_keys_are_checked():
+    s1, _ = _moving_g_row()
+    q = _qp([Row("track", "hard", 1e6)], max_ineq=2)
+    with pytest.raises(ParameterError, match="g_keys"):
+        q.solve(*s1, g_keys=("a", "b"))
+    s2 = _moving_g_row()[1]
+    with pytest.raises(ParameterError, match="distinct"):
+        q.solve(*s2, g_keys=("a", "a"))

@@ -814,12 +814,14 @@ struct StepQpKernel {
   Eigen::PartialPivLU<Mat> plu;
 
   void set_polish(std::vector<double> l1_, std::vector<double> k2_, std::vector<bool> soft_,
-                  double rcond_min_, double g_norm_min_, double warm_tol_) {
+                  double rcond_min_, double g_norm_min_, double warm_tol_, int exchanges_) {
     if ((Index)l1_.size() != m || (Index)k2_.size() != m || (Index)soft_.size() != m)
       throw std::invalid_argument("StepQpKernel.set_polish: one value per row");
     l1_a = Eigen::Map<const Vec>(l1_.data(), m), k2_a = Eigen::Map<const Vec>(k2_.data(), m);
     soft_a.assign(soft_.begin(), soft_.end());
     rcond_min = rcond_min_, g_norm_min = g_norm_min_, warm_tol = warm_tol_;
+    if (exchanges_ < 0) throw std::invalid_argument("StepQpKernel.set_polish: exchanges < 0");
+    exchanges = exchanges_;
     codes.resize(m), lo_fix.resize(n), hi_fix.resize(n);
     dq_p.resize(n), sl_p.resize(m), e_p.resize(m), lin.resize(m), wk.resize(m), gv.resize(n);
     xk.resize(n), H.resize(n, n);
@@ -933,6 +935,7 @@ struct StepQpKernel {
   // tried it already) or SET. A step taken makes the pending set the warm one (commit_set).
   enum { NONE = 0, EMPTY = 1, SET = 2 };
   double warm_tol = 0.0;
+  int exchanges = 0;  // WARM_EXCHANGES: primal-dual exchanges past the warm set's first solve
   int warm_state = NONE, pend_state = NONE;
   std::vector<int> warm_codes, pend_codes;
   std::vector<char> warm_lo, warm_hi, warm_g, pend_lo, pend_hi, pend_g;
@@ -987,6 +990,13 @@ struct StepQpKernel {
   }
 
   void reset_set() { warm_state = pend_state = NONE; }
+  // the warm set's held G rows (of the step it was taken on), or None if it holds no set
+  py::object warm_g_held() const {
+    if (warm_state != SET) return py::none();
+    py::list out;
+    for (char v : warm_g) out.append(py::bool_(v != 0));
+    return out;
+  }
   void forget() { pend_state = NONE; }  // a failed step: no set pending
 
   // _warm's decision on finite inputs: ACCEPTED (x in xk) if the warm set gives a KKT point
@@ -994,29 +1004,135 @@ struct StepQpKernel {
   // one that held a G row of a step with another number of G rows: rows of another step
   // with none held are tried as none held).
   int warm_core(const View& A, const View& r, const View& lo, const View& up, const View& c,
-                const View& G, const View& h, Index kg) {
-    if (warm_state != SET) return REJECTED;
-    if ((Index)warm_g.size() != kg) {
-      for (char v : warm_g)
-        if (v) return REJECTED;
+                const View& G, const View& h, Index kg, const std::vector<char>* g_try = nullptr) {
+    if (warm_state == NONE || (warm_state == EMPTY && exchanges == 0)) return REJECTED;
+    if (warm_state == EMPTY) {  // the shortcut's set (it declined): its point seeds the exchanges
+      for (Index i = 0; i < m; ++i) codes[i] = soft_a[i] ? 0 : beta[i] > 0.0 ? 1 : 2;
+      std::fill(lo_fix.begin(), lo_fix.end(), 0), std::fill(hi_fix.begin(), hi_fix.end(), 0);
       g_held.assign(kg, 0);
     } else {
-      g_held = warm_g;
+      if (g_try && (Index)g_try->size() == kg) {  // the held rows carried by key (_g_try)
+        g_held = *g_try;
+      } else if ((Index)warm_g.size() != kg) {  // none held (the exchanges add them)
+        if (exchanges == 0)
+          for (char v : warm_g)
+            if (v) return REJECTED;
+        g_held.assign(kg, 0);
+      } else {
+        g_held = warm_g;
+      }
+      codes = warm_codes, lo_fix = warm_lo, hi_fix = warm_hi;
     }
-    codes = warm_codes, lo_fix = warm_lo, hi_fix = warm_hi;
-    return kkt_point(A, r, lo, up, c, G, h, kg) ? ACCEPTED : REJECTED;
+    for (int t = 0;; ++t) {
+      if (!kkt_system(A, r, lo, up, c, G, h, kg)) return REJECTED;
+      if (kkt_test(A, r, lo, up, G, h, kg)) return ACCEPTED;
+      if (t == exchanges || !exchange(A, r, lo, up, G, h, kg)) return REJECTED;
+    }
+  }
+
+  // _exchange: the set that the point of the last kkt_system (not a KKT point) points to, in
+  // codes / lo_fix / hi_fix / g_held; false if it is the same set.
+  bool exchange(const View& A, const View& r, const View& lo, const View& up, const View& G,
+                const View& h, Index kg) {
+    bool changed = false;
+    const Index nh = (Index)held.size(), ng = (Index)gi.size();
+    const std::vector<int> was = codes;
+    std::vector<std::pair<double, Index>> added;  // (violation, joint j or G row -1 - i)
+    Index k = 0;
+    for (Index i = 0; i < m; ++i) {
+      const int c = codes[i];
+      const double b = beta[i], v = A.m().row(i).dot(xk) - r(i);
+      int to = c;
+      if (c == 2 || c == 3) {
+        const double lm = sol_k[n + k++];
+        if (c == 2 && lm > l1_a[i]) to = 4;
+        else if ((c == 3 || b == 0.0) && lm < -l1_a[i]) to = 5;
+        else if (b > 0.0 && (c == 2 ? lm < 0.0 : lm > 0.0)) to = 1;
+      } else if (c == 1 && std::fabs(v) > b) {
+        to = v > 0.0 ? 3 : 2;
+      } else if ((c == 4 && -v < b) || (c == 5 && v < b)) {
+        to = (c == 5 && b > 0.0) ? 3 : 2;
+      }
+      if (to != c) codes[i] = to, changed = true;
+    }
+    const Index o = nh + ng;
+    for (size_t kk = 0; kk < fix.size(); ++kk) {  // fixed joints (before the free ones change)
+      const Index j = fix[kk];
+      const double nu = sol_k[n + o + (Index)kk];
+      if (lo_fix[j] && !hi_fix[j] && nu < -scale_k) lo_fix[j] = 0, changed = true;
+      else if (hi_fix[j] && !lo_fix[j] && nu > scale_k) hi_fix[j] = 0, changed = true;
+    }
+    std::vector<char> was_fixed(n, 0);
+    for (Index j : fix) was_fixed[j] = 1;
+    for (Index j = 0; j < n; ++j) {
+      if (was_fixed[j]) continue;
+      if (xk[j] < lo(j) || xk[j] > up(j)) {
+        (xk[j] < lo(j) ? lo_fix : hi_fix)[j] = 1, changed = true;
+        added.emplace_back(std::max(lo(j) - xk[j], xk[j] - up(j)), j);
+      }
+    }
+    if (kg) {
+      std::vector<char> was_held(g_held);
+      for (Index kk = 0; kk < ng; ++kk)
+        if (sol_k[n + nh + kk] > 0.0) g_held[gi[kk]] = 0, changed = true;
+      double hmax = 0.0, nmax = 1.0;
+      for (Index i = 0; i < kg; ++i) {
+        if (std::isfinite(h(i))) hmax = std::max(hmax, std::fabs(h(i)));
+        nmax = std::max(nmax, G.m().row(i).cwiseAbs().maxCoeff());
+      }
+      for (Index i = 0; i < kg; ++i) {
+        if (was_held[i] || !(G.m().row(i).cwiseAbs().maxCoeff() > g_norm_min * nmax)) continue;
+        const double d = (G.m().row(i).dot(xk) - h(i)) / (1.0 + hmax);
+        if (d > row_tol) g_held[i] = 1, changed = true, added.emplace_back(d, -1 - i);
+      }
+    }
+    fit(was, added);
+    return changed;
+  }
+
+  // _fit: more held rows, held G rows and fixed joints than joints: relax the rows held
+  // before the exchange (least L1 weight, then multiplier nearest its weight, first), then
+  // keep only the most violated of the hard constraints just added, as many as fit.
+  void fit(const std::vector<int>& was, std::vector<std::pair<double, Index>>& added) {
+    Index na = 0;
+    for (Index i = 0; i < m; ++i) na += codes[i] == 2 || codes[i] == 3;
+    for (Index j = 0; j < n; ++j) na += lo_fix[j] || hi_fix[j];
+    for (char v : g_held) na += v != 0;
+    if (na <= n) return;
+    struct Cand { double l1, near; Index i; double lam; };
+    std::vector<Cand> cand;
+    Index k = 0;
+    for (Index i = 0; i < m; ++i) {
+      if (was[i] != 2 && was[i] != 3) continue;
+      const double lm = sol_k[n + k++];
+      if (codes[i] == 2 || codes[i] == 3) cand.push_back({l1_a[i], -std::fabs(lm) / l1_a[i], i, lm});
+    }
+    std::sort(cand.begin(), cand.end(), [](const Cand& a, const Cand& b) {
+      return a.l1 != b.l1 ? a.l1 < b.l1 : a.near != b.near ? a.near < b.near : a.i < b.i;
+    });
+    for (size_t c = 0; c < cand.size() && na > n; ++c, --na) codes[cand[c].i] = cand[c].lam > 0.0 ? 4 : 5;
+    std::sort(added.begin(), added.end());
+    for (size_t c = 0; c < added.size() && (Index)c < na - n; ++c) {
+      const Index j = added[c].second;
+      if (j >= 0) lo_fix[j] = hi_fix[j] = 0;
+      else g_held[-1 - j] = 0;
+    }
   }
 
   // warm(A, r, lower, upper, c_dq, G, h): (x, A x - r) if accepted, False if not, None: the
   // reference decides (non-finite inputs).
   py::object warm(const py::handle& A_, const py::handle& r_, const py::handle& lower_,
                   const py::handle& upper_, const py::handle& c_, const py::object& G_,
-                  const py::object& h_) {
+                  const py::object& h_, const py::object& g_try_) {
     View A = view(A_, m, n, "A"), r = view(r_, m, 1, "r");
     Step st;
     if (!all_finite(A) || !all_finite(r) || !load(st, lower_, upper_, c_, G_, h_))
       return py::none();
-    if (warm_core(A, r, st.lo, st.up, st.c, st.G, st.h, st.kg) != ACCEPTED)
+    std::vector<char> g_try;
+    if (!g_try_.is_none())
+      for (auto v : py::reinterpret_borrow<py::sequence>(g_try_)) g_try.push_back(v.cast<bool>());
+    if (warm_core(A, r, st.lo, st.up, st.c, st.G, st.h, st.kg,
+                  g_try_.is_none() ? nullptr : &g_try) != ACCEPTED)
       return py::bool_(false);
     py::array_t<double> res_out(m);
     double* ro = res_out.mutable_data();
@@ -1079,6 +1195,15 @@ struct StepQpKernel {
   // if xk is the KKT point of the full QP on the active set.
   bool kkt_point(const View& A, const View& r, const View& lo, const View& up, const View& c,
                  const View& G, const View& h, Index kg) {
+    return kkt_system(A, r, lo, up, c, G, h, kg) && kkt_test(A, r, lo, up, G, h, kg);
+  }
+
+  // _set_point: the KKT system of the active set solved (xk; the multipliers in sol_k[n:],
+  // the fixed joints' multiplier scale in scale_k); false if singular or too many rows.
+  Vec sol_k;
+  double scale_k = 0.0;
+  bool kkt_system(const View& A, const View& r, const View& lo, const View& up, const View& c,
+                  const View& G, const View& h, Index kg) {
     for (Index i = 0; i < m; ++i) {
       const int cd = codes[i];
       lin[i] = 0.0, wk[i] = 0.0;
@@ -1126,10 +1251,19 @@ struct StepQpKernel {
     for (Index k = 0; k < n + na; ++k)  // dgetrf's info > 0: an exactly zero pivot
       if (U(k, k) == 0.0) return false;
     if (!(plu.rcond() > rcond_min)) return false;  // dgecon's estimate (docs/compiled-step.md)
-    Vec sol = plu.solve(tv);
-    xk = sol.head(n);
+    sol_k = plu.solve(tv);
+    xk = sol_k.head(n);
     for (size_t k = 0; k < fix.size(); ++k) xk[fix[k]] = tv[n + nh + ng + (Index)k];
-    const double scale = 1e-9 * (1.0 + gv.cwiseAbs().maxCoeff());
+    scale_k = 1e-9 * (1.0 + gv.cwiseAbs().maxCoeff());
+    return true;
+  }
+
+  // _point_is_kkt: the point of the last kkt_system is a KKT point of the full QP.
+  bool kkt_test(const View& A, const View& r, const View& lo, const View& up, const View& G,
+                const View& h, Index kg) const {
+    const Index nh = (Index)held.size(), ng = (Index)gi.size();
+    const Vec& sol = sol_k;
+    const double scale = scale_k;
     for (Index k = 0; k < nh; ++k) {  // _multipliers_ok (NaN fails every comparison)
       const Index i = held[k];
       const double lam = sol[n + k];
@@ -1827,7 +1961,8 @@ PYBIND11_MODULE(step_kernel, mod) {
       .def("commit_set", &StepQpKernel::commit_set)
       .def("reset_set", &StepQpKernel::reset_set)
       .def("forget", &StepQpKernel::forget)
-      .def("warm", &StepQpKernel::warm);
+      .def("warm", &StepQpKernel::warm)
+      .def("warm_g_held", &StepQpKernel::warm_g_held);
   py::class_<MethodStep, std::shared_ptr<MethodStep>>(mod, "MethodStep");
   py::class_<ExactStep, MethodStep, std::shared_ptr<ExactStep>>(mod, "ExactStep")
       .def(py::init<std::shared_ptr<State>, py::object, bool, double, std::vector<double>, double,

@@ -63,6 +63,7 @@ STATUS_TOL = 1e-8  # row units (m/s, kg m^2/s): a residual above this is a relax
 INF = math.inf
 ACTUATOR_PENALTY_FACTOR = 1e2  # w_act / w_track of the actuator rows (module docstring)
 QP_SOURCES = ("shortcut", "warm_set", "backend", "polish", "fallback")
+WARM_EXCHANGES = 4  # primal-dual exchanges of the warm set past its first KKT solve (_warm)
 """Who answered a step (``QpAnswer.source`` and a QP step's ``info["qp_source"]`` index this):
 the KKT shortcut (no backend called), the last step's active set solved exactly (the warm
 set, no backend called), the named backend's own checked answer, its iterate polished on its
@@ -235,11 +236,16 @@ class StepQp:
             self._beta_c, BOX_TOL, ROW_TOL, STATUS_TOL)
         if self._k is not None:  # and the polish (tests/test_kernel_polish.py)
             self._k.set_polish(self._l1_c, self._k2_c, self._soft_c, KKT_RCOND_MIN,
-                               G_ROW_NORM_MIN, REFINE_TOL)
+                               G_ROW_NORM_MIN, REFINE_TOL, WARM_EXCHANGES)
         # the warm set (numpy reference; the compiled kernel keeps its own): the active set
         # of the last committed answer and of the last answer (_remember, commit)
         self._warm_set: tuple | str | None = None
         self._pending_set: tuple | str | None = None
+        self._exchanges = WARM_EXCHANGES
+        # the G rows' keys (solve's g_keys) of this step, of the pending and of the warm set
+        self._g_keys: tuple | None = None
+        self._pending_keys: tuple | None = None
+        self._warm_keys: tuple | None = None
         self._hier = None  # the iterative backends solve the hierarchy (uamqp.qp.hierarchy)
         if getattr(backends[0], "hierarchy", False):
             from uamqp.qp.hierarchy import HierarchyQp
@@ -298,12 +304,14 @@ class StepQp:
         if self._hier is not None:
             self._hier.reset()
         self._warm_set = self._pending_set = None
+        self._warm_keys = self._pending_keys = None
         if self._k is not None:
             self._k.reset_set()
 
     def commit(self) -> None:
         """The step of the last answer is taken: its active set is the next step's warm set
         (:meth:`_warm`). A step answered and not taken leaves the warm set as it was."""
+        self._warm_keys = self._pending_keys
         if self._k is not None:
             self._k.commit_set()
         else:
@@ -407,19 +415,24 @@ class StepQp:
 
     def solve(self, A: np.ndarray, r: np.ndarray, lower: np.ndarray, upper: np.ndarray,
               c_dq: np.ndarray | None = None, G: np.ndarray | None = None,
-              h: np.ndarray | None = None) -> QpAnswer:
+              h: np.ndarray | None = None, g_keys: Sequence | None = None) -> QpAnswer:
         """Solve the step: rows A (m, n), r (m,) in the caller's order, box (n,) rad/s, the
         dq part of the linear term c = -W dq_0 (None: zero), and general inequality rows
         G (k, n) dq <= h (k,) (row units of the caller, e.g. rad/s or m/s), kept as hard as
         the box: where they bind, the tracking and torque rows relax, never them. The KKT
         shortcut first (if on); the problem arrays are written (:meth:`set_step`) only when
-        a backend is needed.
+        a backend is needed. ``g_keys``: one hashable key per G row naming what the row
+        limits (a collision pair), so that the warm set carries a held row to the step
+        where the same limit has another index (None: rows match by index, and only
+        between steps with the same number of rows).
 
         Raises:
-            ParameterError: G and h not of shapes (k, n) and (k,), or not finite.
+            ParameterError: G and h not of shapes (k, n) and (k,), or not finite; g_keys
+                not one per G row.
         """
         t0 = time.perf_counter()
         self._G, self._h = self._inequalities(G, h)
+        self._g_keys = self._keys(g_keys)
         if c_dq is None:
             self._c_dq[:] = 0.0
         else:
@@ -446,7 +459,7 @@ class StepQp:
         set have already declined (the compiled whole step's call, ``QpStep``): the backends,
         as :meth:`solve` continues. ``solve_time_s`` counts from this call."""
         t0 = time.perf_counter()
-        self._G = self._h = None
+        self._G = self._h = self._g_keys = None
         self._c_dq[:] = 0.0
         out = self._backends(A, r, lower, upper, t0)
         self._remember_answer(out, A, r, lower, upper)
@@ -462,34 +475,76 @@ class StepQp:
         change it, so the equality-constrained QP on that set (:meth:`_on_set`: one KKT
         solve) is usually this step's optimum; it is accepted only as a KKT point of the
         full QP, i.e. as *the* optimum of this strictly convex QP, the same point any backend
-        reaches (to round-off). None: no set to try (none yet, the shortcut's, which has
-        declined already, or one that held a G row of a step with another number of G rows;
-        with none held, the new step's G rows are tried as none held) or it is not a KKT
-        point: then the backend solves the step. DAQP's warm start (its last multipliers) is
-        the same idea inside one solver; this one serves every backend. The compiled kernel
-        (when built) keeps the sets and takes the same decision (non-finite inputs: the
-        reference).
+        reaches (to round-off). Where it is not, up to ``WARM_EXCHANGES`` primal-dual
+        exchanges (:meth:`_exchange`) move the set to the one its point's failed tests point
+        to, each certified the same way; the shortcut's set (which declined) seeds them too.
+        Held G rows are carried by key (solve's ``g_keys``) where both steps have keys;
+        else a step with another number of G rows starts with none held. None: no set to
+        try (none yet) or no set reached is a KKT point: then the backend solves the step.
+        DAQP's warm start (its last multipliers) is the same idea inside one solver; this
+        one serves every backend. The compiled kernel (when built) keeps the sets and takes
+        the same decisions (non-finite inputs: the reference).
         """
         if self._k is not None:
-            ans = self._k.warm(A, r, lower, upper, self._c_dq, self._G, self._h)
+            g_try = self._g_try(self._k.warm_g_held()) if self._g_keys is not None else None
+            ans = self._k.warm(A, r, lower, upper, self._c_dq, self._G, self._h, g_try)
             if ans is not None:
                 return ans or None  # False: rejected
         act = self._warm_set
-        if act is None or act == _EMPTY:
+        k = 0 if self._G is None else self._h.size
+        if act is None or (act == _EMPTY and not self._exchanges):
             return None
-        g_held, k = act[3] or [], 0 if self._G is None else self._h.size
-        if len(g_held) != k:  # G rows of another step: tried as none held, if none was
-            if any(g_held):
+        if act == _EMPTY:  # the shortcut's set (it declined): its point seeds the exchanges
+            act = self._empty_set(k)
+        else:
+            g_held = self._g_try(act[3]) or act[3] or []
+            if len(g_held) != k:  # G rows of another step: none held (the exchanges add them;
+                if any(g_held) and not self._exchanges:  # without, a held one: no set)
+                    return None
+                g_held = [False] * k
+            act = (*act[:3], g_held if k else None)
+        for t in range(self._exchanges + 1):
+            pt = self._set_point(act, A, r, lower, upper)
+            if pt is None:
                 return None
-            g_held = [False] * k
-        act = (*act[:3], g_held if k else None)
-        x = self._on_set(act, A, r, lower, upper)
-        return None if x is None else (x, A @ x - r)
+            if self._point_is_kkt(act, pt, A, r, lower, upper):
+                return pt[0], A @ pt[0] - r
+            act = self._exchange(act, pt, A, r, lower, upper) if t < self._exchanges else None
+            if act is None:
+                return None
+        return None
+
+    def _empty_set(self, k: int) -> tuple:
+        """The shortcut's active set as :meth:`_active_set`'s tuple (k G rows, none held)."""
+        codes = [0 if so else 1 if b > 0.0 else 2 for so, b in zip(self._soft_c, self._beta_c)]
+        return codes, [False] * self.n, [False] * self.n, [False] * k if k else None
+
+    def _keys(self, g_keys) -> tuple | None:
+        """solve's ``g_keys`` checked against this step's G rows (None: none given)."""
+        if g_keys is None:
+            return None
+        k = 0 if self._G is None else self._h.size
+        keys = tuple(g_keys)
+        if len(keys) != k or len(set(keys)) != k:
+            raise ParameterError("qp.g_keys", f"{len(keys)} keys ({len(set(keys))} distinct)",
+                                 f"one distinct key per G row ({k} rows)")
+        return keys
+
+    def _g_try(self, held: Sequence[bool] | None) -> list[bool] | None:
+        """The warm set's held G rows ``held`` (of the step it was taken on) carried to this
+        step's G rows by key (:meth:`solve`'s g_keys), or None if the keys are not known on
+        both steps."""
+        old, new = self._warm_keys, self._g_keys
+        if old is None or new is None or held is None or len(held) != len(old):
+            return None
+        on = {key for key, v in zip(old, held) if v}
+        return [key in on for key in new]
 
     def _remember(self, dq: np.ndarray | None, A: np.ndarray, r: np.ndarray,
                   lower: np.ndarray, upper: np.ndarray) -> None:
         """The active set of the answer ``dq`` on this step's numbers (None: the shortcut's
         answer), pending until :meth:`commit`. A non-finite answer leaves none."""
+        self._pending_keys = self._g_keys
         if self._k is not None:
             self._k.remember(dq, A, r, lower, upper, self._G, self._h)
             return
@@ -692,6 +747,15 @@ class StepQp:
     def _on_set(self, act, A, r, lower, upper) -> np.ndarray | None:
         """The exact optimum on the active set ``act`` (:meth:`_active_set`'s tuple) if it is
         a KKT point of the full QP, else None (:meth:`_polish_dq`)."""
+        pt = self._set_point(act, A, r, lower, upper)
+        return pt[0] if pt is not None and self._point_is_kkt(act, pt, A, r, lower, upper) \
+            else None
+
+    def _set_point(self, act, A, r, lower, upper) -> tuple | None:
+        """The equality-constrained QP on the active set ``act`` solved exactly (one LU solve
+        of its KKT system): (x, multipliers, held rows, G rows held, fixed joints, the fixed
+        joints' multiplier scale), or None if the system is singular or has more rows than
+        unknowns."""
         codes, lo_fix, hi_fix, g_held = act
         n, m = self.n, self.m
         lin, wk = self._cost_terms(codes, r.tolist())
@@ -716,11 +780,102 @@ class StepQp:
             return None
         if fix:
             x[fix] = xb  # exactly at the bound
-        scale = 1e-9 * (1.0 + float(np.abs(g).max()))
-        if not self._multipliers_ok(lam.tolist(), codes, held, len(gi), fix, lo_fix, hi_fix,
-                                    scale):
-            return None
-        return x if self._is_kkt(x, codes, A, r, lower, upper) else None
+        return x, lam.tolist(), held, gi, fix, 1e-9 * (1.0 + float(np.abs(g).max()))
+
+    def _point_is_kkt(self, act, pt, A, r, lower, upper) -> bool:
+        """:meth:`_set_point`'s point ``pt`` on the set ``act`` is a KKT point of the full QP."""
+        codes, lo_fix, hi_fix, _ = act
+        x, lam, held, gi, fix, scale = pt
+        return (self._multipliers_ok(lam, codes, held, len(gi), fix, lo_fix, hi_fix, scale)
+                and self._is_kkt(x, codes, A, r, lower, upper))
+
+    def _exchange(self, act, pt, A, r, lower, upper) -> tuple | None:
+        """The set that the point ``pt`` of ``act`` (not a KKT point) points to, or None if
+        it is ``act`` itself. Every constraint whose test failed is exchanged at once (the
+        primal-dual active-set rule; docs/qp.md, "The warm set"): a held row whose multiplier
+        leaves [-w, w] is relaxed on the side the multiplier pushes (one-sided at a bounded
+        row's edge: a multiplier of the wrong sign moves the row inside its range); a
+        relaxed row on the wrong side, or an inactive bounded row out of its range, is held
+        (at the edge it crossed); a held G row with mu < 0 is dropped, an unheld one that
+        x breaks is held (never one of vanishing norm); a fixed joint whose multiplier has
+        the wrong sign is freed, a free joint out of the box is fixed at the bound it
+        crossed. The tests are :meth:`_multipliers_ok`'s and :meth:`_is_kkt`'s."""
+        codes, lo_fix, hi_fix, g_held = act
+        x, lam, held, gi, fix, scale = pt
+        l1, beta = self._l1_c, self._beta_c
+        new = list(codes)
+        v = (A @ x - r).tolist()
+        k = 0
+        for i, c in enumerate(codes):
+            b = beta[i]
+            if c == 2 or c == 3:
+                lm = lam[k]
+                k += 1
+                if c == 2 and lm > l1[i]:
+                    new[i] = 4
+                elif (c == 3 or b == 0.0) and lm < -l1[i]:
+                    new[i] = 5
+                elif b > 0.0 and (lm < 0.0 if c == 2 else lm > 0.0):
+                    new[i] = 1
+            elif c == 1 and abs(v[i]) > b:
+                new[i] = 3 if v[i] > 0.0 else 2
+            elif (c == 4 and -v[i] < b) or (c == 5 and v[i] < b):
+                new[i] = 3 if (c == 5 and b > 0.0) else 2
+        lo_new, hi_new = list(lo_fix), list(hi_fix)
+        o = len(held) + len(gi)
+        for kk, j in enumerate(fix):
+            nu = lam[o + kk]
+            if lo_fix[j] and not hi_fix[j] and nu < -scale:
+                lo_new[j] = False
+            elif hi_fix[j] and not lo_fix[j] and nu > scale:
+                hi_new[j] = False
+        added = []  # the hard constraints added: (violation, joint j or G row -1 - i)
+        for j, (xj, lo, up) in enumerate(zip(x.tolist(), lower.tolist(), upper.tolist())):
+            if not (lo_fix[j] or hi_fix[j]):
+                lo_new[j], hi_new[j] = xj < lo, xj > up
+                if xj < lo or xj > up:
+                    added.append((max(lo - xj, xj - up), j))
+        g_new = g_held
+        if g_held is not None:
+            g_new = list(g_held)
+            for kk, i in enumerate(gi):
+                if lam[len(held) + kk] > 0.0:
+                    g_new[i] = False
+            gx = (self._G @ x - self._h).tolist()
+            fin = self._h[np.isfinite(self._h)]
+            hmax = float(np.abs(fin).max()) if fin.size else 0.0
+            norm = np.abs(self._G).max(axis=1)
+            ok = (norm > G_ROW_NORM_MIN * max(1.0, float(norm.max()))).tolist()
+            for i, d in enumerate(gx):
+                if not g_held[i] and ok[i] and d / (1.0 + hmax) > ROW_TOL:
+                    g_new[i] = True
+                    added.append((d / (1.0 + hmax), -1 - i))
+        self._fit(new, codes, lam, lo_new, hi_new, g_new, added)
+        out = (new, lo_new, hi_new, g_new)
+        return None if out == (list(codes), list(lo_fix), list(hi_fix), g_held) else out
+
+    def _fit(self, new, codes, lam, lo_fix, hi_fix, g_held, added) -> None:
+        """The exchanged set with more held rows, held G rows and fixed joints than joints
+        (its KKT system would be singular) made to fit, in place: first the rows held before
+        the exchange are relaxed, one at a time, least L1 weight first and among those the
+        multiplier nearest its weight first, on the side the multiplier pushes; if the hard
+        constraints alone are too many, only the most violated of those just ``added``
+        ((violation, joint j or G row -1 - i)) are kept, as many as fit."""
+        na = (sum(2 <= c <= 3 for c in new) + sum(a or b for a, b in zip(lo_fix, hi_fix))
+              + (sum(g_held) if g_held else 0))
+        if na <= self.n:
+            return
+        l1 = self._l1_c
+        cand = [(l1[i], -abs(lam[k]) / l1[i], i, lam[k]) for k, i in
+                enumerate(i for i, c in enumerate(codes) if 2 <= c <= 3) if 2 <= new[i] <= 3]
+        for _, _, i, lm in sorted(cand)[:na - self.n]:
+            new[i] = 4 if lm > 0.0 else 5
+            na -= 1
+        for _, j in sorted(added)[:max(na - self.n, 0)]:  # the least violated are dropped
+            if j >= 0:
+                lo_fix[j] = hi_fix[j] = False
+            else:
+                g_held[-1 - j] = False
 
     def _cost_terms(self, codes, rl):
         """The linear term (m,) and the e^2 weights (m,) of the rows in the polish's cost:

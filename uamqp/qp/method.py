@@ -195,19 +195,26 @@ class QpMethod(IkMethod):
 
     def _inequalities(self, state: RobotState, rows: CoreRows, b_tau: np.ndarray
                       ) -> tuple[np.ndarray | None, np.ndarray | None]:
-        """The stacked rows G dq <= h of every limit object this step (None: none)."""
+        """The stacked rows G dq <= h of every limit object this step (None: none), and
+        their keys (:meth:`StepQp.solve`'s g_keys: a collision row's pair, else the limit's
+        index and the row's)."""
         self._ineq = []
         for lim in self.row_limits:
             got = lim.compute_qp_inequalities(state, rows, self.dt_s, torque_rhs=b_tau)
             if got is not None:
                 self._ineq.append((lim, got))
         if not self._ineq:
-            return None, None
+            return None, None, None
+        keys = []
+        for k, (_, got) in enumerate(self._ineq):
+            pairs = getattr(got, "pairs", None)
+            keys += (list(pairs) if pairs is not None
+                     else [(k, i) for i in range(len(tuple(got)[1]))])
         if len(self._ineq) == 1:  # one limit (the collision dampers): its rows as they are
             G, h = self._ineq[0][1]
-            return G, h
+            return G, h, keys
         Gs, hs = zip(*(tuple(g) for _, g in self._ineq))  # every limit's rows unpack as (G, h)
-        return np.vstack(Gs), np.concatenate(hs)
+        return np.vstack(Gs), np.concatenate(hs), keys
 
     def _binding(self, dq: np.ndarray, tol: float = 1e-7) -> list[str]:
         """The limit rows that hold with equality at ``dq``: collision pairs by name, the
@@ -319,8 +326,8 @@ class QpMethod(IkMethod):
             out.info.update(qp_shortcut=0.0, qp_fallback=0.0, qp_source=math.nan,
                             qp_iterations=math.nan)
             return out
-        G, h_ineq = (self._inequalities(state, rows, self._rhs_tau)
-                     if self.row_limits else (None, None))
+        G, h_ineq, g_keys = (self._inequalities(state, rows, self._rhs_tau)
+                             if self.row_limits else (None, None, None))
         if self.band_limits:
             A, r, why = self._with_actuator_rows(state, rows, A, r)
             if why:
@@ -328,7 +335,7 @@ class QpMethod(IkMethod):
                 out.info.update(qp_shortcut=0.0, qp_fallback=0.0, qp_source=math.nan,
                                 qp_iterations=math.nan)
                 return out
-        ans = self.qp.solve(A, r, self.lower, self.upper, c, G, h_ineq)
+        ans = self.qp.solve(A, r, self.lower, self.upper, c, G, h_ineq, g_keys=g_keys)
         reason = ans.reason if ans.dq is None else ""
         if ((G is not None or self.band_limits) and ans.dq is not None and ans.status in (
                 StepStatus.TRACKING_RELAXED, StepStatus.TORQUE_RELAXED)):
