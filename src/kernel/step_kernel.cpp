@@ -1036,8 +1036,8 @@ struct StepQpKernel {
                 const View& h, Index kg) {
     bool changed = false;
     const Index nh = (Index)held.size(), ng = (Index)gi.size();
-    const std::vector<int> was = codes;
-    std::vector<std::pair<double, Index>> added;  // (violation, joint j or G row -1 - i)
+    was_codes = codes;  // the buffers are members: no allocation once sized
+    added.clear();
     Index k = 0;
     for (Index i = 0; i < m; ++i) {
       const int c = codes[i];
@@ -1062,7 +1062,7 @@ struct StepQpKernel {
       if (lo_fix[j] && !hi_fix[j] && nu < -scale_k) lo_fix[j] = 0, changed = true;
       else if (hi_fix[j] && !lo_fix[j] && nu > scale_k) hi_fix[j] = 0, changed = true;
     }
-    std::vector<char> was_fixed(n, 0);
+    was_fixed.assign(n, 0);
     for (Index j : fix) was_fixed[j] = 1;
     for (Index j = 0; j < n; ++j) {
       if (was_fixed[j]) continue;
@@ -1072,7 +1072,7 @@ struct StepQpKernel {
       }
     }
     if (kg) {
-      std::vector<char> was_held(g_held);
+      was_held = g_held;
       for (Index kk = 0; kk < ng; ++kk)
         if (sol_k[n + nh + kk] > 0.0) g_held[gi[kk]] = 0, changed = true;
       double hmax = 0.0, nmax = 1.0;
@@ -1086,21 +1086,26 @@ struct StepQpKernel {
         if (d > row_tol) g_held[i] = 1, changed = true, added.emplace_back(d, -1 - i);
       }
     }
-    fit(was, added);
+    fit();
     return changed;
   }
+  std::vector<int> was_codes;  // exchange's: the set before it, the hard constraints added
+  std::vector<char> was_fixed, was_held;
+  std::vector<std::pair<double, Index>> added;  // (violation, joint j or G row -1 - i)
+  struct Cand { double l1, near; Index i; double lam; };
+  std::vector<Cand> cand;
 
   // _fit: more held rows, held G rows and fixed joints than joints: relax the rows held
   // before the exchange (least L1 weight, then multiplier nearest its weight, first), then
   // keep only the most violated of the hard constraints just added, as many as fit.
-  void fit(const std::vector<int>& was, std::vector<std::pair<double, Index>>& added) {
+  void fit() {
+    const std::vector<int>& was = was_codes;
     Index na = 0;
     for (Index i = 0; i < m; ++i) na += codes[i] == 2 || codes[i] == 3;
     for (Index j = 0; j < n; ++j) na += lo_fix[j] || hi_fix[j];
     for (char v : g_held) na += v != 0;
     if (na <= n) return;
-    struct Cand { double l1, near; Index i; double lam; };
-    std::vector<Cand> cand;
+    cand.clear();
     Index k = 0;
     for (Index i = 0; i < m; ++i) {
       if (was[i] != 2 && was[i] != 3) continue;
