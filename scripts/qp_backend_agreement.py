@@ -1,7 +1,8 @@
 """Every QP backend on every shipped QP scenario, in one process per call: per backend the
-final status, failed steps, the per-step solve time (median and p99 over every step, median
-and p99 over the steps a backend was called on, max; us) and how many steps exceed the 1 ms
-budget, who
+final status, failed steps, whether the joint limits hold on every commanded step
+(position, rate and the acceleration of the commanded rates: the largest excess, or ok),
+the per-step solve time (median and p99 over every step, median and p99 over the steps a
+backend was called on, max; us) and how many steps exceed the 1 ms budget, who
 answered each step (``info["qp_source"]``: shortcut, warm set, backend, polish, fallback), the
 backend's iterations (median / p99 over the steps it was
 called on) and the agreement with DAQP's run (largest |dq - dq_daqp| in rad/s over the
@@ -34,6 +35,7 @@ import yaml
 from uamqp.core.planner import plan_open_loop
 from uamqp.methods import available_methods
 from uamqp.qp.formulation import QP_SOURCES as SOURCES
+from uamqp.run_metrics import commanded_acceleration
 from uamqp.runner import hover_for, make_method_for, prepare
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import shipped_dir, shipped_qp_names
@@ -51,7 +53,7 @@ def run(name: str, method: str, extra: dict) -> dict:
         sc = load_scenario(yaml.safe_dump(raw))
     robot, th0, traj, payload = prepare(sc)
     task = sc.task_spec()
-    m, _ = make_method_for(sc, method, robot, task)
+    m, opts = make_method_for(sc, method, robot, task)
     infos: list[dict] = []
     solve = m.solve
 
@@ -65,7 +67,25 @@ def run(name: str, method: str, extra: dict) -> dict:
                           hover=hover_for(sc, robot, th0), payload=payload)
     K = plan.steps_completed
     return {"plan": plan, "K": K, "infos": infos[:K], "status": list(plan.status[:K]),
+            "limits": limit_excess(robot, plan, K, sc.ik.dt_s, opts.get("ddq_max_rad_s2")),
             "dq": np.asarray(plan.dtheta[:K]), "solve_us": np.asarray(plan.solve_time_s[:K]) * 1e6}
+
+
+LIMIT_TOL = 1e-9  # rad, rad/s, and relative for the acceleration: the viable box's BOX_TOL
+
+
+def limit_excess(robot, plan, K: int, dt: float, ddq_max: float | None) -> str:
+    """``ok`` if every commanded step keeps the joint limits (q within [q_min, q_max] rad,
+    |dq| <= dq_max rad/s, |commanded acceleration| <= ddq_max rad/s^2) to LIMIT_TOL, else the
+    largest excess of each that does not."""
+    th, dth = np.asarray(plan.theta[:K]), np.asarray(plan.dtheta[:K])
+    over = {"q": float(np.max(np.maximum(robot.q_min - th, th - robot.q_max), initial=0.0)),
+            "dq": float(np.max(np.abs(dth) - robot.dq_max, initial=0.0))}
+    if ddq_max is not None:
+        acc = np.abs(commanded_acceleration(dth, dt))
+        over["ddq"] = float(np.max(acc / ddq_max - 1.0, initial=0.0))
+    bad = {k: v for k, v in over.items() if not v <= LIMIT_TOL}
+    return "ok" if not bad else ",".join(f"{k}+{v:.0e}" for k, v in bad.items())
 
 
 def _source(info: dict) -> str:
@@ -96,7 +116,7 @@ def row(method: str, r: dict, ref: dict | None) -> str:
           else "      -       -")
     return (f"  {method:12s} {r['plan'].final_status:10s} {r['K']:5d} {n_failed:3d} "
             f"{np.median(s):7.1f} {np.percentile(s, 99):7.1f} {be} {s.max():7.1f} "
-            f"{int(np.sum(s > 1000.0)):5d}  {it_txt}  {agree:12s} {srcs}")
+            f"{int(np.sum(s > 1000.0)):5d}  {it_txt}  {agree:12s} {r['limits']:6s} {srcs}")
 
 
 def _dq_file(folder: str, name: str, method: str) -> Path:
@@ -130,14 +150,18 @@ def main() -> None:
           f"{', options ' + str(extra) if extra else ''}")
     print(f"  {'method':12s} {'final':10s} {'steps':>5s} {'bad':>3s} {'med':>7s} {'p99':>7s} "
           f"{'medBE':>7s} {'p99BE':>7s} {'max':>7s} {'>1ms':>5s}  {'itmed':>5s} {'it99':>5s}  "
-          f"{'vs daqp':12s} sources   (solve us per step; medBE, p99BE: over the steps a "
-          "backend was called, i.e. neither the shortcut nor the warm set answered; bad = "
-          "failed steps; vs daqp = max |dq diff| rad/s and status mismatches)")
+          f"{'vs daqp':12s} {'limits':6s} sources   (solve us per step; medBE, p99BE: over "
+          "the steps a backend was called, i.e. neither the shortcut nor the warm set "
+          "answered; bad = failed steps; vs daqp = max |dq diff| rad/s and status mismatches; "
+          "limits: q, dq, ddq of the commanded steps, ok or the largest excess)")
     methods = [m for m in a.methods.split(",") if m in available_methods()]
+    summary = []
     for name in a.scenarios.split(","):
         print(name)
         runs = {m: run(name, m, extra) for m in methods}
         ref = runs.get("qp-daqp")
+        summary.append((name, {m: (np.percentile(r["solve_us"], 99),
+                                   int(np.sum(r["solve_us"] > 1000.0))) for m, r in runs.items()}))
         for m, r in runs.items():
             print(row(m, r, ref), flush=True)
             if a.save_dq:
@@ -145,6 +169,22 @@ def main() -> None:
                 np.save(_dq_file(a.save_dq, name, m), r["dq"])
             if a.compare_dq:
                 print(compare_dq(a.compare_dq, name, m, r["dq"]), flush=True)
+    if "qp-daqp" in methods and len(methods) > 1:
+        print(ratio_table(summary, [m for m in methods if m != "qp-daqp"]))
+
+
+def ratio_table(summary, others: list[str]) -> str:
+    """Markdown: per scenario each backend's p99 (every step) over DAQP's, and the steps over
+    1 ms per backend."""
+    short = [m.removeprefix("qp-") for m in others]
+    lines = ["", f"| scenario | {' | '.join(short)} | steps > 1 ms ({' / '.join(short)}) |",
+             "|---|" + "---:|" * len(others) + "---|"]
+    for name, by in summary:
+        p_ref = by["qp-daqp"][0]
+        ratios = " | ".join(f"{by[m][0] / p_ref:.1f}" for m in others)
+        over = " / ".join(str(by[m][1]) for m in others)
+        lines.append(f"| {name} | {ratios} | {over} |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -1036,8 +1036,7 @@ struct StepQpKernel {
                 const View& h, Index kg) {
     bool changed = false;
     const Index nh = (Index)held.size(), ng = (Index)gi.size();
-    was_codes = codes;  // the buffers are members: no allocation once sized
-    added.clear();
+    added.clear();  // the buffers are members: no allocation once sized
     Index k = 0;
     for (Index i = 0; i < m; ++i) {
       const int c = codes[i];
@@ -1075,22 +1074,18 @@ struct StepQpKernel {
       was_held = g_held;
       for (Index kk = 0; kk < ng; ++kk)
         if (sol_k[n + nh + kk] > 0.0) g_held[gi[kk]] = 0, changed = true;
-      double hmax = 0.0, nmax = 1.0;
+      const double scale = g_scale(h, kg), nmax = g_norm_max(G, kg);
       for (Index i = 0; i < kg; ++i) {
-        if (std::isfinite(h(i))) hmax = std::max(hmax, std::fabs(h(i)));
-        nmax = std::max(nmax, G.m().row(i).cwiseAbs().maxCoeff());
-      }
-      for (Index i = 0; i < kg; ++i) {
-        if (was_held[i] || !(G.m().row(i).cwiseAbs().maxCoeff() > g_norm_min * nmax)) continue;
-        const double d = (G.m().row(i).dot(xk) - h(i)) / (1.0 + hmax);
+        if (was_held[i] || !g_usable(G, i, nmax)) continue;
+        const double d = (G.m().row(i).dot(xk) - h(i)) / scale;
         if (d > row_tol) g_held[i] = 1, changed = true, added.emplace_back(d, -1 - i);
       }
     }
     fit();
     return changed;
   }
-  std::vector<int> was_codes;  // exchange's: the set before it, the hard constraints added
-  std::vector<char> was_fixed, was_held;
+  std::vector<char> was_fixed, was_held;  // exchange's: the set before it, the hard
+  // constraints added
   std::vector<std::pair<double, Index>> added;  // (violation, joint j or G row -1 - i)
   struct Cand { double l1, near; Index i; double lam; };
   std::vector<Cand> cand;
@@ -1099,17 +1094,15 @@ struct StepQpKernel {
   // before the exchange (least L1 weight, then multiplier nearest its weight, first), then
   // keep only the most violated of the hard constraints just added, as many as fit.
   void fit() {
-    const std::vector<int>& was = was_codes;
     Index na = 0;
     for (Index i = 0; i < m; ++i) na += codes[i] == 2 || codes[i] == 3;
     for (Index j = 0; j < n; ++j) na += lo_fix[j] || hi_fix[j];
     for (char v : g_held) na += v != 0;
     if (na <= n) return;
     cand.clear();
-    Index k = 0;
-    for (Index i = 0; i < m; ++i) {
-      if (was[i] != 2 && was[i] != 3) continue;
-      const double lm = sol_k[n + k++];
+    for (size_t k = 0; k < held.size(); ++k) {  // the rows held before the exchange
+      const Index i = held[k];
+      const double lm = sol_k[n + (Index)k];
       if (codes[i] == 2 || codes[i] == 3) cand.push_back({l1_a[i], -std::fabs(lm) / l1_a[i], i, lm});
     }
     std::sort(cand.begin(), cand.end(), [](const Cand& a, const Cand& b) {
@@ -1124,8 +1117,9 @@ struct StepQpKernel {
     }
   }
 
-  // warm(A, r, lower, upper, c_dq, G, h): (x, A x - r) if accepted, False if not, None: the
-  // reference decides (non-finite inputs).
+  // warm(A, r, lower, upper, c_dq, G, h, g_try): (x, A x - r) if accepted, False if not,
+  // None: the reference decides (non-finite inputs). g_try: the held G rows carried by key.
+  std::vector<char> g_try;
   py::object warm(const py::handle& A_, const py::handle& r_, const py::handle& lower_,
                   const py::handle& upper_, const py::handle& c_, const py::object& G_,
                   const py::object& h_, const py::object& g_try_) {
@@ -1133,7 +1127,7 @@ struct StepQpKernel {
     Step st;
     if (!all_finite(A) || !all_finite(r) || !load(st, lower_, upper_, c_, G_, h_))
       return py::none();
-    std::vector<char> g_try;
+    g_try.clear();
     if (!g_try_.is_none())
       for (auto v : py::reinterpret_borrow<py::sequence>(g_try_)) g_try.push_back(v.cast<bool>());
     if (warm_core(A, r, st.lo, st.up, st.c, st.G, st.h, st.kg,
@@ -1156,12 +1150,27 @@ struct StepQpKernel {
 
   // _g_violation: the largest (G x - h)_+ relative to 1 + max |h| (finite entries).
   static double g_violation(const View& G, const View& h, Index kg, const Vec& x) {
-    double worst = 0.0, hmax = 0.0;
-    for (Index i = 0; i < kg; ++i) {
-      worst = std::max(worst, G.m().row(i).dot(x) - h(i));
+    double worst = 0.0;
+    for (Index i = 0; i < kg; ++i) worst = std::max(worst, G.m().row(i).dot(x) - h(i));
+    return worst / g_scale(h, kg);
+  }
+
+  // _g_excess's scale: 1 + max |h| over the finite entries.
+  static double g_scale(const View& h, Index kg) {
+    double hmax = 0.0;
+    for (Index i = 0; i < kg; ++i)
       if (std::isfinite(h(i))) hmax = std::max(hmax, std::fabs(h(i)));
-    }
-    return worst / (1.0 + hmax);
+    return 1.0 + hmax;
+  }
+
+  // _g_usable: row i may be held (its norm above g_norm_min times nmax = g_norm_max).
+  static double g_norm_max(const View& G, Index kg) {
+    double nmax = 1.0;
+    for (Index i = 0; i < kg; ++i) nmax = std::max(nmax, G.m().row(i).cwiseAbs().maxCoeff());
+    return nmax;
+  }
+  bool g_usable(const View& G, Index i, double nmax) const {
+    return G.m().row(i).cwiseAbs().maxCoeff() > g_norm_min * nmax;
   }
 
   // _active_set: the row codes (0 soft, 1 inactive bounded, 2 held (lower edge), 3 held at
@@ -1187,11 +1196,9 @@ struct StepQpKernel {
     g_held.assign(kg, 0);
     if (!has_g) return;
     key.push_back('G');
-    double nmax = 1.0;
-    for (Index i = 0; i < kg; ++i) nmax = std::max(nmax, G.m().row(i).cwiseAbs().maxCoeff());
+    const double nmax = g_norm_max(G, kg);
     for (Index i = 0; i < kg; ++i) {
-      const double norm = G.m().row(i).cwiseAbs().maxCoeff();
-      g_held[i] = G.m().row(i).dot(dq_p) >= h(i) - tl && norm > g_norm_min * nmax;
+      g_held[i] = G.m().row(i).dot(dq_p) >= h(i) - tl && g_usable(G, i, nmax);
       key.push_back((char)('0' + g_held[i]));
     }
   }

@@ -841,20 +841,16 @@ class StepQp:
             for kk, i in enumerate(gi):
                 if lam[len(held) + kk] > 0.0:
                     g_new[i] = False
-            gx = (self._G @ x - self._h).tolist()
-            fin = self._h[np.isfinite(self._h)]
-            hmax = float(np.abs(fin).max()) if fin.size else 0.0
-            norm = np.abs(self._G).max(axis=1)
-            ok = (norm > G_ROW_NORM_MIN * max(1.0, float(norm.max()))).tolist()
-            for i, d in enumerate(gx):
-                if not g_held[i] and ok[i] and d / (1.0 + hmax) > ROW_TOL:
+            ok = self._g_usable().tolist()
+            for i, d in enumerate(self._g_excess(x).tolist()):
+                if not g_held[i] and ok[i] and d > ROW_TOL:
                     g_new[i] = True
-                    added.append((d / (1.0 + hmax), -1 - i))
-        self._fit(new, codes, lam, lo_new, hi_new, g_new, added)
+                    added.append((d, -1 - i))
+        self._fit(new, held, lam, lo_new, hi_new, g_new, added)
         out = (new, lo_new, hi_new, g_new)
         return None if out == (list(codes), list(lo_fix), list(hi_fix), g_held) else out
 
-    def _fit(self, new, codes, lam, lo_fix, hi_fix, g_held, added) -> None:
+    def _fit(self, new, held, lam, lo_fix, hi_fix, g_held, added) -> None:
         """The exchanged set with more held rows, held G rows and fixed joints than joints
         (its KKT system would be singular) made to fit, in place: first the rows held before
         the exchange are relaxed, one at a time, least L1 weight first and among those the
@@ -866,8 +862,8 @@ class StepQp:
         if na <= self.n:
             return
         l1 = self._l1_c
-        cand = [(l1[i], -abs(lam[k]) / l1[i], i, lam[k]) for k, i in
-                enumerate(i for i, c in enumerate(codes) if 2 <= c <= 3) if 2 <= new[i] <= 3]
+        cand = [(l1[i], -abs(lam[k]) / l1[i], i, lam[k]) for k, i in enumerate(held)
+                if 2 <= new[i] <= 3]
         for _, _, i, lm in sorted(cand)[:na - self.n]:
             new[i] = 4 if lm > 0.0 else 5
             na -= 1
@@ -935,9 +931,7 @@ class StepQp:
         g_held = None
         if self._G is not None:  # a row of vanishing norm (a damper whose distance does not
             # move with dq) is never read as held: it would make the KKT system singular
-            norm = np.abs(self._G).max(axis=1)
-            g_held = ((self._G @ dq >= self._h - tl)
-                      & (norm > G_ROW_NORM_MIN * max(1.0, float(norm.max())))).tolist()
+            g_held = ((self._G @ dq >= self._h - tl) & self._g_usable()).tolist()
         if tried is not None:
             key = (tuple(codes), tuple(lo_fix), tuple(hi_fix),
                    None if g_held is None else tuple(g_held))
@@ -1036,11 +1030,21 @@ class StepQp:
             return f"rows not as claimed (relative error {worst:.2e})"
         return dq, res
 
-    def _g_violation(self, dq: np.ndarray) -> float:
-        """Largest (G dq - h)_+ relative to 1 + max |h| (finite entries)."""
+    def _g_excess(self, dq: np.ndarray) -> np.ndarray:
+        """(k,) G dq - h relative to 1 + max |h| (finite entries)."""
         h = self._h
         hf = np.abs(h[np.isfinite(h)])
-        return float(max(0.0, np.max(self._G @ dq - h))) / (1.0 + (hf.max() if hf.size else 0.0))
+        return (self._G @ dq - h) / (1.0 + (hf.max() if hf.size else 0.0))
+
+    def _g_violation(self, dq: np.ndarray) -> float:
+        """Largest (G dq - h)_+ relative to 1 + max |h| (finite entries)."""
+        return max(0.0, float(np.max(self._g_excess(dq))))
+
+    def _g_usable(self) -> np.ndarray:
+        """(k,) the G rows that may be held: not of vanishing norm (G_ROW_NORM_MIN, relative
+        to the largest row and at least 1)."""
+        norm = np.abs(self._G).max(axis=1)
+        return norm > G_ROW_NORM_MIN * max(1.0, float(norm.max()))
 
     def _status(self, res: np.ndarray) -> tuple[StepStatus, str]:
         """From the residuals (m,): tracking relaxed beats torque relaxed (the reaction-torque
