@@ -1034,58 +1034,51 @@ struct StepQpKernel {
   // codes / lo_fix / hi_fix / g_held; false if it is the same set.
   bool exchange(const View& A, const View& r, const View& lo, const View& up, const View& G,
                 const View& h, Index kg) {
-    bool changed = false;
     const Index nh = (Index)held.size(), ng = (Index)gi.size();
-    added.clear();  // the buffers are members: no allocation once sized
+    was_codes = codes, was_lo = lo_fix, was_hi = hi_fix, was_held = g_held;  // members: no
+    added.clear();                                                           // allocation
     Index k = 0;
-    for (Index i = 0; i < m; ++i) {
+    for (Index i = 0; i < m; ++i) {  // _exchange_rows
       const int c = codes[i];
       const double b = beta[i], v = A.m().row(i).dot(xk) - r(i);
-      int to = c;
       if (c == 2 || c == 3) {
         const double lm = sol_k[n + k++];
-        if (c == 2 && lm > l1_a[i]) to = 4;
-        else if ((c == 3 || b == 0.0) && lm < -l1_a[i]) to = 5;
-        else if (b > 0.0 && (c == 2 ? lm < 0.0 : lm > 0.0)) to = 1;
+        if (c == 2 && lm > l1_a[i]) codes[i] = 4;
+        else if ((c == 3 || b == 0.0) && lm < -l1_a[i]) codes[i] = 5;
+        else if (b > 0.0 && (c == 2 ? lm < 0.0 : lm > 0.0)) codes[i] = 1;
       } else if (c == 1 && std::fabs(v) > b) {
-        to = v > 0.0 ? 3 : 2;
+        codes[i] = v > 0.0 ? 3 : 2;
       } else if ((c == 4 && -v < b) || (c == 5 && v < b)) {
-        to = (c == 5 && b > 0.0) ? 3 : 2;
+        codes[i] = (c == 5 && b > 0.0) ? 3 : 2;
       }
-      if (to != c) codes[i] = to, changed = true;
     }
     const Index o = nh + ng;
-    for (size_t kk = 0; kk < fix.size(); ++kk) {  // fixed joints (before the free ones change)
+    for (size_t kk = 0; kk < fix.size(); ++kk) {  // _exchange_joints: the fixed ones
       const Index j = fix[kk];
       const double nu = sol_k[n + o + (Index)kk];
-      if (lo_fix[j] && !hi_fix[j] && nu < -scale_k) lo_fix[j] = 0, changed = true;
-      else if (hi_fix[j] && !lo_fix[j] && nu > scale_k) hi_fix[j] = 0, changed = true;
+      if (was_lo[j] && !was_hi[j] && nu < -scale_k) lo_fix[j] = 0;
+      else if (was_hi[j] && !was_lo[j] && nu > scale_k) hi_fix[j] = 0;
     }
-    was_fixed.assign(n, 0);
-    for (Index j : fix) was_fixed[j] = 1;
-    for (Index j = 0; j < n; ++j) {
-      if (was_fixed[j]) continue;
-      if (xk[j] < lo(j) || xk[j] > up(j)) {
-        (xk[j] < lo(j) ? lo_fix : hi_fix)[j] = 1, changed = true;
-        added.emplace_back(std::max(lo(j) - xk[j], xk[j] - up(j)), j);
-      }
+    for (Index j = 0; j < n; ++j) {  // the free ones
+      if (was_lo[j] || was_hi[j] || !(xk[j] < lo(j) || xk[j] > up(j))) continue;
+      (xk[j] < lo(j) ? lo_fix : hi_fix)[j] = 1;
+      added.emplace_back(std::max(lo(j) - xk[j], xk[j] - up(j)), j);
     }
-    if (kg) {
-      was_held = g_held;
+    if (kg) {  // _exchange_g
       for (Index kk = 0; kk < ng; ++kk)
-        if (sol_k[n + nh + kk] > 0.0) g_held[gi[kk]] = 0, changed = true;
+        if (sol_k[n + nh + kk] > 0.0) g_held[gi[kk]] = 0;
       const double scale = g_scale(h, kg), nmax = g_norm_max(G, kg);
       for (Index i = 0; i < kg; ++i) {
         if (was_held[i] || !g_usable(G, i, nmax)) continue;
         const double d = (G.m().row(i).dot(xk) - h(i)) / scale;
-        if (d > row_tol) g_held[i] = 1, changed = true, added.emplace_back(d, -1 - i);
+        if (d > row_tol) g_held[i] = 1, added.emplace_back(d, -1 - i);
       }
     }
     fit();
-    return changed;
+    return codes != was_codes || lo_fix != was_lo || hi_fix != was_hi || g_held != was_held;
   }
-  std::vector<char> was_fixed, was_held;  // exchange's: the set before it, the hard
-  // constraints added
+  std::vector<int> was_codes;  // exchange's: the set before it and the hard constraints added
+  std::vector<char> was_lo, was_hi, was_held;
   std::vector<std::pair<double, Index>> added;  // (violation, joint j or G row -1 - i)
   struct Cand { double l1, near; Index i; double lam; };
   std::vector<Cand> cand;

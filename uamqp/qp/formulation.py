@@ -801,10 +801,20 @@ class StepQp:
         the wrong sign is freed, a free joint out of the box is fixed at the bound it
         crossed. The tests are :meth:`_multipliers_ok`'s and :meth:`_is_kkt`'s."""
         codes, lo_fix, hi_fix, g_held = act
-        x, lam, held, gi, fix, scale = pt
+        x, lam, held = pt[0], pt[1], pt[2]
+        added: list[tuple[float, int]] = []  # hard constraints added: (violation, j or -1 - i)
+        new = self._exchange_rows(codes, lam, (A @ x - r).tolist())
+        lo_new, hi_new = self._exchange_joints(act, pt, lower, upper, added)
+        g_new = self._exchange_g(act, pt, added)
+        self._fit(new, held, lam, lo_new, hi_new, g_new, added)
+        out = (new, lo_new, hi_new, g_new)
+        return None if out == (list(codes), list(lo_fix), list(hi_fix), g_held) else out
+
+    def _exchange_rows(self, codes, lam, v) -> list[int]:
+        """:meth:`_exchange`'s row codes from the held rows' multipliers ``lam`` (in row
+        order first) and the residuals ``v`` (m,) of the set's point."""
         l1, beta = self._l1_c, self._beta_c
         new = list(codes)
-        v = (A @ x - r).tolist()
         k = 0
         for i, c in enumerate(codes):
             b = beta[i]
@@ -821,6 +831,13 @@ class StepQp:
                 new[i] = 3 if v[i] > 0.0 else 2
             elif (c == 4 and -v[i] < b) or (c == 5 and v[i] < b):
                 new[i] = 3 if (c == 5 and b > 0.0) else 2
+        return new
+
+    def _exchange_joints(self, act, pt, lower, upper, added) -> tuple[list, list]:
+        """:meth:`_exchange`'s fixed joints (at lower, at upper); the joints it fixes are
+        appended to ``added``."""
+        _, lo_fix, hi_fix, _ = act
+        x, lam, held, gi, fix, scale = pt
         lo_new, hi_new = list(lo_fix), list(hi_fix)
         o = len(held) + len(gi)
         for kk, j in enumerate(fix):
@@ -829,26 +846,29 @@ class StepQp:
                 lo_new[j] = False
             elif hi_fix[j] and not lo_fix[j] and nu > scale:
                 hi_new[j] = False
-        added = []  # the hard constraints added: (violation, joint j or G row -1 - i)
         for j, (xj, lo, up) in enumerate(zip(x.tolist(), lower.tolist(), upper.tolist())):
             if not (lo_fix[j] or hi_fix[j]):
                 lo_new[j], hi_new[j] = xj < lo, xj > up
                 if xj < lo or xj > up:
                     added.append((max(lo - xj, xj - up), j))
-        g_new = g_held
-        if g_held is not None:
-            g_new = list(g_held)
-            for kk, i in enumerate(gi):
-                if lam[len(held) + kk] > 0.0:
-                    g_new[i] = False
-            ok = self._g_usable().tolist()
-            for i, d in enumerate(self._g_excess(x).tolist()):
-                if not g_held[i] and ok[i] and d > ROW_TOL:
-                    g_new[i] = True
-                    added.append((d, -1 - i))
-        self._fit(new, held, lam, lo_new, hi_new, g_new, added)
-        out = (new, lo_new, hi_new, g_new)
-        return None if out == (list(codes), list(lo_fix), list(hi_fix), g_held) else out
+        return lo_new, hi_new
+
+    def _exchange_g(self, act, pt, added) -> list | None:
+        """:meth:`_exchange`'s held G rows; the rows it holds are appended to ``added``."""
+        g_held = act[3]
+        if g_held is None:
+            return None
+        x, lam, held, gi = pt[:4]
+        g_new = list(g_held)
+        for kk, i in enumerate(gi):
+            if lam[len(held) + kk] > 0.0:
+                g_new[i] = False
+        ok = self._g_usable().tolist()
+        for i, d in enumerate(self._g_excess(x).tolist()):
+            if not g_held[i] and ok[i] and d > ROW_TOL:
+                g_new[i] = True
+                added.append((d, -1 - i))
+        return g_new
 
     def _fit(self, new, held, lam, lo_fix, hi_fix, g_held, added) -> None:
         """The exchanged set with more held rows, held G rows and fixed joints than joints
