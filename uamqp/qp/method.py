@@ -194,7 +194,7 @@ class QpMethod(IkMethod):
             lim.commit(dq)
 
     def _inequalities(self, state: RobotState, rows: CoreRows, b_tau: np.ndarray
-                      ) -> tuple[np.ndarray | None, np.ndarray | None]:
+                      ) -> tuple[np.ndarray | None, np.ndarray | None, list | None]:
         """The stacked rows G dq <= h of every limit object this step (None: none), and
         their keys (:meth:`StepQp.solve`'s g_keys: a collision row's pair, else the limit's
         index and the row's)."""
