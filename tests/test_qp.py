@@ -368,6 +368,37 @@ def test_no_chatter_and_acceleration_within_its_limit(scenario):
     assert _flips(np.array(taus)) <= FLIPS[scenario]
 
 
+
+def test_max_iter_null_is_each_backends_own_cap_and_a_number_reaches_it():
+    """``max_iter`` null (the default) is the backend's own cap (ProxQP 30, OSQP 400); a
+    number is the cap of every iterative backend as given. ProxQP solves cold (its
+    equality-constrained guess) with that cap (docs/qp.md, "ProxQP starts cold")."""
+    from uamqp.qp.backends import NATIVE_BACKENDS
+    from uamqp.qp.problem import QpProblem
+
+    assert QpOptions.from_mapping({}, 3).max_iter is None
+    assert QpOptions.from_mapping({"max_iter": 7}, 3).max_iter == 7
+    own = {"proxqp": 30, "osqp": 400}
+    for name, cls in NATIVE_BACKENDS.items():
+        if f"qp-{name}" not in available_methods():
+            continue
+        p = QpProblem(2, 1, 0)
+        p.set_objective([1.0, 0.0, 0.0, 1.0], [0.0, 0.0])
+        p.A[:] = [[1.0, 1.0]]
+        p.b[:] = p.bl[2:3] = [1.0]
+        p.lower[:], p.upper[:] = -10.0, 10.0
+        assert cls(p).max_iter == own.get(name), name
+        assert cls(p, 7).max_iter == 7, name
+        if name == "proxqp":
+            from proxsuite import proxqp
+
+            be = cls(p)
+            x, why = be.solve()
+            assert why == "solved" and np.allclose(x, [0.5, 0.5])
+            assert be.qp.settings.max_iter == 30
+            assert be.qp.settings.initial_guess == (
+                proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS)
+
 # -- validation of options and names ----------------------------------------------------------
 
 

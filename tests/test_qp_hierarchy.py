@@ -48,10 +48,11 @@ def _strong(seed: int):
     return A, r, -np.full(4, 0.03), np.full(4, 0.03), c_dq
 
 
-def _hierarchy(rows, w):
+def _hierarchy(rows, w, first="levels"):
+    """The hierarchy on DAQP; by default the row levels first (what most tests here pin)."""
     kinds = [1 if r.kind == "track" else 2 for r in rows]
     return HierarchyQp(4, [r.beta for r in rows], kinds, [r.quad for r in rows], w, EPS,
-                       DaqpBackend, 200, 0, l1=[r.l1 for r in rows])
+                       DaqpBackend, 200, 0, l1=[r.l1 for r in rows], first=first)
 
 
 @pytest.mark.parametrize("seed", range(12))
@@ -146,6 +147,29 @@ def test_finish_tries_the_other_mode_once_and_keeps_it():
     assert h.mode == "levels"
 
 
+def test_the_one_qp_is_the_default_first_mode_and_the_levels_the_second():
+    """By default a step tries the one QP alone (one backend solve); where its answer is not
+    certified, finish() runs the row levels and keeps them as the mode; reset() returns to
+    the one QP. A first mode of another name is an error naming both."""
+    rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
+    A, r, lower, upper, c_dq = _problem(0)
+    kinds = [1 if r_.kind == "track" else 2 for r_ in rows]
+    h = HierarchyQp(4, [r_.beta for r_ in rows], kinds, [r_.quad for r_ in rows], w, EPS,
+                    DaqpBackend, 200, 0, l1=[r_.l1 for r_ in rows])
+    assert h.mode == "one"
+    dq, _ = h.solve(A, r, lower, upper, c_dq, None, None)
+    assert h.one.solved and not any(lv.solved for lv in h.levels)
+    ans = StepQp(4, rows, w, [DaqpBackend], eps=EPS, shortcut=False).solve(
+        A, r, lower, upper, c_dq)
+    assert np.max(np.abs(dq - ans.dq)) <= 1e-9  # the one QP's optimum
+    dq, _ = h.finish()
+    assert dq is not None and all(lv.solved for lv in h.levels) and h.mode == "levels"
+    h.reset()
+    assert h.mode == "one"
+    with pytest.raises(ValueError, match="'levels', 'one'"):
+        _hierarchy(rows, w, first="lexicographic")
+
+
 class _NanOnce(DaqpBackend):
     """DAQP whose first answer (over all its instances) is NaN, as ProxQP's iterate can be;
     counts the resets."""
@@ -167,7 +191,7 @@ def test_non_finite_level_resets_its_workspace_and_the_other_mode_answers():
     _NanOnce.resets = _NanOnce.calls = 0
     kinds = [1 if r_.kind == "track" else 2 for r_ in rows]
     h = HierarchyQp(4, [r_.beta for r_ in rows], kinds, [r_.quad for r_ in rows], w, EPS,
-                    _NanOnce, 200, 0, l1=[r_.l1 for r_ in rows])
+                    _NanOnce, 200, 0, l1=[r_.l1 for r_ in rows], first="levels")
     dq, why = h.solve(A, r, lower, upper, c_dq, None, None)  # level 1 NaN: the one QP answers
     assert _NanOnce.resets == 1 and h.mode == "one" and h.one.solved, why
     ans = StepQp(4, rows, w, [DaqpBackend], eps=EPS, shortcut=False).solve(
@@ -218,7 +242,7 @@ def _replay(data, case: str, factory, cls=HierarchyQp) -> dict[str, np.ndarray]:
     """Run the saved calls of ``case``: per call dq (NaN where none), why, mode, iterations."""
     a = json.loads(str(data[f"{case}.init"]))
     h = cls(a["n"], a["beta"], a["kinds"], a["quad"], np.array(a["weights"]), a["eps"],
-            factory, a["max_iter"], a["max_ineq"], l1=a["l1"])
+            factory, a["max_iter"], a["max_ineq"], l1=a["l1"], first="levels")  # as recorded
     ops, g = data[f"{case}.ops"], data[f"{case}.g"]
     N = ops.size
     out = {"dq": np.full((N, a["n"]), np.nan), "why": [], "mode": [], "its": np.zeros(N)}
@@ -253,7 +277,8 @@ def _replay_backends():
         import osqp  # noqa: F401
     except ImportError:
         return
-    yield "osqp", OsqpBackend
+    # recorded when OSQP's cap was 2 x the method's max_iter (the saved max_iter: 200)
+    yield "osqp", lambda problem, max_iter: OsqpBackend(problem, 2 * max_iter)
 
 
 @pytest.mark.parametrize("case", REPLAY_CASES)

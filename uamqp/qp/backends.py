@@ -6,10 +6,11 @@ first call and only update numbers afterwards, warm-starting from the previous s
 =============  ==========  ==========  ==================================================
 backend        persistent  warm start  tolerances
 =============  ==========  ==========  ==================================================
-proxqp         yes         yes         eps_abs 1e-12, eps_rel 0, max_iter = max_iter,
+proxqp         yes         no (cold)   eps_abs 1e-12, eps_rel 0, max_iter (default 30),
                                        eps_primal_inf = eps_dual_inf = 1e-12, rho 1e-9,
-                                       no preconditioner
-osqp           yes         yes         eps_abs = eps_rel = 1e-4, polishing, max_iter 2 x
+                                       no preconditioner, equality-constrained initial guess
+osqp           yes         yes         eps_abs = eps_rel = 1e-4, polishing, max_iter
+                                       (default 400)
 daqp           no (dense)  multipliers primal_tol 1e-10, no equality elimination (exact);
                                        in the compiled kernel when built
 quadprog       no (dense)  no          Goldfarb-Idnani (exact to round-off)
@@ -44,10 +45,13 @@ class QpBackend(ABC):
     iterative = False  # approximate answers: the formulation polishes them on their active set
     hierarchy = False  # solves the step as the hierarchy of uamqp.qp.hierarchy (well scaled)
     refine = False  # its exact answer is refined on its active set (formulation.REFINE_TOL)
+    default_max_iter: int | None = None  # an iterative backend's cap when none is given
 
-    def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
+    def __init__(self, problem: QpProblem, max_iter: int | None = None) -> None:
+        """``max_iter``: the iterative backends' iteration cap per solve (None: the class's
+        :attr:`default_max_iter`); the exact backends take none."""
         self.problem = problem
-        self.max_iter = max_iter
+        self.max_iter = self.default_max_iter if max_iter is None else max_iter
         self.iterations = math.nan  # the last solve's iteration count (NaN: not reported)
 
     def reset(self) -> None:
@@ -64,19 +68,26 @@ PROXQP_MAX_ITER_IN = 10  # ProxQP's inner iterations per outer one (proxsuite's 
 
 class ProxQpBackend(QpBackend):
     """proxsuite.proxqp.dense.QP built once (box constraints on), ``update`` each step with
-    only the changed data (H only when P was rewritten)."""
+    only the changed data (H only when P was rewritten), each solve started cold from the
+    equality-constrained guess: on these levels proxsuite 0.8.0's warm start is what makes
+    it slow (docs/qp.md, "ProxQP starts cold")."""
 
     name = "proxqp"
     persistent = True
-    warm_start = True
+    warm_start = False
     iterative = True
     hierarchy = True
+    # cold solves of the hierarchy's levels need 10-25 iterations; a cap of 30 bounds the rest
+    # (their iterate is still polished, else the fallback answers; docs/qp.md, "ProxQP
+    # starts cold"): replayed level solves p99 1348 -> 459 us, solved 96.4 -> 96.2 %
+    default_max_iter = 30
 
     settings = {"solver": "proxsuite.proxqp.dense", "eps_abs": 1e-12, "eps_rel": 0.0,
-                "eps_primal_inf": 1e-12, "eps_dual_inf": 1e-12, "warm_start": True,
+                "eps_primal_inf": 1e-12, "eps_dual_inf": 1e-12,
+                "initial_guess": "EQUALITY_CONSTRAINED_INITIAL_GUESS",
                 "default_rho": 1e-9, "compute_preconditioner": False}
 
-    def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
+    def __init__(self, problem: QpProblem, max_iter: int | None = None) -> None:
         super().__init__(problem, max_iter)
         from proxsuite import proxqp
 
@@ -114,9 +125,15 @@ class ProxQpBackend(QpBackend):
             # on spatial/arm7_qp_load_picking's torque level 60 instead of 955 of 4000
             # steps over 100 iterations, on hextilt_qp_line 0 instead of 19 (docs/qp.md)
             s.default_rho = 1e-9
+            # a cold start on every solve: warm-started from the previous result (or even from
+            # the converged x, y, z of the same problem: its box multipliers cannot be passed)
+            # proxsuite 0.8.0 ran to its cap on about one level solve in ten, where a cold
+            # start needs 10-25 iterations; replayed level solves of three collision / rate
+            # scenarios' backend steps: max 11.7 -> 7.7 ms, solved 90 -> 96 %
+            # (scripts/proxqp_cold_start.py; docs/qp.md, "ProxQP starts cold").
             # proxsuite 0.8.0 crashes if the guess mode changes between init() and the
             # first solve(): set it before init().
-            s.initial_guess = px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            s.initial_guess = px.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
             qp.init(H=p.P, g=p.c, A=A, b=b, C=C, l=l_, u=u_, l_box=p.lower, u_box=p.upper,
                     compute_preconditioner=False)
             self.qp = qp
@@ -146,15 +163,17 @@ class OsqpBackend(QpBackend):
     warm_start = True
     iterative = True
     hierarchy = True
+    default_max_iter = 400
 
     # eps 1e-4 (was 1e-5): the answer is only the active-set guess that the formulation's
     # certificate solves exactly; fallbacks over the twelve QP scenarios 1e-5 -> 1e-4, e.g.
     # qp_3dof_same_task 391 -> 57, arm7_qp_load_picking 8663 -> 2954 (docs/qp.md)
     setup_settings = {"eps_abs": 1e-4, "eps_rel": 1e-4, "polishing": True,
                       "polish_refine_iter": 5, "warm_starting": True}
-    settings = {"solver": "osqp", **setup_settings, "max_iter": "2 x max_iter"}
+    settings = {"solver": "osqp", **setup_settings, "max_iter": "max_iter (default 400)"}
+    # 400 (the former 2 x 200): at 60 the unit test with a binding G row stops uncertified
 
-    def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
+    def __init__(self, problem: QpProblem, max_iter: int | None = None) -> None:
         super().__init__(problem, max_iter)
         import osqp
 
@@ -202,7 +221,7 @@ class OsqpBackend(QpBackend):
                                        m * np.arange(n + 1)), shape=(m, n))
             s = self._osqp.OSQP()
             s.setup(P_csc, p.c.copy(), A_csc, self.l.copy(), self.u.copy(), verbose=False,
-                    **self.setup_settings, max_iter=2 * self.max_iter)
+                    **self.setup_settings, max_iter=self.max_iter)
             self.solver = s
         elif p.P_version != self._p_version:
             np.take(p.P_flat, self._pflat, out=self.Px)
@@ -237,7 +256,7 @@ class DaqpBackend(QpBackend):
     settings = {"solver": "daqp", "primal_tol": 1e-10, "eq_reduction": -1,
                 "warm_start": "dual_start from the previous step's multipliers"}
 
-    def __init__(self, problem: QpProblem, max_iter: int = 200, *,
+    def __init__(self, problem: QpProblem, max_iter: int | None = None, *,
                  compiled: bool = True) -> None:
         """``compiled`` False: the wheel's ``daqp.solve`` even where the kernel is built (the
         answers recorded with it, tests/test_qp_hierarchy.py)."""
@@ -304,7 +323,7 @@ class QuadprogBackend(QpBackend):
 
     settings = {"solver": "quadprog", "note": "dual active set, exact to round-off"}
 
-    def __init__(self, problem: QpProblem, max_iter: int = 200) -> None:
+    def __init__(self, problem: QpProblem, max_iter: int | None = None) -> None:
         super().__init__(problem, max_iter)
         import quadprog
 
@@ -349,7 +368,7 @@ class QpsolversBackend(QpBackend):
 
     settings = {"solver": "qpsolvers.solve_problem", "note": "solver defaults"}
 
-    def __init__(self, problem: QpProblem, solver: str, max_iter: int = 200) -> None:
+    def __init__(self, problem: QpProblem, solver: str, max_iter: int | None = None) -> None:
         super().__init__(problem, max_iter)
         import qpsolvers
 

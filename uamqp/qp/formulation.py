@@ -188,7 +188,7 @@ class StepQp:
     """
 
     def __init__(self, n: int, rows: Sequence[Row], weights: Sequence[float],
-                 backends: Sequence[BackendFactory], max_iter: int = 200,
+                 backends: Sequence[BackendFactory], max_iter: int | None = None,
                  eps: float = 1e-4, shortcut: bool = True, max_ineq: int = 0) -> None:
         self.n, self.rows = n, tuple(rows)
         m = self.m = len(self.rows)

@@ -158,7 +158,10 @@ class _Level:
 class HierarchyQp:
     """The two modes of the module docstring for one row layout: :attr:`levels` (the row
     levels, in order) and :attr:`one` (the one QP as one level), each level with its own
-    persistent backend; :attr:`mode` is tried first on each step (the last certified one).
+    persistent backend; :attr:`mode` is tried first on each step (the last certified one;
+    ``first`` on the first step and after :meth:`reset`). The default first mode is the one
+    QP: one backend solve where the row levels take two or three, and its answer is the one
+    QP's wherever the backend converges (docs/qp.md, "The one QP first").
 
     Args:
         n: arm DOF; beta: (m,) half-widths of the rows (0: equality); kinds: (m,) 1
@@ -166,13 +169,17 @@ class HierarchyQp:
         their own first level), 0 soft; quad: (m,) soft weights q_i; weights:
         (n,) diag(W); eps: slack regularisation; factory: the backend; max_iter; max_ineq:
         room for G rows; l1: (m,) the rows' exact-penalty weights w_i (> 0 on tracking and
-        hard/bounded torque rows; a level's f weight is 1 / max of its rows' w_i).
+        hard/bounded torque rows; a level's f weight is 1 / max of its rows' w_i);
+        first: the mode of the first step and after :meth:`reset`, ``"one"`` or
+        ``"levels"``.
     """
 
     def __init__(self, n: int, beta: Sequence[float], kinds: Sequence[int],
                  quad: Sequence[float], weights: np.ndarray, eps: float,
                  factory: Callable[[QpProblem, int], QpBackend], max_iter: int,
-                 max_ineq: int = 0, *, l1: Sequence[float]) -> None:
+                 max_ineq: int = 0, *, l1: Sequence[float], first: str = ONE) -> None:
+        if first not in (LEVELS, ONE):
+            raise ValueError(f"HierarchyQp first mode {first!r}: one of {LEVELS!r}, {ONE!r}")
         self.n, self.beta = n, np.asarray(beta, float)
         self.l1 = np.asarray(l1, float)
         kinds = list(kinds)
@@ -187,7 +194,8 @@ class HierarchyQp:
         self.max_ineq = -1
         self._held = False  # the last step's earlier row levels held (they may be skipped)
         self._extra_its = 0.0
-        self.mode = LEVELS  # the first try of a step (the last step's certified mode)
+        self.first = first
+        self.mode = first  # the first try of a step (the last step's certified mode)
         self.resize(max_ineq)
 
     def resize(self, max_ineq: int) -> None:
@@ -215,7 +223,7 @@ class HierarchyQp:
         for lv in self._all:
             lv.backend.reset()
         self._held = False
-        self.mode = LEVELS
+        self.mode = self.first
 
     @property
     def iterations(self) -> float:

@@ -26,8 +26,11 @@ torque_penalty             1e4        exact-penalty (L1) weight w_tau of hard/bo
                                       rows (w_track >> w_tau: tracking has priority)
 slack_regularization       1e-4       eps: slack terms w (|s| + eps s^2 / 2) (strict convexity),
                                       per row unit
-max_iter                   200        iteration cap of the iterative backends (per level
-                                      of their hierarchy, uamqp.qp.hierarchy; OSQP: 2 x)
+max_iter                   null       iteration cap of an iterative backend per level of its
+                                      hierarchy (uamqp.qp.hierarchy); null = the backend's own
+                                      (ProxQP 30, OSQP 400: QpBackend.default_max_iter). It
+                                      bounds a step's time: an iterate stopped there is still
+                                      polished and certified, else the fallback answers
 kkt_shortcut               true       KKT shortcut: take the equality-constrained solution when
                                       it is in the box with multipliers below the penalties
                                       (then it is the QP's optimum, no backend call), then the
@@ -80,7 +83,7 @@ class QpOptions:
     tracking_penalty: float = 1e6
     torque_penalty: float = 1e4
     slack_regularization: float = 1e-4
-    max_iter: int = 200
+    max_iter: int | None = None
     kkt_shortcut: bool = True
     joint_effort_limits: bool = False
     tau_rate_max_Nm_s: float | None = None
@@ -214,8 +217,10 @@ def _check_one(key: str, value: Any, n: int, name: str | None = None) -> Any:
             raise ParameterError(_field(key), value, "true or false")
         return value
     if key == "max_iter":
-        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 100_000:
-            raise ParameterError(_field(key), value, "an integer in [1, 100000]")
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                  or not 1 <= value <= 100_000):
+            raise ParameterError(_field(key), value,
+                                 "null (the backend's own cap) or an integer in [1, 100000]")
         return value
     if key == "weights":
         one = "a number in (0, 1e12]"
