@@ -1,7 +1,8 @@
 """One adapter per QP backend. Each adapter is bound to one :class:`QpProblem` of fixed
 dimensions, reads its arrays (filled in place by the controller) and returns
 ``(x or None, solver status string)``. Persistent adapters build the solver workspace on the
-first call and only update numbers afterwards, warm-starting from the previous solution.
+first call and only update numbers afterwards (OSQP warm-starting from the previous
+solution; ProxQP starting cold, whose warm start is what made it slow here).
 
 =============  ==========  ==========  ==================================================
 backend        persistent  warm start  tolerances
@@ -125,12 +126,13 @@ class ProxQpBackend(QpBackend):
             # on spatial/arm7_qp_load_picking's torque level 60 instead of 955 of 4000
             # steps over 100 iterations, on hextilt_qp_line 0 instead of 19 (docs/qp.md)
             s.default_rho = 1e-9
-            # a cold start on every solve: warm-started from the previous result (or even from
-            # the converged x, y, z of the same problem: its box multipliers cannot be passed)
-            # proxsuite 0.8.0 ran to its cap on about one level solve in ten, where a cold
-            # start needs 10-25 iterations; replayed level solves of three collision / rate
-            # scenarios' backend steps: max 11.7 -> 7.7 ms, solved 90 -> 96 %
-            # (scripts/proxqp_cold_start.py; docs/qp.md, "ProxQP starts cold").
+            # a cold start on every solve. Warm-started from the previous result, proxsuite
+            # 0.8.0 ran to its cap on about one level solve in ten, where a cold start needs
+            # 10-25 iterations (replayed level solves of three collision / rate scenarios'
+            # backend steps: max 11.7 -> 7.7 ms, solved 90 -> 96 %); warm-started from the
+            # converged x, y, z of the same problem (its box multipliers cannot be passed)
+            # it converged on none (scripts/proxqp_cold_start.py; docs/qp.md, "ProxQP
+            # starts cold").
             # proxsuite 0.8.0 crashes if the guess mode changes between init() and the
             # first solve(): set it before init().
             s.initial_guess = px.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS

@@ -59,7 +59,8 @@ class _Level:
 
     def __init__(self, n: int, own: Sequence[int], prior: Sequence[int], beta: np.ndarray,
                  l1: np.ndarray, eps: float, mu: float, max_ineq: int,
-                 factory: Callable[[QpProblem, int], QpBackend], max_iter: int) -> None:
+                 factory: Callable[[QpProblem, int | None], QpBackend],
+                 max_iter: int | None) -> None:
         self.n, self.own, self.prior = n, list(own), list(prior)
         self.mu = mu  # f's weight: 1 / w_L (the one QP divided by w_L, docs/qp.md), 1 last
         k = len(self.own)
@@ -167,7 +168,8 @@ class HierarchyQp:
         n: arm DOF; beta: (m,) half-widths of the rows (0: equality); kinds: (m,) 1
         tracking, 2 hard/bounded torque, 3 actuator (bounded, weighted above tracking:
         their own first level), 0 soft; quad: (m,) soft weights q_i; weights:
-        (n,) diag(W); eps: slack regularisation; factory: the backend; max_iter; max_ineq:
+        (n,) diag(W); eps: slack regularisation; factory: the backend; max_iter: its cap
+        (None: the backend's own); max_ineq:
         room for G rows; l1: (m,) the rows' exact-penalty weights w_i (> 0 on tracking and
         hard/bounded torque rows; a level's f weight is 1 / max of its rows' w_i);
         first: the mode of the first step and after :meth:`reset`, ``"one"`` or
@@ -176,7 +178,7 @@ class HierarchyQp:
 
     def __init__(self, n: int, beta: Sequence[float], kinds: Sequence[int],
                  quad: Sequence[float], weights: np.ndarray, eps: float,
-                 factory: Callable[[QpProblem, int], QpBackend], max_iter: int,
+                 factory: Callable[[QpProblem, int | None], QpBackend], max_iter: int | None,
                  max_ineq: int = 0, *, l1: Sequence[float], first: str = ONE) -> None:
         if first not in (LEVELS, ONE):
             raise ValueError(f"HierarchyQp first mode {first!r}: one of {LEVELS!r}, {ONE!r}")
