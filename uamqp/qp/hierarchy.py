@@ -26,7 +26,9 @@ Where tracking relaxes and trades against strong torque or effort rows (a collis
 binds on ``spatial/arm7_rotor_strike``: |a| of the torque rows ~ 100x the tracking ones
 against w_tau / w_track = 1e-2) the lexicographic answer is another point (0.1 rad/s away,
 another active set): the caller's certificate fails, and the one-QP mode answers that step
-and the following ones (:meth:`HierarchyQp.finish`; docs/qp.md for the figures)."""
+and the following ones (:meth:`HierarchyQp.finish`; docs/qp.md for the figures). A step
+tries the one QP first by default (``HierarchyQp(first="one")``: one backend solve), and
+the row levels where its answer is not certified."""
 
 from __future__ import annotations
 
