@@ -13,8 +13,8 @@ way the backend does (``update`` then ``solve``), once per setting:
 
 Per setting: solve time (us; median, p90, p99, max), iterations (median, p99) and the
 fraction of solves that end PROXQP_SOLVED. Every other setting is the backend's
-(uamqp.qp.backends.ProxQpBackend). Timings are noisy on a shared machine: compare the rows
-of one call.
+(``ProxQpBackend.configure``, the same call). Timings are noisy on a shared machine:
+compare the rows of one call.
 
     python scripts/proxqp_cold_start.py [--scenarios spatial/arm7_rotor_strike,...]
         [--caps 200,30]
@@ -30,7 +30,7 @@ import numpy as np
 from proxsuite import proxqp
 
 from uamqp.core.planner import plan_open_loop
-from uamqp.qp.backends import PROXQP_MAX_ITER_IN, ProxQpBackend
+from uamqp.qp.backends import ProxQpBackend
 from uamqp.runner import hover_for, make_method_for, prepare
 from uamqp.scenarios import load_scenario
 from uamqp.scenarios.shipped import shipped_dir
@@ -77,10 +77,7 @@ def new_qp(prob: dict, guess, cap: int):
     me = 0 if prob["A"] is None else prob["A"].shape[0]
     mi = 0 if prob["C"] is None else prob["C"].shape[0]
     qp = proxqp.dense.QP(n, me, mi, True)
-    s = qp.settings
-    s.eps_abs, s.eps_rel, s.max_iter, s.max_iter_in = 1e-12, 0.0, cap, PROXQP_MAX_ITER_IN
-    s.verbose, s.eps_primal_inf, s.eps_dual_inf, s.default_rho = False, 1e-12, 1e-12, 1e-9
-    s.initial_guess = guess  # before init(): proxsuite 0.8.0 crashes otherwise
+    ProxQpBackend.configure(qp.settings, cap, guess)  # the backend's own settings
     qp.init(**prob, compute_preconditioner=False)
     return qp
 

@@ -24,10 +24,11 @@ from uamqp.methods import (
     known_method_names,
     make_method,
 )
-from uamqp.qp.backends import QpBackend
+from uamqp.qp.backends import NATIVE_BACKENDS, QpBackend
 from uamqp.qp.formulation import QP_SOURCES
 from uamqp.qp.method import QpMethod
 from uamqp.qp.options import QpOptions
+from uamqp.qp.problem import QpProblem
 from uamqp.qp.viability import ROUND_TOL, ViabilityBounds
 from uamqp.robot import RobotState, paper_robot
 from uamqp.robot.table1 import LinkParams, UamParams
@@ -373,9 +374,6 @@ def test_max_iter_null_is_each_backends_own_cap_and_a_number_reaches_it():
     """``max_iter`` null (the default) is the backend's own cap (ProxQP 30, OSQP 400); a
     number is the cap of every iterative backend as given. ProxQP solves cold (its
     equality-constrained guess) with that cap (docs/qp.md, "ProxQP starts cold")."""
-    from uamqp.qp.backends import NATIVE_BACKENDS
-    from uamqp.qp.problem import QpProblem
-
     assert QpOptions.from_mapping({}, 3).max_iter is None
     assert QpOptions.from_mapping({"max_iter": 7}, 3).max_iter == 7
     own = {"proxqp": 30, "osqp": 400}

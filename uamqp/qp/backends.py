@@ -103,6 +103,40 @@ class ProxQpBackend(QpBackend):
     def reset(self) -> None:
         self.qp = None
 
+    @staticmethod
+    def configure(s, max_iter: int, guess=None) -> None:
+        """The backend's settings written into a ``proxsuite.proxqp.Settings`` ``s`` (call it
+        before ``init()``), with iteration cap ``max_iter`` and initial guess ``guess``
+        (None: the backend's cold start; ``scripts/proxqp_cold_start.py`` passes others)."""
+        from proxsuite import proxqp
+
+        s.eps_abs = 1e-12
+        s.eps_rel = 0.0
+        s.max_iter = max_iter
+        # the inner (semi-smooth Newton) loop too: its default 1500 per outer iteration let
+        # one step take 4 s on the collision and effort-row cases (10: 62 ms; the polish or the
+        # fallback answers a step that stops early)
+        s.max_iter_in = PROXQP_MAX_ITER_IN
+        s.verbose = False
+        s.eps_primal_inf = 1e-12  # the default 1e-4 calls near-empty level-1 sets
+        s.eps_dual_inf = 1e-12    # infeasible that daqp/quadprog/osqp solve
+        # the proximal step rho 1e-9 (default 1e-6) and no Ruiz preconditioner (it is
+        # computed once, on the first step's numbers, and kept: stale for later rows):
+        # on spatial/arm7_qp_load_picking's torque level 60 instead of 955 of 4000
+        # steps over 100 iterations, on hextilt_qp_line 0 instead of 19 (docs/qp.md)
+        s.default_rho = 1e-9
+        # a cold start on every solve. Warm-started from the previous result, proxsuite
+        # 0.8.0 ran to its cap on about one level solve in ten, where a cold start needs
+        # 10-25 iterations (replayed level solves of three collision / rate scenarios'
+        # backend steps: max 11.7 -> 7.7 ms, solved 90 -> 96 %); warm-started from the
+        # converged x, y, z of the same problem (its box multipliers cannot be passed)
+        # it converged on none (scripts/proxqp_cold_start.py; docs/qp.md, "ProxQP
+        # starts cold").
+        # proxsuite 0.8.0 crashes if the guess mode changes between init() and the
+        # first solve(): set it before init().
+        s.initial_guess = (proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+                           if guess is None else guess)
+
     def solve(self):
         p = self.problem
         A, b = self._eq
@@ -110,32 +144,7 @@ class ProxQpBackend(QpBackend):
         if self.qp is None:
             px = self._proxqp
             qp = px.dense.QP(p.n, p.m_eq, p.m_in, True)
-            s = qp.settings
-            s.eps_abs = 1e-12
-            s.eps_rel = 0.0
-            s.max_iter = self.max_iter
-            # the inner (semi-smooth Newton) loop too: its default 1500 per outer iteration let
-            # one step take 4 s on the collision and effort-row cases (10: 62 ms; the polish or the
-            # fallback answers a step that stops early)
-            s.max_iter_in = PROXQP_MAX_ITER_IN
-            s.verbose = False
-            s.eps_primal_inf = 1e-12  # the default 1e-4 calls near-empty level-1 sets
-            s.eps_dual_inf = 1e-12    # infeasible that daqp/quadprog/osqp solve
-            # the proximal step rho 1e-9 (default 1e-6) and no Ruiz preconditioner (it is
-            # computed once, on the first step's numbers, and kept: stale for later rows):
-            # on spatial/arm7_qp_load_picking's torque level 60 instead of 955 of 4000
-            # steps over 100 iterations, on hextilt_qp_line 0 instead of 19 (docs/qp.md)
-            s.default_rho = 1e-9
-            # a cold start on every solve. Warm-started from the previous result, proxsuite
-            # 0.8.0 ran to its cap on about one level solve in ten, where a cold start needs
-            # 10-25 iterations (replayed level solves of three collision / rate scenarios'
-            # backend steps: max 11.7 -> 7.7 ms, solved 90 -> 96 %); warm-started from the
-            # converged x, y, z of the same problem (its box multipliers cannot be passed)
-            # it converged on none (scripts/proxqp_cold_start.py; docs/qp.md, "ProxQP
-            # starts cold").
-            # proxsuite 0.8.0 crashes if the guess mode changes between init() and the
-            # first solve(): set it before init().
-            s.initial_guess = px.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+            self.configure(qp.settings, self.max_iter)  # before init()
             qp.init(H=p.P, g=p.c, A=A, b=b, C=C, l=l_, u=u_, l_box=p.lower, u_box=p.upper,
                     compute_preconditioner=False)
             self.qp = qp
