@@ -9,7 +9,11 @@ way the backend does (``update`` then ``solve``), once per setting:
 * ``cold``: EQUALITY_CONSTRAINED_INITIAL_GUESS at each cap of ``--caps`` (the backend now: 30);
 * ``converged``: a fresh QP warm-started from the converged x, y, z of the same problem (cold
   first, cap 200; proxsuite 0.8.0 takes no box multipliers in a warm start), on every problem
-  whose cold solve converged: how many iterations ProxQP needs from its own optimum.
+  whose cold solve converged: how many iterations ProxQP needs from its own optimum;
+* ``converged, box as rows``: the same with the box passed as the last rows of C instead of
+  proxsuite's box, so that the warm start holds every multiplier;
+* ``last x, y, z, box as rows``: the box as rows, each solve warm-started (WARM_START, cap 30)
+  from the last solve's x, y, z of the same level (the first from zero).
 
 Per setting: solve time (us; median, p90, p99, max), iterations (median, p99) and the
 fraction of solves that end PROXQP_SOLVED. Every other setting is the backend's
@@ -115,6 +119,57 @@ def from_converged(seq: list[dict]) -> list[tuple[float, int, bool]]:
     return out
 
 
+def as_rows(prob: dict) -> dict:
+    """``prob`` with its box passed as the last rows of C (l_box <= x <= u_box), no box."""
+    n = prob["H"].shape[0]
+    rows = prob["C"] is not None
+    out = {k: prob[k] for k in ("H", "g", "A", "b")}
+    out["C"] = np.vstack([prob["C"], np.eye(n)]) if rows else np.eye(n)
+    big = 1e20  # finite stand-ins for infinite bounds (the backends' _BIG)
+    lo = np.concatenate([prob["l"], prob["l_box"]]) if rows else prob["l_box"]
+    up = np.concatenate([prob["u"], prob["u_box"]]) if rows else prob["u_box"]
+    out["l"], out["u"] = np.maximum(lo, -big), np.minimum(up, big)
+    return out
+
+
+def new_rows_qp(prob: dict, guess, cap: int):
+    """:func:`new_qp` of a problem of :func:`as_rows` (no box)."""
+    n, C = prob["H"].shape[0], prob["C"]
+    me = 0 if prob["A"] is None else prob["A"].shape[0]
+    qp = proxqp.dense.QP(n, me, C.shape[0], False)
+    ProxQpBackend.configure(qp.settings, cap, guess)
+    qp.init(**prob, compute_preconditioner=False)
+    return qp
+
+
+def converged_rows(seq: list[dict]) -> list[tuple[float, int, bool]]:
+    """:func:`from_converged` with the box as rows: the warm start holds every multiplier."""
+    out = []
+    for prob in map(as_rows, seq):
+        cold = new_rows_qp(prob, GUESS.EQUALITY_CONSTRAINED_INITIAL_GUESS, 200)
+        if not timed(cold)[2]:
+            continue
+        res = cold.results
+        warm = new_rows_qp(prob, GUESS.WARM_START, 200)
+        out.append(timed(warm, res.x.copy(), res.y.copy(), res.z.copy()))
+    return out
+
+
+def from_last(seq: list[dict], cap: int) -> list[tuple[float, int, bool]]:
+    """The box as rows; each problem of one level in one persistent QP, warm-started from
+    the last solve's x, y, z (the first from zero)."""
+    seq = [as_rows(p) for p in seq]
+    qp = new_rows_qp(seq[0], GUESS.WARM_START, cap)
+    out, last = [], ()
+    for k, prob in enumerate(seq):
+        if k:
+            qp.update(**prob)
+        out.append(timed(qp, *last))
+        res = qp.results
+        last = (res.x.copy(), res.y.copy(), res.z.copy())
+    return out
+
+
 def row(label: str, runs: list[tuple[float, int, bool]]) -> str:
     t = np.array([r[0] for r in runs])
     it = np.array([r[1] for r in runs])
@@ -139,6 +194,8 @@ def main(argv: list[str] | None = None) -> None:
         cold = [r for s in seqs for r in replay(s, GUESS.EQUALITY_CONSTRAINED_INITIAL_GUESS, cap)]
         print(row(f"cold, cap {cap}", cold))
     print(row("converged, cap 200", [r for s in seqs for r in from_converged(s)]))
+    print(row("converged, box as rows", [r for s in seqs for r in converged_rows(s)]))
+    print(row("last x, y, z, box rows", [r for s in seqs for r in from_last(s, 30)]))
 
 
 if __name__ == "__main__":
