@@ -130,18 +130,25 @@ def test_some_draws_relax_tracking_where_the_row_levels_differ():
     assert differ >= 1
 
 
-def test_finish_tries_the_other_mode_once_and_keeps_it():
+def test_finish_tries_the_other_mode_once_and_a_certified_answer_keeps_it():
+    """finish() answers the step by the other mode; that mode is the next step's first try
+    only once the caller certifies its answer (certified()); an uncertified one is not."""
     rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
     A, r, lower, upper, c_dq = _problem(0)
     h = _hierarchy(rows, w)
     assert h.mode == "levels"
     h.solve(A, r, lower, upper, c_dq, None, None)
     assert all(lv.solved for lv in h.levels) and not h.one.solved
-    dq, _ = h.finish()  # the step's answer was not certified: the one QP, kept as the mode
-    assert dq is not None and h.one.solved and h.mode == "one"
+    dq, _ = h.finish()  # the step's answer was not certified: the one QP
+    assert dq is not None and h.one.solved and h.mode == "levels"  # not certified either
     dq, why = h.finish()  # both tried on this step
     assert dq is None and "both" in why
-    h.solve(A, r, lower, upper, c_dq, None, None)  # the next step starts with the one QP
+    h.solve(A, r, lower, upper, c_dq, None, None)  # the next step: the levels again
+    assert h.levels[-1].solved and not h.one.solved  # (level 1 skipped: its rows held)
+    h.finish()
+    h.certified()  # the one QP's answer certified: the next step starts with it
+    assert h.mode == "one"
+    h.solve(A, r, lower, upper, c_dq, None, None)
     assert h.one.solved and not any(lv.solved for lv in h.levels)
     h.reset()
     assert h.mode == "levels"
@@ -149,7 +156,7 @@ def test_finish_tries_the_other_mode_once_and_keeps_it():
 
 def test_the_one_qp_is_the_default_first_mode_and_the_levels_the_second():
     """By default a step tries the one QP alone (one backend solve); where its answer is not
-    certified, finish() runs the row levels and keeps them as the mode; reset() returns to
+    certified, finish() runs the row levels, the mode once certified; reset() returns to
     the one QP. A first mode of another name is an error naming both."""
     rows, w = _rows(), np.array([1.0, 2.0, 1.0, 0.5])
     A, r, lower, upper, c_dq = _problem(0)
@@ -163,7 +170,9 @@ def test_the_one_qp_is_the_default_first_mode_and_the_levels_the_second():
         A, r, lower, upper, c_dq)
     assert np.max(np.abs(dq - ans.dq)) <= 1e-9  # the one QP's optimum
     dq, _ = h.finish()
-    assert dq is not None and all(lv.solved for lv in h.levels) and h.mode == "levels"
+    assert dq is not None and all(lv.solved for lv in h.levels) and h.mode == "one"
+    h.certified()
+    assert h.mode == "levels"
     h.reset()
     assert h.mode == "one"
     with pytest.raises(ValueError, match="'levels', 'one'"):
@@ -193,7 +202,9 @@ def test_non_finite_level_resets_its_workspace_and_the_other_mode_answers():
     h = HierarchyQp(4, [r_.beta for r_ in rows], kinds, [r_.quad for r_ in rows], w, EPS,
                     _NanOnce, 200, 0, l1=[r_.l1 for r_ in rows], first="levels")
     dq, why = h.solve(A, r, lower, upper, c_dq, None, None)  # level 1 NaN: the one QP answers
-    assert _NanOnce.resets == 1 and h.mode == "one" and h.one.solved, why
+    assert _NanOnce.resets == 1 and h.mode == "levels" and h.one.solved, why
+    h.certified()
+    assert h.mode == "one"
     ans = StepQp(4, rows, w, [DaqpBackend], eps=EPS, shortcut=False).solve(
         A, r, lower, upper, c_dq)
     assert np.max(np.abs(dq - ans.dq)) <= 1e-9
@@ -229,7 +240,9 @@ def test_tracking_level_skipped_only_where_the_tracking_rows_provably_hold():
 # spatial/paper_load_picking_heavy around their mode switches and G resizes, recorded from the
 # planner, and a synthetic layout with soft, actuator and interleaved rows) and the answers of
 # the hierarchy before its glue was rewritten in place (main at 67d5703), with DAQP and OSQP on
-# the levels. A change of the glue must give the same bits; re-record (``python
+# the levels. The mode then changed at finish() (now only at certified(): the replay calls it
+# where the recording's finish() changed the mode, so the glue runs the recorded sequence).
+# A change of the glue must give the same bits; re-record (``python
 # tests/test_qp_hierarchy.py --record``) only for a change that is meant to change answers.
 
 REPLAY = Path(__file__).parent / "data" / "hierarchy_replay.npz"
@@ -255,8 +268,11 @@ def _replay(data, case: str, factory, cls=HierarchyQp) -> dict[str, np.ndarray]:
                 G, h_ = data[f"{case}.G"][i, :g[i]], data[f"{case}.h"][i, :g[i]]
             dq, why = h.solve(*(data[f"{case}.{k}"][i] for k in ("A", "r", "lower", "upper",
                                                                    "c_dq")), G, h_)
+            if len(h._tried) > 1:  # the step ran both modes (as recorded: the second kept)
+                h.certified()
         elif ops[i] == FINISH:
             dq, why = h.finish()
+            h.certified()  # recorded when finish() made its mode the next steps' first try
         else:
             h.reset()
         if dq is not None:

@@ -620,6 +620,7 @@ class StepQp:
             return why
         if xp is None:
             return "the levels' answer is not on a KKT active set of the step's QP"
+        self._hier.certified()  # its mode is the next step's first try
         dq = xp
         res = A @ dq - r
         status, why = self._status(res)

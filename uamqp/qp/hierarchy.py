@@ -26,9 +26,11 @@ Where tracking relaxes and trades against strong torque or effort rows (a collis
 binds on ``spatial/arm7_rotor_strike``: |a| of the torque rows ~ 100x the tracking ones
 against w_tau / w_track = 1e-2) the lexicographic answer is another point (0.1 rad/s away,
 another active set): the caller's certificate fails, and the one-QP mode answers that step
-and the following ones (:meth:`HierarchyQp.finish`; docs/qp.md for the figures). A step
-tries the one QP first by default (``HierarchyQp(first="one")``: one backend solve), and
-the row levels where its answer is not certified."""
+(:meth:`HierarchyQp.finish`) and, once certified (:meth:`HierarchyQp.certified`), the
+following ones (docs/qp.md for the figures). A step tries the one QP first by default
+(``HierarchyQp(first="one")``: one backend solve), and the row levels where its answer is
+not certified. A mode whose answer is not certified never becomes the next step's first
+try."""
 
 from __future__ import annotations
 
@@ -161,10 +163,11 @@ class _Level:
 class HierarchyQp:
     """The two modes of the module docstring for one row layout: :attr:`levels` (the row
     levels, in order) and :attr:`one` (the one QP as one level), each level with its own
-    persistent backend; :attr:`mode` is tried first on each step (the last certified one;
-    ``first`` on the first step and after :meth:`reset`). The default first mode is the one
-    QP: one backend solve where the row levels take two or three, and its answer is the one
-    QP's wherever the backend converges (docs/qp.md, "The one QP first").
+    persistent backend; :attr:`mode` is tried first on each step: the last one the caller
+    certified (:meth:`certified`), ``first`` on the first step and after :meth:`reset`. The
+    default first mode is the one QP: one backend solve where the row levels take two or
+    three, and its answer is the one QP's wherever the backend converges (docs/qp.md, "The
+    one QP first").
 
     Args:
         n: arm DOF; beta: (m,) half-widths of the rows (0: equality); kinds: (m,) 1
@@ -199,7 +202,8 @@ class HierarchyQp:
         self._held = False  # the last step's earlier row levels held (they may be skipped)
         self._extra_its = 0.0
         self.first = first
-        self.mode = first  # the first try of a step (the last step's certified mode)
+        self.mode = first  # the first try of a step (the last certified mode)
+        self._ran = first  # the mode that gave the last answer (certified() keeps it)
         self.resize(max_ineq)
 
     def resize(self, max_ineq: int) -> None:
@@ -227,7 +231,7 @@ class HierarchyQp:
         for lv in self._all:
             lv.backend.reset()
         self._held = False
-        self.mode = self.first
+        self.mode = self._ran = self.first
 
     @property
     def iterations(self) -> float:
@@ -238,7 +242,8 @@ class HierarchyQp:
     def solve(self, A, r, lower, upper, c_dq, G, h) -> tuple[np.ndarray | None, str]:
         """dq (n,) of the current mode (:attr:`mode`: the row levels, or the one QP as one
         level), or, where that mode gives none, of the other; None and why if neither does.
-        :meth:`finish` then answers the same step by the mode not tried yet."""
+        :meth:`finish` then answers the same step by the mode not tried yet; the caller
+        tells which answer it certified (:meth:`certified`)."""
         P_dq, c = self.W, c_dq
         if self.soft.size:  # f's soft rows: q (a dq - r)^2
             As = A[self.soft]
@@ -260,16 +265,24 @@ class HierarchyQp:
 
     def finish(self) -> tuple[np.ndarray | None, str]:
         """The same step by the mode not tried yet (the answer of the tried one was not a KKT
-        point of the one QP, or there was none); that mode becomes :attr:`mode`, the next
-        steps' first try. None and why if both were tried."""
+        point of the one QP, or there was none); it becomes :attr:`mode`, the next steps'
+        first try, only if the caller certifies its answer (:meth:`certified`). None and why
+        if both were tried."""
         rest = [m for m in (LEVELS, ONE) if m not in self._tried]
         if not rest:
             return None, "both the row levels and the one QP were tried"
-        self.mode = rest[0]
         return self._run(rest[0])
+
+    def certified(self) -> None:
+        """The caller certified the last answer (:meth:`solve`'s or :meth:`finish`'s) as the
+        one QP's optimum: its mode is the next steps' first try. Without this call the mode
+        stays: a mode whose answers are not certified (OSQP's row levels on the spatial
+        steps, docs/qp.md) is not tried first again."""
+        self.mode = self._ran
 
     def _run(self, mode: str) -> tuple[np.ndarray | None, str]:
         self._tried.append(mode)
+        self._ran = mode if self.levels else ONE
         if not self.levels:  # no row levels: the one QP is the only mode
             self._tried.append(ONE)
         if mode == ONE or not self.levels:
