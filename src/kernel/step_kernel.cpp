@@ -532,16 +532,21 @@ struct Viability {
     read_seq(q_, n, qa.data(), "q");
     read_seq(dq_, n, da.data(), "dq");
     read_seq(p_, n, pa.data(), "dq_prev");
+    return step_violation_core(qa.data(), da.data(), pa.data());
+  }
+
+  // step_violation on the arm coordinates q, the step's rates dq and the previous rates p.
+  double step_violation_core(const double* q, const double* dq, const double* p) const {
     double v = 0.0;
     for (Index j = 0; j < n; ++j) {
-      const double d = da[j], qn = qa[j] + d * dt;
+      const double d = dq[j], qn = q[j] + d * dt;
       double a = qn - qmax[j];
       if (a > v) v = a;
       a = qmin[j] - qn;
       if (a > v) v = a;
       a = std::fabs(d) - vm[j];
       if (a > v) v = a;
-      a = std::fabs(d - pa[j]) - u;
+      a = std::fabs(d - p[j]) - u;
       if (a > v) v = a;
     }
     return v;
@@ -1452,6 +1457,23 @@ struct MethodStep {
   virtual bool solve(const Vec& vt, const double* xs, const Mat3& RB, const double* q,
                      StepOut& out) = 0;
   virtual void commit(const Vec& dq) { (void)dq; }
+  // The step's limit violation (the method's StepResult.limit_violation) of the rates dq
+  // just solved, before commit: 0 for a method without joint limits (gj, egj).
+  virtual double violation(const Vec& dq) const { (void)dq; return 0.0; }
+
+  // RateCheck.mark's rate_ratio of a step whose rates passed rates_ok: max_i |dq_i| /
+  // dq_max_i over the limited joints (0 for zero rates), NaN when no joint has a limit.
+  double rate_ratio(const Vec& dq) const {
+    double best = 0.0;
+    bool limited = false;
+    for (Index i = 0; i < n; ++i) {
+      const double inv_i = inv[(size_t)i];
+      limited = limited || inv_i != 0.0;
+      const double r = std::fabs(dq[i]) * inv_i;
+      if (r > best) best = r;
+    }
+    return limited ? best : std::numeric_limits<double>::quiet_NaN();
+  }
 
   // RateCheck.mark: finite rates within 1 + tol of every limit.
   bool rates_ok(const Vec& dq) const {
@@ -1692,6 +1714,17 @@ struct QpStep : MethodStep {
     return true;
   }
 
+  // ViabilityBounds.step_violation(theta, dq, dq_prev) of the step just solved (theta: its
+  // arm coordinates, set by solve; dq_prev: the last committed rates, not yet this step's).
+  double violation(const Vec& dq) const override {
+    double pv[64];
+    std::vector<double> pbig;
+    double* p = pv;
+    if (n > 64) pbig.resize(n), p = pbig.data();
+    for (Index j = 0; j < n; ++j) p[j] = dq_prev(j);
+    return via->step_violation_core(theta.data(), dq.data(), p);
+  }
+
   void commit(const Vec& dq) override {
     for (Index j = 0; j < n; ++j) dq_prev(j) = dq[j];
     if (daqp_pending) daqp->commit(), daqp_pending = false;
@@ -1889,9 +1922,11 @@ struct ControlStep {
     vv.resize(nv), vt.resize((Index)pos.size()), qc.resize(nq);
   }
 
-  // (dq, base rate, residuals, status, condition, build s, solve s, source, iterations),
-  // ``target`` (3,) advanced (set first from the measured K_arm when ``has_target`` is
-  // false) and the step committed to the method; None: not plainly taken, nothing changed.
+  // (dq, base rate, residuals, status, condition, build s, solve s, source, iterations,
+  // tracking residual norm, torque residual norm (NaN: no torque rows), limit violation,
+  // rate ratio): the StepResult's numbers (IkMethod.compiled_result), ``target`` (3,)
+  // advanced (set first from the measured K_arm when ``has_target`` is false) and the step
+  // committed to the method; None: not plainly taken, nothing changed.
   py::object run(const py::handle& q_, const py::handle& v_, const py::object& dtheta_,
                  const py::handle& pd_, const py::handle& vd_, const py::handle& target_,
                  bool has_target, const py::object& kin, const py::object& jac) {
@@ -1918,11 +1953,13 @@ struct ControlStep {
     task_velocity(pos, gain, pdv, vdv, Vec3(ee(0), ee(1), ee(2)), vt);
     for (Index i = 0; i < nq; ++i) qc[i] = q(i);
     if (!step->solve(vt, xs, R_B.m(), qc.data(), out)) return py::none();
+    const double viol = step->violation(out.dq), ratio = step->rate_ratio(out.dq);
     step->commit(out.dq);
     for (int i = 0; i < 3; ++i) target(i) = xs[10 + i];
     return py::make_tuple(new_vec(out.dq), new_vec(out.base), new_vec(*out.res),
                           py::reinterpret_borrow<py::object>(out.status), out.cond, out.build_s,
-                          out.solve_s, out.source, out.iters);
+                          out.solve_s, out.source, out.iters, out.track, out.torque, viol,
+                          ratio);
   }
 };
 

@@ -106,11 +106,15 @@ class IkMethod(ABC):
         return None
 
     def compiled_result(self, q, dq, base, residual, status, cond, build_s, solve_s, source,
-                        iterations) -> StepResult:
+                        iterations, track, torque, violation, ratio) -> StepResult:
         """The :class:`StepResult` of a step that :meth:`compiled_step` took outside the
         planner (the closed-loop controller's ``kernel.COMPILED.ControlStep``): q (nq,) the
         step's configuration, dq (n,), base (nb,), residual (task rows), the status value,
-        the condition, build and solve times (s), the QP source and iterations."""
+        the condition, build and solve times (s), the QP source and iterations, and the
+        kernel's numbers of the result: the tracking and torque residual norms, the limit
+        violation and the rate ratio (``RateCheck.mark``'s, of rates the kernel checked
+        finite and within their limits: a step outside them is not taken by the kernel).
+        tests/test_fast_control.py pins the result to the Python step's, field by field."""
         raise NotImplementedError(f"{self.name}: no compiled step")
 
     def set_ee_force(self, F_N: np.ndarray | None) -> None:  # noqa: B027 - optional hook
@@ -215,11 +219,16 @@ class ExactMethod(IkMethod):
             info=info, reason=""), self.name)
 
     def compiled_result(self, q, dq, base, residual, status, cond, build_s, solve_s, source,
-                        iterations) -> StepResult:
+                        iterations, track, torque, violation, ratio) -> StepResult:
         """The result of a step taken by :meth:`compiled_step` outside the planner (the
-        closed-loop controller's ``kernel.COMPILED.ControlStep``), as :meth:`solve` gives it."""
+        closed-loop controller's ``kernel.COMPILED.ControlStep``), as :meth:`solve` gives it
+        (:meth:`_solved`: the status solved, no limit violation, the rate ratio set)."""
         self.rows = self._builder.rows
-        return self._solved(dq, base, residual, cond, solve_s)
+        return StepResult(dq=dq, base_rate=base, status=StepStatus.SOLVED,
+                          tracking_residual=track, torque_residual=torque, build_time_s=0.0,
+                          solve_time_s=solve_s, condition=cond,
+                          info=dict(zip(self._info_keys, residual.tolist())), reason="",
+                          rate_ratio=ratio)
 
     def solve_reference(self, state, h, v_task, k_arm_target):
         """:meth:`solve` by the numpy reference."""

@@ -381,13 +381,21 @@ class QpMethod(IkMethod):
             dq_list)
 
     def compiled_result(self, q, dq, base, residual, status, cond, build_s, solve_s, source,
-                        iterations) -> StepResult:
-        self._arm_theta(q)  # self._theta: the step's arm coordinates (the limit violation)
-        out = self._assemble(dq, base, residual, self.task.n_ee, StepStatus(status), "",
-                             build_s, solve_s)
-        out.info.update(qp_shortcut=float(source == SHORTCUT), qp_fallback=float(
-            source == FALLBACK), qp_source=float(source), qp_iterations=iterations)
-        return out
+                        iterations, track, torque, violation, ratio) -> StepResult:
+        """:meth:`_assemble`'s result of a step the kernel took (its status usable, its rates
+        within their limits), from the kernel's numbers (IkMethod.compiled_result)."""
+        info = dict(zip(self._info_keys, residual.tolist()))
+        info["qp_shortcut"] = float(source == SHORTCUT)
+        info["qp_fallback"] = float(source == FALLBACK)
+        info["qp_source"] = float(source)
+        info["qp_iterations"] = iterations
+        return StepResult(dq=dq, base_rate=base, status=_STATUS_OF[status],
+                          tracking_residual=track, torque_residual=torque,
+                          limit_violation=violation, build_time_s=build_s,
+                          solve_time_s=solve_s, info=info, reason="", rate_ratio=ratio)
+
+
+_STATUS_OF = {s.value: s for s in StepStatus}  # a status value -> the member (no Enum call)
 
 
 def qp_factory(backend, name: str):

@@ -612,8 +612,10 @@ def _controller_table(records: Sequence[Mapping[str, Any]]) -> list[str]:
         "1 kHz loop calls), fed the plan's own states (q_k and the velocity that reached it), "
         "with a fresh method; next to the planner's whole loop, in µs. For the methods with a "
         "compiled step (as in the loop) the controller's step is one kernel call, "
-        "`ControlStep.run`, plus the path's sample and the StepResult in Python "
-        "(docs/compiled-step.md, *The closed-loop controller's step*). pink ÷ ours: pink's "
+        "`ControlStep.run`, plus the path's sample and the StepResult in Python, built from "
+        "the kernel's numbers (docs/compiled-step.md, *The closed-loop controller's step*); "
+        "the planner's loop runs its steps in one kernel call, so the controller pays a "
+        "call, the sample and the result per step on top. pink ÷ ours: pink's "
         "median over ours in the same run (pink runs through the same loop and controller).",
         "",
         "| scenario | method | controller median | mean | p99 | p99.9 | max | > 1 ms | steps | "
