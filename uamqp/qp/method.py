@@ -48,6 +48,8 @@ from uamqp.qp.viability import ViabilityBounds
 from uamqp.robot.model import RobotModel
 from uamqp.robot.state import RobotState
 
+_STATUS_OF = {s.value: s for s in StepStatus}  # a status value -> the member (no Enum call)
+
 
 class QpMethod(IkMethod):
     """Arm rates from one QP per step (module docstring).
@@ -393,9 +395,6 @@ class QpMethod(IkMethod):
                           tracking_residual=track, torque_residual=torque,
                           limit_violation=violation, build_time_s=build_s,
                           solve_time_s=solve_s, info=info, reason="", rate_ratio=ratio)
-
-
-_STATUS_OF = {s.value: s for s in StepStatus}  # a status value -> the member (no Enum call)
 
 
 def qp_factory(backend, name: str):
