@@ -1475,14 +1475,11 @@ struct MethodStep {
     return limited ? best : std::numeric_limits<double>::quiet_NaN();
   }
 
-  // RateCheck.mark: finite rates within 1 + tol of every limit.
+  // RateCheck.mark: finite rates within 1 + tol of every limit (none: NaN, which passes).
   bool rates_ok(const Vec& dq) const {
-    double ratio = 0.0;
-    for (Index i = 0; i < n; ++i) {
+    for (Index i = 0; i < n; ++i)
       if (!std::isfinite(dq[i])) return false;
-      ratio = std::max(ratio, std::fabs(dq[i]) * inv[(size_t)i]);
-    }
-    return ratio <= 1.0 + rate_tol;
+    return !(rate_ratio(dq) > 1.0 + rate_tol);
   }
 
   // The task rows' residual norms (row_residuals): EE rows, then the torque rows (NaN: none).
