@@ -2,7 +2,8 @@
 dimensions, reads its arrays (filled in place by the controller) and returns
 ``(x or None, solver status string)``. Persistent adapters build the solver workspace on the
 first call and only update numbers afterwards (OSQP warm-starting from the previous
-solution; ProxQP starting cold, whose warm start is what made it slow here).
+solution; ProxQP starting cold: its warm start, which cannot take the box multipliers,
+is what made it slow here).
 
 =============  ==========  ==========  ==================================================
 backend        persistent  warm start  tolerances
@@ -70,8 +71,10 @@ PROXQP_MAX_ITER_IN = 10  # ProxQP's inner iterations per outer one (proxsuite's 
 class ProxQpBackend(QpBackend):
     """proxsuite.proxqp.dense.QP built once (box constraints on), ``update`` each step with
     only the changed data (H only when P was rewritten), each solve started cold from the
-    equality-constrained guess: on these levels proxsuite 0.8.0's warm start is what makes
-    it slow (docs/qp.md, "ProxQP starts cold")."""
+    equality-constrained guess: on these levels proxsuite 0.8.0's warm start, which takes no
+    box multipliers, is what makes it slow (docs/qp.md, "ProxQP starts cold"; with the box
+    as rows it carries them, but saves only 4-17 % of a backend step and adds a fallback:
+    "ProxQP warm-started with the box as rows")."""
 
     name = "proxqp"
     persistent = True
@@ -130,8 +133,9 @@ class ProxQpBackend(QpBackend):
         # 10-25 iterations (replayed level solves of three collision / rate scenarios'
         # backend steps: max 11.7 -> 7.7 ms, solved 90 -> 96 %); warm-started from the
         # converged x, y, z of the same problem (its box multipliers cannot be passed)
-        # it converged on none (scripts/proxqp_cold_start.py; docs/qp.md, "ProxQP
-        # starts cold").
+        # it converged on none; with the box as rows, 0 iterations from there, but from
+        # the last solve only 14 instead of 20 (scripts/proxqp_cold_start.py; docs/qp.md,
+        # "ProxQP starts cold", "ProxQP warm-started with the box as rows").
         # proxsuite 0.8.0 crashes if the guess mode changes between init() and the
         # first solve(): set it before init().
         s.initial_guess = (proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
